@@ -1,0 +1,237 @@
+"""Segment parameters of the leg from height and weight: the paper's eqs (15)-(35).
+
+The formulas live once, in ``urdf/anthropometry.xacro``; this module evaluates that file with
+the xacro engine (through ``urdf/anthropometry_report.xacro``) and returns frozen dataclasses
+in SI. The URDF template includes the same file, so the Python numbers and the URDF's
+inertials cannot drift apart.
+
+Readings of the paper (see the errata page and the README's "Departures from the paper"):
+
+* eq (15)'s B_d is Contini's body density as a specific gravity (g/cm^3), not lb/ft^3;
+* eqs (16)-(18) are offsets from body density, rho = base + slope (B_d - 1): read literally
+  the thigh would be denser than bone and weigh 17 % of the body;
+* eq (19) is evaluated in consistent units (kg over kg/m^3);
+* in eqs (33)-(35) the smallest radius of gyration belongs to the segment's long axis.
+
+Coefficient sets are data (``urdf/coefficients/*.yaml``): ``paper`` (default), ``winter``
+(Winter 2009, Table 4.1) and ``de_leva`` (de Leva 1996, male), each value with its source.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+from .resources import URDF_DIR, coefficient_file, load_coefficients
+from .subject import DEFAULT_SUBJECT, Subject
+from .template import run_xacro, subject_mappings
+
+__all__ = [
+    "Coefficient",
+    "SegmentCoefficients",
+    "CoefficientSet",
+    "Segment",
+    "Anthropometry",
+    "compute_anthropometry",
+    "SEGMENT_NAMES",
+]
+
+SEGMENT_NAMES: tuple[str, ...] = ("thigh", "shank", "foot")
+
+
+@dataclass(frozen=True)
+class Coefficient:
+    """One coefficient and where it comes from."""
+
+    value: float
+    source: str
+
+
+@dataclass(frozen=True)
+class SegmentCoefficients:
+    """Coefficients of one segment (eqs 16-18, 20-22, 26-28, 30-35)."""
+
+    density_base: Coefficient
+    density_slope: Coefficient
+    volume_fraction: Coefficient
+    length_fraction: Coefficient
+    com_fraction: Coefficient
+    gyration_long: Coefficient
+    gyration_x: Coefficient
+    gyration_y: Coefficient
+
+
+def _coefficient(raw: Any, where: str) -> Coefficient:
+    if not isinstance(raw, dict) or "value" not in raw or "source" not in raw:
+        raise ValueError(f"coefficients: {where} must be a mapping with 'value' and 'source'")
+    value = raw["value"]
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"coefficients: {where}.value must be a finite number, got {value!r}")
+    return Coefficient(float(value), str(raw["source"]))
+
+
+@dataclass(frozen=True)
+class CoefficientSet:
+    """A complete anthropometric coefficient set, as read from its YAML file."""
+
+    name: str
+    description: str
+    path: Path
+    body_density_a: Coefficient
+    body_density_b: Coefficient
+    segments: dict[str, SegmentCoefficients]
+    ankle_height_fraction: Coefficient
+    subtalar_fraction: Coefficient
+    foot_breadth_fraction: Coefficient
+
+    @classmethod
+    def load(cls, coefficients: str | Path = "paper") -> "CoefficientSet":
+        """Read and validate a set by name (``paper``, ``winter``, ``de_leva``) or YAML path.
+
+        Raises:
+            ValueError: unknown name, or a file that lacks a coefficient or holds a
+                non-numeric one; the message says which.
+        """
+        path = coefficient_file(coefficients)
+        raw = load_coefficients(path)
+        if not isinstance(raw, dict):
+            raise ValueError(f"coefficients: {path} does not hold a mapping")
+        try:
+            bd = raw["body_density"]
+            segments = {}
+            for seg in SEGMENT_NAMES:
+                s = raw["segments"][seg]
+                segments[seg] = SegmentCoefficients(
+                    **{f.name: _coefficient(s.get(f.name), f"segments.{seg}.{f.name}") for f in fields(SegmentCoefficients)}
+                )
+            return cls(
+                name=str(raw.get("name", path.stem)),
+                description=str(raw.get("description", "")),
+                path=path,
+                body_density_a=_coefficient(bd.get("a"), "body_density.a"),
+                body_density_b=_coefficient(bd.get("b"), "body_density.b"),
+                segments=segments,
+                ankle_height_fraction=_coefficient(raw.get("ankle_height_fraction"), "ankle_height_fraction"),
+                subtalar_fraction=_coefficient(raw.get("subtalar_fraction"), "subtalar_fraction"),
+                foot_breadth_fraction=_coefficient(raw.get("foot_breadth_fraction"), "foot_breadth_fraction"),
+            )
+        except (KeyError, TypeError, AttributeError) as exc:
+            raise ValueError(f"coefficients: {path} lacks {exc}") from None
+
+
+@dataclass(frozen=True)
+class Segment:
+    """Mass properties of one segment, SI, in its URDF link frame.
+
+    Attributes:
+        name: ``thigh``, ``shank`` or ``foot``.
+        mass: kg (eqs 23-25).
+        length: m (eqs 26-28; the foot's is heel to toe).
+        com: distance of the centre of mass from the proximal joint, m (eqs 30-32): down the
+            long axis for thigh and shank, forward for the foot.
+        inertia: principal moments about the COM, (ixx, iyy, izz) in link axes, kg m^2 (eqs 33-35).
+        density: g/cm^3 (eqs 16-18, offset reading).
+        volume: m^3 (eqs 20-22).
+    """
+
+    name: str
+    mass: float
+    length: float
+    com: float
+    inertia: tuple[float, float, float]
+    density: float
+    volume: float
+
+
+@dataclass(frozen=True)
+class Anthropometry:
+    """The subject's leg: body density and volume, three segments and the foot's heights.
+
+    Attributes:
+        subject: the subject these were computed for.
+        coefficients: name of the coefficient set.
+        body_density: specific gravity, g/cm^3 (eq 15).
+        body_volume: m^3 (eq 19).
+        thigh, shank, foot: segment parameters.
+        ankle_height: ankle axis to sole, m (eq 29).
+        subtalar_drop: Table 1's a1, joint 7's axis below the ankle axis, m.
+        foot_breadth: m (visual geometry only).
+    """
+
+    subject: Subject
+    coefficients: str
+    body_density: float
+    body_volume: float
+    thigh: Segment
+    shank: Segment
+    foot: Segment
+    ankle_height: float
+    subtalar_drop: float
+    foot_breadth: float
+
+    @property
+    def segments(self) -> tuple[Segment, Segment, Segment]:
+        """Thigh, shank, foot."""
+        return (self.thigh, self.shank, self.foot)
+
+    def mass_fractions(self) -> dict[str, float]:
+        """Segment mass over body mass."""
+        return {s.name: s.mass / self.subject.mass_kg for s in self.segments}
+
+    def table(self) -> str:
+        """A plain-text table of the segment parameters."""
+        lines = [
+            f"subject {self.subject}, coefficients {self.coefficients}: "
+            f"body density {self.body_density:.4f} g/cm^3, body volume {self.body_volume * 1e3:.2f} L",
+            f"{'segment':8s} {'mass kg':>8s} {'% body':>7s} {'length m':>9s} {'COM m':>7s} "
+            f"{'Ixx kg m2':>10s} {'Iyy kg m2':>10s} {'Izz kg m2':>10s}",
+        ]
+        for s in self.segments:
+            lines.append(
+                f"{s.name:8s} {s.mass:8.3f} {100 * s.mass / self.subject.mass_kg:7.2f} {s.length:9.4f} "
+                f"{s.com:7.4f} {s.inertia[0]:10.3e} {s.inertia[1]:10.3e} {s.inertia[2]:10.3e}"
+            )
+        lines.append(f"ankle height {self.ankle_height:.4f} m, joint 7 axis {self.subtalar_drop:.4f} m below the ankle")
+        return "\n".join(lines)
+
+
+def compute_anthropometry(subject: Subject = DEFAULT_SUBJECT, coefficients: str | Path = "paper") -> Anthropometry:
+    """Evaluate eqs (15)-(35) for a subject with a coefficient set.
+
+    Args:
+        subject: height and mass (SI).
+        coefficients: ``"paper"``, ``"winter"``, ``"de_leva"`` or the path of a YAML set.
+
+    Raises:
+        ValueError: unknown or malformed coefficient set.
+    """
+    cset = CoefficientSet.load(coefficients)  # validates before xacro sees it
+    doc = run_xacro(URDF_DIR / "anthropometry_report.xacro", subject_mappings(subject, cset.path))
+    root = doc.documentElement
+    top = {q.getAttribute("name"): float(q.getAttribute("value")) for q in root.childNodes
+           if getattr(q, "tagName", None) == "quantity"}
+    segments = {}
+    for seg in root.getElementsByTagName("segment"):
+        values = {q.getAttribute("name"): float(q.getAttribute("value")) for q in seg.getElementsByTagName("quantity")}
+        name = seg.getAttribute("name")
+        segments[name] = Segment(
+            name=name,
+            mass=values["mass"],
+            length=values["length"],
+            com=values["com"],
+            inertia=(values["ixx"], values["iyy"], values["izz"]),
+            density=values["density"],
+            volume=values["volume"],
+        )
+    return Anthropometry(
+        subject=subject,
+        coefficients=cset.name,
+        body_density=top["body_density"],
+        body_volume=top["body_volume"],
+        ankle_height=top["ankle_height"],
+        subtalar_drop=top["subtalar_drop"],
+        foot_breadth=top["foot_breadth"],
+        **segments,
+    )

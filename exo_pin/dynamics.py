@@ -1,0 +1,147 @@
+"""Rigid-body dynamics of any loaded robot: thin, typed wrappers over Pinocchio.
+
+The equation of motion, eq (36) with friction, eq (38):
+
+.. math::  \\tau = M(q)\\,\\ddot q + V(q, \\dot q) + G(q) + \\tau_f(\\dot q)
+
+``M`` comes from CRBA, ``V + G`` (``nle``) from ``nonLinearEffects``, ``G`` from
+``computeGeneralizedGravity``, inverse dynamics from RNEA and forward dynamics (eq 40) from
+ABA; armature (``model.armature``) is part of ``M`` in all of them. Every function takes the
+model and a ``pin.Data`` that the caller owns, as Pinocchio does, and returns a fresh array.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from .friction import StribeckFriction
+
+__all__ = [
+    "SingularConfigurationError",
+    "mass_matrix",
+    "nonlinear_effects",
+    "coriolis_centrifugal",
+    "gravity",
+    "inverse_dynamics",
+    "forward_dynamics",
+    "kinetic_energy",
+    "potential_energy",
+    "min_mass_eigenvalue",
+]
+
+Vector = NDArray[np.float64]
+
+
+class SingularConfigurationError(RuntimeError):
+    """Forward dynamics is undefined: M(q) is singular (e.g. the hip gimbal without armature)."""
+
+
+def _vec(x: ArrayLike, n: int, name: str) -> Vector:
+    arr = np.asarray(x, dtype=float)
+    if arr.shape != (n,):
+        raise ValueError(f"{name}: expected shape ({n},), got {arr.shape}")
+    return arr
+
+
+def mass_matrix(model: pin.Model, data: pin.Data, q: ArrayLike) -> Vector:
+    """M(q), eq (36): the joint-space inertia matrix including armature (CRBA), symmetric."""
+    M = pin.crba(model, data, _vec(q, model.nq, "q"))
+    return np.triu(M) + np.triu(M, 1).T  # CRBA's contract is the upper triangle
+
+
+def nonlinear_effects(model: pin.Model, data: pin.Data, q: ArrayLike, v: ArrayLike) -> Vector:
+    """V(q, v) + G(q): Coriolis, centrifugal and gravity torques together (``nle``)."""
+    return np.array(pin.nonLinearEffects(model, data, _vec(q, model.nq, "q"), _vec(v, model.nv, "v")))
+
+
+def gravity(model: pin.Model, data: pin.Data, q: ArrayLike) -> Vector:
+    """G(q), eq (36): generalised gravity torques."""
+    return np.array(pin.computeGeneralizedGravity(model, data, _vec(q, model.nq, "q")))
+
+
+def coriolis_centrifugal(model: pin.Model, data: pin.Data, q: ArrayLike, v: ArrayLike) -> Vector:
+    """V(q, v), eq (36): the Coriolis and centrifugal vector, ``nle - G``."""
+    return nonlinear_effects(model, data, q, v) - gravity(model, data, q)
+
+
+def inverse_dynamics(
+    model: pin.Model,
+    data: pin.Data,
+    q: ArrayLike,
+    v: ArrayLike,
+    a: ArrayLike,
+    friction: StribeckFriction | None = None,
+) -> Vector:
+    """Joint torques for a motion, eq (36) by RNEA, plus friction torques as eq (38)."""
+    tau = np.array(pin.rnea(model, data, _vec(q, model.nq, "q"), _vec(v, model.nv, "v"), _vec(a, model.nv, "a")))
+    if friction is not None:
+        tau += friction.torque(v)
+    return tau
+
+
+def forward_dynamics(
+    model: pin.Model,
+    data: pin.Data,
+    q: ArrayLike,
+    v: ArrayLike,
+    tau: ArrayLike,
+    friction: StribeckFriction | None = None,
+    check_singular: bool = True,
+) -> Vector:
+    """Joint accelerations, eq (37) by ABA, or eq (40) when friction is given.
+
+    ``check_singular`` inspects ABA's pivots (about 10 us on the leg, several times ABA
+    itself); a loop that has already checked its configurations can turn it off.
+
+    Raises:
+        SingularConfigurationError: M(q) is singular: ABA returned a non-finite result or
+            divided by an articulated inertia below 1e-12 kg m^2 (the bare hip gimbal).
+    """
+    v = _vec(v, model.nv, "v")
+    drive = _vec(tau, model.nv, "tau")
+    if friction is not None:
+        drive = drive - friction.torque(v)
+    a = np.array(pin.aba(model, data, _vec(q, model.nq, "q"), v, drive))
+    if not np.all(np.isfinite(a)) or (check_singular and _max_aba_pivot_inverse(model, data) > _PIVOT_INVERSE_LIMIT):
+        raise SingularConfigurationError(
+            f"forward dynamics is undefined at q = {np.round(np.asarray(q), 4).tolist()}: M(q) is singular "
+            f"(smallest eigenvalue {min_mass_eigenvalue(model, data, q):.3g}); give the joints armature"
+        )
+    return a
+
+
+_PIVOT_INVERSE_LIMIT = 1e12
+"""ABA factorises M through each joint's articulated inertia D_i = S_i^T I_i^A S_i (plus
+armature). A pivot below 1e-12 kg m^2 is rounding noise: M is singular to working precision
+and the accelerations ABA returns (of order 1e15 rad/s^2 at the bare hip gimbal) are meaningless."""
+
+
+def _max_aba_pivot_inverse(model: pin.Model, data: pin.Data) -> float:
+    joints = data.joints
+    return float(max(joints[i].Dinv.max() for i in range(1, model.njoints)))
+
+
+def min_mass_eigenvalue(model: pin.Model, data: pin.Data, q: ArrayLike) -> float:
+    """The smallest eigenvalue of M(q), kg m^2: how far M is from singular."""
+    return float(np.linalg.eigvalsh(mass_matrix(model, data, q))[0])
+
+
+def kinetic_energy(model: pin.Model, data: pin.Data, q: ArrayLike, v: ArrayLike) -> float:
+    """Kinetic energy, eqs (12)-(13), from the bodies' spatial velocities, plus the rotors'.
+
+    Computed link by link (sum of v_i^T I_i v_i / 2 after forward kinematics) and adds
+    armature * v^2 / 2, so it is an independent check of v^T M v / 2. (Pinocchio 4.1's
+    ``computeKineticEnergy`` accounts armature differently, so it is not used here.)
+    """
+    q = _vec(q, model.nq, "q")
+    v = _vec(v, model.nv, "v")
+    pin.forwardKinematics(model, data, q, v)
+    rigid = sum(model.inertias[i].vtiv(data.v[i]) for i in range(1, model.njoints))
+    return 0.5 * float(rigid) + 0.5 * float(np.dot(np.asarray(model.armature), v * v))
+
+
+def potential_energy(model: pin.Model, data: pin.Data, q: ArrayLike) -> float:
+    """Gravitational potential energy, eqs (10)-(11), with u_ref = 0 at the pelvis origin."""
+    return float(pin.computePotentialEnergy(model, data, _vec(q, model.nq, "q")))

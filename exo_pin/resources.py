@@ -1,0 +1,84 @@
+"""Where the shipped templates and tables live, and how to read them.
+
+The xacro templates and YAML tables sit in the repository's top-level ``urdf/`` folder and are
+installed as the data package ``exo_pin.urdf``, so both an installed and an editable checkout
+find them through :mod:`importlib.resources`.
+"""
+
+from __future__ import annotations
+
+import functools
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+__all__ = [
+    "URDF_DIR",
+    "TEMPLATE",
+    "COEFFICIENT_SETS",
+    "coefficient_file",
+    "load_coefficients",
+    "leg_table",
+    "JOINT_NAMES",
+]
+
+def _urdf_dir() -> Path:
+    try:
+        return Path(str(resources.files("exo_pin.urdf")))
+    except ModuleNotFoundError:  # a source checkout on sys.path without an install
+        return Path(__file__).resolve().parent.parent / "urdf"
+
+
+URDF_DIR: Path = _urdf_dir()
+"""Folder holding ``exo_leg.urdf.xacro``, ``anthropometry.xacro``, ``leg.yaml`` and ``coefficients/``."""
+
+TEMPLATE: Path = URDF_DIR / "exo_leg.urdf.xacro"
+"""The subject-parametric leg template."""
+
+COEFFICIENT_SETS: tuple[str, ...] = tuple(sorted(p.stem for p in (URDF_DIR / "coefficients").glob("*.yaml")))
+"""Names of the shipped anthropometric coefficient sets (``paper``, ``winter``, ``de_leva``)."""
+
+
+def coefficient_file(coefficients: str | Path) -> Path:
+    """Resolve a coefficient-set name or a YAML path to an absolute file path.
+
+    Raises:
+        ValueError: ``coefficients`` is neither a shipped set nor an existing ``.yaml`` file.
+    """
+    text = str(coefficients)
+    if text in COEFFICIENT_SETS:
+        return URDF_DIR / "coefficients" / f"{text}.yaml"
+    path = Path(text).expanduser()
+    if path.suffix == ".yaml" and path.is_file():
+        return path.resolve()
+    raise ValueError(
+        f"coefficients: unknown coefficient set {text!r}; choose one of "
+        f"{', '.join(COEFFICIENT_SETS)} or give the path of a .yaml set"
+    )
+
+
+@functools.lru_cache(maxsize=64)
+def _load_yaml_cached(path: Path, _mtime_ns: int, _size: int) -> Any:
+    with open(path, encoding="utf-8") as f:
+        return yaml.safe_load(f)
+
+
+def _load_yaml(path: Path) -> Any:
+    st = path.stat()  # the key includes the file's state, so an edited file is read again
+    return _load_yaml_cached(path, st.st_mtime_ns, st.st_size)
+
+
+def leg_table() -> dict[str, Any]:
+    """The parsed ``leg.yaml``: validity envelope, joints (limits, actuators, friction scale)."""
+    return _load_yaml(URDF_DIR / "leg.yaml")
+
+
+def load_coefficients(coefficients: str | Path) -> dict[str, Any]:
+    """The parsed YAML of a coefficient set (see :func:`coefficient_file`)."""
+    return _load_yaml(coefficient_file(coefficients))
+
+
+JOINT_NAMES: tuple[str, ...] = tuple(j["name"] for j in leg_table()["joints"])
+"""The seven joint names, in Table 1's order (``hip_adduction`` ... ``ankle_inversion``)."""

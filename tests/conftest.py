@@ -1,0 +1,45 @@
+"""Shared fixtures: models are built in the test (no downloads), seeded generators."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import exo_pin
+from exo_pin import Subject
+
+
+@pytest.fixture(scope="session")
+def subject() -> Subject:
+    return exo_pin.DEFAULT_SUBJECT
+
+
+@pytest.fixture(scope="session")
+def robot(subject):
+    """The default subject's leg: paper coefficients, default armature, leg friction."""
+    return exo_pin.load_subject(subject)
+
+
+@pytest.fixture(scope="session")
+def bare_robot(subject):
+    """The same leg with zero armature (the paper's model) and no friction."""
+    return exo_pin.load_subject(subject, armature=0.0, friction=None, geometry=False)
+
+
+@pytest.fixture(scope="session")
+def panda():
+    return exo_pin.load_example_robot("panda", geometry=False)
+
+
+@pytest.fixture()
+def rng() -> np.random.Generator:
+    return np.random.default_rng(20261213)
+
+
+def random_state(robot, rng, margin_deg: float = 10.0):
+    """A random (q, v, a) within the joint limits, kept ``margin_deg`` off the hip gimbal."""
+    while True:
+        q = robot.random_configuration(rng)
+        if not robot.is_exo_leg or exo_pin.model.hip_singularity_margin(q) > np.radians(margin_deg):
+            break
+    return q, rng.normal(0.0, 2.0, robot.nv), rng.normal(0.0, 10.0, robot.nv)

@@ -1,0 +1,76 @@
+"""The command line: `exo-pin urdf` and `exo-pin demo`; bad input is one line and status 2."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+import exo_pin
+
+
+def run(*args: str, cwd=None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "exo_pin.cli", *args], capture_output=True, text=True, cwd=cwd)
+
+
+def test_urdf_to_stdout_and_file(tmp_path):
+    res = run("urdf", "--height-m", "1.8", "--mass-kg", "80")
+    assert res.returncode == 0 and res.stdout.lstrip().startswith("<?xml")
+    robot = exo_pin.load_urdf(res.stdout, geometry=False)
+    assert robot.joint_names == exo_pin.JOINT_NAMES
+    out = tmp_path / "deep" / "s.urdf"
+    res = run("urdf", "--height-in", "60", "--weight-lb", "200", "--coefficients", "de_leva", "--armature", "0.05", "-o", str(out))
+    assert res.returncode == 0, res.stderr
+    robot = exo_pin.load_urdf(out, geometry=False)
+    thigh = robot.model.inertias[robot.model.getJointId("hip_rotation")]
+    assert thigh.mass == pytest.approx(0.1416 * 200 * 0.45359237)
+    assert robot.armature.tolist() == pytest.approx([0.05] * 7)
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--height-in", "0"], "height_in: must be a positive finite number"),
+        (["--height-in", "nan"], "height_in: must be a positive finite number"),
+        (["--weight-lb", "inf"], "weight_lb: must be a positive finite number"),
+        (["--height-m", "5"], "height_m: 5 m is outside the validity of the anthropometric formulas (1 to 2.3 m)"),
+        (["--mass-kg", "1000"], "mass_kg: 1000 kg is outside the validity"),
+        (["--coefficients", "nope"], "unknown coefficient set 'nope'"),
+        (["--height-in", "abc"], "argument --height-in: invalid float value: 'abc'"),
+        (["--height-in", "70", "--height-m", "1.7"], "not allowed with argument"),
+        (["--armature", "-1"], "armature: values must be finite and >= 0"),
+        (["--armature", "1 2"], "armature: takes one value or 7"),
+        (["--bogus"], "unrecognized arguments: --bogus"),
+    ],
+)
+def test_bad_input_is_one_line_and_status_2(args, needle):
+    res = run("urdf", *args)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1, res.stderr
+    assert needle in lines[0] and "Traceback" not in res.stderr
+    assert res.stdout == ""
+
+
+def test_no_command_is_a_usage_error():
+    res = run()
+    assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("command", ["urdf", "demo"])
+def test_help(command):
+    res = run(command, "--help")
+    assert res.returncode == 0 and "--height-in" in res.stdout and "--coefficients" in res.stdout
+
+
+def test_demo_writes_its_outputs(tmp_path):
+    res = run("demo", "--output", str(tmp_path / "demo"))
+    assert res.returncode == 0, res.stderr
+    summary = json.loads((tmp_path / "demo" / "summary.json").read_text())
+    assert summary["min_eig_M_hip_flexion_90deg"] == pytest.approx(0.01, rel=1e-6)
+    assert summary["forward_inverse_roundtrip_max_error"] < 1e-8
+    assert (tmp_path / "demo" / "figure4_friction.png").stat().st_size > 20_000
+    assert exo_pin.load_urdf(tmp_path / "demo" / "subject.urdf", geometry=False).is_exo_leg
+    assert "[4/4]" in res.stdout

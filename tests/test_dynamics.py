@@ -1,0 +1,170 @@
+"""Dynamics identities on random states, energy, the hip gimbal, and any-URDF loading."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.integrate import solve_ivp
+
+import exo_pin
+from exo_pin import dynamics as dyn
+from exo_pin.model import SingularityWarning, hip_singularity_margin, warn_near_singularity
+
+from .conftest import random_state
+
+ROBOTS = ["robot", "bare_robot", "panda"]
+
+
+@pytest.fixture(params=ROBOTS)
+def any_robot(request):
+    return request.getfixturevalue(request.param)
+
+
+def test_mass_matrix_symmetric_positive_definite(any_robot, rng):
+    data = any_robot.create_data()
+    for _ in range(50):
+        q, _, _ = random_state(any_robot, rng)
+        M = dyn.mass_matrix(any_robot.model, data, q)
+        np.testing.assert_array_equal(M, M.T)
+        assert np.linalg.eigvalsh(M)[0] > 1e-6
+
+
+def test_rnea_is_mass_matrix_times_a_plus_nle(any_robot, rng):
+    m, data = any_robot.model, any_robot.create_data()
+    for _ in range(50):
+        q, v, a = random_state(any_robot, rng)
+        tau = dyn.inverse_dynamics(m, data, q, v, a)
+        expected = dyn.mass_matrix(m, data, q) @ a + dyn.nonlinear_effects(m, data, q, v)
+        np.testing.assert_allclose(tau, expected, rtol=1e-10, atol=1e-10)
+
+
+def test_nle_at_rest_is_gravity_and_v_is_the_rest(any_robot, rng):
+    m, data = any_robot.model, any_robot.create_data()
+    for _ in range(20):
+        q, v, _ = random_state(any_robot, rng)
+        np.testing.assert_allclose(dyn.nonlinear_effects(m, data, q, np.zeros(m.nv)), dyn.gravity(m, data, q), atol=1e-12)
+        np.testing.assert_allclose(
+            dyn.coriolis_centrifugal(m, data, q, v) + dyn.gravity(m, data, q), dyn.nonlinear_effects(m, data, q, v), atol=1e-12
+        )
+        # V is quadratic in v.
+        np.testing.assert_allclose(dyn.coriolis_centrifugal(m, data, q, 2 * v), 4 * dyn.coriolis_centrifugal(m, data, q, v),
+                                   rtol=1e-10, atol=1e-10)
+
+
+def test_aba_inverts_rnea_with_and_without_friction(robot, rng):
+    m, data = robot.model, robot.create_data()
+    for _ in range(50):
+        q, v, a = random_state(robot, rng)
+        for friction in (None, robot.friction):
+            tau = dyn.inverse_dynamics(m, data, q, v, a, friction=friction)
+            np.testing.assert_allclose(dyn.forward_dynamics(m, data, q, v, tau, friction=friction), a, rtol=1e-9, atol=1e-9)
+
+
+def test_friction_enters_as_eq38(robot, rng):
+    m, data = robot.model, robot.create_data()
+    q, v, a = random_state(robot, rng)
+    diff = dyn.inverse_dynamics(m, data, q, v, a, friction=robot.friction) - dyn.inverse_dynamics(m, data, q, v, a)
+    np.testing.assert_allclose(diff, robot.friction.torque(v), atol=1e-12)
+
+
+def test_kinetic_energy_is_half_vMv(any_robot, rng):
+    m, data = any_robot.model, any_robot.create_data()
+    for _ in range(30):
+        q, v, _ = random_state(any_robot, rng)
+        ke = dyn.kinetic_energy(m, data, q, v)
+        np.testing.assert_allclose(ke, 0.5 * v @ dyn.mass_matrix(m, data, q) @ v, rtol=1e-12)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.floats(-1.0, 1.0), min_size=7, max_size=7), st.integers(0, 6))
+def test_gravity_is_gradient_of_potential(robot, u, j):
+    lo, hi = robot.position_limits
+    q = lo + (np.asarray(u) + 1.0) / 2.0 * (hi - lo)
+    m, data = robot.model, robot.create_data()
+    h = 1e-6
+    e = np.zeros(7)
+    e[j] = h
+    grad = (dyn.potential_energy(m, data, q + e) - dyn.potential_energy(m, data, q - e)) / (2 * h)
+    assert abs(dyn.gravity(m, data, q)[j] - grad) < 1e-6 * max(1.0, abs(grad))
+
+
+def test_gravity_holds_leg_against_weight(robot):
+    """Hand-computed: thigh horizontal forward, shank vertical, foot pointing forward.
+
+    Hip flexion 90 deg turns the thigh to +x; knee flexion 90 deg brings the shank back to
+    vertical, so the foot (COM ``foot.com`` ahead of the ankle) points forward again. The
+    holding torque at the hip is the weights' moment about the hip axis.
+    """
+    an = robot.anthropometry
+    q = np.zeros(7)
+    q[1] = q[3] = np.pi / 2
+    g = dyn.gravity(robot.model, robot.create_data(), q)
+    l1 = an.thigh.length
+    moment = 9.81 * (an.thigh.mass * an.thigh.com + an.shank.mass * l1 + an.foot.mass * (l1 + an.foot.com))
+    np.testing.assert_allclose(g[1], moment, rtol=1e-9)
+    # About the knee only the foot's weight has a lever arm; it pulls the knee into flexion, so the
+    # holding torque is an extension torque (negative).
+    np.testing.assert_allclose(g[3], -9.81 * an.foot.mass * an.foot.com, rtol=1e-9)
+
+
+def test_frictionless_torque_free_rollout_conserves_energy(bare_robot, rng):
+    """1 s of free swinging (no friction, no torque) from a random state: energy drift < 1e-8 J."""
+    robot = exo_pin.load_subject(bare_robot.subject, geometry=False, friction=None)  # with armature
+    m, data = robot.model, robot.create_data()
+    q0, v0, _ = random_state(robot, rng, margin_deg=30)
+    v0 = 0.5 * v0
+
+    def rhs(_t, x):
+        return np.concatenate([x[7:], dyn.forward_dynamics(m, data, x[:7], x[7:], np.zeros(7))])
+
+    sol = solve_ivp(rhs, (0.0, 1.0), np.concatenate([q0, v0]), method="DOP853", rtol=1e-11, atol=1e-11,
+                    dense_output=False, t_eval=np.linspace(0, 1, 51))
+    assert sol.success
+    energy = [dyn.kinetic_energy(m, data, x[:7], x[7:]) + dyn.potential_energy(m, data, x[:7]) for x in sol.y.T]
+    assert np.ptp(energy) < 1e-8, np.ptp(energy)
+    assert np.ptp(sol.y[:7], axis=1).max() > 0.1  # it really moved
+
+
+def test_armature_keeps_mass_matrix_regular_at_gimbal(robot, bare_robot):
+    q = np.zeros(7)
+    q[1] = np.pi / 2
+    lam = dyn.min_mass_eigenvalue(robot.model, robot.create_data(), q)
+    # Joints 1 and 3 aligned: their combined motion only sees the two armatures, 0.01 kg m^2 each:
+    # the null direction (1, 0, -1)/sqrt(2) has inertia (0.01 + 0.01) / 2 = 0.01 kg m^2.
+    assert lam == pytest.approx(0.01, rel=1e-6)
+    data = bare_robot.create_data()
+    assert abs(dyn.min_mass_eigenvalue(bare_robot.model, data, q)) < 1e-12
+    with pytest.raises(dyn.SingularConfigurationError, match="singular"):
+        dyn.forward_dynamics(bare_robot.model, data, q, np.zeros(7), np.zeros(7))
+    # Slightly off the singularity the bare model is regular again.
+    q[1] -= 0.05
+    assert np.all(np.isfinite(dyn.forward_dynamics(bare_robot.model, data, q, np.zeros(7), np.zeros(7))))
+
+
+def test_singularity_margin_and_warning():
+    q = np.zeros((3, 7))
+    q[:, 1] = np.radians([0.0, 88.0, -91.0])
+    np.testing.assert_allclose(np.degrees(hip_singularity_margin(q)), [90.0, 2.0, 1.0], atol=1e-9)
+    with pytest.warns(SingularityWarning, match="within 1.00 deg"):
+        assert warn_near_singularity(q, threshold_deg=5.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert not warn_near_singularity(q[:1])
+
+
+def test_panda_loads_through_the_same_path(panda):
+    assert panda.nq == 9 and not panda.is_exo_leg
+    with_geometry = exo_pin.load_example_robot("panda")
+    assert with_geometry.visual_model.ngeoms > 5
+
+
+def test_shape_errors_name_the_argument(robot):
+    data = robot.create_data()
+    with pytest.raises(ValueError, match="q: expected shape"):
+        dyn.mass_matrix(robot.model, data, np.zeros(6))
+    with pytest.raises(ValueError, match="tau: expected shape"):
+        dyn.forward_dynamics(robot.model, data, np.zeros(7), np.zeros(7), np.zeros(3))

@@ -1,0 +1,1 @@
+"""Data package: the xacro templates and YAML tables (installed as ``exo_pin.urdf``)."""
