@@ -41,18 +41,7 @@ def add_subject_options(p: argparse.ArgumentParser) -> None:
 
 def subject_from_args(args: argparse.Namespace) -> Subject:
     """The subject the options describe; ``ValueError`` names the offending option."""
-    if args.height_m is not None:
-        height_m = args.height_m
-        Subject(height_m, 70.0)  # range check with this option's name
-    else:
-        h_in = 70.0 if args.height_in is None else args.height_in
-        height_m = Subject.from_imperial(h_in, 170.0).height_m
-    if args.mass_kg is not None:
-        mass_kg = args.mass_kg
-    else:
-        w_lb = 170.0 if args.weight_lb is None else args.weight_lb
-        mass_kg = Subject.from_imperial(70.0, w_lb).mass_kg
-    return Subject(height_m, mass_kg)
+    return Subject.from_options(args.height_in, args.weight_lb, args.height_m, args.mass_kg)
 
 
 def _armature(text: str | None) -> list[float] | None:

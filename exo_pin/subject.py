@@ -67,12 +67,29 @@ class Subject:
     @classmethod
     def from_imperial(cls, height_in: float, weight_lb: float) -> "Subject":
         """A subject from the paper's units (Table 2): height in inches, weight in pounds."""
+        return cls.from_options(height_in=height_in, weight_lb=weight_lb)
+
+    @classmethod
+    def from_options(
+        cls,
+        height_in: float | None = None,
+        weight_lb: float | None = None,
+        height_m: float | None = None,
+        mass_kg: float | None = None,
+    ) -> "Subject":
+        """A subject from whichever units were given (SI wins); missing ones take the default.
+
+        This is what the command line's ``--height-in/--height-m`` and ``--weight-lb/--mass-kg``
+        map to; errors name the option's parameter.
+        """
         v = validity_range()
-        lo_h, hi_h = (x / INCH for x in v["height_m"])
-        lo_w, hi_w = (x / POUND for x in v["mass_kg"])
-        h = _check("height_in", height_in, "in", lo_h, hi_h)
-        w = _check("weight_lb", weight_lb, "lb", lo_w, hi_w)
-        return cls(h * INCH, w * POUND)
+        if height_m is None:
+            lo, hi = (x / INCH for x in v["height_m"])
+            height_m = _check("height_in", 70.0 if height_in is None else height_in, "in", lo, hi) * INCH
+        if mass_kg is None:
+            lo, hi = (x / POUND for x in v["mass_kg"])
+            mass_kg = _check("weight_lb", 170.0 if weight_lb is None else weight_lb, "lb", lo, hi) * POUND
+        return cls(height_m, mass_kg)
 
     @property
     def height_in(self) -> float:
@@ -88,5 +105,5 @@ class Subject:
         return f"{self.height_m:.4g} m / {self.mass_kg:.4g} kg ({self.height_in:.4g} in / {self.weight_lb:.4g} lb)"
 
 
-DEFAULT_SUBJECT = Subject.from_imperial(70.0, 170.0)
+DEFAULT_SUBJECT = Subject.from_options()
 """The conventions' default subject: 70 in, 170 lb."""
