@@ -10,6 +10,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
+
 from . import __version__
 from .resources import COEFFICIENT_SETS
 from .subject import Subject
@@ -75,6 +77,111 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _floats(text: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(x) for x in text.replace(",", " ").split())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
+    if not values:
+        raise argparse.ArgumentTypeError("expected at least one number")
+    return values
+
+
+def _names(text: str) -> tuple[str, ...]:
+    return tuple(x for x in text.replace(",", " ").split() if x)
+
+
+def load_reference(spec: str, rate_hz: float):
+    """A trajectory from a CSV path, or a built-in motion: ``paper:MODE:SPEED`` or ``gait:SEED[:SECONDS]``."""
+    from .motions import gait_motion, paper_motion
+    from .trajectory import read_csv
+
+    if spec.startswith("paper:"):
+        parts = spec.split(":")
+        if len(parts) != 3:
+            raise ValueError(f"--trajectory: expected paper:MODE:SPEED_DEG_S, got {spec!r}")
+        try:
+            speed = float(parts[2])
+        except ValueError:
+            raise ValueError(f"--trajectory: bad speed in {spec!r}") from None
+        return paper_motion(parts[1], speed, rate_hz)
+    if spec.startswith("gait:"):
+        parts = spec.split(":")
+        try:
+            seed = int(parts[1])
+            duration = float(parts[2]) if len(parts) > 2 else 10.0
+        except (IndexError, ValueError):
+            raise ValueError(f"--trajectory: expected gait:SEED[:SECONDS], got {spec!r}") from None
+        return gait_motion(seed, duration, rate_hz)
+    return read_csv(spec)
+
+
+def cmd_track(args: argparse.Namespace) -> int:
+    import json
+    import warnings
+
+    from .controllers import make_controller
+    from .model import SingularityWarning, load_subject, warn_near_singularity
+    from .simulate import Plant, simulate
+
+    subject = subject_from_args(args)
+    robot = load_subject(subject, args.coefficients, geometry=False)
+    controller = make_controller(args.controller, robot)
+    trajectory = load_reference(args.trajectory, args.control_rate)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", SingularityWarning)
+        warn_near_singularity(trajectory.q, what=f"trajectory {trajectory.name or args.trajectory}")
+    for w in caught:
+        print(f"exo-pin: warning: {w.message}", file=sys.stderr)
+    plant = Plant(robot, mass_scale=args.mass_scale, torque_limit=args.torque_limits or None,
+                  noise_q=args.noise_q, noise_v=args.noise_v, seed=args.seed)
+    print(f"track: {args.controller} on {trajectory.name or args.trajectory} ({trajectory.duration:.2f} s), "
+          f"{subject}, {args.scheme} at {args.control_rate:g} Hz", file=sys.stderr)
+    result = simulate(controller, plant, trajectory, scheme=args.scheme, control_rate_hz=args.control_rate)
+    out = result.write(args.output)
+    metrics = result.metrics()
+    print(json.dumps({k: metrics[k] for k in ("max_abs_error_deg", "rms_error_deg", "peak_abs_torque_nm",
+                                               "mean_tick_us", "diverged")}, indent=1))
+    if result.diverged:
+        print(f"exo-pin: {result.message}", file=sys.stderr)
+    print(f"wrote {out}/metrics.json and timeseries.csv", file=sys.stderr)
+    return 1 if result.diverged else 0
+
+
+def cmd_generate(args: argparse.Namespace) -> int:
+    from .dataset import GenerationConfig, correlation_table, generate
+
+    grid = {}
+    if args.grid != "paper":
+        raise ValueError(f"--grid: only 'paper' is defined, got {args.grid!r}")
+    for key in ("speeds_deg_s", "heights_in", "weights_lb", "modes"):
+        if getattr(args, key) is not None:
+            grid[key] = getattr(args, key)
+    config = GenerationConfig(**grid, gait_motions=args.gait_motions, gait_duration_s=args.gait_duration,
+                              seed=args.seed, rate_hz=args.control_rate, labels=args.labels,
+                              downsample=args.downsample, coefficients=args.coefficients)
+    n_runs = len(config.motions()) * len(config.subjects())
+    print(f"generate: {n_runs} runs ({len(config.motions())} motions x {len(config.subjects())} subjects), "
+          f"labels {config.labels}, into {args.output}", file=sys.stderr)
+    try:
+        summary = generate(config, args.output, scheduler=args.scheduler, workers=args.workers,
+                           progress=not args.no_progress)
+    except KeyboardInterrupt:
+        print(f"exo-pin: interrupted; finished runs are stored in {args.output}: run the same command to resume",
+              file=sys.stderr)
+        return 130
+    import json
+
+    from .dataset import open_dataset
+
+    ds = open_dataset(args.output)
+    print(json.dumps(summary, indent=1))
+    if ds.complete:
+        print("\nInput-output correlation (Pearson r), as the paper's correlation analysis:\n")
+        print(correlation_table(np.asarray(ds.attrs["correlation"])))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="exo-pin", description="Subject-parametric lower-limb exoskeleton models and controllers.")
     parser.add_argument("--version", action="version", version=f"exo_pin {__version__}")
@@ -85,6 +192,44 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--armature", metavar="KGM2", help="reflected rotor inertia, kg m^2: one value or seven (default leg.yaml: 0.01)")
     p.add_argument("--output", "-o", metavar="FILE", help="output file (default stdout)")
     p.set_defaults(func=cmd_urdf)
+
+    p = sub.add_parser("track", help="run one controller on one trajectory",
+                       description="Closed-loop simulation of a controller on a trajectory; writes metrics.json and timeseries.csv.")
+    p.add_argument("--controller", required=True, help="controller name (ctc, ...)")
+    p.add_argument("--trajectory", required=True, metavar="FILE.csv|paper:MODE:SPEED|gait:SEED[:S]",
+                   help="a trajectory CSV (shared/conventions.md) or a built-in motion")
+    add_subject_options(p)
+    p.add_argument("--output", "-o", required=True, metavar="DIR")
+    p.add_argument("--control-rate", type=float, default=1000.0, metavar="HZ", help="control rate (default 1000)")
+    p.add_argument("--scheme", default="implicit", choices=("implicit", "explicit", "zoh", "radau"),
+                   help="integration scheme (default implicit: the continuous-time loop; zoh: sampled control)")
+    p.add_argument("--mass-scale", type=float, default=1.0, help="plant masses and inertias relative to the model")
+    p.add_argument("--noise-q", type=float, default=0.0, metavar="RAD", help="position sensor noise, std")
+    p.add_argument("--noise-v", type=float, default=0.0, metavar="RAD_S", help="velocity sensor noise, std")
+    p.add_argument("--torque-limits", action="store_true", help="saturate at the URDF's effort limits")
+    p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
+    p.set_defaults(func=cmd_track)
+
+    p = sub.add_parser("generate", help="generate the training set (Table 2 grid) into a Zarr store",
+                       description="Closed-loop CTC runs over the grid, recorded in a Zarr store; resumes an interrupted run.")
+    p.add_argument("--grid", default="paper", help="the base grid: paper (Table 2)")
+    p.add_argument("--speeds-deg-s", type=_floats, metavar="LIST", dest="speeds_deg_s")
+    p.add_argument("--heights-in", type=_floats, metavar="LIST", dest="heights_in")
+    p.add_argument("--weights-lb", type=_floats, metavar="LIST", dest="weights_lb")
+    p.add_argument("--modes", type=_names, metavar="LIST", help="sequential,simultaneous")
+    p.add_argument("--gait-motions", type=int, default=0, metavar="N", help="add N gait-speed motions per subject")
+    p.add_argument("--gait-duration", type=float, default=10.0, metavar="S")
+    p.add_argument("--seed", type=int, default=0, help="seed of the gait motions")
+    p.add_argument("--labels", default="ctc", choices=("ctc", "ideal"),
+                   help="ctc: the controller's torques (paper); ideal: rnea(q_d, qd_d, qdd_d) + friction(qd_d)")
+    p.add_argument("--downsample", type=int, default=1, metavar="N", help="keep every N-th sample (paper: 10)")
+    p.add_argument("--coefficients", default="paper", help="anthropometric coefficient set")
+    p.add_argument("--control-rate", type=float, default=1000.0, metavar="HZ")
+    p.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: all cores)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, e.g. tcp://host:8786")
+    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--output", "-o", required=True, metavar="STORE.zarr")
+    p.set_defaults(func=cmd_generate)
 
     p = sub.add_parser("demo", help="the main job on the default subject",
                        description="Build the default subject's model and report its anthropometry and dynamics.")

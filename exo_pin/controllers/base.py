@@ -1,0 +1,81 @@
+"""The one controller interface: time, measured state and reference in, joint torques out.
+
+Every controller (``ctc`` here; ``hybrid``, ``mrctc``, ``smc``, ``adaptive``, ``lqr``, ``pd``,
+``pd_gravity`` later) implements :meth:`Controller.compute` and :meth:`Controller.reset`. The
+simulator (:mod:`exo_pin.simulate`) runs any of them without controller-specific code.
+
+Two optional hooks serve the simulator:
+
+* :meth:`Controller.feedback_jacobian` returns d tau/dq and d tau/dv at a state. The implicit
+  integrator uses it to treat stiff feedback (the hybrid's joint-space PD on the light foot)
+  implicitly; the controller itself is not changed. Controllers without it get a
+  finite-difference Jacobian.
+* :meth:`Controller.advance` integrates a controller's own state, once per tick; ``compute``
+  is a pure function of (t, state, reference) and the controller's state.
+* :attr:`Controller.last_split` holds (feedforward, feedback) torques of the last call for
+  controllers that have such a split (Figs 16 and 19), else ``None``.
+"""
+
+from __future__ import annotations
+
+import abc
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["Reference", "Controller"]
+
+Vector = NDArray[np.float64]
+
+
+class Reference(NamedTuple):
+    """The desired motion at one instant: q_d, qd_d, qdd_d."""
+
+    q: Vector
+    qd: Vector
+    qdd: Vector
+
+
+class Controller(abc.ABC):
+    """Maps (t, q, v, reference) to joint torques; owns its own ``pin.Data``."""
+
+    name: str = "controller"
+
+    def __init__(self) -> None:
+        self.last_split: tuple[Vector, Vector] | None = None
+
+    def reset(self) -> None:
+        """Forget internal state before a new run (integrators, adaptive estimates, ...)."""
+        self.last_split = None
+
+    def advance(self, dt: float, t: float, q: Vector, v: Vector, ref: Reference) -> None:
+        """Integrate the controller's own state over one control period (default: none).
+
+        :meth:`compute` must not change the controller's state: the simulator may evaluate it
+        more than once per tick (the implicit scheme looks at the end of the step). A
+        controller with dynamics of its own (integral action, adaptive estimates) updates
+        them here, once per tick, from the sample's measurement.
+        """
+
+    @abc.abstractmethod
+    def compute(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
+        """Joint torques, N m, for measured positions ``q`` and velocities ``v`` at time ``t``."""
+
+    def feedback_jacobian(self, t: float, q: Vector, v: Vector, ref: Reference) -> tuple[Vector, Vector]:
+        """(d tau/dq, d tau/dv) at a state. Default: central finite differences of :meth:`compute`.
+
+        Override with the analytic form where the controller has one; it only has to capture
+        the stiff part (the simulator's implicit step is exact for linear feedback).
+        """
+        n = q.size
+        dq, dv = np.empty((n, n)), np.empty((n, n))
+        split = self.last_split
+        for j in range(n):
+            e = np.zeros(n)
+            e[j] = h = 1e-6 * max(1.0, abs(q[j]))
+            dq[:, j] = (self.compute(t, q + e, v, ref) - self.compute(t, q - e, v, ref)) / (2 * h)
+            e[j] = h = 1e-6 * max(1.0, abs(v[j]))
+            dv[:, j] = (self.compute(t, q, v + e, ref) - self.compute(t, q, v - e, ref)) / (2 * h)
+        self.last_split = split
+        return dq, dv

@@ -1,0 +1,69 @@
+"""Computed torque control, the paper's eq (44), with joint-friction compensation.
+
+.. math::  \\tau = M(q)\\,[\\ddot q_d + K_v(\\dot q_d - \\dot q) + K_p(q_d - q)] + V(q, \\dot q) + G(q) + \\hat\\tau_f(\\dot q)
+
+evaluated as one RNEA call, ``rnea(q, v, a_cmd)`` with ``a_cmd`` in brackets, plus the model's
+friction at the measured velocity. The paper gives no gains; the defaults Kp = 400 s^-2,
+Kv = 40 s^-1 place both error poles at -20 rad/s (critically damped, 0.2 s settling), fast
+next to the motions (at most a few Hz) and slow next to a 1 kHz control rate. The friction
+term is the errata page's remedy: eq (44) alone leaves the distal joints' friction
+(0.1-0.3 N m against under 1 N m/rad of effective stiffness on joint 7) uncompensated, with
+errors of tens of degrees; ``compensate_friction=False`` gives eq (44) as printed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from ..friction import StribeckFriction
+from ..model import Robot
+from .base import Controller, Reference, Vector
+
+__all__ = ["ComputedTorque", "DEFAULT_KP", "DEFAULT_KV"]
+
+DEFAULT_KP = 400.0
+"""Position gain, 1/s^2 (acceleration units, as eq 44): error natural frequency 20 rad/s."""
+DEFAULT_KV = 40.0
+"""Velocity gain, 1/s: damping ratio 1 with :data:`DEFAULT_KP`."""
+
+
+class ComputedTorque(Controller):
+    """Eq (44) on a model (``robot``), optionally compensating the model's joint friction.
+
+    Args:
+        robot: the controller's model of the plant (the plant may differ: mismatch).
+        kp, kv: gains in acceleration units, scalars or one per joint.
+        compensate_friction: add the model's friction at the measured velocity.
+    """
+
+    name = "ctc"
+
+    def __init__(self, robot: Robot, kp: float | Vector = DEFAULT_KP, kv: float | Vector = DEFAULT_KV,
+                 compensate_friction: bool = True) -> None:
+        super().__init__()
+        self.model = robot.model
+        self.data = robot.model.createData()
+        self.kp = np.broadcast_to(np.asarray(kp, dtype=float), (robot.nv,)).copy()
+        self.kv = np.broadcast_to(np.asarray(kv, dtype=float), (robot.nv,)).copy()
+        if np.any(self.kp <= 0) or np.any(self.kv <= 0):
+            raise ValueError("kp, kv: gains must be positive")
+        self.friction: StribeckFriction | None = robot.friction if compensate_friction else None
+
+    def command(self, q: Vector, v: Vector, ref: Reference) -> Vector:
+        """The commanded acceleration a_cmd of eq (44)."""
+        return ref.qdd + self.kv * (ref.qd - v) + self.kp * (ref.q - q)
+
+    def compute(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
+        tau = pin.rnea(self.model, self.data, q, v, self.command(q, v, ref)).copy()
+        if self.friction is not None:
+            tau += self.friction.torque(v)
+        return tau
+
+    def feedback_jacobian(self, t: float, q: Vector, v: Vector, ref: Reference) -> tuple[Vector, Vector]:
+        M = pin.crba(self.model, self.data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        dv = -M * self.kv
+        if self.friction is not None:
+            dv += np.diag(self.friction.dtorque_dv(v))
+        return -M * self.kp, dv

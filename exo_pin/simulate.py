@@ -1,0 +1,367 @@
+"""Closed-loop simulation of any controller against a plant.
+
+The plant is Pinocchio forward dynamics with joint friction (eq 40), the model's armature,
+optionally with mismatched mass properties, sensor noise and torque limits. Four schemes, each
+documented by what it integrates; the controller is never modified:
+
+``implicit`` (default: the paper's continuous-time loop, as a variable-step Simulink run
+    approximates it). Fixed step h = 1 / control rate; Newmark's scheme with gamma = 1,
+    beta = 1/2 (unconditionally stable, damping the stiff modes), linearised in the stiff
+    terms: the controller's feedback Jacobian K_q = d tau/dq, K_v = d tau/dv
+    (:meth:`~exo_pin.controllers.base.Controller.feedback_jacobian`) and the friction slope F':
+    ``(M - h (K_v - F') - h^2/2 K_q) dv = h (tau_1 - f(v) - nle + h K_q v)``, then
+    q += h v + h dv / 2, v += dv, where tau_1 is the controller's output with the next
+    sample's reference at the current state (so the feedback does not lag the reference). Stable for any stiffness (the hybrid's Kp = 3000,
+    Kv = 250 N m/rad on a foot of 1e-3 kg m^2; the Coulomb tanh at omega_brk/10); the
+    feedback is evaluated at the end of the step, as in "stable PD" (Tan, Liu & Turk 2011).
+``explicit``: ABA at the sample, then q += h v + h^2 a / 2, v += h a (exact for a constant
+    acceleration over the step), for loops that are not stiff (CTC, whose error poles sit at
+    -20 rad/s). Refused, not silently replaced, when the linearised loop's step matrix has a
+    spectral radius above 1 at this rate.
+``zoh``: a digital controller at the control rate, its torque held between samples, the plant
+    integrated with ``substeps`` implicit-in-friction steps per sample. Unstable gains for the
+    rate diverge, as they would on hardware.
+``radau``: scipy's stiff variable-step Radau IIA of the continuous loop (slow; the reference).
+
+A non-finite state or a tracking error above ``runaway_error_rad`` stops the run: the result
+says ``diverged`` with a message, and holds the samples up to that point.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from .controllers.base import Controller, Reference
+from .friction import StribeckFriction
+from .model import Robot
+from .trajectory import Trajectory
+
+__all__ = ["Plant", "SimResult", "simulate", "SCHEMES", "mismatched_model"]
+
+SCHEMES = ("implicit", "explicit", "zoh", "radau")
+Vector = NDArray[np.float64]
+
+
+def mismatched_model(model: pin.Model, mass_scale: float = 1.0, inertia_scale: float | None = None) -> pin.Model:
+    """A copy of ``model`` whose link masses (and rotational inertias) are scaled.
+
+    ``inertia_scale`` defaults to ``mass_scale`` (a uniformly denser limb).
+    """
+    if mass_scale <= 0 or (inertia_scale is not None and inertia_scale <= 0):
+        raise ValueError("mass_scale, inertia_scale: must be positive")
+    inertia_scale = mass_scale if inertia_scale is None else inertia_scale
+    out = pin.Model(model)
+    for i in range(1, out.njoints):
+        I = out.inertias[i]
+        out.inertias[i] = pin.Inertia(I.mass * mass_scale, I.lever, I.inertia * inertia_scale)
+    return out
+
+
+@dataclass(eq=False)
+class Plant:
+    """The simulated system.
+
+    Attributes:
+        robot: the true robot (its model, armature and, by default, friction).
+        friction: plant joint friction; defaults to ``robot.friction``.
+        mass_scale, inertia_scale: plant mass properties relative to ``robot`` (mismatch).
+        torque_limit: per-joint saturation, N m (``True`` for the URDF's effort limits).
+        noise_q, noise_v: standard deviation of Gaussian sensor noise, rad and rad/s.
+        seed: seed of the sensor noise.
+    """
+
+    robot: Robot
+    friction: StribeckFriction | None | str = "robot"
+    mass_scale: float = 1.0
+    inertia_scale: float | None = None
+    torque_limit: Vector | bool | None = None
+    noise_q: float = 0.0
+    noise_v: float = 0.0
+    seed: int = 0
+    model: pin.Model = field(init=False)
+
+    def __post_init__(self) -> None:
+        if isinstance(self.friction, str):
+            self.friction = self.robot.friction
+        self.model = (self.robot.model if self.mass_scale == 1.0 and self.inertia_scale in (None, 1.0)
+                      else mismatched_model(self.robot.model, self.mass_scale, self.inertia_scale))
+        if self.torque_limit is True:
+            self.torque_limit = np.array(self.robot.model.effortLimit, dtype=float)
+        elif self.torque_limit is False:
+            self.torque_limit = None
+        if self.torque_limit is not None:
+            self.torque_limit = np.broadcast_to(np.asarray(self.torque_limit, dtype=float), (self.model.nv,)).copy()
+            if np.any(self.torque_limit <= 0):
+                raise ValueError("torque_limit: must be positive")
+        if self.noise_q < 0 or self.noise_v < 0:
+            raise ValueError("noise_q, noise_v: must be >= 0")
+
+
+@dataclass(eq=False)
+class SimResult:
+    """A simulated run; arrays are sampled at the control rate."""
+
+    controller: str
+    scheme: str
+    control_rate_hz: float
+    t: Vector
+    q_ref: Vector
+    qd_ref: Vector
+    qdd_ref: Vector
+    q: Vector
+    v: Vector
+    tau: Vector
+    tau_ff: Vector | None
+    tau_fb: Vector | None
+    tau_ideal: Vector
+    tick_us: Vector
+    diverged: bool
+    message: str
+    subject: dict | None = None
+
+    @property
+    def error(self) -> Vector:
+        """q_ref - q, rad."""
+        return self.q_ref - self.q
+
+    def metrics(self) -> dict:
+        """The conventions' ``metrics.json`` content (degrees and N m, as the paper reports)."""
+        err = np.degrees(self.error)
+        dtau = self.tau - self.tau_ideal
+        return {
+            "controller": self.controller,
+            "subject": self.subject,
+            "duration_s": float(self.t[-1] - self.t[0]) if self.t.size else 0.0,
+            "control_rate_hz": self.control_rate_hz,
+            "scheme": self.scheme,
+            "n_samples": int(self.t.size),
+            "max_abs_error_deg": np.abs(err).max(axis=0).tolist(),
+            "rms_error_deg": np.sqrt((err ** 2).mean(axis=0)).tolist(),
+            "peak_abs_torque_nm": np.abs(self.tau).max(axis=0).tolist(),
+            "torque_minus_ideal_rms_nm": np.sqrt((dtau ** 2).mean(axis=0)).tolist(),
+            "torque_minus_ideal_max_nm": np.abs(dtau).max(axis=0).tolist(),
+            "mean_tick_us": float(self.tick_us.mean()) if self.tick_us.size else 0.0,
+            "diverged": bool(self.diverged),
+            "message": self.message,
+        }
+
+    def write(self, output: str | Path) -> Path:
+        """Write ``metrics.json`` and ``timeseries.csv`` into the folder ``output``."""
+        import json
+
+        out = Path(output)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "metrics.json").write_text(json.dumps(self.metrics(), indent=2), encoding="utf-8")
+        n = self.q.shape[1]
+        cols = ["t"] + [f"{p}{j}" for p in ("q_ref", "q", "tau") for j in range(1, n + 1)]
+        blocks = [self.t[:, None], self.q_ref, self.q, self.tau]
+        if self.tau_ff is not None:
+            cols += [f"{p}{j}" for p in ("tau_ff", "tau_fb") for j in range(1, n + 1)]
+            blocks += [self.tau_ff, self.tau_fb]
+        np.savetxt(out / "timeseries.csv", np.hstack(blocks), delimiter=",", header=",".join(cols),
+                   comments="", fmt="%.10g")
+        return out
+
+
+def _explicit_stable(plant: Plant, data: pin.Data, kq: Vector, kv: Vector, q: Vector, h: float) -> tuple[bool, float]:
+    """Whether semi-implicit Euler is stable for the loop linearised at q (largest |h lambda|)."""
+    M = pin.crba(plant.model, data, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    Minv = np.linalg.inv(M)
+    n = q.size
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [Minv @ kq, Minv @ kv]])
+    lam = np.linalg.eigvals(A)
+    # The explicit step on the linearised loop a = Bq q + Bv v, as a matrix on (q, v).
+    Bq, Bv = Minv @ kq, Minv @ kv
+    S = np.block([[np.eye(n) + 0.5 * h * h * Bq, h * np.eye(n) + 0.5 * h * h * Bv], [h * Bq, np.eye(n) + h * Bv]])
+    rho = float(np.abs(np.linalg.eigvals(S)).max())
+    return rho <= 1.0 + 1e-9 or float(np.abs(lam).max() * h) < 1e-3, rho
+
+
+def simulate(
+    controller: Controller,
+    plant: Plant,
+    trajectory: Trajectory,
+    *,
+    scheme: str = "implicit",
+    control_rate_hz: float = 1000.0,
+    substeps: int = 10,
+    runaway_error_rad: float = 1.0,
+    q0: Vector | None = None,
+    v0: Vector | None = None,
+) -> SimResult:
+    """Run ``controller`` on ``plant`` along ``trajectory`` (resampled to the control rate).
+
+    The plant starts at ``q0``, ``v0``, by default on the reference (q_d(0), qd_d(0)). See the
+    module docstring for the schemes.
+    """
+    if scheme not in SCHEMES:
+        raise ValueError(f"scheme: expected one of {', '.join(SCHEMES)}, got {scheme!r}")
+    if not (control_rate_hz > 0 and math.isfinite(control_rate_hz)):
+        raise ValueError(f"control_rate_hz: must be positive, got {control_rate_hz!r}")
+    if trajectory.q.shape[1] != plant.model.nv:
+        raise ValueError(f"trajectory: has {trajectory.q.shape[1]} joints, the plant has {plant.model.nv}")
+    if scheme == "radau" and (plant.noise_q or plant.noise_v):
+        raise ValueError("scheme: 'radau' integrates the continuous loop and takes no sensor noise")
+    traj = trajectory.resample(control_rate_hz)
+    h = 1.0 / control_rate_hz
+    model, data = plant.model, plant.model.createData()
+    fr, limit = plant.friction, plant.torque_limit
+    rng = np.random.default_rng(plant.seed)
+    n, nv = traj.n, model.nv
+    q_log, v_log, tau_log = np.zeros((n, nv)), np.zeros((n, nv)), np.zeros((n, nv))
+    ff_log = fb_log = None
+    ticks = np.zeros(n)
+    controller.reset()
+    q = traj.q[0].copy() if q0 is None else np.array(q0, dtype=float).reshape(nv)
+    v = traj.qd[0].copy() if v0 is None else np.array(v0, dtype=float).reshape(nv)
+    diverged, message, last = False, "completed", n
+
+    def measure(q, v):
+        if plant.noise_q or plant.noise_v:
+            return q + plant.noise_q * rng.standard_normal(nv), v + plant.noise_v * rng.standard_normal(nv)
+        return q, v
+
+    def control(k, t, qm, vm):
+        ref = Reference(traj.q[k], traj.qd[k], traj.qdd[k])
+        t0 = time.perf_counter()
+        tau = controller.compute(t, qm, vm, ref)
+        ticks[k] = (time.perf_counter() - t0) * 1e6
+        if limit is not None:
+            tau = np.clip(tau, -limit, limit)
+        return ref, tau
+
+    if scheme == "radau":
+        return _simulate_radau(controller, plant, traj, runaway_error_rad, q, v)
+
+    for k in range(n):
+        t = traj.t[k]
+        q_log[k], v_log[k] = q, v
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            diverged, message, last = True, f"diverged at t = {t:.4f} s: non-finite state", k
+            break
+        err = np.abs(traj.q[k] - q).max()
+        if err > runaway_error_rad:
+            diverged, last = True, k + 1
+            message = f"diverged at t = {t:.4f} s: tracking error {math.degrees(err):.1f} deg exceeds {math.degrees(runaway_error_rad):.1f} deg"
+            break
+        qm, vm = measure(q, v)
+        ref, tau = control(k, t, qm, vm)
+        tau_log[k] = tau
+        if controller.last_split is not None:
+            if ff_log is None:
+                ff_log, fb_log = np.zeros((n, nv)), np.zeros((n, nv))
+            ff_log[k], fb_log[k] = controller.last_split
+        if k == n - 1:
+            break
+        if scheme == "explicit":
+            if k == 0:
+                kq, kv = controller.feedback_jacobian(t, qm, vm, ref)
+                ok, rho = _explicit_stable(plant, data, kq, kv - (np.diag(fr.dtorque_dv(v)) if fr else 0.0), q, h)
+                if not ok:
+                    raise ValueError(f"scheme: 'explicit' is unstable for this loop at {control_rate_hz:g} Hz "
+                                     f"(step spectral radius {rho:.3g} > 1); use scheme='implicit'")
+            drive = tau - fr.torque(v) if fr is not None else tau
+            a = pin.aba(model, data, q, v, drive)
+            q = q + h * v + 0.5 * h * h * a
+            v = v + h * a
+        elif scheme == "implicit":
+            # Linearise the loop about the end of the step: the controller's output with the
+            # next reference at the current measurement, corrected by its Jacobian.
+            t1 = traj.t[k + 1]
+            ref1 = Reference(traj.q[k + 1], traj.qd[k + 1], traj.qdd[k + 1])
+            tau1 = controller.compute(t1, qm, vm, ref1)
+            kq, kv = controller.feedback_jacobian(t1, qm, vm, ref1)
+            if limit is not None:
+                sat = np.abs(tau1) >= limit
+                tau1 = np.clip(tau1, -limit, limit)
+                kq, kv = kq.copy(), kv.copy()
+                kq[sat], kv[sat] = 0.0, 0.0
+            M = pin.crba(model, data, q)
+            M = np.triu(M) + np.triu(M, 1).T
+            rhs = tau1 - pin.nonLinearEffects(model, data, q, v) + h * (kq @ v)
+            lhs = M - h * kv - 0.5 * h * h * kq
+            if fr is not None:
+                rhs -= fr.torque(v)
+                lhs += h * np.diag(fr.dtorque_dv(v))
+            dv = h * np.linalg.solve(lhs, rhs)
+            q = q + h * v + 0.5 * h * dv
+            v = v + dv
+        else:  # zoh
+            hs = h / substeps
+            for _ in range(substeps):
+                M = pin.crba(model, data, q)
+                M = np.triu(M) + np.triu(M, 1).T
+                rhs = tau - pin.nonLinearEffects(model, data, q, v)
+                if fr is not None:
+                    rhs -= fr.torque(v)
+                    M += hs * np.diag(fr.dtorque_dv(v))
+                v = v + hs * np.linalg.solve(M, rhs)
+                q = q + hs * v
+        controller.advance(h, t, qm, vm, ref)
+
+    sl = slice(0, last)
+    ideal = _ideal_torques(plant, traj.q[sl], traj.qd[sl], traj.qdd[sl])
+    return SimResult(
+        controller=getattr(controller, "name", type(controller).__name__), scheme=scheme,
+        control_rate_hz=control_rate_hz, t=traj.t[sl], q_ref=traj.q[sl], qd_ref=traj.qd[sl], qdd_ref=traj.qdd[sl],
+        q=q_log[sl], v=v_log[sl], tau=tau_log[sl],
+        tau_ff=None if ff_log is None else ff_log[sl], tau_fb=None if fb_log is None else fb_log[sl],
+        tau_ideal=ideal, tick_us=ticks[sl], diverged=diverged, message=message, subject=_subject(plant),
+    )
+
+
+def _subject(plant: Plant) -> dict | None:
+    s = plant.robot.subject
+    return None if s is None else {"height_m": s.height_m, "mass_kg": s.mass_kg}
+
+
+def _ideal_torques(plant: Plant, q: Vector, qd: Vector, qdd: Vector) -> Vector:
+    """rnea(q_d, qd_d, qdd_d) + friction(qd_d) on the plant: the open-loop, ideal labels."""
+    data = plant.model.createData()
+    tau = np.array([pin.rnea(plant.model, data, a, b, c) for a, b, c in zip(q, qd, qdd)]).reshape(q.shape)
+    if plant.friction is not None:
+        tau += plant.friction.torque(qd)
+    return tau
+
+
+def _simulate_radau(controller: Controller, plant: Plant, traj: Trajectory, runaway: float,
+                    q0: Vector, v0: Vector) -> SimResult:
+    from scipy.integrate import solve_ivp
+
+    model, data = plant.model, plant.model.createData()
+    fr, limit, nv = plant.friction, plant.torque_limit, plant.model.nv
+
+    def torque(t, q, v):
+        qd, vd, ad = (x[0] for x in traj.evaluate([t]))
+        tau = controller.compute(t, q, v, Reference(qd, vd, ad))
+        return np.clip(tau, -limit, limit) if limit is not None else tau
+
+    def rhs(t, x):
+        q, v = x[:nv], x[nv:]
+        tau = torque(t, q, v)
+        drive = tau - fr.torque(v) if fr is not None else tau
+        return np.concatenate([v, pin.aba(model, data, q, v, drive)])
+
+    controller.reset()
+    sol = solve_ivp(rhs, (traj.t[0], traj.t[-1]), np.concatenate([q0, v0]), method="Radau",
+                    t_eval=traj.t, rtol=1e-8, atol=1e-10)
+    m = sol.y.shape[1]
+    q, v = sol.y[:nv].T, sol.y[nv:].T
+    tau, ticks = np.zeros((m, nv)), np.zeros(m)
+    for k in range(m):
+        t0 = time.perf_counter()
+        tau[k] = torque(traj.t[k], q[k], v[k])
+        ticks[k] = (time.perf_counter() - t0) * 1e6
+    diverged = not sol.success or (m and np.abs(traj.q[:m] - q).max() > runaway)
+    ideal = _ideal_torques(plant, traj.q[:m], traj.qd[:m], traj.qdd[:m])
+    return SimResult(getattr(controller, "name", "controller"), "radau", 1.0 / (traj.t[1] - traj.t[0]),
+                     traj.t[:m], traj.q[:m], traj.qd[:m], traj.qdd[:m], q, v, tau, None, None, ideal, ticks,
+                     bool(diverged), sol.message if not sol.success else "completed", _subject(plant))

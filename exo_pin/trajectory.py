@@ -1,0 +1,212 @@
+"""Joint trajectories and their CSV files (``shared/conventions.md``).
+
+A CSV has the header ``t,q1,...,q7``; ``t`` in seconds, strictly increasing, uniform or not;
+angles in radians; optional ``qd1..qd7`` (rad/s) and ``qdd1..qdd7`` (rad/s^2); extra columns
+are ignored. Where velocities or accelerations are absent they are derived from the positions
+with a cubic smoothing spline per joint (:func:`scipy.interpolate.make_smoothing_spline`, the
+smoothing chosen by generalised cross-validation): recordings are noisy and sampled at tens
+to hundreds of hertz, and finite differences would amplify the noise. A malformed file is
+refused with a message naming the file, the row (as the file's line number) and the column.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.interpolate import make_smoothing_spline
+
+__all__ = ["Trajectory", "read_csv", "write_csv", "LIMIT_MARGIN_RAD", "TrajectoryFileError"]
+
+N_JOINTS = 7
+LIMIT_MARGIN_RAD = math.radians(10.0)
+"""How far beyond a joint limit a file's angle may go before the file is refused."""
+
+
+class TrajectoryFileError(ValueError):
+    """A trajectory file that does not follow the conventions."""
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """Desired joint positions, velocities and accelerations on a time grid.
+
+    Attributes:
+        t: sample times, s, strictly increasing, shape ``(n,)``.
+        q, qd, qdd: rad, rad/s, rad/s^2, shape ``(n, 7)`` (``(n, nv)`` for another robot).
+        name: a label for reports.
+    """
+
+    t: NDArray[np.float64]
+    q: NDArray[np.float64]
+    qd: NDArray[np.float64]
+    qdd: NDArray[np.float64]
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.t, dtype=float)
+        if t.ndim != 1 or t.size < 2:
+            raise ValueError("t: needs at least two samples")
+        if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+            raise ValueError("t: must be finite and strictly increasing")
+        object.__setattr__(self, "t", t)
+        for key in ("q", "qd", "qdd"):
+            arr = np.asarray(getattr(self, key), dtype=float)
+            if arr.ndim != 2 or arr.shape[0] != t.size:
+                raise ValueError(f"{key}: expected shape ({t.size}, n_joints), got {arr.shape}")
+            if not np.all(np.isfinite(arr)):
+                raise ValueError(f"{key}: must be finite")
+            object.__setattr__(self, key, arr)
+        if not (self.q.shape == self.qd.shape == self.qdd.shape):
+            raise ValueError("q, qd, qdd: must have the same shape")
+
+    @property
+    def n(self) -> int:
+        """Number of samples."""
+        return int(self.t.size)
+
+    @property
+    def duration(self) -> float:
+        """Last sample time minus the first, s."""
+        return float(self.t[-1] - self.t[0])
+
+    def peak_speed(self) -> NDArray[np.float64]:
+        """Largest |qd| per joint, rad/s."""
+        return np.abs(self.qd).max(axis=0)
+
+    def resample(self, rate_hz: float) -> "Trajectory":
+        """The trajectory on a uniform grid at ``rate_hz`` from its first to last sample.
+
+        Piecewise quintic Hermite interpolation through (q, qd, qdd) at the samples: positions,
+        velocities and accelerations stay continuous and match the samples exactly.
+        """
+        if not (rate_hz > 0 and math.isfinite(rate_hz)):
+            raise ValueError(f"rate_hz: must be positive, got {rate_hz!r}")
+        n = int(math.floor(self.duration * rate_hz + 1e-9)) + 1
+        t_new = self.t[0] + np.arange(n) / rate_hz
+        q, qd, qdd = self.evaluate(t_new)
+        return Trajectory(t_new, q, qd, qdd, self.name)
+
+    def evaluate(self, t: ArrayLike) -> tuple[NDArray, NDArray, NDArray]:
+        """(q, qd, qdd) at times ``t`` inside the span, by quintic Hermite interpolation."""
+        t = np.clip(np.asarray(t, dtype=float), self.t[0], self.t[-1])
+        i = np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, self.n - 2)
+        h = (self.t[i + 1] - self.t[i])[:, None]
+        s = ((t - self.t[i])[:, None]) / h
+        p0, v0, a0 = self.q[i], self.qd[i] * h, self.qdd[i] * h * h
+        p1, v1, a1 = self.q[i + 1], self.qd[i + 1] * h, self.qdd[i + 1] * h * h
+        # Quintic in s with value, first and second derivative matched at both ends.
+        c3 = 10 * (p1 - p0) - 6 * v0 - 4 * v1 - 1.5 * a0 + 0.5 * a1
+        c4 = -15 * (p1 - p0) + 8 * v0 + 7 * v1 + 1.5 * a0 - a1
+        c5 = 6 * (p1 - p0) - 3 * v0 - 3 * v1 - 0.5 * a0 + 0.5 * a1
+        c2 = 0.5 * a0
+        q = p0 + s * (v0 + s * (c2 + s * (c3 + s * (c4 + s * c5))))
+        dq = v0 + s * (2 * c2 + s * (3 * c3 + s * (4 * c4 + s * 5 * c5)))
+        ddq = 2 * c2 + s * (6 * c3 + s * (12 * c4 + s * 20 * c5))
+        return q, dq / h, ddq / (h * h)
+
+
+def _derive(t: NDArray, q: NDArray) -> tuple[NDArray, NDArray]:
+    qd = np.empty_like(q)
+    qdd = np.empty_like(q)
+    for j in range(q.shape[1]):
+        spline = make_smoothing_spline(t, q[:, j])
+        qd[:, j] = spline.derivative(1)(t)
+        qdd[:, j] = spline.derivative(2)(t)
+    return qd, qdd
+
+
+def read_csv(path: str | Path, limits: tuple[ArrayLike, ArrayLike] | None = None,
+             n_joints: int = N_JOINTS) -> Trajectory:
+    """Read a trajectory CSV per the conventions.
+
+    Args:
+        path: the file.
+        limits: (lower, upper) joint limits, rad; angles more than 10 deg beyond them are refused.
+            Defaults to the leg's range of motion when ``n_joints`` is 7.
+        n_joints: number of joint columns.
+
+    Raises:
+        TrajectoryFileError: missing or unreadable file, missing column, non-numeric or NaN
+            value, non-increasing time, angle far outside the limits.
+    """
+    path = Path(path)
+    where = str(path)
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            rows = list(csv.reader(f))
+    except OSError as exc:
+        raise TrajectoryFileError(f"{where}: cannot read: {exc.strerror or exc}") from None
+    if not rows:
+        raise TrajectoryFileError(f"{where}: empty file, expected a header t,q1,...,q{n_joints}")
+    header = [h.strip() for h in rows[0]]
+    need = ["t"] + [f"q{j}" for j in range(1, n_joints + 1)]
+    missing = [c for c in need if c not in header]
+    if missing:
+        raise TrajectoryFileError(f"{where}: row 1 (header): missing column(s) {', '.join(missing)}")
+    optional = {p: [f"{p}{j}" for j in range(1, n_joints + 1)] for p in ("qd", "qdd")}
+    present = {p: all(c in header for c in cols) for p, cols in optional.items()}
+    use = need + [c for p, cols in optional.items() if present[p] for c in cols]
+    index = {c: header.index(c) for c in use}
+    data = np.empty((len(rows) - 1, len(use)))
+    for r, row in enumerate(rows[1:], start=2):
+        for k, col in enumerate(use):
+            try:
+                value = float(row[index[col]])
+            except (IndexError, ValueError):
+                cell = row[index[col]] if index[col] < len(row) else ""
+                raise TrajectoryFileError(f"{where}: row {r}, column {col}: not a number: {cell!r}") from None
+            if not math.isfinite(value):
+                raise TrajectoryFileError(f"{where}: row {r}, column {col}: {value} is not finite")
+            data[r - 2, k] = value
+    if data.shape[0] < 4:
+        raise TrajectoryFileError(f"{where}: needs at least 4 samples, has {data.shape[0]}")
+    t = data[:, 0]
+    bad = np.flatnonzero(np.diff(t) <= 0)
+    if bad.size:
+        r = int(bad[0]) + 3
+        raise TrajectoryFileError(f"{where}: row {r}, column t: time {float(t[bad[0] + 1])!r} does not increase "
+                                  f"(previous {float(t[bad[0]])!r})")
+    q = data[:, 1:1 + n_joints]
+    if limits is None and n_joints == N_JOINTS:
+        from .motions import rom_limits
+
+        limits = rom_limits()
+    if limits is not None:
+        lo, hi = (np.asarray(x, dtype=float) for x in limits)
+        out = (q < lo - LIMIT_MARGIN_RAD) | (q > hi + LIMIT_MARGIN_RAD)
+        if out.any():
+            r, j = map(int, np.argwhere(out)[0])
+            raise TrajectoryFileError(
+                f"{where}: row {r + 2}, column q{j + 1}: {q[r, j]:.4g} rad is far outside the joint limits "
+                f"[{lo[j]:.4g}, {hi[j]:.4g}] rad"
+            )
+    col = 1 + n_joints
+    if present["qd"]:
+        qd = data[:, col:col + n_joints]
+        col += n_joints
+    if present["qdd"]:
+        qdd = data[:, col:col + n_joints]
+    if not (present["qd"] and present["qdd"]):
+        qd_s, qdd_s = _derive(t, q)
+        qd = qd if present["qd"] else qd_s
+        qdd = qdd if present["qdd"] else qdd_s
+    return Trajectory(t, q, qd, qdd, name=path.stem)
+
+
+def write_csv(trajectory: Trajectory, path: str | Path, derivatives: bool = True) -> Path:
+    """Write a trajectory CSV (``t,q1..,qd1..,qdd1..``; positions only if ``derivatives`` is false)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    n = trajectory.q.shape[1]
+    cols = ["t"] + [f"q{j}" for j in range(1, n + 1)]
+    blocks = [trajectory.t[:, None], trajectory.q]
+    if derivatives:
+        cols += [f"qd{j}" for j in range(1, n + 1)] + [f"qdd{j}" for j in range(1, n + 1)]
+        blocks += [trajectory.qd, trajectory.qdd]
+    np.savetxt(path, np.hstack(blocks), delimiter=",", header=",".join(cols), comments="", fmt="%.17g")
+    return path

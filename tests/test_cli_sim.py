@@ -1,0 +1,79 @@
+"""`exo-pin track` and `exo-pin generate` from the shell."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from exo_pin.motions import gait_motion
+from exo_pin.trajectory import write_csv
+
+
+def run(*args, timeout=600):
+    return subprocess.run([sys.executable, "-m", "exo_pin.cli", *args], capture_output=True, text=True, timeout=timeout)
+
+
+def test_track_a_csv(tmp_path):
+    path = write_csv(gait_motion(1, 1.0, rate_hz=200.0), tmp_path / "walk.csv", derivatives=False)
+    res = run("track", "--controller", "ctc", "--trajectory", str(path), "--height-in", "66", "--weight-lb", "185",
+              "--output", str(tmp_path / "run"))
+    assert res.returncode == 0, res.stderr
+    m = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert m["controller"] == "ctc" and not m["diverged"] and m["control_rate_hz"] == 1000.0
+    assert m["subject"]["height_m"] == pytest.approx(66 * 0.0254)
+    assert max(m["max_abs_error_deg"]) < 0.5
+    data = np.loadtxt(tmp_path / "run" / "timeseries.csv", delimiter=",", skiprows=1)
+    assert data.shape == (1001, 22)
+
+
+def test_track_builtin_motion_and_options(tmp_path):
+    res = run("track", "--controller", "ctc", "--trajectory", "paper:simultaneous:100", "--scheme", "explicit",
+              "--mass-scale", "1.1", "--torque-limits", "--output", str(tmp_path / "r"))
+    assert res.returncode == 0, res.stderr
+    assert "hip gimbal singularity" in res.stderr  # hip flexion to 120 deg passes the gimbal at 90 deg
+    m = json.loads((tmp_path / "r" / "metrics.json").read_text())
+    assert m["scheme"] == "explicit"
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--controller", "magic", "--trajectory", "paper:sequential:10"], "unknown controller 'magic'"),
+        (["--controller", "ctc", "--trajectory", "paper:zigzag:10"], "mode: expected one of"),
+        (["--controller", "ctc", "--trajectory", "nope.csv"], "nope.csv: cannot read"),
+    ],
+)
+def test_track_bad_input(tmp_path, args, needle):
+    res = run("track", *args, "--output", str(tmp_path / "x"))
+    assert res.returncode == 2 and needle in res.stderr and len(res.stderr.strip().splitlines()) == 1
+
+
+def test_track_refuses_a_malformed_file(tmp_path):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,q1,q2,q3,q4,q5,q6,q7\n0,0,0,0,0,0,0,0\n0.1,0,0,0,0,0,0,0\n0.1,0,0,0,0,0,0,0\n0.3,0,0,0,0,0,0,0\n")
+    res = run("track", "--controller", "ctc", "--trajectory", str(bad), "--output", str(tmp_path / "x"))
+    assert res.returncode == 2 and "bad.csv: row 4, column t" in res.stderr
+
+
+def test_generate_small_grid(tmp_path):
+    out = tmp_path / "g.zarr"
+    res = run("generate", "--speeds-deg-s", "100", "--heights-in", "60,70", "--weights-lb", "150",
+              "--modes", "simultaneous", "--gait-motions", "1", "--gait-duration", "0.5", "--output", str(out))
+    assert res.returncode == 0, res.stderr
+    summary = json.loads(res.stdout[:res.stdout.index("\n}\n") + 2])
+    assert summary["complete"] and summary["runs"] == 4
+    assert "| q1_d |" in res.stdout and "generate" in res.stderr
+    again = run("generate", "--speeds-deg-s", "100", "--heights-in", "60,70", "--weights-lb", "150",
+                "--modes", "simultaneous", "--gait-motions", "1", "--gait-duration", "0.5", "--output", str(out))
+    assert again.returncode == 0 and json.loads(again.stdout[:again.stdout.index("\n}\n") + 2])["rows_computed"] == 0
+
+
+def test_generate_bad_input(tmp_path):
+    res = run("generate", "--modes", "zigzag", "--output", str(tmp_path / "x.zarr"))
+    assert res.returncode == 2 and "modes: unknown mode" in res.stderr
+    res = run("generate", "--speeds-deg-s", "fast", "--output", str(tmp_path / "x.zarr"))
+    assert res.returncode == 2 and "expected comma-separated numbers" in res.stderr

@@ -1,0 +1,201 @@
+"""Data generation: contents, determinism, downsampling, labels, resume after a kill, Dask."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import exo_pin
+from exo_pin.batch import RobotStack, ctc_batch, ideal_torques_batch
+from exo_pin.dataset import GenerationConfig, correlation_table, generate, make_plan, open_dataset
+from exo_pin.motions import paper_motion
+
+SMALL = dict(speeds_deg_s=(90.0, 100.0), heights_in=(60.0, 70.0), weights_lb=(150.0, 200.0, 250.0), subjects_per_task=2)
+
+
+@pytest.fixture(scope="module")
+def small_store(tmp_path_factory):
+    path = tmp_path_factory.mktemp("data") / "small.zarr"
+    summary = generate(GenerationConfig(**SMALL), path, workers=2, progress=False)
+    return path, summary
+
+
+def test_store_contents(small_store):
+    path, summary = small_store
+    ds = open_dataset(path)
+    cfg = GenerationConfig(**SMALL)
+    assert ds.complete and summary["complete"] and summary["runs"] == 2 * 2 * 6 == summary["runs_done"]
+    x, y, run = ds.arrays()
+    assert x.dtype == np.float32 and x.shape == (len(ds), 23) and y.shape == (len(ds), 7)
+    assert not np.isnan(x).any() and not np.isnan(y).any()
+    # Every run appears once, in one contiguous block, of its motion's length.
+    counts = np.bincount(run)
+    assert counts.size == summary["runs"] and np.all(np.diff(run) >= 0)
+    plan = make_plan(cfg)
+    np.testing.assert_array_equal(counts, plan.lengths)
+    # Run 0 is the first motion (sequential 90 deg/s) for the first subject (60 in, 150 lb).
+    tr = paper_motion("sequential", 90.0)
+    rows = run == 0
+    np.testing.assert_allclose(x[rows, :7], tr.q, atol=1e-6)
+    np.testing.assert_allclose(x[rows, 14:21], tr.qdd, rtol=1e-6, atol=1e-6)
+    subject = exo_pin.Subject.from_imperial(60, 150)
+    np.testing.assert_allclose(x[rows, 21:], np.broadcast_to([subject.height_m, subject.mass_kg], (rows.sum(), 2)), rtol=1e-6)
+    # ... and its torques are the CTC closed loop of that subject.
+    leg = exo_pin.load_subject(subject, geometry=False)
+    ref = ctc_batch(RobotStack([leg]), tr).tau[:, 0]
+    np.testing.assert_allclose(y[rows], ref, rtol=1e-5, atol=1e-4)
+    attrs = ds.attrs
+    assert attrs["config"]["labels"] == "ctc" and attrs["package_version"] == exo_pin.__version__
+    assert attrs["input_names"][21:] == ["height_m", "mass_kg"] and attrs["paper_samples"] == 43_560_880
+    assert max(summary["max_tracking_error_deg"]) < 0.05 and summary["diverged_runs"] == 0
+
+
+def test_correlation_table_matches_numpy(small_store):
+    path, _ = small_store
+    ds = open_dataset(path)
+    x, y, _ = ds.arrays()
+    corr = np.asarray(ds.attrs["correlation"])
+    expected = np.corrcoef(np.hstack([x, y]).astype(np.float64).T)[:23, 23:]
+    np.testing.assert_allclose(corr, np.nan_to_num(expected), atol=1e-6)
+    table = correlation_table(corr)
+    assert table.count("\n") == 25 and "| q1_d |" in table and "tau7" in table
+
+
+def test_same_seed_same_dataset(tmp_path):
+    cfg = GenerationConfig(modes=(), gait_motions=2, gait_duration_s=1.0, seed=5, heights_in=(70.0,), weights_lb=(170.0, 190.0))
+    a, b = tmp_path / "a.zarr", tmp_path / "b.zarr"
+    generate(cfg, a, workers=1, progress=False)
+    generate(cfg, b, workers=2, progress=False)
+    xa, ya, _ = open_dataset(a).arrays()
+    xb, yb, _ = open_dataset(b).arrays()
+    np.testing.assert_array_equal(xa, xb)
+    np.testing.assert_array_equal(ya, yb)
+    other = GenerationConfig(**{**cfg.to_dict(), "seed": 6})
+    generate(other, tmp_path / "c.zarr", workers=1, progress=False)
+    assert not np.array_equal(open_dataset(tmp_path / "c.zarr").arrays()[0], xa)
+
+
+def test_downsample_and_ideal_labels(tmp_path):
+    base = dict(speeds_deg_s=(100.0,), modes=("simultaneous",), heights_in=(70.0,), weights_lb=(170.0,))
+    generate(GenerationConfig(**base), tmp_path / "full.zarr", workers=1, progress=False)
+    generate(GenerationConfig(**base, downsample=10), tmp_path / "ds.zarr", workers=1, progress=False)
+    generate(GenerationConfig(**base, labels="ideal"), tmp_path / "ideal.zarr", workers=1, progress=False)
+    full_x, full_y, _ = open_dataset(tmp_path / "full.zarr").arrays()
+    ds_x, ds_y, _ = open_dataset(tmp_path / "ds.zarr").arrays()
+    assert ds_x.shape[0] == -(-full_x.shape[0] // 10)
+    np.testing.assert_array_equal(ds_x, full_x[::10])
+    np.testing.assert_array_equal(ds_y, full_y[::10])
+    ideal_x, ideal_y, _ = open_dataset(tmp_path / "ideal.zarr").arrays()
+    leg = exo_pin.load_subject(exo_pin.Subject.from_imperial(70, 170), geometry=False)
+    expected = ideal_torques_batch(RobotStack([leg]), paper_motion("simultaneous", 100.0))[:, 0]
+    np.testing.assert_allclose(ideal_y, expected, rtol=1e-6, atol=1e-5)
+    # CTC labels stay close to the ideal ones (the controller tracks): report the distance.
+    assert np.sqrt(np.mean((full_y - ideal_y) ** 2)) < 0.05
+
+
+def test_resume_refuses_another_configuration(small_store):
+    path, _ = small_store
+    with pytest.raises(ValueError, match="another configuration"):
+        generate(GenerationConfig(**{**SMALL, "downsample": 2}), path, progress=False)
+
+
+def test_bad_configurations():
+    with pytest.raises(ValueError, match="modes: unknown mode"):
+        GenerationConfig(modes=("zigzag",))
+    with pytest.raises(ValueError, match="height_in"):
+        GenerationConfig(heights_in=(10.0,))
+    with pytest.raises(ValueError, match="labels"):
+        GenerationConfig(labels="best")
+
+
+GEN_ARGS = ["--speeds-deg-s", "70,80,90,100", "--heights-in", "60,70", "--weights-lb", "150,200", "--no-progress"]
+
+
+def run_generate(out: Path, *extra: str, **kwargs) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "exo_pin.cli", "generate", *GEN_ARGS, *extra, "--output", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kwargs)
+
+
+def runs_done(path: Path) -> int:
+    try:
+        return int(open_dataset(path).root["run_done"][:].sum())
+    except Exception:
+        return 0
+
+
+def test_a_killed_generate_resumes_and_loses_nothing(tmp_path):
+    clean = tmp_path / "clean.zarr"
+    assert run_generate(clean, "--workers", "1").wait(timeout=600) == 0
+    killed = tmp_path / "killed.zarr"
+    proc = run_generate(killed, "--workers", "1")
+    deadline = time.time() + 300
+    while runs_done(killed) == 0 and time.time() < deadline:
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)  # no chance to clean up
+    proc.wait()
+    partial = open_dataset(killed)
+    total = open_dataset(clean)
+    assert 0 < partial.root["run_done"][:].sum() < total.root["run_done"][:].size
+    # Only finished runs are served, and they are already exact.
+    x, y, run = partial.arrays()
+    cx, cy, crun = total.arrays()
+    assert not np.isnan(x).any() and len(partial) < len(total)
+    keep = np.isin(crun, np.unique(run))
+    np.testing.assert_array_equal(cx[keep], x)
+    np.testing.assert_array_equal(cy[keep], y)
+    # Resume: same command, completes, and equals the uninterrupted store bit for bit.
+    res = run_generate(killed, "--workers", "1")
+    out, err = res.communicate(timeout=600)
+    assert res.returncode == 0, err
+    done = open_dataset(killed)
+    assert done.complete
+    for a, b in zip(done.arrays(), total.arrays()):
+        np.testing.assert_array_equal(a, b)
+    assert np.all(np.bincount(done.arrays()[2]) == np.bincount(crun))
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_generate_on_a_dask_cluster(tmp_path, small_store):
+    """A real `dask scheduler` and `dask worker` on loopback; the result equals the local one."""
+    port = free_port()
+    dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
+    env = {**os.environ, "DASK_DISTRIBUTED__WORKER__DAEMON": "False"}
+    sched = subprocess.Popen(dask + ["--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
+    worker = None
+    try:
+        address = f"tcp://127.0.0.1:{port}"
+        worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nworkers", "1",
+                                   "--nthreads", "1", "--no-dashboard"], stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.PIPE, env=env)
+        from distributed import Client
+
+        with Client(address, timeout="30s") as client:
+            client.wait_for_workers(1, timeout=60)
+        out = tmp_path / "dask.zarr"
+        summary = generate(GenerationConfig(**SMALL), out, scheduler=address, progress=False)
+        assert summary["complete"]
+        for a, b in zip(open_dataset(out).arrays(), open_dataset(small_store[0]).arrays()):
+            np.testing.assert_array_equal(a, b)
+    finally:
+        for p in (worker, sched):
+            if p is not None:
+                p.terminate()
+                try:
+                    p.wait(timeout=20)
+                except subprocess.TimeoutExpired:
+                    p.kill()

@@ -1,0 +1,171 @@
+"""The simulator and CTC: accuracy against a stiff reference solver, stiffness, divergence."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import exo_pin
+from exo_pin.batch import RobotStack, ctc_batch
+from exo_pin.controllers import ComputedTorque, Controller, Reference
+from exo_pin.motions import paper_motion
+from exo_pin.simulate import Plant, simulate
+from exo_pin.trajectory import Trajectory
+
+
+@pytest.fixture(scope="module")
+def leg():
+    return exo_pin.load_subject(geometry=False)
+
+
+@pytest.fixture(scope="module")
+def frictionless_leg():
+    return exo_pin.load_subject(friction=None, geometry=False)
+
+
+def short(tr: Trajectory, seconds: float) -> Trajectory:
+    n = int(seconds * 1000) + 1
+    return Trajectory(tr.t[:n], tr.q[:n], tr.qd[:n], tr.qdd[:n], tr.name)
+
+
+@pytest.fixture(scope="module")
+def motion():
+    return short(paper_motion("simultaneous", 100.0), 2.0)
+
+
+class JointPD(Controller):
+    """The hybrid's feedback alone: joint-space PD, Kp = 3000 N m/rad, Kv = 250 N m s/rad, plus G."""
+
+    name = "pd_test"
+
+    def __init__(self, robot, kp=3000.0, kv=250.0):
+        super().__init__()
+        self.model, self.data, self.kp, self.kv = robot.model, robot.model.createData(), kp, kv
+
+    def compute(self, t, q, v, ref):
+        g = pin.computeGeneralizedGravity(self.model, self.data, q)
+        return g + self.kp * (ref.q - q) + self.kv * (ref.qd - v)
+
+    def feedback_jacobian(self, t, q, v, ref):
+        n = q.size
+        return -self.kp * np.eye(n), -self.kv * np.eye(n)
+
+
+def test_ctc_on_a_perfect_model_tracks_to_the_integrators_accuracy(frictionless_leg, motion):
+    """Stated accuracy: at 1 kHz the fixed-step schemes stay within 0.005 deg of the exact
+    (zero-error) continuous loop on a 100 deg/s motion; Radau within 1e-5 deg."""
+    plant = Plant(frictionless_leg)
+    ref = simulate(ComputedTorque(frictionless_leg), plant, motion, scheme="radau")
+    assert np.degrees(np.abs(ref.error).max()) < 1e-5
+    for scheme in ("explicit", "implicit"):
+        res = simulate(ComputedTorque(frictionless_leg), plant, motion, scheme=scheme)
+        assert not res.diverged
+        assert np.degrees(np.abs(res.error).max()) < 5e-3, scheme
+        assert np.degrees(np.abs(res.q - ref.q).max()) < 5e-3, scheme
+
+
+def test_ctc_with_friction_compensation_tracks_the_friction_plant(leg, motion):
+    res = simulate(ComputedTorque(leg), Plant(leg), motion)
+    assert np.degrees(np.abs(res.error).max()) < 5e-3
+    # Eq (44) as printed (no friction term) leaves the distal joints' friction uncompensated.
+    bare = simulate(ComputedTorque(leg, compensate_friction=False), Plant(leg), motion)
+    assert np.degrees(np.abs(bare.error).max()) > 20 * np.degrees(np.abs(res.error).max())
+
+
+def test_recorded_torque_is_rnea_of_the_command_at_the_recorded_state(leg, motion):
+    res = simulate(ComputedTorque(leg), Plant(leg), motion, scheme="explicit")
+    ctc = ComputedTorque(leg)
+    data = leg.create_data()
+    for k in range(0, res.t.size, 97):
+        ref = Reference(res.q_ref[k], res.qd_ref[k], res.qdd_ref[k])
+        a_cmd = ctc.command(res.q[k], res.v[k], ref)
+        expected = pin.rnea(leg.model, data, res.q[k], res.v[k], a_cmd) + leg.friction.torque(res.v[k])
+        np.testing.assert_allclose(res.tau[k], expected, rtol=1e-12, atol=1e-12)
+
+
+def test_ctc_error_decays_as_its_gains_predict(frictionless_leg):
+    """Start 1 deg below a fixed reference: e(t) = e0 (1 + w t) exp(-w t), w = sqrt(kp) = 20 rad/s."""
+    t = np.arange(0, 0.6001, 0.001)
+    q = np.zeros((t.size, 7)) + np.radians(10.0)
+    hold = Trajectory(t, q, np.zeros_like(q), np.zeros_like(q))
+    e0 = np.radians(1.0)
+    predicted = e0 * (1 + 20.0 * t) * np.exp(-20.0 * t)
+    for scheme, tol in (("radau", 1e-4), ("implicit", 2e-2), ("explicit", 2e-2)):
+        res = simulate(ComputedTorque(frictionless_leg), Plant(frictionless_leg), hold, scheme=scheme,
+                       q0=q[0] - e0)
+        for j in range(7):
+            np.testing.assert_allclose(res.error[:, j], predicted, atol=tol * e0, err_msg=scheme)
+
+
+def test_stiff_pd_on_the_foot(leg):
+    """The hybrid's gains on the foot: implicit at 1 kHz is stable and matches Radau; the explicit
+    scheme is refused; a 1 kHz sampled (ZOH) loop diverges, as the errata page predicts."""
+    motion = short(paper_motion("simultaneous", 100.0), 0.5)
+    plant = Plant(leg)
+    ref = simulate(JointPD(leg), plant, motion, scheme="radau")
+    imp = simulate(JointPD(leg), plant, motion, scheme="implicit")
+    assert not imp.diverged and not ref.diverged
+    assert np.degrees(np.abs(imp.q - ref.q).max()) < 0.01
+    with pytest.raises(ValueError, match="'explicit' is unstable for this loop at 1000 Hz"):
+        simulate(JointPD(leg), plant, motion, scheme="explicit")
+    zoh = simulate(JointPD(leg), plant, motion, scheme="zoh")
+    assert zoh.diverged and "diverged at t =" in zoh.message
+    assert np.all(np.isfinite(zoh.q)) and np.all(np.isfinite(zoh.tau))
+    m = zoh.metrics()
+    assert m["diverged"] is True and all(np.isfinite(m["max_abs_error_deg"]))
+    # At 20 kHz the same sampled loop is stable.
+    fast = simulate(JointPD(leg), plant, motion, scheme="zoh", control_rate_hz=20000.0, substeps=2)
+    assert not fast.diverged
+
+
+def test_torque_limits_noise_and_mismatch(leg, motion):
+    base = simulate(ComputedTorque(leg), Plant(leg), motion)
+    limited = simulate(ComputedTorque(leg), Plant(leg, torque_limit=5.0), motion)
+    assert np.abs(limited.tau).max() <= 5.0 + 1e-12 < np.abs(base.tau).max()
+    noisy1 = simulate(ComputedTorque(leg), Plant(leg, noise_q=1e-4, seed=3), motion)
+    noisy2 = simulate(ComputedTorque(leg), Plant(leg, noise_q=1e-4, seed=3), motion)
+    np.testing.assert_array_equal(noisy1.q, noisy2.q)
+    assert not np.array_equal(noisy1.q, base.q)
+    heavy = simulate(ComputedTorque(leg), Plant(leg, mass_scale=1.2), motion)
+    assert np.abs(heavy.error).max() > 5 * np.abs(base.error).max()
+    with pytest.raises(ValueError, match="noise"):
+        Plant(leg, noise_q=-1.0)
+
+
+def test_metrics_and_files(leg, motion, tmp_path):
+    res = simulate(ComputedTorque(leg), Plant(leg), motion)
+    out = res.write(tmp_path / "run")
+    import json
+
+    m = json.loads((out / "metrics.json").read_text())
+    for key in ("controller", "subject", "duration_s", "control_rate_hz", "max_abs_error_deg", "rms_error_deg",
+                "peak_abs_torque_nm", "mean_tick_us", "diverged"):
+        assert key in m
+    assert m["controller"] == "ctc" and len(m["max_abs_error_deg"]) == 7 and m["mean_tick_us"] > 0
+    assert m["subject"] == pytest.approx({"height_m": 1.778, "mass_kg": 170 * 0.45359237})
+    header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
+    assert header[:2] == ["t", "q_ref1"] and "q7" in header and header[-1] == "tau7"
+
+
+def test_batched_ctc_equals_single_runs(motion):
+    legs = [exo_pin.load_subject(exo_pin.Subject.from_imperial(h, w), geometry=False) for h, w in ((50, 250), (75, 150), (70, 170))]
+    stack = RobotStack(legs)
+    batch = ctc_batch(stack, motion)
+    for i, leg in enumerate(legs):
+        single = simulate(ComputedTorque(leg), Plant(leg), motion, scheme="explicit")
+        np.testing.assert_allclose(batch.tau[:, i], single.tau, rtol=1e-10, atol=1e-10)
+        np.testing.assert_allclose(np.degrees(batch.max_abs_error[i]), single.metrics()["max_abs_error_deg"], rtol=1e-6, atol=1e-9)
+
+
+def test_stack_dynamics_equal_each_robot(rng=np.random.default_rng(4)):
+    legs = [exo_pin.load_subject(exo_pin.Subject.from_imperial(h, 180), geometry=False) for h in (55, 72)]
+    stack = RobotStack(legs)
+    q, v, a = (rng.normal(size=14) for _ in range(3))
+    tau = pin.rnea(stack.model, stack.data, q, v, a).copy()
+    acc = pin.aba(stack.model, stack.data, q, v, tau).copy()
+    for i, leg in enumerate(legs):
+        s = slice(7 * i, 7 * i + 7)
+        d = leg.create_data()
+        np.testing.assert_allclose(pin.rnea(leg.model, d, q[s], v[s], a[s]), tau[s], rtol=1e-14, atol=1e-14)
+        np.testing.assert_allclose(pin.aba(leg.model, d, q[s], v[s], tau[s]), acc[s], rtol=1e-12, atol=1e-12)
