@@ -479,8 +479,9 @@ def _finish(root, plan: Plan) -> dict:
     }
     if complete:
         err = root["run_max_error_deg"][:]
-        summary["max_tracking_error_deg"] = np.nanmax(err, axis=0).round(6).tolist()
-        summary["labels_minus_ideal_rms_nm"] = np.nanmax(root["run_labels_minus_ideal_rms_nm"][:], axis=0).round(6).tolist()
+        summary["max_tracking_error_deg"] = np.nanmax(err.astype(np.float64), axis=0).round(6).tolist()
+        summary["labels_minus_ideal_rms_nm"] = (
+            np.nanmax(root["run_labels_minus_ideal_rms_nm"][:].astype(np.float64), axis=0).round(6).tolist())
         summary["diverged_runs"] = int(root["run_diverged"][:].sum())
         corr = correlation_from_moments(root["run_moments"][:].sum(axis=0))
         root.attrs.update({"complete": True, "correlation": corr.tolist(), "summary": summary})
