@@ -182,6 +182,26 @@ def cmd_generate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_train(args: argparse.Namespace) -> int:
+    import json
+
+    from .training_run import TrainOptions, run_training
+
+    evals = {}
+    for item in args.eval or []:
+        name, sep, path = item.partition("=")
+        if not sep or not name or not path:
+            raise ValueError(f"--eval: expected NAME=STORE.zarr, got {item!r}")
+        evals[name] = path
+    opts = TrainOptions(optimizer=args.optimizer, epochs=args.epochs, lr=args.lr, batch_size=args.batch_size,
+                        stride=args.stride, lm_samples=args.lm_samples, seed=args.seed, time_limit_s=args.time_limit,
+                        progress=not args.no_progress)
+    report = run_training(args.data, args.output, opts, evals)
+    print(json.dumps(report["metrics"], indent=1))
+    print(f"wrote {args.output}/model.safetensors, model.json, curves.png", file=sys.stderr)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="exo-pin", description="Subject-parametric lower-limb exoskeleton models and controllers.")
     parser.add_argument("--version", action="version", version=f"exo_pin {__version__}")
@@ -230,6 +250,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--output", "-o", required=True, metavar="STORE.zarr")
     p.set_defaults(func=cmd_generate)
+
+    p = sub.add_parser("train", help="train the inverse-dynamics network on a data set",
+                       description="Train the paper's 23-21-14-7-7 network (Levenberg-Marquardt or Adam) on a Zarr data set.")
+    p.add_argument("--data", required=True, metavar="STORE.zarr")
+    p.add_argument("--output", "-o", required=True, metavar="DIR")
+    p.add_argument("--optimizer", default="lm", choices=("lm", "adam"), help="lm: the paper's (default); adam: at scale")
+    p.add_argument("--epochs", type=int, help="epochs (default: lm 1000 with early stopping, adam 20)")
+    p.add_argument("--lr", type=float, default=1e-2, help="Adam's peak learning rate")
+    p.add_argument("--batch-size", type=int, default=4096)
+    p.add_argument("--stride", type=int, default=1, metavar="N", help="use every N-th row (10: the paper's downsample)")
+    p.add_argument("--lm-samples", type=int, default=20000, metavar="N",
+                   help="training rows for LM, drawn from the training split (its J'J costs 973^2 per row)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the 70/15/15 split and the initialisation")
+    p.add_argument("--time-limit", type=float, metavar="S", help="stop training after S seconds")
+    p.add_argument("--eval", action="append", metavar="NAME=STORE.zarr", help="also evaluate on another data set")
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(func=cmd_train)
 
     p = sub.add_parser("demo", help="the main job on the default subject",
                        description="Build the default subject's model and report its anthropometry and dynamics.")

@@ -1,0 +1,251 @@
+"""The neural inverse-dynamics model: the paper's 23-21-14-7-7 tanh network (Figs 6-7).
+
+Inputs (23): desired q, qd, qdd of the seven joints (SI) and the subject's height (m) and mass
+(kg); outputs (7): joint torques (N m). Three tanh hidden layers of 21, 14 and 7 neurons and a
+linear output layer: 973 weights and biases (the paper's "224" is a typo; errata page). The
+input and output scaling is part of the model, as MATLAB's ``feedforwardnet`` does it
+(``mapminmax`` to [-1, 1]), so callers pass and get physical units.
+
+Three inference paths give the same numbers (tested to 1e-6 relative):
+
+* :class:`InverseDynamicsNet` — torch, batched, CPU or CUDA; what is trained.
+* :class:`FastMLP` — numpy float64 for one sample per control tick, with every buffer
+  preallocated (no allocation per call).
+* ONNX and TorchScript exports (:func:`export_onnx`, :func:`export_torchscript`).
+
+Checkpoints (:func:`save`, :func:`load`) are a ``model.safetensors`` file (tensors only: no
+pickle, safe to load from a stranger) and a ``model.json`` sidecar with the architecture, the
+data set it was trained on, the package version, the metrics and the SHA-256 of the tensors;
+a corrupt, tampered or mismatched checkpoint is refused with a message saying why.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from numpy.typing import NDArray
+from torch import nn
+
+from . import __version__
+from .dataset import INPUT_NAMES, OUTPUT_NAMES
+
+__all__ = [
+    "PAPER_HIDDEN",
+    "InverseDynamicsNet",
+    "FastMLP",
+    "save",
+    "load",
+    "load_pretrained",
+    "PRETRAINED_DIR",
+    "CheckpointError",
+    "export_onnx",
+    "export_torchscript",
+]
+
+PAPER_HIDDEN: tuple[int, ...] = (21, 14, 7)
+FORMAT = "exo_pin inverse-dynamics network v1"
+PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that cannot be loaded: missing, corrupt, tampered with or mismatched."""
+
+
+class InverseDynamicsNet(nn.Module):
+    """The paper's network with its input/output scaling inside.
+
+    Args:
+        hidden: hidden layer sizes (the paper's 21, 14, 7).
+        n_inputs, n_outputs: 23 and 7 for the leg.
+    """
+
+    def __init__(self, hidden: tuple[int, ...] = PAPER_HIDDEN, n_inputs: int = 23, n_outputs: int = 7) -> None:
+        super().__init__()
+        self.hidden = tuple(int(h) for h in hidden)
+        sizes = (n_inputs, *self.hidden, n_outputs)
+        self.layers = nn.ModuleList(nn.Linear(a, b) for a, b in zip(sizes[:-1], sizes[1:]))
+        # mapminmax: x_n = 2 (x - x_min) / (x_max - x_min) - 1, stored as scale and offset.
+        self.register_buffer("x_scale", torch.ones(n_inputs, dtype=torch.float64))
+        self.register_buffer("x_offset", torch.zeros(n_inputs, dtype=torch.float64))
+        self.register_buffer("y_scale", torch.ones(n_outputs, dtype=torch.float64))
+        self.register_buffer("y_offset", torch.zeros(n_outputs, dtype=torch.float64))
+
+    @property
+    def n_inputs(self) -> int:
+        return self.layers[0].in_features
+
+    @property
+    def n_outputs(self) -> int:
+        return self.layers[-1].out_features
+
+    def n_parameters(self) -> int:
+        """Weights and biases (973 for the paper's architecture)."""
+        return sum(p.numel() for p in self.parameters())
+
+    def set_scalers(self, x_min: NDArray, x_max: NDArray, y_min: NDArray, y_max: NDArray) -> None:
+        """mapminmax to [-1, 1] from data ranges; a constant column maps to 0."""
+        def scale_offset(lo, hi):
+            lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
+            span = np.where(hi > lo, hi - lo, 2.0)
+            scale = 2.0 / span
+            return scale, -1.0 - lo * scale + np.where(hi > lo, 0.0, 1.0)
+
+        for (s, o), name in ((scale_offset(x_min, x_max), "x"), (scale_offset(y_min, y_max), "y")):
+            getattr(self, f"{name}_scale").copy_(torch.as_tensor(s))
+            getattr(self, f"{name}_offset").copy_(torch.as_tensor(o))
+
+    def normalize_inputs(self, x: torch.Tensor) -> torch.Tensor:
+        return (x.to(self.x_scale.dtype) * self.x_scale + self.x_offset).to(self.layers[0].weight.dtype)
+
+    def normalize_outputs(self, y: torch.Tensor) -> torch.Tensor:
+        return (y.to(self.y_scale.dtype) * self.y_scale + self.y_offset).to(self.layers[0].weight.dtype)
+
+    def denormalize_outputs(self, yn: torch.Tensor) -> torch.Tensor:
+        return (yn.to(self.y_scale.dtype) - self.y_offset) / self.y_scale
+
+    def forward_normalized(self, xn: torch.Tensor) -> torch.Tensor:
+        """The network on scaled inputs, giving scaled outputs (what training fits)."""
+        h = xn
+        for layer in self.layers[:-1]:
+            h = torch.tanh(layer(h))
+        return self.layers[-1](h)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Joint torques (N m, float64) for inputs ``(..., 23)`` in physical units."""
+        return self.denormalize_outputs(self.forward_normalized(self.normalize_inputs(x)))
+
+    @torch.no_grad()
+    def predict(self, x: NDArray, device: str | torch.device = "cpu", batch_size: int = 1 << 16) -> NDArray[np.float64]:
+        """Batched prediction on numpy inputs ``(n, 23)`` or ``(23,)``, on ``device`` (cpu, cuda)."""
+        x = np.asarray(x, dtype=np.float64)
+        single = x.ndim == 1
+        xs = np.atleast_2d(x)
+        model = self.to(device)
+        out = np.empty((xs.shape[0], self.n_outputs))
+        for s in range(0, xs.shape[0], batch_size):
+            out[s:s + batch_size] = model(torch.as_tensor(xs[s:s + batch_size], device=device)).cpu().numpy()
+        return out[0] if single else out
+
+
+class FastMLP:
+    """Allocation-free numpy float64 inference of one sample, for the control loop.
+
+    ``mlp(x)`` writes into and returns an internal buffer (copy it to keep it); ``mlp(x, out)``
+    writes into ``out``. The scalers are folded into the first and last layers.
+    """
+
+    def __init__(self, net: InverseDynamicsNet) -> None:
+        Ws = [layer.weight.detach().double().cpu().numpy() for layer in net.layers]
+        bs = [layer.bias.detach().double().cpu().numpy() for layer in net.layers]
+        xs, xo = net.x_scale.cpu().numpy(), net.x_offset.cpu().numpy()
+        ys, yo = net.y_scale.cpu().numpy(), net.y_offset.cpu().numpy()
+        # Fold x_n = xs * x + xo into layer 1, and y = (y_n - yo) / ys into the last layer.
+        bs[0] = bs[0] + Ws[0] @ xo
+        Ws[0] = Ws[0] * xs
+        Ws[-1] = Ws[-1] / ys[:, None]
+        bs[-1] = (bs[-1] - yo) / ys
+        self.W = [np.ascontiguousarray(w) for w in Ws]
+        self.b = bs
+        self.h = [np.empty(w.shape[0]) for w in Ws]
+
+    def __call__(self, x: NDArray[np.float64], out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+        h_prev = x
+        last = len(self.W) - 1
+        for i, (W, b, h) in enumerate(zip(self.W, self.b, self.h)):
+            target = out if (i == last and out is not None) else h
+            np.dot(W, h_prev, out=target)
+            target += b
+            if i < last:
+                np.tanh(target, out=target)
+            h_prev = target
+        return h_prev
+
+
+def _tensors(net: InverseDynamicsNet) -> dict[str, torch.Tensor]:
+    return {k: v.detach().cpu().contiguous() for k, v in net.state_dict().items()}
+
+
+def save(net: InverseDynamicsNet, directory: str | Path, metadata: dict[str, Any] | None = None) -> Path:
+    """Write ``model.safetensors`` and ``model.json`` into ``directory``."""
+    from safetensors.torch import save_file
+
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    weights = out / "model.safetensors"
+    save_file(_tensors(net), str(weights))
+    sidecar = {
+        "format": FORMAT,
+        "architecture": {"n_inputs": net.n_inputs, "hidden": list(net.hidden), "n_outputs": net.n_outputs,
+                         "activation": "tanh", "output": "linear", "n_parameters": net.n_parameters(),
+                         "scaling": "mapminmax [-1, 1] (inside the model)"},
+        "input_names": list(INPUT_NAMES),
+        "output_names": list(OUTPUT_NAMES),
+        "package_version": __version__,
+        "sha256": hashlib.sha256(weights.read_bytes()).hexdigest(),
+        **(metadata or {}),
+    }
+    (out / "model.json").write_text(json.dumps(sidecar, indent=2), encoding="utf-8")
+    return out
+
+
+def load(directory: str | Path, device: str | torch.device = "cpu") -> tuple[InverseDynamicsNet, dict]:
+    """Load a checkpoint written by :func:`save`; returns (network, sidecar).
+
+    Raises:
+        CheckpointError: missing files, wrong format, architecture mismatch, tensors that do not
+            match the sidecar's hash (corrupt or tampered) or the architecture.
+    """
+    from safetensors import SafetensorError
+    from safetensors.torch import load_file
+
+    d = Path(directory)
+    meta_path, weights = d / "model.json", d / "model.safetensors"
+    if not meta_path.is_file() or not weights.is_file():
+        raise CheckpointError(f"model: {d} needs model.json and model.safetensors")
+    try:
+        meta = json.loads(meta_path.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise CheckpointError(f"model: {meta_path} is not valid JSON: {exc}") from None
+    if meta.get("format") != FORMAT:
+        raise CheckpointError(f"model: {meta_path} is not an exo_pin network checkpoint (format {meta.get('format')!r})")
+    digest = hashlib.sha256(weights.read_bytes()).hexdigest()
+    if digest != meta.get("sha256"):
+        raise CheckpointError(f"model: {weights} does not match the hash in model.json (corrupt or modified)")
+    arch = meta.get("architecture", {})
+    if meta.get("input_names") != list(INPUT_NAMES) or meta.get("output_names") != list(OUTPUT_NAMES):
+        raise CheckpointError("model: its inputs or outputs are not exo_pin's 23 inputs and 7 torques")
+    try:
+        net = InverseDynamicsNet(tuple(arch["hidden"]), int(arch["n_inputs"]), int(arch["n_outputs"]))
+        tensors = load_file(str(weights))
+        net.load_state_dict(tensors, strict=True)
+    except (KeyError, TypeError, ValueError, RuntimeError, SafetensorError) as exc:
+        raise CheckpointError(f"model: {d} does not match its declared architecture: {str(exc).splitlines()[0]}") from None
+    return net.to(device).eval(), meta
+
+
+def load_pretrained(device: str | torch.device = "cpu") -> tuple[InverseDynamicsNet, dict]:
+    """The model shipped inside the package (see the README for how it was trained)."""
+    return load(PRETRAINED_DIR, device)
+
+
+def export_torchscript(net: InverseDynamicsNet, path: str | Path) -> Path:
+    """TorchScript export (traced; float64 in, float64 out)."""
+    path = Path(path)
+    traced = torch.jit.trace(net.cpu().eval(), torch.zeros(1, net.n_inputs, dtype=torch.float64))
+    traced.save(str(path))
+    return path
+
+
+def export_onnx(net: InverseDynamicsNet, path: str | Path) -> Path:
+    """ONNX export with a dynamic batch dimension (float64 in, float64 out)."""
+    path = Path(path)
+    net = net.cpu().eval()
+    torch.onnx.export(net, (torch.zeros(1, net.n_inputs, dtype=torch.float64),), str(path),
+                      input_names=["inputs"], output_names=["torques"],
+                      dynamic_axes={"inputs": {0: "batch"}, "torques": {0: "batch"}}, dynamo=False)
+    return path

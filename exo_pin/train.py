@@ -1,0 +1,307 @@
+"""Training the inverse-dynamics network: Levenberg-Marquardt as the paper, Adam at scale.
+
+* :func:`train_lm` — MATLAB ``trainlm`` as the paper used it (errata page): mean squared error
+  on the [-1, 1]-scaled outputs, mu = 1e-3 multiplied by 10 on a failed step and by 0.1 on a
+  successful one, early stopping after 6 validation failures, best-validation weights kept.
+  J'J (973 x 973) and J'e are accumulated over chunks of samples, so memory stays bounded
+  whatever the sample count; the cost is a 973^2 product per sample and output per epoch.
+* :func:`train_adam` — Adam with a cosine learning-rate schedule, streaming shuffled
+  minibatches from the Zarr store chunk by chunk, so the full set (tens of millions of rows)
+  is used, not only the paper's tenfold downsample.
+
+Splits (70/15/15, MATLAB's ``dividerand``) are drawn per row from a counter-based hash of the
+row index and a seed: reproducible, independent of how the store is read, and cheap for any size.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+from numpy.typing import NDArray
+
+from .dataset import Dataset, OUTPUT_NAMES
+from .network import InverseDynamicsNet
+
+__all__ = ["split_of", "load_rows", "fit_scalers", "train_lm", "train_adam", "evaluate", "plot_curves", "History",
+           "SPLITS"]
+
+SPLITS = {"train": 0, "val": 1, "test": 2}
+
+
+def split_of(rows: NDArray[np.int64], seed: int = 0, fractions: tuple[float, float] = (0.70, 0.15)) -> NDArray[np.int8]:
+    """0 (train), 1 (validation) or 2 (test) for each row index: a splitmix64 hash of (row, seed)."""
+    z = (np.asarray(rows, dtype=np.uint64) + np.uint64(seed) * np.uint64(0x9E3779B97F4A7C15)) * np.uint64(1)
+    with np.errstate(over="ignore"):
+        z = z + np.uint64(0x9E3779B97F4A7C15)
+        z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+        z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+        z = z ^ (z >> np.uint64(31))
+    u = (z >> np.uint64(11)).astype(np.float64) / float(1 << 53)
+    return np.where(u < fractions[0], 0, np.where(u < fractions[0] + fractions[1], 1, 2)).astype(np.int8)
+
+
+def _chunks(ds: Dataset, rows_per_read: int = 1 << 18):
+    for s in range(0, len(ds), rows_per_read):
+        x, y, _ = ds.arrays(s, s + rows_per_read)
+        yield ds.rows[s:s + rows_per_read], x, y
+
+
+def load_rows(ds: Dataset, split: str | None = None, seed: int = 0, max_rows: int | None = None,
+              stride: int = 1) -> tuple[NDArray, NDArray]:
+    """(inputs, torques) of one split (or all rows), every ``stride``-th row, at most ``max_rows``."""
+    xs, ys, n = [], [], 0
+    for rows, x, y in _chunks(ds):
+        keep = np.ones(rows.size, bool) if split is None else split_of(rows, seed) == SPLITS[split]
+        keep &= rows % stride == 0
+        xs.append(x[keep])
+        ys.append(y[keep])
+        n += int(keep.sum())
+        if max_rows is not None and n >= max_rows:
+            break
+    x, y = np.concatenate(xs), np.concatenate(ys)
+    if max_rows is not None and x.shape[0] > max_rows:
+        pick = np.random.default_rng(seed).choice(x.shape[0], max_rows, replace=False)
+        pick.sort()
+        x, y = x[pick], y[pick]
+    return x.astype(np.float64), y.astype(np.float64)
+
+
+def fit_scalers(net: InverseDynamicsNet, ds: Dataset) -> None:
+    """Set the network's mapminmax scalers from the ranges of the whole data set."""
+    lo_x = np.full(23, np.inf)
+    hi_x = np.full(23, -np.inf)
+    lo_y = np.full(7, np.inf)
+    hi_y = np.full(7, -np.inf)
+    for _, x, y in _chunks(ds):
+        lo_x, hi_x = np.minimum(lo_x, x.min(0)), np.maximum(hi_x, x.max(0))
+        lo_y, hi_y = np.minimum(lo_y, y.min(0)), np.maximum(hi_y, y.max(0))
+    net.set_scalers(lo_x, hi_x, lo_y, hi_y)
+
+
+@dataclass
+class History:
+    """MSE (on scaled outputs) per epoch, as Fig 11 plots it."""
+
+    train: list[float] = field(default_factory=list)
+    val: list[float] = field(default_factory=list)
+    test: list[float] = field(default_factory=list)
+    seconds: list[float] = field(default_factory=list)
+    stop_reason: str = ""
+
+
+def _mse(net: InverseDynamicsNet, xn: torch.Tensor, yn: torch.Tensor, chunk: int = 1 << 16) -> float:
+    with torch.no_grad():
+        total = 0.0
+        for s in range(0, xn.shape[0], chunk):
+            total += float(((net.forward_normalized(xn[s:s + chunk]) - yn[s:s + chunk]) ** 2).sum())
+    return total / (xn.shape[0] * yn.shape[1])
+
+
+def train_lm(net: InverseDynamicsNet, train: tuple, val: tuple, test: tuple | None = None, *, epochs: int = 1000,
+             mu: float = 1e-3, mu_dec: float = 0.1, mu_inc: float = 10.0, mu_max: float = 1e10,
+             max_fail: int = 6, min_grad: float = 1e-7, chunk: int = 2048, progress: bool = True) -> History:
+    """Levenberg-Marquardt (MATLAB trainlm's defaults) on in-memory (x, y) arrays, physical units.
+
+    The network must have its scalers set; it is trained in float64 and left in float64.
+    """
+    net.double()
+    to = lambda a: torch.as_tensor(np.asarray(a), dtype=torch.float64)  # noqa: E731
+    xs = {k: net.normalize_inputs(to(v[0])).double() for k, v in (("train", train), ("val", val), ("test", test)) if v is not None}
+    ys = {k: net.normalize_outputs(to(v[1])).double() for k, v in (("train", train), ("val", val), ("test", test)) if v is not None}
+    names = [n for n, _ in net.named_parameters()]
+    shapes = [p.shape for p in net.parameters()]
+    sizes = [p.numel() for p in net.parameters()]
+
+    def unflat(theta):
+        return {n: t.view(s) for n, t, s in zip(names, torch.split(theta, sizes), shapes)}
+
+    def _forward(theta, x):
+        params = unflat(theta)
+        h = x
+        n_layers = len(net.layers)
+        for i in range(n_layers):
+            h = h @ params[f"layers.{i}.weight"].T + params[f"layers.{i}.bias"]
+            if i < n_layers - 1:
+                h = torch.tanh(h)
+        return h
+
+    jac = torch.func.jacfwd(_forward)  # forward mode: fewer parameters (973) than outputs per chunk
+    theta = torch.cat([p.detach().reshape(-1) for p in net.parameters()]).double()
+    P = theta.numel()
+    hist = History()
+
+    def loss(th, split):
+        x, y = xs[split], ys[split]
+        total = 0.0
+        for s in range(0, x.shape[0], 1 << 16):
+            total += float(((_forward(th, x[s:s + 1 << 16]) - y[s:s + 1 << 16]) ** 2).sum())
+        return total / (x.shape[0] * y.shape[1])
+
+    def record(th, t0):
+        hist.train.append(loss(th, "train"))
+        hist.val.append(loss(th, "val"))
+        hist.test.append(loss(th, "test") if "test" in xs else float("nan"))
+        hist.seconds.append(time.perf_counter() - t0)
+
+    t0 = time.perf_counter()
+    record(theta, t0)
+    best = (hist.val[-1], theta.clone())
+    fails = 0
+    eye = torch.eye(P, dtype=torch.float64)
+    for epoch in range(1, epochs + 1):
+        JtJ = torch.zeros(P, P, dtype=torch.float64)
+        Jte = torch.zeros(P, dtype=torch.float64)
+        x, y = xs["train"], ys["train"]
+        for s in range(0, x.shape[0], chunk):
+            xb, yb = x[s:s + chunk], y[s:s + chunk]
+            J = jac(theta, xb).reshape(-1, P)           # d prediction / d theta, (B*7, P)
+            e = (yb - _forward(theta, xb)).reshape(-1)  # residuals
+            JtJ.addmm_(J.T, J)
+            Jte.addmv_(J.T, e)
+        grad = float(Jte.norm()) / x.shape[0]
+        if grad < min_grad:
+            hist.stop_reason = f"gradient {grad:.2e} below {min_grad:g}"
+            break
+        current = hist.train[-1]
+        while True:
+            step = torch.linalg.solve(JtJ + mu * eye, Jte)
+            trial = theta + step
+            if loss(trial, "train") < current:
+                theta, mu = trial, max(mu * mu_dec, 1e-20)
+                break
+            mu *= mu_inc
+            if mu > mu_max:
+                break
+        if mu > mu_max:
+            hist.stop_reason = f"mu reached {mu_max:g}"
+            break
+        record(theta, t0)
+        if progress:
+            print(f"  LM epoch {epoch}: train {hist.train[-1]:.3e} val {hist.val[-1]:.3e} mu {mu:.1e} "
+                  f"({hist.seconds[-1]:.0f} s)", file=sys.stderr, flush=True)
+        if hist.val[-1] < best[0]:
+            best, fails = (hist.val[-1], theta.clone()), 0
+        else:
+            fails += 1
+            if fails >= max_fail:
+                hist.stop_reason = f"validation failed to improve {max_fail} times"
+                break
+    else:
+        hist.stop_reason = f"reached {epochs} epochs"
+    with torch.no_grad():
+        for p, v in zip(net.parameters(), torch.split(best[1], sizes)):
+            p.copy_(v.view(p.shape))
+    return hist
+
+
+def train_adam(net: InverseDynamicsNet, ds: Dataset, *, epochs: int = 4, batch_size: int = 2048, lr: float = 3e-3,
+               seed: int = 0, val: tuple | None = None, test: tuple | None = None, stride: int = 1,
+               rows_per_read: int = 1 << 18, progress: bool = True, time_limit_s: float | None = None) -> History:
+    """Adam with a cosine schedule over the training split of ``ds``, streamed from the store.
+
+    Each epoch reads the store in blocks of ``rows_per_read`` rows in a random order and shuffles
+    within each block; ``stride`` keeps every n-th row. ``val``/``test`` (in-memory arrays) are
+    scored after each epoch; the best-validation weights are kept.
+    """
+    net.float()
+    rng = np.random.default_rng(seed)
+    torch.manual_seed(seed)
+    opt = torch.optim.Adam(net.parameters(), lr=lr)
+    n_blocks = math.ceil(len(ds) / rows_per_read)
+    est_steps = max(1, epochs * int(len(ds) * 0.7 / stride) // batch_size)
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=lr, total_steps=est_steps + n_blocks * epochs + 10,
+                                                pct_start=0.05, anneal_strategy="cos")
+    to = lambda a: torch.as_tensor(np.asarray(a))  # noqa: E731
+    evals = {k: (net.normalize_inputs(to(v[0])).float(), net.normalize_outputs(to(v[1])).float())
+             for k, v in (("val", val), ("test", test)) if v is not None}
+    hist = History()
+    best = (math.inf, None)
+    t0 = time.perf_counter()
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=epochs * n_blocks, desc="adam", unit="block", file=sys.stderr)
+    for epoch in range(epochs):
+        total, count = 0.0, 0
+        for b in rng.permutation(n_blocks):
+            s = int(b) * rows_per_read
+            rows = ds.rows[s:s + rows_per_read]
+            x, y, _ = ds.arrays(s, s + rows_per_read)
+            keep = (split_of(rows, seed) == 0) & (rows % stride == 0)
+            xn = net.normalize_inputs(to(x[keep])).float()
+            yn = net.normalize_outputs(to(y[keep])).float()
+            perm = torch.as_tensor(rng.permutation(xn.shape[0]))
+            for i in range(0, perm.numel(), batch_size):
+                idx = perm[i:i + batch_size]
+                opt.zero_grad(set_to_none=True)
+                err = net.forward_normalized(xn[idx]) - yn[idx]
+                loss = (err * err).mean()
+                loss.backward()
+                opt.step()
+                if sched.last_epoch < sched.total_steps - 1:
+                    sched.step()
+                total += float(loss.detach()) * idx.numel()
+                count += idx.numel()
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(loss=f"{total / max(count, 1):.2e}")
+            if time_limit_s is not None and time.perf_counter() - t0 > time_limit_s:
+                break
+        hist.train.append(total / max(count, 1))
+        hist.val.append(_mse(net, *evals["val"]) if "val" in evals else float("nan"))
+        hist.test.append(_mse(net, *evals["test"]) if "test" in evals else float("nan"))
+        hist.seconds.append(time.perf_counter() - t0)
+        if hist.val[-1] < best[0]:
+            best = (hist.val[-1], {k: v.clone() for k, v in net.state_dict().items()})
+        if time_limit_s is not None and time.perf_counter() - t0 > time_limit_s:
+            hist.stop_reason = f"time limit {time_limit_s:g} s"
+            break
+    else:
+        hist.stop_reason = f"{epochs} epochs"
+    if bar is not None:
+        bar.close()
+    if best[1] is not None:
+        net.load_state_dict(best[1])
+    return hist
+
+
+def evaluate(net: InverseDynamicsNet, x: NDArray, y: NDArray) -> dict:
+    """Per-joint RMSE (N m) and normalised MSE (MSE over the target's variance) on (x, y)."""
+    pred = net.predict(x)
+    err = pred - np.asarray(y, dtype=np.float64)
+    mse = (err ** 2).mean(axis=0)
+    var = np.asarray(y, dtype=np.float64).var(axis=0)
+    return {
+        "n": int(x.shape[0]),
+        "rmse_nm": dict(zip(OUTPUT_NAMES, np.sqrt(mse).round(6).tolist())),
+        "nmse": dict(zip(OUTPUT_NAMES, np.where(var > 0, mse / np.where(var > 0, var, 1), np.nan).round(6).tolist())),
+    }
+
+
+def plot_curves(hist: History, path, title: str = "Training (Fig 11)") -> None:
+    """Train/validation/test MSE per epoch, log scale, as the paper's Figure 11."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4), constrained_layout=True)
+    for series, label in ((hist.train, "train"), (hist.val, "validation"), (hist.test, "test")):
+        if series and not all(math.isnan(v) for v in series):
+            ax.semilogy(range(len(series)), series, marker="o", ms=3, label=label)
+    if hist.val:
+        best = int(np.nanargmin(hist.val))
+        ax.axvline(best, color="0.5", ls=":", label=f"best validation (epoch {best})")
+    ax.set_xlabel("epoch")
+    ax.set_ylabel("mean squared error (scaled outputs)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

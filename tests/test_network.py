@@ -1,0 +1,147 @@
+"""The network: architecture, scalers, LM, checkpoints (safe, refused when tampered), parity."""
+
+from __future__ import annotations
+
+import json
+import tracemalloc
+
+import numpy as np
+import pytest
+import torch
+
+from exo_pin.network import (CheckpointError, FastMLP, InverseDynamicsNet, export_onnx, export_torchscript, load,
+                             save)
+from exo_pin.train import History, evaluate, plot_curves, split_of, train_lm
+
+
+@pytest.fixture()
+def net():
+    torch.manual_seed(0)
+    n = InverseDynamicsNet()
+    rng = np.random.default_rng(1)
+    x = rng.normal(size=(100, 23)) * np.linspace(0.1, 50, 23)
+    n.set_scalers(x.min(0), x.max(0), -np.arange(1, 8), np.arange(1, 8) * 2.0)
+    return n
+
+
+def test_architecture_is_the_papers():
+    n = InverseDynamicsNet()
+    assert [(l.in_features, l.out_features) for l in n.layers] == [(23, 21), (21, 14), (14, 7), (7, 7)]
+    assert n.n_parameters() == 973  # 504 + 308 + 105 + 56 (the paper's "224" is a typo)
+    x = torch.zeros(3, 23, dtype=torch.float64)
+    h = n.normalize_inputs(x)
+    for layer in n.layers[:-1]:
+        h = torch.tanh(layer(h))
+        assert h.abs().max() <= 1  # tanh hidden layers
+    assert n(x).shape == (3, 7)
+
+
+def test_scalers_map_ranges_to_minus_one_one_and_back(net):
+    lo, hi = -np.arange(1, 8).astype(float), np.arange(1, 8) * 2.0
+    yn = net.normalize_outputs(torch.as_tensor(np.vstack([lo, hi])))
+    np.testing.assert_allclose(yn.numpy(), [[-1.0] * 7, [1.0] * 7], atol=1e-6)
+    y = np.random.default_rng(2).uniform(lo, hi, size=(50, 7))
+    back = net.denormalize_outputs(net.normalize_outputs(torch.as_tensor(y)).double())
+    np.testing.assert_allclose(back.numpy(), y, rtol=1e-6, atol=1e-6)
+    const = InverseDynamicsNet()
+    const.set_scalers(np.zeros(23), np.r_[np.ones(22), 0.0], np.zeros(7), np.ones(7))
+    assert float(const.normalize_inputs(torch.zeros(1, 23, dtype=torch.float64))[0, 22]) == 0.0  # constant column
+
+
+def test_levenberg_marquardt_fits_a_realizable_target():
+    """A small network learns a teacher of its own architecture: MSE (scaled) below 1e-5."""
+    torch.manual_seed(3)
+    teacher, student = InverseDynamicsNet((5, 4)), InverseDynamicsNet((5, 4))
+    rng = np.random.default_rng(4)
+    x = rng.uniform(-1, 1, size=(1500, 23))
+    with torch.no_grad():
+        y = teacher(torch.as_tensor(x)).numpy()
+    student.set_scalers(x.min(0), x.max(0), y.min(0), y.max(0))
+    s = split_of(np.arange(1500), seed=0)
+    tr, va, te = ((x[s == k], y[s == k]) for k in (0, 1, 2))
+    hist = train_lm(student, tr, va, te, epochs=200, progress=False)
+    assert hist.train[0] > 1e-2
+    assert min(hist.val) < 1e-5, (hist.stop_reason, hist.val[-3:])
+    assert all(b <= a * (1 + 1e-12) for a, b in zip(hist.train, hist.train[1:]))  # LM never accepts a worse step
+
+
+def test_split_is_seventy_fifteen_fifteen_and_reproducible():
+    s = split_of(np.arange(200_000), seed=7)
+    frac = np.bincount(s) / s.size
+    np.testing.assert_allclose(frac, [0.70, 0.15, 0.15], atol=0.005)
+    np.testing.assert_array_equal(s, split_of(np.arange(200_000), seed=7))
+    assert not np.array_equal(s, split_of(np.arange(200_000), seed=8))
+
+
+def test_checkpoint_round_trip(net, tmp_path):
+    save(net, tmp_path / "m", {"metrics": {"x": 1}})
+    back, meta = load(tmp_path / "m")
+    x = np.random.default_rng(5).normal(size=(10, 23))
+    np.testing.assert_array_equal(back.predict(x), net.predict(x))
+    assert meta["architecture"]["n_parameters"] == 973 and meta["metrics"] == {"x": 1}
+    assert (tmp_path / "m" / "model.safetensors").read_bytes()[:8] != b"\x80\x02\x80\x03"  # not a pickle
+
+
+def test_tampered_or_mismatched_checkpoints_are_refused(net, tmp_path):
+    d = save(net, tmp_path / "m")
+    weights = d / "model.safetensors"
+    blob = bytearray(weights.read_bytes())
+    blob[-3] ^= 0xFF
+    weights.write_bytes(bytes(blob))
+    with pytest.raises(CheckpointError, match="does not match the hash"):
+        load(d)
+    d = save(net, tmp_path / "m2")
+    meta = json.loads((d / "model.json").read_text())
+    meta["architecture"]["hidden"] = [20, 14, 7]
+    (d / "model.json").write_text(json.dumps(meta))
+    with pytest.raises(CheckpointError, match="does not match its declared architecture"):
+        load(d)
+    (d / "model.json").write_text("{not json")
+    with pytest.raises(CheckpointError, match="not valid JSON"):
+        load(d)
+    with pytest.raises(CheckpointError, match="needs model.json and model.safetensors"):
+        load(tmp_path / "nowhere")
+    meta["architecture"]["hidden"] = [21, 14, 7]
+    meta["format"] = "something else"
+    (d / "model.json").write_text(json.dumps(meta))
+    with pytest.raises(CheckpointError, match="not an exo_pin network checkpoint"):
+        load(d)
+
+
+def test_every_inference_path_gives_the_same_numbers(net, tmp_path):
+    import onnxruntime
+
+    x = np.random.default_rng(6).normal(size=(64, 23)) * np.linspace(0.1, 50, 23)
+    ref = net.predict(x)
+    scale = np.abs(ref).max()
+    fast = FastMLP(net)
+    np.testing.assert_allclose(np.array([fast(xi).copy() for xi in x]), ref, rtol=1e-6, atol=1e-6 * scale)
+    ts = torch.jit.load(str(export_torchscript(net, tmp_path / "m.pt")))
+    np.testing.assert_allclose(ts(torch.as_tensor(x)).detach().numpy(), ref, rtol=1e-6, atol=1e-6 * scale)
+    sess = onnxruntime.InferenceSession(str(export_onnx(net, tmp_path / "m.onnx")))
+    np.testing.assert_allclose(sess.run(None, {"inputs": x})[0], ref, rtol=1e-6, atol=1e-6 * scale)
+    np.testing.assert_allclose(net.predict(x[0]), ref[0], rtol=1e-6)  # one sample through the batched path
+
+
+def test_fast_path_does_not_allocate(net):
+    fast = FastMLP(net)
+    x = np.ones(23)
+    out = np.empty(7)
+    fast(x, out)
+    tracemalloc.start()
+    before = tracemalloc.take_snapshot()
+    for _ in range(2000):
+        fast(x, out)
+    after = tracemalloc.take_snapshot()
+    tracemalloc.stop()
+    grown = sum(s.size_diff for s in after.compare_to(before, "filename") if s.size_diff > 0)
+    assert grown < 4096  # nothing per call (2000 calls of even one small array would be ~200 kB)
+
+
+def test_evaluate_and_curves(net, tmp_path):
+    x = np.random.default_rng(8).normal(size=(200, 23))
+    y = net.predict(x) + 0.01
+    m = evaluate(net, x, y)
+    assert m["n"] == 200 and all(abs(v - 0.01) < 1e-6 for v in m["rmse_nm"].values())
+    plot_curves(History(train=[1.0, 0.1, 0.01], val=[1.0, 0.2, 0.03], test=[1.0, 0.2, 0.03]), tmp_path / "c.png")
+    assert (tmp_path / "c.png").stat().st_size > 10_000
