@@ -229,7 +229,14 @@ def load(directory: str | Path, device: str | torch.device = "cpu") -> tuple[Inv
 
 
 def load_pretrained(device: str | torch.device = "cpu") -> tuple[InverseDynamicsNet, dict]:
-    """The model shipped inside the package (see the README for how it was trained)."""
+    """The model shipped inside the package (``exo_pin/pretrained``).
+
+    Raises:
+        CheckpointError: this installation ships no pretrained model (yet).
+    """
+    if not (PRETRAINED_DIR / "model.json").is_file():
+        raise CheckpointError("model: this version of exo_pin ships no pretrained network yet; "
+                              "train one with `exo-pin train` and pass its folder")
     return load(PRETRAINED_DIR, device)
 
 

@@ -53,20 +53,23 @@ def _chunks(ds: Dataset, rows_per_read: int = 1 << 18):
 
 def load_rows(ds: Dataset, split: str | None = None, seed: int = 0, max_rows: int | None = None,
               stride: int = 1) -> tuple[NDArray, NDArray]:
-    """(inputs, torques) of one split (or all rows), every ``stride``-th row, at most ``max_rows``."""
-    xs, ys, n = [], [], 0
+    """(inputs, torques) of one split (or all rows), every ``stride``-th row, at most ``max_rows``.
+
+    With ``max_rows`` the stride grows so that the rows kept span the whole data set (every run
+    contributes), then a seeded random subset of ``max_rows`` is taken.
+    """
+    if max_rows is not None:
+        share = 1.0 if split is None else (0.70, 0.15, 0.15)[SPLITS[split]]
+        stride = max(stride, int(len(ds) * share // (2 * max_rows)))
+    xs, ys = [], []
     for rows, x, y in _chunks(ds):
         keep = np.ones(rows.size, bool) if split is None else split_of(rows, seed) == SPLITS[split]
         keep &= rows % stride == 0
         xs.append(x[keep])
         ys.append(y[keep])
-        n += int(keep.sum())
-        if max_rows is not None and n >= max_rows:
-            break
     x, y = np.concatenate(xs), np.concatenate(ys)
     if max_rows is not None and x.shape[0] > max_rows:
-        pick = np.random.default_rng(seed).choice(x.shape[0], max_rows, replace=False)
-        pick.sort()
+        pick = np.sort(np.random.default_rng(seed).choice(x.shape[0], max_rows, replace=False))
         x, y = x[pick], y[pick]
     return x.astype(np.float64), y.astype(np.float64)
 

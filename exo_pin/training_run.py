@@ -46,8 +46,7 @@ class TrainOptions:
 
 
 def _eval_rows(ds, split=None, seed=0):
-    stride = max(1, len(ds) // (EVAL_ROWS * (1 if split is None else 6)))
-    return load_rows(ds, split, seed=seed, stride=stride, max_rows=EVAL_ROWS)
+    return load_rows(ds, split, seed=seed, max_rows=EVAL_ROWS)
 
 
 def run_training(data: str | Path, output: str | Path, opts: TrainOptions = TrainOptions(),

@@ -77,3 +77,36 @@ def test_generate_bad_input(tmp_path):
     assert res.returncode == 2 and "modes: unknown mode" in res.stderr
     res = run("generate", "--speeds-deg-s", "fast", "--output", str(tmp_path / "x.zarr"))
     assert res.returncode == 2 and "expected comma-separated numbers" in res.stderr
+
+
+def test_train_lm_and_adam_from_the_command_line(tmp_path):
+    data = tmp_path / "d.zarr"
+    assert run("generate", "--speeds-deg-s", "100", "--heights-in", "60,70", "--weights-lb", "150",
+               "--modes", "simultaneous", "--output", str(data), "--no-progress").returncode == 0
+    res = run("train", "--data", str(data), "--output", str(tmp_path / "lm"), "--epochs", "3", "--lm-samples", "500",
+              "--eval", f"again={data}", "--no-progress")
+    assert res.returncode == 0, res.stderr
+    metrics = json.loads((tmp_path / "lm" / "metrics.json").read_text())
+    assert set(metrics) == {"test", "again"} and set(metrics["test"]["nmse"]) == {f"tau{j}" for j in range(1, 8)}
+    assert (tmp_path / "lm" / "curves.png").stat().st_size > 10_000
+    from exo_pin.network import load
+
+    net, meta = load(tmp_path / "lm")
+    assert meta["options"]["optimizer"] == "lm" and len(meta["history"]["val"]) >= 2
+    assert meta["history"]["train"][-1] < meta["history"]["train"][0]
+    res = run("train", "--data", str(data), "--output", str(tmp_path / "adam"), "--optimizer", "adam",
+              "--epochs", "2", "--no-progress")
+    assert res.returncode == 0, res.stderr
+    bad = run("train", "--data", str(data), "--output", str(tmp_path / "x"), "--eval", "nonsense")
+    assert bad.returncode == 2 and "--eval: expected NAME=STORE.zarr" in bad.stderr
+
+
+def test_no_pretrained_model_is_a_clear_error():
+    from exo_pin.network import CheckpointError, PRETRAINED_DIR, load_pretrained
+
+    if (PRETRAINED_DIR / "model.json").exists():
+        net, meta = load_pretrained()
+        assert net.n_parameters() == 973
+    else:
+        with pytest.raises(CheckpointError, match="ships no pretrained network yet"):
+            load_pretrained()

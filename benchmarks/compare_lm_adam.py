@@ -1,0 +1,62 @@
+"""LM on the paper's downsampled set against Adam on the full set, in one run.
+
+    python benchmarks/compare_lm_adam.py --data paper.zarr --budget 600
+
+Both start from the same initialisation and scalers and get the same wall-time budget; both are
+scored on the same test rows. LM sees a random subset of the tenfold-downsampled training split
+(its J'J costs 973^2 per residual, so the whole 3.4 M-row downsample would take hours per epoch
+here); Adam streams the full training split. Prints a Markdown table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import time
+
+import torch
+
+from exo_pin.dataset import open_dataset
+from exo_pin.network import InverseDynamicsNet
+from exo_pin.train import evaluate, fit_scalers, load_rows, train_adam, train_lm
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--data", required=True)
+    ap.add_argument("--budget", type=float, default=600.0, help="seconds per optimiser")
+    ap.add_argument("--lm-samples", type=int, default=30_000)
+    args = ap.parse_args()
+    ds = open_dataset(args.data)
+    torch.manual_seed(0)
+    base = InverseDynamicsNet()
+    fit_scalers(base, ds)
+    val, test = load_rows(ds, "val", max_rows=100_000), load_rows(ds, "test", max_rows=100_000)
+    rows = {}
+
+    lm = copy.deepcopy(base)
+    train = load_rows(ds, "train", stride=10, max_rows=args.lm_samples)
+    t0 = time.perf_counter()
+    epochs = 1
+    hist = train_lm(lm, train, val, test, epochs=1, progress=False)
+    per_epoch = time.perf_counter() - t0
+    hist = train_lm(lm, train, val, test, epochs=max(1, int(args.budget / per_epoch) - 1), progress=False)
+    rows["LM, paper's downsample (subset)"] = (time.perf_counter() - t0, len(train[0]), lm.float())
+    del epochs, hist
+
+    adam = copy.deepcopy(base)
+    t0 = time.perf_counter()
+    train_adam(adam, ds, epochs=1000, val=val, test=test, progress=False, time_limit_s=args.budget)
+    rows["Adam, full set (streamed)"] = (time.perf_counter() - t0, int(len(ds) * 0.7), adam)
+
+    print("| optimiser | training rows | wall s | " + " | ".join(f"NMSE {j}" for j in range(1, 8)) + " |")
+    print("|---|---|---|" + "---|" * 7)
+    for name, (secs, n, net) in rows.items():
+        nmse = evaluate(net, *test)["nmse"]
+        print(f"| {name} | {n:,} | {secs:.0f} | " + " | ".join(f"{v:.4f}" for v in nmse.values()) + " |")
+    print(json.dumps({k: evaluate(v[2], *test) for k, v in rows.items()}, indent=1))
+
+
+if __name__ == "__main__":
+    main()
