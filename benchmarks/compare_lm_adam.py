@@ -38,12 +38,8 @@ def main() -> None:
     lm = copy.deepcopy(base)
     train = load_rows(ds, "train", stride=10, max_rows=args.lm_samples)
     t0 = time.perf_counter()
-    epochs = 1
-    hist = train_lm(lm, train, val, test, epochs=1, progress=False)
-    per_epoch = time.perf_counter() - t0
-    hist = train_lm(lm, train, val, test, epochs=max(1, int(args.budget / per_epoch) - 1), progress=False)
+    train_lm(lm, train, val, test, epochs=100_000, progress=False, time_limit_s=args.budget)
     rows["LM, paper's downsample (subset)"] = (time.perf_counter() - t0, len(train[0]), lm.float())
-    del epochs, hist
 
     adam = copy.deepcopy(base)
     t0 = time.perf_counter()

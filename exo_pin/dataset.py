@@ -446,6 +446,13 @@ def generate(config: GenerationConfig, output: str | Path, *, scheduler: str | N
                         bar.update(res.reference.shape[0] * len(task.subjects))
                     if on_task is not None:
                         on_task(n_done, len(plan.tasks))
+        except BaseException:
+            # Ctrl-C or an error: stop the workers now rather than wait for their tasks; what is
+            # written stays written, and a rerun resumes from it.
+            if scheduler is None:
+                for proc in list(getattr(executor, "_processes", {}).values()):
+                    proc.terminate()
+            raise
         finally:
             if scheduler is None:
                 executor.shutdown(wait=False, cancel_futures=True)

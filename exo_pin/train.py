@@ -107,7 +107,8 @@ def _mse(net: InverseDynamicsNet, xn: torch.Tensor, yn: torch.Tensor, chunk: int
 
 def train_lm(net: InverseDynamicsNet, train: tuple, val: tuple, test: tuple | None = None, *, epochs: int = 1000,
              mu: float = 1e-3, mu_dec: float = 0.1, mu_inc: float = 10.0, mu_max: float = 1e10,
-             max_fail: int = 6, min_grad: float = 1e-7, chunk: int = 2048, progress: bool = True) -> History:
+             max_fail: int = 6, min_grad: float = 1e-7, chunk: int = 2048, progress: bool = True,
+             time_limit_s: float | None = None) -> History:
     """Levenberg-Marquardt (MATLAB trainlm's defaults) on in-memory (x, y) arrays, physical units.
 
     The network must have its scalers set; it is trained in float64 and left in float64.
@@ -194,6 +195,9 @@ def train_lm(net: InverseDynamicsNet, train: tuple, val: tuple, test: tuple | No
             if fails >= max_fail:
                 hist.stop_reason = f"validation failed to improve {max_fail} times"
                 break
+        if time_limit_s is not None and hist.seconds[-1] > time_limit_s:
+            hist.stop_reason = f"time limit {time_limit_s:g} s"
+            break
     else:
         hist.stop_reason = f"reached {epochs} epochs"
     with torch.no_grad():

@@ -63,7 +63,8 @@ def run_training(data: str | Path, output: str | Path, opts: TrainOptions = Trai
     t0 = time.perf_counter()
     if opts.optimizer == "lm":
         train = load_rows(ds, "train", seed=opts.seed, stride=opts.stride, max_rows=opts.lm_samples)
-        hist = train_lm(net, train, val, test, epochs=opts.epochs or 1000, progress=opts.progress)
+        hist = train_lm(net, train, val, test, epochs=opts.epochs or 1000, progress=opts.progress,
+                        time_limit_s=opts.time_limit_s)
         net.float()
     else:
         hist = train_adam(net, ds, epochs=opts.epochs or 20, batch_size=opts.batch_size, lr=opts.lr, seed=opts.seed,

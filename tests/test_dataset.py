@@ -199,3 +199,18 @@ def test_generate_on_a_dask_cluster(tmp_path, small_store):
                     p.wait(timeout=20)
                 except subprocess.TimeoutExpired:
                     p.kill()
+
+
+def test_ctrl_c_stops_promptly_and_says_how_to_resume(tmp_path):
+    out = tmp_path / "int.zarr"
+    proc = run_generate(out, "--workers", "1")
+    deadline = time.time() + 120
+    while not (out / "zarr.json").exists() and time.time() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGINT)
+    t0 = time.time()
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert time.time() - t0 < 15
+    assert "run the same command to resume" in err and "Traceback" not in err
