@@ -171,18 +171,15 @@ class SimResult:
 
 
 def _explicit_stable(plant: Plant, data: pin.Data, kq: Vector, kv: Vector, q: Vector, h: float) -> tuple[bool, float]:
-    """Whether semi-implicit Euler is stable for the loop linearised at q (largest |h lambda|)."""
+    """Whether the explicit step is stable for the loop linearised at q: (ok, spectral radius)."""
     M = pin.crba(plant.model, data, q)
-    M = np.triu(M) + np.triu(M, 1).T
-    Minv = np.linalg.inv(M)
+    Minv = np.linalg.inv(np.triu(M) + np.triu(M, 1).T)
     n = q.size
-    A = np.block([[np.zeros((n, n)), np.eye(n)], [Minv @ kq, Minv @ kv]])
-    lam = np.linalg.eigvals(A)
-    # The explicit step on the linearised loop a = Bq q + Bv v, as a matrix on (q, v).
-    Bq, Bv = Minv @ kq, Minv @ kv
+    Bq, Bv = Minv @ kq, Minv @ kv  # the linearised loop a = Bq q + Bv v
+    # One explicit step (q += h v + h^2 a / 2, v += h a) as a matrix on (q, v).
     S = np.block([[np.eye(n) + 0.5 * h * h * Bq, h * np.eye(n) + 0.5 * h * h * Bv], [h * Bq, np.eye(n) + h * Bv]])
     rho = float(np.abs(np.linalg.eigvals(S)).max())
-    return rho <= 1.0 + 1e-9 or float(np.abs(lam).max() * h) < 1e-3, rho
+    return rho <= 1.0 + 1e-9, rho
 
 
 def simulate(
