@@ -195,7 +195,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         evals[name] = path
     opts = TrainOptions(optimizer=args.optimizer, epochs=args.epochs, lr=args.lr, batch_size=args.batch_size,
                         stride=args.stride, lm_samples=args.lm_samples, seed=args.seed, time_limit_s=args.time_limit,
-                        progress=not args.no_progress)
+                        progress=not args.no_progress, init=args.init)
     report = run_training(args.data, args.output, opts, evals)
     print(json.dumps(report["metrics"], indent=1))
     print(f"wrote {args.output}/model.safetensors, model.json, curves.png", file=sys.stderr)
@@ -265,6 +265,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="seed of the 70/15/15 split and the initialisation")
     p.add_argument("--time-limit", type=float, metavar="S", help="stop training after S seconds")
     p.add_argument("--eval", action="append", metavar="NAME=STORE.zarr", help="also evaluate on another data set")
+    p.add_argument("--init", metavar="MODEL_DIR", help="start from a checkpoint (e.g. LM fine-tuning after Adam)")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=cmd_train)
 

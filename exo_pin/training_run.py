@@ -16,7 +16,7 @@ from pathlib import Path
 import torch
 
 from .dataset import open_dataset
-from .network import InverseDynamicsNet, save
+from .network import InverseDynamicsNet, load, save
 from .train import evaluate, fit_scalers, load_rows, plot_curves, train_adam, train_lm
 
 __all__ = ["TrainOptions", "run_training"]
@@ -37,6 +37,7 @@ class TrainOptions:
     seed: int = 0
     time_limit_s: float | None = None
     progress: bool = True
+    init: str | None = None
 
     def __post_init__(self) -> None:
         if self.optimizer not in ("lm", "adam"):
@@ -57,8 +58,11 @@ def run_training(data: str | Path, output: str | Path, opts: TrainOptions = Trai
         raise ValueError(f"data: {data} holds no finished runs")
     extra = {name: open_dataset(path) for name, path in (evals or {}).items()}
     torch.manual_seed(opts.seed)
-    net = InverseDynamicsNet()
-    fit_scalers(net, ds)
+    if opts.init:  # continue from a checkpoint (e.g. LM fine-tuning after Adam): its scalers too
+        net, _ = load(opts.init)
+    else:
+        net = InverseDynamicsNet()
+        fit_scalers(net, ds)
     val, test = _eval_rows(ds, "val", opts.seed), _eval_rows(ds, "test", opts.seed)
     t0 = time.perf_counter()
     if opts.optimizer == "lm":

@@ -97,6 +97,12 @@ def test_train_lm_and_adam_from_the_command_line(tmp_path):
     res = run("train", "--data", str(data), "--output", str(tmp_path / "adam"), "--optimizer", "adam",
               "--epochs", "2", "--no-progress")
     assert res.returncode == 0, res.stderr
+    again = run("train", "--data", str(data), "--output", str(tmp_path / "ft"), "--init", str(tmp_path / "lm"),
+                "--epochs", "2", "--lm-samples", "500", "--no-progress")
+    assert again.returncode == 0, again.stderr
+    _, meta2 = load(tmp_path / "ft")
+    # Continuing from the checkpoint starts where it ended, not from scratch.
+    assert meta2["history"]["val"][0] == pytest.approx(min(meta["history"]["val"]), rel=0.05)
     bad = run("train", "--data", str(data), "--output", str(tmp_path / "x"), "--eval", "nonsense")
     assert bad.returncode == 2 and "--eval: expected NAME=STORE.zarr" in bad.stderr
 
