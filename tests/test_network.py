@@ -145,3 +145,9 @@ def test_evaluate_and_curves(net, tmp_path):
     assert m["n"] == 200 and all(abs(v - 0.01) < 1e-6 for v in m["rmse_nm"].values())
     plot_curves(History(train=[1.0, 0.1, 0.01], val=[1.0, 0.2, 0.03], test=[1.0, 0.2, 0.03]), tmp_path / "c.png")
     assert (tmp_path / "c.png").stat().st_size > 10_000
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device; CPU parity is tested above")
+def test_cuda_batched_inference_matches_cpu(net):
+    x = np.random.default_rng(9).normal(size=(4096, 23))
+    np.testing.assert_allclose(net.predict(x, device="cuda"), net.predict(x, device="cpu"), rtol=1e-5, atol=1e-5)
