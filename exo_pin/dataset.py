@@ -248,11 +248,12 @@ def compute_task(task: Task) -> TaskResult:
     stack = _stack(task.subjects, cfg.coefficients)
     traj = task.motion.build(cfg.rate_hz)
     K, ds = stack.k, cfg.downsample
-    check = Trajectory(traj.t[::10], traj.q[::10], traj.qd[::10], traj.qdd[::10])
-    ideal_check = ideal_torques_batch(stack, check)
     if cfg.labels == "ctc":
         run = ctc_batch(stack, traj, cfg.kp, cfg.kv, dtype=np.float32)
         tau, max_err, diverged = run.tau, run.max_abs_error, run.diverged
+        # Distance of the labels from the ideal inverse dynamics, on every 10th sample.
+        check = Trajectory(traj.t[::10], traj.q[::10], traj.qd[::10], traj.qdd[::10])
+        ideal_check = ideal_torques_batch(stack, check)
         ideal_rms = np.sqrt(np.nanmean((tau[::10] - ideal_check) ** 2, axis=0))
     else:
         tau = ideal_torques_batch(stack, traj)
@@ -280,6 +281,7 @@ def _moments(reference: NDArray, subjects: NDArray, torques: NDArray) -> NDArray
     XtY = (X.T @ Y.reshape(n, K * 7)).reshape(22, K, 7)  # (22, K, 7)
     sy = XtY[0]                                          # (K, 7): column sums of each run's torques
     out = np.empty((K, 31, 31))
+    iu = np.triu_indices(31, 1)
     for k in range(K):
         h, m = float(subjects[k, 0]), float(subjects[k, 1])
         M = out[k]
@@ -289,7 +291,6 @@ def _moments(reference: NDArray, subjects: NDArray, torques: NDArray) -> NDArray
         M[:22, 24:] = XtY[:, k]
         M[22, 24:], M[23, 24:] = h * sy[k], m * sy[k]
         M[24:, 24:] = Y[:, k].T @ Y[:, k]
-        iu = np.triu_indices(31, 1)
         M[iu[1], iu[0]] = M[iu]
     return out
 

@@ -38,6 +38,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from . import dynamics as dyn
 from .controllers.base import Controller, Reference
 from .friction import StribeckFriction
 from .model import Robot
@@ -172,8 +173,7 @@ class SimResult:
 
 def _explicit_stable(plant: Plant, data: pin.Data, kq: Vector, kv: Vector, q: Vector, h: float) -> tuple[bool, float]:
     """Whether the explicit step is stable for the loop linearised at q: (ok, spectral radius)."""
-    M = pin.crba(plant.model, data, q)
-    Minv = np.linalg.inv(np.triu(M) + np.triu(M, 1).T)
+    Minv = np.linalg.inv(dyn.mass_matrix(plant.model, data, q))
     n = q.size
     Bq, Bv = Minv @ kq, Minv @ kv  # the linearised loop a = Bq q + Bv v
     # One explicit step (q += h v + h^2 a / 2, v += h a) as a matrix on (q, v).
@@ -281,8 +281,7 @@ def simulate(
                 tau1 = np.clip(tau1, -limit, limit)
                 kq, kv = kq.copy(), kv.copy()
                 kq[sat], kv[sat] = 0.0, 0.0
-            M = pin.crba(model, data, q)
-            M = np.triu(M) + np.triu(M, 1).T
+            M = dyn.mass_matrix(model, data, q)
             rhs = tau1 - pin.nonLinearEffects(model, data, q, v) + h * (kq @ v)
             lhs = M - h * kv - 0.5 * h * h * kq
             if fr is not None:
@@ -294,8 +293,7 @@ def simulate(
         else:  # zoh
             hs = h / substeps
             for _ in range(substeps):
-                M = pin.crba(model, data, q)
-                M = np.triu(M) + np.triu(M, 1).T
+                M = dyn.mass_matrix(model, data, q)
                 rhs = tau - pin.nonLinearEffects(model, data, q, v)
                 if fr is not None:
                     rhs -= fr.torque(v)
@@ -323,10 +321,8 @@ def _subject(plant: Plant) -> dict | None:
 def _ideal_torques(plant: Plant, q: Vector, qd: Vector, qdd: Vector) -> Vector:
     """rnea(q_d, qd_d, qdd_d) + friction(qd_d) on the plant: the open-loop, ideal labels."""
     data = plant.model.createData()
-    tau = np.array([pin.rnea(plant.model, data, a, b, c) for a, b, c in zip(q, qd, qdd)]).reshape(q.shape)
-    if plant.friction is not None:
-        tau += plant.friction.torque(qd)
-    return tau
+    return np.array([dyn.inverse_dynamics(plant.model, data, a, b, c, plant.friction)
+                     for a, b, c in zip(q, qd, qdd)]).reshape(q.shape)
 
 
 def _simulate_radau(controller: Controller, plant: Plant, traj: Trajectory, runaway: float,

@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from ..dynamics import mass_matrix
 from ..friction import StribeckFriction
 from ..model import Robot
 from .base import Controller, Reference, Vector
@@ -61,8 +62,7 @@ class ComputedTorque(Controller):
         return tau
 
     def feedback_jacobian(self, t: float, q: Vector, v: Vector, ref: Reference) -> tuple[Vector, Vector]:
-        M = pin.crba(self.model, self.data, q)
-        M = np.triu(M) + np.triu(M, 1).T
+        M = mass_matrix(self.model, self.data, q)
         dv = -M * self.kv
         if self.friction is not None:
             dv += np.diag(self.friction.dtorque_dv(v))
