@@ -143,7 +143,7 @@ def train_lm(net: InverseDynamicsNet, train: tuple, val: tuple, test: tuple | No
         x, y = xs[split], ys[split]
         total = 0.0
         for s in range(0, x.shape[0], 1 << 16):
-            total += float(((_forward(th, x[s:s + 1 << 16]) - y[s:s + 1 << 16]) ** 2).sum())
+            total += float(((_forward(th, x[s:s + (1 << 16)]) - y[s:s + (1 << 16)]) ** 2).sum())
         return total / (x.shape[0] * y.shape[1])
 
     def record(th, t0):

@@ -151,3 +151,17 @@ def test_evaluate_and_curves(net, tmp_path):
 def test_cuda_batched_inference_matches_cpu(net):
     x = np.random.default_rng(9).normal(size=(4096, 23))
     np.testing.assert_allclose(net.predict(x, device="cuda"), net.predict(x, device="cpu"), rtol=1e-5, atol=1e-5)
+
+
+def test_lm_scores_every_row_once_on_large_sets():
+    """The recorded losses are plain MSEs even past two 65,536-row evaluation chunks."""
+    torch.manual_seed(5)
+    net = InverseDynamicsNet((5, 4))
+    rng = np.random.default_rng(6)
+    x_big, y_big = rng.uniform(-1, 1, size=(140_000, 23)), rng.uniform(-1, 1, size=(140_000, 7))
+    net.set_scalers(x_big.min(0), x_big.max(0), y_big.min(0), y_big.max(0))
+    with torch.no_grad():
+        pred = net.forward_normalized(net.normalize_inputs(torch.as_tensor(x_big)).double().float()).double()
+        expected = float(((pred - net.normalize_outputs(torch.as_tensor(y_big)).double()) ** 2).mean())
+    hist = train_lm(net, (x_big[:200], y_big[:200]), (x_big, y_big), epochs=1, progress=False)
+    assert hist.val[0] == pytest.approx(expected, rel=1e-5)
