@@ -6,11 +6,10 @@ Bad input exits with status 2 and one line on stderr, never a traceback.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-
-import numpy as np
 
 from . import __version__
 from .resources import COEFFICIENT_SETS
@@ -117,7 +116,6 @@ def load_reference(spec: str, rate_hz: float):
 
 
 def cmd_track(args: argparse.Namespace) -> int:
-    import json
     import warnings
 
     from .controllers import make_controller
@@ -170,21 +168,17 @@ def cmd_generate(args: argparse.Namespace) -> int:
         print(f"exo-pin: interrupted; finished runs are stored in {args.output}: run the same command to resume",
               file=sys.stderr)
         return 130
-    import json
-
     from .dataset import open_dataset
 
     ds = open_dataset(args.output)
     print(json.dumps(summary, indent=1))
     if ds.complete:
         print("\nInput-output correlation (Pearson r), as the paper's correlation analysis:\n")
-        print(correlation_table(np.asarray(ds.attrs["correlation"])))
+        print(correlation_table(ds.attrs["correlation"]))
     return 0
 
 
 def cmd_train(args: argparse.Namespace) -> int:
-    import json
-
     from .training_run import TrainOptions, run_training
 
     evals = {}

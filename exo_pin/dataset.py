@@ -509,6 +509,7 @@ def correlation_from_moments(m: NDArray[np.float64]) -> NDArray[np.float64]:
 
 def correlation_table(corr: NDArray[np.float64]) -> str:
     """The paper's input-output correlation analysis as a Markdown table (Pearson r)."""
+    corr = np.asarray(corr, dtype=float)
     head = "| input | " + " | ".join(OUTPUT_NAMES) + " |\n|---|" + "---|" * len(OUTPUT_NAMES) + "\n"
     rows = ["| " + name + " | " + " | ".join(f"{v:+.3f}" for v in corr[i]) + " |" for i, name in enumerate(INPUT_NAMES)]
     return head + "\n".join(rows) + "\n"
