@@ -1,21 +1,46 @@
-"""Controllers behind one interface (:class:`Controller`), and a registry by name."""
+"""Controllers behind one interface (:class:`Controller`), and a registry by name.
+
+:func:`make_controller` builds any of them with the gains of the comparison's common tuning
+procedure (:mod:`exo_pin.controllers.tuning`) unless options override them.
+"""
 
 from __future__ import annotations
 
 from ..model import Robot
+from .adaptive import Adaptive
 from .base import Controller, Reference
-from .ctc import ComputedTorque
+from .ctc import ComputedTorque, ModelReferenceCTC
+from .lqr import LQR
+from .pd import PD, Hybrid, PDGravity
+from .smc import SlidingMode
+from .tuning import paper_setting
 
-__all__ = ["Controller", "Reference", "ComputedTorque", "CONTROLLERS", "make_controller"]
+__all__ = ["Controller", "Reference", "ComputedTorque", "ModelReferenceCTC", "SlidingMode", "Adaptive", "LQR",
+           "PD", "PDGravity", "Hybrid", "CONTROLLERS", "make_controller", "paper_setting"]
 
-CONTROLLERS: dict[str, type[Controller]] = {"ctc": ComputedTorque}
-"""Controller classes by their command-line name."""
+CONTROLLERS: dict[str, type[Controller]] = {
+    "hybrid": Hybrid,
+    "ctc": ComputedTorque,
+    "mrctc": ModelReferenceCTC,
+    "smc": SlidingMode,
+    "adaptive": Adaptive,
+    "lqr": LQR,
+    "pd": PD,
+    "pd_gravity": PDGravity,
+}
+"""Controller classes by their command-line name, in the order of the comparison's tables."""
 
 
-def make_controller(name: str, robot: Robot, **options) -> Controller:
-    """A controller by name (``ctc``, ...) on the controller's model ``robot``."""
+def make_controller(name: str, robot: Robot, tuned: bool = True, **options) -> Controller:
+    """A controller by name on the controller's model ``robot``.
+
+    With ``tuned`` (default) its gains come from :func:`~exo_pin.controllers.tuning.paper_setting`
+    for ``robot``; ``options`` override them (e.g. ``net=`` for the hybrid).
+    """
     try:
         cls = CONTROLLERS[name]
     except KeyError:
-        raise ValueError(f"controller: unknown controller {name!r}; available: {', '.join(sorted(CONTROLLERS))}") from None
-    return cls(robot, **options)
+        raise ValueError(f"controller: unknown controller {name!r}; available: {', '.join(CONTROLLERS)}") from None
+    kwargs = dict(paper_setting(robot)[name]) if tuned else {}
+    kwargs.update(options)
+    return cls(robot, **kwargs)

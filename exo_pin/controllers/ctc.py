@@ -67,3 +67,52 @@ class ComputedTorque(Controller):
         if self.friction is not None:
             dv += np.diag(self.friction.dtorque_dv(v))
         return -M * self.kp, dv
+
+
+class ModelReferenceCTC(ComputedTorque):
+    """Model-reference computed torque (``mrctc``, after the paper's ref [13]).
+
+    Eq (44) tracking the output of a reference model instead of the raw reference: a critically
+    damped second-order model of bandwidth ``model_bandwidth`` (rad/s) driven by the desired
+    motion. The model's error e_m = q_d - q_m obeys e_m'' + 2 w e_m' + w^2 e_m = 0 from the
+    robot's first measured state, so a robot that starts off the trajectory rejoins it along the
+    model's response rather than the (much faster) CTC error dynamics; started on the
+    trajectory, the model is the trajectory and mrctc equals ctc, as Tables 6-7 suggest. The
+    model is integrated exactly (matrix exponential) in :meth:`advance`.
+    """
+
+    name = "mrctc"
+
+    def __init__(self, robot: Robot, kp: float | Vector = DEFAULT_KP, kv: float | Vector = DEFAULT_KV,
+                 compensate_friction: bool = True, model_bandwidth: float = 20.0) -> None:
+        super().__init__(robot, kp, kv, compensate_friction)
+        if not model_bandwidth > 0:
+            raise ValueError("model_bandwidth: must be positive")
+        self.w = float(model_bandwidth)
+        self.reset()
+
+    def reset(self) -> None:
+        super().reset()
+        self.e_m: Vector | None = None  # (e_m, de_m) stacked, or None before the first tick
+        self._dt = None
+
+    def model_reference(self, q: Vector, v: Vector, ref: Reference) -> Reference:
+        """The reference model's output (q_m, qd_m, qdd_m)."""
+        e, de = (ref.q - q, ref.qd - v) if self.e_m is None else self.e_m
+        dde = -2.0 * self.w * de - self.w ** 2 * e
+        return Reference(ref.q - e, ref.qd - de, ref.qdd - dde)
+
+    def command(self, q: Vector, v: Vector, ref: Reference) -> Vector:
+        return super().command(q, v, self.model_reference(q, v, ref))
+
+    def advance(self, dt: float, t: float, q: Vector, v: Vector, ref: Reference) -> None:
+        if self.e_m is None:
+            self.e_m = (ref.q - q, ref.qd - v)
+        if self._dt != dt:
+            from scipy.linalg import expm
+
+            self._phi = expm(np.array([[0.0, 1.0], [-self.w ** 2, -2.0 * self.w]]) * dt)
+            self._dt = dt
+        e, de = self.e_m
+        p = self._phi
+        self.e_m = (p[0, 0] * e + p[0, 1] * de, p[1, 0] * e + p[1, 1] * de)

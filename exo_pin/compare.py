@@ -1,0 +1,311 @@
+"""The paper's controller comparison (Tables 6-7, Figs 14-28) and robustness beyond it.
+
+:func:`run_comparison` runs every controller on the same plant, motion, control rate and
+integrator; :func:`write_report` writes the tables (ours beside the paper's), the figures and a
+Markdown report. The paper does not say at which joint speed Tables 6-7 were measured; the
+default is Table 2's fastest, 100 deg/s (the hardest), and ``speed_deg_s`` changes it.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .controllers import CONTROLLERS, make_controller
+from .model import Robot, load_subject
+from .motions import paper_motion
+from .simulate import Plant, SimResult, simulate
+from .subject import DEFAULT_SUBJECT, Subject
+from .trajectory import Trajectory
+
+__all__ = ["PAPER_TABLE6", "PAPER_TABLE7", "Scenario", "ROBUSTNESS_SCENARIOS", "run_comparison", "run_robustness",
+           "write_report", "markdown_table"]
+
+MODES = ("sequential", "simultaneous")
+PAPER_NAMES = {"hybrid": "Hybrid DNN-PD controller", "ctc": "CTC", "mrctc": "MRCTC", "smc": "SMC",
+               "adaptive": "Adaptive Controller", "lqr": "LQR"}
+
+PAPER_TABLE6 = {  # maximum |error|, deg, sequential movement (paper, Table 6)
+    "hybrid": [0.0558, 0.01642, 0.0304, 0.1115, 0.0240, 0.0501, 0.0344],
+    "ctc": [0.1175, 0.0909, 0.0991, 0.1637, 0.1694, 0.1441, 0.1590],
+    "mrctc": [0.1176, 0.0910, 0.0991, 0.1639, 0.1694, 0.1444, 0.1593],
+    "smc": [0.0396, 0.0398, 0.0316, 0.0614, 0.0654, 0.0483, 0.0482],
+    "adaptive": [0.0727, 0.0569, 0.0025, 0.0136, 0.0027, 0.0018, 0.0005],
+    "lqr": [0.3240, 0.0589, 0.5050, 0.1760, 0.5220, 0.2400, 0.1780],
+}
+"""Table 6 as printed. The hybrid's joint 2 reads ".01642°", one digit longer than every other
+entry: either 0.01642 or a slip for 0.1642. It is kept as printed (the stricter reading)."""
+
+PAPER_TABLE7 = {  # maximum |error|, deg, simultaneous movement (paper, Table 7)
+    "hybrid": [0.1181, 0.0762, 0.0565, 0.1132, 0.0231, 0.0767, 0.0369],
+    "ctc": [0.1175, 0.0909, 0.1041, 0.1637, 0.1697, 0.1467, 0.1734],
+    "mrctc": [0.1176, 0.0910, 0.1041, 0.1639, 0.1697, 0.1470, 0.1736],
+    "smc": [0.3966, 0.3988, 0.3165, 0.6142, 0.6545, 0.4838, 0.4842],
+    "adaptive": [0.0378, 0.0762, 0.0365, 0.0208, 0.0726, 0.0022, 0.0010],
+    "lqr": [0.6450, 0.1060, 0.8000, 0.2800, 0.6180, 0.3010, 0.8640],
+}
+PAPER_TABLES = {"sequential": ("Table 6", PAPER_TABLE6), "simultaneous": ("Table 7", PAPER_TABLE7)}
+
+
+def _progress(total: int, desc: str, enabled: bool):
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="run", disable=not enabled, leave=False)
+
+
+def run_comparison(subject: Subject = DEFAULT_SUBJECT, controllers=tuple(CONTROLLERS), modes=MODES,
+                   speed_deg_s: float = 100.0, control_rate_hz: float = 1000.0, scheme: str = "implicit",
+                   coefficients: str = "paper", net=None, progress: bool = True) -> dict[str, dict[str, SimResult]]:
+    """Every controller on each paper motion (Fig 10) for ``subject``: ``{mode: {controller: result}}``.
+
+    Same plant (the subject's model with friction), rate and integrator for all; the
+    controllers' gains come from the common tuning procedure (:mod:`exo_pin.controllers.tuning`).
+    """
+    robot = load_subject(subject, coefficients, geometry=False)
+    out: dict[str, dict[str, SimResult]] = {}
+    bar = _progress(len(modes) * len(controllers), "compare", progress)
+    for mode in modes:
+        traj = paper_motion(mode, speed_deg_s, control_rate_hz)
+        out[mode] = {}
+        for name in controllers:
+            bar.set_postfix_str(f"{mode} {name}")
+            opts = {"net": net} if (name == "hybrid" and net is not None) else {}
+            out[mode][name] = simulate(make_controller(name, robot, **opts), Plant(robot), traj,
+                                       scheme=scheme, control_rate_hz=control_rate_hz)
+            bar.update()
+    bar.close()
+    return out
+
+
+@dataclass
+class Scenario:
+    """One robustness condition: plant options, and optionally another subject or trajectory."""
+
+    name: str
+    description: str
+    plant: dict = field(default_factory=dict)
+    subject: Subject | None = None
+    trajectory: Trajectory | None = None
+
+
+ROBUSTNESS_SCENARIOS = (
+    Scenario("nominal", "the plant is the controllers' model"),
+    Scenario("mass+20", "plant link masses and inertias +20 %", {"mass_scale": 1.2}),
+    Scenario("mass-20", "plant link masses and inertias -20 %", {"mass_scale": 0.8}),
+    Scenario("noise", "sensor noise: 1e-4 rad on q, 1e-3 rad/s on qd (std)", {"noise_q": 1e-4, "noise_v": 1e-3}),
+    Scenario("torque_limits", "torques saturated at the URDF's effort limits", {"torque_limit": True}),
+    Scenario("subject_65_195", "held-out subject 65 in / 195 lb (not a grid point)", subject=Subject.from_imperial(65, 195)),
+    Scenario("subject_72_155", "held-out subject 72 in / 155 lb (not a grid point)", subject=Subject.from_imperial(72, 155)),
+)
+
+
+def run_robustness(scenarios=ROBUSTNESS_SCENARIOS, subject: Subject = DEFAULT_SUBJECT, controllers=tuple(CONTROLLERS),
+                   mode: str = "simultaneous", speed_deg_s: float = 100.0, control_rate_hz: float = 1000.0,
+                   scheme: str = "implicit", coefficients: str = "paper", net=None,
+                   progress: bool = True) -> dict[str, dict[str, dict]]:
+    """Metrics of every controller under each scenario: ``{scenario: {controller: metrics}}``.
+
+    The controllers always use the nominal model of the scenario's subject; the plant differs.
+    """
+    out: dict[str, dict[str, dict]] = {}
+    bar = _progress(len(scenarios) * len(controllers), "robustness", progress)
+    base = paper_motion(mode, speed_deg_s, control_rate_hz)
+    for sc in scenarios:
+        robot = load_subject(sc.subject or subject, coefficients, geometry=False)
+        traj = sc.trajectory if sc.trajectory is not None else base
+        out[sc.name] = {}
+        for name in controllers:
+            bar.set_postfix_str(f"{sc.name} {name}")
+            opts = {"net": net} if (name == "hybrid" and net is not None) else {}
+            res = simulate(make_controller(name, robot, **opts), Plant(robot, **sc.plant), traj,
+                           scheme=scheme, control_rate_hz=control_rate_hz)
+            out[sc.name][name] = res.metrics()
+            bar.update()
+    bar.close()
+    return out
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.4f}" if x < 100 else f"{x:.1f}"
+
+
+def markdown_table(header: list[str], rows: list[list]) -> str:
+    """A GitHub-flavoured Markdown table."""
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for r in rows:
+        lines.append("| " + " | ".join(_fmt(x) if isinstance(x, float) else str(x) for x in r) + " |")
+    return "\n".join(lines)
+
+
+def max_error_table(results: dict[str, SimResult], mode: str) -> str:
+    """Table 6 (sequential) or 7 (simultaneous): our maximum |error| per joint beside the paper's."""
+    label, paper = PAPER_TABLES[mode]
+    rows = []
+    for name, res in results.items():
+        m = res.metrics()
+        tag = " (diverged)" if m["diverged"] else ""
+        rows.append([f"{name}{tag}", "ours", *m["max_abs_error_deg"]])
+        if name in paper:
+            rows.append(["", f"paper ({label})", *paper[name]])
+    return markdown_table(["controller", "source"] + [f"joint {j}" for j in range(1, 8)], rows)
+
+
+def metric_table(results: dict[str, SimResult], key: str, extra: tuple[str, ...] = ()) -> str:
+    """One per-joint metric of every controller, plus scalar columns ``extra``."""
+    rows = []
+    for name, res in results.items():
+        m = res.metrics()
+        rows.append([name, *m[key], *(m[e] for e in extra)])
+    return markdown_table(["controller"] + [f"joint {j}" for j in range(1, 8)] + list(extra), rows)
+
+
+def robustness_table(rob: dict[str, dict[str, dict]], key: str = "max_abs_error_deg") -> str:
+    """Worst joint's value of ``key`` per scenario (rows) and controller (columns)."""
+    controllers = list(next(iter(rob.values())))
+    rows = []
+    for sc, by_ctl in rob.items():
+        rows.append([sc] + [("diverged" if by_ctl[c]["diverged"] else max(by_ctl[c][key])) for c in controllers])
+    return markdown_table(["scenario"] + controllers, rows)
+
+
+def _plots(results: dict[str, dict[str, SimResult]], out: Path) -> list[str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    written = []
+    fig_numbers = {"sequential": (17, 18, 19), "simultaneous": (14, 15, 16)}
+
+    def save(fig, name):
+        fig.tight_layout()
+        fig.savefig(out / name, dpi=110)
+        plt.close(fig)
+        written.append(name)
+
+    for mode, by_ctl in results.items():
+        ft, fe, fs = fig_numbers[mode]
+        if "hybrid" in by_ctl:
+            r = by_ctl["hybrid"]
+            fig, axes = plt.subplots(7, 1, figsize=(9, 12), sharex=True)
+            for j, ax in enumerate(axes):
+                ax.plot(r.t, np.degrees(r.q_ref[:, j]), "k--", lw=1.2, label="reference")
+                ax.plot(r.t, np.degrees(r.q[:, j]), lw=0.9, label="actual")
+                ax.set_ylabel(f"q{j + 1} (deg)")
+            axes[0].legend(loc="upper right", fontsize=8)
+            axes[-1].set_xlabel("t (s)")
+            fig.suptitle(f"Fig {ft}: hybrid, {mode} movement, reference and actual")
+            save(fig, f"fig{ft}_hybrid_tracking_{mode}.png")
+            fig, axes = plt.subplots(7, 1, figsize=(9, 12), sharex=True)
+            for j, ax in enumerate(axes):
+                ax.plot(r.t, np.degrees(r.error[:, j]), lw=0.9)
+                ax.set_ylabel(f"e{j + 1} (deg)")
+            axes[-1].set_xlabel("t (s)")
+            fig.suptitle(f"Fig {fe}: hybrid, {mode} movement, tracking error")
+            save(fig, f"fig{fe}_hybrid_error_{mode}.png")
+            if r.tau_ff is not None:
+                fig, axes = plt.subplots(7, 1, figsize=(9, 12), sharex=True)
+                for j, ax in enumerate(axes):
+                    ax.plot(r.t, r.tau_ff[:, j], lw=0.9, label="network (feedforward)")
+                    ax.plot(r.t, r.tau_fb[:, j], lw=0.9, label="PD (feedback)")
+                    ax.set_ylabel(f"tau{j + 1} (N m)")
+                axes[0].legend(loc="upper right", fontsize=8)
+                axes[-1].set_xlabel("t (s)")
+                fig.suptitle(f"Fig {fs}: hybrid, {mode} movement, torque split")
+                save(fig, f"fig{fs}_hybrid_torque_split_{mode}.png")
+        # Fig 22: every controller's tracking; and every controller's error on one page.
+        for kind in ("tracking", "errors"):
+            fig, axes = plt.subplots(7, 1, figsize=(9, 12), sharex=True)
+            for name, r in by_ctl.items():
+                for j, ax in enumerate(axes):
+                    y = np.degrees(r.q[:, j]) if kind == "tracking" else np.degrees(np.abs(r.error[:, j])) + 1e-7
+                    ax.plot(r.t, y, lw=0.8, label=name)
+            for j, ax in enumerate(axes):
+                if kind == "tracking":
+                    ax.plot(r.t, np.degrees(r.q_ref[:, j]), "k--", lw=1.0, label="reference")
+                    ax.set_ylabel(f"q{j + 1} (deg)")
+                else:
+                    ax.set_yscale("log")
+                    ax.set_ylabel(f"|e{j + 1}| (deg)")
+            axes[0].legend(loc="upper right", fontsize=7, ncol=3)
+            axes[-1].set_xlabel("t (s)")
+            title = "Fig 22: tracking, every controller" if kind == "tracking" else "|error| of every controller"
+            fig.suptitle(f"{title}, {mode} movement")
+            save(fig, f"fig22_{kind}_{mode}.png" if kind == "tracking" else f"errors_all_{mode}.png")
+    # Figs 23-28: each controller's torques, sequential left, simultaneous right.
+    names = list(next(iter(results.values())))
+    fig_of = {"hybrid": 23, "ctc": 24, "mrctc": 25, "smc": 26, "adaptive": 27, "lqr": 28}
+    for name in names:
+        fig, axes = plt.subplots(7, len(results), figsize=(5 * len(results), 12), sharex="col", squeeze=False)
+        for c, (mode, by_ctl) in enumerate(results.items()):
+            r = by_ctl[name]
+            for j in range(7):
+                axes[j, c].plot(r.t, r.tau[:, j], lw=0.8)
+                axes[j, c].set_ylabel(f"tau{j + 1} (N m)")
+            axes[0, c].set_title(mode)
+            axes[-1, c].set_xlabel("t (s)")
+        num = fig_of.get(name)
+        fig.suptitle(f"{'Fig %d: ' % num if num else ''}joint torques, {name}")
+        save(fig, f"fig{num}_torques_{name}.png" if num else f"torques_{name}.png")
+    return written
+
+
+def write_report(results: dict[str, dict[str, SimResult]], output: str | Path, robustness=None,
+                 settings: dict | None = None, stability: dict | None = None, plots: bool = True) -> Path:
+    """Write ``report.md``, ``results.json``, the figures and each run's metrics/time series.
+
+    Returns the report's path.
+    """
+    out = Path(output)
+    out.mkdir(parents=True, exist_ok=True)
+    settings = dict(settings or {})
+    summary: dict = {"settings": settings, "runs": {}}
+    lines = ["# Controller comparison", ""]
+    if settings:
+        lines += ["Settings: " + ", ".join(f"{k} = {v}" for k, v in settings.items()) + ".", ""]
+    for mode, by_ctl in results.items():
+        summary["runs"][mode] = {}
+        for name, res in by_ctl.items():
+            res.write(out / "runs" / mode / name)
+            summary["runs"][mode][name] = res.metrics()
+        label = PAPER_TABLES[mode][0]
+        lines += [f"## {mode.capitalize()} movement ({label})", "",
+                  "Maximum absolute tracking error, deg:", "", max_error_table(by_ctl, mode), "",
+                  "RMS tracking error, deg, and controller compute time per tick (us):", "",
+                  metric_table(by_ctl, "rms_error_deg", ("mean_tick_us",)), "",
+                  "Peak absolute torque, N m:", "", metric_table(by_ctl, "peak_abs_torque_nm"), ""]
+    if robustness:
+        summary["robustness"] = robustness
+        lines += ["## Robustness (worst joint's maximum |error|, deg)", "", robustness_table(robustness), ""]
+    if stability:
+        summary["stability"] = stability
+        rows = [[j["joint"], j["m_min"], j["m_max"], f"{j['min_rate_hz']:,.0f}"] for j in stability["joints"]]
+        lines += ["## Stability of the hybrid's PD", "",
+                  f"Continuous time (eq 48, Table 3): s^2 + {stability['kv']:g} s + {stability['kp']:g}, Routh first "
+                  "column " + ", ".join(f"{r[0]:g}" for r in stability["routh"]) + ": stable for any positive gains.", "",
+                  "Sampled at a rate with a zero-order hold, per joint at its lightest posture over the range of motion:", "",
+                  markdown_table(["joint", "min M_jj (kg m^2)", "max M_jj", "lowest stable rate (Hz)"], rows), "",
+                  f"Coupled leg (lambda_min(M) = {stability['coupled']['lambda_min']:.4f} kg m^2): lowest stable rate "
+                  f"{stability['coupled']['min_rate_hz']:,.0f} Hz.", ""]
+    if plots:
+        figs = _plots(results, out)
+        summary["figures"] = figs
+        lines += ["## Figures", ""] + [f"![{f}]({f})" for f in figs] + [""]
+    (out / "results.json").write_text(json.dumps(summary, indent=1, default=_json_default), encoding="utf-8")
+    report = out / "report.md"
+    report.write_text("\n".join(lines), encoding="utf-8")
+    return report
+
+
+def _json_default(x):
+    if isinstance(x, complex):
+        return [x.real, x.imag]
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, np.generic):
+        return x.item()
+    raise TypeError(f"not JSON serialisable: {type(x)}")

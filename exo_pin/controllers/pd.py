@@ -1,0 +1,134 @@
+"""Joint-space PD feedback with a feedforward: ``pd``, ``pd_gravity`` and the paper's ``hybrid``.
+
+All three apply the same feedback, the hybrid's PD of Figs 12-13 in torque units,
+
+.. math::  \\tau = \\tau_{ff} + K_p (q_d - q) + K_v (\\dot q_d - \\dot q),\\quad K_p = 3000\\ \\mathrm{N\\,m/rad},\\ K_v = 250\\ \\mathrm{N\\,m\\,s/rad}
+
+and differ only in the feedforward: none (``pd``), the model's gravity at the measured posture
+(``pd_gravity``), or the network's prediction from the reference and the subject (``hybrid``).
+The two baselines are not in the paper; they show how much of the tracking the stiff PD does
+on its own (the errata page's observation).
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+import pinocchio as pin
+
+from ..model import Robot
+from .base import Controller, Reference, Vector
+
+__all__ = ["PD", "PDGravity", "Hybrid", "PAPER_KP", "PAPER_KV"]
+
+PAPER_KP = 3000.0
+"""The hybrid's proportional gain, N m/rad, uniform over the joints (paper, section 5)."""
+PAPER_KV = 250.0
+"""The hybrid's derivative gain, N m s/rad."""
+
+
+def _per_joint(value: float | Vector, n: int, name: str) -> Vector:
+    out = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
+    if not np.all(np.isfinite(out)) or np.any(out <= 0):
+        raise ValueError(f"{name}: gains must be positive and finite")
+    return out
+
+
+class PD(Controller):
+    """PD alone: ``tau = Kp e + Kv de`` (torque units), no model."""
+
+    name = "pd"
+
+    def __init__(self, robot: Robot, kp: float | Vector = PAPER_KP, kv: float | Vector = PAPER_KV) -> None:
+        super().__init__()
+        self.robot = robot
+        self.kp = _per_joint(kp, robot.nv, "kp")
+        self.kv = _per_joint(kv, robot.nv, "kv")
+        self._zero = np.zeros(robot.nv)
+
+    def feedforward(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
+        """The model- or network-based part of the torque (zero for plain PD)."""
+        return self._zero
+
+    def feedforward_dq(self, q: Vector) -> Vector | None:
+        """d tau_ff / dq, where the feedforward depends on the measured posture."""
+        return None
+
+    def compute(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
+        ff = self.feedforward(t, q, v, ref)
+        fb = self.kp * (ref.q - q) + self.kv * (ref.qd - v)
+        self.last_split = (ff.copy(), fb)
+        return ff + fb
+
+    def feedback_jacobian(self, t: float, q: Vector, v: Vector, ref: Reference) -> tuple[Vector, Vector]:
+        kq = -np.diag(self.kp)
+        dff = self.feedforward_dq(q)
+        if dff is not None:
+            kq = kq + dff
+        return kq, -np.diag(self.kv)
+
+
+class PDGravity(PD):
+    """PD plus the model's gravity torque at the measured posture, ``G(q)`` (eq 40's G)."""
+
+    name = "pd_gravity"
+
+    def __init__(self, robot: Robot, kp: float | Vector = PAPER_KP, kv: float | Vector = PAPER_KV) -> None:
+        super().__init__(robot, kp, kv)
+        self.model, self.data = robot.model, robot.model.createData()
+
+    def feedforward(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
+        return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
+
+    def feedforward_dq(self, q: Vector) -> Vector:
+        return pin.computeGeneralizedGravityDerivatives(self.model, self.data, q).copy()
+
+
+@lru_cache(maxsize=1)
+def _pretrained():
+    from ..network import load_pretrained
+
+    net, meta = load_pretrained()
+    return net, meta
+
+
+class Hybrid(PD):
+    """The paper's controller (Figs 12-13): network feedforward + PD feedback.
+
+    The feedforward is the network's torque for the desired motion and the subject,
+    ``net([q_d, qd_d, qdd_d, height_m, mass_kg])``: it depends on the reference only, so the
+    loop's stability is the PD's (eqs 45-48). Inference runs through the allocation-free
+    :class:`~exo_pin.network.FastMLP` path.
+
+    Args:
+        robot: must carry its ``subject`` (height and mass are network inputs).
+        net: an :class:`~exo_pin.network.InverseDynamicsNet`; default the shipped model.
+    """
+
+    name = "hybrid"
+
+    def __init__(self, robot: Robot, kp: float | Vector = PAPER_KP, kv: float | Vector = PAPER_KV,
+                 net=None) -> None:
+        from ..network import FastMLP
+
+        super().__init__(robot, kp, kv)
+        if robot.subject is None:
+            raise ValueError("hybrid: the robot has no subject (height and mass are the network's inputs); "
+                             "load it with exo_pin.load_subject")
+        if net is None:
+            net, _ = _pretrained()
+        if net.n_inputs != 3 * robot.nv + 2 or net.n_outputs != robot.nv:
+            raise ValueError(f"hybrid: the network maps {net.n_inputs} inputs to {net.n_outputs} torques; "
+                             f"this robot needs {3 * robot.nv + 2} -> {robot.nv}")
+        self.mlp = FastMLP(net)
+        n = robot.nv
+        self._x = np.empty(3 * n + 2)
+        self._x[3 * n:] = (robot.subject.height_m, robot.subject.mass_kg)
+        self._ff = np.empty(n)
+
+    def feedforward(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
+        n = self.robot.nv
+        x = self._x
+        x[:n], x[n:2 * n], x[2 * n:3 * n] = ref.q, ref.qd, ref.qdd
+        return self.mlp(x, self._ff)

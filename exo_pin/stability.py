@@ -1,0 +1,169 @@
+"""Stability of the hybrid loop: the paper's continuous-time analysis and the sampled loop.
+
+Continuous time (eqs 45-48, Table 3): with the network cancelling the dynamics, each joint is a
+double integrator G_p = 1/(m s^2) (eq 47 takes m = 1), the PD is G_c = Kp + Kv s, H_y = 1, and
+the characteristic equation 1 + G_c G_p H_y = 0 is m s^2 + Kv s + Kp = 0 (eq 48): stable for all
+positive gains (the Routh table's first column has no sign change).
+
+Sampled (the paper is silent): a digital PD reads q and qd at the control period T and holds
+its torque (zero-order hold). The joint's plant discretised with python-control's ``c2d`` and
+closed by u = -[Kp Kv] x is stable only if T is small enough for the joint's inertia: the
+velocity loop alone needs m > Kv T / 2 (errata page). The leg's inertias change over the range
+of motion, so the check uses the smallest over postures sampled across the ranges of motion,
+per joint (m_j = M_jj, the others held) and for the coupled leg (all seven PDs against the full
+M(q); its slowest-to-stabilise mode has the inertia lambda_min(M)).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+
+from .dynamics import mass_matrix
+from .model import Robot
+
+__all__ = ["routh_table", "continuous_loop", "continuous_poles", "sampled_loop", "sampled_spectral_radius",
+           "min_stable_rate", "inertia_range", "stability_report", "check_control_rate", "SampledStabilityWarning"]
+
+
+class SampledStabilityWarning(UserWarning):
+    """A sampled (zero-order-hold) control loop is unstable at the requested rate."""
+
+
+def routh_table(coefficients) -> list[list[float]]:
+    """The Routh array of a polynomial (highest power first), rows s^n .. s^0 (Table 3).
+
+    A zero first-column entry is replaced by a small epsilon, the textbook rule.
+    """
+    c = [float(x) for x in coefficients]
+    n = len(c) - 1
+    width = n // 2 + 1
+    rows = [c[0::2] + [0.0] * (width - len(c[0::2])), c[1::2] + [0.0] * (width - len(c[1::2]))]
+    for _ in range(n - 1):
+        a, b = rows[-2], rows[-1]
+        pivot = b[0] if b[0] != 0 else 1e-12
+        rows.append([(pivot * a[j + 1] - a[0] * b[j + 1]) / pivot for j in range(width - 1)] + [0.0])
+    return rows[: n + 1]
+
+
+def continuous_loop(kp: float, kv: float, inertia: float = 1.0):
+    """The closed loop theta/theta_ref = G_c G_p / (1 + G_c G_p H_y) (eq 45 without G_F), as a transfer function."""
+    import control as ct
+
+    s = ct.tf("s")
+    return ct.feedback((kp + kv * s) * (1 / (inertia * s ** 2)), 1)
+
+
+def continuous_poles(kp: float, kv: float, inertia: float = 1.0) -> np.ndarray:
+    """Roots of eq (48), inertia * s^2 + kv s + kp (eq 47 has inertia 1)."""
+    import control as ct
+
+    return np.sort_complex(ct.poles(continuous_loop(kp, kv, inertia)))
+
+
+def sampled_loop(kp, kv, inertia, rate_hz: float):
+    """The PD loop sampled at ``rate_hz`` with a zero-order hold, as a discrete state space.
+
+    ``inertia`` is a scalar (one joint) or an n x n mass matrix (the coupled leg, gains uniform
+    or per joint).
+    """
+    import control as ct
+
+    M = np.atleast_2d(np.asarray(inertia, dtype=float))
+    n = M.shape[0]
+    Minv = np.linalg.inv(M)
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [np.zeros((n, n)), np.zeros((n, n))]])
+    B = np.vstack([np.zeros((n, n)), Minv])
+    plant = ct.ss(A, B, np.eye(2 * n), np.zeros((2 * n, n)))
+    pd = ct.c2d(plant, 1.0 / rate_hz, method="zoh")
+    K = np.hstack([np.diag(np.broadcast_to(kp, (n,))), np.diag(np.broadcast_to(kv, (n,)))])
+    return ct.ss(pd.A - pd.B @ K, pd.B, np.eye(2 * n), np.zeros((2 * n, n)), 1.0 / rate_hz)
+
+
+def sampled_spectral_radius(kp, kv, inertia, rate_hz: float) -> float:
+    """Largest |discrete pole| of :func:`sampled_loop` (stable below 1)."""
+    import control as ct
+
+    return float(np.abs(ct.poles(sampled_loop(kp, kv, inertia, rate_hz))).max())
+
+
+def min_stable_rate(kp, kv, inertia, lo_hz: float = 1.0, hi_hz: float = 1e8, rtol: float = 1e-3) -> float:
+    """The lowest control rate (Hz) at which the sampled loop is stable (bisection in log rate).
+
+    The double integrator under sampled state feedback is stable for all periods below a bound,
+    so the stable rates form an interval [rate, inf).
+    """
+    if sampled_spectral_radius(kp, kv, inertia, hi_hz) >= 1.0:
+        raise ValueError(f"min_stable_rate: unstable even at {hi_hz:g} Hz")
+    if sampled_spectral_radius(kp, kv, inertia, lo_hz) < 1.0:
+        return lo_hz
+    lo, hi = math.log(lo_hz), math.log(hi_hz)
+    while hi - lo > rtol:
+        mid = 0.5 * (lo + hi)
+        if sampled_spectral_radius(kp, kv, inertia, math.exp(mid)) < 1.0:
+            hi = mid
+        else:
+            lo = mid
+    return math.exp(hi)
+
+
+def _postures(robot: Robot, samples: int, seed: int) -> np.ndarray:
+    from .motions import rom_limits
+
+    lo, hi = rom_limits()
+    rng = np.random.default_rng(seed)
+    corners = np.array([lo, hi, (lo + hi) / 2, np.zeros(robot.nv)])
+    return np.vstack([corners, rng.uniform(lo, hi, size=(samples, robot.nv))])
+
+
+def inertia_range(robot: Robot, samples: int = 256, seed: int = 0) -> dict:
+    """Per joint min and max of M_jj, and the min of lambda_min(M) and its posture, over the ROM."""
+    data = robot.model.createData()
+    Q = _postures(robot, samples, seed)
+    Ms = np.array([mass_matrix(robot.model, data, q) for q in Q])
+    diag = np.einsum("kii->ki", Ms)
+    lam = np.linalg.eigvalsh(Ms)[:, 0]
+    k = int(lam.argmin())
+    return {"m_min": diag.min(axis=0), "m_max": diag.max(axis=0), "lambda_min": float(lam[k]), "q_lambda_min": Q[k],
+            "M_lambda_min": Ms[k]}
+
+
+def stability_report(robot: Robot, kp: float = 3000.0, kv: float = 250.0, rate_hz: float | None = None,
+                     samples: int = 256) -> dict:
+    """The continuous and sampled analysis of the PD with these gains on ``robot``.
+
+    Per joint: the inertia range over the ROM, the continuous poles at the lightest posture,
+    the lowest stable control rate (at the lightest posture) and, for ``rate_hz``, the discrete
+    spectral radius. ``coupled``: the same for all seven joints against the full M(q) at the
+    posture of smallest lambda_min(M).
+    """
+    rng = inertia_range(robot, samples)
+    joints = []
+    for j in range(robot.nv):
+        m = float(rng["m_min"][j])
+        row = {"joint": j + 1, "m_min": m, "m_max": float(rng["m_max"][j]),
+               "continuous_poles": [complex(p) for p in continuous_poles(kp, kv, m)],
+               "min_rate_hz": min_stable_rate(kp, kv, m)}
+        if rate_hz is not None:
+            row["spectral_radius"] = sampled_spectral_radius(kp, kv, m, rate_hz)
+        joints.append(row)
+    coupled = {"lambda_min": rng["lambda_min"], "min_rate_hz": min_stable_rate(kp, kv, rng["M_lambda_min"])}
+    if rate_hz is not None:
+        coupled["spectral_radius"] = sampled_spectral_radius(kp, kv, rng["M_lambda_min"], rate_hz)
+    return {"kp": kp, "kv": kv, "rate_hz": rate_hz, "routh": routh_table([1.0, kv, kp]), "joints": joints,
+            "coupled": coupled}
+
+
+def check_control_rate(robot: Robot, rate_hz: float, kp: float = 3000.0, kv: float = 250.0) -> float:
+    """Warn (:class:`SampledStabilityWarning`) if a sampled PD at ``rate_hz`` is unstable; returns the lowest stable rate."""
+    rng = inertia_range(robot, 64)
+    need = min_stable_rate(kp, kv, rng["M_lambda_min"])
+    if rate_hz < need:
+        unstable = [j + 1 for j in range(robot.nv) if sampled_spectral_radius(kp, kv, rng["m_min"][j], rate_hz) >= 1]
+        warnings.warn(f"a sampled PD with Kp = {kp:g}, Kv = {kv:g} is unstable at {rate_hz:g} Hz on this leg "
+                      f"(joints {', '.join(map(str, unstable)) or 'coupled modes'} alone; the coupled leg needs at least "
+                      f"{need:,.0f} Hz); the continuous-time (implicit) scheme is the paper's setting",
+                      SampledStabilityWarning, stacklevel=2)
+    return need
