@@ -15,6 +15,8 @@ from . import __version__
 from .resources import COEFFICIENT_SETS
 from .subject import Subject
 
+CONTROLLER_NAMES = ("hybrid", "ctc", "mrctc", "smc", "adaptive", "lqr", "pd", "pd_gravity")
+
 __all__ = ["main", "build_parser"]
 
 
@@ -131,6 +133,15 @@ def cmd_track(args: argparse.Namespace) -> int:
         warn_near_singularity(trajectory.q, what=f"trajectory {trajectory.name or args.trajectory}")
     for w in caught:
         print(f"exo-pin: warning: {w.message}", file=sys.stderr)
+    if args.scheme == "zoh" and args.controller in ("hybrid", "pd", "pd_gravity"):
+        from .controllers.pd import PAPER_KP, PAPER_KV
+        from .stability import SampledStabilityWarning, check_control_rate
+
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", SampledStabilityWarning)
+            check_control_rate(robot, args.control_rate, PAPER_KP, PAPER_KV)
+        for w in caught:
+            print(f"exo-pin: warning: {w.message}", file=sys.stderr)
     plant = Plant(robot, mass_scale=args.mass_scale, torque_limit=args.torque_limits or None,
                   noise_q=args.noise_q, noise_v=args.noise_v, seed=args.seed)
     print(f"track: {args.controller} on {trajectory.name or args.trajectory} ({trajectory.duration:.2f} s), "
@@ -196,6 +207,82 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _names_of(text: str, allowed: Sequence[str], option: str) -> list[str]:
+    names = [x.strip() for x in text.split(",") if x.strip()]
+    bad = [x for x in names if x not in allowed]
+    if bad or not names:
+        raise ValueError(f"{option}: unknown {', '.join(bad) or 'empty list'}; choose from {', '.join(allowed)}")
+    return names
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from .compare import ROBUSTNESS_SCENARIOS, Scenario, max_error_table, run_comparison, run_robustness, write_report
+    from .model import load_subject
+    from .stability import stability_report
+    from .trajectory import read_csv
+
+    subject = subject_from_args(args)
+    controllers = _names_of(args.controllers, CONTROLLER_NAMES, "--controllers")
+    modes = _names_of(args.modes, ("sequential", "simultaneous"), "--modes")
+    if not args.speed > 0:
+        raise ValueError(f"--speed: must be positive, got {args.speed:g}")
+    extra = [Scenario(f"file:{Path(f).stem}", f"trajectory file {f}", trajectory=read_csv(f)) for f in args.trajectory or []]
+    print(f"compare: {len(controllers)} controllers x {len(modes)} movements at {args.speed:g} deg/s, {subject}, "
+          f"{args.scheme} at {args.control_rate:g} Hz", file=sys.stderr)
+    results = run_comparison(subject, controllers, modes, args.speed, args.control_rate, args.scheme,
+                             args.coefficients, progress=not args.no_progress)
+    robustness = None
+    if not args.no_robustness:
+        robustness = run_robustness(tuple(ROBUSTNESS_SCENARIOS) + tuple(extra), subject, controllers,
+                                    speed_deg_s=args.speed, control_rate_hz=args.control_rate, scheme=args.scheme,
+                                    coefficients=args.coefficients, progress=not args.no_progress)
+    stab = stability_report(load_subject(subject, args.coefficients, geometry=False), rate_hz=args.control_rate)
+    settings = {"subject": str(subject), "speed_deg_s": args.speed, "control_rate_hz": args.control_rate,
+                "scheme": args.scheme, "coefficients": args.coefficients}
+    report = write_report(results, args.output, robustness, settings, stab, plots=not args.no_plots)
+    for mode, by_ctl in results.items():
+        print(f"\nMaximum |error| (deg), {mode} movement:\n")
+        print(max_error_table(by_ctl, mode))
+    print(f"\nwrote {report}", file=sys.stderr)
+    return 1 if any(r.diverged for by in results.values() for r in by.values()) else 0
+
+
+def cmd_anova(args: argparse.Namespace) -> int:
+    from .anova import anova_tables, format_one_way, format_two_way
+    from .dataset import TABLE2_HEIGHTS_IN, TABLE2_WEIGHTS_LB
+
+    heights = args.heights_in or list(TABLE2_HEIGHTS_IN)
+    weights = args.weights_lb or list(TABLE2_WEIGHTS_LB)
+    if len(heights) < 2 or len(weights) < 2:
+        raise ValueError("--heights-in, --weights-lb: need at least two levels each")
+    for h in heights:
+        for w in weights:
+            Subject.from_imperial(h, w)  # refuse subjects outside the model's envelope up front
+    if args.controller not in CONTROLLER_NAMES:
+        raise ValueError(f"--controller: unknown {args.controller!r}; choose from {', '.join(CONTROLLER_NAMES)}")
+    print(f"anova: {args.controller}, {len(heights)} heights x {len(weights)} weights, {args.mode} at {args.speed:g} deg/s",
+          file=sys.stderr)
+    t = anova_tables(heights, weights, args.fixed_height_in, args.fixed_weight_lb, controller=args.controller,
+                     mode=args.mode, speed_deg_s=args.speed, coefficients=args.coefficients,
+                     progress=not args.no_progress)
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "anova.json").write_text(json.dumps(t, indent=1), encoding="utf-8")
+    lines = [f"# ANOVA of the {args.controller} controller's tracking error ({args.mode}, {args.speed:g} deg/s)", "",
+             f"Observations: signed per-sample errors (deg), {t['samples_per_group']} per subject. See exo_pin.anova "
+             "for the caveat on autocorrelated samples.", "",
+             f"## Table 4: across weights {', '.join(f'{w:g}' for w in weights)} lb at {t['fixed_height_in']:g} in", ""]
+    lines += [format_one_way(x, j + 1) for j, x in enumerate(t["table4_weight"])]
+    lines += [f"## Table 5: across heights {', '.join(f'{h:g}' for h in heights)} in at {t['fixed_weight_lb']:g} lb", ""]
+    lines += [format_one_way(x, j + 1) for j, x in enumerate(t["table5_height"])]
+    lines += ["## Two-way: height x weight with interaction (statsmodels, type II)", ""]
+    lines += [format_two_way(x, j + 1) for j, x in enumerate(t["two_way"])]
+    (out / "anova.md").write_text("\n".join(lines), encoding="utf-8")
+    print("\n".join(lines))
+    print(f"wrote {out}/anova.md and anova.json", file=sys.stderr)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="exo-pin", description="Subject-parametric lower-limb exoskeleton models and controllers.")
     parser.add_argument("--version", action="version", version=f"exo_pin {__version__}")
@@ -209,7 +296,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("track", help="run one controller on one trajectory",
                        description="Closed-loop simulation of a controller on a trajectory; writes metrics.json and timeseries.csv.")
-    p.add_argument("--controller", required=True, help="controller name (ctc, ...)")
+    p.add_argument("--controller", required=True, choices=CONTROLLER_NAMES,
+                   help="controller (gains: the comparison's common tuning, exo_pin.controllers.tuning)")
     p.add_argument("--trajectory", required=True, metavar="FILE.csv|paper:MODE:SPEED|gait:SEED[:S]",
                    help="a trajectory CSV (shared/conventions.md) or a built-in motion")
     add_subject_options(p)
@@ -262,6 +350,39 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--init", metavar="MODEL_DIR", help="start from a checkpoint (e.g. LM fine-tuning after Adam)")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("compare", help="every controller on the paper's motions: Tables 6-7, Figs 14-28, robustness",
+                       description="Run every controller on the sequential and simultaneous movements under one plant, "
+                                   "rate and integrator; write Tables 6-7 beside the paper's, figures and report.md.")
+    add_subject_options(p)
+    p.add_argument("--output", "-o", required=True, metavar="DIR")
+    p.add_argument("--controllers", default=",".join(CONTROLLER_NAMES), metavar="LIST")
+    p.add_argument("--modes", default="sequential,simultaneous", metavar="LIST")
+    p.add_argument("--speed", type=float, default=100.0, metavar="DEG_S",
+                   help="joint speed of the movements (default 100, Table 2's fastest; the paper does not say)")
+    p.add_argument("--control-rate", type=float, default=1000.0, metavar="HZ")
+    p.add_argument("--scheme", default="implicit", choices=("implicit", "explicit", "zoh", "radau"))
+    p.add_argument("--trajectory", action="append", metavar="FILE.csv",
+                   help="add a trajectory file (conventions CSV) to the robustness table; repeatable")
+    p.add_argument("--no-robustness", action="store_true", help="skip the robustness table")
+    p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("anova", help="ANOVA of tracking error across subjects: Tables 4-5 and a two-way table",
+                       description="One-way ANOVA across weights (height fixed) and heights (weight fixed), "
+                                   "and a two-way ANOVA with interaction, of a controller's tracking error.")
+    p.add_argument("--output", "-o", required=True, metavar="DIR")
+    p.add_argument("--controller", default="hybrid")
+    p.add_argument("--heights-in", type=_floats, metavar="LIST", help="default Table 2's heights")
+    p.add_argument("--weights-lb", type=_floats, metavar="LIST", help="default Table 2's weights")
+    p.add_argument("--fixed-height-in", type=float, default=70.0, metavar="IN", help="height of Table 4 (nearest level)")
+    p.add_argument("--fixed-weight-lb", type=float, default=170.0, metavar="LB", help="weight of Table 5 (nearest level)")
+    p.add_argument("--mode", default="simultaneous", choices=("sequential", "simultaneous"))
+    p.add_argument("--speed", type=float, default=100.0, metavar="DEG_S")
+    p.add_argument("--coefficients", default="paper")
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(func=cmd_anova)
 
     p = sub.add_parser("demo", help="the main job on the default subject",
                        description="Build the default subject's model and report its anthropometry and dynamics.")

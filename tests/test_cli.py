@@ -59,7 +59,7 @@ def test_no_command_is_a_usage_error():
     assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1
 
 
-@pytest.mark.parametrize("command", ["urdf", "demo"])
+@pytest.mark.parametrize("command", ["urdf", "demo", "compare", "track"])
 def test_help(command):
     res = run(command, "--help")
     assert res.returncode == 0 and "--height-in" in res.stdout and "--coefficients" in res.stdout

@@ -31,18 +31,94 @@ def test_track_a_csv(tmp_path):
 
 
 def test_track_builtin_motion_and_options(tmp_path):
-    res = run("track", "--controller", "ctc", "--trajectory", "paper:simultaneous:100", "--scheme", "explicit",
+    res = run("track", "--controller", "pd_gravity", "--trajectory", "paper:simultaneous:100", "--control-rate", "500",
               "--mass-scale", "1.1", "--torque-limits", "--output", str(tmp_path / "r"))
     assert res.returncode == 0, res.stderr
     assert "hip gimbal singularity" in res.stderr  # hip flexion to 120 deg passes the gimbal at 90 deg
     m = json.loads((tmp_path / "r" / "metrics.json").read_text())
-    assert m["scheme"] == "explicit"
+    assert m["scheme"] == "implicit" and m["control_rate_hz"] == 500.0
+    header = (tmp_path / "r" / "timeseries.csv").read_text().splitlines()[0].split(",")
+    assert header[-14:] == [f"tau_ff{j}" for j in range(1, 8)] + [f"tau_fb{j}" for j in range(1, 8)]
+
+
+def test_track_refuses_an_explicit_step_that_would_blow_up(tmp_path):
+    """CTC with the comparison's gains (3000/m_j on the foot) is stiff: explicit integration at 1 kHz is refused."""
+    res = run("track", "--controller", "ctc", "--trajectory", "paper:simultaneous:100", "--scheme", "explicit",
+              "--output", str(tmp_path / "r"))
+    assert res.returncode == 2 and "use scheme='implicit'" in res.stderr
+
+
+def test_track_hybrid_on_a_walk_and_the_sampled_rate_warning(tmp_path):
+    path = write_csv(gait_motion(2, 0.5, rate_hz=200.0), tmp_path / "walk.csv", derivatives=False)
+    res = run("track", "--controller", "hybrid", "--trajectory", str(path), "--height-in", "66", "--weight-lb", "185",
+              "--output", str(tmp_path / "run"))
+    assert res.returncode == 0, res.stderr
+    m = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert m["controller"] == "hybrid" and not m["diverged"]
+    res = run("track", "--controller", "pd", "--trajectory", "paper:simultaneous:100", "--scheme", "zoh",
+              "--output", str(tmp_path / "zoh"))
+    assert "unstable at 1000 Hz" in res.stderr and "the coupled leg needs at least" in res.stderr
+    assert res.returncode == 1 and json.loads((tmp_path / "zoh" / "metrics.json").read_text())["diverged"]
+
+
+def test_compare_writes_tables_figures_and_report(tmp_path):
+    out = tmp_path / "report"
+    res = run("compare", "--controllers", "hybrid,ctc,pd_gravity", "--modes", "simultaneous", "--speed", "100",
+              "--no-robustness", "--no-progress", "--output", str(out))
+    assert res.returncode == 0, res.stderr
+    assert "paper (Table 7)" in res.stdout and "| hybrid | ours |" in res.stdout
+    report = (out / "report.md").read_text()
+    for needle in ("Table 7", "RMS tracking error", "Peak absolute torque", "lowest stable rate", "fig16_hybrid_torque_split"):
+        assert needle in report
+    for f in ("fig14_hybrid_tracking_simultaneous.png", "fig15_hybrid_error_simultaneous.png",
+              "fig16_hybrid_torque_split_simultaneous.png", "fig22_tracking_simultaneous.png", "fig23_torques_hybrid.png",
+              "fig24_torques_ctc.png", "torques_pd_gravity.png"):
+        assert (out / f).stat().st_size > 10_000, f
+    summary = json.loads((out / "results.json").read_text())
+    hyb = summary["runs"]["simultaneous"]["hybrid"]
+    assert not hyb["diverged"] and hyb["mean_tick_us"] > 0
+    assert (out / "runs" / "simultaneous" / "ctc" / "timeseries.csv").exists()
+
+
+def test_compare_robustness_with_a_trajectory_file(tmp_path):
+    from exo_pin.compare import Scenario, run_robustness, robustness_table
+    from exo_pin.trajectory import read_csv
+
+    path = write_csv(gait_motion(4, 0.5, rate_hz=100.0), tmp_path / "walk.csv", derivatives=False)
+    scenarios = (Scenario("mass+20", "", {"mass_scale": 1.2}), Scenario("walk", "", trajectory=read_csv(path)))
+    rob = run_robustness(scenarios, controllers=("ctc", "pd"), speed_deg_s=100.0, progress=False)
+    assert set(rob) == {"mass+20", "walk"} and set(rob["walk"]) == {"ctc", "pd"}
+    assert rob["walk"]["ctc"]["duration_s"] == pytest.approx(0.5)
+    # a heavier plant hurts PD without a model more than CTC with one
+    assert max(rob["mass+20"]["pd"]["max_abs_error_deg"]) > max(rob["mass+20"]["ctc"]["max_abs_error_deg"])
+    assert "| mass+20 |" in robustness_table(rob)
+
+
+def test_anova_from_the_command_line(tmp_path):
+    res = run("anova", "--heights-in", "60,70", "--weights-lb", "150,200", "--speed", "100", "--controller", "pd_gravity",
+              "--no-progress", "--output", str(tmp_path / "a"))
+    assert res.returncode == 0, res.stderr
+    md = (tmp_path / "a" / "anova.md").read_text()
+    assert md.count("| Columns |") == 14 and md.count("| height x weight |") == 7
+    t = json.loads((tmp_path / "a" / "anova.json").read_text())
+    assert t["table4_weight"][0]["columns"]["df"] == 1 and t["samples_per_group"] == 6283
+
+
+@pytest.mark.parametrize(("command", "args", "needle"), [
+    ("compare", ["--controllers", "hybrid,foo"], "--controllers: unknown foo"),
+    ("compare", ["--speed", "-5"], "--speed: must be positive"),
+    ("anova", ["--heights-in", "70"], "need at least two levels"),
+    ("anova", ["--heights-in", "10,70"], "outside the validity"),
+])
+def test_compare_and_anova_bad_input(tmp_path, command, args, needle):
+    res = run(command, *args, "--output", str(tmp_path / "x"))
+    assert res.returncode == 2 and needle in res.stderr and len(res.stderr.strip().splitlines()) == 1
 
 
 @pytest.mark.parametrize(
     ("args", "needle"),
     [
-        (["--controller", "magic", "--trajectory", "paper:sequential:10"], "unknown controller 'magic'"),
+        (["--controller", "magic", "--trajectory", "paper:sequential:10"], "invalid choice: 'magic'"),
         (["--controller", "ctc", "--trajectory", "paper:zigzag:10"], "mode: expected one of"),
         (["--controller", "ctc", "--trajectory", "nope.csv"], "nope.csv: cannot read"),
     ],

@@ -39,13 +39,15 @@ class Adaptive(Controller):
         lam: Lambda, 1/s, the sliding surface's pole.
         kd: K_D, N m s/rad, the feedback on s.
         gamma: adaptation rate: Gamma = gamma * diag(|theta_0| + 1e-3), so each parameter adapts in
-            proportion to its own size (parameters span 1e-4 kg m^2 to 10 kg).
+            proportion to its own size (parameters span 1e-4 kg m^2 to 10 kg). With the default 10,
+            under a +20 % mass error on the simultaneous movement at 100 deg/s, the maximum error over
+            the last third falls from 0.108 deg (gamma = 0) to 0.007 deg (1: 0.029; 100: 0.0014).
     """
 
     name = "adaptive"
 
     def __init__(self, robot: Robot, lam: float | Vector = 12.0, kd: float | Vector = 250.0,
-                 gamma: float = 1.0, compensate_friction: bool = True) -> None:
+                 gamma: float = 10.0, compensate_friction: bool = True) -> None:
         super().__init__()
         n = robot.nv
         self.model, self.data = robot.model, robot.model.createData()
