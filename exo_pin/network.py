@@ -38,6 +38,7 @@ __all__ = [
     "PAPER_HIDDEN",
     "InverseDynamicsNet",
     "FastMLP",
+    "folded_layers",
     "save",
     "load",
     "load_pretrained",
@@ -132,28 +133,43 @@ class InverseDynamicsNet(nn.Module):
         return out[0] if single else out
 
 
+def folded_layers(net: InverseDynamicsNet) -> tuple[list[NDArray[np.float64]], list[NDArray[np.float64]]]:
+    """The network's float64 weights and biases with the scalers folded into the first and last layers."""
+    Ws = [layer.weight.detach().double().cpu().numpy() for layer in net.layers]
+    bs = [layer.bias.detach().double().cpu().numpy() for layer in net.layers]
+    xs, xo = net.x_scale.cpu().double().numpy(), net.x_offset.cpu().double().numpy()
+    ys, yo = net.y_scale.cpu().double().numpy(), net.y_offset.cpu().double().numpy()
+    # Fold x_n = xs * x + xo into layer 1, and y = (y_n - yo) / ys into the last layer.
+    bs[0] = bs[0] + Ws[0] @ xo
+    Ws[0] = Ws[0] * xs
+    Ws[-1] = Ws[-1] / ys[:, None]
+    bs[-1] = (bs[-1] - yo) / ys
+    return [np.ascontiguousarray(w) for w in Ws], bs
+
+
 class FastMLP:
-    """Allocation-free numpy float64 inference of one sample, for the control loop.
+    """Allocation-free float64 inference of one sample, for the control loop.
 
     ``mlp(x)`` writes into and returns an internal buffer (copy it to keep it); ``mlp(x, out)``
     writes into ``out``. The scalers are folded into the first and last layers.
+    ``backend="numba"`` (default) runs one fused compiled call (:mod:`exo_pin.fastpath`);
+    ``"numpy"`` one ``np.dot``/add/``tanh`` per layer, into preallocated buffers.
     """
 
-    def __init__(self, net: InverseDynamicsNet) -> None:
-        Ws = [layer.weight.detach().double().cpu().numpy() for layer in net.layers]
-        bs = [layer.bias.detach().double().cpu().numpy() for layer in net.layers]
-        xs, xo = net.x_scale.cpu().numpy(), net.x_offset.cpu().numpy()
-        ys, yo = net.y_scale.cpu().numpy(), net.y_offset.cpu().numpy()
-        # Fold x_n = xs * x + xo into layer 1, and y = (y_n - yo) / ys into the last layer.
-        bs[0] = bs[0] + Ws[0] @ xo
-        Ws[0] = Ws[0] * xs
-        Ws[-1] = Ws[-1] / ys[:, None]
-        bs[-1] = (bs[-1] - yo) / ys
-        self.W = [np.ascontiguousarray(w) for w in Ws]
-        self.b = bs
-        self.h = [np.empty(w.shape[0]) for w in Ws]
+    def __init__(self, net: InverseDynamicsNet, backend: str = "numba") -> None:
+        if backend not in ("numba", "numpy"):
+            raise ValueError(f"backend: expected 'numba' or 'numpy', got {backend!r}")
+        self.backend = backend
+        self.W, self.b = folded_layers(net)
+        self.h = [np.empty(w.shape[0]) for w in self.W]
+        if backend == "numba":
+            from .fastpath import FusedMLP
+
+            self._fused = FusedMLP(self.W, self.b)
 
     def __call__(self, x: NDArray[np.float64], out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+        if self.backend == "numba":
+            return self._fused(x, self.h[-1] if out is None else out)
         h_prev = x
         last = len(self.W) - 1
         for i, (W, b, h) in enumerate(zip(self.W, self.b, self.h)):

@@ -163,8 +163,12 @@ def test_hybrid_feedforward_is_the_network(robot, rng):
     q, v = ref.q + 0.001, ref.qd - 0.002
     tau = c.compute(0.0, q, v, ref)
     x = np.concatenate([ref.q, ref.qd, ref.qdd, [robot.subject.height_m, robot.subject.mass_kg]])
-    ff = net.predict(x[None])[0]
-    np.testing.assert_allclose(c.last_split[0], ff, rtol=1e-6, atol=1e-9)
+    import copy
+
+    import torch
+
+    ff = copy.deepcopy(net).double()(torch.from_numpy(x[None])).detach().numpy()[0]  # float64 reference
+    np.testing.assert_allclose(c.last_split[0], ff, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(tau, c.last_split[0] + 3000.0 * (ref.q - q) + 250.0 * (ref.qd - v), rtol=1e-12)
 
 

@@ -114,8 +114,9 @@ def test_every_inference_path_gives_the_same_numbers(net, tmp_path):
     x = np.random.default_rng(6).normal(size=(64, 23)) * np.linspace(0.1, 50, 23)
     ref = net.predict(x)
     scale = np.abs(ref).max()
-    fast = FastMLP(net)
-    np.testing.assert_allclose(np.array([fast(xi).copy() for xi in x]), ref, rtol=1e-6, atol=1e-6 * scale)
+    for backend in ("numba", "numpy"):
+        fast = FastMLP(net, backend=backend)
+        np.testing.assert_allclose(np.array([fast(xi).copy() for xi in x]), ref, rtol=1e-6, atol=1e-6 * scale)
     ts = torch.jit.load(str(export_torchscript(net, tmp_path / "m.pt")))
     np.testing.assert_allclose(ts(torch.as_tensor(x)).detach().numpy(), ref, rtol=1e-6, atol=1e-6 * scale)
     sess = onnxruntime.InferenceSession(str(export_onnx(net, tmp_path / "m.onnx")))
@@ -123,8 +124,9 @@ def test_every_inference_path_gives_the_same_numbers(net, tmp_path):
     np.testing.assert_allclose(net.predict(x[0]), ref[0], rtol=1e-6)  # one sample through the batched path
 
 
-def test_fast_path_does_not_allocate(net):
-    fast = FastMLP(net)
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_fast_path_does_not_allocate(net, backend):
+    fast = FastMLP(net, backend=backend)
     x = np.ones(23)
     out = np.empty(7)
     fast(x, out)

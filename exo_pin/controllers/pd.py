@@ -18,6 +18,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..model import Robot
+from ..fastpath import hybrid_tick as _tick
 from .base import Controller, Reference, Vector
 
 __all__ = ["PD", "PDGravity", "Hybrid", "PAPER_KP", "PAPER_KV"]
@@ -110,7 +111,8 @@ class Hybrid(PD):
 
     def __init__(self, robot: Robot, kp: float | Vector = PAPER_KP, kv: float | Vector = PAPER_KV,
                  net=None) -> None:
-        from ..network import FastMLP
+        from ..fastpath import pack
+        from ..network import folded_layers
 
         super().__init__(robot, kp, kv)
         if robot.subject is None:
@@ -121,14 +123,24 @@ class Hybrid(PD):
         if net.n_inputs != 3 * robot.nv + 2 or net.n_outputs != robot.nv:
             raise ValueError(f"hybrid: the network maps {net.n_inputs} inputs to {net.n_outputs} torques; "
                              f"this robot needs {3 * robot.nv + 2} -> {robot.nv}")
-        self.mlp = FastMLP(net)
+        self.flat, self.shapes = pack(*folded_layers(net))
         n = robot.nv
+        self._subject = np.array([robot.subject.height_m, robot.subject.mass_kg])
         self._x = np.empty(3 * n + 2)
-        self._x[3 * n:] = (robot.subject.height_m, robot.subject.mass_kg)
-        self._ff = np.empty(n)
+        self._work = np.zeros((2, int(self.shapes[:, 0].max())))
+        self._ff, self._fb, self._tau = np.empty(n), np.empty(n), np.empty(n)
 
     def feedforward(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
+        from ..fastpath import mlp_forward
+
         n = self.robot.nv
         x = self._x
-        x[:n], x[n:2 * n], x[2 * n:3 * n] = ref.q, ref.qd, ref.qdd
-        return self.mlp(x, self._ff)
+        x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:] = ref.q, ref.qd, ref.qdd, self._subject
+        return mlp_forward(self.flat, self.shapes, x, self._work, self._ff)
+
+    def compute(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
+        """One fused compiled call (:func:`exo_pin.fastpath.hybrid_tick`): network + PD."""
+        _tick(self.flat, self.shapes, ref.q, ref.qd, ref.qdd, self._subject, q, v, self.kp, self.kv,
+              self._x, self._work, self._ff, self._fb, self._tau)
+        self.last_split = (self._ff, self._fb)
+        return self._tau.copy()

@@ -1,0 +1,86 @@
+"""The fused, allocation-free single-sample path of the control loop, compiled with numba.
+
+One compiled call evaluates the whole network (scalers folded into the first and last layers,
+as :class:`~exo_pin.network.FastMLP`) and, for the hybrid controller, the PD feedback too:
+``tau = net([q_d, qd_d, qdd_d, height, mass]) + Kp (q_d - q) + Kv (qd_d - qd)``. A numpy
+version costs one interpreter round trip per matrix product, bias and tanh (11 calls for the
+paper's 4 layers, about 6 us); the fused kernel does the 973 multiply-adds in one call.
+Compiled on first use and cached on disk (``cache=True``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+__all__ = ["pack", "mlp_forward", "hybrid_tick", "FusedMLP"]
+
+
+def pack(W: list[NDArray], b: list[NDArray]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """Flatten layers into one float64 buffer (W1 row-major, b1, W2, b2, ...) and their shapes."""
+    flat = np.concatenate([np.concatenate([w.ravel(), bb.ravel()]) for w, bb in zip(W, b)]).astype(np.float64)
+    shapes = np.array([w.shape for w in W], dtype=np.int64)
+    return flat, shapes
+
+
+@njit(cache=True, nogil=True, fastmath=False)
+def mlp_forward(flat, shapes, x, work, out):  # pragma: no cover - compiled
+    """tanh hidden layers, linear last layer; ``work`` is (2, max width) scratch."""
+    n_layers = shapes.shape[0]
+    off = 0
+    src = 0
+    for layer in range(n_layers):
+        n_out = shapes[layer, 0]
+        n_in = shapes[layer, 1]
+        bias = off + n_out * n_in
+        last = layer == n_layers - 1
+        for i in range(n_out):
+            acc = flat[bias + i]
+            row = off + i * n_in
+            if layer == 0:
+                for k in range(n_in):
+                    acc += flat[row + k] * x[k]
+            else:
+                for k in range(n_in):
+                    acc += flat[row + k] * work[src, k]
+            if last:
+                out[i] = acc
+            else:
+                work[1 - src, i] = np.tanh(acc)
+        off = bias + n_out
+        src = 1 - src
+    return out
+
+
+@njit(cache=True, nogil=True, fastmath=False)
+def hybrid_tick(flat, shapes, q_d, qd_d, qdd_d, subject, q, v, kp, kv, x, work, ff, fb, tau):  # pragma: no cover
+    """The hybrid controller's torque in one call: network feedforward + PD; fills ff, fb, tau."""
+    n = q.shape[0]
+    for j in range(n):
+        x[j] = q_d[j]
+        x[n + j] = qd_d[j]
+        x[2 * n + j] = qdd_d[j]
+    for j in range(subject.shape[0]):
+        x[3 * n + j] = subject[j]
+    mlp_forward(flat, shapes, x, work, ff)
+    for j in range(n):
+        fb[j] = kp[j] * (q_d[j] - q[j]) + kv[j] * (qd_d[j] - v[j])
+        tau[j] = ff[j] + fb[j]
+    return tau
+
+
+class FusedMLP:
+    """Single-sample inference through :func:`mlp_forward` (same numbers as the torch module to 1e-6).
+
+    ``f(x)`` writes into and returns an internal buffer; ``f(x, out)`` writes into ``out``.
+    """
+
+    def __init__(self, W: list[NDArray], b: list[NDArray]) -> None:
+        self.flat, self.shapes = pack(W, b)
+        self.work = np.zeros((2, int(self.shapes[:, 0].max())))
+        self.out = np.empty(int(self.shapes[-1, 0]))
+        self.n_inputs = int(self.shapes[0, 1])
+
+    def __call__(self, x: NDArray[np.float64], out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+        return mlp_forward(self.flat, self.shapes, x, self.work, self.out if out is None else out)
