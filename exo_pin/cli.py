@@ -283,6 +283,21 @@ def cmd_anova(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench(args: argparse.Namespace) -> int:
+    from .bench import format_bench, run_bench
+
+    print("bench: timing the dynamics and the network side by side (one process)", file=sys.stderr)
+    res = run_bench(quick=args.quick, progress=not args.no_progress)
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "bench.json").write_text(json.dumps(res, indent=1), encoding="utf-8")
+    text = format_bench(res)
+    (out / "bench.md").write_text(text, encoding="utf-8")
+    print(text)
+    print(f"wrote {out}/bench.json and bench.md", file=sys.stderr)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="exo-pin", description="Subject-parametric lower-limb exoskeleton models and controllers.")
     parser.add_argument("--version", action="version", version=f"exo_pin {__version__}")
@@ -383,6 +398,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--coefficients", default="paper")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=cmd_anova)
+
+    p = sub.add_parser("bench", help="time RNEA, CTC and hybrid ticks and the network's inference paths",
+                       description="Per-tick and batched costs of the dynamics and of the network, on the leg and the "
+                                   "Panda, measured side by side in one process; writes bench.json and bench.md.")
+    p.add_argument("--output", "-o", required=True, metavar="DIR")
+    p.add_argument("--quick", action="store_true", help="fewer batch sizes (1, 256, 4096) and shorter throughput runs")
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser("demo", help="the main job on the default subject",
                        description="Build the default subject's model and report its anthropometry and dynamics.")

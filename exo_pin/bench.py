@@ -1,0 +1,313 @@
+"""``exo-pin bench``: per-tick and batched costs of the dynamics and of the network, side by side.
+
+Everything is timed in one process, one case after another, as the best of several repeats of
+an auto-ranged loop (``timeit``'s method); compare the ratios, not the absolute times, across
+machines. The same callables back the pytest-benchmark suite in ``benchmarks/``.
+
+Per control tick (one sample): ``pin.rnea``, ``crba + nonLinearEffects``, a full CTC tick
+(eq 44 with friction), a full hybrid tick (network + PD, the fused compiled path) and the
+network alone through each inference path (torch eager, TorchScript, ONNX Runtime, the numpy
+and the fused numba single-sample paths). Batched, per sample: ``pin.rneaInParallel`` on all
+cores against the network (torch on CPU, on CUDA when present, ONNX Runtime) at batch sizes
+1 to 65,536. Also data-generation and training throughput, and the same tables for the Panda
+of example-robot-data (a network of the same hidden sizes, untrained: only its cost matters).
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import time
+import timeit
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+__all__ = ["time_us", "machine_info", "tick_cases", "per_tick", "batched", "throughput", "run_bench", "format_bench"]
+
+BATCH_SIZES = (1, 16, 256, 1024, 4096, 16384, 65536)
+
+
+def time_us(fn: Callable[[], object], repeat: int = 5, min_s: float = 0.05) -> float:
+    """Best-of-``repeat`` microseconds per call of ``fn`` (loop length auto-ranged to ``min_s``)."""
+    fn()
+    timer = timeit.Timer(fn)
+    number = 1
+    while True:
+        if timer.timeit(number) >= min_s:
+            break
+        number *= 2
+    return min(timer.repeat(repeat=repeat, number=number)) / number * 1e6
+
+
+def machine_info() -> dict:
+    """CPU model, cores, threads and library versions."""
+    import numba
+    import onnxruntime
+    import torch
+
+    cpu = platform.processor() or "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    cuda = torch.cuda.get_device_name(0) if torch.cuda.is_available() else None
+    return {"cpu": cpu, "cores": os.cpu_count(), "torch_threads": torch.get_num_threads(), "cuda": cuda,
+            "python": platform.python_version(), "numpy": np.__version__, "pinocchio": pin.__version__,
+            "torch": torch.__version__, "onnxruntime": onnxruntime.__version__, "numba": numba.__version__}
+
+
+def _state(robot, seed: int = 0):
+    rng = np.random.default_rng(seed)
+    q = robot.random_configuration(rng) if hasattr(robot, "random_configuration") else rng.uniform(-1, 1, robot.nv)
+    return q, rng.normal(size=robot.nv), rng.normal(size=robot.nv)
+
+
+def _network_for(robot, net=None):
+    """The shipped network for the leg; a same-sized untrained one (scalers set) for another robot."""
+    import torch
+
+    from .network import InverseDynamicsNet, load_pretrained
+
+    if net is not None:
+        return net
+    if robot.subject is not None and robot.nv == 7:
+        return load_pretrained()[0]
+    torch.manual_seed(0)
+    n_in = 3 * robot.nv + 2
+    net = InverseDynamicsNet(n_inputs=n_in, n_outputs=robot.nv)
+    net.set_scalers(np.full(n_in, -5.0), np.full(n_in, 5.0), np.full(robot.nv, -50.0), np.full(robot.nv, 50.0))
+    return net
+
+
+def tick_cases(robot, net=None, tmpdir: str | Path | None = None) -> dict[str, Callable[[], object]]:
+    """Zero-argument callables, one per per-tick case, on a fixed random state of ``robot``."""
+    import copy
+    import tempfile
+
+    import onnxruntime
+    import torch
+
+    from .controllers import ComputedTorque, Reference
+    from .controllers.pd import Hybrid
+    from .network import FastMLP, export_onnx, export_torchscript
+
+    model, data = robot.model, robot.model.createData()
+    q, v, a = _state(robot)
+    net = _network_for(robot, net).float().eval()
+    n_in = net.n_inputs
+    x = np.concatenate([q, v, a, np.array([1.75, 77.0])])[:n_in] if n_in == 3 * robot.nv + 2 else np.zeros(n_in)
+    ref = Reference(q + 0.01, v + 0.01, a)
+    ctc = ComputedTorque(robot)
+    cases: dict[str, Callable[[], object]] = {
+        "rnea": lambda: pin.rnea(model, data, q, v, a),
+        "crba_nle": lambda: (pin.crba(model, data, q), pin.nonLinearEffects(model, data, q, v)),
+        "ctc_tick": lambda: ctc.compute(0.0, q, v, ref),
+    }
+    if robot.subject is not None:
+        hybrid = Hybrid(robot, net=net)
+        cases["hybrid_tick"] = lambda: hybrid.compute(0.0, q, v, ref)
+    xt = torch.from_numpy(x.astype(np.float32))[None]
+
+    def eager():
+        with torch.inference_mode():
+            return net(xt)
+
+    tmp = Path(tmpdir or tempfile.mkdtemp(prefix="exo_pin_bench_"))
+    ts = torch.jit.load(str(export_torchscript(net, tmp / "net.pt")))
+    # The ONNX graph is exported in float64 (exo_pin.network.export_onnx): fed float64.
+    sess = onnxruntime.InferenceSession(str(export_onnx(copy.deepcopy(net).double(), tmp / "net.onnx")),
+                                        providers=["CPUExecutionProvider"])
+    x64 = x[None].copy()
+    fast_np, fast_nb = FastMLP(net, backend="numpy"), FastMLP(net, backend="numba")
+    out = np.empty(net.n_outputs)
+
+    def script():
+        with torch.inference_mode():
+            return ts(xt)
+
+    cases.update({
+        "torch_eager": eager,
+        "torchscript": script,
+        "onnxruntime": lambda: sess.run(None, {"inputs": x64}),
+        "fast_numpy": lambda: fast_np(x, out),
+        "fast_numba": lambda: fast_nb(x, out),
+    })
+    return cases
+
+
+def per_tick(robot, net=None) -> dict[str, float]:
+    """Microseconds per call of every :func:`tick_cases` case."""
+    return {name: time_us(fn) for name, fn in tick_cases(robot, net).items()}
+
+
+def batched(robot, net=None, sizes=BATCH_SIZES, threads: int | None = None) -> dict[str, dict[int, float]]:
+    """Microseconds per sample: rneaInParallel on ``threads`` cores against batched network inference."""
+    import copy
+    import tempfile
+
+    import onnxruntime
+    import torch
+
+    from .network import export_onnx
+
+    threads = threads or os.cpu_count() or 1
+    net = _network_for(robot, net).float().eval()
+    pool = pin.ModelPool(robot.model, threads)
+    rng = np.random.default_rng(1)
+    out: dict[str, dict[int, float]] = {"rnea_in_parallel": {}, "torch_cpu": {}, "onnxruntime": {}}
+    cuda = torch.cuda.is_available()
+    if cuda:
+        out["torch_cuda"] = {}
+        net_cuda = _network_for(robot, net).float().eval().to("cuda")
+    opts = onnxruntime.SessionOptions()
+    opts.intra_op_num_threads = threads
+    tmp = Path(tempfile.mkdtemp(prefix="exo_pin_bench_"))
+    sess = onnxruntime.InferenceSession(str(export_onnx(copy.deepcopy(net).double(), tmp / "net.onnx")), opts,
+                                        providers=["CPUExecutionProvider"])
+    torch.set_num_threads(threads)
+    for B in sizes:
+        Q = np.asfortranarray(np.tile(_state(robot)[0][:, None], (1, B)))
+        V = np.asfortranarray(rng.normal(size=(robot.nv, B)))
+        A = np.asfortranarray(rng.normal(size=(robot.nv, B)))
+        tau = np.asfortranarray(np.empty((robot.nv, B)))
+        out["rnea_in_parallel"][B] = time_us(lambda: pin.rneaInParallel(threads, pool, Q, V, A, tau)) / B
+        X = torch.from_numpy(rng.normal(size=(B, net.n_inputs)).astype(np.float32))
+
+        def cpu():
+            with torch.inference_mode():
+                return net(X)
+
+        out["torch_cpu"][B] = time_us(cpu) / B
+        Xn = X.double().numpy()
+        out["onnxruntime"][B] = time_us(lambda: sess.run(None, {"inputs": Xn})) / B
+        if cuda:
+            Xc = X.to("cuda")
+
+            def gpu():
+                with torch.inference_mode():
+                    y = net_cuda(Xc)
+                torch.cuda.synchronize()
+                return y
+
+            out["torch_cuda"][B] = time_us(gpu) / B
+    return out
+
+
+def throughput(seconds: float = 2.0) -> dict[str, float]:
+    """Samples per second of data generation (batched CTC, one process) and of training steps."""
+    import torch
+
+    from .batch import RobotStack, ctc_batch
+    from .model import load_subject
+    from .motions import paper_motion
+    from .network import InverseDynamicsNet
+    from .subject import Subject
+    from .train import train_lm
+    from .trajectory import Trajectory
+
+    robots = [load_subject(Subject.from_imperial(h, w), geometry=False) for h in (60, 70) for w in (150, 200)]
+    stack = RobotStack(robots)
+    full = paper_motion("simultaneous", 100.0)
+    n = int(seconds * 1000)
+    traj = Trajectory(full.t[:n], full.q[:n], full.qd[:n], full.qdd[:n])
+    t0 = time.perf_counter()
+    ctc_batch(stack, traj, dtype=np.float32)
+    gen = len(robots) * n / (time.perf_counter() - t0)
+    torch.manual_seed(0)
+    net = InverseDynamicsNet()
+    net.set_scalers(np.full(23, -3.0), np.full(23, 3.0), np.full(7, -50.0), np.full(7, 50.0))
+    x = torch.randn(65536, 23)
+    y = torch.randn(65536, 7)
+    optim = torch.optim.Adam(net.parameters(), lr=1e-3)
+
+    def step(i):
+        xb, yb = x[i * 4096:(i + 1) * 4096], y[i * 4096:(i + 1) * 4096]
+        optim.zero_grad()
+        loss = torch.mean((net.forward_normalized(net.normalize_inputs(xb)) - net.normalize_outputs(yb)) ** 2)
+        loss.backward()
+        optim.step()
+
+    step(0)
+    t0 = time.perf_counter()
+    for i in range(16):
+        step(i)
+    adam = 16 * 4096 / (time.perf_counter() - t0)
+    rows = 8192
+    xn, yn = x[:rows].double().numpy(), y[:rows].double().numpy()
+    t0 = time.perf_counter()
+    train_lm(net, (xn, yn), (xn[:512], yn[:512]), epochs=1, progress=False)
+    lm = rows / (time.perf_counter() - t0)
+    return {"generate_samples_per_s": gen, "adam_samples_per_s": adam, "lm_rows_per_s_per_epoch": lm}
+
+
+def run_bench(quick: bool = False, progress: bool = True) -> dict:
+    """The whole benchmark: leg and Panda, per tick and batched, and throughput."""
+    from tqdm import tqdm
+
+    from .model import load_example_robot, load_subject
+
+    sizes = (1, 256, 4096) if quick else BATCH_SIZES
+    robots = {"leg": lambda: load_subject(geometry=False), "panda": lambda: load_example_robot("panda", geometry=False)}
+    result: dict = {"machine": machine_info(), "robots": {}}
+    steps = tqdm(total=2 * len(robots) + 1, desc="bench", disable=not progress, leave=False)
+    for name, make in robots.items():
+        robot = make()
+        steps.set_postfix_str(f"{name} per tick")
+        ticks = per_tick(robot)
+        steps.update()
+        steps.set_postfix_str(f"{name} batched")
+        bat = batched(robot, sizes=sizes)
+        steps.update()
+        result["robots"][name] = {"nv": robot.nv, "per_tick_us": ticks, "batched_us_per_sample": bat}
+    steps.set_postfix_str("throughput")
+    result["throughput"] = throughput(1.0 if quick else 2.0)
+    steps.update()
+    steps.close()
+    leg = result["robots"]["leg"]
+    result["per_tick_us"] = leg["per_tick_us"]  # the conventions' top-level keys: the leg
+    result["batched_us_per_sample"] = leg["batched_us_per_sample"]
+    t = leg["per_tick_us"]
+    b = leg["batched_us_per_sample"]
+    best_net = {B: min(b[k][B] for k in b if k != "rnea_in_parallel") for B in b["rnea_in_parallel"]}
+    result["ratios"] = {
+        "hybrid_tick_over_ctc_tick": t["hybrid_tick"] / t["ctc_tick"],
+        "fast_numba_over_rnea": t["fast_numba"] / t["rnea"],
+        "torch_eager_over_rnea": t["torch_eager"] / t["rnea"],
+        "rnea_in_parallel_over_best_network": {B: b["rnea_in_parallel"][B] / best_net[B] for B in best_net},
+    }
+    return result
+
+
+def format_bench(res: dict) -> str:
+    """Markdown tables of a :func:`run_bench` result."""
+    from .compare import markdown_table
+
+    m = res["machine"]
+    lines = [f"Machine: {m['cpu']}, {m['cores']} cores, torch {m['torch']} ({m['torch_threads']} threads), "
+             f"pinocchio {m['pinocchio']}, numba {m['numba']}, onnxruntime {m['onnxruntime']}, CUDA: {m['cuda'] or 'none'}.", ""]
+    names = list(res["robots"])
+    cases = list(res["robots"][names[0]]["per_tick_us"])
+    rows = [[c] + [res["robots"][r]["per_tick_us"].get(c, float("nan")) for r in names] for c in cases]
+    lines += ["Per control tick, microseconds (one sample):", "",
+              markdown_table(["case"] + [f"{r} (nv = {res['robots'][r]['nv']})" for r in names], rows), ""]
+    for r in names:
+        b = res["robots"][r]["batched_us_per_sample"]
+        sizes = list(next(iter(b.values())))
+        rows = [[k] + [b[k][B] for B in sizes] for k in b]
+        lines += [f"Batched, microseconds per sample, {r}:", "", markdown_table(["method"] + [f"B = {B}" for B in sizes], rows), ""]
+    ra = res["ratios"]
+    lines += ["Ratios (leg, same process):", "",
+              f"- hybrid tick / CTC tick: {ra['hybrid_tick_over_ctc_tick']:.3f}",
+              f"- fused network / pin.rnea: {ra['fast_numba_over_rnea']:.2f}; torch eager / pin.rnea: {ra['torch_eager_over_rnea']:.1f}",
+              "- rneaInParallel / best batched network, per sample: "
+              + ", ".join(f"B = {B}: {x:.2f}" for B, x in ra["rnea_in_parallel_over_best_network"].items()), ""]
+    th = res["throughput"]
+    lines += [f"Throughput: data generation {th['generate_samples_per_s']:,.0f} samples/s (batched CTC, one process); "
+              f"Adam {th['adam_samples_per_s']:,.0f} samples/s; LM {th['lm_rows_per_s_per_epoch']:,.0f} rows/s per epoch.", ""]
+    return "\n".join(lines)
