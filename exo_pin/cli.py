@@ -298,6 +298,32 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_view(args: argparse.Namespace) -> int:
+    from .model import load_subject
+    from .trajectory import read_csv
+    from .view import load_run, replay
+
+    src = Path(args.source)
+    if src.is_dir():
+        t, q, q_ref, subj = load_run(src)
+        subject = (Subject(height_m=subj["height_m"], mass_kg=subj["mass_kg"]) if subj and args.height_in is None
+                   and args.height_m is None and args.weight_lb is None and args.mass_kg is None else subject_from_args(args))
+        default_html = src / "replay.html"
+    elif src.is_file() or src.suffix == ".csv":
+        traj = read_csv(src)
+        t, q, q_ref = traj.t, traj.q, None
+        subject = subject_from_args(args)
+        default_html = Path(src.stem + ".html")
+    else:
+        raise ValueError(f"view: {src}: not a run folder or a trajectory file")
+    robot = load_subject(subject, args.coefficients)
+    html = None if (args.open and args.html is None) else Path(args.html or default_html)
+    out = replay(robot, t, q, q_ref, html=html, fps=args.fps, open_browser=args.open, wait=args.open)
+    if out is not None:
+        print(f"wrote {out} (self-contained; opens offline)", file=sys.stderr)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="exo-pin", description="Subject-parametric lower-limb exoskeleton models and controllers.")
     parser.add_argument("--version", action="version", version=f"exo_pin {__version__}")
@@ -406,6 +432,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="fewer batch sizes (1, 256, 4096) and shorter throughput runs")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser("view", help="meshcat replay of a run or a trajectory; self-contained HTML export",
+                       description="Replay an `exo-pin track` output folder (actual leg and the reference as a "
+                                   "translucent ghost) or a trajectory CSV in meshcat, and export a self-contained HTML page.")
+    p.add_argument("source", metavar="RUN_DIR|FILE.csv")
+    add_subject_options(p)
+    p.add_argument("--html", metavar="FILE", help="HTML export (default RUN_DIR/replay.html or FILE.html)")
+    p.add_argument("--open", action="store_true", help="open the live viewer in a browser and wait (Ctrl-C ends)")
+    p.add_argument("--fps", type=float, default=30.0)
+    p.set_defaults(func=cmd_view)
 
     p = sub.add_parser("demo", help="the main job on the default subject",
                        description="Build the default subject's model and report its anthropometry and dynamics.")
