@@ -74,7 +74,8 @@ def cmd_urdf(args: argparse.Namespace) -> int:
 def cmd_demo(args: argparse.Namespace) -> int:
     from .demo import run_demo
 
-    run_demo(subject_from_args(args), args.coefficients, Path(args.output))
+    run_demo(subject_from_args(args), args.coefficients, Path(args.output), robustness=not args.no_robustness,
+             progress=not args.no_progress)
     return 0
 
 
@@ -444,9 +445,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_view)
 
     p = sub.add_parser("demo", help="the main job on the default subject",
-                       description="Build the default subject's model and report its anthropometry and dynamics.")
+                       description="On the default subject with the shipped network: the model, the controller comparison "
+                                   "(Tables 6-7, Figs 14-28), robustness, stability, and meshcat replays, in one folder.")
     add_subject_options(p)
     p.add_argument("--output", "-o", default="exo-pin-demo", metavar="DIR", help="output folder (default exo-pin-demo)")
+    p.add_argument("--no-robustness", action="store_true", help="skip the robustness table (about a minute)")
+    p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=cmd_demo)
     return parser
 

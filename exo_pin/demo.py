@@ -1,9 +1,13 @@
-"""``exo-pin demo``: the main job.
+"""``exo-pin demo``: the main job, on the default subject with the shipped network.
 
-For now (the model issue) it builds the subject's model and reports it: URDF, anthropometry,
-the mass matrix at the zero pose and at the hip gimbal, gravity torques, inverse dynamics of a
-short motion with and without friction, and the paper's Figure 4. Later stages add the
-controller comparison and the meshcat replay.
+1. the subject's model: URDF, anthropometry (eqs 15-35), mass matrix, gravity, inverse dynamics
+   with and without friction, the paper's Figure 4;
+2. the controller comparison on the sequential and simultaneous movements (Tables 6-7,
+   Figs 14-28) and the robustness table, with the stability analysis (eq 48, Table 3, sampled
+   loop), written to ``report/report.md`` with its figures;
+3. meshcat replays of the hybrid on both movements as self-contained HTML pages.
+
+It prints the tables and takes about two minutes on two cores.
 """
 
 from __future__ import annotations
@@ -27,16 +31,17 @@ def _say(msg: str) -> None:
     print(msg, flush=True)
 
 
-def run_demo(subject: Subject, coefficients: str, output: Path) -> dict:
+def run_demo(subject: Subject, coefficients: str, output: Path, robustness: bool = True,
+             progress: bool = True) -> dict:
     """Run the demo into ``output`` and return its summary (also written as ``summary.json``)."""
     t0 = time.perf_counter()
     output.mkdir(parents=True, exist_ok=True)
-    _say(f"[1/4] building the model of {subject} ({coefficients} coefficients)")
+    _say(f"[1/7] building the model of {subject} ({coefficients} coefficients)")
     robot = load_subject(subject, coefficients)
     (output / "subject.urdf").write_text(robot.urdf, encoding="utf-8")
     _say(robot.anthropometry.table())
 
-    _say("[2/4] mass matrix, gravity")
+    _say("[2/7] mass matrix, gravity")
     data = robot.create_data()
     q0 = robot.neutral()
     q_gimbal = q0.copy()
@@ -54,7 +59,7 @@ def run_demo(subject: Subject, coefficients: str, output: Path) -> dict:
     _say(f"  smallest eigenvalue of M: {summary['min_eig_M_zero_pose']:.4g} kg m^2 upright, "
          f"{summary['min_eig_M_hip_flexion_90deg']:.4g} at 90 deg hip flexion (armature keeps it regular)")
 
-    _say("[3/4] inverse dynamics of a 2 s, 0.5 Hz swing of every joint, with and without friction")
+    _say("[3/7] inverse dynamics of a 2 s, 0.5 Hz swing of every joint, with and without friction")
     t = np.linspace(0.0, 2.0, 201)
     w = np.pi
     amp = np.radians([10.0, 30.0, 10.0, 40.0, 10.0, 15.0, 10.0])
@@ -74,9 +79,42 @@ def run_demo(subject: Subject, coefficients: str, output: Path) -> dict:
         _say(f"  {name:20s} {summary['peak_torque_nm'][name]:13.3f} {summary['peak_friction_nm'][name]:18.3f}")
     _say(f"  ABA(RNEA) round trip, largest acceleration error: {summary['forward_inverse_roundtrip_max_error']:.2e} rad/s^2")
 
-    _say("[4/4] the paper's Figure 4 (friction model)")
+    _say("[4/7] the paper's Figure 4 (friction model)")
     plot_figure4(output / "figure4_friction.png")
+
+    from .compare import max_error_table, robustness_table, run_comparison, run_robustness, write_report
+    from .network import load_pretrained
+    from .stability import stability_report
+    from .view import replay
+
+    _, meta = load_pretrained()
+    _say(f"[5/7] the controller comparison: 8 controllers x 2 movements at 100 deg/s, implicit at 1 kHz "
+         f"(network: {meta.get('name', 'shipped model')})")
+    results = run_comparison(subject, coefficients=coefficients, progress=progress)
+    rob = None
+    if robustness:
+        _say("[6/7] robustness: plant mass +-20 %, sensor noise, torque limits, held-out subjects")
+        rob = run_robustness(subject=subject, coefficients=coefficients, progress=progress)
+    stab = stability_report(robot, rate_hz=1000.0)
+    settings = {"subject": str(subject), "speed_deg_s": 100.0, "control_rate_hz": 1000.0, "scheme": "implicit",
+                "coefficients": coefficients}
+    report = write_report(results, output / "report", rob, settings, stab)
+    _say("[7/7] meshcat replays of the hybrid (self-contained HTML)")
+    replays = []
+    for mode, by_ctl in results.items():
+        r = by_ctl["hybrid"]
+        replays.append(replay(robot, r.t, r.q, r.q_ref, html=output / f"replay_hybrid_{mode}.html").name)
+    for mode, by_ctl in results.items():
+        _say(f"\nMaximum |error| (deg), {mode} movement:\n")
+        _say(max_error_table(by_ctl, mode))
+    if rob:
+        _say("\nRobustness (worst joint's maximum |error|, deg, simultaneous movement):\n")
+        _say(robustness_table(rob))
+    summary["comparison"] = {mode: {name: res.metrics() for name, res in by.items()} for mode, by in results.items()}
+    summary["report"] = str(report)
+    summary["replays"] = replays
     summary["elapsed_s"] = time.perf_counter() - t0
     (output / "summary.json").write_text(json.dumps(summary, indent=2), encoding="utf-8")
-    _say(f"wrote {output}/subject.urdf, figure4_friction.png, summary.json in {summary['elapsed_s']:.1f} s")
+    _say(f"\nwrote {output}/: subject.urdf, figure4_friction.png, report/report.md (+ figures), "
+         f"{', '.join(replays)}, summary.json in {summary['elapsed_s']:.0f} s")
     return summary
