@@ -129,6 +129,9 @@ class Hybrid(PD):
         self._x = np.empty(3 * n + 2)
         self._work = np.zeros((2, int(self.shapes[:, 0].max())))
         self._ff, self._fb, self._tau = np.empty(n), np.empty(n), np.empty(n)
+        z = np.zeros(n)  # compile (or load from numba's cache) now, not in the first control tick
+        _tick(self.flat, self.shapes, z, z, z, self._subject, z, z, self.kp, self.kv, self._x, self._work,
+              self._ff, self._fb, self._tau)
 
     def feedforward(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
         from ..fastpath import mlp_forward
