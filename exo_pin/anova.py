@@ -23,7 +23,7 @@ from .motions import paper_motion
 from .simulate import Plant, simulate
 from .subject import Subject
 
-__all__ = ["one_way", "two_way", "tracking_errors", "anova_tables", "format_one_way", "format_two_way"]
+__all__ = ["one_way", "two_way", "tracking_errors", "anova_tables", "format_one_way", "format_two_way", "summary_table"]
 
 
 def one_way(groups: list[np.ndarray]) -> dict:
@@ -125,3 +125,18 @@ def format_two_way(t: dict, joint: int) -> str:
         lines.append(f"| {src} | {_g(r['SS'])} | {r['df']} | {_g(r['MS'])} | {_g(r['F']) if 'F' in r else ''} | "
                      f"{_g(r['p']) if 'p' in r else ''} |")
     return "\n".join(lines + [""])
+
+
+def summary_table(t: dict) -> str:
+    """One row per joint: F, p and eta^2 (share of the variance the factor explains) of Tables 4 and 5,
+    and F of the two-way table's three effects with the interaction's p."""
+    head = ["joint", "T4 weight F", "T4 p", "T4 eta^2", "T5 height F", "T5 p", "T5 eta^2", "2-way height F", "weight F",
+            "height x weight F", "interaction p"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for j, (a, b, c) in enumerate(zip(t["table4_weight"], t["table5_height"], t["two_way"])):
+        eta = [x["columns"]["SS"] / x["total"]["SS"] if x["total"]["SS"] > 0 else 0.0 for x in (a, b)]
+        row = [j + 1, a["columns"]["F"], a["columns"]["p"], eta[0], b["columns"]["F"], b["columns"]["p"], eta[1],
+               c["height"]["F"],
+               c["weight"]["F"], c["height x weight"]["F"], c["height x weight"]["p"]]
+        lines.append("| " + " | ".join(_g(x) if isinstance(x, float) else str(x) for x in row) + " |")
+    return "\n".join(lines)

@@ -249,7 +249,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def cmd_anova(args: argparse.Namespace) -> int:
-    from .anova import anova_tables, format_one_way, format_two_way
+    from .anova import anova_tables, format_one_way, format_two_way, summary_table
     from .dataset import TABLE2_HEIGHTS_IN, TABLE2_WEIGHTS_LB
 
     heights = args.heights_in or list(TABLE2_HEIGHTS_IN)
@@ -272,6 +272,7 @@ def cmd_anova(args: argparse.Namespace) -> int:
     lines = [f"# ANOVA of the {args.controller} controller's tracking error ({args.mode}, {args.speed:g} deg/s)", "",
              f"Observations: signed per-sample errors (deg), {t['samples_per_group']} per subject. See exo_pin.anova "
              "for the caveat on autocorrelated samples.", "",
+             "## Summary (F statistics and p-values per joint)", "", summary_table(t), "",
              f"## Table 4: across weights {', '.join(f'{w:g}' for w in weights)} lb at {t['fixed_height_in']:g} in", ""]
     lines += [format_one_way(x, j + 1) for j, x in enumerate(t["table4_weight"])]
     lines += [f"## Table 5: across heights {', '.join(f'{h:g}' for h in heights)} in at {t['fixed_weight_lb']:g} lb", ""]
