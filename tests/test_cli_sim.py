@@ -17,17 +17,19 @@ def run(*args, timeout=600):
     return subprocess.run([sys.executable, "-m", "exo_pin.cli", *args], capture_output=True, text=True, timeout=timeout)
 
 
-def test_track_a_csv(tmp_path):
+# hybrid: the shipped network (paper grid only) on a gait-family motion, outside its training: the PD carries it
+@pytest.mark.parametrize(("controller", "bound_deg", "columns"), [("ctc", 0.5, 22), ("hybrid", 5.0, 36)])
+def test_track_a_csv(tmp_path, controller, bound_deg, columns):
     path = write_csv(gait_motion(1, 1.0, rate_hz=200.0), tmp_path / "walk.csv", derivatives=False)
-    res = run("track", "--controller", "ctc", "--trajectory", str(path), "--height-in", "66", "--weight-lb", "185",
+    res = run("track", "--controller", controller, "--trajectory", str(path), "--height-in", "66", "--weight-lb", "185",
               "--output", str(tmp_path / "run"))
     assert res.returncode == 0, res.stderr
     m = json.loads((tmp_path / "run" / "metrics.json").read_text())
-    assert m["controller"] == "ctc" and not m["diverged"] and m["control_rate_hz"] == 1000.0
+    assert m["controller"] == controller and not m["diverged"] and m["control_rate_hz"] == 1000.0
     assert m["subject"]["height_m"] == pytest.approx(66 * 0.0254)
-    assert max(m["max_abs_error_deg"]) < 0.5
+    assert max(m["max_abs_error_deg"]) < bound_deg
     data = np.loadtxt(tmp_path / "run" / "timeseries.csv", delimiter=",", skiprows=1)
-    assert data.shape == (1001, 22)
+    assert data.shape == (1001, columns)
 
 
 def test_track_builtin_motion_and_options(tmp_path):
@@ -48,13 +50,7 @@ def test_track_refuses_an_explicit_step_that_would_blow_up(tmp_path):
     assert res.returncode == 2 and "use scheme='implicit'" in res.stderr
 
 
-def test_track_hybrid_on_a_walk_and_the_sampled_rate_warning(tmp_path):
-    path = write_csv(gait_motion(2, 0.5, rate_hz=200.0), tmp_path / "walk.csv", derivatives=False)
-    res = run("track", "--controller", "hybrid", "--trajectory", str(path), "--height-in", "66", "--weight-lb", "185",
-              "--output", str(tmp_path / "run"))
-    assert res.returncode == 0, res.stderr
-    m = json.loads((tmp_path / "run" / "metrics.json").read_text())
-    assert m["controller"] == "hybrid" and not m["diverged"]
+def test_track_warns_of_an_unstable_sampled_rate(tmp_path):
     res = run("track", "--controller", "pd", "--trajectory", "paper:simultaneous:100", "--scheme", "zoh",
               "--output", str(tmp_path / "zoh"))
     assert "unstable at 1000 Hz" in res.stderr and "the coupled leg needs at least" in res.stderr
