@@ -293,7 +293,7 @@ def format_bench(res: dict) -> str:
              f"pinocchio {m['pinocchio']}, numba {m['numba']}, onnxruntime {m['onnxruntime']}, CUDA: {m['cuda'] or 'none'}.", ""]
     names = list(res["robots"])
     cases = list(res["robots"][names[0]]["per_tick_us"])
-    rows = [[c] + [res["robots"][r]["per_tick_us"].get(c, float("nan")) for r in names] for c in cases]
+    rows = [[c] + [res["robots"][r]["per_tick_us"].get(c, "n/a") for r in names] for c in cases]
     lines += ["Per control tick, microseconds (one sample):", "",
               markdown_table(["case"] + [f"{r} (nv = {res['robots'][r]['nv']})" for r in names], rows), ""]
     for r in names:
