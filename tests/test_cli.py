@@ -81,3 +81,9 @@ def test_demo_writes_its_outputs(tmp_path):
     assert "## Sequential movement (Table 6)" in report and "fig23_torques_hybrid.png" in report
     for mode in ("sequential", "simultaneous"):
         assert (tmp_path / "demo" / f"replay_hybrid_{mode}.html").stat().st_size > 500_000
+
+
+@pytest.mark.parametrize("command", ["urdf", "track", "generate", "train", "compare", "anova", "bench", "view", "demo"])
+def test_every_conventions_command_has_help(command):
+    res = run(command, "--help")
+    assert res.returncode == 0 and res.stdout.startswith(f"usage: exo-pin {command}")
