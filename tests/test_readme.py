@@ -24,6 +24,10 @@ def test_readme_main_command_runs_the_demo():
 
 
 def test_readme_tour_runs(tmp_path):
-    (tour,) = fenced("python")
-    res = subprocess.run([sys.executable, "-c", tour], capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    blocks = fenced("python")  # the model tour, then the controller tour that uses its `robot`
+    assert len(blocks) == 2
+    res = subprocess.run([sys.executable, "-c", "\n".join(blocks)], capture_output=True, text=True, cwd=tmp_path,
+                         timeout=300)
     assert res.returncode == 0, res.stderr
+    assert (tmp_path / "hybrid_run" / "metrics.json").is_file()
+    assert (tmp_path / "hybrid_run" / "replay.html").stat().st_size > 500_000
