@@ -187,55 +187,48 @@ def _plots(results: dict[str, dict[str, SimResult]], out: Path) -> list[str]:
         plt.close(fig)
         written.append(name)
 
+    def joints_figure(series, ylabel, title, name, log=False, legend=None):
+        """Seven stacked joint panels; ``series`` is (label, t, values (n, 7), plot kwargs)."""
+        fig, axes = plt.subplots(7, 1, figsize=(9, 12), sharex=True)
+        for j, ax in enumerate(axes):
+            for label, t, y, style in series:
+                ax.plot(t, y[:, j], label=label, **style)
+            ax.set_ylabel(ylabel.format(j + 1))
+            if log:
+                ax.set_yscale("log")
+        if legend:
+            axes[0].legend(loc="upper right", **legend)
+        axes[-1].set_xlabel("t (s)")
+        fig.suptitle(title)
+        save(fig, name)
+
+    ref_style = {"color": "k", "linestyle": "--"}
     for mode, by_ctl in results.items():
         ft, fe, fs = fig_numbers[mode]
         if "hybrid" in by_ctl:
             r = by_ctl["hybrid"]
-            fig, axes = plt.subplots(7, 1, figsize=(9, 12), sharex=True)
-            for j, ax in enumerate(axes):
-                ax.plot(r.t, np.degrees(r.q_ref[:, j]), "k--", lw=1.2, label="reference")
-                ax.plot(r.t, np.degrees(r.q[:, j]), lw=0.9, label="actual")
-                ax.set_ylabel(f"q{j + 1} (deg)")
-            axes[0].legend(loc="upper right", fontsize=8)
-            axes[-1].set_xlabel("t (s)")
-            fig.suptitle(f"Fig {ft}: hybrid, {mode} movement, reference and actual")
-            save(fig, f"fig{ft}_hybrid_tracking_{mode}.png")
-            fig, axes = plt.subplots(7, 1, figsize=(9, 12), sharex=True)
-            for j, ax in enumerate(axes):
-                ax.plot(r.t, np.degrees(r.error[:, j]), lw=0.9)
-                ax.set_ylabel(f"e{j + 1} (deg)")
-            axes[-1].set_xlabel("t (s)")
-            fig.suptitle(f"Fig {fe}: hybrid, {mode} movement, tracking error")
-            save(fig, f"fig{fe}_hybrid_error_{mode}.png")
+            joints_figure([("reference", r.t, np.degrees(r.q_ref), {**ref_style, "lw": 1.2}),
+                           ("actual", r.t, np.degrees(r.q), {"lw": 0.9})],
+                          "q{} (deg)", f"Fig {ft}: hybrid, {mode} movement, reference and actual",
+                          f"fig{ft}_hybrid_tracking_{mode}.png", legend={"fontsize": 8})
+            joints_figure([(None, r.t, np.degrees(r.error), {"lw": 0.9})], "e{} (deg)",
+                          f"Fig {fe}: hybrid, {mode} movement, tracking error", f"fig{fe}_hybrid_error_{mode}.png")
             if r.tau_ff is not None:
-                fig, axes = plt.subplots(7, 1, figsize=(9, 12), sharex=True)
-                for j, ax in enumerate(axes):
-                    ax.plot(r.t, r.tau_ff[:, j], lw=0.9, label="network (feedforward)")
-                    ax.plot(r.t, r.tau_fb[:, j], lw=0.9, label="PD (feedback)")
-                    ax.set_ylabel(f"tau{j + 1} (N m)")
-                axes[0].legend(loc="upper right", fontsize=8)
-                axes[-1].set_xlabel("t (s)")
-                fig.suptitle(f"Fig {fs}: hybrid, {mode} movement, torque split")
-                save(fig, f"fig{fs}_hybrid_torque_split_{mode}.png")
+                joints_figure([("network (feedforward)", r.t, r.tau_ff, {"lw": 0.9}),
+                               ("PD (feedback)", r.t, r.tau_fb, {"lw": 0.9})],
+                              "tau{} (N m)", f"Fig {fs}: hybrid, {mode} movement, torque split",
+                              f"fig{fs}_hybrid_torque_split_{mode}.png", legend={"fontsize": 8})
         # Fig 22: every controller's tracking; and every controller's error on one page.
-        for kind in ("tracking", "errors"):
-            fig, axes = plt.subplots(7, 1, figsize=(9, 12), sharex=True)
-            for name, r in by_ctl.items():
-                for j, ax in enumerate(axes):
-                    y = np.degrees(r.q[:, j]) if kind == "tracking" else np.degrees(np.abs(r.error[:, j])) + 1e-7
-                    ax.plot(r.t, y, lw=0.8, label=name)
-            for j, ax in enumerate(axes):
-                if kind == "tracking":
-                    ax.plot(r.t, np.degrees(r.q_ref[:, j]), "k--", lw=1.0, label="reference")
-                    ax.set_ylabel(f"q{j + 1} (deg)")
-                else:
-                    ax.set_yscale("log")
-                    ax.set_ylabel(f"|e{j + 1}| (deg)")
-            axes[0].legend(loc="upper right", fontsize=7, ncol=3)
-            axes[-1].set_xlabel("t (s)")
-            title = "Fig 22: tracking, every controller" if kind == "tracking" else "|error| of every controller"
-            fig.suptitle(f"{title}, {mode} movement")
-            save(fig, f"fig22_{kind}_{mode}.png" if kind == "tracking" else f"errors_all_{mode}.png")
+        # The reference from the longest run (a diverged run stops early).
+        r = max(by_ctl.values(), key=lambda x: x.t.size)
+        many = {"fontsize": 7, "ncol": 3}
+        joints_figure([(n, x.t, np.degrees(x.q), {"lw": 0.8}) for n, x in by_ctl.items()]
+                      + [("reference", r.t, np.degrees(r.q_ref), {**ref_style, "lw": 1.0})],
+                      "q{} (deg)", f"Fig 22: tracking, every controller, {mode} movement",
+                      f"fig22_tracking_{mode}.png", legend=many)
+        joints_figure([(n, x.t, np.degrees(np.abs(x.error)) + 1e-7, {"lw": 0.8}) for n, x in by_ctl.items()],
+                      "|e{}| (deg)", f"|error| of every controller, {mode} movement", f"errors_all_{mode}.png",
+                      log=True, legend=many)
     # Figs 23-28: each controller's torques, sequential left, simultaneous right.
     names = list(next(iter(results.values())))
     fig_of = {"hybrid": 23, "ctc": 24, "mrctc": 25, "smc": 26, "adaptive": 27, "lqr": 28}
