@@ -70,12 +70,14 @@ def _state(robot, seed: int = 0):
 
 def _network_for(robot, net=None):
     """The shipped network for the leg; a same-sized untrained one (scalers set) for another robot."""
+    import copy
+
     import torch
 
     from .network import InverseDynamicsNet, load_pretrained
 
     if net is not None:
-        return net
+        return copy.deepcopy(net)  # the cases convert it to float32: leave the caller's network alone
     if robot.subject is not None and robot.nv == 7:
         return load_pretrained()[0]
     torch.manual_seed(0)
@@ -164,7 +166,7 @@ def batched(robot, net=None, sizes=BATCH_SIZES, threads: int | None = None) -> d
     cuda = torch.cuda.is_available()
     if cuda:
         out["torch_cuda"] = {}
-        net_cuda = _network_for(robot, net).float().eval().to("cuda")
+        net_cuda = copy.deepcopy(net).to("cuda")  # a copy: the CPU cases keep using `net`
     opts = onnxruntime.SessionOptions()
     opts.intra_op_num_threads = threads
     tmp = Path(tempfile.mkdtemp(prefix="exo_pin_bench_"))

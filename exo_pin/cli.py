@@ -12,10 +12,11 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from . import __version__
+from .controllers import CONTROLLERS
 from .resources import COEFFICIENT_SETS
 from .subject import Subject
 
-CONTROLLER_NAMES = ("hybrid", "ctc", "mrctc", "smc", "adaptive", "lqr", "pd", "pd_gravity")
+CONTROLLER_NAMES = tuple(CONTROLLERS)
 
 __all__ = ["main", "build_parser"]
 
@@ -259,8 +260,6 @@ def cmd_anova(args: argparse.Namespace) -> int:
     for h in heights:
         for w in weights:
             Subject.from_imperial(h, w)  # refuse subjects outside the model's envelope up front
-    if args.controller not in CONTROLLER_NAMES:
-        raise ValueError(f"--controller: unknown {args.controller!r}; choose from {', '.join(CONTROLLER_NAMES)}")
     print(f"anova: {args.controller}, {len(heights)} heights x {len(weights)} weights, {args.mode} at {args.speed:g} deg/s",
           file=sys.stderr)
     t = anova_tables(heights, weights, args.fixed_height_in, args.fixed_weight_lb, controller=args.controller,
@@ -416,7 +415,7 @@ def build_parser() -> argparse.ArgumentParser:
                        description="One-way ANOVA across weights (height fixed) and heights (weight fixed), "
                                    "and a two-way ANOVA with interaction, of a controller's tracking error.")
     p.add_argument("--output", "-o", required=True, metavar="DIR")
-    p.add_argument("--controller", default="hybrid")
+    p.add_argument("--controller", default="hybrid", choices=CONTROLLER_NAMES)
     p.add_argument("--heights-in", type=_floats, metavar="LIST", help="default Table 2's heights")
     p.add_argument("--weights-lb", type=_floats, metavar="LIST", help="default Table 2's weights")
     p.add_argument("--fixed-height-in", type=float, default=70.0, metavar="IN", help="height of Table 4 (nearest level)")

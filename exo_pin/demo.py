@@ -83,13 +83,11 @@ def run_demo(subject: Subject, coefficients: str, output: Path, robustness: bool
     plot_figure4(output / "figure4_friction.png")
 
     from .compare import max_error_table, robustness_table, run_comparison, run_robustness, write_report
-    from .network import load_pretrained
     from .stability import stability_report
     from .view import replay
 
-    _, meta = load_pretrained()
     _say(f"[5/7] the controller comparison: 8 controllers x 2 movements at 100 deg/s, implicit at 1 kHz "
-         f"(network: {meta.get('name', 'shipped model')})")
+         "(the shipped network)")
     results = run_comparison(subject, coefficients=coefficients, progress=progress)
     rob = None
     if robustness:

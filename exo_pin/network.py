@@ -169,7 +169,7 @@ class FastMLP:
 
     def __call__(self, x: NDArray[np.float64], out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
         if self.backend == "numba":
-            return self._fused(x, self.h[-1] if out is None else out)
+            return self._fused(x, out)
         h_prev = x
         last = len(self.W) - 1
         for i, (W, b, h) in enumerate(zip(self.W, self.b, self.h)):

@@ -11,6 +11,7 @@ no network.
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +32,17 @@ def _visualizer(robot: Robot, viewer, root: str, color=None):
     viz.initViewer(viewer=viewer)
     viz.loadViewerModel(rootNodeName=root, visual_color=None if color is None else list(color))
     return viz
+
+
+def _placements(viz, q, base: np.ndarray) -> list[np.ndarray]:
+    """Homogeneous transforms of every visual geometry at ``q``, offset by ``base``, with each mesh's
+    scale applied as Pinocchio's ``MeshcatVisualizer.display`` does."""
+    from pinocchio.visualize.meshcat_visualizer import applyScalingOnHomegeneousTransform
+
+    pin.forwardKinematics(viz.model, viz.data, q)
+    pin.updateGeometryPlacements(viz.model, viz.data, viz.visual_model, viz.visual_data)
+    return [applyScalingOnHomegeneousTransform(base @ M.homogeneous, g.meshScale)
+            for M, g in zip(viz.visual_data.oMg, viz.visual_model.geometryObjects)]
 
 
 def replay(robot: Robot, t: np.ndarray, q: np.ndarray, q_ref: np.ndarray | None = None, *,
@@ -67,19 +79,13 @@ def replay(robot: Robot, t: np.ndarray, q: np.ndarray, q_ref: np.ndarray | None 
         idx = np.minimum(np.searchsorted(t, frames), t.size - 1)
         anim = Animation(default_framerate=fps)
         for viz, qs, base in actors:
-            viz.display(qs[0])
-            geoms = viz.visual_model.geometryObjects
-            names = [viz.getViewerNodeName(g, pin.GeometryType.VISUAL) for g in geoms]
+            names = [viz.getViewerNodeName(g, pin.GeometryType.VISUAL) for g in viz.visual_model.geometryObjects]
+            for name, T in zip(names, _placements(viz, qs[0], base)):  # the first frame as the static pose
+                viewer[name].set_transform(T)
             for f, k in enumerate(idx):
-                pin.forwardKinematics(viz.model, viz.data, qs[k])
-                pin.updateGeometryPlacements(viz.model, viz.data, viz.visual_model, viz.visual_data)
                 with anim.at_frame(viewer, f) as frame:
-                    for g, name in zip(range(len(geoms)), names):
-                        frame[name].set_transform(base @ viz.visual_data.oMg[g].homogeneous)
-            for g, name in zip(range(len(geoms)), names):  # the first frame as the static pose too
-                pin.forwardKinematics(viz.model, viz.data, qs[0])
-                pin.updateGeometryPlacements(viz.model, viz.data, viz.visual_model, viz.visual_data)
-                viewer[name].set_transform(base @ viz.visual_data.oMg[g].homogeneous)
+                    for name, T in zip(names, _placements(viz, qs[k], base)):
+                        frame[name].set_transform(T)
         viewer.set_animation(anim, play=True, repetitions=0)
         out = None
         if html is not None:
@@ -92,8 +98,6 @@ def replay(robot: Robot, t: np.ndarray, q: np.ndarray, q_ref: np.ndarray | None 
                 print(f"meshcat at {viewer.url()}; Ctrl-C to stop")
                 try:
                     while True:
-                        import time
-
                         time.sleep(1.0)
                 except KeyboardInterrupt:
                     pass

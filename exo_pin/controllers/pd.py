@@ -18,7 +18,6 @@ import numpy as np
 import pinocchio as pin
 
 from ..model import Robot
-from ..fastpath import hybrid_tick as _tick
 from .base import Controller, Reference, Vector
 
 __all__ = ["PD", "PDGravity", "Hybrid", "PAPER_KP", "PAPER_KV"]
@@ -99,8 +98,8 @@ class Hybrid(PD):
 
     The feedforward is the network's torque for the desired motion and the subject,
     ``net([q_d, qd_d, qdd_d, height_m, mass_kg])``: it depends on the reference only, so the
-    loop's stability is the PD's (eqs 45-48). Inference runs through the allocation-free
-    :class:`~exo_pin.network.FastMLP` path.
+    loop's stability is the PD's (eqs 45-48). Network and PD run as one allocation-free compiled
+    call per tick (:func:`exo_pin.fastpath.hybrid_tick`).
 
     Args:
         robot: must carry its ``subject`` (height and mass are network inputs).
@@ -111,7 +110,7 @@ class Hybrid(PD):
 
     def __init__(self, robot: Robot, kp: float | Vector = PAPER_KP, kv: float | Vector = PAPER_KV,
                  net=None) -> None:
-        from ..fastpath import pack
+        from ..fastpath import FusedMLP, hybrid_tick  # numba: imported by the hybrid only
         from ..network import folded_layers
 
         super().__init__(robot, kp, kv)
@@ -123,27 +122,26 @@ class Hybrid(PD):
         if net.n_inputs != 3 * robot.nv + 2 or net.n_outputs != robot.nv:
             raise ValueError(f"hybrid: the network maps {net.n_inputs} inputs to {net.n_outputs} torques; "
                              f"this robot needs {3 * robot.nv + 2} -> {robot.nv}")
-        self.flat, self.shapes = pack(*folded_layers(net))
+        self.mlp = FusedMLP(*folded_layers(net))
+        self._tick = hybrid_tick
         n = robot.nv
         self._subject = np.array([robot.subject.height_m, robot.subject.mass_kg])
         self._x = np.empty(3 * n + 2)
-        self._work = np.zeros((2, int(self.shapes[:, 0].max())))
         self._ff, self._fb, self._tau = np.empty(n), np.empty(n), np.empty(n)
         z = np.zeros(n)  # compile (or load from numba's cache) now, not in the first control tick
-        _tick(self.flat, self.shapes, z, z, z, self._subject, z, z, self.kp, self.kv, self._x, self._work,
-              self._ff, self._fb, self._tau)
+        self.compute(0.0, z, z, Reference(z, z, z))
+        self.last_split = None
 
     def feedforward(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
-        from ..fastpath import mlp_forward
-
         n = self.robot.nv
         x = self._x
         x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:] = ref.q, ref.qd, ref.qdd, self._subject
-        return mlp_forward(self.flat, self.shapes, x, self._work, self._ff)
+        return self.mlp(x, self._ff)
 
     def compute(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
         """One fused compiled call (:func:`exo_pin.fastpath.hybrid_tick`): network + PD."""
-        _tick(self.flat, self.shapes, ref.q, ref.qd, ref.qdd, self._subject, q, v, self.kp, self.kv,
-              self._x, self._work, self._ff, self._fb, self._tau)
+        m = self.mlp
+        self._tick(m.flat, m.shapes, ref.q, ref.qd, ref.qdd, self._subject, q, v, self.kp, self.kv,
+                   self._x, m.work, self._ff, self._fb, self._tau)
         self.last_split = (self._ff, self._fb)
         return self._tau.copy()
