@@ -12,14 +12,14 @@ from __future__ import annotations
 
 import argparse
 import copy
-import json
 import time
 
 import torch
 
-from exo_pin.dataset import open_dataset
+from exo_pin.dataset import SPLITS, open_dataset, split_of
 from exo_pin.network import InverseDynamicsNet
-from exo_pin.train import evaluate, fit_scalers, load_rows, train_adam, train_lm
+from exo_pin.report import markdown_table
+from exo_pin.train import evaluate, fit_scalers, train_adam, train_lm
 
 
 def main() -> None:
@@ -32,11 +32,11 @@ def main() -> None:
     torch.manual_seed(0)
     base = InverseDynamicsNet()
     fit_scalers(base, ds)
-    val, test = load_rows(ds, "val", max_rows=100_000), load_rows(ds, "test", max_rows=100_000)
+    val, test = ds.load("val", max_rows=100_000), ds.load("test", max_rows=100_000)
     rows = {}
 
     lm = copy.deepcopy(base)
-    train = load_rows(ds, "train", stride=10, max_rows=args.lm_samples)
+    train = ds.load("train", stride=10, max_rows=args.lm_samples)
     t0 = time.perf_counter()
     train_lm(lm, train, val, test, epochs=100_000, progress=False, time_limit_s=args.budget)
     rows["LM, paper's downsample (subset)"] = (time.perf_counter() - t0, len(train[0]), lm.float())
@@ -44,15 +44,13 @@ def main() -> None:
     adam = copy.deepcopy(base)
     t0 = time.perf_counter()
     train_adam(adam, ds, epochs=1000, val=val, test=test, progress=False, time_limit_s=args.budget)
-    rows["Adam, full set (streamed)"] = (time.perf_counter() - t0, int(len(ds) * 0.7), adam)
+    rows["Adam, full set (streamed)"] = (time.perf_counter() - t0, int((split_of(ds.rows) == SPLITS["train"]).sum()), adam)
 
-    print("| optimiser | training rows | wall s | " + " | ".join(f"NMSE {j}" for j in range(1, 8)) + " |")
-    print("|---|---|---|" + "---|" * 7)
+    table = []
     for name, (secs, n, net) in rows.items():
         nmse = evaluate(net, *test)["nmse"]
-        print(f"| {name} | {n:,} | {secs:.0f} | " + " | ".join(f"{v:.4f}" for v in nmse.values()) + " |")
-    print(json.dumps({k: evaluate(v[2], *test) for k, v in rows.items()}, indent=1))
-
+        table.append([name, f"{n:,}", round(secs), *nmse.values()])
+    print(markdown_table(["optimiser", "training rows", "wall s", *(f"NMSE {j}" for j in range(1, 8))], table))
 
 if __name__ == "__main__":
     main()

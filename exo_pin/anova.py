@@ -15,15 +15,28 @@ differs; the F statistic is still a fair measure of how much the subject explain
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 
 from .controllers import make_controller
 from .model import load_subject
-from .motions import paper_motion
+from .motions import DEFAULT_SPEED_DEG_S, paper_motion
+from .paper import TABLE2_HEIGHTS_IN, TABLE2_WEIGHTS_LB
+from .report import markdown_table
 from .simulate import Plant, simulate
 from .subject import Subject
 
-__all__ = ["one_way", "two_way", "tracking_errors", "anova_tables", "format_one_way", "format_two_way", "summary_table"]
+__all__ = ["one_way", "two_way", "tracking_errors", "anova_tables", "format_one_way", "format_two_way", "summary_table",
+           "anova_report", "write_report", "DEFAULT_FIXED_HEIGHT_IN", "DEFAULT_FIXED_WEIGHT_LB"]
+
+# Our choices, not the paper's (it prints neither the speed, DEFAULT_SPEED_DEG_S of motions, nor
+# the subject held fixed in Tables 4-5):
+DEFAULT_FIXED_HEIGHT_IN = 70.0
+"""Height held fixed in Table 4 (the nearest level is used): the default subject's."""
+DEFAULT_FIXED_WEIGHT_LB = 170.0
+"""Weight held fixed in Table 5 (the nearest level is used): the default subject's."""
 
 
 def one_way(groups: list[np.ndarray]) -> dict:
@@ -64,8 +77,8 @@ def two_way(values: np.ndarray, a: np.ndarray, b: np.ndarray, names: tuple[str, 
 
 
 def tracking_errors(subjects: list[Subject], controller: str = "hybrid", mode: str = "simultaneous",
-                    speed_deg_s: float = 100.0, control_rate_hz: float = 1000.0, coefficients: str = "paper",
-                    progress: bool = True) -> list[np.ndarray]:
+                    speed_deg_s: float = DEFAULT_SPEED_DEG_S, control_rate_hz: float = 1000.0,
+                    coefficients: str = "paper", progress: bool = True) -> list[np.ndarray]:
     """Signed tracking errors (deg), ``(samples, 7)``, of ``controller`` for each subject."""
     from tqdm import tqdm
 
@@ -80,10 +93,14 @@ def tracking_errors(subjects: list[Subject], controller: str = "hybrid", mode: s
     return out
 
 
-def anova_tables(heights_in, weights_lb, fixed_height_in: float = 70.0, fixed_weight_lb: float = 170.0,
+def anova_tables(heights_in=TABLE2_HEIGHTS_IN, weights_lb=TABLE2_WEIGHTS_LB,
+                 fixed_height_in: float = DEFAULT_FIXED_HEIGHT_IN, fixed_weight_lb: float = DEFAULT_FIXED_WEIGHT_LB,
                  **kwargs) -> dict:
     """Tables 4 (weights at ``fixed_height_in``) and 5 (heights at ``fixed_weight_lb``) per joint, and the
-    two-way table over the full heights x weights grid, per joint."""
+    two-way table over the full heights x weights grid, per joint.
+
+    The levels default to Table 2's heights and weights; ``kwargs`` go to :func:`tracking_errors`.
+    """
     heights_in, weights_lb = list(heights_in), list(weights_lb)
     grid = [(h, w) for h in heights_in for w in weights_lb]
     errs = dict(zip(grid, tracking_errors([Subject.from_imperial(h, w) for h, w in grid], **kwargs)))
@@ -104,27 +121,25 @@ def anova_tables(heights_in, weights_lb, fixed_height_in: float = 70.0, fixed_we
             "group_max_abs_error_deg": {f"{h:g}in_{w:g}lb": np.abs(e).max(axis=0).tolist() for (h, w), e in errs.items()}}
 
 
-def _g(x: float) -> str:
-    return f"{x:.6g}"
+_HEAD = ["Source", "SS", "df", "MS", "F", "Prob>F"]
+"""The columns of the paper's ANOVA tables (Tables 4-5, MATLAB's ``anova1`` layout)."""
+DIGITS = 6
+"""Significant digits of the ANOVA tables: MATLAB's ``anova1`` table, as Tables 4-5 print (1.73913e-67)."""
 
 
 def format_one_way(t: dict, joint: int) -> str:
-    """One joint's one-way table in the paper's layout (Source, SS, df, MS, F, Prob>F)."""
+    """One joint's one-way table in the paper's layout (Tables 4-5: Source, SS, df, MS, F, Prob>F)."""
     c, e, tot = t["columns"], t["error"], t["total"]
-    return "\n".join([
-        f"Joint {joint}:", "", "| Source | SS | df | MS | F | Prob>F |", "|---|---|---|---|---|---|",
-        f"| Columns | {_g(c['SS'])} | {c['df']} | {_g(c['MS'])} | {_g(c['F'])} | {_g(c['p'])} |",
-        f"| Error | {_g(e['SS'])} | {e['df']} | {_g(e['MS'])} | | |",
-        f"| Total | {_g(tot['SS'])} | {tot['df']} | | | |", ""])
+    rows = [["Columns", c["SS"], c["df"], c["MS"], c["F"], c["p"]],
+            ["Error", e["SS"], e["df"], e["MS"], None, None],
+            ["Total", tot["SS"], tot["df"], None, None, None]]
+    return "\n".join([f"Joint {joint}:", "", markdown_table(_HEAD, rows, DIGITS), ""])
 
 
 def format_two_way(t: dict, joint: int) -> str:
-    """One joint's two-way table."""
-    lines = [f"Joint {joint}:", "", "| Source | SS | df | MS | F | Prob>F |", "|---|---|---|---|---|---|"]
-    for src, r in t.items():
-        lines.append(f"| {src} | {_g(r['SS'])} | {r['df']} | {_g(r['MS'])} | {_g(r['F']) if 'F' in r else ''} | "
-                     f"{_g(r['p']) if 'p' in r else ''} |")
-    return "\n".join(lines + [""])
+    """One joint's two-way table (height, weight, their interaction, error), as :func:`two_way` returns it."""
+    rows = [[src, r["SS"], r["df"], r["MS"], r.get("F"), r.get("p")] for src, r in t.items()]
+    return "\n".join([f"Joint {joint}:", "", markdown_table(_HEAD, rows, DIGITS), ""])
 
 
 def summary_table(t: dict) -> str:
@@ -132,11 +147,44 @@ def summary_table(t: dict) -> str:
     and F of the two-way table's three effects with the interaction's p."""
     head = ["joint", "T4 weight F", "T4 p", "T4 eta^2", "T5 height F", "T5 p", "T5 eta^2", "2-way height F", "weight F",
             "height x weight F", "interaction p"]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    rows = []
     for j, (a, b, c) in enumerate(zip(t["table4_weight"], t["table5_height"], t["two_way"])):
         eta = [x["columns"]["SS"] / x["total"]["SS"] if x["total"]["SS"] > 0 else 0.0 for x in (a, b)]
-        row = [j + 1, a["columns"]["F"], a["columns"]["p"], eta[0], b["columns"]["F"], b["columns"]["p"], eta[1],
-               c["height"]["F"],
-               c["weight"]["F"], c["height x weight"]["F"], c["height x weight"]["p"]]
-        lines.append("| " + " | ".join(_g(x) if isinstance(x, float) else str(x) for x in row) + " |")
+        rows.append([j + 1, a["columns"]["F"], a["columns"]["p"], eta[0], b["columns"]["F"], b["columns"]["p"], eta[1],
+                     c["height"]["F"], c["weight"]["F"], c["height x weight"]["F"], c["height x weight"]["p"]])
+    return markdown_table(head, rows, DIGITS)
+
+
+def anova_report(t: dict, controller: str = "hybrid", mode: str = "simultaneous",
+                 speed_deg_s: float = DEFAULT_SPEED_DEG_S) -> str:
+    """The Markdown report of :func:`anova_tables`' result ``t``: the summary, Table 4 (one-way across
+    weights), Table 5 (one-way across heights) and the two-way table, per joint.
+
+    ``controller``, ``mode`` and ``speed_deg_s`` are those ``t`` was computed with (for the title).
+    This is what ``exo-pin anova`` prints and writes to ``anova.md``.
+    """
+    weights, heights = t["weights_lb"], t["heights_in"]
+    lines = [f"# ANOVA of the {controller} controller's tracking error ({mode}, {speed_deg_s:g} deg/s)", "",
+             f"Observations: signed per-sample errors (deg), {t['samples_per_group']} per subject. See exo_pin.anova "
+             "for the caveat on autocorrelated samples.", "",
+             "## Summary (F statistics and p-values per joint)", "", summary_table(t), "",
+             f"## Table 4: across weights {', '.join(f'{w:g}' for w in weights)} lb at {t['fixed_height_in']:g} in", ""]
+    lines += [format_one_way(x, j + 1) for j, x in enumerate(t["table4_weight"])]
+    lines += [f"## Table 5: across heights {', '.join(f'{h:g}' for h in heights)} in at {t['fixed_weight_lb']:g} lb",
+              ""]
+    lines += [format_one_way(x, j + 1) for j, x in enumerate(t["table5_height"])]
+    lines += ["## Two-way: height x weight with interaction (statsmodels, type II)", ""]
+    lines += [format_two_way(x, j + 1) for j, x in enumerate(t["two_way"])]
     return "\n".join(lines)
+
+
+def write_report(t: dict, output: str | Path, controller: str = "hybrid", mode: str = "simultaneous",
+                 speed_deg_s: float = DEFAULT_SPEED_DEG_S) -> str:
+    """Write ``anova.json`` (``t``) and ``anova.md`` (:func:`anova_report`) into the folder ``output``;
+    returns the report's text."""
+    out = Path(output)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "anova.json").write_text(json.dumps(t, indent=1), encoding="utf-8")
+    text = anova_report(t, controller, mode, speed_deg_s)
+    (out / "anova.md").write_text(text, encoding="utf-8")
+    return text

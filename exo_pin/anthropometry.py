@@ -5,7 +5,7 @@ the xacro engine (through ``urdf/anthropometry_report.xacro``) and returns froze
 in SI. The URDF template includes the same file, so the Python numbers and the URDF's
 inertials cannot drift apart.
 
-Readings of the paper (see the errata page and the README's "Departures from the paper"):
+Readings of the paper (see docs/paper-notes.md):
 
 * eq (15)'s B_d is Contini's body density as a specific gravity (g/cm^3), not lb/ft^3;
 * eqs (16)-(18) are offsets from body density, rho = base + slope (B_d - 1): read literally
@@ -87,7 +87,7 @@ class CoefficientSet:
     foot_breadth_fraction: Coefficient
 
     @classmethod
-    def load(cls, coefficients: str | Path = "paper") -> "CoefficientSet":
+    def load(cls, coefficients: str | Path = "paper") -> CoefficientSet:
         """Read and validate a set by name (``paper``, ``winter``, ``de_leva``) or YAML path.
 
         Raises:

@@ -44,7 +44,8 @@ def time_us(fn: Callable[[], object], repeat: int = 5, min_s: float = 0.05) -> f
 
 def machine_info() -> dict:
     """CPU model, cores, threads and library versions."""
-    import numba
+    from importlib.metadata import version
+
     import onnxruntime
     import torch
 
@@ -59,7 +60,7 @@ def machine_info() -> dict:
     cuda = torch.cuda.get_device_name(0) if torch.cuda.is_available() else None
     return {"cpu": cpu, "cores": os.cpu_count(), "torch_threads": torch.get_num_threads(), "cuda": cuda,
             "python": platform.python_version(), "numpy": np.__version__, "pinocchio": pin.__version__,
-            "torch": torch.__version__, "onnxruntime": onnxruntime.__version__, "numba": numba.__version__}
+            "torch": torch.__version__, "onnxruntime": onnxruntime.__version__, "numba": version("numba")}
 
 
 def _state(robot, seed: int = 0):
@@ -69,27 +70,30 @@ def _state(robot, seed: int = 0):
 
 
 def _network_for(robot, net=None):
-    """The shipped network for the leg; a same-sized untrained one (scalers set) for another robot."""
+    """A float32 evaluation copy of ``net`` (the caller's network is never converted or moved).
+
+    Default: the shipped network for the leg, a same-sized untrained one (scalers set) for another robot.
+    """
     import copy
 
     import torch
 
+    from .features import Layout
     from .network import InverseDynamicsNet, load_pretrained
 
-    if net is not None:
-        return copy.deepcopy(net)  # the cases convert it to float32: leave the caller's network alone
-    if robot.subject is not None and robot.nv == 7:
-        return load_pretrained()[0]
-    torch.manual_seed(0)
-    n_in = 3 * robot.nv + 2
-    net = InverseDynamicsNet(n_inputs=n_in, n_outputs=robot.nv)
-    net.set_scalers(np.full(n_in, -5.0), np.full(n_in, 5.0), np.full(robot.nv, -50.0), np.full(robot.nv, 50.0))
-    return net
+    if net is None and robot.subject is not None and robot.nv == 7:
+        net = load_pretrained()[0]
+    elif net is None:
+        torch.manual_seed(0)
+        layout = Layout(robot.nv)
+        net = InverseDynamicsNet(n_inputs=layout.n_inputs, n_outputs=layout.n_outputs)
+        net.set_scalers(np.full(layout.n_inputs, -5.0), np.full(layout.n_inputs, 5.0),
+                        np.full(layout.n_outputs, -50.0), np.full(layout.n_outputs, 50.0))
+    return copy.deepcopy(net).float().eval()
 
 
 def tick_cases(robot, net=None, tmpdir: str | Path | None = None) -> dict[str, Callable[[], object]]:
     """Zero-argument callables, one per per-tick case, on a fixed random state of ``robot``."""
-    import copy
     import tempfile
 
     import onnxruntime
@@ -97,13 +101,13 @@ def tick_cases(robot, net=None, tmpdir: str | Path | None = None) -> dict[str, C
 
     from .controllers import ComputedTorque, Reference
     from .controllers.pd import Hybrid
+    from .features import Layout
     from .network import FastMLP, export_onnx, export_torchscript
 
     model, data = robot.model, robot.model.createData()
     q, v, a = _state(robot)
-    net = _network_for(robot, net).float().eval()
-    n_in = net.n_inputs
-    x = np.concatenate([q, v, a, np.array([1.75, 77.0])])[:n_in] if n_in == 3 * robot.nv + 2 else np.zeros(n_in)
+    net = _network_for(robot, net)
+    x = Layout(robot.nv).pack(q, v, a, 1.75, 77.0)
     ref = Reference(q + 0.01, v + 0.01, a)
     ctc = ComputedTorque(robot)
     cases: dict[str, Callable[[], object]] = {
@@ -123,8 +127,9 @@ def tick_cases(robot, net=None, tmpdir: str | Path | None = None) -> dict[str, C
     tmp = Path(tmpdir or tempfile.mkdtemp(prefix="exo_pin_bench_"))
     ts = torch.jit.load(str(export_torchscript(net, tmp / "net.pt")))
     # The ONNX graph is exported in float64 (exo_pin.network.export_onnx): fed float64.
-    sess = onnxruntime.InferenceSession(str(export_onnx(copy.deepcopy(net).double(), tmp / "net.onnx")),
+    sess = onnxruntime.InferenceSession(str(export_onnx(net.double(), tmp / "net.onnx")),
                                         providers=["CPUExecutionProvider"])
+    net.float()  # our own copy: the float64 graph is exported, torch times float32
     x64 = x[None].copy()
     fast_np, fast_nb = FastMLP(net, backend="numpy"), FastMLP(net, backend="numba")
     out = np.empty(net.n_outputs)
@@ -159,7 +164,7 @@ def batched(robot, net=None, sizes=BATCH_SIZES, threads: int | None = None) -> d
     from .network import export_onnx
 
     threads = threads or os.cpu_count() or 1
-    net = _network_for(robot, net).float().eval()
+    net = _network_for(robot, net)
     pool = pin.ModelPool(robot.model, threads)
     rng = np.random.default_rng(1)
     out: dict[str, dict[int, float]] = {"rnea_in_parallel": {}, "torch_cpu": {}, "onnxruntime": {}}
@@ -171,7 +176,7 @@ def batched(robot, net=None, sizes=BATCH_SIZES, threads: int | None = None) -> d
     opts.intra_op_num_threads = threads
     tmp = Path(tempfile.mkdtemp(prefix="exo_pin_bench_"))
     sess = onnxruntime.InferenceSession(str(export_onnx(copy.deepcopy(net).double(), tmp / "net.onnx")), opts,
-                                        providers=["CPUExecutionProvider"])
+                                        providers=["CPUExecutionProvider"])  # a float64 copy of our copy
     torch.set_num_threads(threads)
     for B in sizes:
         Q = np.asfortranarray(np.tile(_state(robot)[0][:, None], (1, B)))
@@ -205,10 +210,12 @@ def throughput(seconds: float = 2.0) -> dict[str, float]:
     """Samples per second of data generation (batched CTC, one process) and of training steps."""
     import torch
 
-    from .batch import RobotStack, ctc_batch
+    from .controllers.ctc import ctc_batch
+    from .features import LEG
     from .model import load_subject
     from .motions import paper_motion
     from .network import InverseDynamicsNet
+    from .stack import RobotStack
     from .subject import Subject
     from .train import train_lm
     from .trajectory import Trajectory
@@ -223,9 +230,10 @@ def throughput(seconds: float = 2.0) -> dict[str, float]:
     gen = len(robots) * n / (time.perf_counter() - t0)
     torch.manual_seed(0)
     net = InverseDynamicsNet()
-    net.set_scalers(np.full(23, -3.0), np.full(23, 3.0), np.full(7, -50.0), np.full(7, 50.0))
-    x = torch.randn(65536, 23)
-    y = torch.randn(65536, 7)
+    ni, no = LEG.n_inputs, LEG.n_outputs
+    net.set_scalers(np.full(ni, -3.0), np.full(ni, 3.0), np.full(no, -50.0), np.full(no, 50.0))
+    x = torch.randn(65536, ni)
+    y = torch.randn(65536, no)
     optim = torch.optim.Adam(net.parameters(), lr=1e-3)
 
     def step(i):
@@ -287,8 +295,9 @@ def run_bench(quick: bool = False, progress: bool = True) -> dict:
 
 
 def format_bench(res: dict) -> str:
-    """Markdown tables of a :func:`run_bench` result."""
-    from .compare import markdown_table
+    """Markdown tables of a :func:`run_bench` result (:func:`exo_pin.report.markdown_table`: times at
+    four significant digits, a missing case as ``n/a``)."""
+    from .report import markdown_table  # the ground-floor table builder (no package imports)
 
     m = res["machine"]
     lines = [f"Machine: {m['cpu']}, {m['cores']} cores, torch {m['torch']} ({m['torch_threads']} threads), "
@@ -302,11 +311,13 @@ def format_bench(res: dict) -> str:
         b = res["robots"][r]["batched_us_per_sample"]
         sizes = list(next(iter(b.values())))
         rows = [[k] + [b[k][B] for B in sizes] for k in b]
-        lines += [f"Batched, microseconds per sample, {r}:", "", markdown_table(["method"] + [f"B = {B}" for B in sizes], rows), ""]
+        table = markdown_table(["method"] + [f"B = {B}" for B in sizes], rows)
+        lines += [f"Batched, microseconds per sample, {r}:", "", table, ""]
     ra = res["ratios"]
     lines += ["Ratios (leg, same process):", "",
               f"- hybrid tick / CTC tick: {ra['hybrid_tick_over_ctc_tick']:.3f}",
-              f"- fused network / pin.rnea: {ra['fast_numba_over_rnea']:.2f}; torch eager / pin.rnea: {ra['torch_eager_over_rnea']:.1f}",
+              f"- fused network / pin.rnea: {ra['fast_numba_over_rnea']:.2f}; "
+              f"torch eager / pin.rnea: {ra['torch_eager_over_rnea']:.1f}",
               "- rneaInParallel / best batched network, per sample: "
               + ", ".join(f"B = {B}: {x:.2f}" for B, x in ra["rnea_in_parallel_over_best_network"].items()), ""]
     th = res["throughput"]

@@ -1,4 +1,4 @@
-"""The ``exo-pin`` command line (see ``shared/conventions.md``).
+"""The ``exo-pin`` command line (see ``docs/conventions.md``).
 
 Bad input exits with status 2 and one line on stderr, never a traceback.
 """
@@ -95,28 +95,11 @@ def _names(text: str) -> tuple[str, ...]:
 
 
 def load_reference(spec: str, rate_hz: float):
-    """A trajectory from a CSV path, or a built-in motion: ``paper:MODE:SPEED`` or ``gait:SEED[:SECONDS]``."""
-    from .motions import gait_motion, paper_motion
-    from .trajectory import read_csv
+    """``--trajectory``'s trajectory: :func:`exo_pin.references.reference_from_spec` (a CSV path,
+    ``paper:MODE:SPEED`` or ``gait:SEED[:SECONDS]``), its messages naming the option."""
+    from .references import reference_from_spec
 
-    if spec.startswith("paper:"):
-        parts = spec.split(":")
-        if len(parts) != 3:
-            raise ValueError(f"--trajectory: expected paper:MODE:SPEED_DEG_S, got {spec!r}")
-        try:
-            speed = float(parts[2])
-        except ValueError:
-            raise ValueError(f"--trajectory: bad speed in {spec!r}") from None
-        return paper_motion(parts[1], speed, rate_hz)
-    if spec.startswith("gait:"):
-        parts = spec.split(":")
-        try:
-            seed = int(parts[1])
-            duration = float(parts[2]) if len(parts) > 2 else 10.0
-        except (IndexError, ValueError):
-            raise ValueError(f"--trajectory: expected gait:SEED[:SECONDS], got {spec!r}") from None
-        return gait_motion(seed, duration, rate_hz)
-    return read_csv(spec)
+    return reference_from_spec(spec, rate_hz, what="--trajectory")
 
 
 def cmd_track(args: argparse.Namespace) -> int:
@@ -136,12 +119,12 @@ def cmd_track(args: argparse.Namespace) -> int:
     for w in caught:
         print(f"exo-pin: warning: {w.message}", file=sys.stderr)
     if args.scheme == "zoh" and args.controller in ("hybrid", "pd", "pd_gravity"):
-        from .controllers.pd import PAPER_KP, PAPER_KV
+        from .paper import HYBRID_KP, HYBRID_KV
         from .stability import SampledStabilityWarning, check_control_rate
 
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", SampledStabilityWarning)
-            check_control_rate(robot, args.control_rate, PAPER_KP, PAPER_KV)
+            check_control_rate(robot, args.control_rate, HYBRID_KP, HYBRID_KV)
         for w in caught:
             print(f"exo-pin: warning: {w.message}", file=sys.stderr)
     plant = Plant(robot, mass_scale=args.mass_scale, torque_limit=args.torque_limits or None,
@@ -160,7 +143,7 @@ def cmd_track(args: argparse.Namespace) -> int:
 
 
 def cmd_generate(args: argparse.Namespace) -> int:
-    from .dataset import GenerationConfig, correlation_table, generate
+    from .dataset import GenerationConfig, correlation_table, generate, open_dataset
 
     grid = {}
     if args.grid != "paper":
@@ -181,8 +164,6 @@ def cmd_generate(args: argparse.Namespace) -> int:
         print(f"exo-pin: interrupted; finished runs are stored in {args.output}: run the same command to resume",
               file=sys.stderr)
         return 130
-    from .dataset import open_dataset
-
     ds = open_dataset(args.output)
     print(json.dumps(summary, indent=1))
     if ds.complete:
@@ -194,18 +175,44 @@ def cmd_generate(args: argparse.Namespace) -> int:
 def cmd_train(args: argparse.Namespace) -> int:
     from .training_run import TrainOptions, run_training
 
-    evals = {}
-    for item in args.eval or []:
-        name, sep, path = item.partition("=")
-        if not sep or not name or not path:
-            raise ValueError(f"--eval: expected NAME=STORE.zarr, got {item!r}")
-        evals[name] = path
+    evals = _named_stores(args.eval, "--eval")
     opts = TrainOptions(optimizer=args.optimizer, epochs=args.epochs, lr=args.lr, batch_size=args.batch_size,
                         stride=args.stride, lm_samples=args.lm_samples, seed=args.seed, time_limit_s=args.time_limit,
                         progress=not args.no_progress, init=args.init)
     report = run_training(args.data, args.output, opts, evals)
     print(json.dumps(report["metrics"], indent=1))
     print(f"wrote {args.output}/model.safetensors, model.json, curves.png", file=sys.stderr)
+    return 0
+
+
+def _named_stores(items: list[str] | None, option: str) -> dict[str, str]:
+    out = {}
+    for item in items or []:
+        name, sep, path = item.partition("=")
+        if not sep or not name or not path:
+            raise ValueError(f"{option}: expected NAME=STORE.zarr, got {item!r}")
+        out[name] = path
+    return out
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from .training_run import evaluate_checkpoint, metrics_table
+
+    if args.max_rows < 1:
+        raise ValueError(f"--max-rows: must be at least 1, got {args.max_rows}")
+    model = None if args.network == "shipped" else args.network
+    result = evaluate_checkpoint(model, _named_stores(args.eval, "--eval"), test=args.test, seed=args.seed,
+                                 max_rows=args.max_rows)
+    if not result["metrics"]:
+        raise ValueError("evaluate: give --test STORE.zarr and/or --eval NAME=STORE.zarr")
+    print(f"model {result['model']} (sha256 {result['sha256'][:12]}): normalised MSE per joint\n")
+    print(metrics_table(result["metrics"], "nmse"))
+    print("\nRMSE per joint, N m\n")
+    print(metrics_table(result["metrics"], "rmse_nm"))
+    if args.output:
+        out = Path(args.output)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(result, indent=2), encoding="utf-8")
     return 0
 
 
@@ -250,8 +257,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def cmd_anova(args: argparse.Namespace) -> int:
-    from .anova import anova_tables, format_one_way, format_two_way, summary_table
-    from .dataset import TABLE2_HEIGHTS_IN, TABLE2_WEIGHTS_LB
+    from .anova import anova_tables, write_report
+    from .paper import TABLE2_HEIGHTS_IN, TABLE2_WEIGHTS_LB
 
     heights = args.heights_in or list(TABLE2_HEIGHTS_IN)
     weights = args.weights_lb or list(TABLE2_WEIGHTS_LB)
@@ -265,22 +272,8 @@ def cmd_anova(args: argparse.Namespace) -> int:
     t = anova_tables(heights, weights, args.fixed_height_in, args.fixed_weight_lb, controller=args.controller,
                      mode=args.mode, speed_deg_s=args.speed, coefficients=args.coefficients,
                      progress=not args.no_progress)
-    out = Path(args.output)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "anova.json").write_text(json.dumps(t, indent=1), encoding="utf-8")
-    lines = [f"# ANOVA of the {args.controller} controller's tracking error ({args.mode}, {args.speed:g} deg/s)", "",
-             f"Observations: signed per-sample errors (deg), {t['samples_per_group']} per subject. See exo_pin.anova "
-             "for the caveat on autocorrelated samples.", "",
-             "## Summary (F statistics and p-values per joint)", "", summary_table(t), "",
-             f"## Table 4: across weights {', '.join(f'{w:g}' for w in weights)} lb at {t['fixed_height_in']:g} in", ""]
-    lines += [format_one_way(x, j + 1) for j, x in enumerate(t["table4_weight"])]
-    lines += [f"## Table 5: across heights {', '.join(f'{h:g}' for h in heights)} in at {t['fixed_weight_lb']:g} lb", ""]
-    lines += [format_one_way(x, j + 1) for j, x in enumerate(t["table5_height"])]
-    lines += ["## Two-way: height x weight with interaction (statsmodels, type II)", ""]
-    lines += [format_two_way(x, j + 1) for j, x in enumerate(t["two_way"])]
-    (out / "anova.md").write_text("\n".join(lines), encoding="utf-8")
-    print("\n".join(lines))
-    print(f"wrote {out}/anova.md and anova.json", file=sys.stderr)
+    print(write_report(t, args.output, args.controller, args.mode, args.speed))
+    print(f"wrote {Path(args.output)}/anova.md and anova.json", file=sys.stderr)
     return 0
 
 
@@ -326,22 +319,28 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .anova import DEFAULT_FIXED_HEIGHT_IN, DEFAULT_FIXED_WEIGHT_LB
+    from .motions import DEFAULT_SPEED_DEG_S
+
     parser = _Parser(prog="exo-pin", description="Subject-parametric lower-limb exoskeleton models and controllers.")
     parser.add_argument("--version", action="version", version=f"exo_pin {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser, required=True)
 
-    p = sub.add_parser("urdf", help="write a subject's URDF", description="Render the subject's leg URDF from urdf/exo_leg.urdf.xacro.")
+    p = sub.add_parser("urdf", help="write a subject's URDF",
+                       description="Render the subject's leg URDF from urdf/exo_leg.urdf.xacro.")
     add_subject_options(p)
-    p.add_argument("--armature", metavar="KGM2", help="reflected rotor inertia, kg m^2: one value or seven (default leg.yaml: 0.01)")
+    p.add_argument("--armature", metavar="KGM2",
+                   help="reflected rotor inertia, kg m^2: one value or seven (default leg.yaml: 0.01)")
     p.add_argument("--output", "-o", metavar="FILE", help="output file (default stdout)")
     p.set_defaults(func=cmd_urdf)
 
     p = sub.add_parser("track", help="run one controller on one trajectory",
-                       description="Closed-loop simulation of a controller on a trajectory; writes metrics.json and timeseries.csv.")
+                       description="Closed-loop simulation of a controller on a trajectory; "
+                                   "writes metrics.json and timeseries.csv.")
     p.add_argument("--controller", required=True, choices=CONTROLLER_NAMES,
                    help="controller (gains: the comparison's common tuning, exo_pin.controllers.tuning)")
     p.add_argument("--trajectory", required=True, metavar="FILE.csv|paper:MODE:SPEED|gait:SEED[:S]",
-                   help="a trajectory CSV (shared/conventions.md) or a built-in motion")
+                   help="a trajectory CSV (docs/conventions.md) or a built-in motion")
     add_subject_options(p)
     p.add_argument("--output", "-o", required=True, metavar="DIR")
     p.add_argument("--control-rate", type=float, default=1000.0, metavar="HZ", help="control rate (default 1000)")
@@ -393,6 +392,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=cmd_train)
 
+    p = sub.add_parser("evaluate", help="per-joint RMSE and NMSE of a trained network on data sets",
+                       description="Score a checkpoint (default: the shipped network) on a training store's test "
+                                   "split and on whole held-out stores; prints Markdown tables.")
+    p.add_argument("--network", default="shipped", metavar="shipped|MODEL_DIR", help="checkpoint (default: the shipped one)")
+    p.add_argument("--test", metavar="STORE.zarr", help="a training store: score its test split (the one training held out)")
+    p.add_argument("--eval", action="append", metavar="NAME=STORE.zarr", help="a held-out store, scored whole; repeatable")
+    p.add_argument("--seed", type=int, default=0, help="seed of the split (as given to train) and of the row sample")
+    p.add_argument("--max-rows", type=int, default=200_000, metavar="N", help="rows scored per set, drawn at random")
+    p.add_argument("--output", "-o", metavar="FILE.json", help="also write the metrics as JSON")
+    p.set_defaults(func=cmd_evaluate)
+
     p = sub.add_parser("compare", help="every controller on the paper's motions: Tables 6-7, Figs 14-28, robustness",
                        description="Run every controller on the sequential and simultaneous movements under one plant, "
                                    "rate and integrator; write Tables 6-7 beside the paper's, figures and report.md.")
@@ -400,7 +410,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--output", "-o", required=True, metavar="DIR")
     p.add_argument("--controllers", default=",".join(CONTROLLER_NAMES), metavar="LIST")
     p.add_argument("--modes", default="sequential,simultaneous", metavar="LIST")
-    p.add_argument("--speed", type=float, default=100.0, metavar="DEG_S",
+    p.add_argument("--speed", type=float, default=DEFAULT_SPEED_DEG_S, metavar="DEG_S",
                    help="joint speed of the movements (default 100, Table 2's fastest; the paper does not say)")
     p.add_argument("--control-rate", type=float, default=1000.0, metavar="HZ")
     p.add_argument("--scheme", default="implicit", choices=("implicit", "explicit", "zoh", "radau"))
@@ -418,10 +428,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--controller", default="hybrid", choices=CONTROLLER_NAMES)
     p.add_argument("--heights-in", type=_floats, metavar="LIST", help="default Table 2's heights")
     p.add_argument("--weights-lb", type=_floats, metavar="LIST", help="default Table 2's weights")
-    p.add_argument("--fixed-height-in", type=float, default=70.0, metavar="IN", help="height of Table 4 (nearest level)")
-    p.add_argument("--fixed-weight-lb", type=float, default=170.0, metavar="LB", help="weight of Table 5 (nearest level)")
+    p.add_argument("--fixed-height-in", type=float, default=DEFAULT_FIXED_HEIGHT_IN, metavar="IN",
+                   help="height of Table 4 (nearest level)")
+    p.add_argument("--fixed-weight-lb", type=float, default=DEFAULT_FIXED_WEIGHT_LB, metavar="LB",
+                   help="weight of Table 5 (nearest level)")
     p.add_argument("--mode", default="simultaneous", choices=("sequential", "simultaneous"))
-    p.add_argument("--speed", type=float, default=100.0, metavar="DEG_S")
+    p.add_argument("--speed", type=float, default=DEFAULT_SPEED_DEG_S, metavar="DEG_S")
     p.add_argument("--coefficients", default="paper")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=cmd_anova)

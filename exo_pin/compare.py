@@ -1,54 +1,35 @@
 """The paper's controller comparison (Tables 6-7, Figs 14-28) and robustness beyond it.
 
 :func:`run_comparison` runs every controller on the same plant, motion, control rate and
-integrator; :func:`write_report` writes the tables (ours beside the paper's), the figures and a
-Markdown report. The paper does not say at which joint speed Tables 6-7 were measured; the
-default is Table 2's fastest, 100 deg/s (the hardest), and ``speed_deg_s`` changes it.
+integrator; :func:`write_report` writes the tables (ours beside the paper's Tables 6-7, from
+:mod:`exo_pin.paper`), the figures and a Markdown report, every table through
+:func:`exo_pin.report.markdown_table`. The paper does not say at which joint speed Tables 6-7
+were measured; the default :data:`exo_pin.motions.DEFAULT_SPEED_DEG_S` (Table 2's fastest,
+100 deg/s, the hardest) is our choice, and ``speed_deg_s`` changes it. So are the held-out
+subjects of the robustness scenarios (65 in / 195 lb, 72 in / 155 lb: off Table 2's grid).
 """
 
 from __future__ import annotations
 
 import json
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from .controllers import CONTROLLERS, make_controller
-from .model import Robot, load_subject
-from .motions import paper_motion
+from .model import load_subject
+from .motions import DEFAULT_SPEED_DEG_S, MODES, paper_motion
+from .paper import TABLE6 as PAPER_TABLE6  # re-exported: Table 6 as printed
+from .paper import TABLE7 as PAPER_TABLE7  # re-exported: Table 7 as printed
+from .paper import TABLES_6_7
+from .report import fmt, markdown_table  # markdown_table re-exported: the one table builder
 from .simulate import Plant, SimResult, simulate
 from .subject import DEFAULT_SUBJECT, Subject
 from .trajectory import Trajectory
 
-__all__ = ["PAPER_TABLE6", "PAPER_TABLE7", "Scenario", "ROBUSTNESS_SCENARIOS", "run_comparison", "run_robustness",
-           "write_report", "markdown_table"]
-
-MODES = ("sequential", "simultaneous")
-PAPER_NAMES = {"hybrid": "Hybrid DNN-PD controller", "ctc": "CTC", "mrctc": "MRCTC", "smc": "SMC",
-               "adaptive": "Adaptive Controller", "lqr": "LQR"}
-
-PAPER_TABLE6 = {  # maximum |error|, deg, sequential movement (paper, Table 6)
-    "hybrid": [0.0558, 0.01642, 0.0304, 0.1115, 0.0240, 0.0501, 0.0344],
-    "ctc": [0.1175, 0.0909, 0.0991, 0.1637, 0.1694, 0.1441, 0.1590],
-    "mrctc": [0.1176, 0.0910, 0.0991, 0.1639, 0.1694, 0.1444, 0.1593],
-    "smc": [0.0396, 0.0398, 0.0316, 0.0614, 0.0654, 0.0483, 0.0482],
-    "adaptive": [0.0727, 0.0569, 0.0025, 0.0136, 0.0027, 0.0018, 0.0005],
-    "lqr": [0.3240, 0.0589, 0.5050, 0.1760, 0.5220, 0.2400, 0.1780],
-}
-"""Table 6 as printed. The hybrid's joint 2 reads ".01642°", one digit longer than every other
-entry: either 0.01642 or a slip for 0.1642. It is kept as printed (the stricter reading)."""
-
-PAPER_TABLE7 = {  # maximum |error|, deg, simultaneous movement (paper, Table 7)
-    "hybrid": [0.1181, 0.0762, 0.0565, 0.1132, 0.0231, 0.0767, 0.0369],
-    "ctc": [0.1175, 0.0909, 0.1041, 0.1637, 0.1697, 0.1467, 0.1734],
-    "mrctc": [0.1176, 0.0910, 0.1041, 0.1639, 0.1697, 0.1470, 0.1736],
-    "smc": [0.3966, 0.3988, 0.3165, 0.6142, 0.6545, 0.4838, 0.4842],
-    "adaptive": [0.0378, 0.0762, 0.0365, 0.0208, 0.0726, 0.0022, 0.0010],
-    "lqr": [0.6450, 0.1060, 0.8000, 0.2800, 0.6180, 0.3010, 0.8640],
-}
-PAPER_TABLES = {"sequential": ("Table 6", PAPER_TABLE6), "simultaneous": ("Table 7", PAPER_TABLE7)}
+__all__ = ["PAPER_TABLE6", "PAPER_TABLE7", "Scenario", "ROBUSTNESS_SCENARIOS", "run_comparison",
+           "run_robustness", "write_report", "max_error_table", "metric_table", "robustness_table", "markdown_table"]
 
 
 def _progress(total: int, desc: str, enabled: bool):
@@ -58,7 +39,7 @@ def _progress(total: int, desc: str, enabled: bool):
 
 
 def run_comparison(subject: Subject = DEFAULT_SUBJECT, controllers=tuple(CONTROLLERS), modes=MODES,
-                   speed_deg_s: float = 100.0, control_rate_hz: float = 1000.0, scheme: str = "implicit",
+                   speed_deg_s: float = DEFAULT_SPEED_DEG_S, control_rate_hz: float = 1000.0, scheme: str = "implicit",
                    coefficients: str = "paper", net=None, progress: bool = True) -> dict[str, dict[str, SimResult]]:
     """Every controller on each paper motion (Fig 10) for ``subject``: ``{mode: {controller: result}}``.
 
@@ -104,8 +85,8 @@ ROBUSTNESS_SCENARIOS = (
 
 
 def run_robustness(scenarios=ROBUSTNESS_SCENARIOS, subject: Subject = DEFAULT_SUBJECT, controllers=tuple(CONTROLLERS),
-                   mode: str = "simultaneous", speed_deg_s: float = 100.0, control_rate_hz: float = 1000.0,
-                   scheme: str = "implicit", coefficients: str = "paper", net=None,
+                   mode: str = "simultaneous", speed_deg_s: float = DEFAULT_SPEED_DEG_S,
+                   control_rate_hz: float = 1000.0, scheme: str = "implicit", coefficients: str = "paper", net=None,
                    progress: bool = True) -> dict[str, dict[str, dict]]:
     """Metrics of every controller under each scenario: ``{scenario: {controller: metrics}}``.
 
@@ -129,21 +110,9 @@ def run_robustness(scenarios=ROBUSTNESS_SCENARIOS, subject: Subject = DEFAULT_SU
     return out
 
 
-def _fmt(x: float) -> str:
-    return f"{x:.4f}" if x < 100 else f"{x:.1f}"
-
-
-def markdown_table(header: list[str], rows: list[list]) -> str:
-    """A GitHub-flavoured Markdown table."""
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    for r in rows:
-        lines.append("| " + " | ".join(_fmt(x) if isinstance(x, float) else str(x) for x in r) + " |")
-    return "\n".join(lines)
-
-
 def max_error_table(results: dict[str, SimResult], mode: str) -> str:
     """Table 6 (sequential) or 7 (simultaneous): our maximum |error| per joint beside the paper's."""
-    label, paper = PAPER_TABLES[mode]
+    label, paper = TABLES_6_7[mode]
     rows = []
     for name, res in results.items():
         m = res.metrics()
@@ -242,7 +211,7 @@ def _plots(results: dict[str, dict[str, SimResult]], out: Path) -> list[str]:
             axes[0, c].set_title(mode)
             axes[-1, c].set_xlabel("t (s)")
         num = fig_of.get(name)
-        fig.suptitle(f"{'Fig %d: ' % num if num else ''}joint torques, {name}")
+        fig.suptitle(f"{f'Fig {num}: ' if num else ''}joint torques, {name}")
         save(fig, f"fig{num}_torques_{name}.png" if num else f"torques_{name}.png")
     return written
 
@@ -265,7 +234,7 @@ def write_report(results: dict[str, dict[str, SimResult]], output: str | Path, r
         for name, res in by_ctl.items():
             res.write(out / "runs" / mode / name)
             summary["runs"][mode][name] = res.metrics()
-        label = PAPER_TABLES[mode][0]
+        label = TABLES_6_7[mode][0]
         lines += [f"## {mode.capitalize()} movement ({label})", "",
                   "Maximum absolute tracking error, deg:", "", max_error_table(by_ctl, mode), "",
                   "RMS tracking error, deg, and controller compute time per tick (us):", "",
@@ -282,7 +251,7 @@ def write_report(results: dict[str, dict[str, SimResult]], output: str | Path, r
                   "column " + ", ".join(f"{r[0]:g}" for r in stability["routh"]) + ": stable for any positive gains.", "",
                   "Sampled at a rate with a zero-order hold, per joint at its lightest posture over the range of motion:", "",
                   markdown_table(["joint", "min M_jj (kg m^2)", "max M_jj", "lowest stable rate (Hz)"], rows), "",
-                  f"Coupled leg (lambda_min(M) = {stability['coupled']['lambda_min']:.4f} kg m^2): lowest stable rate "
+                  f"Coupled leg (lambda_min(M) = {fmt(stability['coupled']['lambda_min'])} kg m^2): lowest stable rate "
                   f"{stability['coupled']['min_rate_hz']:,.0f} Hz.", ""]
     if plots:
         figs = _plots(results, out)

@@ -21,10 +21,15 @@ import numpy as np
 from . import dynamics as dyn
 from .friction import plot_figure4
 from .model import load_subject
+from .motions import DEFAULT_SPEED_DEG_S, MODES
 from .resources import JOINT_NAMES
 from .subject import Subject
 
-__all__ = ["run_demo"]
+__all__ = ["run_demo", "CONTROL_RATE_HZ"]
+
+CONTROL_RATE_HZ = 1000.0
+"""Control rate of the demo's runs, Hz: our choice (the paper gives none), with the implicit scheme
+(the continuous-time loop of eq 45; :mod:`exo_pin.stability` on why not a sampled one at 1 kHz)."""
 
 
 def _say(msg: str) -> None:
@@ -83,18 +88,22 @@ def run_demo(subject: Subject, coefficients: str, output: Path, robustness: bool
     plot_figure4(output / "figure4_friction.png")
 
     from .compare import max_error_table, robustness_table, run_comparison, run_robustness, write_report
+    from .controllers import CONTROLLERS
     from .stability import stability_report
     from .view import replay
 
-    _say(f"[5/7] the controller comparison: 8 controllers x 2 movements at 100 deg/s, implicit at 1 kHz "
-         "(the shipped network)")
-    results = run_comparison(subject, coefficients=coefficients, progress=progress)
+    speed, rate = DEFAULT_SPEED_DEG_S, CONTROL_RATE_HZ
+    _say(f"[5/7] the controller comparison: {len(CONTROLLERS)} controllers x {len(MODES)} movements at "
+         f"{speed:g} deg/s, implicit at {rate / 1000:g} kHz (the shipped network)")
+    results = run_comparison(subject, speed_deg_s=speed, control_rate_hz=rate, coefficients=coefficients,
+                             progress=progress)
     rob = None
     if robustness:
         _say("[6/7] robustness: plant mass +-20 %, sensor noise, torque limits, held-out subjects")
-        rob = run_robustness(subject=subject, coefficients=coefficients, progress=progress)
-    stab = stability_report(robot, rate_hz=1000.0)
-    settings = {"subject": str(subject), "speed_deg_s": 100.0, "control_rate_hz": 1000.0, "scheme": "implicit",
+        rob = run_robustness(subject=subject, speed_deg_s=speed, control_rate_hz=rate, coefficients=coefficients,
+                             progress=progress)
+    stab = stability_report(robot, rate_hz=rate)  # the hybrid's gains, HYBRID_KP and HYBRID_KV (section 3)
+    settings = {"subject": str(subject), "speed_deg_s": speed, "control_rate_hz": rate, "scheme": "implicit",
                 "coefficients": coefficients}
     report = write_report(results, output / "report", rob, settings, stab)
     _say("[7/7] meshcat replays of the hybrid (self-contained HTML)")

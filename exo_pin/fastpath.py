@@ -5,16 +5,51 @@ as :class:`~exo_pin.network.FastMLP`) and, for the hybrid controller, the PD fee
 ``tau = net([q_d, qd_d, qdd_d, height, mass]) + Kp (q_d - q) + Kv (qd_d - qd)``. A numpy
 version costs one interpreter round trip per matrix product, bias and tanh (11 calls for the
 paper's 4 layers, about 6 us); the fused kernel does the 973 multiply-adds in one call.
-Compiled on first use and cached on disk (``cache=True``).
+Compiled on first use and cached on disk (``cache=True``) in the user's cache directory
+(:func:`numba_cache_dir`), never inside the installed package.
 """
 
 from __future__ import annotations
 
+import getpass
+import os
+import sys
+import tempfile
+from pathlib import Path
+
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
-__all__ = ["pack", "mlp_forward", "hybrid_tick", "FusedMLP"]
+
+def numba_cache_dir() -> Path:
+    """Where numba caches the compiled kernels: ``$NUMBA_CACHE_DIR`` if set, else the user's cache.
+
+    ``$XDG_CACHE_HOME/exo_pin/numba`` (``~/.cache/exo_pin/numba``), or a per-user temporary folder
+    when that is not writable. Never the installed package: numba's default, a ``__pycache__``
+    beside this file, leaves files pip did not install, and a later ``pip install -e`` of the
+    same environment then finds an ``exo_pin`` folder that shadows the editable package.
+    """
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return Path(os.environ["NUMBA_CACHE_DIR"])
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    for candidate in (base / "exo_pin" / "numba", Path(tempfile.gettempdir()) / f"exo_pin-numba-{getpass.getuser()}"):
+        try:
+            candidate.mkdir(parents=True, exist_ok=True)
+            if os.access(candidate, os.W_OK):
+                break
+        except OSError:
+            continue
+    os.environ["NUMBA_CACHE_DIR"] = str(candidate)
+    if "numba" in sys.modules:  # imported before us: make it read the variable again
+        sys.modules["numba"].core.config.reload_config()
+    return candidate
+
+
+numba_cache_dir()  # before the kernels below are decorated
+# numba is imported after its cache directory is set:
+from numba import njit  # noqa: E402
+
+__all__ = ["pack", "mlp_forward", "hybrid_tick", "FusedMLP", "numba_cache_dir"]
 
 
 def pack(W: list[NDArray], b: list[NDArray]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
@@ -54,15 +89,19 @@ def mlp_forward(flat, shapes, x, work, out):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True, fastmath=False)
-def hybrid_tick(flat, shapes, q_d, qd_d, qdd_d, subject, q, v, kp, kv, x, work, ff, fb, tau):  # pragma: no cover
-    """The hybrid controller's torque in one call: network feedforward + PD; fills ff, fb, tau."""
+def hybrid_tick(flat, shapes, offsets, q_d, qd_d, qdd_d, subject, q, v, kp, kv, x, work, ff, fb, tau):  # pragma: no cover
+    """The hybrid controller's torque in one call: network feedforward + PD; fills x, ff, fb, tau.
+
+    ``offsets`` are the first columns of the q, qd, qdd and subject blocks of the network's
+    input row (:attr:`exo_pin.features.Layout.offsets`); this kernel does not know the layout.
+    """
     n = q.shape[0]
     for j in range(n):
-        x[j] = q_d[j]
-        x[n + j] = qd_d[j]
-        x[2 * n + j] = qdd_d[j]
+        x[offsets[0] + j] = q_d[j]
+        x[offsets[1] + j] = qd_d[j]
+        x[offsets[2] + j] = qdd_d[j]
     for j in range(subject.shape[0]):
-        x[3 * n + j] = subject[j]
+        x[offsets[3] + j] = subject[j]
     mlp_forward(flat, shapes, x, work, ff)
     for j in range(n):
         fb[j] = kp[j] * (q_d[j] - q[j]) + kv[j] * (qd_d[j] - v[j])

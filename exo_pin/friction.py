@@ -7,7 +7,8 @@
     \\qquad \\omega_{St} = \\sqrt{2}\\,\\omega_{brk}, \\quad \\omega_{Coul} = \\omega_{brk}/10.
 
 The paper gives parameters only for its demonstration curve (Fig 4: T_peak = 100 N m,
-T_C = 0.1 T_peak, T_brk = 0.15 T_peak, f = 5 N m s/rad, omega_brk = 0.01 rad/s). For the
+T_C = 0.1 T_peak, T_brk = 0.15 T_peak, f = 5 N m s/rad, omega_brk = 0.01 rad/s; held in
+``exo_pin.paper.FIG4_FRICTION``, used by :func:`paper_demo_friction`). For the
 leg, ``urdf/leg.yaml`` applies the same ratios to a per-joint torque scale. Note that
 omega_Coul = omega_brk / 10 makes the tanh very steep at zero speed: a stiff term for any
 explicit integrator, which :meth:`StribeckFriction.dtorque_dv` exposes to implicit ones.
@@ -22,6 +23,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .paper import FIG4_FRICTION
 from .resources import leg_table
 
 __all__ = ["StribeckFriction", "leg_friction", "paper_demo_friction", "plot_figure4"]
@@ -103,7 +105,7 @@ class StribeckFriction:
             + self.viscous
         )
 
-    def scaled(self, factor: float) -> "StribeckFriction":
+    def scaled(self, factor: float) -> StribeckFriction:
         """All torques and the viscous coefficient multiplied by ``factor`` (e.g. 0 to disable)."""
         return StribeckFriction(
             self.breakaway_torque * factor, self.coulomb_torque * factor, self.viscous * factor, self.breakaway_velocity
@@ -128,22 +130,26 @@ def leg_friction() -> StribeckFriction:
 
 
 def paper_demo_friction() -> StribeckFriction:
-    """The single-joint demonstration values printed under the paper's Figure 4."""
-    t_peak = 100.0
+    """The single-joint demonstration values printed under the paper's Figure 4 (``FIG4_FRICTION`` of
+    :mod:`exo_pin.paper`): T_brk = 0.15 T_peak, T_C = 0.1 T_peak with T_peak = 100 N m, f = 5 N m s/rad,
+    omega_brk = 0.01 rad/s."""
+    p = FIG4_FRICTION
+    t_peak = p["peak_torque_nm"]
     return StribeckFriction(
-        breakaway_torque=np.array([0.15 * t_peak]),
-        coulomb_torque=np.array([0.1 * t_peak]),
-        viscous=np.array([5.0]),
-        breakaway_velocity=np.array([0.01]),
+        breakaway_torque=np.array([p["breakaway_fraction"] * t_peak]),
+        coulomb_torque=np.array([p["coulomb_fraction"] * t_peak]),
+        viscous=np.array([p["viscous_nm_s_per_rad"]]),
+        breakaway_velocity=np.array([p["breakaway_velocity_rad_s"]]),
     )
 
 
-def plot_figure4(path: str | Path, friction: StribeckFriction | None = None, sweep: float = 100.0) -> Path:
-    """Plot the paper's Figure 4 (friction torque against speed) to a PNG.
+def plot_figure4(path: str | Path, friction: StribeckFriction | None = None,
+                 sweep: float = FIG4_FRICTION["sweep_rad_s"]) -> Path:
+    """Plot the paper's Figure 4 (friction torque against speed, eq 41) to a PNG.
 
-    Two panels: the paper's sweep range (+-``sweep`` rad/s, "omega = 100 rad/s"), where the
-    viscous term dominates, and a zoom to +-10 omega_brk, where the Stribeck peak and the
-    breakaway point (omega_brk, T_brk + f omega_brk) show.
+    Two panels: the paper's sweep range (+-``sweep`` rad/s, default Fig 4's "omega = 100 rad/s"),
+    where the viscous term dominates, and a zoom to +-10 omega_brk, where the Stribeck peak and
+    the breakaway point (omega_brk, T_brk + f omega_brk) show.
     """
     import matplotlib
 

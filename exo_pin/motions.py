@@ -20,12 +20,15 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from .resources import JOINT_NAMES, leg_table
+from .paper import TABLE2_MODES as MODES
+from .paper import TABLE2_SPEEDS_DEG_S
+from .resources import JOINT_NAMES, rom_limits
 from .trajectory import Trajectory
 
 __all__ = [
     "MODES",
     "TABLE2_SPEEDS_DEG_S",
+    "DEFAULT_SPEED_DEG_S",
     "rom_limits",
     "min_jerk",
     "waypoint_motion",
@@ -34,15 +37,14 @@ __all__ = [
     "gait_motion",
 ]
 
-MODES: tuple[str, ...] = ("sequential", "simultaneous")
-TABLE2_SPEEDS_DEG_S: tuple[float, ...] = tuple(float(s) for s in range(10, 101, 10))
+# MODES (Fig 10's two movements), TABLE2_SPEEDS_DEG_S (Table 2's joint speeds) and rom_limits
+# (leg.yaml) are re-exported from exo_pin.paper and exo_pin.resources, where they are defined.
 MIN_JERK_PEAK = 1.875  # peak speed of a minimum-jerk move = 1.875 * distance / duration
 
-
-def rom_limits() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Lower and upper range of motion per joint, rad (``leg.yaml``; AAOS 1965)."""
-    joints = leg_table()["joints"]
-    return (np.radians([j["lower_deg"] for j in joints]), np.radians([j["upper_deg"] for j in joints]))
+DEFAULT_SPEED_DEG_S: float = max(TABLE2_SPEEDS_DEG_S)
+"""Joint speed of the comparison (Tables 6-7) and the ANOVA (Tables 4-5) unless told otherwise:
+Table 2's fastest, 100 deg/s, the hardest. Our choice: the paper does not say at which speed
+those tables were measured."""
 
 
 def min_jerk(tau: NDArray[np.float64]) -> tuple[NDArray, NDArray, NDArray]:

@@ -2,7 +2,7 @@
 
 Inputs (23): desired q, qd, qdd of the seven joints (SI) and the subject's height (m) and mass
 (kg); outputs (7): joint torques (N m). Three tanh hidden layers of 21, 14 and 7 neurons and a
-linear output layer: 973 weights and biases (the paper's "224" is a typo; errata page). The
+linear output layer: 973 weights and biases (the paper's "224" is a typo; docs/paper-notes.md). The
 input and output scaling is part of the model, as MATLAB's ``feedforwardnet`` does it
 (``mapminmax`` to [-1, 1]), so callers pass and get physical units.
 
@@ -21,6 +21,7 @@ a corrupt, tampered or mismatched checkpoint is refused with a message saying wh
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import json
 from pathlib import Path
@@ -32,7 +33,8 @@ from numpy.typing import NDArray
 from torch import nn
 
 from . import __version__
-from .dataset import INPUT_NAMES, OUTPUT_NAMES
+from .features import LEG, layout_for
+from .paper import PAPER_HIDDEN
 
 __all__ = [
     "PAPER_HIDDEN",
@@ -48,7 +50,6 @@ __all__ = [
     "export_torchscript",
 ]
 
-PAPER_HIDDEN: tuple[int, ...] = (21, 14, 7)
 FORMAT = "exo_pin inverse-dynamics network v1"
 PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
 
@@ -62,11 +63,13 @@ class InverseDynamicsNet(nn.Module):
 
     Args:
         hidden: hidden layer sizes (the paper's 21, 14, 7).
-        n_inputs, n_outputs: 23 and 7 for the leg.
+        n_inputs, n_outputs: the input layout's sizes (:mod:`exo_pin.features`; 23 and 7 for the leg).
     """
 
-    def __init__(self, hidden: tuple[int, ...] = PAPER_HIDDEN, n_inputs: int = 23, n_outputs: int = 7) -> None:
+    def __init__(self, hidden: tuple[int, ...] = PAPER_HIDDEN, n_inputs: int = LEG.n_inputs,
+                 n_outputs: int = LEG.n_outputs) -> None:
         super().__init__()
+        self.layout = layout_for(n_inputs, n_outputs)
         self.hidden = tuple(int(h) for h in hidden)
         sizes = (n_inputs, *self.hidden, n_outputs)
         self.layers = nn.ModuleList(nn.Linear(a, b) for a, b in zip(sizes[:-1], sizes[1:]))
@@ -100,11 +103,15 @@ class InverseDynamicsNet(nn.Module):
             getattr(self, f"{name}_scale").copy_(torch.as_tensor(s))
             getattr(self, f"{name}_offset").copy_(torch.as_tensor(o))
 
-    def normalize_inputs(self, x: torch.Tensor) -> torch.Tensor:
-        return (x.to(self.x_scale.dtype) * self.x_scale + self.x_offset).to(self.layers[0].weight.dtype)
+    def normalize_inputs(self, x: torch.Tensor, dtype: torch.dtype | None = None) -> torch.Tensor:
+        """Scaled inputs, in ``dtype`` (default: the weights' dtype); computed in float64."""
+        dtype = dtype or self.layers[0].weight.dtype
+        return (x.to(self.x_scale.dtype) * self.x_scale + self.x_offset).to(dtype)
 
-    def normalize_outputs(self, y: torch.Tensor) -> torch.Tensor:
-        return (y.to(self.y_scale.dtype) * self.y_scale + self.y_offset).to(self.layers[0].weight.dtype)
+    def normalize_outputs(self, y: torch.Tensor, dtype: torch.dtype | None = None) -> torch.Tensor:
+        """Scaled targets, in ``dtype`` (default: the weights' dtype); computed in float64."""
+        dtype = dtype or self.layers[0].weight.dtype
+        return (y.to(self.y_scale.dtype) * self.y_scale + self.y_offset).to(dtype)
 
     def denormalize_outputs(self, yn: torch.Tensor) -> torch.Tensor:
         return (yn.to(self.y_scale.dtype) - self.y_offset) / self.y_scale
@@ -122,11 +129,19 @@ class InverseDynamicsNet(nn.Module):
 
     @torch.no_grad()
     def predict(self, x: NDArray, device: str | torch.device = "cpu", batch_size: int = 1 << 16) -> NDArray[np.float64]:
-        """Batched prediction on numpy inputs ``(n, 23)`` or ``(23,)``, on ``device`` (cpu, cuda)."""
+        """Batched prediction on numpy inputs ``(n, n_inputs)`` or ``(n_inputs,)``, on ``device`` (cpu, cuda).
+
+        The network itself stays where it is: on another device a copy runs.
+        """
         x = np.asarray(x, dtype=np.float64)
         single = x.ndim == 1
         xs = np.atleast_2d(x)
-        model = self.to(device)
+        if xs.shape[-1] != self.n_inputs:
+            raise ValueError(f"x: expected shape (n, {self.n_inputs}) or ({self.n_inputs},), got {x.shape}")
+        device = torch.device(device)
+        here = self.x_scale.device
+        same = here.type == device.type and (device.index is None or here.index == device.index)
+        model = self if same else copy.deepcopy(self).to(device)
         out = np.empty((xs.shape[0], self.n_outputs))
         for s in range(0, xs.shape[0], batch_size):
             out[s:s + batch_size] = model(torch.as_tensor(xs[s:s + batch_size], device=device)).cpu().numpy()
@@ -199,8 +214,8 @@ def save(net: InverseDynamicsNet, directory: str | Path, metadata: dict[str, Any
         "architecture": {"n_inputs": net.n_inputs, "hidden": list(net.hidden), "n_outputs": net.n_outputs,
                          "activation": "tanh", "output": "linear", "n_parameters": net.n_parameters(),
                          "scaling": "mapminmax [-1, 1] (inside the model)"},
-        "input_names": list(INPUT_NAMES),
-        "output_names": list(OUTPUT_NAMES),
+        "input_names": list(net.layout.input_names),
+        "output_names": list(net.layout.output_names),
         "package_version": __version__,
         "sha256": hashlib.sha256(weights.read_bytes()).hexdigest(),
         **(metadata or {}),
@@ -233,8 +248,9 @@ def load(directory: str | Path, device: str | torch.device = "cpu") -> tuple[Inv
     if digest != meta.get("sha256"):
         raise CheckpointError(f"model: {weights} does not match the hash in model.json (corrupt or modified)")
     arch = meta.get("architecture", {})
-    if meta.get("input_names") != list(INPUT_NAMES) or meta.get("output_names") != list(OUTPUT_NAMES):
-        raise CheckpointError("model: its inputs or outputs are not exo_pin's 23 inputs and 7 torques")
+    if meta.get("input_names") != list(LEG.input_names) or meta.get("output_names") != list(LEG.output_names):
+        raise CheckpointError(f"model: its inputs or outputs are not exo_pin's {LEG.n_inputs} inputs and "
+                              f"{LEG.n_outputs} torques (exo_pin.features)")
     try:
         net = InverseDynamicsNet(tuple(arch["hidden"]), int(arch["n_inputs"]), int(arch["n_outputs"]))
         tensors = load_file(str(weights))
@@ -256,18 +272,23 @@ def load_pretrained(device: str | torch.device = "cpu") -> tuple[InverseDynamics
     return load(PRETRAINED_DIR, device)
 
 
+def _cpu_eval_copy(net: InverseDynamicsNet) -> InverseDynamicsNet:
+    """A CPU copy in evaluation mode, so exports never move or switch the caller's network."""
+    return copy.deepcopy(net).cpu().eval()
+
+
 def export_torchscript(net: InverseDynamicsNet, path: str | Path) -> Path:
-    """TorchScript export (traced; float64 in, float64 out)."""
+    """TorchScript export (traced; float64 in, float64 out). ``net`` is left as it is (a CPU copy is traced)."""
     path = Path(path)
-    traced = torch.jit.trace(net.cpu().eval(), torch.zeros(1, net.n_inputs, dtype=torch.float64))
+    traced = torch.jit.trace(_cpu_eval_copy(net), torch.zeros(1, net.n_inputs, dtype=torch.float64))
     traced.save(str(path))
     return path
 
 
 def export_onnx(net: InverseDynamicsNet, path: str | Path) -> Path:
-    """ONNX export with a dynamic batch dimension (float64 in, float64 out)."""
+    """ONNX export with a dynamic batch dimension (float64 in, float64 out). ``net`` is left as it is."""
     path = Path(path)
-    net = net.cpu().eval()
+    net = _cpu_eval_copy(net)
     torch.onnx.export(net, (torch.zeros(1, net.n_inputs, dtype=torch.float64),), str(path),
                       input_names=["inputs"], output_names=["torques"],
                       dynamic_axes={"inputs": {0: "batch"}, "torques": {0: "batch"}}, dynamo=False)

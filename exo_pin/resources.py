@@ -12,7 +12,9 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
+from numpy.typing import NDArray
 
 __all__ = [
     "URDF_DIR",
@@ -21,6 +23,7 @@ __all__ = [
     "coefficient_file",
     "load_coefficients",
     "leg_table",
+    "rom_limits",
     "JOINT_NAMES",
 ]
 
@@ -73,6 +76,16 @@ def _load_yaml(path: Path) -> Any:
 def leg_table() -> dict[str, Any]:
     """The parsed ``leg.yaml``: validity envelope, joints (limits, actuators, friction scale)."""
     return _load_yaml(URDF_DIR / "leg.yaml")
+
+
+def rom_limits() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Lower and upper range of motion per joint, rad, in Table 1's order (``leg.yaml``; AAOS 1965).
+
+    These are also the leg URDF's joint limits, and the waypoints of Fig 10's range-of-motion
+    movements (:func:`exo_pin.motions.paper_motion`).
+    """
+    joints = leg_table()["joints"]
+    return (np.radians([j["lower_deg"] for j in joints]), np.radians([j["upper_deg"] for j in joints]))
 
 
 def load_coefficients(coefficients: str | Path) -> dict[str, Any]:

@@ -11,7 +11,8 @@ documented by what it integrates; the controller is never modified:
     (:meth:`~exo_pin.controllers.base.Controller.feedback_jacobian`) and the friction slope F':
     ``(M - h (K_v - F') - h^2/2 K_q) dv = h (tau_1 - f(v) - nle + h K_q v)``, then
     q += h v + h dv / 2, v += dv, where tau_1 is the controller's output with the next
-    sample's reference at the current state (so the feedback does not lag the reference). Stable for any stiffness (the hybrid's Kp = 3000,
+    sample's reference at the current state (so the feedback does not lag the reference).
+    Stable for any stiffness (the hybrid's Kp = 3000,
     Kv = 250 N m/rad on a foot of 1e-3 kg m^2; the Coulomb tanh at omega_brk/10); the
     feedback is evaluated at the end of the step, as in "stable PD" (Tan, Liu & Turk 2011).
 ``explicit``: ABA at the sample, then q += h v + h^2 a / 2, v += h a (exact for a constant
@@ -23,8 +24,17 @@ documented by what it integrates; the controller is never modified:
     rate diverge, as they would on hardware.
 ``radau``: scipy's stiff variable-step Radau IIA of the continuous loop (slow; the reference).
 
-A non-finite state or a tracking error above ``runaway_error_rad`` stops the run: the result
-says ``diverged`` with a message, and holds the samples up to that point.
+The three fixed-step schemes share one loop over the samples: record the state, check it for
+divergence, measure it (with the plant's sensor noise), call the controller at the sample
+(timed, then clipped to the torque limits), record the torque, advance the plant to the next
+sample with the scheme's step function (``_STEPS[scheme]``; the implicit step also clips its
+end-of-step torque and zeroes the Jacobian rows of saturated joints, the explicit one checks
+its stability at the first sample), then let the controller advance its own state.
+A non-finite state or a tracking error above ``runaway_error_rad`` stops a fixed-step run: the
+result says ``diverged`` with a message, and holds the samples up to that point (the
+non-finite sample is dropped, the runaway one kept). ``radau`` runs to the end and says
+``diverged`` if the solver failed or the error exceeded ``runaway_error_rad``. Every scheme
+builds its :class:`SimResult` with the same assembler.
 """
 
 from __future__ import annotations
@@ -46,7 +56,6 @@ from .trajectory import Trajectory
 
 __all__ = ["Plant", "SimResult", "simulate", "SCHEMES", "mismatched_model"]
 
-SCHEMES = ("implicit", "explicit", "zoh", "radau")
 Vector = NDArray[np.float64]
 
 
@@ -182,6 +191,128 @@ def _explicit_stable(plant: Plant, data: pin.Data, kq: Vector, kv: Vector, q: Ve
     return rho <= 1.0 + 1e-9, rho
 
 
+def _saturate(tau: Vector, limit: Vector | None) -> Vector:
+    """``tau`` clipped to +-``limit`` (no limit: ``tau`` itself)."""
+    return tau if limit is None else np.clip(tau, -limit, limit)
+
+
+@dataclass(eq=False)
+class _Loop:
+    """What a fixed-step scheme's step reads: the run's constants, the plant's model and workspace."""
+
+    controller: Controller
+    plant: Plant
+    traj: Trajectory
+    h: float
+    substeps: int
+    control_rate_hz: float
+    model: pin.Model = field(init=False)
+    data: pin.Data = field(init=False)
+    friction: StribeckFriction | None = field(init=False)
+    limit: Vector | None = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.model, self.data = self.plant.model, self.plant.model.createData()
+        self.friction, self.limit = self.plant.friction, self.plant.torque_limit
+
+
+# A step advances the plant from sample k to sample k + 1:
+#     step(loop, k, q, v, qm, vm, ref, tau) -> (q, v)
+# from the true state (q, v) at sample k, its measurement (qm, vm), the sample's reference and
+# the controller's torque at the sample (already limited). Measuring, limiting, recording, the
+# divergence check and the controller's own update belong to the shared loop in simulate().
+
+
+def _explicit_step(s: _Loop, k: int, q: Vector, v: Vector, qm: Vector, vm: Vector, ref: Reference,
+                   tau: Vector) -> tuple[Vector, Vector]:
+    """ABA at the sample, then q += h v + h^2 a / 2, v += h a; refused at the first sample if unstable."""
+    model, data, fr, h = s.model, s.data, s.friction, s.h
+    if k == 0:
+        kq, kv = s.controller.feedback_jacobian(s.traj.t[k], qm, vm, ref)
+        ok, rho = _explicit_stable(s.plant, data, kq, kv - (np.diag(fr.dtorque_dv(v)) if fr else 0.0), q, h)
+        if not ok:
+            raise ValueError(f"scheme: 'explicit' is unstable for this loop at {s.control_rate_hz:g} Hz "
+                             f"(step spectral radius {rho:.3g} > 1); use scheme='implicit'")
+    drive = tau - fr.torque(v) if fr is not None else tau
+    a = pin.aba(model, data, q, v, drive)
+    return q + h * v + 0.5 * h * h * a, v + h * a
+
+
+def _implicit_step(s: _Loop, k: int, q: Vector, v: Vector, qm: Vector, vm: Vector, ref: Reference,
+                   tau: Vector) -> tuple[Vector, Vector]:
+    """Newmark (gamma = 1, beta = 1/2), linearised in the feedback and the friction slope."""
+    model, data, fr, limit, h, traj = s.model, s.data, s.friction, s.limit, s.h, s.traj
+    # Linearise the loop about the end of the step: the controller's output with the next
+    # reference at the current measurement, corrected by its Jacobian.
+    t1 = traj.t[k + 1]
+    ref1 = Reference(traj.q[k + 1], traj.qd[k + 1], traj.qdd[k + 1])
+    tau1 = s.controller.compute(t1, qm, vm, ref1)
+    kq, kv = s.controller.feedback_jacobian(t1, qm, vm, ref1)
+    if limit is not None:  # a saturated joint's torque does not respond to its state
+        sat = np.abs(tau1) >= limit
+        tau1 = _saturate(tau1, limit)
+        kq, kv = kq.copy(), kv.copy()
+        kq[sat], kv[sat] = 0.0, 0.0
+    M = dyn.mass_matrix(model, data, q)
+    rhs = tau1 - pin.nonLinearEffects(model, data, q, v) + h * (kq @ v)
+    lhs = M - h * kv - 0.5 * h * h * kq
+    if fr is not None:
+        rhs -= fr.torque(v)
+        lhs += h * np.diag(fr.dtorque_dv(v))
+    dv = h * np.linalg.solve(lhs, rhs)
+    return q + h * v + 0.5 * h * dv, v + dv
+
+
+def _zoh_step(s: _Loop, k: int, q: Vector, v: Vector, qm: Vector, vm: Vector, ref: Reference,
+              tau: Vector) -> tuple[Vector, Vector]:
+    """``tau`` held over the sample; ``substeps`` semi-implicit Euler steps, implicit in friction."""
+    model, data, fr = s.model, s.data, s.friction
+    hs = s.h / s.substeps
+    for _ in range(s.substeps):
+        M = dyn.mass_matrix(model, data, q)
+        rhs = tau - pin.nonLinearEffects(model, data, q, v)
+        if fr is not None:
+            rhs -= fr.torque(v)
+            M += hs * np.diag(fr.dtorque_dv(v))
+        v = v + hs * np.linalg.solve(M, rhs)
+        q = q + hs * v
+    return q, v
+
+
+class _Log:
+    """A run's recorded samples, preallocated for the whole trajectory."""
+
+    def __init__(self, n: int, nv: int) -> None:
+        self.q, self.v, self.tau, self.ticks = np.zeros((n, nv)), np.zeros((n, nv)), np.zeros((n, nv)), np.zeros(n)
+        self.ff: Vector | None = None
+        self.fb: Vector | None = None
+
+    def record(self, k: int, tau: Vector, split: tuple[Vector, Vector] | None) -> None:
+        """The torque at sample k and, for controllers that have one, its (feedforward, feedback) split."""
+        self.tau[k] = tau
+        if split is not None:
+            if self.ff is None:
+                self.ff, self.fb = np.zeros_like(self.tau), np.zeros_like(self.tau)
+            self.ff[k], self.fb[k] = split
+
+    def result(self, controller: Controller, plant: Plant, scheme: str, control_rate_hz: float, traj: Trajectory,
+               m: int, diverged: bool, message: str) -> SimResult:
+        """The :class:`SimResult` of the first ``m`` samples, with their ideal torques."""
+        sl = slice(0, m)
+        return SimResult(
+            controller=getattr(controller, "name", type(controller).__name__), scheme=scheme,
+            control_rate_hz=control_rate_hz, t=traj.t[sl], q_ref=traj.q[sl], qd_ref=traj.qd[sl], qdd_ref=traj.qdd[sl],
+            q=self.q[sl], v=self.v[sl], tau=self.tau[sl],
+            tau_ff=None if self.ff is None else self.ff[sl], tau_fb=None if self.fb is None else self.fb[sl],
+            tau_ideal=_ideal_torques(plant, traj.q[sl], traj.qd[sl], traj.qdd[sl]), tick_us=self.ticks[sl],
+            diverged=bool(diverged), message=message, subject=_subject(plant),
+        )
+
+
+_STEPS = {"implicit": _implicit_step, "explicit": _explicit_step, "zoh": _zoh_step}
+SCHEMES = (*_STEPS, "radau")
+
+
 def simulate(
     controller: Controller,
     plant: Plant,
@@ -208,109 +339,46 @@ def simulate(
     if scheme == "radau" and (plant.noise_q or plant.noise_v):
         raise ValueError("scheme: 'radau' integrates the continuous loop and takes no sensor noise")
     traj = trajectory.resample(control_rate_hz)
-    h = 1.0 / control_rate_hz
-    model, data = plant.model, plant.model.createData()
-    fr, limit = plant.friction, plant.torque_limit
-    rng = np.random.default_rng(plant.seed)
-    n, nv = traj.n, model.nv
-    q_log, v_log, tau_log = np.zeros((n, nv)), np.zeros((n, nv)), np.zeros((n, nv))
-    ff_log = fb_log = None
-    ticks = np.zeros(n)
+    n, nv = traj.n, plant.model.nv
     controller.reset()
     q = traj.q[0].copy() if q0 is None else np.array(q0, dtype=float).reshape(nv)
     v = traj.qd[0].copy() if v0 is None else np.array(v0, dtype=float).reshape(nv)
-    diverged, message, last = False, "completed", n
-
-    def measure(q, v):
-        if plant.noise_q or plant.noise_v:
-            return q + plant.noise_q * rng.standard_normal(nv), v + plant.noise_v * rng.standard_normal(nv)
-        return q, v
-
-    def control(k, t, qm, vm):
-        ref = Reference(traj.q[k], traj.qd[k], traj.qdd[k])
-        t0 = time.perf_counter()
-        tau = controller.compute(t, qm, vm, ref)
-        ticks[k] = (time.perf_counter() - t0) * 1e6
-        if limit is not None:
-            tau = np.clip(tau, -limit, limit)
-        return ref, tau
-
     if scheme == "radau":
-        return _simulate_radau(controller, plant, traj, runaway_error_rad, q, v)
+        return _simulate_radau(controller, plant, traj, control_rate_hz, runaway_error_rad, q, v)
 
+    step = _STEPS[scheme]
+    s = _Loop(controller, plant, traj, 1.0 / control_rate_hz, substeps, control_rate_hz)
+    h, limit = s.h, s.limit
+    noise_q, noise_v, rng = plant.noise_q, plant.noise_v, np.random.default_rng(plant.seed)
+    log = _Log(n, nv)
+    diverged, message, last = False, "completed", n
     for k in range(n):
         t = traj.t[k]
-        q_log[k], v_log[k] = q, v
+        log.q[k], log.v[k] = q, v
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
             diverged, message, last = True, f"diverged at t = {t:.4f} s: non-finite state", k
             break
         err = np.abs(traj.q[k] - q).max()
         if err > runaway_error_rad:
             diverged, last = True, k + 1
-            message = f"diverged at t = {t:.4f} s: tracking error {math.degrees(err):.1f} deg exceeds {math.degrees(runaway_error_rad):.1f} deg"
+            message = (f"diverged at t = {t:.4f} s: tracking error {math.degrees(err):.1f} deg exceeds "
+                       f"{math.degrees(runaway_error_rad):.1f} deg")
             break
-        qm, vm = measure(q, v)
-        ref, tau = control(k, t, qm, vm)
-        tau_log[k] = tau
-        if controller.last_split is not None:
-            if ff_log is None:
-                ff_log, fb_log = np.zeros((n, nv)), np.zeros((n, nv))
-            ff_log[k], fb_log[k] = controller.last_split
+        if noise_q or noise_v:
+            qm, vm = q + noise_q * rng.standard_normal(nv), v + noise_v * rng.standard_normal(nv)
+        else:
+            qm, vm = q, v
+        ref = Reference(traj.q[k], traj.qd[k], traj.qdd[k])
+        t0 = time.perf_counter()
+        tau = controller.compute(t, qm, vm, ref)
+        log.ticks[k] = (time.perf_counter() - t0) * 1e6
+        tau = _saturate(tau, limit)
+        log.record(k, tau, controller.last_split)
         if k == n - 1:
             break
-        if scheme == "explicit":
-            if k == 0:
-                kq, kv = controller.feedback_jacobian(t, qm, vm, ref)
-                ok, rho = _explicit_stable(plant, data, kq, kv - (np.diag(fr.dtorque_dv(v)) if fr else 0.0), q, h)
-                if not ok:
-                    raise ValueError(f"scheme: 'explicit' is unstable for this loop at {control_rate_hz:g} Hz "
-                                     f"(step spectral radius {rho:.3g} > 1); use scheme='implicit'")
-            drive = tau - fr.torque(v) if fr is not None else tau
-            a = pin.aba(model, data, q, v, drive)
-            q = q + h * v + 0.5 * h * h * a
-            v = v + h * a
-        elif scheme == "implicit":
-            # Linearise the loop about the end of the step: the controller's output with the
-            # next reference at the current measurement, corrected by its Jacobian.
-            t1 = traj.t[k + 1]
-            ref1 = Reference(traj.q[k + 1], traj.qd[k + 1], traj.qdd[k + 1])
-            tau1 = controller.compute(t1, qm, vm, ref1)
-            kq, kv = controller.feedback_jacobian(t1, qm, vm, ref1)
-            if limit is not None:
-                sat = np.abs(tau1) >= limit
-                tau1 = np.clip(tau1, -limit, limit)
-                kq, kv = kq.copy(), kv.copy()
-                kq[sat], kv[sat] = 0.0, 0.0
-            M = dyn.mass_matrix(model, data, q)
-            rhs = tau1 - pin.nonLinearEffects(model, data, q, v) + h * (kq @ v)
-            lhs = M - h * kv - 0.5 * h * h * kq
-            if fr is not None:
-                rhs -= fr.torque(v)
-                lhs += h * np.diag(fr.dtorque_dv(v))
-            dv = h * np.linalg.solve(lhs, rhs)
-            q = q + h * v + 0.5 * h * dv
-            v = v + dv
-        else:  # zoh
-            hs = h / substeps
-            for _ in range(substeps):
-                M = dyn.mass_matrix(model, data, q)
-                rhs = tau - pin.nonLinearEffects(model, data, q, v)
-                if fr is not None:
-                    rhs -= fr.torque(v)
-                    M += hs * np.diag(fr.dtorque_dv(v))
-                v = v + hs * np.linalg.solve(M, rhs)
-                q = q + hs * v
+        q, v = step(s, k, q, v, qm, vm, ref, tau)
         controller.advance(h, t, qm, vm, ref)
-
-    sl = slice(0, last)
-    ideal = _ideal_torques(plant, traj.q[sl], traj.qd[sl], traj.qdd[sl])
-    return SimResult(
-        controller=getattr(controller, "name", type(controller).__name__), scheme=scheme,
-        control_rate_hz=control_rate_hz, t=traj.t[sl], q_ref=traj.q[sl], qd_ref=traj.qd[sl], qdd_ref=traj.qdd[sl],
-        q=q_log[sl], v=v_log[sl], tau=tau_log[sl],
-        tau_ff=None if ff_log is None else ff_log[sl], tau_fb=None if fb_log is None else fb_log[sl],
-        tau_ideal=ideal, tick_us=ticks[sl], diverged=diverged, message=message, subject=_subject(plant),
-    )
+    return log.result(controller, plant, scheme, control_rate_hz, traj, last, diverged, message)
 
 
 def _subject(plant: Plant) -> dict | None:
@@ -325,7 +393,7 @@ def _ideal_torques(plant: Plant, q: Vector, qd: Vector, qdd: Vector) -> Vector:
                      for a, b, c in zip(q, qd, qdd)]).reshape(q.shape)
 
 
-def _simulate_radau(controller: Controller, plant: Plant, traj: Trajectory, runaway: float,
+def _simulate_radau(controller: Controller, plant: Plant, traj: Trajectory, control_rate_hz: float, runaway: float,
                     q0: Vector, v0: Vector) -> SimResult:
     from scipy.integrate import solve_ivp
 
@@ -334,8 +402,7 @@ def _simulate_radau(controller: Controller, plant: Plant, traj: Trajectory, runa
 
     def torque(t, q, v):
         qd, vd, ad = (x[0] for x in traj.evaluate([t]))
-        tau = controller.compute(t, q, v, Reference(qd, vd, ad))
-        return np.clip(tau, -limit, limit) if limit is not None else tau
+        return _saturate(controller.compute(t, q, v, Reference(qd, vd, ad)), limit)
 
     def rhs(t, x):
         q, v = x[:nv], x[nv:]
@@ -347,14 +414,12 @@ def _simulate_radau(controller: Controller, plant: Plant, traj: Trajectory, runa
     sol = solve_ivp(rhs, (traj.t[0], traj.t[-1]), np.concatenate([q0, v0]), method="Radau",
                     t_eval=traj.t, rtol=1e-8, atol=1e-10)
     m = sol.y.shape[1]
-    q, v = sol.y[:nv].T, sol.y[nv:].T
-    tau, ticks = np.zeros((m, nv)), np.zeros(m)
+    log = _Log(m, nv)
+    log.q[:], log.v[:] = sol.y[:nv].T, sol.y[nv:].T
     for k in range(m):
         t0 = time.perf_counter()
-        tau[k] = torque(traj.t[k], q[k], v[k])
-        ticks[k] = (time.perf_counter() - t0) * 1e6
-    diverged = not sol.success or (m and np.abs(traj.q[:m] - q).max() > runaway)
-    ideal = _ideal_torques(plant, traj.q[:m], traj.qd[:m], traj.qdd[:m])
-    return SimResult(getattr(controller, "name", "controller"), "radau", 1.0 / (traj.t[1] - traj.t[0]),
-                     traj.t[:m], traj.q[:m], traj.qd[:m], traj.qdd[:m], q, v, tau, None, None, ideal, ticks,
-                     bool(diverged), sol.message if not sol.success else "completed", _subject(plant))
+        log.tau[k] = torque(traj.t[k], log.q[k], log.v[k])
+        log.ticks[k] = (time.perf_counter() - t0) * 1e6
+    diverged = not sol.success or (m and np.abs(traj.q[:m] - log.q).max() > runaway)
+    return log.result(controller, plant, "radau", control_rate_hz, traj, m, diverged,
+                      sol.message if not sol.success else "completed")

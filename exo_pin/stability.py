@@ -8,10 +8,13 @@ positive gains (the Routh table's first column has no sign change).
 Sampled (the paper is silent): a digital PD reads q and qd at the control period T and holds
 its torque (zero-order hold). The joint's plant discretised with python-control's ``c2d`` and
 closed by u = -[Kp Kv] x is stable only if T is small enough for the joint's inertia: the
-velocity loop alone needs m > Kv T / 2 (errata page). The leg's inertias change over the range
-of motion, so the check uses the smallest over postures sampled across the ranges of motion,
-per joint (m_j = M_jj, the others held) and for the coupled leg (all seven PDs against the full
-M(q); its slowest-to-stabilise mode has the inertia lambda_min(M)).
+velocity loop alone needs m > Kv T / 2 (docs/paper-notes.md). The leg's inertias change over the range
+of motion, so the check uses the smallest over postures sampled across the robot's position
+limits (for the leg, its ranges of motion, ``leg.yaml``; any other robot, e.g. the Panda, its
+URDF limits), per joint (m_j = M_jj, the others held) and for the coupled robot (all its PDs
+against the full M(q); its slowest-to-stabilise mode has the inertia lambda_min(M)).
+
+The default gains are the hybrid's, ``HYBRID_KP`` and ``HYBRID_KV`` of :mod:`exo_pin.paper`.
 """
 
 from __future__ import annotations
@@ -20,12 +23,15 @@ import math
 import warnings
 
 import numpy as np
+import pinocchio as pin
 
 from .dynamics import mass_matrix
 from .model import Robot
+from .paper import HYBRID_KP, HYBRID_KV
 
 __all__ = ["routh_table", "continuous_loop", "continuous_poles", "sampled_loop", "sampled_spectral_radius",
-           "min_stable_rate", "inertia_range", "stability_report", "check_control_rate", "SampledStabilityWarning"]
+           "min_stable_rate", "UNLIMITED_SPAN_RAD", "sampling_box", "inertia_range", "stability_report",
+           "check_control_rate", "SampledStabilityWarning"]
 
 
 class SampledStabilityWarning(UserWarning):
@@ -109,17 +115,47 @@ def min_stable_rate(kp, kv, inertia, lo_hz: float = 1.0, hi_hz: float = 1e8, rto
     return math.exp(hi)
 
 
-def _postures(robot: Robot, samples: int, seed: int) -> np.ndarray:
-    from .motions import rom_limits
+UNLIMITED_SPAN_RAD = math.pi
+"""Half-span sampled about the neutral posture for a coordinate whose limit is infinite or
+unset (Pinocchio's default, about 1.8e308): a full turn of a revolute joint."""
+_FINITE_LIMIT = 1e10  # |limit| above this is "no limit" (URDF continuous joints, unset limits)
 
-    lo, hi = rom_limits()
+
+def sampling_box(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper bounds of the postures sampled: the robot's own position limits
+    (``model.lowerPositionLimit/upperPositionLimit``; for the leg, its range of motion, ``leg.yaml``),
+    a coordinate without a finite limit spanning the neutral value +- :data:`UNLIMITED_SPAN_RAD`."""
+    lo = np.array(robot.model.lowerPositionLimit, dtype=float)
+    hi = np.array(robot.model.upperPositionLimit, dtype=float)
+    q0 = robot.neutral()
+    free_lo = ~(np.isfinite(lo) & (np.abs(lo) < _FINITE_LIMIT))
+    free_hi = ~(np.isfinite(hi) & (np.abs(hi) < _FINITE_LIMIT))
+    # A free side spans from the neutral value, or from the other side's limit where that lies beyond it.
+    lo[free_lo] = np.where(free_hi, q0, np.minimum(q0, hi))[free_lo] - UNLIMITED_SPAN_RAD
+    hi[free_hi] = np.where(free_lo, q0, np.maximum(q0, lo))[free_hi] + UNLIMITED_SPAN_RAD
+    return lo, hi
+
+
+def _postures(robot: Robot, samples: int, seed: int) -> np.ndarray:
+    """Configurations (nq) spanning the robot's position limits: the lower and upper corners, the
+    middle, the neutral posture (clipped into the limits) and ``samples`` uniform draws.
+
+    A robot whose configuration is not a vector space (nq != nv: continuous joints, a floating
+    base) gets the neutral posture moved by uniform tangent steps of +- :data:`UNLIMITED_SPAN_RAD`.
+    """
     rng = np.random.default_rng(seed)
-    corners = np.array([lo, hi, (lo + hi) / 2, np.zeros(robot.nv)])
+    if robot.nq != robot.nv:
+        q0 = robot.neutral()
+        steps = rng.uniform(-UNLIMITED_SPAN_RAD, UNLIMITED_SPAN_RAD, size=(samples, robot.nv))
+        return np.vstack([q0] + [pin.integrate(robot.model, q0, v) for v in steps])
+    lo, hi = sampling_box(robot)
+    corners = np.array([lo, hi, (lo + hi) / 2, np.clip(robot.neutral(), lo, hi)])
     return np.vstack([corners, rng.uniform(lo, hi, size=(samples, robot.nv))])
 
 
 def inertia_range(robot: Robot, samples: int = 256, seed: int = 0) -> dict:
-    """Per joint min and max of M_jj, and the min of lambda_min(M) and its posture, over the ROM."""
+    """Per joint min and max of M_jj, and the min of lambda_min(M) and its posture, over postures
+    spanning the robot's position limits (the leg's range of motion)."""
     data = robot.model.createData()
     Q = _postures(robot, samples, seed)
     Ms = np.array([mass_matrix(robot.model, data, q) for q in Q])
@@ -130,14 +166,16 @@ def inertia_range(robot: Robot, samples: int = 256, seed: int = 0) -> dict:
             "M_lambda_min": Ms[k]}
 
 
-def stability_report(robot: Robot, kp: float = 3000.0, kv: float = 250.0, rate_hz: float | None = None,
+def stability_report(robot: Robot, kp: float = HYBRID_KP, kv: float = HYBRID_KV, rate_hz: float | None = None,
                      samples: int = 256) -> dict:
-    """The continuous and sampled analysis of the PD with these gains on ``robot``.
+    """The continuous and sampled analysis of the PD with these gains (default the hybrid's,
+    section 3) on ``robot``, any robot: the leg or another (e.g. the Panda).
 
-    Per joint: the inertia range over the ROM, the continuous poles at the lightest posture,
-    the lowest stable control rate (at the lightest posture) and, for ``rate_hz``, the discrete
-    spectral radius. ``coupled``: the same for all seven joints against the full M(q) at the
-    posture of smallest lambda_min(M).
+    ``routh``: the Routh array of eq (48), s^2 + kv s + kp (Table 3). Per joint: the inertia range
+    over postures within the robot's position limits (:func:`inertia_range`), the continuous poles
+    of eq (48) with that inertia at the lightest posture, the lowest stable control rate (at the
+    lightest posture) and, for ``rate_hz``, the discrete spectral radius. ``coupled``: the same for
+    all joints together against the full M(q) at the posture of smallest lambda_min(M).
     """
     rng = inertia_range(robot, samples)
     joints = []
@@ -156,7 +194,7 @@ def stability_report(robot: Robot, kp: float = 3000.0, kv: float = 250.0, rate_h
             "coupled": coupled}
 
 
-def check_control_rate(robot: Robot, rate_hz: float, kp: float = 3000.0, kv: float = 250.0) -> float:
+def check_control_rate(robot: Robot, rate_hz: float, kp: float = HYBRID_KP, kv: float = HYBRID_KV) -> float:
     """Warn (:class:`SampledStabilityWarning`) if a sampled PD at ``rate_hz`` is unstable; returns the lowest stable rate."""
     rng = inertia_range(robot, 64)
     need = min_stable_rate(kp, kv, rng["M_lambda_min"])

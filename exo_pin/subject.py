@@ -65,7 +65,7 @@ class Subject:
         object.__setattr__(self, "mass_kg", _check("mass_kg", self.mass_kg, "kg", *v["mass_kg"]))
 
     @classmethod
-    def from_imperial(cls, height_in: float, weight_lb: float) -> "Subject":
+    def from_imperial(cls, height_in: float, weight_lb: float) -> Subject:
         """A subject from the paper's units (Table 2): height in inches, weight in pounds."""
         return cls.from_options(height_in=height_in, weight_lb=weight_lb)
 
@@ -76,7 +76,7 @@ class Subject:
         weight_lb: float | None = None,
         height_m: float | None = None,
         mass_kg: float | None = None,
-    ) -> "Subject":
+    ) -> Subject:
         """A subject from whichever units were given (SI wins); missing ones take the default.
 
         This is what the command line's ``--height-in/--height-m`` and ``--weight-lb/--mass-kg``

@@ -1,6 +1,6 @@
 """Training the inverse-dynamics network: Levenberg-Marquardt as the paper, Adam at scale.
 
-* :func:`train_lm` — MATLAB ``trainlm`` as the paper used it (errata page): mean squared error
+* :func:`train_lm` — MATLAB ``trainlm`` as the paper used it (docs/paper-notes.md): mean squared error
   on the [-1, 1]-scaled outputs, mu = 1e-3 multiplied by 10 on a failed step and by 0.1 on a
   successful one, early stopping after 6 validation failures, best-validation weights kept.
   J'J (973 x 973) and J'e are accumulated over chunks of samples, so memory stays bounded
@@ -9,8 +9,9 @@
   minibatches from the Zarr store chunk by chunk, so the full set (tens of millions of rows)
   is used, not only the paper's tenfold downsample.
 
-Splits (70/15/15, MATLAB's ``dividerand``) are drawn per row from a counter-based hash of the
-row index and a seed: reproducible, independent of how the store is read, and cheap for any size.
+Data come through one reader, :class:`~exo_pin.dataset.store.Dataset` (rows, the 70/15/15 split,
+shuffled blocks, column ranges). Both optimisers train the caller's network in place (that is
+their purpose) but never change its dtype or device.
 """
 
 from __future__ import annotations
@@ -24,66 +25,15 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
-from .dataset import Dataset, OUTPUT_NAMES
+from .dataset.store import Dataset
 from .network import InverseDynamicsNet
 
-__all__ = ["split_of", "load_rows", "fit_scalers", "train_lm", "train_adam", "evaluate", "plot_curves", "History",
-           "SPLITS"]
-
-SPLITS = {"train": 0, "val": 1, "test": 2}
-
-
-def split_of(rows: NDArray[np.int64], seed: int = 0, fractions: tuple[float, float] = (0.70, 0.15)) -> NDArray[np.int8]:
-    """0 (train), 1 (validation) or 2 (test) for each row index: a splitmix64 hash of (row, seed)."""
-    z = (np.asarray(rows, dtype=np.uint64) + np.uint64(seed) * np.uint64(0x9E3779B97F4A7C15)) * np.uint64(1)
-    with np.errstate(over="ignore"):
-        z = z + np.uint64(0x9E3779B97F4A7C15)
-        z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
-        z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-        z = z ^ (z >> np.uint64(31))
-    u = (z >> np.uint64(11)).astype(np.float64) / float(1 << 53)
-    return np.where(u < fractions[0], 0, np.where(u < fractions[0] + fractions[1], 1, 2)).astype(np.int8)
-
-
-def _chunks(ds: Dataset, rows_per_read: int = 1 << 18):
-    for s in range(0, len(ds), rows_per_read):
-        x, y, _ = ds.arrays(s, s + rows_per_read)
-        yield ds.rows[s:s + rows_per_read], x, y
-
-
-def load_rows(ds: Dataset, split: str | None = None, seed: int = 0, max_rows: int | None = None,
-              stride: int = 1) -> tuple[NDArray, NDArray]:
-    """(inputs, torques) of one split (or all rows), every ``stride``-th row, at most ``max_rows``.
-
-    With ``max_rows`` the stride grows so that the rows kept span the whole data set (every run
-    contributes), then a seeded random subset of ``max_rows`` is taken.
-    """
-    if max_rows is not None:
-        share = 1.0 if split is None else (0.70, 0.15, 0.15)[SPLITS[split]]
-        stride = max(stride, int(len(ds) * share // (2 * max_rows)))
-    xs, ys = [], []
-    for rows, x, y in _chunks(ds):
-        keep = np.ones(rows.size, bool) if split is None else split_of(rows, seed) == SPLITS[split]
-        keep &= rows % stride == 0
-        xs.append(x[keep])
-        ys.append(y[keep])
-    x, y = np.concatenate(xs), np.concatenate(ys)
-    if max_rows is not None and x.shape[0] > max_rows:
-        pick = np.sort(np.random.default_rng(seed).choice(x.shape[0], max_rows, replace=False))
-        x, y = x[pick], y[pick]
-    return x.astype(np.float64), y.astype(np.float64)
+__all__ = ["fit_scalers", "train_lm", "train_adam", "evaluate", "plot_curves", "History"]
 
 
 def fit_scalers(net: InverseDynamicsNet, ds: Dataset) -> None:
     """Set the network's mapminmax scalers from the ranges of the whole data set."""
-    lo_x = np.full(23, np.inf)
-    hi_x = np.full(23, -np.inf)
-    lo_y = np.full(7, np.inf)
-    hi_y = np.full(7, -np.inf)
-    for _, x, y in _chunks(ds):
-        lo_x, hi_x = np.minimum(lo_x, x.min(0)), np.maximum(hi_x, x.max(0))
-        lo_y, hi_y = np.minimum(lo_y, y.min(0)), np.maximum(hi_y, y.max(0))
-    net.set_scalers(lo_x, hi_x, lo_y, hi_y)
+    net.set_scalers(*ds.ranges())
 
 
 @dataclass
@@ -111,12 +61,14 @@ def train_lm(net: InverseDynamicsNet, train: tuple, val: tuple, test: tuple | No
              time_limit_s: float | None = None) -> History:
     """Levenberg-Marquardt (MATLAB trainlm's defaults) on in-memory (x, y) arrays, physical units.
 
-    The network must have its scalers set; it is trained in float64 and left in float64.
+    The network must have its scalers set. The iteration runs on a float64 copy of its weights;
+    the best-validation weights are copied back in the network's own dtype.
     """
-    net.double()
-    to = lambda a: torch.as_tensor(np.asarray(a), dtype=torch.float64)  # noqa: E731
-    xs = {k: net.normalize_inputs(to(v[0])).double() for k, v in (("train", train), ("val", val), ("test", test)) if v is not None}
-    ys = {k: net.normalize_outputs(to(v[1])).double() for k, v in (("train", train), ("val", val), ("test", test)) if v is not None}
+    f64 = torch.float64
+    to = lambda a: torch.as_tensor(np.asarray(a), dtype=f64, device=net.x_scale.device)  # noqa: E731
+    sets = [(k, v) for k, v in (("train", train), ("val", val), ("test", test)) if v is not None]
+    xs = {k: net.normalize_inputs(to(v[0]), f64) for k, v in sets}
+    ys = {k: net.normalize_outputs(to(v[1]), f64) for k, v in sets}
     names = [n for n, _ in net.named_parameters()]
     shapes = [p.shape for p in net.parameters()]
     sizes = [p.numel() for p in net.parameters()]
@@ -135,7 +87,7 @@ def train_lm(net: InverseDynamicsNet, train: tuple, val: tuple, test: tuple | No
         return h
 
     jac = torch.func.jacfwd(_forward)  # forward mode: fewer parameters (973) than outputs per chunk
-    theta = torch.cat([p.detach().reshape(-1) for p in net.parameters()]).double()
+    theta = torch.cat([p.detach().reshape(-1).to(f64) for p in net.parameters()])
     P = theta.numel()
     hist = History()
 
@@ -156,10 +108,10 @@ def train_lm(net: InverseDynamicsNet, train: tuple, val: tuple, test: tuple | No
     record(theta, t0)
     best = (hist.val[-1], theta.clone())
     fails = 0
-    eye = torch.eye(P, dtype=torch.float64)
+    eye = torch.eye(P, dtype=f64, device=theta.device)
     for epoch in range(1, epochs + 1):
-        JtJ = torch.zeros(P, P, dtype=torch.float64)
-        Jte = torch.zeros(P, dtype=torch.float64)
+        JtJ = torch.zeros(P, P, dtype=f64, device=theta.device)
+        Jte = torch.zeros(P, dtype=f64, device=theta.device)
         x, y = xs["train"], ys["train"]
         for s in range(0, x.shape[0], chunk):
             xb, yb = x[s:s + chunk], y[s:s + chunk]
@@ -202,7 +154,7 @@ def train_lm(net: InverseDynamicsNet, train: tuple, val: tuple, test: tuple | No
         hist.stop_reason = f"reached {epochs} epochs"
     with torch.no_grad():
         for p, v in zip(net.parameters(), torch.split(best[1], sizes)):
-            p.copy_(v.view(p.shape))
+            p.copy_(v.view(p.shape))  # copy_ casts to the parameter's own dtype
     return hist
 
 
@@ -211,20 +163,20 @@ def train_adam(net: InverseDynamicsNet, ds: Dataset, *, epochs: int = 4, batch_s
                rows_per_read: int = 1 << 18, progress: bool = True, time_limit_s: float | None = None) -> History:
     """Adam with a cosine schedule over the training split of ``ds``, streamed from the store.
 
-    Each epoch reads the store in blocks of ``rows_per_read`` rows in a random order and shuffles
-    within each block; ``stride`` keeps every n-th row. ``val``/``test`` (in-memory arrays) are
-    scored after each epoch; the best-validation weights are kept.
+    Each epoch reads the store in blocks of ``rows_per_read`` rows in a random order, shuffled
+    within each block (:meth:`~exo_pin.dataset.store.Dataset.blocks`); ``stride`` keeps every n-th
+    row. ``val``/``test`` (in-memory arrays) are scored after each epoch; the best-validation
+    weights are kept. Trains in the network's own dtype (float32 is about twice as fast).
     """
-    net.float()
     rng = np.random.default_rng(seed)
     torch.manual_seed(seed)
     opt = torch.optim.Adam(net.parameters(), lr=lr)
-    n_blocks = math.ceil(len(ds) / rows_per_read)
+    n_blocks = ds.n_blocks(rows_per_read)
     est_steps = max(1, epochs * int(len(ds) * 0.7 / stride) // batch_size)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=lr, total_steps=est_steps + n_blocks * epochs + 10,
                                                 pct_start=0.05, anneal_strategy="cos")
     to = lambda a: torch.as_tensor(np.asarray(a))  # noqa: E731
-    evals = {k: (net.normalize_inputs(to(v[0])).float(), net.normalize_outputs(to(v[1])).float())
+    evals = {k: (net.normalize_inputs(to(v[0])), net.normalize_outputs(to(v[1])))
              for k, v in (("val", val), ("test", test)) if v is not None}
     hist = History()
     best = (math.inf, None)
@@ -234,27 +186,21 @@ def train_adam(net: InverseDynamicsNet, ds: Dataset, *, epochs: int = 4, batch_s
         from tqdm import tqdm
 
         bar = tqdm(total=epochs * n_blocks, desc="adam", unit="block", file=sys.stderr)
-    for epoch in range(epochs):
+    for _ in range(epochs):
         total, count = 0.0, 0
-        for b in rng.permutation(n_blocks):
-            s = int(b) * rows_per_read
-            rows = ds.rows[s:s + rows_per_read]
-            x, y, _ = ds.arrays(s, s + rows_per_read)
-            keep = (split_of(rows, seed) == 0) & (rows % stride == 0)
-            xn = net.normalize_inputs(to(x[keep])).float()
-            yn = net.normalize_outputs(to(y[keep])).float()
-            perm = torch.as_tensor(rng.permutation(xn.shape[0]))
-            for i in range(0, perm.numel(), batch_size):
-                idx = perm[i:i + batch_size]
+        for x, y in ds.blocks("train", seed=seed, stride=stride, rows_per_read=rows_per_read, rng=rng):
+            xn, yn = net.normalize_inputs(to(x)), net.normalize_outputs(to(y))
+            for i in range(0, xn.shape[0], batch_size):
+                xb, yb = xn[i:i + batch_size], yn[i:i + batch_size]
                 opt.zero_grad(set_to_none=True)
-                err = net.forward_normalized(xn[idx]) - yn[idx]
+                err = net.forward_normalized(xb) - yb
                 loss = (err * err).mean()
                 loss.backward()
                 opt.step()
                 if sched.last_epoch < sched.total_steps - 1:
                     sched.step()
-                total += float(loss.detach()) * idx.numel()
-                count += idx.numel()
+                total += float(loss.detach()) * xb.shape[0]
+                count += xb.shape[0]
             if bar is not None:
                 bar.update(1)
                 bar.set_postfix(loss=f"{total / max(count, 1):.2e}")
@@ -280,14 +226,15 @@ def train_adam(net: InverseDynamicsNet, ds: Dataset, *, epochs: int = 4, batch_s
 
 def evaluate(net: InverseDynamicsNet, x: NDArray, y: NDArray) -> dict:
     """Per-joint RMSE (N m) and normalised MSE (MSE over the target's variance) on (x, y)."""
+    names = net.layout.output_names
     pred = net.predict(x)
     err = pred - np.asarray(y, dtype=np.float64)
     mse = (err ** 2).mean(axis=0)
     var = np.asarray(y, dtype=np.float64).var(axis=0)
     return {
         "n": int(x.shape[0]),
-        "rmse_nm": dict(zip(OUTPUT_NAMES, np.sqrt(mse).round(6).tolist())),
-        "nmse": dict(zip(OUTPUT_NAMES, np.where(var > 0, mse / np.where(var > 0, var, 1), np.nan).round(6).tolist())),
+        "rmse_nm": dict(zip(names, np.sqrt(mse).round(6).tolist())),
+        "nmse": dict(zip(names, np.where(var > 0, mse / np.where(var > 0, var, 1), np.nan).round(6).tolist())),
     }
 
 

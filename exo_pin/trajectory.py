@@ -1,4 +1,4 @@
-"""Joint trajectories and their CSV files (``shared/conventions.md``).
+"""Joint trajectories and their CSV files (``docs/conventions.md``).
 
 A CSV has the header ``t,q1,...,q7``; ``t`` in seconds, strictly increasing, uniform or not;
 angles in radians; optional ``qd1..qd7`` (rad/s) and ``qdd1..qdd7`` (rad/s^2); extra columns
@@ -19,6 +19,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import make_smoothing_spline
+
+from .resources import rom_limits
 
 __all__ = ["Trajectory", "read_csv", "write_csv", "LIMIT_MARGIN_RAD", "TrajectoryFileError"]
 
@@ -78,7 +80,7 @@ class Trajectory:
         """Largest |qd| per joint, rad/s."""
         return np.abs(self.qd).max(axis=0)
 
-    def resample(self, rate_hz: float) -> "Trajectory":
+    def resample(self, rate_hz: float) -> Trajectory:
         """The trajectory on a uniform grid at ``rate_hz`` from its first to last sample.
 
         Piecewise quintic Hermite interpolation through (q, qd, qdd) at the samples: positions,
@@ -127,7 +129,8 @@ def read_csv(path: str | Path, limits: tuple[ArrayLike, ArrayLike] | None = None
     Args:
         path: the file.
         limits: (lower, upper) joint limits, rad; angles more than 10 deg beyond them are refused.
-            Defaults to the leg's range of motion when ``n_joints`` is 7.
+            Defaults to the leg's range of motion (:func:`exo_pin.resources.rom_limits`) when
+            ``n_joints`` is 7.
         n_joints: number of joint columns.
 
     Raises:
@@ -173,8 +176,6 @@ def read_csv(path: str | Path, limits: tuple[ArrayLike, ArrayLike] | None = None
                                   f"(previous {float(t[bad[0]])!r})")
     q = data[:, 1:1 + n_joints]
     if limits is None and n_joints == N_JOINTS:
-        from .motions import rom_limits
-
         limits = rom_limits()
     if limits is not None:
         lo, hi = (np.asarray(x, dtype=float) for x in limits)

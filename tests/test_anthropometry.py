@@ -17,7 +17,7 @@ WINTER_FRACTIONS = {"thigh": 0.100, "shank": 0.0465, "foot": 0.0145}  # Winter (
 
 
 def paper_by_hand(height_in: float, weight_lb: float) -> dict:
-    """Eqs (15)-(35) as printed, in inches and pounds, with the errata's readings:
+    """Eqs (15)-(35) as printed, in inches and pounds, with docs/paper-notes.md's readings:
     B_d a specific gravity, eqs (16)-(18) as offsets from B_d, eq (19) in consistent units."""
     H, W = height_in, weight_lb
     C = H * W ** (-1 / 3)

@@ -21,7 +21,8 @@ def test_urdf_to_stdout_and_file(tmp_path):
     robot = exo_pin.load_urdf(res.stdout, geometry=False)
     assert robot.joint_names == exo_pin.JOINT_NAMES
     out = tmp_path / "deep" / "s.urdf"
-    res = run("urdf", "--height-in", "60", "--weight-lb", "200", "--coefficients", "de_leva", "--armature", "0.05", "-o", str(out))
+    res = run("urdf", "--height-in", "60", "--weight-lb", "200", "--coefficients", "de_leva", "--armature", "0.05",
+              "-o", str(out))
     assert res.returncode == 0, res.stderr
     robot = exo_pin.load_urdf(out, geometry=False)
     thigh = robot.model.inertias[robot.model.getJointId("hip_rotation")]
@@ -87,3 +88,26 @@ def test_demo_writes_its_outputs(tmp_path):
 def test_every_conventions_command_has_help(command):
     res = run(command, "--help")
     assert res.returncode == 0 and res.stdout.startswith(f"usage: exo-pin {command}")
+
+
+def test_evaluate_scores_a_network_on_stores(tmp_path):
+    """`exo-pin evaluate`: per-joint NMSE and RMSE tables of the shipped network, and the same numbers as the library."""
+    from exo_pin.dataset import GenerationConfig, generate, open_dataset
+    from exo_pin.network import load_pretrained
+    from exo_pin.train import evaluate
+
+    store = tmp_path / "s.zarr"
+    generate(GenerationConfig(speeds_deg_s=(50.0,), modes=("simultaneous",), heights_in=(70.0,), weights_lb=(170.0,),
+                              labels="ideal"), store, workers=1, progress=False)
+    res = run("evaluate", "--test", str(store), "--eval", f"whole={store}", "--output", str(tmp_path / "m.json"))
+    assert res.returncode == 0, res.stderr
+    assert "| test |" in res.stdout and "| whole |" in res.stdout and "tau7" in res.stdout
+    got = json.loads((tmp_path / "m.json").read_text())["metrics"]
+    expected = evaluate(load_pretrained()[0], *open_dataset(store).load(max_rows=200_000))
+    assert got["whole"]["nmse"] == pytest.approx(expected["nmse"], rel=1e-6)
+    assert got["test"]["n"] < got["whole"]["n"]
+    for bad, needle in ((["--eval", "nonsense"], "--eval: expected NAME=STORE.zarr"),
+                        (["--test", str(store), "--max-rows", "0"], "--max-rows: must be at least 1"),
+                        ([], "give --test STORE.zarr and/or --eval")):
+        res = run("evaluate", *bad)
+        assert res.returncode == 2 and needle in res.stderr and len(res.stderr.strip().splitlines()) == 1

@@ -77,7 +77,7 @@ def test_compare_writes_tables_figures_and_report(tmp_path):
 
 
 def test_compare_robustness_with_a_trajectory_file(tmp_path):
-    from exo_pin.compare import Scenario, run_robustness, robustness_table
+    from exo_pin.compare import Scenario, robustness_table, run_robustness
     from exo_pin.trajectory import read_csv
 
     path = write_csv(gait_motion(4, 0.5, rate_hz=100.0), tmp_path / "walk.csv", derivatives=False)
@@ -180,7 +180,7 @@ def test_train_lm_and_adam_from_the_command_line(tmp_path):
 
 
 def test_no_pretrained_model_is_a_clear_error():
-    from exo_pin.network import CheckpointError, PRETRAINED_DIR, load_pretrained
+    from exo_pin.network import PRETRAINED_DIR, CheckpointError, load_pretrained
 
     if (PRETRAINED_DIR / "model.json").exists():
         net, meta = load_pretrained()

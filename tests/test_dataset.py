@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import socket
@@ -15,9 +14,11 @@ import numpy as np
 import pytest
 
 import exo_pin
-from exo_pin.batch import RobotStack, ctc_batch, ideal_torques_batch
+from exo_pin.controllers.ctc import ctc_batch
 from exo_pin.dataset import GenerationConfig, correlation_table, generate, make_plan, open_dataset
+from exo_pin.dataset.stats import correlation_from_moments, run_moments
 from exo_pin.motions import paper_motion
+from exo_pin.stack import RobotStack, ideal_torques_batch
 
 SMALL = dict(speeds_deg_s=(90.0, 100.0), heights_in=(60.0, 70.0), weights_lb=(150.0, 200.0, 250.0), subjects_per_task=2)
 
@@ -67,7 +68,20 @@ def test_correlation_table_matches_numpy(small_store):
     expected = np.corrcoef(np.hstack([x, y]).astype(np.float64).T)[:23, 23:]
     np.testing.assert_allclose(corr, np.nan_to_num(expected), atol=1e-6)
     table = correlation_table(corr)
-    assert table.count("\n") == 25 and "| q1_d |" in table and "tau7" in table
+    assert len(table.strip().splitlines()) == 25 and "| q1_d |" in table and "tau7" in table
+
+
+def test_correlation_of_a_constant_column_is_undefined():
+    """One subject: height and mass do not vary, so they have no r (not 1.8e308, not 0)."""
+    rng = np.random.default_rng(0)
+    ref, tau = rng.normal(size=(500, 21)), rng.normal(size=(500, 1, 7))
+    tau[:, 0, 0] += 2 * ref[:, 0]
+    m = run_moments(ref, np.array([[1.778, 77.1]]), tau).sum(axis=0)
+    r = correlation_from_moments(m)
+    assert np.isnan(r[21:]).all() and np.isfinite(r[:21]).all()
+    expected = np.corrcoef(np.hstack([ref, tau[:, 0]]).T)[:21, 21:]
+    np.testing.assert_allclose(r[:21], expected, atol=1e-10)
+    assert "| height_m | n/a |" in correlation_table(r)
 
 
 def test_same_seed_same_dataset(tmp_path):

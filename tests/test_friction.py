@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import math
 
 import numpy as np
@@ -11,6 +12,8 @@ from hypothesis import strategies as st
 
 from exo_pin import StribeckFriction, leg_friction, paper_demo_friction
 from exo_pin.friction import plot_figure4
+from exo_pin.paper import FIG4_FRICTION
+from exo_pin.resources import leg_table
 
 FRICTIONS = [paper_demo_friction(), leg_friction()]
 
@@ -43,6 +46,10 @@ def test_breakaway_point(fr):
 def test_paper_demo_values():
     fr = paper_demo_friction()
     assert (fr.breakaway_torque[0], fr.coulomb_torque[0], fr.viscous[0], fr.breakaway_velocity[0]) == (15.0, 10.0, 5.0, 0.01)
+    p = FIG4_FRICTION  # the same numbers, from the paper's module
+    assert fr.breakaway_torque[0] == pytest.approx(p["breakaway_fraction"] * p["peak_torque_nm"], rel=1e-15)
+    assert fr.coulomb_torque[0] == pytest.approx(p["coulomb_fraction"] * p["peak_torque_nm"], rel=1e-15)
+    assert (fr.viscous[0], fr.breakaway_velocity[0]) == (p["viscous_nm_s_per_rad"], p["breakaway_velocity_rad_s"])
     # Hand-computed from eq (41) at 100 rad/s: Stribeck term vanishes, tanh saturates.
     assert fr.torque([100.0])[0] == pytest.approx(10.0 + 500.0, rel=1e-12)
     # Stribeck peak: local maximum of the total near omega_brk.
@@ -69,6 +76,14 @@ def test_vectorised_over_batches_and_joints():
         np.testing.assert_allclose(out[..., j], single.torque(batch[..., j:j + 1])[..., 0], rtol=1e-14)
 
 
+def test_leg_yaml_ratios_are_fig4s():
+    """leg.yaml applies Fig 4's ratios to each joint's torque scale: they must agree with exo_pin.paper."""
+    r, p = leg_table()["friction_ratios"], FIG4_FRICTION
+    assert r["coulomb"] == p["coulomb_fraction"] and r["breakaway"] == p["breakaway_fraction"]
+    assert r["viscous_per_rad_s"] == pytest.approx(p["viscous_nm_s_per_rad"] / p["peak_torque_nm"], rel=1e-15)
+    assert r["breakaway_velocity"] == p["breakaway_velocity_rad_s"]
+
+
 def test_leg_parameters_follow_fig4_ratios():
     fr = leg_friction()
     np.testing.assert_allclose(fr.breakaway_torque / fr.coulomb_torque, 1.5)
@@ -86,5 +101,6 @@ def test_bad_parameters_are_refused():
 
 
 def test_figure4_png(tmp_path):
+    assert inspect.signature(plot_figure4).parameters["sweep"].default == FIG4_FRICTION["sweep_rad_s"] == 100.0
     path = plot_figure4(tmp_path / "fig4.png")
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 20_000

@@ -1,6 +1,6 @@
 """Kinematics: Table 1 by an independent modified-DH implementation, yourdfpy, anatomy.
 
-The DH forward kinematics below is written from Table 1 and eq (1) (with the errata's
+The DH forward kinematics below is written from Table 1 and eq (1) (with docs/paper-notes.md's
 correction: the top-right entry is the link length a_{i-1}), never from eqs (2)-(8).
 """
 
@@ -14,6 +14,7 @@ import pytest
 import yourdfpy
 
 from exo_pin import JOINT_NAMES
+
 
 # Table 1: (a_{i-1}, alpha_{i-1}, d_i, theta offset), with l1 = thigh, l2 = shank, a1 = joint 7 drop.
 def table1(l1: float, l2: float, a1: float):
@@ -42,7 +43,7 @@ def dh_link(a: float, alpha: float, d: float, theta: float) -> np.ndarray:
 
 # DH base (x0 up, z0 forward, leg along -x0) expressed in REP-103 pelvis axes.
 R_BASE = np.column_stack([(0.0, 0.0, 1.0), (0.0, -1.0, 0.0), (1.0, 0.0, 0.0)])
-# Joint signs of the conventions relative to DH: all equal except the knee (errata page).
+# Joint signs of the conventions relative to DH: all equal except the knee (docs/paper-notes.md).
 DH_SIGN = np.array([1, 1, 1, -1, 1, 1, 1], dtype=float)
 
 

@@ -5,8 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from exo_pin.motions import (MODES, TABLE2_SPEEDS_DEG_S, gait_motion, paper_motion, paper_motion_duration,
-                             rom_limits)
+from exo_pin.motions import MODES, TABLE2_SPEEDS_DEG_S, gait_motion, paper_motion, paper_motion_duration, rom_limits
 
 
 def central_difference(x, t):
@@ -59,6 +58,17 @@ def test_smooth_to_the_second_derivative(mode):
 
 def test_table2_speeds():
     assert TABLE2_SPEEDS_DEG_S == tuple(float(s) for s in range(10, 101, 10))
+
+
+def test_paper_numbers_and_rom_limits_are_re_exports():
+    """motions keeps its old names, but they are defined once: in exo_pin.paper and exo_pin.resources."""
+    from exo_pin import motions, paper, resources
+
+    assert motions.TABLE2_SPEEDS_DEG_S is paper.TABLE2_SPEEDS_DEG_S
+    assert motions.MODES is paper.TABLE2_MODES == ("sequential", "simultaneous")
+    assert motions.rom_limits is resources.rom_limits
+    # the default speed of the comparison and the ANOVA is our choice (the paper does not say), on Table 2's grid
+    assert motions.DEFAULT_SPEED_DEG_S == max(paper.TABLE2_SPEEDS_DEG_S) == 100.0
 
 
 def test_gait_family():

@@ -4,14 +4,15 @@ from __future__ import annotations
 
 import json
 import tracemalloc
+from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 
-from exo_pin.network import (CheckpointError, FastMLP, InverseDynamicsNet, export_onnx, export_torchscript, load,
-                             save)
-from exo_pin.train import History, evaluate, plot_curves, split_of, train_lm
+from exo_pin.dataset import split_of
+from exo_pin.network import CheckpointError, FastMLP, InverseDynamicsNet, export_onnx, export_torchscript, load, save
+from exo_pin.train import History, evaluate, plot_curves, train_lm
 
 
 @pytest.fixture()
@@ -167,3 +168,50 @@ def test_lm_scores_every_row_once_on_large_sets():
         expected = float(((pred - net.normalize_outputs(torch.as_tensor(y_big)).double()) ** 2).mean())
     hist = train_lm(net, (x_big[:200], y_big[:200]), (x_big, y_big), epochs=1, progress=False)
     assert hist.val[0] == pytest.approx(expected, rel=1e-5)
+
+
+def test_numba_caches_outside_the_package(tmp_path):
+    """The compiled kernels are cached in the user's cache, never beside the installed package
+    (leftover files there once shadowed a later editable install of the same environment)."""
+    import os
+    import subprocess
+    import sys
+
+    import exo_pin.fastpath
+
+    package = Path(exo_pin.fastpath.__file__).parent
+    before = set(package.rglob("*.nb[ic]"))
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"} | {"XDG_CACHE_HOME": str(tmp_path)}
+    code = ("import numpy as np; from exo_pin.fastpath import FusedMLP; "
+            "f = FusedMLP([np.ones((3, 2)), np.ones((1, 3))], [np.zeros(3), np.zeros(1)]); print(f(np.ones(2))[0])")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert float(out.stdout) == pytest.approx(3 * np.tanh(2.0))
+    assert list((tmp_path / "exo_pin" / "numba").rglob("*.nbi")), "no numba cache in the user's cache directory"
+    assert set(package.rglob("*.nb[ic]")) == before
+
+
+def test_the_shipped_model_says_what_it_was_trained_from():
+    """Reproducible provenance: the data set's configuration hash (the paper grid's), the parent's hash."""
+    from exo_pin.dataset import GenerationConfig
+    from exo_pin.network import load_pretrained
+
+    _, meta = load_pretrained()
+    assert meta["trained_on"]["config_sha256"] == GenerationConfig.paper().hash()
+    assert "/tmp" not in json.dumps(meta["trained_on"])
+    assert len(meta["parent"]["sha256"]) == 64 and meta["parent"]["lineage"][-1]["sha256"] == meta["sha256"]
+
+
+def test_a_trained_model_records_its_data_parent_and_package(tmp_path):
+    from exo_pin.dataset import GenerationConfig, generate, open_dataset
+    from exo_pin.training_run import TrainOptions, run_training
+
+    cfg = GenerationConfig(modes=(), gait_motions=1, gait_duration_s=0.5, heights_in=(70.0,), weights_lb=(170.0,),
+                           labels="ideal")
+    generate(cfg, tmp_path / "d.zarr", workers=1, progress=False)
+    first = run_training(tmp_path / "d.zarr", tmp_path / "a", TrainOptions(optimizer="adam", epochs=1, progress=False))
+    assert first["trained_on"]["config_sha256"] == cfg.hash() == open_dataset(tmp_path / "d.zarr").config_sha256
+    assert first["parent"] is None and first["package"]["version"]
+    second = run_training(tmp_path / "d.zarr", tmp_path / "b",
+                          TrainOptions(optimizer="lm", epochs=1, lm_samples=200, init=str(tmp_path / "a"), progress=False))
+    parent = json.loads((tmp_path / "a" / "model.json").read_text())
+    assert second["parent"]["sha256"] == parent["sha256"]

@@ -1,7 +1,8 @@
 """What `pip install .` (not editable) ships: every subpackage, the templates and the model."""
 
-import tomllib
 from pathlib import Path
+
+import tomllib
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -21,3 +22,13 @@ def test_data_files_are_declared():
     if shipped:
         assert {"model.json", "model.safetensors"} <= shipped
         assert any(pattern.startswith("pretrained/") for pattern in config["exo_pin"])
+
+
+def test_the_benchmark_suites_import():
+    """benchmarks/ stays out of the default run; it must still import against the current package."""
+    import subprocess
+    import sys
+
+    res = subprocess.run([sys.executable, "-m", "pytest", "benchmarks", "--collect-only", "-q", "-p", "no:cacheprovider"],
+                         cwd=ROOT, capture_output=True, text=True)
+    assert res.returncode == 0, res.stdout[-2000:]

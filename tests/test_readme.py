@@ -1,4 +1,4 @@
-"""The README's two commands and its tour stay true."""
+"""The README's two commands, its tour and its links stay true."""
 
 import re
 import subprocess
@@ -9,18 +9,42 @@ ROOT = Path(__file__).resolve().parent.parent
 README = (ROOT / "README.md").read_text()
 
 
-def fenced(lang: str = "") -> list[str]:
-    return re.findall(rf"```{lang}\n(.*?)```", README, flags=re.S)
+def fenced(lang: str = "", text: str = README) -> list[str]:
+    return re.findall(rf"```{lang}\n(.*?)```", text, flags=re.S)
 
 
-def test_ci_runs_the_readme_test_command():
-    commands = [b.strip() for b in fenced() if "pytest" in b and "venv" in b]
-    assert len(commands) == 1
-    assert commands[0] in (ROOT / ".ci" / "run").read_text()
+def readme_commands() -> list[str]:
+    block = README.split("<!-- readme-commands -->")[1].split("<!-- /readme-commands -->")[0]
+    return [line for b in fenced(text=block) for line in b.splitlines() if line.startswith("python3 -m venv")]
 
 
-def test_readme_main_command_runs_the_demo():
-    assert any("exo-pin demo" in b and "pip install ." in b for b in fenced())
+def test_the_two_commands_demo_then_tests():
+    demo, tests = readme_commands()
+    assert "pip install . " in demo and "exo-pin demo" in demo
+    assert "pip install -e '.[test]'" in tests and "pytest" in tests
+
+
+def test_ci_runs_the_readme_commands_in_order():
+    """.ci/run reads the two commands from the README's markers and runs them in order, then ruff."""
+    ci = (ROOT / ".ci" / "run").read_text()
+    assert "readme-commands" in ci and 'bash -c "${COMMANDS[0]}"' in ci and 'bash -c "${COMMANDS[1]}"' in ci
+    assert ci.index("COMMANDS[0]}\"") < ci.index("COMMANDS[1]}\"") < ci.index("ruff check")
+    extracted = subprocess.run(
+        ["bash", "-c", "sed -n '/<!-- readme-commands -->/,/<!-- \\/readme-commands -->/p' README.md | grep '^python3 -m venv'"],
+        cwd=ROOT, capture_output=True, text=True, check=True).stdout.splitlines()
+    assert extracted == readme_commands()
+
+
+def test_readme_is_an_entry_point():
+    assert len(README.splitlines()) < 250
+    for needle in ("shared/", "errata", "main job", "the target was"):
+        assert needle not in README, needle
+
+
+def test_every_relative_link_resolves():
+    for doc in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
+        for target in re.findall(r"\]\(([^)#:]+)(?:#[^)]*)?\)", doc.read_text()):
+            assert (doc.parent / target).exists(), f"{doc.name}: broken link {target}"
 
 
 def test_readme_tour_runs(tmp_path):

@@ -7,10 +7,11 @@ import pinocchio as pin
 import pytest
 
 import exo_pin
-from exo_pin.batch import RobotStack, ctc_batch
 from exo_pin.controllers import ComputedTorque, Controller, Reference
+from exo_pin.controllers.ctc import ctc_batch
 from exo_pin.motions import paper_motion
 from exo_pin.simulate import Plant, simulate
+from exo_pin.stack import RobotStack
 from exo_pin.trajectory import Trajectory
 
 
@@ -100,7 +101,7 @@ def test_ctc_error_decays_as_its_gains_predict(frictionless_leg):
 
 def test_stiff_pd_on_the_foot(leg):
     """The hybrid's gains on the foot: implicit at 1 kHz is stable and matches Radau; the explicit
-    scheme is refused; a 1 kHz sampled (ZOH) loop diverges, as the errata page predicts."""
+    scheme is refused; a 1 kHz sampled (ZOH) loop diverges, as docs/paper-notes.md predicts."""
     motion = short(paper_motion("simultaneous", 100.0), 0.5)
     plant = Plant(leg)
     ref = simulate(JointPD(leg), plant, motion, scheme="radau")
@@ -149,13 +150,15 @@ def test_metrics_and_files(leg, motion, tmp_path):
 
 
 def test_batched_ctc_equals_single_runs(motion):
-    legs = [exo_pin.load_subject(exo_pin.Subject.from_imperial(h, w), geometry=False) for h, w in ((50, 250), (75, 150), (70, 170))]
+    subjects = ((50, 250), (75, 150), (70, 170))
+    legs = [exo_pin.load_subject(exo_pin.Subject.from_imperial(h, w), geometry=False) for h, w in subjects]
     stack = RobotStack(legs)
     batch = ctc_batch(stack, motion)
     for i, leg in enumerate(legs):
         single = simulate(ComputedTorque(leg), Plant(leg), motion, scheme="explicit")
         np.testing.assert_allclose(batch.tau[:, i], single.tau, rtol=1e-10, atol=1e-10)
-        np.testing.assert_allclose(np.degrees(batch.max_abs_error[i]), single.metrics()["max_abs_error_deg"], rtol=1e-6, atol=1e-9)
+        np.testing.assert_allclose(np.degrees(batch.max_abs_error[i]), single.metrics()["max_abs_error_deg"],
+                                   rtol=1e-6, atol=1e-9)
 
 
 def test_stack_dynamics_equal_each_robot(rng=np.random.default_rng(4)):
@@ -169,3 +172,26 @@ def test_stack_dynamics_equal_each_robot(rng=np.random.default_rng(4)):
         d = leg.create_data()
         np.testing.assert_allclose(pin.rnea(leg.model, d, q[s], v[s], a[s]), tau[s], rtol=1e-14, atol=1e-14)
         np.testing.assert_allclose(pin.aba(leg.model, d, q[s], v[s], tau[s]), acc[s], rtol=1e-12, atol=1e-12)
+
+
+def test_every_scheme_assembles_the_same_result(leg, motion):
+    """One assembler: every scheme reports the requested rate, the controller's name, the subject
+    and arrays of one length; the fixed-step schemes share one divergence check."""
+    from exo_pin.simulate import SCHEMES
+
+    assert SCHEMES == ("implicit", "explicit", "zoh", "radau")
+    brief = short(motion, 0.02)
+    for scheme in SCHEMES:
+        res = simulate(ComputedTorque(leg), Plant(leg), brief, scheme=scheme)
+        assert (res.scheme, res.controller, res.diverged, res.message) == (scheme, "ctc", False, "completed")
+        assert type(res.control_rate_hz) is float and res.control_rate_hz == 1000.0
+        assert res.subject == pytest.approx({"height_m": 1.778, "mass_kg": 170 * 0.45359237})
+        for a in (res.q_ref, res.q, res.v, res.tau, res.tau_ideal):
+            assert a.shape == (21, 7), scheme
+        assert res.t.shape == res.tick_us.shape == (21,) and np.all(res.tick_us > 0)
+    for scheme in ("implicit", "explicit", "zoh"):
+        far = simulate(ComputedTorque(leg), Plant(leg), brief, scheme=scheme, q0=brief.q[0] - 0.1, runaway_error_rad=0.05)
+        assert far.diverged and far.t.size == 1, scheme  # the runaway sample is kept
+        assert far.message == "diverged at t = 0.0000 s: tracking error 5.7 deg exceeds 2.9 deg"
+        bad = simulate(ComputedTorque(leg), Plant(leg), brief, scheme=scheme, v0=np.full(7, np.nan))
+        assert bad.diverged and bad.t.size == 0 and "non-finite state" in bad.message, scheme  # dropped

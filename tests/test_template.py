@@ -17,7 +17,7 @@ from exo_pin.resources import TEMPLATE, leg_table
 
 XACRO = str(Path(sys.executable).with_name("xacro"))
 
-CONVENTION = {  # shared/conventions.md: name -> axis in zero pose
+CONVENTION = {  # docs/conventions.md: name -> axis in zero pose
     "hip_adduction": (1, 0, 0),
     "hip_flexion": (0, -1, 0),
     "hip_rotation": (0, 0, 1),
@@ -63,7 +63,8 @@ def test_visual_geometry_for_every_segment(robot):
 
 @pytest.mark.parametrize(
     ("armature", "expected"),
-    [(None, [0.01] * 7), (0.0, [0.0] * 7), (0.02, [0.02] * 7), ([0.001 * (i + 1) for i in range(7)], [0.001 * (i + 1) for i in range(7)])],
+    [(None, [0.01] * 7), (0.0, [0.0] * 7), (0.02, [0.02] * 7),
+     ([0.001 * (i + 1) for i in range(7)], [0.001 * (i + 1) for i in range(7)])],
 )
 def test_armature_round_trips_through_the_urdf(subject, armature, expected):
     robot = exo_pin.load_subject(subject, armature=armature, geometry=False)

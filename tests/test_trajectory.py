@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
 from exo_pin.motions import gait_motion, paper_motion
+from exo_pin.references import reference_from_spec
 from exo_pin.trajectory import Trajectory, TrajectoryFileError, read_csv, write_csv
 
 
@@ -77,7 +80,8 @@ GOOD = [[0.1 * i] + [0.0] * 7 for i in range(6)]
         ("t,q1,q2,q3,q4,q5,q6", GOOD, r"row 1 \(header\): missing column\(s\) q7"),
         (HEADER, GOOD[:3] + [[0.3, 0, "nan", 0, 0, 0, 0, 0]] + GOOD[4:], r"row 5, column q2: nan is not finite"),
         (HEADER, GOOD[:3] + [[0.2] + [0.0] * 7] + GOOD[4:], r"row 5, column t: time 0.2 does not increase"),
-        (HEADER, GOOD[:2] + [[0.2, 0, 0, 0, 3.5, 0, 0, 0]] + GOOD[3:], r"row 4, column q4: 3.5 rad is far outside the joint limits"),
+        (HEADER, GOOD[:2] + [[0.2, 0, 0, 0, 3.5, 0, 0, 0]] + GOOD[3:],
+         r"row 4, column q4: 3.5 rad is far outside the joint limits"),
         (HEADER, GOOD[:1] + [[0.1, 0, 0, "abc", 0, 0, 0, 0]] + GOOD[2:], r"row 3, column q3: not a number: 'abc'"),
         (HEADER, GOOD[:2], r"needs at least 4 samples"),
     ],
@@ -92,3 +96,53 @@ def test_malformed_files_are_refused(tmp_path, header, rows, pattern):
 def test_missing_file(tmp_path):
     with pytest.raises(TrajectoryFileError, match="cannot read"):
         read_csv(tmp_path / "none.csv")
+
+
+def test_trajectory_does_not_import_motions(tmp_path):
+    """trajectory sits below motions (motions builds Trajectory objects): no import back, lazy or not."""
+    code = ("import sys, exo_pin.trajectory as t; t.read_csv(sys.argv[1]); "
+            "assert 'exo_pin.motions' not in sys.modules, 'exo_pin.motions imported'")
+    path = write_rows(tmp_path / "ok.csv", HEADER, GOOD)
+    res = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+
+
+# --- trajectory specs (exo_pin.references), as `exo-pin track --trajectory` takes them ---------
+
+
+def test_spec_paper_and_gait_motions():
+    tr = reference_from_spec("paper:sequential:50", 500.0)
+    np.testing.assert_array_equal(tr.q, paper_motion("sequential", 50.0, 500.0).q)
+    assert tr.t[1] == pytest.approx(1 / 500.0)
+    np.testing.assert_array_equal(reference_from_spec("gait:3:1.5", 200.0).q, gait_motion(3, 1.5, 200.0).q)
+    assert reference_from_spec("gait:3", 100.0).duration == pytest.approx(gait_motion(3, rate_hz=100.0).duration)
+
+
+def test_spec_csv_file(tmp_path):
+    path = write_csv(paper_motion("simultaneous", 80.0, 200.0), tmp_path / "m.csv")
+    tr = reference_from_spec(str(path), 1000.0)  # a file keeps its own samples
+    np.testing.assert_array_equal(tr.q, read_csv(path).q)
+    assert tr.name == "m"
+
+
+@pytest.mark.parametrize(("spec", "pattern"), [
+    ("paper:sequential", r"--trajectory: expected paper:MODE:SPEED_DEG_S, got 'paper:sequential'"),
+    ("paper:sequential:fast", r"--trajectory: bad speed in 'paper:sequential:fast'"),
+    ("paper:zigzag:10", r"mode: expected one of sequential, simultaneous"),
+    ("paper:sequential:-1", r"speed_deg_s: must be positive"),
+    ("gait:x", r"--trajectory: expected gait:SEED\[:SECONDS\], got 'gait:x'"),
+    ("gait:", r"--trajectory: expected gait:SEED"),
+    ("nope.csv", r"nope.csv: cannot read"),
+])
+def test_spec_errors_name_the_option(spec, pattern):
+    with pytest.raises(ValueError, match=pattern):
+        reference_from_spec(spec, 1000.0, what="--trajectory")
+
+
+def test_cli_load_reference_is_the_library_function():
+    from exo_pin.cli import load_reference
+
+    np.testing.assert_array_equal(load_reference("paper:simultaneous:100", 250.0).q,
+                                  reference_from_spec("paper:simultaneous:100", 250.0).q)
+    with pytest.raises(ValueError, match="^--trajectory: expected paper"):
+        load_reference("paper:x", 250.0)

@@ -14,7 +14,7 @@
 -->
 <anthropometry xmlns:xacro="http://www.ros.org/wiki/xacro">
   <!-- eq (15): Contini's D = 0.69 + 0.9 h/w^(1/3) (h in m, w in kg) rewritten for inches and
-       pounds. B_d is a specific gravity (g/cm^3), not lb/ft^3 as printed (errata page). -->
+       pounds. B_d is a specific gravity (g/cm^3), not lb/ft^3 as printed (docs/paper-notes.md). -->
   <xacro:property name="height_in" value="${height_m / 0.0254}"/>
   <xacro:property name="weight_lb" value="${mass_kg / 0.45359237}"/>
   <xacro:property name="body_density"
@@ -25,7 +25,7 @@
   <!-- One segment: eqs (16)-(18) density, (20)-(22) volume, (23)-(25) mass, (26)-(28) length,
        (30)-(32) COM, (33)-(35) principal inertias. Densities are read as offsets from the
        body density, rho = base + slope (B_d - 1): read literally (base + slope B_d) the thigh
-       would be denser than bone (errata page). The smallest radius of gyration belongs to
+       would be denser than bone (docs/paper-notes.md). The smallest radius of gyration belongs to
        the segment's long axis, which is z for thigh and shank and x for the foot. -->
   <xacro:macro name="segment" params="seg long_axis">
     <xacro:property name="c" value="${coeffs['segments'][seg]}"/>

@@ -12,11 +12,11 @@
     armature               reflected rotor inertia, kg m^2: empty = leg.yaml defaults,
                            one number = every joint, seven numbers = per joint
 
-  Frames and signs follow shared/conventions.md: base `pelvis` (x forward, y left, z up),
+  Frames and signs follow docs/conventions.md: base `pelvis` (x forward, y left, z up),
   zero pose upright. The chain is Table 1 (Craig's modified DH) turned into REP-103 axes:
   hip joints 1-3 concurrent at the pelvis origin, knee l1 below the hip, ankle l2 below the
   knee, joint 7 a1 below the ankle axis. The knee's positive sense is flexion, the opposite
-  of Table 1's DH sense (errata page). Armature is written as ros_control transmissions with
+  of Table 1's DH sense (docs/paper-notes.md). Armature is written as ros_control transmissions with
   Drake's rotor_inertia/gear_ratio tags (reflected inertia = rotor_inertia * gear_ratio^2),
   since URDF has no armature element; exo_pin reads it back into pinocchio's model.armature.
 -->

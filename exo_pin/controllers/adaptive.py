@@ -6,7 +6,10 @@ theta the 10 dynamic parameters of each link (mass, first moments, rotational in
 e = q_d - q, the reference velocity qd_r = qd_d + Lambda e and acceleration qdd_r = qdd_d +
 Lambda de, and s = de + Lambda e,
 
-.. math::  \\tau = Y(q, \\dot q, \\ddot q_r)\\,\\hat\\theta + J_m \\ddot q_r + \\hat\\tau_f(\\dot q) + K_D s,\\qquad \\dot{\\hat\\theta} = \\Gamma\\, Y^T s
+.. math::
+
+    \\tau = Y(q, \\dot q, \\ddot q_r)\\,\\hat\\theta + J_m \\ddot q_r + \\hat\\tau_f(\\dot q) + K_D s,
+    \\qquad \\dot{\\hat\\theta} = \\Gamma\\, Y^T s
 
 Departure from Slotine-Li: their regressor is Y(q, qd, qd_r, qdd_r), with the Coriolis matrix
 applied to qd_r; Pinocchio's regressor evaluates C(q, qd) qd instead, which differs by
@@ -22,6 +25,7 @@ import pinocchio as pin
 from ..dynamics import mass_matrix
 from ..friction import StribeckFriction
 from ..model import Robot
+from ..paper import HYBRID_KP, HYBRID_KV
 from .base import Controller, Reference, Vector
 
 __all__ = ["Adaptive", "link_parameters"]
@@ -46,7 +50,7 @@ class Adaptive(Controller):
 
     name = "adaptive"
 
-    def __init__(self, robot: Robot, lam: float | Vector = 12.0, kd: float | Vector = 250.0,
+    def __init__(self, robot: Robot, lam: float | Vector = HYBRID_KP / HYBRID_KV, kd: float | Vector = HYBRID_KV,
                  gamma: float = 10.0, compensate_friction: bool = True) -> None:
         super().__init__()
         n = robot.nv

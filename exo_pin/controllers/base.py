@@ -49,7 +49,7 @@ class Controller(abc.ABC):
         """Forget internal state before a new run (integrators, adaptive estimates, ...)."""
         self.last_split = None
 
-    def advance(self, dt: float, t: float, q: Vector, v: Vector, ref: Reference) -> None:
+    def advance(self, dt: float, t: float, q: Vector, v: Vector, ref: Reference) -> None:  # noqa: B027 (optional hook)
         """Integrate the controller's own state over one control period (default: none).
 
         :meth:`compute` must not change the controller's state: the simulator may evaluate it

@@ -6,22 +6,27 @@ evaluated as one RNEA call, ``rnea(q, v, a_cmd)`` with ``a_cmd`` in brackets, pl
 friction at the measured velocity. The paper gives no gains; the defaults Kp = 400 s^-2,
 Kv = 40 s^-1 place both error poles at -20 rad/s (critically damped, 0.2 s settling), fast
 next to the motions (at most a few Hz) and slow next to a 1 kHz control rate. The friction
-term is the errata page's remedy: eq (44) alone leaves the distal joints' friction
+term is the remedy (docs/paper-notes.md): eq (44) alone leaves the distal joints' friction
 (0.1-0.3 N m against under 1 N m/rad of effective stiffness on joint 7) uncompensated, with
 errors of tens of degrees; ``compensate_friction=False`` gives eq (44) as printed.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import pinocchio as pin
+from numpy.typing import NDArray
 
 from ..dynamics import mass_matrix
 from ..friction import StribeckFriction
 from ..model import Robot
+from ..stack import RobotStack
+from ..trajectory import Trajectory
 from .base import Controller, Reference, Vector
 
-__all__ = ["ComputedTorque", "DEFAULT_KP", "DEFAULT_KV"]
+__all__ = ["ComputedTorque", "ModelReferenceCTC", "BatchRun", "ctc_batch", "DEFAULT_KP", "DEFAULT_KV"]
 
 DEFAULT_KP = 400.0
 """Position gain, 1/s^2 (acceleration units, as eq 44): error natural frequency 20 rad/s."""
@@ -116,3 +121,81 @@ class ModelReferenceCTC(ComputedTorque):
         e, de = self.e_m
         p = self._phi
         self.e_m = (p[0, 0] * e + p[0, 1] * de, p[1, 0] * e + p[1, 1] * de)
+
+
+@dataclass(frozen=True, eq=False)
+class BatchRun:
+    """Closed-loop results of K robots along one reference, at the control rate.
+
+    Attributes:
+        tau: recorded controller torques, ``(n, K, nv)``, N m.
+        max_abs_error: largest |q_d - q| per robot and joint, ``(K, nv)``, rad.
+        diverged: per robot.
+    """
+
+    tau: NDArray[np.float64]
+    max_abs_error: NDArray[np.float64]
+    diverged: NDArray[np.bool_]
+
+
+def ctc_batch(stack: RobotStack, trajectory: Trajectory, kp: float = DEFAULT_KP, kv: float = DEFAULT_KV,
+              compensate_friction: bool = True, runaway_error_rad: float = 1.0,
+              dtype: type = np.float64) -> BatchRun:
+    """Computed torque control (eq 44) of every robot of ``stack`` along ``trajectory``.
+
+    The trajectory must already be sampled at the control rate (uniform ``t``). Each step:
+    ``tau = rnea(q, v, a_cmd) + f(v)``, ``a = aba(q, v, tau - f(v))``, then
+    ``q += h v + h^2 a / 2``, ``v += h a`` (the ``explicit`` scheme; CTC's error poles at
+    -sqrt(kp) are far from stiff at control rates). Robots start on the reference. Divergence
+    (non-finite state, error above ``runaway_error_rad``) is checked every 1,024 steps; the
+    torques of a diverged batch after that point are NaN and the robots flagged.
+    """
+    dt = np.diff(trajectory.t)
+    h = float(dt[0])
+    if not np.allclose(dt, h, rtol=1e-9, atol=0):
+        raise ValueError("trajectory: must be uniformly sampled (resample it to the control rate)")
+    K, nv, n = stack.k, stack.nv, trajectory.n
+    model, data = stack.model, stack.data
+    fr = stack.friction if compensate_friction else None
+    plant_fr = stack.friction
+    kp, kv = float(kp), float(kv)
+    q = np.tile(trajectory.q[0], K)
+    v = np.tile(trajectory.qd[0], K)
+    tau_log = np.empty((n, K, nv), dtype=dtype)  # float32 halves a data set's memory traffic
+    max_err = np.zeros(K * nv)
+    diverged = np.zeros(K, dtype=bool)
+    err, a_cmd = np.empty(K * nv), np.empty(K * nv)
+    half_h2 = 0.5 * h * h
+    block = 1024
+    for b0 in range(0, n, block):
+        # The reference of the next steps, tiled over the robots once per block.
+        qr = np.tile(trajectory.q[b0:b0 + block], (1, K))
+        vr = np.tile(trajectory.qd[b0:b0 + block], (1, K))
+        ar = np.tile(trajectory.qdd[b0:b0 + block], (1, K))
+        for i in range(qr.shape[0]):
+            k = b0 + i
+            np.subtract(qr[i], q, out=err)
+            np.maximum(max_err, np.abs(err), out=max_err)
+            np.subtract(vr[i], v, out=a_cmd)
+            a_cmd *= kv
+            a_cmd += ar[i]
+            a_cmd += kp * err
+            f_plant = plant_fr.torque(v) if plant_fr is not None else None
+            tau = pin.rnea(model, data, q, v, a_cmd)
+            if fr is not None:
+                tau = tau + f_plant
+            tau_log[k] = tau.reshape(K, nv)
+            if k == n - 1:
+                break
+            drive = tau - f_plant if plant_fr is not None else tau
+            a = pin.aba(model, data, q, v, drive)
+            q = q + h * v + half_h2 * a
+            v = v + h * a
+        if not np.all(np.isfinite(q)) or max_err.max() > runaway_error_rad:
+            per_robot = max_err.reshape(K, nv).max(axis=1)
+            diverged = ~np.isfinite(q).reshape(K, nv).all(axis=1) | ~(per_robot <= runaway_error_rad)
+            if diverged.any():
+                tau_log[k + 1:] = np.nan
+                break
+    max_err = max_err.reshape(K, nv)
+    return BatchRun(tau_log, max_err, diverged)

@@ -2,12 +2,15 @@
 
 All three apply the same feedback, the hybrid's PD of Figs 12-13 in torque units,
 
-.. math::  \\tau = \\tau_{ff} + K_p (q_d - q) + K_v (\\dot q_d - \\dot q),\\quad K_p = 3000\\ \\mathrm{N\\,m/rad},\\ K_v = 250\\ \\mathrm{N\\,m\\,s/rad}
+.. math::
+
+    \\tau = \\tau_{ff} + K_p (q_d - q) + K_v (\\dot q_d - \\dot q),
+    \\quad K_p = 3000\\ \\mathrm{N\\,m/rad},\\ K_v = 250\\ \\mathrm{N\\,m\\,s/rad}
 
 and differ only in the feedforward: none (``pd``), the model's gravity at the measured posture
 (``pd_gravity``), or the network's prediction from the reference and the subject (``hybrid``).
 The two baselines are not in the paper; they show how much of the tracking the stiff PD does
-on its own (the errata page's observation).
+on its own (docs/paper-notes.md, control and stability).
 """
 
 from __future__ import annotations
@@ -18,14 +21,15 @@ import numpy as np
 import pinocchio as pin
 
 from ..model import Robot
+from ..paper import HYBRID_KP, HYBRID_KV
 from .base import Controller, Reference, Vector
 
 __all__ = ["PD", "PDGravity", "Hybrid", "PAPER_KP", "PAPER_KV"]
 
-PAPER_KP = 3000.0
-"""The hybrid's proportional gain, N m/rad, uniform over the joints (paper, section 5)."""
-PAPER_KV = 250.0
-"""The hybrid's derivative gain, N m s/rad."""
+PAPER_KP = HYBRID_KP
+"""The hybrid's proportional gain, N m/rad, uniform over the joints (paper, section 3; :mod:`exo_pin.paper`)."""
+PAPER_KV = HYBRID_KV
+"""The hybrid's derivative gain (the paper's K_d), N m s/rad (:mod:`exo_pin.paper`)."""
 
 
 def _per_joint(value: float | Vector, n: int, name: str) -> Vector:
@@ -111,6 +115,7 @@ class Hybrid(PD):
     def __init__(self, robot: Robot, kp: float | Vector = PAPER_KP, kv: float | Vector = PAPER_KV,
                  net=None) -> None:
         from ..fastpath import FusedMLP, hybrid_tick  # numba: imported by the hybrid only
+        from ..features import layout_for, pack_into
         from ..network import folded_layers
 
         super().__init__(robot, kp, kv)
@@ -119,29 +124,29 @@ class Hybrid(PD):
                              "load it with exo_pin.load_subject")
         if net is None:
             net, _ = _pretrained()
-        if net.n_inputs != 3 * robot.nv + 2 or net.n_outputs != robot.nv:
+        layout = layout_for(net.n_inputs, net.n_outputs)
+        if layout.nv != robot.nv:
             raise ValueError(f"hybrid: the network maps {net.n_inputs} inputs to {net.n_outputs} torques; "
-                             f"this robot needs {3 * robot.nv + 2} -> {robot.nv}")
-        self.mlp = FusedMLP(*folded_layers(net))
-        self._tick = hybrid_tick
+                             f"this robot of {robot.nv} joints needs a layout of {robot.nv} torques")
+        self.mlp = FusedMLP(*folded_layers(net))  # the network's weights, copied: net is not kept
+        self._tick, self._pack_into = hybrid_tick, pack_into
+        self._offsets = layout.offsets
         n = robot.nv
         self._subject = np.array([robot.subject.height_m, robot.subject.mass_kg])
-        self._x = np.empty(3 * n + 2)
+        self._x = np.empty(layout.n_inputs)
         self._ff, self._fb, self._tau = np.empty(n), np.empty(n), np.empty(n)
         z = np.zeros(n)  # compile (or load from numba's cache) now, not in the first control tick
         self.compute(0.0, z, z, Reference(z, z, z))
         self.last_split = None
 
     def feedforward(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
-        n = self.robot.nv
-        x = self._x
-        x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:] = ref.q, ref.qd, ref.qdd, self._subject
-        return self.mlp(x, self._ff)
+        self._pack_into(self._x, ref.q, ref.qd, ref.qdd, self._subject)
+        return self.mlp(self._x, self._ff)
 
     def compute(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
         """One fused compiled call (:func:`exo_pin.fastpath.hybrid_tick`): network + PD."""
         m = self.mlp
-        self._tick(m.flat, m.shapes, ref.q, ref.qd, ref.qdd, self._subject, q, v, self.kp, self.kv,
+        self._tick(m.flat, m.shapes, self._offsets, ref.q, ref.qd, ref.qdd, self._subject, q, v, self.kp, self.kv,
                    self._x, m.work, self._ff, self._fb, self._tau)
         self.last_split = (self._ff, self._fb)
         return self._tau.copy()

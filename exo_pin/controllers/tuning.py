@@ -1,6 +1,7 @@
 """One documented tuning procedure for every controller of the comparison (Tables 6-7).
 
-The paper gives gains only for the hybrid (Kp = 3000 N m/rad, Kv = 250 N m s/rad). For a fair
+The paper gives gains only for the hybrid (section 3: Kp = 3000 N m/rad, Kv = 250 N m s/rad,
+``HYBRID_KP`` and ``HYBRID_KV`` of :mod:`exo_pin.paper`). For a fair
 comparison every other controller gets the *same linear error dynamics per joint* at a tuning
 posture q0 (default standing, q = 0): joint j with inertia m_j = M(q0)_jj under the hybrid's PD
 has the error polynomial m_j p^2 + Kv p + Kp, with roots -p1 (slow, about Kp/Kv = 12 1/s) and
@@ -29,7 +30,7 @@ import numpy as np
 
 from ..dynamics import mass_matrix
 from ..model import Robot
-from .pd import PAPER_KP, PAPER_KV
+from ..paper import HYBRID_KP, HYBRID_KV
 
 __all__ = ["tuning_inertias", "error_poles", "paper_setting", "SMC_PHI"]
 
@@ -43,7 +44,7 @@ def tuning_inertias(robot: Robot, q0=None) -> np.ndarray:
     return np.diag(mass_matrix(robot.model, robot.model.createData(), q0)).copy()
 
 
-def error_poles(m: np.ndarray, kp: float = PAPER_KP, kv: float = PAPER_KV) -> tuple[np.ndarray, np.ndarray]:
+def error_poles(m: np.ndarray, kp: float = HYBRID_KP, kv: float = HYBRID_KV) -> tuple[np.ndarray, np.ndarray]:
     """(p1, p2) > 0 with m p^2 + kv p + kp = m (p + p1)(p + p2); critically damped pair if complex."""
     m = np.asarray(m, dtype=float)
     disc = kv ** 2 - 4.0 * kp * m
@@ -53,7 +54,7 @@ def error_poles(m: np.ndarray, kp: float = PAPER_KP, kv: float = PAPER_KV) -> tu
     return p1, p2
 
 
-def paper_setting(robot: Robot, kp: float = PAPER_KP, kv: float = PAPER_KV, q0=None) -> dict[str, dict]:
+def paper_setting(robot: Robot, kp: float = HYBRID_KP, kv: float = HYBRID_KV, q0=None) -> dict[str, dict]:
     """Keyword options of every controller under the procedure above, by controller name."""
     m = tuning_inertias(robot, q0)
     p1, p2 = error_poles(m, kp, kv)

@@ -5,7 +5,7 @@
 name: paper
 description: >-
   The paper's equations (15)-(35): Contini's body-density regression, segment densities
-  read as offsets from body density (see the errata page), segment volumes as fractions of
+  read as offsets from body density (docs/paper-notes.md), segment volumes as fractions of
   body volume, segment lengths as fractions of height.
 body_density:            # eq (15): B_d = a + b * H_in * W_lb^(-1/3), a specific gravity
   a: {value: 0.6905, source: "paper eq (15) (Contini 1972, rewritten for in and lb)"}
@@ -13,25 +13,25 @@ body_density:            # eq (15): B_d = a + b * H_in * W_lb^(-1/3), a specific
 segments:
   thigh:
     density_base: {value: 1.035, source: "paper eq (16)"}
-    density_slope: {value: 0.814, source: "paper eq (16), read as slope on (B_d - 1): errata page"}
+    density_slope: {value: 0.814, source: "paper eq (16), read as slope on (B_d - 1): docs/paper-notes.md"}
     volume_fraction: {value: 0.0922, source: "paper eq (20)"}
     length_fraction: {value: 0.245, source: "paper eq (26), of height"}
     com_fraction: {value: 0.41, source: "paper eq (30), of segment length from the hip"}
-    gyration_long: {value: 0.124, source: "paper eq (33), smallest radius -> long axis (errata page)"}
+    gyration_long: {value: 0.124, source: "paper eq (33), smallest radius -> long axis (docs/paper-notes.md)"}
     gyration_x: {value: 0.267, source: "paper eq (33)"}
     gyration_y: {value: 0.267, source: "paper eq (33)"}
   shank:
     density_base: {value: 1.065, source: "paper eq (17)"}
-    density_slope: {value: 1.0, source: "paper eq (17), read as offset on (B_d - 1): errata page"}
+    density_slope: {value: 1.0, source: "paper eq (17), read as offset on (B_d - 1): docs/paper-notes.md"}
     volume_fraction: {value: 0.0464, source: "paper eq (21)"}
-    length_fraction: {value: 0.285, source: "paper eq (27), of height (0.285 H is the knee height in Drillis-Contini; errata page)"}
+    length_fraction: {value: 0.285, source: "paper eq (27), of height (0.285 H is the knee height in Drillis-Contini; docs/paper-notes.md)"}
     com_fraction: {value: 0.393, source: "paper eq (31), of segment length from the knee"}
-    gyration_long: {value: 0.114, source: "paper eq (34), smallest radius -> long axis (errata page)"}
+    gyration_long: {value: 0.114, source: "paper eq (34), smallest radius -> long axis (docs/paper-notes.md)"}
     gyration_x: {value: 0.281, source: "paper eq (34), first transverse entry -> anteroposterior axis"}
     gyration_y: {value: 0.275, source: "paper eq (34), second transverse entry -> mediolateral axis"}
   foot:
     density_base: {value: 1.071, source: "paper eq (18)"}
-    density_slope: {value: 1.0, source: "paper eq (18), read as offset on (B_d - 1): errata page"}
+    density_slope: {value: 1.0, source: "paper eq (18), read as offset on (B_d - 1): docs/paper-notes.md"}
     volume_fraction: {value: 0.0124, source: "paper eq (22)"}
     length_fraction: {value: 0.152, source: "paper eq (28), of height (heel to toe)"}
     com_fraction: {value: 0.445, source: "paper eq (32), of foot length forward of the ankle"}

@@ -1,0 +1,79 @@
+"""One task of the data set (a worker's job): a motion for a block of subjects, closed loop.
+
+A computed torque controller (eq 44 with friction compensation,
+:func:`exo_pin.controllers.ctc.ctc_batch`) drives all the task's subjects at once through one
+Pinocchio model (:class:`~exo_pin.stack.RobotStack`); the desired motion and the controller's
+torques are recorded at the control rate. Workers only compute; the caller writes the store.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..controllers.ctc import ctc_batch
+from ..features import LEG
+from ..model import load_subject
+from ..stack import RobotStack, ideal_torques_batch
+from ..subject import Subject
+from ..trajectory import Trajectory
+from .plan import Task
+from .stats import run_moments
+
+__all__ = ["TaskResult", "compute_task"]
+
+
+@dataclass
+class TaskResult:
+    """What a task sends back: the shared reference, its subjects and their torques, and summaries."""
+
+    index: int
+    reference: NDArray[np.float32]    # (n, 3 nv): q_d, qd_d, qdd_d, shared by the task's runs
+    subjects: NDArray[np.float32]     # (K, 2): height_m, mass_kg
+    torques: NDArray[np.float32]      # (n, K, nv)
+    max_error_deg: NDArray[np.float32]  # (K, nv)
+    ideal_rms_nm: NDArray[np.float32]   # (K, nv)
+    moments: NDArray[np.float64]      # (K, 1 + n_inputs + nv, same)
+    diverged: NDArray[np.bool_]
+    seconds: float = 0.0
+
+
+_STACKS: dict = {}
+
+
+def _stack(subjects: tuple[tuple[float, float], ...], coefficients: str) -> RobotStack:
+    key = (subjects, coefficients)
+    if key not in _STACKS:
+        if len(_STACKS) >= 4:
+            _STACKS.pop(next(iter(_STACKS)))
+        _STACKS[key] = RobotStack([load_subject(Subject.from_imperial(h, w), coefficients, geometry=False)
+                                   for h, w in subjects])
+    return _STACKS[key]
+
+
+def compute_task(task: Task) -> TaskResult:
+    """Run one task: all its subjects along its motion, then summarise."""
+    t0 = time.perf_counter()
+    cfg = task.config
+    stack = _stack(task.subjects, cfg.coefficients)
+    traj = task.motion.build(cfg.rate_hz)
+    K, ds = stack.k, cfg.downsample
+    if cfg.labels == "ctc":
+        run = ctc_batch(stack, traj, cfg.kp, cfg.kv, dtype=np.float32)
+        tau, max_err, diverged = run.tau, run.max_abs_error, run.diverged
+        # Distance of the labels from the ideal inverse dynamics, on every 10th sample.
+        check = Trajectory(traj.t[::10], traj.q[::10], traj.qd[::10], traj.qdd[::10])
+        ideal_check = ideal_torques_batch(stack, check)
+        ideal_rms = np.sqrt(np.nanmean((tau[::10] - ideal_check) ** 2, axis=0))
+    else:
+        tau = ideal_torques_batch(stack, traj)
+        max_err, diverged, ideal_rms = np.zeros((K, stack.nv)), np.zeros(K, bool), np.zeros((K, stack.nv))
+    reference = LEG.reference_block(traj.q[::ds], traj.qd[::ds], traj.qdd[::ds])
+    subjects = np.array([[r.subject.height_m, r.subject.mass_kg] for r in stack.robots], dtype=np.float32)
+    torques = np.ascontiguousarray(tau[::ds], dtype=np.float32)
+    moments = run_moments(reference, subjects, torques)
+    return TaskResult(task.index, reference, subjects, torques, np.degrees(max_err).astype(np.float32),
+                      ideal_rms.astype(np.float32), moments, diverged, time.perf_counter() - t0)
