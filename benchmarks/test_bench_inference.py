@@ -15,6 +15,7 @@ import torch
 
 import exo_pin
 from exo_pin.bench import tick_cases
+from exo_pin.features import LEG
 
 ROBOTS = {"leg": lambda: exo_pin.load_subject(geometry=False),
           "panda": lambda: exo_pin.load_example_robot("panda", geometry=False)}
@@ -51,7 +52,7 @@ def test_batched_network_cpu(benchmark, batch):
 
     net, _ = load_pretrained()
     net = net.float().eval()
-    x = torch.randn(batch, 23)
+    x = torch.randn(batch, LEG.n_inputs)
 
     def run():
         with torch.inference_mode():

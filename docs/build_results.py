@@ -5,7 +5,7 @@
 Each section of the page is the output of the commands printed above it, run here in order in
 ``--work`` (the training set takes about 2 GB and a few minutes); nothing in the page is typed by
 hand except the prose, and the prose's numbers are computed from the same outputs. About 35
-minutes on 2 cores with ``--lm-adam`` (the default), 20 without. ``--reuse`` keeps stores that
+minutes on 2 cores, 25 with ``--no-lm-adam``. ``--reuse`` keeps stores that
 already exist in ``--work`` (for iterating on the page, not for publishing it).
 """
 
@@ -26,7 +26,6 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs"
 EXO = [sys.executable, "-m", "exo_pin.cli"]
-JOINTS = [f"tau{j}" for j in range(1, 8)]
 QUIET = {"generate", "compare", "anova", "bench", "demo"}  # the subcommands that take --no-progress
 
 HELD_OUT = {
@@ -136,8 +135,11 @@ def section_training_set(r: Runner) -> str:
              ", ".join(f"{v:.2g}" for v in s["labels_minus_ideal_rms_nm"])],
             ["diverged runs", s["diverged_runs"]],
             ["store on disk", f"{size / 1e9:.2f} GB"]]
-    acc = np.abs(corr[14:21]).max()
-    j7 = np.abs(corr[21:, 6]).max()
+    from exo_pin.features import LEG
+
+    blocks = LEG.slices()
+    acc = np.abs(corr[blocks["qdd"]]).max()
+    j7 = np.abs(corr[blocks["subject"], LEG.nv - 1]).max()
     bench = r.run([sys.executable, "-m", "pytest", "benchmarks/test_bench_generate.py", "--benchmark-only", "-s", "-q",
                    "-p", "no:cacheprovider"], "python -m pytest benchmarks/test_bench_generate.py --benchmark-only -s",
                   cwd=ROOT)
@@ -166,7 +168,7 @@ def section_network(r: Runner, lm_adam: bool) -> str:
     _, meta = load_pretrained()
     lineage = [step["command"] for step in meta["parent"]["lineage"]]
     test = res["test"]["nmse"]
-    ok = [j for j in JOINTS if test[j] <= 0.005]
+    ok = [j for j, v in test.items() if v <= 0.005]
     gait = res["gait"]["nmse"]
     text = (
         "## Network\n\nThe shipped network (`exo_pin/pretrained`, `load_pretrained()`), scored on the paper grid's "

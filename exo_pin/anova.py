@@ -26,16 +26,16 @@ from .motions import DEFAULT_SPEED_DEG_S, paper_motion
 from .paper import TABLE2_HEIGHTS_IN, TABLE2_WEIGHTS_LB
 from .report import markdown_table
 from .simulate import Plant, simulate
-from .subject import Subject
+from .subject import DEFAULT_HEIGHT_IN, DEFAULT_WEIGHT_LB, Subject
 
 __all__ = ["one_way", "two_way", "tracking_errors", "anova_tables", "format_one_way", "format_two_way", "summary_table",
            "anova_report", "write_report", "DEFAULT_FIXED_HEIGHT_IN", "DEFAULT_FIXED_WEIGHT_LB"]
 
 # Our choices, not the paper's (it prints neither the speed, DEFAULT_SPEED_DEG_S of motions, nor
 # the subject held fixed in Tables 4-5):
-DEFAULT_FIXED_HEIGHT_IN = 70.0
+DEFAULT_FIXED_HEIGHT_IN = DEFAULT_HEIGHT_IN
 """Height held fixed in Table 4 (the nearest level is used): the default subject's."""
-DEFAULT_FIXED_WEIGHT_LB = 170.0
+DEFAULT_FIXED_WEIGHT_LB = DEFAULT_WEIGHT_LB
 """Weight held fixed in Table 5 (the nearest level is used): the default subject's."""
 
 

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from . import __version__
 from .controllers import CONTROLLERS
+from .paper import TABLE2_MODES
 from .resources import COEFFICIENT_SETS
 from .subject import Subject
 
@@ -227,15 +228,17 @@ def _names_of(text: str, allowed: Sequence[str], option: str) -> list[str]:
 def cmd_compare(args: argparse.Namespace) -> int:
     from .compare import ROBUSTNESS_SCENARIOS, Scenario, max_error_table, run_comparison, run_robustness, write_report
     from .model import load_subject
+    from .references import reference_from_spec
     from .stability import stability_report
-    from .trajectory import read_csv
 
     subject = subject_from_args(args)
     controllers = _names_of(args.controllers, CONTROLLER_NAMES, "--controllers")
-    modes = _names_of(args.modes, ("sequential", "simultaneous"), "--modes")
+    modes = _names_of(args.modes, TABLE2_MODES, "--modes")
     if not args.speed > 0:
         raise ValueError(f"--speed: must be positive, got {args.speed:g}")
-    extra = [Scenario(f"file:{Path(f).stem}", f"trajectory file {f}", trajectory=read_csv(f)) for f in args.trajectory or []]
+    extra = [Scenario(f"file:{Path(f).stem}" if ":" not in f else f, f"trajectory {f}",
+                      trajectory=reference_from_spec(f, args.control_rate, what="--trajectory"))
+             for f in args.trajectory or []]
     print(f"compare: {len(controllers)} controllers x {len(modes)} movements at {args.speed:g} deg/s, {subject}, "
           f"{args.scheme} at {args.control_rate:g} Hz", file=sys.stderr)
     results = run_comparison(subject, controllers, modes, args.speed, args.control_rate, args.scheme,
@@ -319,8 +322,9 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .anova import DEFAULT_FIXED_HEIGHT_IN, DEFAULT_FIXED_WEIGHT_LB
     from .motions import DEFAULT_SPEED_DEG_S
+    from .simulate import SCHEMES
+    from .subject import DEFAULT_HEIGHT_IN, DEFAULT_WEIGHT_LB
 
     parser = _Parser(prog="exo-pin", description="Subject-parametric lower-limb exoskeleton models and controllers.")
     parser.add_argument("--version", action="version", version=f"exo_pin {__version__}")
@@ -344,7 +348,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_subject_options(p)
     p.add_argument("--output", "-o", required=True, metavar="DIR")
     p.add_argument("--control-rate", type=float, default=1000.0, metavar="HZ", help="control rate (default 1000)")
-    p.add_argument("--scheme", default="implicit", choices=("implicit", "explicit", "zoh", "radau"),
+    p.add_argument("--scheme", default="implicit", choices=SCHEMES,
                    help="integration scheme (default implicit: the continuous-time loop; zoh: sampled control)")
     p.add_argument("--mass-scale", type=float, default=1.0, help="plant masses and inertias relative to the model")
     p.add_argument("--noise-q", type=float, default=0.0, metavar="RAD", help="position sensor noise, std")
@@ -359,7 +363,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--speeds-deg-s", type=_floats, metavar="LIST", dest="speeds_deg_s")
     p.add_argument("--heights-in", type=_floats, metavar="LIST", dest="heights_in")
     p.add_argument("--weights-lb", type=_floats, metavar="LIST", dest="weights_lb")
-    p.add_argument("--modes", type=_names, metavar="LIST", help="sequential,simultaneous")
+    p.add_argument("--modes", type=_names, metavar="LIST", help=",".join(TABLE2_MODES))
     p.add_argument("--gait-motions", type=int, default=0, metavar="N", help="add N gait-speed motions per subject")
     p.add_argument("--gait-duration", type=float, default=10.0, metavar="S")
     p.add_argument("--seed", type=int, default=0, help="seed of the gait motions")
@@ -409,13 +413,13 @@ def build_parser() -> argparse.ArgumentParser:
     add_subject_options(p)
     p.add_argument("--output", "-o", required=True, metavar="DIR")
     p.add_argument("--controllers", default=",".join(CONTROLLER_NAMES), metavar="LIST")
-    p.add_argument("--modes", default="sequential,simultaneous", metavar="LIST")
+    p.add_argument("--modes", default=",".join(TABLE2_MODES), metavar="LIST")
     p.add_argument("--speed", type=float, default=DEFAULT_SPEED_DEG_S, metavar="DEG_S",
                    help="joint speed of the movements (default 100, Table 2's fastest; the paper does not say)")
     p.add_argument("--control-rate", type=float, default=1000.0, metavar="HZ")
-    p.add_argument("--scheme", default="implicit", choices=("implicit", "explicit", "zoh", "radau"))
-    p.add_argument("--trajectory", action="append", metavar="FILE.csv",
-                   help="add a trajectory file (conventions CSV) to the robustness table; repeatable")
+    p.add_argument("--scheme", default="implicit", choices=SCHEMES)
+    p.add_argument("--trajectory", action="append", metavar="SPEC",
+                   help="add a trajectory (a CSV, paper:MODE:SPEED or gait:SEED[:S]) to the robustness table; repeatable")
     p.add_argument("--no-robustness", action="store_true", help="skip the robustness table")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--no-progress", action="store_true")
@@ -428,11 +432,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--controller", default="hybrid", choices=CONTROLLER_NAMES)
     p.add_argument("--heights-in", type=_floats, metavar="LIST", help="default Table 2's heights")
     p.add_argument("--weights-lb", type=_floats, metavar="LIST", help="default Table 2's weights")
-    p.add_argument("--fixed-height-in", type=float, default=DEFAULT_FIXED_HEIGHT_IN, metavar="IN",
+    p.add_argument("--fixed-height-in", type=float, default=DEFAULT_HEIGHT_IN, metavar="IN",
                    help="height of Table 4 (nearest level)")
-    p.add_argument("--fixed-weight-lb", type=float, default=DEFAULT_FIXED_WEIGHT_LB, metavar="LB",
+    p.add_argument("--fixed-weight-lb", type=float, default=DEFAULT_WEIGHT_LB, metavar="LB",
                    help="weight of Table 5 (nearest level)")
-    p.add_argument("--mode", default="simultaneous", choices=("sequential", "simultaneous"))
+    p.add_argument("--mode", default="simultaneous", choices=TABLE2_MODES)
     p.add_argument("--speed", type=float, default=DEFAULT_SPEED_DEG_S, metavar="DEG_S")
     p.add_argument("--coefficients", default="paper")
     p.add_argument("--no-progress", action="store_true")
@@ -456,7 +460,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fps", type=float, default=30.0)
     p.set_defaults(func=cmd_view)
 
-    p = sub.add_parser("demo", help="the main job on the default subject",
+    p = sub.add_parser("demo", help="the model, the comparison and replays on one subject",
                        description="On the default subject with the shipped network: the model, the controller comparison "
                                    "(Tables 6-7, Figs 14-28), robustness, stability, and meshcat replays, in one folder.")
     add_subject_options(p)

@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = ["Layout", "LEG", "INPUT_NAMES", "OUTPUT_NAMES", "INPUT_UNITS", "OUTPUT_UNIT", "N_INPUTS", "N_OUTPUTS",
-           "SUBJECT_NAMES", "pack", "pack_into", "layout_for"]
+           "SUBJECT_NAMES", "pack", "pack_into", "layout_for", "subject_row"]
 
 SUBJECT_NAMES: tuple[str, ...] = ("height_m", "mass_kg")
 
@@ -122,6 +122,11 @@ def pack_into(x: NDArray[np.float64], q: NDArray, qd: NDArray, qdd: NDArray, sub
     return x
 
 
+def subject_row(subject) -> NDArray[np.float64]:
+    """The subject columns ``[height_m, mass_kg]`` of a :class:`~exo_pin.subject.Subject`."""
+    return np.array([getattr(subject, name) for name in SUBJECT_NAMES], dtype=np.float64)
+
+
 def layout_for(n_inputs: int, n_outputs: int) -> Layout:
     """The layout of a network with these sizes; refuses sizes that are not ``3 nv + 2 -> nv``."""
     layout = Layout(int(n_outputs))
@@ -147,9 +152,6 @@ def pack(reference, subject, dtype=np.float64) -> NDArray:
     ``subject`` has ``height_m`` and ``mass_kg`` (a :class:`~exo_pin.subject.Subject`) or is a
     ``(height_m, mass_kg)`` pair. Works for one sample ``(nv,)`` or a trajectory ``(n, nv)``.
     """
-    if hasattr(subject, "height_m"):
-        h, m = subject.height_m, subject.mass_kg
-    else:
-        h, m = subject
+    h, m = subject_row(subject) if hasattr(subject, "height_m") else subject
     q = np.asarray(reference.q)
     return Layout(q.shape[-1]).pack(q, reference.qd, reference.qdd, h, m, dtype=dtype)

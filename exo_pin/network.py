@@ -248,9 +248,13 @@ def load(directory: str | Path, device: str | torch.device = "cpu") -> tuple[Inv
     if digest != meta.get("sha256"):
         raise CheckpointError(f"model: {weights} does not match the hash in model.json (corrupt or modified)")
     arch = meta.get("architecture", {})
-    if meta.get("input_names") != list(LEG.input_names) or meta.get("output_names") != list(LEG.output_names):
-        raise CheckpointError(f"model: its inputs or outputs are not exo_pin's {LEG.n_inputs} inputs and "
-                              f"{LEG.n_outputs} torques (exo_pin.features)")
+    try:
+        layout = layout_for(int(arch["n_inputs"]), int(arch["n_outputs"]))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise CheckpointError(f"model: {meta_path} declares no valid input layout: {exc}") from None
+    if meta.get("input_names") != list(layout.input_names) or meta.get("output_names") != list(layout.output_names):
+        raise CheckpointError(f"model: its inputs or outputs are not exo_pin's {layout.n_inputs} inputs and "
+                              f"{layout.n_outputs} torques (exo_pin.features)")
     try:
         net = InverseDynamicsNet(tuple(arch["hidden"]), int(arch["n_inputs"]), int(arch["n_outputs"]))
         tensors = load_file(str(weights))

@@ -14,14 +14,17 @@ it batches; :func:`ideal_torques_batch` (open-loop inverse dynamics) is model-le
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
 from .friction import StribeckFriction
-from .model import Robot
-from .trajectory import Trajectory
+
+if TYPE_CHECKING:  # annotations only
+    from .model import Robot
+    from .trajectory import Trajectory
 
 __all__ = ["RobotStack", "ideal_torques_batch"]
 

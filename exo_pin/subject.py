@@ -13,7 +13,12 @@ from dataclasses import dataclass
 
 from .resources import leg_table
 
-__all__ = ["Subject", "DEFAULT_SUBJECT", "INCH", "POUND", "validity_range"]
+__all__ = ["Subject", "DEFAULT_SUBJECT", "DEFAULT_HEIGHT_IN", "DEFAULT_WEIGHT_LB", "INCH", "POUND", "validity_range"]
+
+DEFAULT_HEIGHT_IN = 70.0
+"""The default subject's height (the conventions), inches."""
+DEFAULT_WEIGHT_LB = 170.0
+"""The default subject's weight, pounds."""
 
 INCH = 0.0254
 """Metres per inch (exact)."""
@@ -85,10 +90,10 @@ class Subject:
         v = validity_range()
         if height_m is None:
             lo, hi = (x / INCH for x in v["height_m"])
-            height_m = _check("height_in", 70.0 if height_in is None else height_in, "in", lo, hi) * INCH
+            height_m = _check("height_in", DEFAULT_HEIGHT_IN if height_in is None else height_in, "in", lo, hi) * INCH
         if mass_kg is None:
             lo, hi = (x / POUND for x in v["mass_kg"])
-            mass_kg = _check("weight_lb", 170.0 if weight_lb is None else weight_lb, "lb", lo, hi) * POUND
+            mass_kg = _check("weight_lb", DEFAULT_WEIGHT_LB if weight_lb is None else weight_lb, "lb", lo, hi) * POUND
         return cls(height_m, mass_kg)
 
     @property

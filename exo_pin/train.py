@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 
 from .dataset.store import Dataset
 from .network import InverseDynamicsNet
+from .paper import PAPER_SPLIT
 
 __all__ = ["fit_scalers", "train_lm", "train_adam", "evaluate", "plot_curves", "History"]
 
@@ -172,7 +173,7 @@ def train_adam(net: InverseDynamicsNet, ds: Dataset, *, epochs: int = 4, batch_s
     torch.manual_seed(seed)
     opt = torch.optim.Adam(net.parameters(), lr=lr)
     n_blocks = ds.n_blocks(rows_per_read)
-    est_steps = max(1, epochs * int(len(ds) * 0.7 / stride) // batch_size)
+    est_steps = max(1, epochs * int(len(ds) * PAPER_SPLIT[0] / stride) // batch_size)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=lr, total_steps=est_steps + n_blocks * epochs + 10,
                                                 pct_start=0.05, anneal_strategy="cos")
     to = lambda a: torch.as_tensor(np.asarray(a))  # noqa: E731

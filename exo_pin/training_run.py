@@ -54,12 +54,17 @@ class TrainOptions:
 
 
 def package_provenance() -> dict:
-    """The package version and, in a git checkout, the commit (``+dirty`` with uncommitted changes)."""
+    """The package version and, when it runs from its own git checkout, the commit (``+dirty``
+    with uncommitted changes). An installed copy (site-packages) records no commit, even inside
+    somebody else's repository."""
     root = Path(__file__).resolve().parent.parent
     commit = None
     try:
+        top = subprocess.run(["git", "-C", str(root), "rev-parse", "--show-toplevel"], capture_output=True, text=True,
+                             timeout=10)
+        ours = top.returncode == 0 and Path(top.stdout.strip()).resolve() == root and (root / "pyproject.toml").is_file()
         out = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10)
-        if out.returncode == 0:
+        if ours and out.returncode == 0:
             commit = out.stdout.strip()
             dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
                                    capture_output=True, text=True, timeout=10)

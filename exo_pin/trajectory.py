@@ -18,7 +18,6 @@ from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import make_smoothing_spline
 
 from .resources import rom_limits
 
@@ -113,6 +112,8 @@ class Trajectory:
 
 
 def _derive(t: NDArray, q: NDArray) -> tuple[NDArray, NDArray]:
+    from scipy.interpolate import make_smoothing_spline  # 0.3 s to import: only where it is used
+
     qd = np.empty_like(q)
     qdd = np.empty_like(q)
     for j in range(q.shape[1]):

@@ -129,22 +129,36 @@ LAYOUT_SPELLINGS = [
     re.compile(r"(?<![\w.])(?<!: )23(?![\w.])"),             # the leg's input count (not a dict value: Fig 23)
     re.compile(r"\b3 \* (\w+ \. )*(n|nv)\b"),                 # 3 nv + 2 written out
     re.compile(r"\[ (\w+ \. )*(n|nv) : 2 \* (\w+ \. )*(n|nv) \]"),  # the qd block sliced by hand
-    re.compile(r"\" height_m \" , \" mass_kg \""),           # the subject columns' names
+    re.compile(r"\[ (\w+ \. )*height_m , (\w+ \. )*mass_kg \]"),  # the subject columns built by hand
 ]
+SUBJECT_NAMES_SPELLED = re.compile(r"[\"']height_m[\"']\s*,\s*[\"']mass_kg[\"']")
 
 
 def test_only_features_spells_the_input_layout():
+    """In the package, the benchmarks and the docs' scripts (tests may spell it: they check it)."""
+    root = PACKAGE.parent
+    files = {mod: path for mod, path in _modules().items() if mod != "exo_pin.features"}
+    files |= {str(p.relative_to(root)): p for d in ("benchmarks", "docs", "examples") for p in sorted((root / d).glob("*.py"))}
     offenders = []
-    for mod, path in _modules().items():
-        if mod == "exo_pin.features":
-            continue
+    for mod, path in files.items():
         code = _code_tokens(path)
         offenders += [f"{mod}: {p.pattern}" for p in LAYOUT_SPELLINGS if p.search(code)]
+        if SUBJECT_NAMES_SPELLED.search(path.read_text(encoding="utf-8")):
+            offenders.append(f"{mod}: the subject column names")
     assert not offenders, "the input layout is spelled outside exo_pin.features: " + "; ".join(offenders)
 
 
-def test_the_layout_check_catches_a_spelling(tmp_path):
+@pytest.mark.parametrize("source, caught", [
+    ("x = np.zeros(23)\n", 0),
+    ("def f(x, n):\n    return x[3 * n:]\n", 1),
+    ("def f(x, nv):\n    return x[nv:2 * nv]\n", 2),
+    ("s = np.array([r.subject.height_m, r.subject.mass_kg])\n", 3),
+    ("fig = {'hybrid': 23}  # Fig 23, a comment with 23\n", -1),
+])
+def test_the_layout_check_catches_each_spelling(tmp_path, source, caught):
     fake = tmp_path / "fake.py"
-    fake.write_text("def f(x, n):\n    return x[3 * n:]  # a comment with 23\n", encoding="utf-8")
+    fake.write_text(source, encoding="utf-8")
     code = _code_tokens(fake)
-    assert LAYOUT_SPELLINGS[1].search(code) and not LAYOUT_SPELLINGS[0].search(code)
+    hits = [i for i, p in enumerate(LAYOUT_SPELLINGS) if p.search(code)]
+    assert hits == ([] if caught == -1 else [caught])
+    assert SUBJECT_NAMES_SPELLED.search('names = ("height_m", "mass_kg")')

@@ -14,6 +14,7 @@ errors of tens of degrees; ``compensate_friction=False`` gives eq (44) as printe
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
@@ -22,8 +23,10 @@ from numpy.typing import NDArray
 from ..dynamics import mass_matrix
 from ..friction import StribeckFriction
 from ..model import Robot
-from ..stack import RobotStack
-from ..trajectory import Trajectory
+
+if TYPE_CHECKING:  # for annotations only: importing the controllers stays light
+    from ..stack import RobotStack
+    from ..trajectory import Trajectory
 from .base import Controller, Reference, Vector
 
 __all__ = ["ComputedTorque", "ModelReferenceCTC", "BatchRun", "ctc_batch", "DEFAULT_KP", "DEFAULT_KV"]

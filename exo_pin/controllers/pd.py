@@ -115,7 +115,7 @@ class Hybrid(PD):
     def __init__(self, robot: Robot, kp: float | Vector = PAPER_KP, kv: float | Vector = PAPER_KV,
                  net=None) -> None:
         from ..fastpath import FusedMLP, hybrid_tick  # numba: imported by the hybrid only
-        from ..features import layout_for, pack_into
+        from ..features import layout_for, pack_into, subject_row
         from ..network import folded_layers
 
         super().__init__(robot, kp, kv)
@@ -132,7 +132,7 @@ class Hybrid(PD):
         self._tick, self._pack_into = hybrid_tick, pack_into
         self._offsets = layout.offsets
         n = robot.nv
-        self._subject = np.array([robot.subject.height_m, robot.subject.mass_kg])
+        self._subject = subject_row(robot.subject)
         self._x = np.empty(layout.n_inputs)
         self._ff, self._fb, self._tau = np.empty(n), np.empty(n), np.empty(n)
         z = np.zeros(n)  # compile (or load from numba's cache) now, not in the first control tick

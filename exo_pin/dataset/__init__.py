@@ -41,3 +41,7 @@ def __getattr__(name: str):
 
         return compute_task
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -69,6 +69,5 @@ def correlation_from_moments(m: NDArray[np.float64], layout: Layout = LEG) -> ND
 def correlation_table(corr: ArrayLike, layout: Layout = LEG) -> str:
     """The paper's input-output correlation analysis as a Markdown table (Pearson r)."""
     corr = np.asarray(corr, dtype=float)
-    rows = [[name] + [f"{v:+.3f}" if np.isfinite(v) else "n/a" for v in corr[i]]
-            for i, name in enumerate(layout.input_names)]
-    return markdown_table(["input", *layout.output_names], rows)
+    rows = [[name, *corr[i]] for i, name in enumerate(layout.input_names)]
+    return markdown_table(["input", *layout.output_names], rows, digits=3)

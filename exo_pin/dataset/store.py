@@ -107,7 +107,8 @@ def create_store(path: Path, config: GenerationConfig, plan: Plan, layout: Layou
         "input_names": list(layout.input_names),
         "output_names": list(layout.output_names),
         "joint_names": list(JOINT_NAMES),
-        "units": {"inputs": "rad, rad/s, rad/s^2 (SI), height m, mass kg", "torques": "N m"},
+        "units": {"inputs": "rad, rad/s, rad/s^2 (SI), height m, mass kg", "torques": "N m",
+                  "input_units": list(layout.input_units)},
         "controller": {"name": "ctc", "equation": "paper eq (44) + friction compensation", "kp": config.kp, "kv": config.kv},
         "friction": {k: getattr(fr, k).tolist() for k in ("breakaway_torque", "coulomb_torque", "viscous", "breakaway_velocity")},
         "n_rows": plan.n_rows,
@@ -236,7 +237,15 @@ class Dataset:
 
     def load(self, split: str | None = None, seed: int = 0, stride: int = 1,
              max_rows: int | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """All rows of ``split`` (every ``stride``-th), at most ``max_rows`` drawn at random, float64."""
+        """Rows of ``split`` (or all rows), every ``stride``-th, at most ``max_rows``, as float64.
+
+        With ``max_rows`` the stride grows so that about twice ``max_rows`` rows are read, spread
+        over the whole store (every run contributes, memory stays bounded), then a seeded random
+        subset of ``max_rows`` is taken.
+        """
+        if max_rows is not None:
+            share = 1.0 if split is None else PAPER_SPLIT[SPLITS[split]]
+            stride = max(stride, int(len(self) * share // (2 * max_rows)))
         xs, ys = [], []
         for x, y in self.blocks(split, seed, stride):
             xs.append(x)
@@ -273,6 +282,8 @@ def open_dataset(path: str | Path) -> Dataset:
     path = Path(path)
     if not (path / "zarr.json").exists():
         raise ValueError(f"data: {path} is not an exo_pin Zarr store")
+    if not is_store(path):
+        raise ValueError(f"data: {path} is a Zarr group but not an exo_pin training set (its format is not {FORMAT!r})")
     root = zarr.open_group(str(path), mode="r")
     done = root["run_done"][:]
     off, length = root["run_offset"][:], root["run_length"][:]

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..controllers.ctc import ctc_batch
-from ..features import LEG
+from ..features import LEG, subject_row
 from ..model import load_subject
 from ..stack import RobotStack, ideal_torques_batch
 from ..subject import Subject
@@ -72,7 +72,7 @@ def compute_task(task: Task) -> TaskResult:
         tau = ideal_torques_batch(stack, traj)
         max_err, diverged, ideal_rms = np.zeros((K, stack.nv)), np.zeros(K, bool), np.zeros((K, stack.nv))
     reference = LEG.reference_block(traj.q[::ds], traj.qd[::ds], traj.qdd[::ds])
-    subjects = np.array([[r.subject.height_m, r.subject.mass_kg] for r in stack.robots], dtype=np.float32)
+    subjects = np.array([subject_row(r.subject) for r in stack.robots], dtype=np.float32)
     torques = np.ascontiguousarray(tau[::ds], dtype=np.float32)
     moments = run_moments(reference, subjects, torques)
     return TaskResult(task.index, reference, subjects, torques, np.degrees(max_err).astype(np.float32),
