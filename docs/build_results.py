@@ -181,7 +181,7 @@ def section_network(r: Runner, lm_adam: bool) -> str:
         f"family's NMSE ({min(gait.values()):.2g}-{max(gait.values()):.2g}) says the network, trained on Table 2's "
         "range-of-motion movements at up to 100 deg/s, does not predict gait-speed motions at all.\n\n"
         "It was trained by these commands (its `model.json` records each step's tensor SHA-256 and the data set's "
-        f"configuration hash `{meta['trained_on']['config_sha256'][:16]}...`; about 90 minutes on 2 cores in all):\n\n"
+        f"configuration hash `{meta['trained_on']['config_sha256'][:16]}...`):\n\n"
         + fence(*lineage) + "\n"
     )
     if lm_adam:
