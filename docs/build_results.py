@@ -4,8 +4,8 @@
 
 Each section of the page is the output of the commands printed above it, run here in order in
 ``--work`` (the training set takes about 2 GB and a few minutes); nothing in the page is typed by
-hand except the prose, and the prose's numbers are computed from the same outputs. About 35
-minutes on 2 cores, 25 with ``--no-lm-adam``. ``--reuse`` keeps stores that
+hand except the prose, and the prose's numbers are computed from the same outputs. About 20
+minutes on 2 cores, 10 with ``--no-lm-adam``. ``--reuse`` keeps stores that
 already exist in ``--work`` (for iterating on the page, not for publishing it).
 """
 

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from .controllers import make_controller
+from .errors import ExoPinError
 from .model import load_subject
 from .motions import DEFAULT_SPEED_DEG_S, paper_motion
 from .paper import TABLE2_HEIGHTS_IN, TABLE2_WEIGHTS_LB
@@ -45,7 +46,7 @@ def one_way(groups: list[np.ndarray]) -> dict:
 
     groups = [np.asarray(g, dtype=float).ravel() for g in groups]
     if len(groups) < 2 or any(g.size < 2 for g in groups):
-        raise ValueError("one_way: need at least two groups of at least two observations")
+        raise ExoPinError("one_way: need at least two groups of at least two observations")
     allx = np.concatenate(groups)
     grand = allx.mean()
     ss_b = float(sum(g.size * (g.mean() - grand) ** 2 for g in groups))

@@ -20,10 +20,12 @@ Coefficient sets are data (``urdf/coefficients/*.yaml``): ``paper`` (default), `
 from __future__ import annotations
 
 import math
+import tempfile
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
+from .errors import ExoPinError
 from .resources import URDF_DIR, coefficient_file, load_coefficients
 from .subject import DEFAULT_SUBJECT, Subject
 from .template import run_xacro, subject_mappings
@@ -63,13 +65,55 @@ class SegmentCoefficients:
     gyration_y: Coefficient
 
 
+# The range each kind of coefficient must lie in (by the key's last part), as (lo, hi, lo_open, hi_open).
+_RANGES = {
+    "com_fraction": (0.0, 1.0, True, True),        # the COM lies between the segment's joints
+    "subtalar_fraction": (0.0, 1.0, False, False),  # joint 7 between the ankle axis and the sole
+    "density_base": (0.0, math.inf, True, True),    # a specific gravity
+}
+_FRACTION = (0.0, 1.0, True, False)  # any other *_fraction and every radius of gyration: (0, 1]
+
+
 def _coefficient(raw: Any, where: str) -> Coefficient:
+    """One coefficient: a finite number (YAML's ``1.0e300``, which PyYAML reads as a string, too)
+    within the range its kind allows; the message names the key."""
     if not isinstance(raw, dict) or "value" not in raw or "source" not in raw:
-        raise ValueError(f"coefficients: {where} must be a mapping with 'value' and 'source'")
+        raise ExoPinError(f"coefficients: {where} must be a mapping with 'value' and 'source'")
     value = raw["value"]
+    if isinstance(value, str):
+        try:
+            value = float(value)
+        except ValueError:
+            raise ExoPinError(f"coefficients: {where}.value must be a finite number, got {raw['value']!r}") from None
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"coefficients: {where}.value must be a finite number, got {value!r}")
+        raise ExoPinError(f"coefficients: {where}.value must be a finite number, got {value!r}")
+    key = where.rsplit(".", 1)[-1]
+    rng = _RANGES.get(key) or (_FRACTION if key.endswith("_fraction") or key.startswith("gyration") else None)
+    if rng is not None:
+        lo, hi, lo_open, hi_open = rng
+        if value < lo or value > hi or (lo_open and value == lo) or (hi_open and value == hi):
+            interval = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+            raise ExoPinError(f"coefficients: {where}.value must lie in {interval}, got {value!r}")
     return Coefficient(float(value), str(raw["source"]))
+
+
+def check_segment(seg: Segment, where: str = "") -> None:
+    """A physical segment: positive finite mass, length and principal inertias, the COM between
+    its ends, and inertias that satisfy the triangle inequality (as a real body's must)."""
+    name = where or seg.name
+    for label, v in (("mass", seg.mass), ("length", seg.length), ("density", seg.density), ("volume", seg.volume)):
+        if not (math.isfinite(v) and v > 0):
+            raise ExoPinError(f"coefficients: segment {name}: {label} {v!r} is not a positive finite number")
+    if not 0 < seg.com < seg.length:
+        raise ExoPinError(f"coefficients: segment {name}: COM {seg.com:.4g} m is not between its joints "
+                          f"(length {seg.length:.4g} m)")
+    a, b, c = seg.inertia
+    if not all(math.isfinite(x) and x > 0 for x in (a, b, c)):
+        raise ExoPinError(f"coefficients: segment {name}: principal inertias {seg.inertia} must be positive")
+    tol = 1e-12 * (a + b + c)
+    if a + b < c - tol or b + c < a - tol or a + c < b - tol:
+        raise ExoPinError(f"coefficients: segment {name}: principal inertias {seg.inertia} violate the triangle "
+                          "inequality (no rigid body has them)")
 
 
 @dataclass(frozen=True)
@@ -97,7 +141,7 @@ class CoefficientSet:
         path = coefficient_file(coefficients)
         raw = load_coefficients(path)
         if not isinstance(raw, dict):
-            raise ValueError(f"coefficients: {path} does not hold a mapping")
+            raise ExoPinError(f"coefficients: {path} does not hold a mapping")
         try:
             bd = raw["body_density"]
             segments = {}
@@ -118,7 +162,7 @@ class CoefficientSet:
                 foot_breadth_fraction=_coefficient(raw.get("foot_breadth_fraction"), "foot_breadth_fraction"),
             )
         except (KeyError, TypeError, AttributeError) as exc:
-            raise ValueError(f"coefficients: {path} lacks {exc}") from None
+            raise ExoPinError(f"coefficients: {path} lacks {exc}") from None
 
 
 @dataclass(frozen=True)
@@ -197,6 +241,50 @@ class Anthropometry:
         return "\n".join(lines)
 
 
+def resolve_coefficients(coefficients: str | Path) -> str | Path:
+    """A coefficient set ready for xacro: a shipped set's name as it is; a user's YAML validated
+    (:meth:`CoefficientSet.load`) and, where PyYAML read a number as a string (``1.0e300``),
+    rewritten with numbers into the user's cache (keyed by its content), so that xacro computes
+    with what was checked."""
+    import hashlib
+    import json
+
+    import yaml
+
+    path = coefficient_file(coefficients)
+    if path.parent == URDF_DIR / "coefficients":
+        return coefficients
+    cset = CoefficientSet.load(path)
+    raw = load_coefficients(path)
+    if not _has_string_numbers(raw):
+        return path
+    clean = json.loads(json.dumps(raw))
+    for seg, sc in cset.segments.items():
+        for f in fields(SegmentCoefficients):
+            clean["segments"][seg][f.name]["value"] = getattr(sc, f.name).value
+    clean["body_density"]["a"]["value"] = cset.body_density_a.value
+    clean["body_density"]["b"]["value"] = cset.body_density_b.value
+    for key in ("ankle_height_fraction", "subtalar_fraction", "foot_breadth_fraction"):
+        clean[key]["value"] = getattr(cset, key).value
+    text = yaml.safe_dump(clean, sort_keys=False)
+    digest = hashlib.sha256(text.encode()).hexdigest()[:16]
+    if digest not in _NORMALISED:  # a private folder of this process: nobody else can plant a file there
+        folder = _NORMALISED.setdefault("", Path(tempfile.mkdtemp(prefix="exo_pin-coefficients-")))
+        out = folder / f"{path.stem}-{digest}.yaml"
+        out.write_text(text, encoding="utf-8")
+        _NORMALISED[digest] = out
+    return _NORMALISED[digest]
+
+
+_NORMALISED: dict[str, Path] = {}
+
+
+def _has_string_numbers(node: Any) -> bool:
+    if isinstance(node, dict):
+        return any(k == "value" and isinstance(v, str) or _has_string_numbers(v) for k, v in node.items())
+    return False
+
+
 def compute_anthropometry(subject: Subject = DEFAULT_SUBJECT, coefficients: str | Path = "paper") -> Anthropometry:
     """Evaluate eqs (15)-(35) for a subject with a coefficient set.
 
@@ -208,7 +296,7 @@ def compute_anthropometry(subject: Subject = DEFAULT_SUBJECT, coefficients: str 
         ValueError: unknown or malformed coefficient set.
     """
     cset = CoefficientSet.load(coefficients)  # validates before xacro sees it
-    doc = run_xacro(URDF_DIR / "anthropometry_report.xacro", subject_mappings(subject, cset.path))
+    doc = run_xacro(URDF_DIR / "anthropometry_report.xacro", subject_mappings(subject, resolve_coefficients(cset.path)))
     root = doc.documentElement
     top = {q.getAttribute("name"): float(q.getAttribute("value")) for q in root.childNodes
            if getattr(q, "tagName", None) == "quantity"}
@@ -225,6 +313,7 @@ def compute_anthropometry(subject: Subject = DEFAULT_SUBJECT, coefficients: str 
             density=values["density"],
             volume=values["volume"],
         )
+        check_segment(segments[name])
     return Anthropometry(
         subject=subject,
         coefficients=cset.name,

@@ -7,12 +7,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
 from . import __version__
 from .controllers import CONTROLLERS
+from .errors import ExoPinError
 from .paper import TABLE2_MODES
 from .resources import COEFFICIENT_SETS
 from .subject import Subject
@@ -55,14 +58,17 @@ def _armature(text: str | None) -> list[float] | None:
     try:
         return [float(x) for x in text.replace(",", " ").split()]
     except ValueError:
-        raise ValueError(f"--armature: expected one number or seven, got {text!r}") from None
+        raise ExoPinError(f"--armature: expected one number or seven, got {text!r}") from None
 
 
 def cmd_urdf(args: argparse.Namespace) -> int:
+    from .anthropometry import compute_anthropometry, resolve_coefficients
     from .template import render_urdf
 
     subject = subject_from_args(args)
-    urdf = render_urdf(subject, args.coefficients, _armature(args.armature))
+    coefficients = resolve_coefficients(args.coefficients)
+    compute_anthropometry(subject, coefficients)  # physical segments, checked before a URDF is written
+    urdf = render_urdf(subject, coefficients, _armature(args.armature))
     if args.output in (None, "-"):
         sys.stdout.write(urdf)
     else:
@@ -81,13 +87,57 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _number(text: str, lo: float, lo_open: bool, what: str) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+    if not math.isfinite(x) or x < lo or (lo_open and x == lo):
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
+    return x
+
+
+def _positive(text: str) -> float:
+    """A finite number above zero (rates, scales, durations, speeds)."""
+    return _number(text, 0.0, True, "a positive finite number")
+
+
+def _non_negative(text: str) -> float:
+    """A finite number at or above zero (noise levels)."""
+    return _number(text, 0.0, False, "a finite number >= 0")
+
+
+def _count(text: str, lo: int) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= {lo}, got {text!r}") from None
+    if n < lo:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= {lo}, got {text!r}")
+    return n
+
+
+def _count0(text: str) -> int:
+    return _count(text, 0)
+
+
+def _count1(text: str) -> int:
+    return _count(text, 1)
+
+
 def _floats(text: str) -> tuple[float, ...]:
+    """A comma-separated list of distinct finite numbers (a grid axis: a duplicate would run twice)."""
     try:
         values = tuple(float(x) for x in text.replace(",", " ").split())
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
     if not values:
         raise argparse.ArgumentTypeError("expected at least one number")
+    if not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"expected finite numbers, got {text!r}")
+    dupes = sorted({v for v in values if values.count(v) > 1})
+    if dupes:
+        raise argparse.ArgumentTypeError(f"{', '.join(f'{v:g}' for v in dupes)} given more than once")
     return values
 
 
@@ -148,7 +198,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
 
     grid = {}
     if args.grid != "paper":
-        raise ValueError(f"--grid: only 'paper' is defined, got {args.grid!r}")
+        raise ExoPinError(f"--grid: only 'paper' is defined, got {args.grid!r}")
     for key in ("speeds_deg_s", "heights_in", "weights_lb", "modes"):
         if getattr(args, key) is not None:
             grid[key] = getattr(args, key)
@@ -191,7 +241,7 @@ def _named_stores(items: list[str] | None, option: str) -> dict[str, str]:
     for item in items or []:
         name, sep, path = item.partition("=")
         if not sep or not name or not path:
-            raise ValueError(f"{option}: expected NAME=STORE.zarr, got {item!r}")
+            raise ExoPinError(f"{option}: expected NAME=STORE.zarr, got {item!r}")
         out[name] = path
     return out
 
@@ -199,13 +249,11 @@ def _named_stores(items: list[str] | None, option: str) -> dict[str, str]:
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from .training_run import evaluate_checkpoint, metrics_table
 
-    if args.max_rows < 1:
-        raise ValueError(f"--max-rows: must be at least 1, got {args.max_rows}")
     model = None if args.network == "shipped" else args.network
     result = evaluate_checkpoint(model, _named_stores(args.eval, "--eval"), test=args.test, seed=args.seed,
                                  max_rows=args.max_rows)
     if not result["metrics"]:
-        raise ValueError("evaluate: give --test STORE.zarr and/or --eval NAME=STORE.zarr")
+        raise ExoPinError("evaluate: give --test STORE.zarr and/or --eval NAME=STORE.zarr")
     print(f"model {result['model']} (sha256 {result['sha256'][:12]}): normalised MSE per joint\n")
     print(metrics_table(result["metrics"], "nmse"))
     print("\nRMSE per joint, N m\n")
@@ -221,7 +269,7 @@ def _names_of(text: str, allowed: Sequence[str], option: str) -> list[str]:
     names = [x.strip() for x in text.split(",") if x.strip()]
     bad = [x for x in names if x not in allowed]
     if bad or not names:
-        raise ValueError(f"{option}: unknown {', '.join(bad) or 'empty list'}; choose from {', '.join(allowed)}")
+        raise ExoPinError(f"{option}: unknown {', '.join(bad) or 'empty list'}; choose from {', '.join(allowed)}")
     return names
 
 
@@ -235,7 +283,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     controllers = _names_of(args.controllers, CONTROLLER_NAMES, "--controllers")
     modes = _names_of(args.modes, TABLE2_MODES, "--modes")
     if not args.speed > 0:
-        raise ValueError(f"--speed: must be positive, got {args.speed:g}")
+        raise ExoPinError(f"--speed: must be positive, got {args.speed:g}")
     extra = [Scenario(f"file:{Path(f).stem}" if ":" not in f else f, f"trajectory {f}",
                       trajectory=reference_from_spec(f, args.control_rate, what="--trajectory"))
              for f in args.trajectory or []]
@@ -266,7 +314,7 @@ def cmd_anova(args: argparse.Namespace) -> int:
     heights = args.heights_in or list(TABLE2_HEIGHTS_IN)
     weights = args.weights_lb or list(TABLE2_WEIGHTS_LB)
     if len(heights) < 2 or len(weights) < 2:
-        raise ValueError("--heights-in, --weights-lb: need at least two levels each")
+        raise ExoPinError("--heights-in, --weights-lb: need at least two levels each")
     for h in heights:
         for w in weights:
             Subject.from_imperial(h, w)  # refuse subjects outside the model's envelope up front
@@ -312,7 +360,7 @@ def cmd_view(args: argparse.Namespace) -> int:
         subject = subject_from_args(args)
         default_html = Path(src.stem + ".html")
     else:
-        raise ValueError(f"view: {src}: not a run folder or a trajectory file")
+        raise ExoPinError(f"view: {src}: not a run folder or a trajectory file")
     robot = load_subject(subject, args.coefficients)
     html = None if (args.open and args.html is None) else Path(args.html or default_html)
     out = replay(robot, t, q, q_ref, html=html, fps=args.fps, open_browser=args.open, wait=args.open)
@@ -347,14 +395,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a trajectory CSV (docs/conventions.md) or a built-in motion")
     add_subject_options(p)
     p.add_argument("--output", "-o", required=True, metavar="DIR")
-    p.add_argument("--control-rate", type=float, default=1000.0, metavar="HZ", help="control rate (default 1000)")
+    p.add_argument("--control-rate", type=_positive, default=1000.0, metavar="HZ", help="control rate (default 1000)")
     p.add_argument("--scheme", default="implicit", choices=SCHEMES,
                    help="integration scheme (default implicit: the continuous-time loop; zoh: sampled control)")
-    p.add_argument("--mass-scale", type=float, default=1.0, help="plant masses and inertias relative to the model")
-    p.add_argument("--noise-q", type=float, default=0.0, metavar="RAD", help="position sensor noise, std")
-    p.add_argument("--noise-v", type=float, default=0.0, metavar="RAD_S", help="velocity sensor noise, std")
+    p.add_argument("--mass-scale", type=_positive, default=1.0, help="plant masses and inertias relative to the model")
+    p.add_argument("--noise-q", type=_non_negative, default=0.0, metavar="RAD", help="position sensor noise, std")
+    p.add_argument("--noise-v", type=_non_negative, default=0.0, metavar="RAD_S", help="velocity sensor noise, std")
     p.add_argument("--torque-limits", action="store_true", help="saturate at the URDF's effort limits")
-    p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
+    p.add_argument("--seed", type=_count0, default=0, help="seed of the sensor noise")
     p.set_defaults(func=cmd_track)
 
     p = sub.add_parser("generate", help="generate the training set (Table 2 grid) into a Zarr store",
@@ -364,15 +412,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--heights-in", type=_floats, metavar="LIST", dest="heights_in")
     p.add_argument("--weights-lb", type=_floats, metavar="LIST", dest="weights_lb")
     p.add_argument("--modes", type=_names, metavar="LIST", help=",".join(TABLE2_MODES))
-    p.add_argument("--gait-motions", type=int, default=0, metavar="N", help="add N gait-speed motions per subject")
-    p.add_argument("--gait-duration", type=float, default=10.0, metavar="S")
-    p.add_argument("--seed", type=int, default=0, help="seed of the gait motions")
+    p.add_argument("--gait-motions", type=_count0, default=0, metavar="N", help="add N gait-speed motions per subject")
+    p.add_argument("--gait-duration", type=_positive, default=10.0, metavar="S")
+    p.add_argument("--seed", type=_count0, default=0, help="seed of the gait motions")
     p.add_argument("--labels", default="ctc", choices=("ctc", "ideal"),
                    help="ctc: the controller's torques (paper); ideal: rnea(q_d, qd_d, qdd_d) + friction(qd_d)")
-    p.add_argument("--downsample", type=int, default=1, metavar="N", help="keep every N-th sample (paper: 10)")
+    p.add_argument("--downsample", type=_count1, default=1, metavar="N", help="keep every N-th sample (paper: 10)")
     p.add_argument("--coefficients", default="paper", help="anthropometric coefficient set")
-    p.add_argument("--control-rate", type=float, default=1000.0, metavar="HZ")
-    p.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: all cores)")
+    p.add_argument("--control-rate", type=_positive, default=1000.0, metavar="HZ")
+    p.add_argument("--workers", type=_count1, metavar="N", help="local worker processes (default: all cores)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, e.g. tcp://host:8786")
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--output", "-o", required=True, metavar="STORE.zarr")
@@ -383,14 +431,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--data", required=True, metavar="STORE.zarr")
     p.add_argument("--output", "-o", required=True, metavar="DIR")
     p.add_argument("--optimizer", default="lm", choices=("lm", "adam"), help="lm: the paper's (default); adam: at scale")
-    p.add_argument("--epochs", type=int, help="epochs (default: lm 1000 with early stopping, adam 20)")
-    p.add_argument("--lr", type=float, default=1e-2, help="Adam's peak learning rate")
-    p.add_argument("--batch-size", type=int, default=4096)
-    p.add_argument("--stride", type=int, default=1, metavar="N", help="use every N-th row (10: the paper's downsample)")
-    p.add_argument("--lm-samples", type=int, default=20000, metavar="N",
+    p.add_argument("--epochs", type=_count1, help="epochs (default: lm 1000 with early stopping, adam 20)")
+    p.add_argument("--lr", type=_positive, default=1e-2, help="Adam's peak learning rate")
+    p.add_argument("--batch-size", type=_count1, default=4096)
+    p.add_argument("--stride", type=_count1, default=1, metavar="N", help="use every N-th row (10: the paper's downsample)")
+    p.add_argument("--lm-samples", type=_count1, default=20000, metavar="N",
                    help="training rows for LM, drawn from the training split (its J'J costs 973^2 per row)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the 70/15/15 split and the initialisation")
-    p.add_argument("--time-limit", type=float, metavar="S", help="stop training after S seconds")
+    p.add_argument("--seed", type=_count0, default=0, help="seed of the 70/15/15 split and the initialisation")
+    p.add_argument("--time-limit", type=_positive, metavar="S", help="stop training after S seconds")
     p.add_argument("--eval", action="append", metavar="NAME=STORE.zarr", help="also evaluate on another data set")
     p.add_argument("--init", metavar="MODEL_DIR", help="start from a checkpoint (e.g. LM fine-tuning after Adam)")
     p.add_argument("--no-progress", action="store_true")
@@ -402,8 +450,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--network", default="shipped", metavar="shipped|MODEL_DIR", help="checkpoint (default: the shipped one)")
     p.add_argument("--test", metavar="STORE.zarr", help="a training store: score its test split (the one training held out)")
     p.add_argument("--eval", action="append", metavar="NAME=STORE.zarr", help="a held-out store, scored whole; repeatable")
-    p.add_argument("--seed", type=int, default=0, help="seed of the split (as given to train) and of the row sample")
-    p.add_argument("--max-rows", type=int, default=200_000, metavar="N", help="rows scored per set, drawn at random")
+    p.add_argument("--seed", type=_count0, default=0, help="seed of the split (as given to train) and of the row sample")
+    p.add_argument("--max-rows", type=_count1, default=200_000, metavar="N", help="rows scored per set, drawn at random")
     p.add_argument("--output", "-o", metavar="FILE.json", help="also write the metrics as JSON")
     p.set_defaults(func=cmd_evaluate)
 
@@ -414,9 +462,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--output", "-o", required=True, metavar="DIR")
     p.add_argument("--controllers", default=",".join(CONTROLLER_NAMES), metavar="LIST")
     p.add_argument("--modes", default=",".join(TABLE2_MODES), metavar="LIST")
-    p.add_argument("--speed", type=float, default=DEFAULT_SPEED_DEG_S, metavar="DEG_S",
+    p.add_argument("--speed", type=_positive, default=DEFAULT_SPEED_DEG_S, metavar="DEG_S",
                    help="joint speed of the movements (default 100, Table 2's fastest; the paper does not say)")
-    p.add_argument("--control-rate", type=float, default=1000.0, metavar="HZ")
+    p.add_argument("--control-rate", type=_positive, default=1000.0, metavar="HZ")
     p.add_argument("--scheme", default="implicit", choices=SCHEMES)
     p.add_argument("--trajectory", action="append", metavar="SPEC",
                    help="add a trajectory (a CSV, paper:MODE:SPEED or gait:SEED[:S]) to the robustness table; repeatable")
@@ -432,12 +480,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--controller", default="hybrid", choices=CONTROLLER_NAMES)
     p.add_argument("--heights-in", type=_floats, metavar="LIST", help="default Table 2's heights")
     p.add_argument("--weights-lb", type=_floats, metavar="LIST", help="default Table 2's weights")
-    p.add_argument("--fixed-height-in", type=float, default=DEFAULT_HEIGHT_IN, metavar="IN",
+    p.add_argument("--fixed-height-in", type=_positive, default=DEFAULT_HEIGHT_IN, metavar="IN",
                    help="height of Table 4 (nearest level)")
-    p.add_argument("--fixed-weight-lb", type=float, default=DEFAULT_WEIGHT_LB, metavar="LB",
+    p.add_argument("--fixed-weight-lb", type=_positive, default=DEFAULT_WEIGHT_LB, metavar="LB",
                    help="weight of Table 5 (nearest level)")
     p.add_argument("--mode", default="simultaneous", choices=TABLE2_MODES)
-    p.add_argument("--speed", type=float, default=DEFAULT_SPEED_DEG_S, metavar="DEG_S")
+    p.add_argument("--speed", type=_positive, default=DEFAULT_SPEED_DEG_S, metavar="DEG_S")
     p.add_argument("--coefficients", default="paper")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=cmd_anova)
@@ -457,7 +505,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_subject_options(p)
     p.add_argument("--html", metavar="FILE", help="HTML export (default RUN_DIR/replay.html or FILE.html)")
     p.add_argument("--open", action="store_true", help="open the live viewer in a browser and wait (Ctrl-C ends)")
-    p.add_argument("--fps", type=float, default=30.0)
+    p.add_argument("--fps", type=_positive, default=30.0)
     p.set_defaults(func=cmd_view)
 
     p = sub.add_parser("demo", help="the model, the comparison and replays on one subject",
@@ -471,21 +519,77 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def output_dir(path: str | Path, option: str = "--output") -> Path:
+    """Make sure ``path`` is (or can become) a folder we can write into, before any work starts."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise ExoPinError(f"{option}: {p} exists and is not a folder")
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=p):
+            pass
+    except OSError as exc:
+        raise ExoPinError(f"{option}: cannot write into {p}: {exc.strerror or exc}") from None
+    return p
+
+
+def output_file(path: str | Path, option: str = "--output") -> Path:
+    """Make sure ``path`` can be written as a file (its folder made if need be), before any work."""
+    p = Path(path)
+    if p.is_dir():
+        raise ExoPinError(f"{option}: {p} is a folder; give a file name")
+    output_dir(p.parent if str(p.parent) else Path("."), option)
+    return p
+
+
+def _check_outputs(args: argparse.Namespace) -> None:
+    """File-system faults on outputs are bad input, found before any work (not after a simulation)."""
+    out = getattr(args, "output", None)
+    if out in (None, "-"):
+        pass
+    elif args.func in (cmd_urdf, cmd_evaluate):
+        output_file(out)
+    elif args.func is cmd_generate:
+        from .dataset.store import check_new_store, is_store
+
+        p = Path(out)
+        if not is_store(p):
+            check_new_store(p)  # never overwrite a folder that is not one of our stores
+        output_dir(p.parent if str(p.parent) else Path("."))
+    else:
+        output_dir(out)
+    if getattr(args, "html", None):
+        output_file(args.html, "--html")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``exo-pin`` console script."""
+    """Entry point of the ``exo-pin`` console script.
+
+    Exit status: 0 done; 1 a run diverged (its files written), or a bug (with its traceback);
+    2 bad input (:class:`~exo_pin.errors.ExoPinError` or a usage error: one line on stderr);
+    130 interrupted.
+    """
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
+        _check_outputs(args)
         return int(args.func(args) or 0)
     except UsageError as exc:
         print(exc, file=sys.stderr)
         return 2
-    except ValueError as exc:
-        print(f"exo-pin: error: {exc}", file=sys.stderr)
+    except ExoPinError as exc:  # bad input: one line, no traceback
+        print(f"exo-pin: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("exo-pin: interrupted", file=sys.stderr)
         return 130
+    except Exception:  # not the user's mistake: ours, or a library's; show where
+        import traceback
+
+        traceback.print_exc()
+        print(f"exo-pin: this is a bug (exo_pin {__version__}); please report it with the traceback above",
+              file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

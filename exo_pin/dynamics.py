@@ -16,6 +16,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from .errors import ExoPinError
 from .friction import StribeckFriction
 
 __all__ = [
@@ -41,7 +42,7 @@ class SingularConfigurationError(RuntimeError):
 def _vec(x: ArrayLike, n: int, name: str) -> Vector:
     arr = np.asarray(x, dtype=float)
     if arr.shape != (n,):
-        raise ValueError(f"{name}: expected shape ({n},), got {arr.shape}")
+        raise ExoPinError(f"{name}: expected shape ({n},), got {arr.shape}")
     return arr
 
 

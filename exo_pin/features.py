@@ -27,6 +27,8 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .errors import ExoPinError
+
 __all__ = ["Layout", "LEG", "INPUT_NAMES", "OUTPUT_NAMES", "INPUT_UNITS", "OUTPUT_UNIT", "N_INPUTS", "N_OUTPUTS",
            "SUBJECT_NAMES", "pack", "pack_into", "layout_for", "subject_row"]
 
@@ -41,7 +43,7 @@ class Layout:
 
     def __post_init__(self) -> None:
         if int(self.nv) != self.nv or self.nv < 1:
-            raise ValueError(f"nv: expected a positive whole number of joints, got {self.nv!r}")
+            raise ExoPinError(f"nv: expected a positive whole number of joints, got {self.nv!r}")
 
     @property
     def n_inputs(self) -> int:
@@ -86,7 +88,7 @@ class Layout:
         q, qd, qdd = (np.asarray(a, dtype=np.float64) for a in (q, qd, qdd))
         for name, a in (("q", q), ("qd", qd), ("qdd", qdd)):
             if a.shape[-1:] != (self.nv,) or a.ndim > 2:
-                raise ValueError(f"{name}: expected shape ({self.nv},) or (n, {self.nv}), got {a.shape}")
+                raise ExoPinError(f"{name}: expected shape ({self.nv},) or (n, {self.nv}), got {a.shape}")
         lead = np.broadcast_shapes(q.shape[:-1], qd.shape[:-1], qdd.shape[:-1], np.shape(height_m), np.shape(mass_kg))
         out = np.empty(lead + (self.n_inputs,), dtype=dtype)
         s = self.slices()
@@ -103,9 +105,9 @@ class Layout:
         """Rows for ``K`` subjects along one reference: ``(n, 3 nv)`` and ``(K, 2)`` -> ``(K, n, n_inputs)``."""
         reference, subjects = np.asarray(reference), np.asarray(subjects)
         if reference.ndim != 2 or reference.shape[1] != self.n_reference:
-            raise ValueError(f"reference: expected shape (n, {self.n_reference}), got {reference.shape}")
+            raise ExoPinError(f"reference: expected shape (n, {self.n_reference}), got {reference.shape}")
         if subjects.ndim != 2 or subjects.shape[1] != len(SUBJECT_NAMES):
-            raise ValueError(f"subjects: expected shape (K, {len(SUBJECT_NAMES)}), got {subjects.shape}")
+            raise ExoPinError(f"subjects: expected shape (K, {len(SUBJECT_NAMES)}), got {subjects.shape}")
         out = np.empty((subjects.shape[0], reference.shape[0], self.n_inputs), dtype=dtype)
         out[:, :, :self.n_reference] = reference
         out[:, :, self.n_reference:] = subjects[:, None, :]
@@ -131,7 +133,7 @@ def layout_for(n_inputs: int, n_outputs: int) -> Layout:
     """The layout of a network with these sizes; refuses sizes that are not ``3 nv + 2 -> nv``."""
     layout = Layout(int(n_outputs))
     if layout.n_inputs != n_inputs:
-        raise ValueError(f"network: {n_inputs} inputs for {n_outputs} torques; the layout needs "
+        raise ExoPinError(f"network: {n_inputs} inputs for {n_outputs} torques; the layout needs "
                          f"3 x {n_outputs} + {len(SUBJECT_NAMES)} = {layout.n_inputs}")
     return layout
 

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .errors import ExoPinError
 from .paper import FIG4_FRICTION
 from .resources import leg_table
 
@@ -57,12 +58,12 @@ class StribeckFriction:
         )
         for key, arr in zip(("breakaway_torque", "coulomb_torque", "viscous", "breakaway_velocity"), arrays):
             if arr.ndim != 1 or not np.all(np.isfinite(arr)) or np.any(arr < 0):
-                raise ValueError(f"{key}: must be a 1-D array of finite values >= 0, got {arr!r}")
+                raise ExoPinError(f"{key}: must be a 1-D array of finite values >= 0, got {arr!r}")
             arr = arr.copy()
             arr.setflags(write=False)
             object.__setattr__(self, key, arr)
         if np.any(self.breakaway_velocity <= 0):
-            raise ValueError(f"breakaway_velocity: must be > 0, got {self.breakaway_velocity!r}")
+            raise ExoPinError(f"breakaway_velocity: must be > 0, got {self.breakaway_velocity!r}")
 
     @property
     def n(self) -> int:

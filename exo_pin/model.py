@@ -29,7 +29,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from .anthropometry import Anthropometry, compute_anthropometry
+from .anthropometry import Anthropometry, compute_anthropometry, resolve_coefficients
+from .errors import ExoPinError
 from .friction import StribeckFriction, leg_friction
 from .resources import JOINT_NAMES
 from .subject import DEFAULT_SUBJECT, Subject
@@ -126,7 +127,7 @@ def _read_text(source: str | Path) -> str:
         return text
     path = Path(text)
     if not path.is_file():
-        raise ValueError(f"urdf: no such file {text!r}")
+        raise ExoPinError(f"urdf: no such file {text!r}")
     return path.read_text(encoding="utf-8")
 
 
@@ -179,15 +180,15 @@ def load_urdf(
     try:
         model = pin.buildModelFromXML(urdf)
     except (RuntimeError, ValueError) as exc:
-        raise ValueError(f"urdf: Pinocchio could not parse it: {exc}") from None
+        raise ExoPinError(f"urdf: Pinocchio could not parse it: {exc}") from None
     model.armature = read_armature(urdf, model)
     if armature is not None:
         arm = np.broadcast_to(np.asarray(armature, dtype=float), (model.nv,)).copy()
         if not np.all(np.isfinite(arm)) or np.any(arm < 0):
-            raise ValueError(f"armature: must be finite and >= 0, got {arm!r}")
+            raise ExoPinError(f"armature: must be finite and >= 0, got {arm!r}")
         model.armature = arm
     if friction is not None and friction.n != model.nv:
-        raise ValueError(f"friction: has {friction.n} joints, the model has {model.nv}")
+        raise ExoPinError(f"friction: has {friction.n} joints, the model has {model.nv}")
     visual = collision = None
     if geometry:
         dirs = [str(p) for p in package_dirs]
@@ -215,14 +216,16 @@ def load_subject(
             :class:`~exo_pin.friction.StribeckFriction`.
         geometry: also build visual and collision geometry.
     """
+    coefficients = resolve_coefficients(coefficients)  # validated; numbers where YAML had strings
+    anthropometry = compute_anthropometry(subject, coefficients)  # segments checked before the URDF
     urdf = render_urdf(subject, coefficients, armature)
     fr = leg_friction() if isinstance(friction, str) and friction == "leg" else friction
     if isinstance(fr, str):
-        raise ValueError(f"friction: expected 'leg', None or StribeckFriction, got {friction!r}")
+        raise ExoPinError(f"friction: expected 'leg', None or StribeckFriction, got {friction!r}")
     robot = load_urdf(urdf, friction=fr, geometry=geometry)
     return Robot(
         robot.model, robot.visual_model, robot.collision_model, urdf, fr,
-        subject=subject, anthropometry=compute_anthropometry(subject, coefficients),
+        subject=subject, anthropometry=anthropometry,
     )
 
 
@@ -232,10 +235,10 @@ def example_robot_urdf(name: str) -> tuple[Path, list[Path]]:
     from example_robot_data.robots_loader import ROBOTS
 
     if name not in ROBOTS:
-        raise ValueError(f"name: unknown example robot {name!r}; known: {', '.join(sorted(ROBOTS))}")
+        raise ExoPinError(f"name: unknown example robot {name!r}; known: {', '.join(sorted(ROBOTS))}")
     loader = ROBOTS[name]
     if not loader.urdf_filename:
-        raise ValueError(f"name: example robot {name!r} has no URDF")
+        raise ExoPinError(f"name: example robot {name!r} has no URDF")
     rel = Path(loader.path) / loader.urdf_subpath / loader.urdf_filename
     model_path = Path(loader.model_path or getModelPath(str(rel)))
     return (model_path / rel).resolve(), [(model_path / "../..").resolve(), model_path.resolve()]

@@ -20,6 +20,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from .errors import ExoPinError
 from .paper import TABLE2_MODES as MODES
 from .paper import TABLE2_SPEEDS_DEG_S
 from .resources import JOINT_NAMES, rom_limits
@@ -63,7 +64,7 @@ def waypoint_motion(waypoints: NDArray[np.float64], durations: NDArray[np.float6
     waypoints = np.asarray(waypoints, dtype=float)
     durations = np.asarray(durations, dtype=float)
     if rate_hz <= 0 or not math.isfinite(rate_hz):
-        raise ValueError(f"rate_hz: must be positive, got {rate_hz!r}")
+        raise ExoPinError(f"rate_hz: must be positive, got {rate_hz!r}")
     starts = np.concatenate([[0.0], np.cumsum(durations)])
     n = int(math.ceil(starts[-1] * rate_hz - 1e-9)) + 1
     t = np.arange(n) / rate_hz
@@ -88,12 +89,12 @@ def _paper_waypoints(mode: str) -> list[NDArray[np.float64]]:
                 if not np.array_equal(p, points[-1]):  # the knee's lower limit is 0: skip empty moves
                     points.append(p)
         return points
-    raise ValueError(f"mode: expected one of {', '.join(MODES)}, got {mode!r}")
+    raise ExoPinError(f"mode: expected one of {', '.join(MODES)}, got {mode!r}")
 
 
 def _paper_plan(mode: str, speed_deg_s: float) -> tuple[NDArray, NDArray]:
     if not (math.isfinite(speed_deg_s) and speed_deg_s > 0):
-        raise ValueError(f"speed_deg_s: must be positive, got {speed_deg_s!r}")
+        raise ExoPinError(f"speed_deg_s: must be positive, got {speed_deg_s!r}")
     points = np.array(_paper_waypoints(mode))
     dist = np.abs(np.diff(points, axis=0)).max(axis=1)
     return points, MIN_JERK_PEAK * dist / math.radians(speed_deg_s)
@@ -124,7 +125,7 @@ def gait_motion(seed: int, duration_s: float = 10.0, rate_hz: float = 1000.0,
     The same ``seed`` gives the same motion.
     """
     if not (duration_s > 0 and rate_hz > 0):
-        raise ValueError("duration_s and rate_hz: must be positive")
+        raise ExoPinError("duration_s and rate_hz: must be positive")
     rng = np.random.default_rng(seed)
     lo, hi = rom_limits()
     n = len(JOINT_NAMES)

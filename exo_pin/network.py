@@ -33,6 +33,7 @@ from numpy.typing import NDArray
 from torch import nn
 
 from . import __version__
+from .errors import ExoPinError
 from .features import LEG, layout_for
 from .paper import PAPER_HIDDEN
 
@@ -54,7 +55,7 @@ FORMAT = "exo_pin inverse-dynamics network v1"
 PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
 
 
-class CheckpointError(ValueError):
+class CheckpointError(ExoPinError):
     """A checkpoint that cannot be loaded: missing, corrupt, tampered with or mismatched."""
 
 
@@ -137,7 +138,7 @@ class InverseDynamicsNet(nn.Module):
         single = x.ndim == 1
         xs = np.atleast_2d(x)
         if xs.shape[-1] != self.n_inputs:
-            raise ValueError(f"x: expected shape (n, {self.n_inputs}) or ({self.n_inputs},), got {x.shape}")
+            raise ExoPinError(f"x: expected shape (n, {self.n_inputs}) or ({self.n_inputs},), got {x.shape}")
         device = torch.device(device)
         here = self.x_scale.device
         same = here.type == device.type and (device.index is None or here.index == device.index)
@@ -173,7 +174,7 @@ class FastMLP:
 
     def __init__(self, net: InverseDynamicsNet, backend: str = "numba") -> None:
         if backend not in ("numba", "numpy"):
-            raise ValueError(f"backend: expected 'numba' or 'numpy', got {backend!r}")
+            raise ExoPinError(f"backend: expected 'numba' or 'numpy', got {backend!r}")
         self.backend = backend
         self.W, self.b = folded_layers(net)
         self.h = [np.empty(w.shape[0]) for w in self.W]
@@ -229,7 +230,8 @@ def load(directory: str | Path, device: str | torch.device = "cpu") -> tuple[Inv
 
     Raises:
         CheckpointError: missing files, wrong format, architecture mismatch, tensors that do not
-            match the sidecar's hash (corrupt or tampered) or the architecture.
+            match the sidecar's hash (corrupt or tampered) or the architecture, non-finite weights
+            (even with a matching hash: a diverged training run saves its NaNs faithfully).
     """
     from safetensors import SafetensorError
     from safetensors.torch import load_file
@@ -261,6 +263,9 @@ def load(directory: str | Path, device: str | torch.device = "cpu") -> tuple[Inv
         net.load_state_dict(tensors, strict=True)
     except (KeyError, TypeError, ValueError, RuntimeError, SafetensorError) as exc:
         raise CheckpointError(f"model: {d} does not match its declared architecture: {str(exc).splitlines()[0]}") from None
+    bad = [name for name, t in tensors.items() if t.is_floating_point() and not bool(torch.isfinite(t).all())]
+    if bad:
+        raise CheckpointError(f"model: {weights} holds non-finite values (NaN or inf) in {', '.join(sorted(bad))}")
     return net.to(device).eval(), meta
 
 

@@ -13,7 +13,10 @@ The forms (what ``exo-pin track --trajectory`` accepts):
 
 from __future__ import annotations
 
-from .motions import gait_motion, paper_motion
+import math
+
+from .errors import ExoPinError
+from .motions import MODES, gait_motion, paper_motion
 from .trajectory import Trajectory, read_csv
 
 __all__ = ["reference_from_spec"]
@@ -33,18 +36,28 @@ def reference_from_spec(spec: str, rate_hz: float = 1000.0, what: str = "traject
     if spec.startswith("paper:"):
         parts = spec.split(":")
         if len(parts) != 3:
-            raise ValueError(f"{what}: expected paper:MODE:SPEED_DEG_S, got {spec!r}")
+            raise ExoPinError(f"{what}: expected paper:MODE:SPEED_DEG_S, got {spec!r}")
         try:
             speed = float(parts[2])
         except ValueError:
-            raise ValueError(f"{what}: bad speed in {spec!r}") from None
+            raise ExoPinError(f"{what}: bad speed in {spec!r}") from None
+        if parts[1] not in MODES:
+            raise ExoPinError(f"{what}: unknown mode {parts[1]!r} in {spec!r}; expected {' or '.join(MODES)}")
+        if not (math.isfinite(speed) and speed > 0):
+            raise ExoPinError(f"{what}: the speed in {spec!r} must be a positive finite number of deg/s")
         return paper_motion(parts[1], speed, rate_hz)
     if spec.startswith("gait:"):
         parts = spec.split(":")
         try:
+            if len(parts) not in (2, 3):
+                raise ValueError
             seed = int(parts[1])
             duration = {"duration_s": float(parts[2])} if len(parts) > 2 else {}
-        except (IndexError, ValueError):
-            raise ValueError(f"{what}: expected gait:SEED[:SECONDS], got {spec!r}") from None
+        except ValueError:
+            raise ExoPinError(f"{what}: expected gait:SEED[:SECONDS], got {spec!r}") from None
+        if seed < 0:
+            raise ExoPinError(f"{what}: the seed in {spec!r} must be a whole number >= 0")
+        if duration and not (math.isfinite(duration["duration_s"]) and duration["duration_s"] > 0):
+            raise ExoPinError(f"{what}: the duration in {spec!r} must be a positive finite number of seconds")
         return gait_motion(seed, rate_hz=rate_hz, **duration)
     return read_csv(spec)

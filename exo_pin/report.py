@@ -22,6 +22,8 @@ import math
 import numbers
 from collections.abc import Sequence
 
+from .errors import ExoPinError
+
 __all__ = ["fmt", "markdown_table"]
 
 
@@ -32,7 +34,7 @@ def fmt(x: object, digits: int = 4) -> str:
         ValueError: ``digits`` below 1.
     """
     if digits < 1:
-        raise ValueError(f"digits: must be at least 1, got {digits!r}")
+        raise ExoPinError(f"digits: must be at least 1, got {digits!r}")
     if x is None:
         return ""
     if isinstance(x, str):
@@ -71,11 +73,11 @@ def markdown_table(header: Sequence[object], rows: Sequence[Sequence[object]], d
     """
     header = list(header)
     if not header:
-        raise ValueError("header: needs at least one column")
+        raise ExoPinError("header: needs at least one column")
     lines = [_line(header, digits), "|" + "---|" * len(header)]
     for i, row in enumerate(rows):
         row = list(row)
         if len(row) != len(header):
-            raise ValueError(f"rows[{i}]: has {len(row)} cells, the header {len(header)}")
+            raise ExoPinError(f"rows[{i}]: has {len(row)} cells, the header {len(header)}")
         lines.append(_line(row, digits))
     return "\n".join(lines)

@@ -16,6 +16,8 @@ import numpy as np
 import yaml
 from numpy.typing import NDArray
 
+from .errors import ExoPinError
+
 __all__ = [
     "URDF_DIR",
     "TEMPLATE",
@@ -56,7 +58,7 @@ def coefficient_file(coefficients: str | Path) -> Path:
     path = Path(text).expanduser()
     if path.suffix == ".yaml" and path.is_file():
         return path.resolve()
-    raise ValueError(
+    raise ExoPinError(
         f"coefficients: unknown coefficient set {text!r}; choose one of "
         f"{', '.join(COEFFICIENT_SETS)} or give the path of a .yaml set"
     )

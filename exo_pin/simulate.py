@@ -50,6 +50,7 @@ from numpy.typing import NDArray
 
 from . import dynamics as dyn
 from .controllers.base import Controller, Reference
+from .errors import ExoPinError
 from .friction import StribeckFriction
 from .model import Robot
 from .trajectory import Trajectory
@@ -65,7 +66,7 @@ def mismatched_model(model: pin.Model, mass_scale: float = 1.0, inertia_scale: f
     ``inertia_scale`` defaults to ``mass_scale`` (a uniformly denser limb).
     """
     if mass_scale <= 0 or (inertia_scale is not None and inertia_scale <= 0):
-        raise ValueError("mass_scale, inertia_scale: must be positive")
+        raise ExoPinError("mass_scale, inertia_scale: must be positive")
     inertia_scale = mass_scale if inertia_scale is None else inertia_scale
     out = pin.Model(model)
     for i in range(1, out.njoints):
@@ -109,9 +110,9 @@ class Plant:
         if self.torque_limit is not None:
             self.torque_limit = np.broadcast_to(np.asarray(self.torque_limit, dtype=float), (self.model.nv,)).copy()
             if np.any(self.torque_limit <= 0):
-                raise ValueError("torque_limit: must be positive")
+                raise ExoPinError("torque_limit: must be positive")
         if self.noise_q < 0 or self.noise_v < 0:
-            raise ValueError("noise_q, noise_v: must be >= 0")
+            raise ExoPinError("noise_q, noise_v: must be >= 0")
 
 
 @dataclass(eq=False)
@@ -231,7 +232,7 @@ def _explicit_step(s: _Loop, k: int, q: Vector, v: Vector, qm: Vector, vm: Vecto
         kq, kv = s.controller.feedback_jacobian(s.traj.t[k], qm, vm, ref)
         ok, rho = _explicit_stable(s.plant, data, kq, kv - (np.diag(fr.dtorque_dv(v)) if fr else 0.0), q, h)
         if not ok:
-            raise ValueError(f"scheme: 'explicit' is unstable for this loop at {s.control_rate_hz:g} Hz "
+            raise ExoPinError(f"scheme: 'explicit' is unstable for this loop at {s.control_rate_hz:g} Hz "
                              f"(step spectral radius {rho:.3g} > 1); use scheme='implicit'")
     drive = tau - fr.torque(v) if fr is not None else tau
     a = pin.aba(model, data, q, v, drive)
@@ -331,13 +332,13 @@ def simulate(
     module docstring for the schemes.
     """
     if scheme not in SCHEMES:
-        raise ValueError(f"scheme: expected one of {', '.join(SCHEMES)}, got {scheme!r}")
+        raise ExoPinError(f"scheme: expected one of {', '.join(SCHEMES)}, got {scheme!r}")
     if not (control_rate_hz > 0 and math.isfinite(control_rate_hz)):
-        raise ValueError(f"control_rate_hz: must be positive, got {control_rate_hz!r}")
+        raise ExoPinError(f"control_rate_hz: must be positive, got {control_rate_hz!r}")
     if trajectory.q.shape[1] != plant.model.nv:
-        raise ValueError(f"trajectory: has {trajectory.q.shape[1]} joints, the plant has {plant.model.nv}")
+        raise ExoPinError(f"trajectory: has {trajectory.q.shape[1]} joints, the plant has {plant.model.nv}")
     if scheme == "radau" and (plant.noise_q or plant.noise_v):
-        raise ValueError("scheme: 'radau' integrates the continuous loop and takes no sensor noise")
+        raise ExoPinError("scheme: 'radau' integrates the continuous loop and takes no sensor noise")
     traj = trajectory.resample(control_rate_hz)
     n, nv = traj.n, plant.model.nv
     controller.reset()

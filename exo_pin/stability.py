@@ -26,6 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from .dynamics import mass_matrix
+from .errors import ExoPinError
 from .model import Robot
 from .paper import HYBRID_KP, HYBRID_KV
 
@@ -102,7 +103,7 @@ def min_stable_rate(kp, kv, inertia, lo_hz: float = 1.0, hi_hz: float = 1e8, rto
     so the stable rates form an interval [rate, inf).
     """
     if sampled_spectral_radius(kp, kv, inertia, hi_hz) >= 1.0:
-        raise ValueError(f"min_stable_rate: unstable even at {hi_hz:g} Hz")
+        raise ExoPinError(f"min_stable_rate: unstable even at {hi_hz:g} Hz")
     if sampled_spectral_radius(kp, kv, inertia, lo_hz) < 1.0:
         return lo_hz
     lo, hi = math.log(lo_hz), math.log(hi_hz)

@@ -20,6 +20,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from .errors import ExoPinError
 from .friction import StribeckFriction
 
 if TYPE_CHECKING:  # annotations only
@@ -54,10 +55,10 @@ class RobotStack:
 
     def __init__(self, robots: Sequence[Robot]) -> None:
         if not robots:
-            raise ValueError("robots: need at least one")
+            raise ExoPinError("robots: need at least one")
         nv = robots[0].nv
         if any(r.nv != nv or r.nq != nv for r in robots):
-            raise ValueError("robots: all must have the same number of joints and nq == nv")
+            raise ExoPinError("robots: all must have the same number of joints and nq == nv")
         self.robots = list(robots)
         self.nv = nv
         model = _prefixed(robots[0].model, "r0_")

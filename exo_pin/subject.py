@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .errors import ExoPinError
 from .resources import leg_table
 
 __all__ = ["Subject", "DEFAULT_SUBJECT", "DEFAULT_HEIGHT_IN", "DEFAULT_WEIGHT_LB", "INCH", "POUND", "validity_range"]
@@ -36,11 +37,11 @@ def _check(name: str, value: float, unit: str, lo: float, hi: float) -> float:
     try:
         value = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected a number, got {value!r}") from None
+        raise ExoPinError(f"{name}: expected a number, got {value!r}") from None
     if not math.isfinite(value) or value <= 0.0:
-        raise ValueError(f"{name}: must be a positive finite number, got {value!r}")
+        raise ExoPinError(f"{name}: must be a positive finite number, got {value!r}")
     if not lo <= value <= hi:
-        raise ValueError(
+        raise ExoPinError(
             f"{name}: {value:g} {unit} is outside the validity of the anthropometric formulas "
             f"({lo:g} to {hi:g} {unit})"
         )

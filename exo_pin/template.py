@@ -16,6 +16,7 @@ from pathlib import Path
 
 import xacro
 
+from .errors import ExoPinError
 from .resources import JOINT_NAMES, TEMPLATE, URDF_DIR, coefficient_file
 from .subject import DEFAULT_SUBJECT, Subject
 
@@ -38,12 +39,12 @@ def armature_argument(armature: float | Sequence[float] | None) -> str:
         return ""
     values = [armature] if isinstance(armature, (int, float)) else list(armature)
     if len(values) not in (1, len(JOINT_NAMES)):
-        raise ValueError(f"armature: takes one value or {len(JOINT_NAMES)}, got {len(values)}")
+        raise ExoPinError(f"armature: takes one value or {len(JOINT_NAMES)}, got {len(values)}")
     out = []
     for v in values:
         v = float(v)
         if not math.isfinite(v) or v < 0.0:
-            raise ValueError(f"armature: values must be finite and >= 0 kg m^2, got {v!r}")
+            raise ExoPinError(f"armature: values must be finite and >= 0 kg m^2, got {v!r}")
         out.append(repr(v))
     return " ".join(out)
 
@@ -74,7 +75,7 @@ def run_xacro(template: str | Path, mappings: Mapping[str, str]) -> xml.dom.mini
         try:
             return xacro.process_file(str(template), mappings=dict(mappings), verbosity=0)
         except xacro.XacroException as exc:
-            raise ValueError(_clean_xacro_message(str(exc))) from None
+            raise ExoPinError(_clean_xacro_message(str(exc))) from None
         finally:
             xacro.all_includes.clear()
 

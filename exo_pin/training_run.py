@@ -23,6 +23,7 @@ import torch
 
 from . import __version__
 from .dataset.store import open_dataset
+from .errors import ExoPinError
 from .network import InverseDynamicsNet, load, save
 from .train import evaluate, fit_scalers, plot_curves, train_adam, train_lm
 
@@ -48,9 +49,9 @@ class TrainOptions:
 
     def __post_init__(self) -> None:
         if self.optimizer not in ("lm", "adam"):
-            raise ValueError(f"optimizer: expected lm or adam, got {self.optimizer!r}")
+            raise ExoPinError(f"optimizer: expected lm or adam, got {self.optimizer!r}")
         if (self.epochs is not None and self.epochs < 1) or self.stride < 1 or self.lm_samples < 10 or self.batch_size < 1:
-            raise ValueError("epochs, stride, lm_samples, batch_size: out of range")
+            raise ExoPinError("epochs, stride, lm_samples, batch_size: out of range")
 
 
 def package_provenance() -> dict:
@@ -80,7 +81,7 @@ def run_training(data: str | Path, output: str | Path, opts: TrainOptions = Trai
     """Train on ``data`` and write the checkpoint and report into ``output``."""
     ds = open_dataset(data)
     if len(ds) == 0:
-        raise ValueError(f"data: {data} holds no finished runs")
+        raise ExoPinError(f"data: {data} holds no finished runs")
     extra = {name: open_dataset(path) for name, path in (evals or {}).items()}
     torch.manual_seed(opts.seed)
     parent = None

@@ -4,8 +4,11 @@ A CSV has the header ``t,q1,...,q7``; ``t`` in seconds, strictly increasing, uni
 angles in radians; optional ``qd1..qd7`` (rad/s) and ``qdd1..qdd7`` (rad/s^2); extra columns
 are ignored. Where velocities or accelerations are absent they are derived from the positions
 with a cubic smoothing spline per joint (:func:`scipy.interpolate.make_smoothing_spline`, the
-smoothing chosen by generalised cross-validation): recordings are noisy and sampled at tens
-to hundreds of hertz, and finite differences would amplify the noise. A malformed file is
+smoothing chosen by generalised cross-validation; in a recording longer than
+:data:`GCV_WINDOW` samples, chosen on three windows of it, so the cost grows linearly with the
+rows): recordings are noisy and sampled at tens to hundreds of hertz, and finite differences
+would amplify the noise. UTF-8 with or without a byte-order mark is read, other 8-bit text
+too. A malformed file is
 refused with a message naming the file, the row (as the file's line number) and the column.
 """
 
@@ -19,6 +22,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .errors import ExoPinError
 from .resources import rom_limits
 
 __all__ = ["Trajectory", "read_csv", "write_csv", "LIMIT_MARGIN_RAD", "TrajectoryFileError"]
@@ -28,7 +32,7 @@ LIMIT_MARGIN_RAD = math.radians(10.0)
 """How far beyond a joint limit a file's angle may go before the file is refused."""
 
 
-class TrajectoryFileError(ValueError):
+class TrajectoryFileError(ExoPinError):
     """A trajectory file that does not follow the conventions."""
 
 
@@ -51,19 +55,19 @@ class Trajectory:
     def __post_init__(self) -> None:
         t = np.asarray(self.t, dtype=float)
         if t.ndim != 1 or t.size < 2:
-            raise ValueError("t: needs at least two samples")
+            raise ExoPinError("t: needs at least two samples")
         if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
-            raise ValueError("t: must be finite and strictly increasing")
+            raise ExoPinError("t: must be finite and strictly increasing")
         object.__setattr__(self, "t", t)
         for key in ("q", "qd", "qdd"):
             arr = np.asarray(getattr(self, key), dtype=float)
             if arr.ndim != 2 or arr.shape[0] != t.size:
-                raise ValueError(f"{key}: expected shape ({t.size}, n_joints), got {arr.shape}")
+                raise ExoPinError(f"{key}: expected shape ({t.size}, n_joints), got {arr.shape}")
             if not np.all(np.isfinite(arr)):
-                raise ValueError(f"{key}: must be finite")
+                raise ExoPinError(f"{key}: must be finite")
             object.__setattr__(self, key, arr)
         if not (self.q.shape == self.qd.shape == self.qdd.shape):
-            raise ValueError("q, qd, qdd: must have the same shape")
+            raise ExoPinError("q, qd, qdd: must have the same shape")
 
     @property
     def n(self) -> int:
@@ -86,7 +90,7 @@ class Trajectory:
         velocities and accelerations stay continuous and match the samples exactly.
         """
         if not (rate_hz > 0 and math.isfinite(rate_hz)):
-            raise ValueError(f"rate_hz: must be positive, got {rate_hz!r}")
+            raise ExoPinError(f"rate_hz: must be positive, got {rate_hz!r}")
         n = int(math.floor(self.duration * rate_hz + 1e-9)) + 1
         t_new = self.t[0] + np.arange(n) / rate_hz
         q, qd, qdd = self.evaluate(t_new)
@@ -111,20 +115,78 @@ class Trajectory:
         return q, dq / h, ddq / (h * h)
 
 
-def _derive(t: NDArray, q: NDArray) -> tuple[NDArray, NDArray]:
+GCV_WINDOW = 2000
+"""Samples over which the smoothing is chosen by generalised cross-validation in a long file."""
+MIN_ROWS_DERIVED = 5
+"""Samples a file needs when velocities or accelerations are derived (a cubic smoothing spline)."""
+
+
+def _gcv_lambda(t: NDArray, y: NDArray) -> float | None:
+    """The lambda scipy's :func:`~scipy.interpolate.make_smoothing_spline` chooses by GCV.
+
+    scipy does not return it; its choice is read from the private helper it calls (wrapped for
+    the one call). None where that helper is not there (another scipy): the caller then
+    cross-validates the whole record, slow but the same result.
+    """
+    from scipy.interpolate import _bsplines, make_smoothing_spline
+
+    original = getattr(_bsplines, "_compute_optimal_gcv_parameter", None)
+    if original is None:
+        return None
+    seen: list[float] = []
+
+    def spy(*args, **kwargs):
+        seen.append(float(original(*args, **kwargs)))
+        return seen[-1]
+
+    _bsplines._compute_optimal_gcv_parameter = spy
+    try:
+        make_smoothing_spline(t, y)
+    finally:
+        _bsplines._compute_optimal_gcv_parameter = original
+    return seen[0] if seen else None
+
+
+def smoothing_parameter(t: NDArray, y: NDArray, window: int = GCV_WINDOW) -> float | None:
+    """The smoothing spline's lambda for one joint of a long recording, by GCV on windows.
+
+    GCV costs about 0.4 ms per sample here, so a long recording is not cross-validated whole:
+    the median of the GCV choices on three windows of ``window`` samples (start, middle, end)
+    is used. Lambda belongs to the noise level and the sampling, which a window of a recording
+    shares with the whole of it. None: cross-validate the whole record (see :func:`_gcv_lambda`).
+    """
+    n = t.size
+    starts = (0, (n - window) // 2, n - window) if n > window else (0,)
+    lams = [_gcv_lambda(t[s:s + window], y[s:s + window]) for s in starts]
+    return None if any(lam is None for lam in lams) else float(np.median(lams))
+
+
+def _derive(t: NDArray, q: NDArray, progress: bool = False) -> tuple[NDArray, NDArray]:
+    """qd and qdd of every joint from a cubic smoothing spline of its positions.
+
+    Files of up to :data:`GCV_WINDOW` samples are cross-validated whole (as scipy does); longer
+    ones take their smoothing from windows (:func:`smoothing_parameter`) and then one fit of the
+    whole record at that smoothing, whose cost grows linearly with the samples.
+    """
     from scipy.interpolate import make_smoothing_spline  # 0.3 s to import: only where it is used
 
     qd = np.empty_like(q)
     qdd = np.empty_like(q)
-    for j in range(q.shape[1]):
-        spline = make_smoothing_spline(t, q[:, j])
+    joints = range(q.shape[1])
+    if progress:
+        from tqdm import tqdm
+
+        joints = tqdm(joints, desc=f"smoothing {t.size:,} samples", unit="joint", leave=False)
+    for j in joints:
+        lam = None if t.size <= GCV_WINDOW else smoothing_parameter(t, q[:, j])
+        spline = make_smoothing_spline(t, q[:, j], lam=lam)
         qd[:, j] = spline.derivative(1)(t)
         qdd[:, j] = spline.derivative(2)(t)
     return qd, qdd
 
 
 def read_csv(path: str | Path, limits: tuple[ArrayLike, ArrayLike] | None = None,
-             n_joints: int = N_JOINTS) -> Trajectory:
+             n_joints: int = N_JOINTS, progress: bool = True) -> Trajectory:
     """Read a trajectory CSV per the conventions.
 
     Args:
@@ -133,21 +195,30 @@ def read_csv(path: str | Path, limits: tuple[ArrayLike, ArrayLike] | None = None
             Defaults to the leg's range of motion (:func:`exo_pin.resources.rom_limits`) when
             ``n_joints`` is 7.
         n_joints: number of joint columns.
+        progress: a progress bar on stderr while a long recording is smoothed.
 
     Raises:
-        TrajectoryFileError: missing or unreadable file, missing column, non-numeric or NaN
-            value, non-increasing time, angle far outside the limits.
+        TrajectoryFileError: missing or unreadable file, missing or duplicated column, too few
+            rows, non-numeric or NaN value, non-increasing or degenerate time steps, angle far
+            outside the limits.
     """
     path = Path(path)
     where = str(path)
     try:
-        with open(path, newline="", encoding="utf-8") as f:
-            rows = list(csv.reader(f))
+        raw = path.read_bytes()
     except OSError as exc:
         raise TrajectoryFileError(f"{where}: cannot read: {exc.strerror or exc}") from None
+    try:
+        text = raw.decode("utf-8-sig")  # a byte-order mark (Excel's UTF-8 CSV) is not part of "t"
+    except UnicodeDecodeError:
+        text = raw.decode("latin-1")  # numbers are ASCII in any 8-bit encoding; the header says the rest
+    rows = list(csv.reader(text.splitlines()))
     if not rows:
         raise TrajectoryFileError(f"{where}: empty file, expected a header t,q1,...,q{n_joints}")
     header = [h.strip() for h in rows[0]]
+    dupes = sorted({h for h in header if h and header.count(h) > 1})
+    if dupes:
+        raise TrajectoryFileError(f"{where}: row 1 (header): column(s) {', '.join(dupes)} appear more than once")
     need = ["t"] + [f"q{j}" for j in range(1, n_joints + 1)]
     missing = [c for c in need if c not in header]
     if missing:
@@ -167,14 +238,28 @@ def read_csv(path: str | Path, limits: tuple[ArrayLike, ArrayLike] | None = None
             if not math.isfinite(value):
                 raise TrajectoryFileError(f"{where}: row {r}, column {col}: {value} is not finite")
             data[r - 2, k] = value
-    if data.shape[0] < 4:
-        raise TrajectoryFileError(f"{where}: needs at least 4 samples, has {data.shape[0]}")
+    derive = not (present["qd"] and present["qdd"])
+    need_rows = MIN_ROWS_DERIVED if derive else 2
+    if data.shape[0] < need_rows:
+        why = " (velocities or accelerations are derived by a cubic smoothing spline)" if derive else ""
+        raise TrajectoryFileError(f"{where}: needs at least {need_rows} samples{why}, has {data.shape[0]}")
     t = data[:, 0]
-    bad = np.flatnonzero(np.diff(t) <= 0)
+    dt = np.diff(t)
+    bad = np.flatnonzero(dt <= 0)
     if bad.size:
         r = int(bad[0]) + 3
         raise TrajectoryFileError(f"{where}: row {r}, column t: time {float(t[bad[0] + 1])!r} does not increase "
                                   f"(previous {float(t[bad[0]])!r})")
+    huge = np.flatnonzero(dt > 1e4 * np.median(dt))
+    if huge.size:
+        r = int(huge[0]) + 3
+        raise TrajectoryFileError(f"{where}: row {r}, column t: a gap of {float(dt[huge[0]]):.3g} s, over 10,000 times "
+                                  f"the median step {float(np.median(dt)):.3g} s (a wrong time stamp?)")
+    tiny = np.flatnonzero(dt < 1e-3 * np.median(dt))
+    if tiny.size:
+        r = int(tiny[0]) + 3
+        raise TrajectoryFileError(f"{where}: row {r}, column t: a time step of {float(dt[tiny[0]]):.3g} s, under "
+                                  f"1/1000 of the median step {float(np.median(dt)):.3g} s (a duplicated sample?)")
     q = data[:, 1:1 + n_joints]
     if limits is None and n_joints == N_JOINTS:
         limits = rom_limits()
@@ -193,8 +278,12 @@ def read_csv(path: str | Path, limits: tuple[ArrayLike, ArrayLike] | None = None
         col += n_joints
     if present["qdd"]:
         qdd = data[:, col:col + n_joints]
-    if not (present["qd"] and present["qdd"]):
-        qd_s, qdd_s = _derive(t, q)
+    if derive:
+        try:
+            qd_s, qdd_s = _derive(t, q, progress=progress and t.size > 20 * GCV_WINDOW)
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:  # scipy's numerics on odd samples
+            raise TrajectoryFileError(f"{where}: cannot derive velocities from its positions "
+                                      f"({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})") from None
         qd = qd if present["qd"] else qd_s
         qdd = qdd if present["qdd"] else qdd_s
     return Trajectory(t, q, qd, qdd, name=path.stem)

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from .errors import ExoPinError
 from .model import Robot
 
 __all__ = ["replay", "load_run", "GHOST_RGBA"]
@@ -138,11 +139,11 @@ def replay(robot: Robot, t: np.ndarray, q: np.ndarray, q_ref: np.ndarray | None 
     from meshcat.animation import Animation
 
     if robot.visual_model is None:
-        raise ValueError("view: the robot was loaded without geometry (geometry=False)")
+        raise ExoPinError("view: the robot was loaded without geometry (geometry=False)")
     t = np.asarray(t, dtype=float)
     q = np.asarray(q, dtype=float)
     if q.ndim != 2 or q.shape != (t.size, robot.nq) or (q_ref is not None and np.shape(q_ref) != q.shape):
-        raise ValueError(f"view: expected q of shape ({t.size}, {robot.nq}), got {q.shape}")
+        raise ExoPinError(f"view: expected q of shape ({t.size}, {robot.nq}), got {q.shape}")
     viewer = meshcat.Visualizer(zmq_url=zmq_url)
     try:
         viewer.delete()
@@ -200,15 +201,21 @@ def load_run(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray | Non
     path = Path(path)
     ts = path / "timeseries.csv"
     if not ts.is_file():
-        raise ValueError(f"view: {path}: no timeseries.csv (expected an `exo-pin track` output folder)")
-    header = ts.read_text(encoding="utf-8").splitlines()[0].split(",")
-    data = np.loadtxt(ts, delimiter=",", skiprows=1, ndmin=2)
+        raise ExoPinError(f"view: {path}: no timeseries.csv (expected an `exo-pin track` output folder)")
+    lines = ts.read_text(encoding="utf-8-sig").splitlines()
+    if len(lines) < 2:
+        raise ExoPinError(f"view: {ts}: holds no samples (a header only)")
+    header = lines[0].split(",")
+    try:
+        data = np.loadtxt(ts, delimiter=",", skiprows=1, ndmin=2)
+    except ValueError as exc:
+        raise ExoPinError(f"view: {ts}: not a table of numbers: {str(exc).splitlines()[0]}") from None
     col = {name: i for i, name in enumerate(header)}
     try:
         q = data[:, [col[f"q{j}"] for j in range(1, 8)]]
         q_ref = data[:, [col[f"q_ref{j}"] for j in range(1, 8)]]
     except KeyError as exc:
-        raise ValueError(f"view: {ts}: missing column {exc.args[0]}") from None
+        raise ExoPinError(f"view: {ts}: missing column {exc.args[0]}") from None
     subject = None
     if (path / "metrics.json").is_file():
         subject = json.loads((path / "metrics.json").read_text(encoding="utf-8")).get("subject")

@@ -107,7 +107,7 @@ def test_evaluate_scores_a_network_on_stores(tmp_path):
     assert got["whole"]["nmse"] == pytest.approx(expected["nmse"], rel=1e-6)
     assert got["test"]["n"] < got["whole"]["n"]
     for bad, needle in ((["--eval", "nonsense"], "--eval: expected NAME=STORE.zarr"),
-                        (["--test", str(store), "--max-rows", "0"], "--max-rows: must be at least 1"),
+                        (["--test", str(store), "--max-rows", "0"], "argument --max-rows: expected a whole number >= 1"),
                         ([], "give --test STORE.zarr and/or --eval")):
         res = run("evaluate", *bad)
         assert res.returncode == 2 and needle in res.stderr and len(res.stderr.strip().splitlines()) == 1

@@ -102,7 +102,7 @@ def test_anova_from_the_command_line(tmp_path):
 
 @pytest.mark.parametrize(("command", "args", "needle"), [
     ("compare", ["--controllers", "hybrid,foo"], "--controllers: unknown foo"),
-    ("compare", ["--speed", "-5"], "--speed: must be positive"),
+    ("compare", ["--speed", "-5"], "argument --speed: expected a positive finite number, got '-5'"),
     ("anova", ["--heights-in", "70"], "need at least two levels"),
     ("anova", ["--heights-in", "10,70"], "outside the validity"),
 ])
@@ -115,7 +115,7 @@ def test_compare_and_anova_bad_input(tmp_path, command, args, needle):
     ("args", "needle"),
     [
         (["--controller", "magic", "--trajectory", "paper:sequential:10"], "invalid choice: 'magic'"),
-        (["--controller", "ctc", "--trajectory", "paper:zigzag:10"], "mode: expected one of"),
+        (["--controller", "ctc", "--trajectory", "paper:zigzag:10"], "--trajectory: unknown mode 'zigzag'"),
         (["--controller", "ctc", "--trajectory", "nope.csv"], "nope.csv: cannot read"),
     ],
 )
@@ -126,7 +126,8 @@ def test_track_bad_input(tmp_path, args, needle):
 
 def test_track_refuses_a_malformed_file(tmp_path):
     bad = tmp_path / "bad.csv"
-    bad.write_text("t,q1,q2,q3,q4,q5,q6,q7\n0,0,0,0,0,0,0,0\n0.1,0,0,0,0,0,0,0\n0.1,0,0,0,0,0,0,0\n0.3,0,0,0,0,0,0,0\n")
+    bad.write_text("t,q1,q2,q3,q4,q5,q6,q7\n0,0,0,0,0,0,0,0\n0.1,0,0,0,0,0,0,0\n0.1,0,0,0,0,0,0,0\n0.3,0,0,0,0,0,0,0\n"
+                   "0.4,0,0,0,0,0,0,0\n")
     res = run("track", "--controller", "ctc", "--trajectory", str(bad), "--output", str(tmp_path / "x"))
     assert res.returncode == 2 and "bad.csv: row 4, column t" in res.stderr
 

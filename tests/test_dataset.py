@@ -156,6 +156,11 @@ def test_a_killed_generate_resumes_and_loses_nothing(tmp_path):
         time.sleep(0.05)
     os.kill(proc.pid, signal.SIGKILL)  # no chance to clean up
     proc.wait()
+    # Its workers go with it: no process with the killed run's command line is left.
+    deadline = time.time() + 10
+    while (left := processes_mentioning(str(killed))) and time.time() < deadline:
+        time.sleep(0.2)
+    assert not left, f"processes left behind by the killed generate: {left}"
     partial = open_dataset(killed)
     total = open_dataset(clean)
     assert 0 < partial.root["run_done"][:].sum() < total.root["run_done"][:].size
@@ -175,6 +180,56 @@ def test_a_killed_generate_resumes_and_loses_nothing(tmp_path):
     for a, b in zip(done.arrays(), total.arrays()):
         np.testing.assert_array_equal(a, b)
     assert np.all(np.bincount(done.arrays()[2]) == np.bincount(crun))
+
+
+def processes_mentioning(text: str) -> list[int]:
+    """Live processes whose command line contains ``text`` (Linux /proc; empty elsewhere)."""
+    out = []
+    for d in Path("/proc").glob("[0-9]*"):
+        try:
+            cmd = (d / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+            state = next((ln for ln in (d / "status").read_text().splitlines() if ln.startswith("State:")), "")
+        except OSError:
+            continue
+        if text in cmd and "zombie" not in state:
+            out.append(int(d.name))
+    return out
+
+
+def test_generate_never_deletes_what_it_did_not_create(tmp_path):
+    """A folder with files, a file, or another Zarr group given as --output is refused, untouched."""
+    import zarr
+
+    keep = tmp_path / "d"
+    keep.mkdir()
+    (keep / "important.txt").write_text("keep")
+    other = tmp_path / "other.zarr"
+    zarr.open_group(str(other), mode="w").attrs["mine"] = True
+    a_file = tmp_path / "f.zarr"
+    a_file.write_text("not a folder")
+    args = ["--speeds-deg-s", "50", "--heights-in", "70", "--weights-lb", "170", "--modes", "sequential"]
+    for target, needle in ((keep, "a folder with files in it"), (other, "a Zarr group of another kind"),
+                           (a_file, "exists and is not a folder")):
+        before = sorted(p.name for p in target.parent.rglob("*"))
+        res = subprocess.run([sys.executable, "-m", "exo_pin.cli", "generate", *args, "--output", str(target)],
+                             capture_output=True, text=True, cwd=tmp_path)
+        assert res.returncode == 2 and needle in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr
+        assert sorted(p.name for p in target.parent.rglob("*")) == before
+    assert (keep / "important.txt").read_text() == "keep"
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    generate(GenerationConfig(speeds_deg_s=(100.0,), modes=("simultaneous",), heights_in=(70.0,), weights_lb=(170.0,),
+                              labels="ideal"), empty, workers=1, progress=False)
+    assert open_dataset(empty).complete  # an empty folder is fine
+
+
+def test_a_failed_generate_removes_the_store_it_made(tmp_path):
+    out = tmp_path / "s.zarr"
+    port = free_port()  # nothing listens there
+    cfg = GenerationConfig(speeds_deg_s=(100.0,), modes=("simultaneous",), heights_in=(70.0,), weights_lb=(170.0,))
+    with pytest.raises(ValueError, match="scheduler: cannot reach"):
+        generate(cfg, out, scheduler=f"tcp://127.0.0.1:{port}", progress=False)
+    assert not out.exists()
 
 
 def free_port() -> int:

@@ -109,6 +109,16 @@ def test_tampered_or_mismatched_checkpoints_are_refused(net, tmp_path):
         load(d)
 
 
+@pytest.mark.parametrize("bad", [float("nan"), float("inf")])
+def test_a_checkpoint_with_non_finite_weights_is_refused(net, tmp_path, bad):
+    """The hash matches (the file is what training wrote), but a NaN network is no network."""
+    with torch.no_grad():
+        net.layers[1].weight[0, 0] = bad
+    d = save(net, tmp_path / "m")
+    with pytest.raises(CheckpointError, match=r"non-finite values \(NaN or inf\) in layers.1.weight"):
+        load(d)
+
+
 def test_every_inference_path_gives_the_same_numbers(net, tmp_path):
     import onnxruntime
 

@@ -83,7 +83,7 @@ GOOD = [[0.1 * i] + [0.0] * 7 for i in range(6)]
         (HEADER, GOOD[:2] + [[0.2, 0, 0, 0, 3.5, 0, 0, 0]] + GOOD[3:],
          r"row 4, column q4: 3.5 rad is far outside the joint limits"),
         (HEADER, GOOD[:1] + [[0.1, 0, 0, "abc", 0, 0, 0, 0]] + GOOD[2:], r"row 3, column q3: not a number: 'abc'"),
-        (HEADER, GOOD[:2], r"needs at least 4 samples"),
+        (HEADER, GOOD[:2], r"needs at least 5 samples \(velocities or accelerations are derived"),
     ],
 )
 def test_malformed_files_are_refused(tmp_path, header, rows, pattern):
@@ -128,10 +128,14 @@ def test_spec_csv_file(tmp_path):
 @pytest.mark.parametrize(("spec", "pattern"), [
     ("paper:sequential", r"--trajectory: expected paper:MODE:SPEED_DEG_S, got 'paper:sequential'"),
     ("paper:sequential:fast", r"--trajectory: bad speed in 'paper:sequential:fast'"),
-    ("paper:zigzag:10", r"mode: expected one of sequential, simultaneous"),
-    ("paper:sequential:-1", r"speed_deg_s: must be positive"),
+    ("paper:zigzag:10", r"--trajectory: unknown mode 'zigzag' in 'paper:zigzag:10'; expected sequential or simultaneous"),
+    ("paper:sequential:-1", r"--trajectory: the speed in 'paper:sequential:-1' must be a positive finite number"),
+    ("paper:sequential:inf", r"--trajectory: the speed in 'paper:sequential:inf' must be a positive"),
     ("gait:x", r"--trajectory: expected gait:SEED\[:SECONDS\], got 'gait:x'"),
     ("gait:", r"--trajectory: expected gait:SEED"),
+    ("gait:0:0.2:9", r"--trajectory: expected gait:SEED\[:SECONDS\], got 'gait:0:0.2:9'"),
+    ("gait:-1", r"--trajectory: the seed in 'gait:-1' must be a whole number >= 0"),
+    ("gait:1:0", r"--trajectory: the duration in 'gait:1:0' must be a positive"),
     ("nope.csv", r"nope.csv: cannot read"),
 ])
 def test_spec_errors_name_the_option(spec, pattern):

@@ -6,6 +6,7 @@ procedure (:mod:`exo_pin.controllers.tuning`) unless options override them.
 
 from __future__ import annotations
 
+from ..errors import ExoPinError
 from ..model import Robot
 from .adaptive import Adaptive
 from .base import Controller, Reference
@@ -40,7 +41,7 @@ def make_controller(name: str, robot: Robot, tuned: bool = True, **options) -> C
     try:
         cls = CONTROLLERS[name]
     except KeyError:
-        raise ValueError(f"controller: unknown controller {name!r}; available: {', '.join(CONTROLLERS)}") from None
+        raise ExoPinError(f"controller: unknown controller {name!r}; available: {', '.join(CONTROLLERS)}") from None
     kwargs = dict(paper_setting(robot)[name]) if tuned else {}
     kwargs.update(options)
     return cls(robot, **kwargs)

@@ -23,6 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..dynamics import mass_matrix
+from ..errors import ExoPinError
 from ..friction import StribeckFriction
 from ..model import Robot
 from ..paper import HYBRID_KP, HYBRID_KV
@@ -58,7 +59,7 @@ class Adaptive(Controller):
         self.lam = np.broadcast_to(np.asarray(lam, dtype=float), (n,)).copy()
         self.kd = np.broadcast_to(np.asarray(kd, dtype=float), (n,)).copy()
         if np.any(self.lam <= 0) or np.any(self.kd <= 0) or not gamma >= 0:
-            raise ValueError("lam, kd: must be positive; gamma: must be >= 0")
+            raise ExoPinError("lam, kd: must be positive; gamma: must be >= 0")
         self.theta0 = link_parameters(self.model)
         self.gamma = float(gamma) * (np.abs(self.theta0) + 1e-3)
         self.armature = np.array(self.model.armature, dtype=float)

@@ -21,13 +21,14 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..dynamics import mass_matrix
+from ..errors import ExoPinError
 from ..friction import StribeckFriction
 from ..model import Robot
+from .base import Controller, Reference, Vector
 
 if TYPE_CHECKING:  # for annotations only: importing the controllers stays light
     from ..stack import RobotStack
     from ..trajectory import Trajectory
-from .base import Controller, Reference, Vector
 
 __all__ = ["ComputedTorque", "ModelReferenceCTC", "BatchRun", "ctc_batch", "DEFAULT_KP", "DEFAULT_KV"]
 
@@ -56,7 +57,7 @@ class ComputedTorque(Controller):
         self.kp = np.broadcast_to(np.asarray(kp, dtype=float), (robot.nv,)).copy()
         self.kv = np.broadcast_to(np.asarray(kv, dtype=float), (robot.nv,)).copy()
         if np.any(self.kp <= 0) or np.any(self.kv <= 0):
-            raise ValueError("kp, kv: gains must be positive")
+            raise ExoPinError("kp, kv: gains must be positive")
         self.friction: StribeckFriction | None = robot.friction if compensate_friction else None
 
     def command(self, q: Vector, v: Vector, ref: Reference) -> Vector:
@@ -95,7 +96,7 @@ class ModelReferenceCTC(ComputedTorque):
                  compensate_friction: bool = True, model_bandwidth: float = 20.0) -> None:
         super().__init__(robot, kp, kv, compensate_friction)
         if not model_bandwidth > 0:
-            raise ValueError("model_bandwidth: must be positive")
+            raise ExoPinError("model_bandwidth: must be positive")
         self.w = float(model_bandwidth)
         self.reset()
 
@@ -156,7 +157,7 @@ def ctc_batch(stack: RobotStack, trajectory: Trajectory, kp: float = DEFAULT_KP,
     dt = np.diff(trajectory.t)
     h = float(dt[0])
     if not np.allclose(dt, h, rtol=1e-9, atol=0):
-        raise ValueError("trajectory: must be uniformly sampled (resample it to the control rate)")
+        raise ExoPinError("trajectory: must be uniformly sampled (resample it to the control rate)")
     K, nv, n = stack.k, stack.nv, trajectory.n
     model, data = stack.model, stack.data
     fr = stack.friction if compensate_friction else None

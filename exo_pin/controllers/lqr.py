@@ -16,6 +16,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..dynamics import mass_matrix
+from ..errors import ExoPinError
 from ..friction import StribeckFriction
 from ..model import Robot
 from .base import Controller, Reference, Vector
@@ -58,7 +59,7 @@ class LQR(Controller):
         Q = np.diag(Q) if Q.ndim == 1 else Q
         R = np.diag(R) if R.ndim == 1 else R
         if Q.shape != (2 * n, 2 * n) or R.shape != (n, n):
-            raise ValueError(f"Q, R: expected {2 * n}x{2 * n} and {n}x{n}, got {Q.shape} and {R.shape}")
+            raise ExoPinError(f"Q, R: expected {2 * n}x{2 * n} and {n}x{n}, got {Q.shape} and {R.shape}")
         self.A, self.B = linearization(robot, q0)
         K, _, _ = control.lqr(self.A, self.B, Q, R)
         self.K = np.asarray(K)

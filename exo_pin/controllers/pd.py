@@ -20,6 +20,7 @@ from functools import lru_cache
 import numpy as np
 import pinocchio as pin
 
+from ..errors import ExoPinError
 from ..model import Robot
 from ..paper import HYBRID_KP, HYBRID_KV
 from .base import Controller, Reference, Vector
@@ -35,7 +36,7 @@ PAPER_KV = HYBRID_KV
 def _per_joint(value: float | Vector, n: int, name: str) -> Vector:
     out = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
     if not np.all(np.isfinite(out)) or np.any(out <= 0):
-        raise ValueError(f"{name}: gains must be positive and finite")
+        raise ExoPinError(f"{name}: gains must be positive and finite")
     return out
 
 
@@ -120,13 +121,13 @@ class Hybrid(PD):
 
         super().__init__(robot, kp, kv)
         if robot.subject is None:
-            raise ValueError("hybrid: the robot has no subject (height and mass are the network's inputs); "
+            raise ExoPinError("hybrid: the robot has no subject (height and mass are the network's inputs); "
                              "load it with exo_pin.load_subject")
         if net is None:
             net, _ = _pretrained()
         layout = layout_for(net.n_inputs, net.n_outputs)
         if layout.nv != robot.nv:
-            raise ValueError(f"hybrid: the network maps {net.n_inputs} inputs to {net.n_outputs} torques; "
+            raise ExoPinError(f"hybrid: the network maps {net.n_inputs} inputs to {net.n_outputs} torques; "
                              f"this robot of {robot.nv} joints needs a layout of {robot.nv} torques")
         self.mlp = FusedMLP(*folded_layers(net))  # the network's weights, copied: net is not kept
         self._tick, self._pack_into = hybrid_tick, pack_into

@@ -17,6 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..dynamics import mass_matrix
+from ..errors import ExoPinError
 from ..friction import StribeckFriction
 from ..model import Robot
 from .base import Controller, Reference, Vector
@@ -43,7 +44,7 @@ class SlidingMode(Controller):
         self.lam, self.eta, self.phi = (np.broadcast_to(np.asarray(x, dtype=float), (n,)).copy() for x in (lam, eta, phi))
         for name, x in (("lam", self.lam), ("eta", self.eta), ("phi", self.phi)):
             if not np.all(np.isfinite(x)) or np.any(x <= 0):
-                raise ValueError(f"{name}: must be positive and finite")
+                raise ExoPinError(f"{name}: must be positive and finite")
         self.friction: StribeckFriction | None = robot.friction if compensate_friction else None
 
     def _terms(self, q: Vector, v: Vector, ref: Reference) -> tuple[Vector, Vector]:

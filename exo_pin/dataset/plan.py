@@ -15,6 +15,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from ..errors import ExoPinError
 from ..motions import gait_motion, paper_motion
 from ..paper import TABLE2_HEIGHTS_IN, TABLE2_MODES, TABLE2_SPEEDS_DEG_S, TABLE2_WEIGHTS_LB
 from ..subject import Subject
@@ -86,21 +87,21 @@ class GenerationConfig:
             object.__setattr__(self, key, tuple(getattr(self, key)))
         bad = [m for m in self.modes if m not in TABLE2_MODES]
         if bad:
-            raise ValueError(f"modes: unknown mode(s) {', '.join(bad)}; expected {', '.join(TABLE2_MODES)}")
+            raise ExoPinError(f"modes: unknown mode(s) {', '.join(bad)}; expected {', '.join(TABLE2_MODES)}")
         if any(not (s > 0 and math.isfinite(s)) for s in self.speeds_deg_s):
-            raise ValueError("speeds_deg_s: speeds must be positive")
+            raise ExoPinError("speeds_deg_s: speeds must be positive")
         for h in self.heights_in:
             Subject.from_imperial(h, 170.0)
         for w in self.weights_lb:
             Subject.from_imperial(70.0, w)
         if self.labels not in LABELS:
-            raise ValueError(f"labels: expected one of {', '.join(LABELS)}, got {self.labels!r}")
+            raise ExoPinError(f"labels: expected one of {', '.join(LABELS)}, got {self.labels!r}")
         if int(self.downsample) != self.downsample or self.downsample < 1:
-            raise ValueError(f"downsample: must be a whole number >= 1, got {self.downsample!r}")
+            raise ExoPinError(f"downsample: must be a whole number >= 1, got {self.downsample!r}")
         if self.gait_motions < 0 or self.subjects_per_task < 1 or not self.rate_hz > 0:
-            raise ValueError("gait_motions, subjects_per_task, rate_hz: out of range")
+            raise ExoPinError("gait_motions, subjects_per_task, rate_hz: out of range")
         if not self.motions() or not self.subjects():
-            raise ValueError("the grid is empty: give at least one speed and mode (or gait motions), height and weight")
+            raise ExoPinError("the grid is empty: give at least one speed and mode (or gait motions), height and weight")
 
     @classmethod
     def paper(cls, **overrides) -> GenerationConfig:

@@ -8,6 +8,7 @@ not marked done (deterministically, so the result is bit-identical to an uninter
 from __future__ import annotations
 
 import os
+import shutil
 import sys
 import time
 from collections.abc import Callable
@@ -16,13 +17,44 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import ExoPinError
 from ..paper import PAPER_SAMPLES
 from .plan import GenerationConfig, Plan, Task, make_plan
 from .stats import correlation_from_moments
-from .store import create_store, open_for_resume, write_task
+from .store import check_new_store, create_store, is_store, open_for_resume, write_task
 from .worker import compute_task
 
 __all__ = ["generate"]
+
+
+def _exit_with_parent(parent: int) -> None:
+    """Worker initializer: end this worker when the process that started it is gone.
+
+    A SIGKILLed ``generate`` cannot shut its pool down, and a forked worker waiting for its next
+    task would wait forever (it holds its own copy of the queue's pipe, so it never reads EOF).
+    On Linux the kernel sends SIGTERM at the parent's death (``PR_SET_PDEATHSIG``); everywhere a
+    daemon thread also checks the parent once a second.
+    """
+    import signal
+    import threading
+
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent:  # died before we got here
+        os._exit(1)
+
+    def watch() -> None:
+        while True:
+            time.sleep(1.0)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="exo_pin-parent-watch", daemon=True).start()
 
 
 def _executor(scheduler: str | None, workers: int | None):
@@ -30,18 +62,19 @@ def _executor(scheduler: str | None, workers: int | None):
         try:
             from distributed import Client
         except ImportError:  # pragma: no cover - distributed is a dependency
-            raise ValueError("scheduler: needs the 'distributed' package") from None
+            raise ExoPinError("scheduler: needs the 'distributed' package") from None
         try:
             client = Client(scheduler, timeout="10s")
         except (OSError, TimeoutError) as exc:
-            raise ValueError(f"scheduler: cannot reach {scheduler}: {exc}") from None
+            raise ExoPinError(f"scheduler: cannot reach {scheduler}: {exc}") from None
         return client, client.submit
     import multiprocessing as mp
 
     # fork: workers need no re-import of the caller's script (spawn would demand a __main__
     # guard of every user script); they never touch the store, only compute.
     method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
-    pool = ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1, mp_context=mp.get_context(method))
+    pool = ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1, mp_context=mp.get_context(method),
+                               initializer=_exit_with_parent, initargs=(os.getpid(),))
     return pool, pool.submit
 
 
@@ -70,7 +103,23 @@ def generate(config: GenerationConfig, output: str | Path, *, scheduler: str | N
     """
     path = Path(output)
     plan = make_plan(config)
-    root = open_for_resume(path, config) if (path / "zarr.json").exists() else create_store(path, config, plan)
+    created = False
+    if is_store(path):
+        root = open_for_resume(path, config)
+    else:
+        check_new_store(path)
+        root, created = create_store(path, config, plan), True
+    try:
+        return _generate(root, path, plan, scheduler, workers, progress, on_task)
+    except BaseException:
+        # A store we made and never wrote to is removed (an unreachable scheduler, a Ctrl-C
+        # before the first task): nothing of the user's is in it, and nothing to resume.
+        if created and not root["run_done"][:].any():
+            shutil.rmtree(path, ignore_errors=True)
+        raise
+
+
+def _generate(root, path: Path, plan: Plan, scheduler, workers, progress, on_task) -> dict:
     done = root["run_done"][:]
     todo = [t for t in plan.tasks if not done[t.first_run:t.first_run + len(t.subjects)].all()]
     rows_todo = sum(plan.task_rows(t) for t in todo)

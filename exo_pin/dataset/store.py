@@ -27,13 +27,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import __version__
+from ..errors import ExoPinError
 from ..features import LEG, Layout
 from ..paper import PAPER_SAMPLES, PAPER_SPLIT
 from ..resources import JOINT_NAMES
 from .plan import GenerationConfig, Plan, Task
 
 __all__ = ["FORMAT", "SPLITS", "split_of", "Dataset", "open_dataset", "create_store", "open_for_resume",
-           "write_task", "is_store"]
+           "write_task", "is_store", "check_new_store"]
 
 FORMAT = "exo_pin training set v1"
 SPLITS = {"train": 0, "val": 1, "test": 2}
@@ -124,8 +125,9 @@ def open_for_resume(path: Path, config: GenerationConfig):
     import zarr
 
     root = zarr.open_group(str(path), mode="r+")
+    _readable(root, path, "output")
     if root.attrs.get("config") != config.to_dict():
-        raise ValueError(f"output: {path} holds a data set with another configuration; "
+        raise ExoPinError(f"output: {path} holds a data set with another configuration; "
                          "give the same options to resume it, or another --output")
     for partial in path.rglob("*.partial"):  # temporary files of an interrupted atomic write
         partial.unlink(missing_ok=True)
@@ -150,6 +152,27 @@ def write_task(root, plan: Plan, task: Task, res, layout: Layout = LEG) -> None:
     done = root["run_done"][:]
     done[r0:r1] = True
     root["run_done"][:] = done  # last: the task's rows are in place before they count
+
+
+def _readable(root, path: Path, option: str) -> None:
+    """Read every per-run table once: a damaged store is bad input named by its path, not a codec's traceback."""
+    for name in ("run_offset", "run_length", "run_done", "run_motion", "run_subject"):
+        try:
+            root[name][:]
+        except Exception as exc:  # zarr, numcodecs and the file system each raise their own
+            raise ExoPinError(f"{option}: {path} is damaged ({name}: {type(exc).__name__}: "
+                              f"{str(exc).splitlines()[0] if str(exc) else 'unreadable'}); delete it to start "
+                              "again, or give another store") from None
+
+
+def check_new_store(path: Path) -> None:
+    """Refuse to create a store where something that is not one of ours already is: never delete it."""
+    if path.is_file() or (path.exists() and not path.is_dir()):
+        raise ExoPinError(f"output: {path} exists and is not a folder; give the path of a new store")
+    if path.is_dir() and any(path.iterdir()):
+        what = "a Zarr group of another kind" if (path / "zarr.json").exists() else "a folder with files in it"
+        raise ExoPinError(f"output: {path} is {what}, not an exo_pin training set; refusing to overwrite it "
+                         "(give a new or empty folder)")
 
 
 # ---------------------------------------------------------------- reader
@@ -207,7 +230,7 @@ class Dataset:
 
     def _keep(self, rows: NDArray[np.int64], split: str | None, seed: int, stride: int) -> NDArray[np.bool_]:
         if split is not None and split not in SPLITS:
-            raise ValueError(f"split: expected one of {', '.join(SPLITS)} or None, got {split!r}")
+            raise ExoPinError(f"split: expected one of {', '.join(SPLITS)} or None, got {split!r}")
         keep = np.ones(rows.size, bool) if split is None else split_of(rows, seed) == SPLITS[split]
         if stride > 1:
             keep &= rows % stride == 0
@@ -281,10 +304,11 @@ def open_dataset(path: str | Path) -> Dataset:
 
     path = Path(path)
     if not (path / "zarr.json").exists():
-        raise ValueError(f"data: {path} is not an exo_pin Zarr store")
+        raise ExoPinError(f"data: {path} is not an exo_pin Zarr store")
     if not is_store(path):
-        raise ValueError(f"data: {path} is a Zarr group but not an exo_pin training set (its format is not {FORMAT!r})")
+        raise ExoPinError(f"data: {path} is a Zarr group but not an exo_pin training set (its format is not {FORMAT!r})")
     root = zarr.open_group(str(path), mode="r")
+    _readable(root, path, "data")
     done = root["run_done"][:]
     off, length = root["run_offset"][:], root["run_length"][:]
     rows = np.concatenate([np.arange(o, o + n) for o, n, d in zip(off, length, done) if d] or [np.empty(0, np.int64)])
