@@ -19,6 +19,7 @@ Coefficient sets are data (``urdf/coefficients/*.yaml``): ``paper`` (default), `
 
 from __future__ import annotations
 
+import functools
 import math
 import tempfile
 from dataclasses import dataclass, fields
@@ -242,47 +243,41 @@ class Anthropometry:
 
 
 def resolve_coefficients(coefficients: str | Path) -> str | Path:
-    """A coefficient set ready for xacro: a shipped set's name as it is; a user's YAML validated
-    (:meth:`CoefficientSet.load`) and, where PyYAML read a number as a string (``1.0e300``),
-    rewritten with numbers into the user's cache (keyed by its content), so that xacro computes
-    with what was checked."""
+    """A coefficient set ready for xacro, validated (:meth:`CoefficientSet.load`): a shipped set's
+    name as it is; a user's YAML as its path or, where PyYAML read a number as a string
+    (``1.0e300``), a copy with numbers, so that xacro computes with what was checked."""
+    return _for_xacro(CoefficientSet.load(coefficients), coefficients)
+
+
+def _for_xacro(cset: CoefficientSet, given: str | Path) -> str | Path:
+    if cset.path.parent == URDF_DIR / "coefficients":
+        return given
+    raw = load_coefficients(cset.path)
+    clean = _numbers(raw)
+    if clean == raw:
+        return cset.path
     import hashlib
-    import json
 
     import yaml
 
-    path = coefficient_file(coefficients)
-    if path.parent == URDF_DIR / "coefficients":
-        return coefficients
-    cset = CoefficientSet.load(path)
-    raw = load_coefficients(path)
-    if not _has_string_numbers(raw):
-        return path
-    clean = json.loads(json.dumps(raw))
-    for seg, sc in cset.segments.items():
-        for f in fields(SegmentCoefficients):
-            clean["segments"][seg][f.name]["value"] = getattr(sc, f.name).value
-    clean["body_density"]["a"]["value"] = cset.body_density_a.value
-    clean["body_density"]["b"]["value"] = cset.body_density_b.value
-    for key in ("ankle_height_fraction", "subtalar_fraction", "foot_breadth_fraction"):
-        clean[key]["value"] = getattr(cset, key).value
     text = yaml.safe_dump(clean, sort_keys=False)
-    digest = hashlib.sha256(text.encode()).hexdigest()[:16]
-    if digest not in _NORMALISED:  # a private folder of this process: nobody else can plant a file there
-        folder = _NORMALISED.setdefault("", Path(tempfile.mkdtemp(prefix="exo_pin-coefficients-")))
-        out = folder / f"{path.stem}-{digest}.yaml"
+    out = _private_dir() / f"{cset.path.stem}-{hashlib.sha256(text.encode()).hexdigest()[:16]}.yaml"
+    if not out.is_file():
         out.write_text(text, encoding="utf-8")
-        _NORMALISED[digest] = out
-    return _NORMALISED[digest]
+    return out
 
 
-_NORMALISED: dict[str, Path] = {}
-
-
-def _has_string_numbers(node: Any) -> bool:
+def _numbers(node: Any) -> Any:
+    """``node`` with every string ``value`` as a float (already validated by :func:`_coefficient`)."""
     if isinstance(node, dict):
-        return any(k == "value" and isinstance(v, str) or _has_string_numbers(v) for k, v in node.items())
-    return False
+        return {k: float(v) if k == "value" and isinstance(v, str) else _numbers(v) for k, v in node.items()}
+    return node
+
+
+@functools.lru_cache(maxsize=1)
+def _private_dir() -> Path:
+    """A folder of this process alone (``mkdtemp``, mode 0700): nobody else can plant a file there."""
+    return Path(tempfile.mkdtemp(prefix="exo_pin-coefficients-"))
 
 
 def compute_anthropometry(subject: Subject = DEFAULT_SUBJECT, coefficients: str | Path = "paper") -> Anthropometry:
@@ -296,7 +291,7 @@ def compute_anthropometry(subject: Subject = DEFAULT_SUBJECT, coefficients: str 
         ValueError: unknown or malformed coefficient set.
     """
     cset = CoefficientSet.load(coefficients)  # validates before xacro sees it
-    doc = run_xacro(URDF_DIR / "anthropometry_report.xacro", subject_mappings(subject, resolve_coefficients(cset.path)))
+    doc = run_xacro(URDF_DIR / "anthropometry_report.xacro", subject_mappings(subject, _for_xacro(cset, coefficients)))
     root = doc.documentElement
     top = {q.getAttribute("name"): float(q.getAttribute("value")) for q in root.childNodes
            if getattr(q, "tagName", None) == "quantity"}

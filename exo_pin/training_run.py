@@ -64,8 +64,9 @@ def package_provenance() -> dict:
         top = subprocess.run(["git", "-C", str(root), "rev-parse", "--show-toplevel"], capture_output=True, text=True,
                              timeout=10)
         ours = top.returncode == 0 and Path(top.stdout.strip()).resolve() == root and (root / "pyproject.toml").is_file()
-        out = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10)
-        if ours and out.returncode == 0:
+        out = ours and subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
+                                      timeout=10)
+        if out and out.returncode == 0:
             commit = out.stdout.strip()
             dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
                                    capture_output=True, text=True, timeout=10)
