@@ -19,8 +19,8 @@ from exo_pin.features import LEG
 
 ROBOTS = {"leg": lambda: exo_pin.load_subject(geometry=False),
           "panda": lambda: exo_pin.load_example_robot("panda", geometry=False)}
-CASES = ("rnea", "crba_nle", "ctc_tick", "hybrid_tick", "torch_eager", "torchscript", "onnxruntime", "fast_numpy",
-         "fast_numba")
+CASES = ("rnea", "crba_nle", "ctc_tick", "hybrid_tick", "hybrid_wide_tick", "torch_eager", "torchscript", "onnxruntime",
+         "fast_numpy", "fast_numba")
 
 
 @pytest.fixture(scope="module", params=sorted(ROBOTS))

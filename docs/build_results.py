@@ -193,6 +193,59 @@ def section_network(r: Runner, lm_adam: bool) -> str:
     return text
 
 
+WALK_SUBJECTS = ((65, 195), (72, 155))
+WALK_MOTIONS = ("walking:slow", "walking:fast", "normative:1000", "normative:1001", "normative:1002")
+WALK_RUNS = (("hybrid", "paper"), ("hybrid", "wide"), ("pd_gravity", None))
+
+
+def section_walking(r: Runner) -> tuple[str, list[dict]]:
+    """The hybrid on walking: the real classes and three normative motions, both held-out subjects."""
+    from exo_pin.report import markdown_table
+
+    rows, records = [], []
+    shown = ("for S in 65:195 72:155; do for M in walking:slow walking:fast normative:1000 normative:1001 "
+             "normative:1002; do\n  exo-pin track --controller hybrid --network paper --trajectory $M "
+             "--height-in ${S%:*} --weight-lb ${S#*:} --output walk/$S/$M/hybrid_paper\n"
+             "  exo-pin track --controller hybrid --network wide ... --output walk/$S/$M/hybrid_wide\n"
+             "  exo-pin track --controller pd_gravity ... --output walk/$S/$M/pd_gravity\ndone; done")
+    for h, w in WALK_SUBJECTS:
+        for motion in WALK_MOTIONS:
+            m = {}
+            for ctl, net in WALK_RUNS:
+                name = f"{ctl}_{net}" if net else ctl
+                out = f"walk/{h}_{w}/{motion.replace(':', '_')}/{name}"
+                text = (f"track --controller {ctl} {'--network ' + net + ' ' if net else ''}--trajectory {motion} "
+                        f"--height-in {h} --weight-lb {w} --output {out}")
+                r.exo(text, creates=out)
+                m[name] = json.loads((r.work / out / "metrics.json").read_text())
+            worst = {k: max(v["max_abs_error_deg"]) for k, v in m.items()}
+            share = {k: (v["feedback_rms_share"][1], v["feedback_rms_share"][3]) for k, v in m.items() if k != "pd_gravity"}
+            records.append({"subject": f"{h} in / {w} lb", "motion": motion, "worst_max_error_deg": worst,
+                            "pd_share_hip_knee": share})
+            rows.append([f"{h} in / {w} lb", motion,
+                         f"{share['hybrid_paper'][0]:.2f} / {share['hybrid_paper'][1]:.2f}",
+                         f"{share['hybrid_wide'][0]:.2f} / {share['hybrid_wide'][1]:.2f}",
+                         worst["hybrid_paper"], worst["hybrid_wide"], worst["pd_gravity"],
+                         worst["hybrid_paper"] / worst["pd_gravity"], worst["hybrid_wide"] / worst["pd_gravity"]])
+    table = markdown_table(["subject", "motion", "PD share, paper (hip / knee flexion)", "PD share, wide",
+                            "max error, hybrid paper (deg)", "hybrid wide", "pd_gravity", "paper / pd_gravity",
+                            "wide / pd_gravity"], rows)
+    wide_share = max(max(x["pd_share_hip_knee"]["hybrid_wide"]) for x in records)
+    paper_share = max(max(x["pd_share_hip_knee"]["hybrid_paper"]) for x in records)
+    wide_ratio = max(x["worst_max_error_deg"]["hybrid_wide"] / x["worst_max_error_deg"]["pd_gravity"] for x in records)
+    paper_ratio = max(x["worst_max_error_deg"]["hybrid_paper"] / x["worst_max_error_deg"]["pd_gravity"] for x in records)
+    text = ("## The hybrid on walking\n\nThe two real speed classes and three normative-family motions (seeds the "
+            "training never saw), scaled to each held-out subject's leg, 1 kHz, implicit scheme; the same PD (Kp 3000, "
+            "Kv 250) with the shipped paper network, with the wide network, and with gravity compensation only "
+            "(`pd_gravity`). *PD share* is the RMS of the feedback torque over the RMS of the total torque "
+            "(`feedback_rms_share` in `metrics.json`); *max error* is the worst joint's maximum |error|.\n\n"
+            + fence(shown) + "\n" + table + "\n\n"
+            f"Worst case over the ten runs: the PD supplies at most {wide_share:.2f} of the hip and knee flexion torque "
+            f"with the wide network and {paper_share:.2f} with the paper network; the hybrid's maximum error is at most "
+            f"{wide_ratio:.2f} (wide) and {paper_ratio:.2f} (paper) of `pd_gravity`'s.\n")
+    return text, records
+
+
 def section_comparison(r: Runner) -> tuple[str, dict]:
     out = DOCS / "comparison"
     if not (r.reuse and (out / "results.json").exists() and r._log("exo-pin compare --output docs/comparison").exists()):

@@ -79,15 +79,20 @@ def two_way(values: np.ndarray, a: np.ndarray, b: np.ndarray, names: tuple[str, 
 
 def tracking_errors(subjects: list[Subject], controller: str = "hybrid", mode: str = "simultaneous",
                     speed_deg_s: float = DEFAULT_SPEED_DEG_S, control_rate_hz: float = 1000.0,
-                    coefficients: str = "paper", progress: bool = True) -> list[np.ndarray]:
-    """Signed tracking errors (deg), ``(samples, 7)``, of ``controller`` for each subject."""
+                    coefficients: str = "paper", progress: bool = True, net=None) -> list[np.ndarray]:
+    """Signed tracking errors (deg), ``(samples, 7)``, of ``controller`` for each subject.
+
+    ``net``: the hybrid's network (a shipped name, a folder or a network; default ``paper``)."""
     from tqdm import tqdm
 
+    from .controllers.pd import resolve_network
+
+    opts = {"net": resolve_network(net)} if controller == "hybrid" else {}
     traj = paper_motion(mode, speed_deg_s, control_rate_hz)
     out = []
     for s in tqdm(subjects, desc=f"anova {controller}", unit="subject", disable=not progress, leave=False):
         robot = load_subject(s, coefficients, geometry=False)
-        res = simulate(make_controller(controller, robot), Plant(robot), traj, control_rate_hz=control_rate_hz)
+        res = simulate(make_controller(controller, robot, **opts), Plant(robot), traj, control_rate_hz=control_rate_hz)
         if res.diverged:
             raise RuntimeError(f"anova: {controller} diverged for {s}: {res.message}")
         out.append(np.degrees(res.error))

@@ -69,24 +69,30 @@ def _state(robot, seed: int = 0):
     return q, rng.normal(size=robot.nv), rng.normal(size=robot.nv)
 
 
-def _network_for(robot, net=None):
+def _network_for(robot, net=None, name: str = "paper"):
     """A float32 evaluation copy of ``net`` (the caller's network is never converted or moved).
 
-    Default: the shipped network for the leg, a same-sized untrained one (scalers set) for another robot.
+    Default: the shipped network ``name`` for the leg; a same-sized untrained one (scalers set)
+    for another robot, or where this installation does not ship it (the cost of a tick depends
+    on the architecture only).
     """
     import copy
 
     import torch
 
     from .features import Layout
-    from .network import InverseDynamicsNet, load_pretrained
+    from .network import CheckpointError, InverseDynamicsNet, load_pretrained
+    from .training_run import MODELS
 
     if net is None and robot.subject is not None and robot.nv == 7:
-        net = load_pretrained()[0]
-    elif net is None:
+        try:
+            net = load_pretrained(name)[0]
+        except CheckpointError:
+            net = None
+    if net is None:
         torch.manual_seed(0)
         layout = Layout(robot.nv)
-        net = InverseDynamicsNet(n_inputs=layout.n_inputs, n_outputs=layout.n_outputs)
+        net = InverseDynamicsNet(MODELS[name], n_inputs=layout.n_inputs, n_outputs=layout.n_outputs)
         net.set_scalers(np.full(layout.n_inputs, -5.0), np.full(layout.n_inputs, 5.0),
                         np.full(layout.n_outputs, -50.0), np.full(layout.n_outputs, 50.0))
     return copy.deepcopy(net).float().eval()
@@ -118,17 +124,19 @@ def tick_cases(robot, net=None, tmpdir: str | Path | None = None) -> dict[str, C
     if robot.subject is not None:
         hybrid = Hybrid(robot, net=net)
         cases["hybrid_tick"] = lambda: hybrid.compute(0.0, q, v, ref)
+        hybrid_wide = Hybrid(robot, net=_network_for(robot, None, "wide"))
+        cases["hybrid_wide_tick"] = lambda: hybrid_wide.compute(0.0, q, v, ref)
     xt = torch.from_numpy(x.astype(np.float32))[None]
 
     def eager():
         with torch.inference_mode():
             return net(xt)
 
-    tmp = Path(tmpdir or tempfile.mkdtemp(prefix="exo_pin_bench_"))
-    ts = torch.jit.load(str(export_torchscript(net, tmp / "net.pt")))
-    # The ONNX graph is exported in float64 (exo_pin.network.export_onnx): fed float64.
-    sess = onnxruntime.InferenceSession(str(export_onnx(net.double(), tmp / "net.onnx")),
-                                        providers=["CPUExecutionProvider"])
+    with tempfile.TemporaryDirectory(prefix="exo_pin_bench_", dir=tmpdir) as tmp:  # loaded into memory, then removed
+        ts = torch.jit.load(str(export_torchscript(net, Path(tmp) / "net.pt")))
+        # The ONNX graph is exported in float64 (exo_pin.network.export_onnx): fed float64.
+        sess = onnxruntime.InferenceSession(str(export_onnx(net.double(), Path(tmp) / "net.onnx")),
+                                            providers=["CPUExecutionProvider"])
     net.float()  # our own copy: the float64 graph is exported, torch times float32
     x64 = x[None].copy()
     fast_np, fast_nb = FastMLP(net, backend="numpy"), FastMLP(net, backend="numba")
@@ -174,9 +182,9 @@ def batched(robot, net=None, sizes=BATCH_SIZES, threads: int | None = None) -> d
         net_cuda = copy.deepcopy(net).to("cuda")  # a copy: the CPU cases keep using `net`
     opts = onnxruntime.SessionOptions()
     opts.intra_op_num_threads = threads
-    tmp = Path(tempfile.mkdtemp(prefix="exo_pin_bench_"))
-    sess = onnxruntime.InferenceSession(str(export_onnx(copy.deepcopy(net).double(), tmp / "net.onnx")), opts,
-                                        providers=["CPUExecutionProvider"])  # a float64 copy of our copy
+    with tempfile.TemporaryDirectory(prefix="exo_pin_bench_") as tmp:  # a float64 copy of our copy, loaded, removed
+        sess = onnxruntime.InferenceSession(str(export_onnx(copy.deepcopy(net).double(), Path(tmp) / "net.onnx")), opts,
+                                            providers=["CPUExecutionProvider"])
     torch.set_num_threads(threads)
     for B in sizes:
         Q = np.asfortranarray(np.tile(_state(robot)[0][:, None], (1, B)))
@@ -287,6 +295,7 @@ def run_bench(quick: bool = False, progress: bool = True) -> dict:
     best_net = {B: min(b[k][B] for k in b if k != "rnea_in_parallel") for B in b["rnea_in_parallel"]}
     result["ratios"] = {
         "hybrid_tick_over_ctc_tick": t["hybrid_tick"] / t["ctc_tick"],
+        "hybrid_wide_tick_over_ctc_tick": t["hybrid_wide_tick"] / t["ctc_tick"],
         "fast_numba_over_rnea": t["fast_numba"] / t["rnea"],
         "torch_eager_over_rnea": t["torch_eager"] / t["rnea"],
         "rnea_in_parallel_over_best_network": {B: b["rnea_in_parallel"][B] / best_net[B] for B in best_net},
@@ -315,7 +324,8 @@ def format_bench(res: dict) -> str:
         lines += [f"Batched, microseconds per sample, {r}:", "", table, ""]
     ra = res["ratios"]
     lines += ["Ratios (leg, same process):", "",
-              f"- hybrid tick / CTC tick: {ra['hybrid_tick_over_ctc_tick']:.3f}",
+              f"- hybrid tick / CTC tick: {ra['hybrid_tick_over_ctc_tick']:.3f} (paper network), "
+              f"{ra['hybrid_wide_tick_over_ctc_tick']:.3f} (wide network)",
               f"- fused network / pin.rnea: {ra['fast_numba_over_rnea']:.2f}; "
               f"torch eager / pin.rnea: {ra['torch_eager_over_rnea']:.1f}",
               "- rneaInParallel / best batched network, per sample: "

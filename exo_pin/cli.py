@@ -83,7 +83,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from .demo import run_demo
 
     run_demo(subject_from_args(args), args.coefficients, Path(args.output), robustness=not args.no_robustness,
-             progress=not args.no_progress)
+             progress=not args.no_progress, network=network_from_args(args))
     return 0
 
 
@@ -141,16 +141,51 @@ def _floats(text: str) -> tuple[float, ...]:
     return values
 
 
+def _gait_family(text: str) -> tuple[str, int]:
+    family, sep, n = text.partition(":")
+    if family not in ("normative", "random") or not sep:
+        raise argparse.ArgumentTypeError(f"expected normative:N or random:N, got {text!r}")
+    return family, _count0(n)
+
+
+def _subject_pairs(text: str) -> tuple[tuple[float, float], ...]:
+    out = []
+    for item in _names(text):
+        h, sep, w = item.partition(":")
+        if not sep:
+            raise argparse.ArgumentTypeError(f"expected HEIGHT_IN:WEIGHT_LB pairs, got {item!r}")
+        out.append((_positive(h), _positive(w)))
+    if not out:
+        raise argparse.ArgumentTypeError("empty list")
+    return tuple(out)
+
+
 def _names(text: str) -> tuple[str, ...]:
     return tuple(x for x in text.replace(",", " ").split() if x)
 
 
-def load_reference(spec: str, rate_hz: float):
+def add_network_option(p: argparse.ArgumentParser) -> None:
+    from .network import DEFAULT_NETWORK, SHIPPED
+
+    p.add_argument("--network", default=DEFAULT_NETWORK, metavar="|".join(SHIPPED) + "|DIR",
+                   help=f"the hybrid's network: a shipped one ({', '.join(SHIPPED)}; default {DEFAULT_NETWORK}) "
+                        "or a checkpoint folder written by `exo-pin train`")
+
+
+def network_from_args(args: argparse.Namespace) -> str:
+    """``--network``, checked now (a missing folder or a damaged checkpoint is bad input, before any run)."""
+    from .controllers.pd import resolve_network
+
+    resolve_network(args.network)
+    return args.network
+
+
+def load_reference(spec: str, rate_hz: float, subject: Subject | None = None):
     """``--trajectory``'s trajectory: :func:`exo_pin.references.reference_from_spec` (a CSV path,
     ``paper:MODE:SPEED`` or ``gait:SEED[:SECONDS]``), its messages naming the option."""
     from .references import reference_from_spec
 
-    return reference_from_spec(spec, rate_hz, what="--trajectory")
+    return reference_from_spec(spec, rate_hz, what="--trajectory", subject=subject)
 
 
 def cmd_track(args: argparse.Namespace) -> int:
@@ -162,8 +197,9 @@ def cmd_track(args: argparse.Namespace) -> int:
 
     subject = subject_from_args(args)
     robot = load_subject(subject, args.coefficients, geometry=False)
-    controller = make_controller(args.controller, robot)
-    trajectory = load_reference(args.trajectory, args.control_rate)
+    opts = {"net": network_from_args(args)} if args.controller == "hybrid" else {}
+    controller = make_controller(args.controller, robot, **opts)
+    trajectory = load_reference(args.trajectory, args.control_rate, subject)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", SingularityWarning)
         warn_near_singularity(trajectory.q, what=f"trajectory {trajectory.name or args.trajectory}")
@@ -193,21 +229,40 @@ def cmd_track(args: argparse.Namespace) -> int:
     return 1 if result.diverged else 0
 
 
-def cmd_generate(args: argparse.Namespace) -> int:
-    from .dataset import GenerationConfig, correlation_table, generate, open_dataset
+def generation_config(args: argparse.Namespace):
+    """``generate``'s options as a :class:`~exo_pin.dataset.plan.GenerationConfig`."""
+    from .dataset import GenerationConfig
 
     grid = {}
-    if args.grid != "paper":
-        raise ExoPinError(f"--grid: only 'paper' is defined, got {args.grid!r}")
+    if args.grid not in ("paper", "none"):
+        raise ExoPinError(f"--grid: expected paper (Table 2) or none (no range-of-motion movements), got {args.grid!r}")
     for key in ("speeds_deg_s", "heights_in", "weights_lb", "modes"):
         if getattr(args, key) is not None:
             grid[key] = getattr(args, key)
-    config = GenerationConfig(**grid, gait_motions=args.gait_motions, gait_duration_s=args.gait_duration,
-                              seed=args.seed, rate_hz=args.control_rate, labels=args.labels,
-                              downsample=args.downsample, coefficients=args.coefficients)
-    n_runs = len(config.motions()) * len(config.subjects())
-    print(f"generate: {n_runs} runs ({len(config.motions())} motions x {len(config.subjects())} subjects), "
-          f"labels {config.labels}, into {args.output}", file=sys.stderr)
+    if args.grid == "none":
+        if args.modes:
+            raise ExoPinError("--grid none: takes no --modes (it has no range-of-motion movements)")
+        grid["modes"] = ()
+    families = {"random": args.gait_motions, "normative": 0}
+    for family, n in args.gait or []:
+        families[family] += n
+    return GenerationConfig(**grid, gait_motions=families["random"], gait_duration_s=args.gait_duration,
+                            normative_motions=families["normative"], normative_duration_s=args.normative_duration,
+                            states=args.states, subject_pairs=tuple(args.subjects or ()),
+                            seed=args.seed, rate_hz=args.control_rate, labels=args.labels,
+                            downsample=args.downsample, coefficients=args.coefficients)
+
+
+def cmd_generate(args: argparse.Namespace) -> int:
+    from .dataset import correlation_table, generate, open_dataset
+
+    config = generation_config(args)
+    motions = config.motions()
+    n_states = sum(m.family == "states" for m in motions)
+    n_runs = (len(motions) - n_states) * len(config.subjects()) + n_states * config.states_subjects
+    print(f"generate: {n_runs} runs ({len(motions) - n_states} motions x {len(config.subjects())} subjects"
+          f"{f', {config.states} random states' if config.states else ''}), labels {config.labels}, into {args.output}",
+          file=sys.stderr)
     try:
         summary = generate(config, args.output, scheduler=args.scheduler, workers=args.workers,
                            progress=not args.no_progress)
@@ -223,35 +278,95 @@ def cmd_generate(args: argparse.Namespace) -> int:
     return 0
 
 
+def train_options(args: argparse.Namespace):
+    """``train``'s options as :class:`~exo_pin.training_run.TrainOptions`."""
+    from .training_run import TrainOptions
+
+    return TrainOptions(optimizer=args.optimizer, epochs=args.epochs, lr=args.lr, batch_size=args.batch_size,
+                        stride=args.stride, lm_samples=args.lm_samples, seed=args.seed, time_limit_s=args.time_limit,
+                        progress=not args.no_progress, init=args.init, model=args.model, hidden=args.hidden,
+                        scaler=args.scaler, loss=args.loss, family_weights=tuple(args.family_weight or ()),
+                        lm_epochs=args.lm_epochs, lm_time_limit_s=args.lm_time_limit)
+
+
 def cmd_train(args: argparse.Namespace) -> int:
-    from .training_run import TrainOptions, run_training
+    from .training_run import run_training
 
     evals = _named_stores(args.eval, "--eval")
-    opts = TrainOptions(optimizer=args.optimizer, epochs=args.epochs, lr=args.lr, batch_size=args.batch_size,
-                        stride=args.stride, lm_samples=args.lm_samples, seed=args.seed, time_limit_s=args.time_limit,
-                        progress=not args.no_progress, init=args.init)
-    report = run_training(args.data, args.output, opts, evals)
+    report = run_training(args.data, args.output, train_options(args), evals)
     print(json.dumps(report["metrics"], indent=1))
     print(f"wrote {args.output}/model.safetensors, model.json, curves.png", file=sys.stderr)
     return 0
 
 
 def _named_stores(items: list[str] | None, option: str) -> dict[str, str]:
+    """``NAME=STORE.zarr`` items, or a folder written by ``exo-pin evalsets`` (all its sets)."""
+    from .dataset.evalsets import read_index
+
     out = {}
     for item in items or []:
         name, sep, path = item.partition("=")
+        if not sep and Path(item).is_dir() and (Path(item) / "sets.json").is_file():
+            out.update(read_index(item))
+            continue
         if not sep or not name or not path:
-            raise ExoPinError(f"{option}: expected NAME=STORE.zarr, got {item!r}")
+            raise ExoPinError(f"{option}: expected NAME=STORE.zarr or an `exo-pin evalsets` folder, got {item!r}")
         out[name] = path
     return out
 
 
+def _family_weight(text: str) -> tuple[str, float]:
+    from .dataset.plan import FAMILIES
+
+    fam, sep, w = text.partition("=")
+    if fam not in FAMILIES or not sep:
+        raise argparse.ArgumentTypeError(f"expected FAMILY=WEIGHT with FAMILY one of {', '.join(FAMILIES)}, got {text!r}")
+    return fam, _non_negative(w)
+
+
+def _sizes(text: str) -> tuple[int, ...]:
+    sizes = tuple(_count1(x) for x in _names(text))
+    if not sizes:
+        raise argparse.ArgumentTypeError("expected layer sizes such as 128,128")
+    return sizes
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from .recipes import reproduce
+
+    report = reproduce(args.name, args.work, args.output, workers=args.workers, progress=not args.no_progress)
+    times = report["reproduce_seconds"]
+    print(json.dumps(report["metrics"], indent=1))
+    print(f"reproduce {args.name}: {times['total_s'] / 60:.1f} min (generate {times['generate_s'] / 60:.1f}, evalsets "
+          f"{times['evalsets_s'] / 60:.1f}, train {times['train_s'] / 60:.1f})", file=sys.stderr)
+    return 0
+
+
+def cmd_evalsets(args: argparse.Namespace) -> int:
+    from .dataset.evalsets import build_evalsets
+
+    sets = build_evalsets(args.output, subjects=args.subjects, seed=args.seed, motions=args.motions,
+                          workers=args.workers, progress=not args.no_progress)
+    for name, path in sets.items():
+        print(f"{name}: {path}")
+    print(f"wrote {Path(args.output) / 'sets.json'}; score a model with `exo-pin train ... --eval {args.output}` or "
+          f"`exo-pin evaluate --network DIR --eval {args.output}`", file=sys.stderr)
+    return 0
+
+
 def cmd_evaluate(args: argparse.Namespace) -> int:
+    from .network import load_network
     from .training_run import evaluate_checkpoint, metrics_table
 
-    model = None if args.network == "shipped" else args.network
-    result = evaluate_checkpoint(model, _named_stores(args.eval, "--eval"), test=args.test, seed=args.seed,
-                                 max_rows=args.max_rows)
+    model = "paper" if args.network == "shipped" else args.network  # "shipped": the name before there were two
+    path = model if Path(model).is_dir() else None
+    if path is None:
+        load_network(model)  # an unknown name: bad input now
+        from .network import PRETRAINED_DIR
+
+        path = PRETRAINED_DIR / model
+    result = evaluate_checkpoint(path, _named_stores(args.eval, "--eval"), test=args.test, seed=args.seed,
+                                 max_rows=args.max_rows, normaliser=args.normaliser)
     if not result["metrics"]:
         raise ExoPinError("evaluate: give --test STORE.zarr and/or --eval NAME=STORE.zarr")
     print(f"model {result['model']} (sha256 {result['sha256'][:12]}): normalised MSE per joint\n")
@@ -274,31 +389,40 @@ def _names_of(text: str, allowed: Sequence[str], option: str) -> list[str]:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from .compare import ROBUSTNESS_SCENARIOS, Scenario, max_error_table, run_comparison, run_robustness, write_report
+    from .compare import (
+        COMPARE_MODES,
+        ROBUSTNESS_SCENARIOS,
+        Scenario,
+        max_error_table,
+        run_comparison,
+        run_robustness,
+        write_report,
+    )
     from .model import load_subject
     from .references import reference_from_spec
     from .stability import stability_report
 
     subject = subject_from_args(args)
     controllers = _names_of(args.controllers, CONTROLLER_NAMES, "--controllers")
-    modes = _names_of(args.modes, TABLE2_MODES, "--modes")
+    modes = _names_of(args.modes, COMPARE_MODES, "--modes")
+    network = network_from_args(args) if "hybrid" in controllers else None
     if not args.speed > 0:
         raise ExoPinError(f"--speed: must be positive, got {args.speed:g}")
     extra = [Scenario(f"file:{Path(f).stem}" if ":" not in f else f, f"trajectory {f}",
-                      trajectory=reference_from_spec(f, args.control_rate, what="--trajectory"))
+                      trajectory=reference_from_spec(f, args.control_rate, what="--trajectory", subject=subject))
              for f in args.trajectory or []]
     print(f"compare: {len(controllers)} controllers x {len(modes)} movements at {args.speed:g} deg/s, {subject}, "
           f"{args.scheme} at {args.control_rate:g} Hz", file=sys.stderr)
     results = run_comparison(subject, controllers, modes, args.speed, args.control_rate, args.scheme,
-                             args.coefficients, progress=not args.no_progress)
+                             args.coefficients, net=network, progress=not args.no_progress)
     robustness = None
     if not args.no_robustness:
         robustness = run_robustness(tuple(ROBUSTNESS_SCENARIOS) + tuple(extra), subject, controllers,
                                     speed_deg_s=args.speed, control_rate_hz=args.control_rate, scheme=args.scheme,
-                                    coefficients=args.coefficients, progress=not args.no_progress)
+                                    coefficients=args.coefficients, net=network, progress=not args.no_progress)
     stab = stability_report(load_subject(subject, args.coefficients, geometry=False), rate_hz=args.control_rate)
     settings = {"subject": str(subject), "speed_deg_s": args.speed, "control_rate_hz": args.control_rate,
-                "scheme": args.scheme, "coefficients": args.coefficients}
+                "scheme": args.scheme, "coefficients": args.coefficients, "network": network}
     report = write_report(results, args.output, robustness, settings, stab, plots=not args.no_plots)
     for mode, by_ctl in results.items():
         print(f"\nMaximum |error| (deg), {mode} movement:\n")
@@ -322,7 +446,7 @@ def cmd_anova(args: argparse.Namespace) -> int:
           file=sys.stderr)
     t = anova_tables(heights, weights, args.fixed_height_in, args.fixed_weight_lb, controller=args.controller,
                      mode=args.mode, speed_deg_s=args.speed, coefficients=args.coefficients,
-                     progress=not args.no_progress)
+                     progress=not args.no_progress, net=network_from_args(args) if args.controller == "hybrid" else None)
     print(write_report(t, args.output, args.controller, args.mode, args.speed))
     print(f"wrote {Path(args.output)}/anova.md and anova.json", file=sys.stderr)
     return 0
@@ -391,8 +515,9 @@ def build_parser() -> argparse.ArgumentParser:
                                    "writes metrics.json and timeseries.csv.")
     p.add_argument("--controller", required=True, choices=CONTROLLER_NAMES,
                    help="controller (gains: the comparison's common tuning, exo_pin.controllers.tuning)")
-    p.add_argument("--trajectory", required=True, metavar="FILE.csv|paper:MODE:SPEED|gait:SEED[:S]",
-                   help="a trajectory CSV (docs/conventions.md) or a built-in motion")
+    p.add_argument("--trajectory", required=True, metavar="FILE.csv|paper:MODE:SPEED|gait:SEED[:S]|walking:CLASS_OR_SPEED[:S]",
+                   help="a trajectory CSV (docs/conventions.md) or a built-in motion: a paper movement, a random gait "
+                        "motion, or normative walking at a class (slow, fast) or a speed in m/s")
     add_subject_options(p)
     p.add_argument("--output", "-o", required=True, metavar="DIR")
     p.add_argument("--control-rate", type=_positive, default=1000.0, metavar="HZ", help="control rate (default 1000)")
@@ -403,18 +528,29 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--noise-v", type=_non_negative, default=0.0, metavar="RAD_S", help="velocity sensor noise, std")
     p.add_argument("--torque-limits", action="store_true", help="saturate at the URDF's effort limits")
     p.add_argument("--seed", type=_count0, default=0, help="seed of the sensor noise")
+    add_network_option(p)
     p.set_defaults(func=cmd_track)
 
     p = sub.add_parser("generate", help="generate the training set (Table 2 grid) into a Zarr store",
                        description="Closed-loop CTC runs over the grid, recorded in a Zarr store; resumes an interrupted run.")
-    p.add_argument("--grid", default="paper", help="the base grid: paper (Table 2)")
+    p.add_argument("--grid", default="paper", choices=("paper", "none"),
+                   help="paper: Table 2's range-of-motion movements (default); none: only the families below")
     p.add_argument("--speeds-deg-s", type=_floats, metavar="LIST", dest="speeds_deg_s")
     p.add_argument("--heights-in", type=_floats, metavar="LIST", dest="heights_in")
     p.add_argument("--weights-lb", type=_floats, metavar="LIST", dest="weights_lb")
     p.add_argument("--modes", type=_names, metavar="LIST", help=",".join(TABLE2_MODES))
-    p.add_argument("--gait-motions", type=_count0, default=0, metavar="N", help="add N gait-speed motions per subject")
-    p.add_argument("--gait-duration", type=_positive, default=10.0, metavar="S")
-    p.add_argument("--seed", type=_count0, default=0, help="seed of the gait motions")
+    p.add_argument("--subjects", type=_subject_pairs, metavar="H:W,...",
+                   help="explicit subjects, height in : weight lb (instead of heights x weights)")
+    p.add_argument("--gait", action="append", type=_gait_family, metavar="normative:N|random:N",
+                   help="add N motions per subject of a walking family: normative (real gait data, varied) or random "
+                        "(random periodic); repeatable")
+    p.add_argument("--states", type=_count0, default=0, metavar="N",
+                   help="add N rows at random states (q over the range of motion, qd and qdd to running magnitudes, "
+                        "subjects over the grid's envelope) labelled with the ideal inverse dynamics + friction")
+    p.add_argument("--gait-motions", type=_count0, default=0, metavar="N", help="same as --gait random:N")
+    p.add_argument("--gait-duration", type=_positive, default=10.0, metavar="S", help="random gait motions' length")
+    p.add_argument("--normative-duration", type=_positive, default=4.0, metavar="S", help="normative motions' length")
+    p.add_argument("--seed", type=_count0, default=0, help="seed of the gait motions and states")
     p.add_argument("--labels", default="ctc", choices=("ctc", "ideal"),
                    help="ctc: the controller's torques (paper); ideal: rnea(q_d, qd_d, qdd_d) + friction(qd_d)")
     p.add_argument("--downsample", type=_count1, default=1, metavar="N", help="keep every N-th sample (paper: 10)")
@@ -427,19 +563,36 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_generate)
 
     p = sub.add_parser("train", help="train the inverse-dynamics network on a data set",
-                       description="Train the paper's 23-21-14-7-7 network (Levenberg-Marquardt or Adam) on a Zarr data set.")
+                       description="Train the paper's 23-21-14-7-7 network or a wider MLP (Levenberg-Marquardt or Adam) "
+                                   "on a Zarr data set; resumes an interrupted run from its state in --output.")
     p.add_argument("--data", required=True, metavar="STORE.zarr")
     p.add_argument("--output", "-o", required=True, metavar="DIR")
-    p.add_argument("--optimizer", default="lm", choices=("lm", "adam"), help="lm: the paper's (default); adam: at scale")
+    p.add_argument("--model", default="paper", choices=("paper", "wide"),
+                   help="paper: 23-21-14-7-7 (default); wide: a wider MLP (--hidden, default 128,128)")
+    p.add_argument("--hidden", type=_sizes, metavar="N,N,...", help="hidden layer sizes (overrides --model's)")
+    p.add_argument("--scaler", default="standard", choices=("standard", "minmax"),
+                   help="input/output scaling inside the model: standard (per column mean/SD, default) or minmax "
+                        "(MATLAB mapminmax, the paper's)")
+    p.add_argument("--loss", default="nmse", choices=("nmse", "mse"),
+                   help="nmse: each joint's squared error over its torque variance (default); mse: on scaled outputs "
+                        "(the paper's)")
+    p.add_argument("--family-weight", action="append", type=_family_weight, metavar="FAMILY=W",
+                   help="loss weight of a data family (paper, random, normative, walking, states); repeatable")
+    p.add_argument("--optimizer", choices=("lm", "adam", "adam+lm"),
+                   help="lm: the paper's (default for --model paper); adam: at scale (default for wide); "
+                        "adam+lm: Adam, then LM fine-tuning")
     p.add_argument("--epochs", type=_count1, help="epochs (default: lm 1000 with early stopping, adam 20)")
+    p.add_argument("--lm-epochs", type=_count1, help="LM epochs after Adam (adam+lm; default 1000, early stopping)")
+    p.add_argument("--lm-time-limit", type=_positive, metavar="S", help="stop LM after S seconds (adam+lm)")
     p.add_argument("--lr", type=_positive, default=1e-2, help="Adam's peak learning rate")
     p.add_argument("--batch-size", type=_count1, default=4096)
     p.add_argument("--stride", type=_count1, default=1, metavar="N", help="use every N-th row (10: the paper's downsample)")
     p.add_argument("--lm-samples", type=_count1, default=20000, metavar="N",
                    help="training rows for LM, drawn from the training split (its J'J costs 973^2 per row)")
     p.add_argument("--seed", type=_count0, default=0, help="seed of the 70/15/15 split and the initialisation")
-    p.add_argument("--time-limit", type=_positive, metavar="S", help="stop training after S seconds")
-    p.add_argument("--eval", action="append", metavar="NAME=STORE.zarr", help="also evaluate on another data set")
+    p.add_argument("--time-limit", type=_positive, metavar="S", help="stop training (adam+lm: Adam) after S seconds")
+    p.add_argument("--eval", action="append", metavar="NAME=STORE.zarr|DIR",
+                   help="also evaluate on another data set, or on every set of an `exo-pin evalsets` folder; repeatable")
     p.add_argument("--init", metavar="MODEL_DIR", help="start from a checkpoint (e.g. LM fine-tuning after Adam)")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=cmd_train)
@@ -447,13 +600,41 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("evaluate", help="per-joint RMSE and NMSE of a trained network on data sets",
                        description="Score a checkpoint (default: the shipped network) on a training store's test "
                                    "split and on whole held-out stores; prints Markdown tables.")
-    p.add_argument("--network", default="shipped", metavar="shipped|MODEL_DIR", help="checkpoint (default: the shipped one)")
+    p.add_argument("--network", default="paper", metavar="paper|wide|DIR",
+                   help="a shipped network (paper, default; wide) or a checkpoint folder")
     p.add_argument("--test", metavar="STORE.zarr", help="a training store: score its test split (the one training held out)")
-    p.add_argument("--eval", action="append", metavar="NAME=STORE.zarr", help="a held-out store, scored whole; repeatable")
+    p.add_argument("--eval", action="append", metavar="NAME=STORE.zarr|DIR",
+                   help="a held-out store, scored whole, or every set of an `exo-pin evalsets` folder; repeatable")
+    p.add_argument("--normaliser", metavar="STORE.zarr",
+                   help="NMSE divides by the torque variance of this store's paper-grid test split (default: the one "
+                        "recorded in the checkpoint)")
     p.add_argument("--seed", type=_count0, default=0, help="seed of the split (as given to train) and of the row sample")
     p.add_argument("--max-rows", type=_count1, default=200_000, metavar="N", help="rows scored per set, drawn at random")
     p.add_argument("--output", "-o", metavar="FILE.json", help="also write the metrics as JSON")
     p.set_defaults(func=cmd_evaluate)
+
+    p = sub.add_parser("evalsets", help="build the held-out evaluation sets (paper motions, walking) for two subjects",
+                       description="Generate the held-out sets that `train --eval DIR` and `evaluate --eval DIR` score: the "
+                                   "paper's movements, normative and random gait with other seeds, and both real walking "
+                                   "classes, for subjects off the training grid; resumable.")
+    p.add_argument("--output", "-o", required=True, metavar="DIR")
+    p.add_argument("--subjects", type=_subject_pairs, default=((65.0, 195.0), (72.0, 155.0)), metavar="H:W,...",
+                   help="held-out subjects, height in : weight lb (default 65:195,72:155)")
+    p.add_argument("--seed", type=_count0, default=1000, help="seed of the gait motions (default 1000: not the training's)")
+    p.add_argument("--motions", type=_count1, default=3, metavar="N", help="normative and random gait motions each (default 3)")
+    p.add_argument("--workers", type=_count1, metavar="N")
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(func=cmd_evalsets)
+
+    p = sub.add_parser("reproduce", help="remake a shipped network from scratch: data, evaluation sets, training",
+                       description="Run the recipe of a shipped network (exo_pin.recipes): generate its training store, "
+                                   "the evaluation sets, and train it, in --work; every stage resumes after an interruption.")
+    p.add_argument("name", choices=("paper", "wide"), help="which shipped network")
+    p.add_argument("--work", required=True, metavar="DIR", help="folder for the stores and the model (reused by both)")
+    p.add_argument("--output", "-o", metavar="DIR", help="the model's folder (default WORK/model-NAME)")
+    p.add_argument("--workers", type=_count1, metavar="N")
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser("compare", help="every controller on the paper's motions: Tables 6-7, Figs 14-28, robustness",
                        description="Run every controller on the sequential and simultaneous movements under one plant, "
@@ -461,7 +642,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_subject_options(p)
     p.add_argument("--output", "-o", required=True, metavar="DIR")
     p.add_argument("--controllers", default=",".join(CONTROLLER_NAMES), metavar="LIST")
-    p.add_argument("--modes", default=",".join(TABLE2_MODES), metavar="LIST")
+    p.add_argument("--modes", default="sequential,simultaneous,walking", metavar="LIST",
+                   help="movements: sequential, simultaneous (Fig 10, Tables 6-7), walking (normative slow and fast "
+                        "classes); default all three")
     p.add_argument("--speed", type=_positive, default=DEFAULT_SPEED_DEG_S, metavar="DEG_S",
                    help="joint speed of the movements (default 100, Table 2's fastest; the paper does not say)")
     p.add_argument("--control-rate", type=_positive, default=1000.0, metavar="HZ")
@@ -471,6 +654,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-robustness", action="store_true", help="skip the robustness table")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--no-progress", action="store_true")
+    add_network_option(p)
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("anova", help="ANOVA of tracking error across subjects: Tables 4-5 and a two-way table",
@@ -488,6 +672,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--speed", type=_positive, default=DEFAULT_SPEED_DEG_S, metavar="DEG_S")
     p.add_argument("--coefficients", default="paper")
     p.add_argument("--no-progress", action="store_true")
+    add_network_option(p)
     p.set_defaults(func=cmd_anova)
 
     p = sub.add_parser("bench", help="time RNEA, CTC and hybrid ticks and the network's inference paths",
@@ -515,6 +700,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--output", "-o", default="exo-pin-demo", metavar="DIR", help="output folder (default exo-pin-demo)")
     p.add_argument("--no-robustness", action="store_true", help="skip the robustness table (about a minute)")
     p.add_argument("--no-progress", action="store_true")
+    add_network_option(p)
     p.set_defaults(func=cmd_demo)
     return parser
 
@@ -560,6 +746,8 @@ def _check_outputs(args: argparse.Namespace) -> None:
         output_dir(out)
     if getattr(args, "html", None):
         output_file(args.html, "--html")
+    if args.func is cmd_reproduce:
+        output_dir(args.work, "--work")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -7,6 +7,10 @@ integrator; :func:`write_report` writes the tables (ours beside the paper's Tabl
 were measured; the default :data:`exo_pin.motions.DEFAULT_SPEED_DEG_S` (Table 2's fastest,
 100 deg/s, the hardest) is our choice, and ``speed_deg_s`` changes it. So are the held-out
 subjects of the robustness scenarios (65 in / 195 lb, 72 in / 155 lb: off Table 2's grid).
+
+Beyond the paper, the movement ``walking`` (:data:`COMPARE_MODES`) runs every controller on the
+normative mean walking curves (:func:`exo_pin.walking.walking_motion`) of the slow and the fast
+class, scaled to the subject's leg: Table 6-style rows, without paper values (it has none).
 """
 
 from __future__ import annotations
@@ -28,7 +32,8 @@ from .simulate import Plant, SimResult, simulate
 from .subject import DEFAULT_SUBJECT, Subject
 from .trajectory import Trajectory
 
-__all__ = ["PAPER_TABLE6", "PAPER_TABLE7", "Scenario", "ROBUSTNESS_SCENARIOS", "run_comparison",
+__all__ = ["COMPARE_MODES", "WALKING_CLASSES", "WALKING_SECONDS", "movement_trajectories",
+           "PAPER_TABLE6", "PAPER_TABLE7", "Scenario", "ROBUSTNESS_SCENARIOS", "run_comparison",
            "run_robustness", "write_report", "max_error_table", "metric_table", "robustness_table", "markdown_table"]
 
 
@@ -38,19 +43,44 @@ def _progress(total: int, desc: str, enabled: bool):
     return tqdm(total=total, desc=desc, unit="run", disable=not enabled, leave=False)
 
 
+COMPARE_MODES = (*MODES, "walking")
+"""Movements of the comparison: Fig 10's two, and normative walking (both classes)."""
+WALKING_CLASSES = ("slow", "fast")
+WALKING_SECONDS = 5.0
+"""Length of the comparison's walking runs: four to five strides."""
+
+
+def movement_trajectories(mode: str, subject: Subject, speed_deg_s: float = DEFAULT_SPEED_DEG_S,
+                          control_rate_hz: float = 1000.0) -> dict[str, Trajectory]:
+    """The trajectories of one movement of :data:`COMPARE_MODES`, by result name
+    (``walking`` gives ``walking_slow`` and ``walking_fast``)."""
+    if mode == "walking":
+        from .walking import leg_length_m, walking_motion
+
+        leg = leg_length_m(subject.height_m)
+        return {f"walking_{c}": walking_motion(c, WALKING_SECONDS, control_rate_hz, leg) for c in WALKING_CLASSES}
+    return {mode: paper_motion(mode, speed_deg_s, control_rate_hz)}
+
+
 def run_comparison(subject: Subject = DEFAULT_SUBJECT, controllers=tuple(CONTROLLERS), modes=MODES,
                    speed_deg_s: float = DEFAULT_SPEED_DEG_S, control_rate_hz: float = 1000.0, scheme: str = "implicit",
                    coefficients: str = "paper", net=None, progress: bool = True) -> dict[str, dict[str, SimResult]]:
-    """Every controller on each paper motion (Fig 10) for ``subject``: ``{mode: {controller: result}}``.
+    """Every controller on each movement for ``subject``: ``{movement: {controller: result}}``.
 
-    Same plant (the subject's model with friction), rate and integrator for all; the
-    controllers' gains come from the common tuning procedure (:mod:`exo_pin.controllers.tuning`).
+    Movements: Fig 10's (``sequential``, ``simultaneous``) and ``walking`` (two runs,
+    ``walking_slow`` and ``walking_fast``; :func:`movement_trajectories`). Same plant (the
+    subject's model with friction), rate and integrator for all; the controllers' gains come
+    from the common tuning procedure (:mod:`exo_pin.controllers.tuning`). ``net``: the hybrid's
+    network (a shipped name, a folder or a network; default the shipped ``paper``).
     """
+    from .controllers.pd import resolve_network
+
     robot = load_subject(subject, coefficients, geometry=False)
     out: dict[str, dict[str, SimResult]] = {}
-    bar = _progress(len(modes) * len(controllers), "compare", progress)
-    for mode in modes:
-        traj = paper_motion(mode, speed_deg_s, control_rate_hz)
+    net = resolve_network(net) if "hybrid" in controllers else None
+    trajs = {k: v for mode in modes for k, v in movement_trajectories(mode, subject, speed_deg_s, control_rate_hz).items()}
+    bar = _progress(len(trajs) * len(controllers), "compare", progress)
+    for mode, traj in trajs.items():
         out[mode] = {}
         for name in controllers:
             bar.set_postfix_str(f"{mode} {name}")
@@ -92,7 +122,10 @@ def run_robustness(scenarios=ROBUSTNESS_SCENARIOS, subject: Subject = DEFAULT_SU
 
     The controllers always use the nominal model of the scenario's subject; the plant differs.
     """
+    from .controllers.pd import resolve_network
+
     out: dict[str, dict[str, dict]] = {}
+    net = resolve_network(net) if "hybrid" in controllers else None
     bar = _progress(len(scenarios) * len(controllers), "robustness", progress)
     base = paper_motion(mode, speed_deg_s, control_rate_hz)
     for sc in scenarios:
@@ -111,8 +144,9 @@ def run_robustness(scenarios=ROBUSTNESS_SCENARIOS, subject: Subject = DEFAULT_SU
 
 
 def max_error_table(results: dict[str, SimResult], mode: str) -> str:
-    """Table 6 (sequential) or 7 (simultaneous): our maximum |error| per joint beside the paper's."""
-    label, paper = TABLES_6_7[mode]
+    """Table 6 (sequential) or 7 (simultaneous): our maximum |error| per joint beside the paper's
+    (another movement, such as walking: ours only)."""
+    label, paper = TABLES_6_7.get(mode, ("", {}))
     rows = []
     for name, res in results.items():
         m = res.metrics()
@@ -173,8 +207,19 @@ def _plots(results: dict[str, dict[str, SimResult]], out: Path) -> list[str]:
 
     ref_style = {"color": "k", "linestyle": "--"}
     for mode, by_ctl in results.items():
-        ft, fe, fs = fig_numbers[mode]
-        if "hybrid" in by_ctl:
+        ft, fe, fs = fig_numbers.get(mode, (None, None, None))
+        if "hybrid" in by_ctl and ft is None:  # walking: the same three figures, without paper numbers
+            r = by_ctl["hybrid"]
+            joints_figure([("reference", r.t, np.degrees(r.q_ref), {**ref_style, "lw": 1.2}),
+                           ("actual", r.t, np.degrees(r.q), {"lw": 0.9})],
+                          "q{} (deg)", f"hybrid, {mode}, reference and actual", f"hybrid_tracking_{mode}.png",
+                          legend={"fontsize": 8})
+            if r.tau_ff is not None:
+                joints_figure([("network (feedforward)", r.t, r.tau_ff, {"lw": 0.9}),
+                               ("PD (feedback)", r.t, r.tau_fb, {"lw": 0.9})],
+                              "tau{} (N m)", f"hybrid, {mode}, torque split", f"hybrid_torque_split_{mode}.png",
+                              legend={"fontsize": 8})
+        elif "hybrid" in by_ctl:
             r = by_ctl["hybrid"]
             joints_figure([("reference", r.t, np.degrees(r.q_ref), {**ref_style, "lw": 1.2}),
                            ("actual", r.t, np.degrees(r.q), {"lw": 0.9})],
@@ -193,8 +238,8 @@ def _plots(results: dict[str, dict[str, SimResult]], out: Path) -> list[str]:
         many = {"fontsize": 7, "ncol": 3}
         joints_figure([(n, x.t, np.degrees(x.q), {"lw": 0.8}) for n, x in by_ctl.items()]
                       + [("reference", r.t, np.degrees(r.q_ref), {**ref_style, "lw": 1.0})],
-                      "q{} (deg)", f"Fig 22: tracking, every controller, {mode} movement",
-                      f"fig22_tracking_{mode}.png", legend=many)
+                      "q{} (deg)", f"{'Fig 22: ' if ft else ''}tracking, every controller, {mode} movement",
+                      f"fig22_tracking_{mode}.png" if ft else f"tracking_{mode}.png", legend=many)
         joints_figure([(n, x.t, np.degrees(np.abs(x.error)) + 1e-7, {"lw": 0.8}) for n, x in by_ctl.items()],
                       "|e{}| (deg)", f"|error| of every controller, {mode} movement", f"errors_all_{mode}.png",
                       log=True, legend=many)
@@ -234,8 +279,8 @@ def write_report(results: dict[str, dict[str, SimResult]], output: str | Path, r
         for name, res in by_ctl.items():
             res.write(out / "runs" / mode / name)
             summary["runs"][mode][name] = res.metrics()
-        label = TABLES_6_7[mode][0]
-        lines += [f"## {mode.capitalize()} movement ({label})", "",
+        label = TABLES_6_7[mode][0] if mode in TABLES_6_7 else "normative walking, not in the paper"
+        lines += [f"## {mode.replace('_', ' ').capitalize()} movement ({label})", "",
                   "Maximum absolute tracking error, deg:", "", max_error_table(by_ctl, mode), "",
                   "RMS tracking error, deg, and controller compute time per tick (us):", "",
                   metric_table(by_ctl, "rms_error_deg", ("mean_tick_us",)), "",

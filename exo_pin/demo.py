@@ -37,8 +37,10 @@ def _say(msg: str) -> None:
 
 
 def run_demo(subject: Subject, coefficients: str, output: Path, robustness: bool = True,
-             progress: bool = True) -> dict:
-    """Run the demo into ``output`` and return its summary (also written as ``summary.json``)."""
+             progress: bool = True, network: str = "paper") -> dict:
+    """Run the demo into ``output`` and return its summary (also written as ``summary.json``).
+
+    ``network``: the hybrid's (a shipped name or a checkpoint folder)."""
     t0 = time.perf_counter()
     output.mkdir(parents=True, exist_ok=True)
     _say(f"[1/7] building the model of {subject} ({coefficients} coefficients)")
@@ -87,24 +89,25 @@ def run_demo(subject: Subject, coefficients: str, output: Path, robustness: bool
     _say("[4/7] the paper's Figure 4 (friction model)")
     plot_figure4(output / "figure4_friction.png")
 
-    from .compare import max_error_table, robustness_table, run_comparison, run_robustness, write_report
+    from .compare import COMPARE_MODES, max_error_table, robustness_table, run_comparison, run_robustness, write_report
     from .controllers import CONTROLLERS
     from .stability import stability_report
     from .view import replay
 
     speed, rate = DEFAULT_SPEED_DEG_S, CONTROL_RATE_HZ
     _say(f"[5/7] the controller comparison: {len(CONTROLLERS)} controllers x {len(MODES)} movements at "
-         f"{speed:g} deg/s, implicit at {rate / 1000:g} kHz (the shipped network)")
-    results = run_comparison(subject, speed_deg_s=speed, control_rate_hz=rate, coefficients=coefficients,
-                             progress=progress)
+         f"{speed:g} deg/s and normative walking (slow and fast), implicit at {rate / 1000:g} kHz "
+         f"(the hybrid's network: {network})")
+    results = run_comparison(subject, modes=COMPARE_MODES, speed_deg_s=speed, control_rate_hz=rate,
+                             coefficients=coefficients, net=network, progress=progress)
     rob = None
     if robustness:
         _say("[6/7] robustness: plant mass +-20 %, sensor noise, torque limits, held-out subjects")
         rob = run_robustness(subject=subject, speed_deg_s=speed, control_rate_hz=rate, coefficients=coefficients,
-                             progress=progress)
+                             net=network, progress=progress)
     stab = stability_report(robot, rate_hz=rate)  # the hybrid's gains, HYBRID_KP and HYBRID_KV (section 3)
     settings = {"subject": str(subject), "speed_deg_s": speed, "control_rate_hz": rate, "scheme": "implicit",
-                "coefficients": coefficients}
+                "coefficients": coefficients, "network": network}
     report = write_report(results, output / "report", rob, settings, stab)
     _say("[7/7] meshcat replays of the hybrid (self-contained HTML)")
     replays = []

@@ -3,8 +3,10 @@
 Inputs (23): desired q, qd, qdd of the seven joints (SI) and the subject's height (m) and mass
 (kg); outputs (7): joint torques (N m). Three tanh hidden layers of 21, 14 and 7 neurons and a
 linear output layer: 973 weights and biases (the paper's "224" is a typo; docs/paper-notes.md). The
-input and output scaling is part of the model, as MATLAB's ``feedforwardnet`` does it
-(``mapminmax`` to [-1, 1]), so callers pass and get physical units.
+input and output scaling is part of the model, as MATLAB's ``feedforwardnet`` does it, so callers
+pass and get physical units: ``minmax`` (MATLAB's ``mapminmax`` to [-1, 1], the paper's) or
+``standard`` (zero mean, unit SD per column: one scaling that serves data sets whose families
+have very different ranges, where one min-max range lets the widest family squeeze the others).
 
 Three inference paths give the same numbers (tested to 1e-6 relative):
 
@@ -39,12 +41,16 @@ from .paper import PAPER_HIDDEN
 
 __all__ = [
     "PAPER_HIDDEN",
+    "SCALERS",
     "InverseDynamicsNet",
     "FastMLP",
     "folded_layers",
     "save",
     "load",
     "load_pretrained",
+    "load_network",
+    "SHIPPED",
+    "DEFAULT_NETWORK",
     "PRETRAINED_DIR",
     "CheckpointError",
     "export_onnx",
@@ -52,6 +58,9 @@ __all__ = [
 ]
 
 FORMAT = "exo_pin inverse-dynamics network v1"
+SCALERS = ("standard", "minmax")
+_SCALING_TEXT = {"minmax": "mapminmax [-1, 1] (inside the model)",
+                 "standard": "standardise: zero mean, unit SD (inside the model)"}
 PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
 
 
@@ -65,11 +74,15 @@ class InverseDynamicsNet(nn.Module):
     Args:
         hidden: hidden layer sizes (the paper's 21, 14, 7).
         n_inputs, n_outputs: the input layout's sizes (:mod:`exo_pin.features`; 23 and 7 for the leg).
+        scaler: ``minmax`` or ``standard`` (:data:`SCALERS`): which ``set_*_scalers`` fits it.
     """
 
     def __init__(self, hidden: tuple[int, ...] = PAPER_HIDDEN, n_inputs: int = LEG.n_inputs,
-                 n_outputs: int = LEG.n_outputs) -> None:
+                 n_outputs: int = LEG.n_outputs, scaler: str = "minmax") -> None:
         super().__init__()
+        if scaler not in SCALERS:
+            raise ExoPinError(f"scaler: expected one of {', '.join(SCALERS)}, got {scaler!r}")
+        self.scaler = scaler
         self.layout = layout_for(n_inputs, n_outputs)
         self.hidden = tuple(int(h) for h in hidden)
         sizes = (n_inputs, *self.hidden, n_outputs)
@@ -100,7 +113,29 @@ class InverseDynamicsNet(nn.Module):
             scale = 2.0 / span
             return scale, -1.0 - lo * scale + np.where(hi > lo, 0.0, 1.0)
 
-        for (s, o), name in ((scale_offset(x_min, x_max), "x"), (scale_offset(y_min, y_max), "y")):
+        self._set_affine(scale_offset(x_min, x_max), scale_offset(y_min, y_max))
+        self.scaler = "minmax"
+
+    def set_standard_scalers(self, x_mean: NDArray, x_sd: NDArray, y_mean: NDArray, y_sd: NDArray) -> None:
+        """Standardisation x_n = (x - mean) / sd per column; a constant column (sd 0) maps to 0."""
+        def scale_offset(mean, sd):
+            mean, sd = np.asarray(mean, dtype=np.float64), np.asarray(sd, dtype=np.float64)
+            scale = np.where(sd > 0, 1.0 / np.where(sd > 0, sd, 1.0), 1.0)
+            return scale, -mean * scale
+
+        self._set_affine(scale_offset(x_mean, x_sd), scale_offset(y_mean, y_sd))
+        self.scaler = "standard"
+
+    def fit_scalers(self, stats: dict[str, NDArray]) -> None:
+        """Set the scalers of this network's kind from column statistics (keys x_min, x_max, y_min,
+        y_max for minmax; x_mean, x_sd, y_mean, y_sd for standard)."""
+        if self.scaler == "minmax":
+            self.set_scalers(stats["x_min"], stats["x_max"], stats["y_min"], stats["y_max"])
+        else:
+            self.set_standard_scalers(stats["x_mean"], stats["x_sd"], stats["y_mean"], stats["y_sd"])
+
+    def _set_affine(self, x: tuple[NDArray, NDArray], y: tuple[NDArray, NDArray]) -> None:
+        for (s, o), name in ((x, "x"), (y, "y")):
             getattr(self, f"{name}_scale").copy_(torch.as_tensor(s))
             getattr(self, f"{name}_offset").copy_(torch.as_tensor(o))
 
@@ -214,7 +249,7 @@ def save(net: InverseDynamicsNet, directory: str | Path, metadata: dict[str, Any
         "format": FORMAT,
         "architecture": {"n_inputs": net.n_inputs, "hidden": list(net.hidden), "n_outputs": net.n_outputs,
                          "activation": "tanh", "output": "linear", "n_parameters": net.n_parameters(),
-                         "scaling": "mapminmax [-1, 1] (inside the model)"},
+                         "scaler": net.scaler, "scaling": _SCALING_TEXT[net.scaler]},
         "input_names": list(net.layout.input_names),
         "output_names": list(net.layout.output_names),
         "package_version": __version__,
@@ -258,7 +293,8 @@ def load(directory: str | Path, device: str | torch.device = "cpu") -> tuple[Inv
         raise CheckpointError(f"model: its inputs or outputs are not exo_pin's {layout.n_inputs} inputs and "
                               f"{layout.n_outputs} torques (exo_pin.features)")
     try:
-        net = InverseDynamicsNet(tuple(arch["hidden"]), int(arch["n_inputs"]), int(arch["n_outputs"]))
+        net = InverseDynamicsNet(tuple(arch["hidden"]), int(arch["n_inputs"]), int(arch["n_outputs"]),
+                                 scaler=arch.get("scaler", "minmax"))  # checkpoints before the choice: minmax
         tensors = load_file(str(weights))
         net.load_state_dict(tensors, strict=True)
     except (KeyError, TypeError, ValueError, RuntimeError, SafetensorError) as exc:
@@ -269,16 +305,35 @@ def load(directory: str | Path, device: str | torch.device = "cpu") -> tuple[Inv
     return net.to(device).eval(), meta
 
 
-def load_pretrained(device: str | torch.device = "cpu") -> tuple[InverseDynamicsNet, dict]:
-    """The model shipped inside the package (``exo_pin/pretrained``).
+SHIPPED = ("paper", "wide")
+"""The shipped networks (``exo_pin/pretrained/NAME``): the paper's 23-21-14-7-7 MLP and a wider MLP,
+both trained on the paper grid, the walking families and random states (README: how to reproduce)."""
+DEFAULT_NETWORK = "paper"
+
+
+def load_pretrained(name: str = DEFAULT_NETWORK, device: str | torch.device = "cpu") -> tuple[InverseDynamicsNet, dict]:
+    """A network shipped inside the package: ``paper`` or ``wide`` (:data:`SHIPPED`).
 
     Raises:
-        CheckpointError: this installation ships no pretrained model (yet).
+        CheckpointError: an unknown name, or this installation does not ship that network.
     """
-    if not (PRETRAINED_DIR / "model.json").is_file():
-        raise CheckpointError("model: this version of exo_pin ships no pretrained network yet; "
-                              "train one with `exo-pin train` and pass its folder")
-    return load(PRETRAINED_DIR, device)
+    if name not in SHIPPED:
+        raise CheckpointError(f"network: expected one of {', '.join(SHIPPED)} or a checkpoint folder, got {name!r}")
+    d = PRETRAINED_DIR / name
+    if not (d / "model.json").is_file():
+        raise CheckpointError(f"network: this installation of exo_pin does not ship the {name!r} network "
+                              f"({d} is missing); train one with `exo-pin train` and pass its folder")
+    return load(d, device)
+
+
+def load_network(network: str | Path = DEFAULT_NETWORK, device: str | torch.device = "cpu") -> tuple[InverseDynamicsNet, dict]:
+    """A shipped network by name (:data:`SHIPPED`) or a checkpoint folder written by :func:`save`."""
+    if isinstance(network, str) and network in SHIPPED:
+        return load_pretrained(network, device)
+    d = Path(network)
+    if not d.is_dir():
+        raise CheckpointError(f"network: {network!r} is neither a shipped network ({', '.join(SHIPPED)}) nor a folder")
+    return load(d, device)
 
 
 def _cpu_eval_copy(net: InverseDynamicsNet) -> InverseDynamicsNet:

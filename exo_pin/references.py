@@ -7,6 +7,11 @@ The forms (what ``exo-pin track --trajectory`` accepts):
   :func:`exo_pin.motions.paper_motion`;
 * ``gait:SEED[:SECONDS]`` — a gait-speed motion beyond the paper, by
   :func:`exo_pin.motions.gait_motion` (default duration that function's);
+* ``walking:CLASS_OR_SPEED[:SECONDS]`` — normative walking (real gait data) at a class
+  (``slow``, ``fast``) or a speed in m/s, scaled to the subject's leg length, by
+  :func:`exo_pin.walking.walking_motion` (default 5 s);
+* ``normative:SEED[:SECONDS]`` — a member of the normative walking family (the ``generate
+  --gait normative:N`` motions), by :func:`exo_pin.walking.normative_motion` (default 4 s);
 * anything else — the path of a trajectory CSV (``docs/conventions.md``), by
   :func:`exo_pin.trajectory.read_csv`, checked against the leg's range of motion.
 """
@@ -17,13 +22,18 @@ import math
 
 from .errors import ExoPinError
 from .motions import MODES, gait_motion, paper_motion
+from .subject import Subject
 from .trajectory import Trajectory, read_csv
+from .walking import NOMINAL_LEG_M, leg_length_m, normative_motion, parse_speed, walking_motion
 
 __all__ = ["reference_from_spec"]
 
 
-def reference_from_spec(spec: str, rate_hz: float = 1000.0, what: str = "trajectory") -> Trajectory:
+def reference_from_spec(spec: str, rate_hz: float = 1000.0, what: str = "trajectory",
+                        subject: Subject | None = None) -> Trajectory:
     """The trajectory ``spec`` names (forms in the module docstring), built-in motions sampled at ``rate_hz``.
+
+    ``subject`` sets the leg length that scales a ``walking:`` reference (default: a 0.9 m leg).
 
     ``what`` prefixes the error messages (the CLI passes its option, ``--trajectory``). A CSV is
     read at its own samples (``rate_hz`` does not resample it).
@@ -46,7 +56,9 @@ def reference_from_spec(spec: str, rate_hz: float = 1000.0, what: str = "traject
         if not (math.isfinite(speed) and speed > 0):
             raise ExoPinError(f"{what}: the speed in {spec!r} must be a positive finite number of deg/s")
         return paper_motion(parts[1], speed, rate_hz)
-    if spec.startswith("gait:"):
+    for prefix, build in (("gait", gait_motion), ("normative", normative_motion)):
+        if not spec.startswith(prefix + ":"):
+            continue
         parts = spec.split(":")
         try:
             if len(parts) not in (2, 3):
@@ -54,10 +66,28 @@ def reference_from_spec(spec: str, rate_hz: float = 1000.0, what: str = "traject
             seed = int(parts[1])
             duration = {"duration_s": float(parts[2])} if len(parts) > 2 else {}
         except ValueError:
-            raise ExoPinError(f"{what}: expected gait:SEED[:SECONDS], got {spec!r}") from None
+            raise ExoPinError(f"{what}: expected {prefix}:SEED[:SECONDS], got {spec!r}") from None
         if seed < 0:
             raise ExoPinError(f"{what}: the seed in {spec!r} must be a whole number >= 0")
         if duration and not (math.isfinite(duration["duration_s"]) and duration["duration_s"] > 0):
             raise ExoPinError(f"{what}: the duration in {spec!r} must be a positive finite number of seconds")
-        return gait_motion(seed, rate_hz=rate_hz, **duration)
+        leg = {} if prefix == "gait" else {"leg_m": NOMINAL_LEG_M if subject is None else leg_length_m(subject.height_m)}
+        return build(seed, rate_hz=rate_hz, **duration, **leg)
+    if spec.startswith("walking:"):
+        parts = spec.split(":")
+        if len(parts) not in (2, 3) or not parts[1]:
+            raise ExoPinError(f"{what}: expected walking:CLASS_OR_SPEED[:SECONDS], got {spec!r}")
+        try:
+            speed = parse_speed(parts[1])
+            seconds = float(parts[2]) if len(parts) > 2 else 5.0
+        except (ExoPinError, ValueError):
+            raise ExoPinError(f"{what}: expected walking:CLASS_OR_SPEED[:SECONDS] with a class (slow, fast) or "
+                              f"a speed in m/s, got {spec!r}") from None
+        if not (math.isfinite(seconds) and seconds > 0):
+            raise ExoPinError(f"{what}: the duration in {spec!r} must be a positive finite number of seconds")
+        leg = NOMINAL_LEG_M if subject is None else leg_length_m(subject.height_m)
+        try:
+            return walking_motion(speed, seconds, rate_hz, leg)
+        except ExoPinError as exc:
+            raise ExoPinError(f"{what}: {exc}") from None
     return read_csv(spec)

@@ -75,6 +75,13 @@ def mismatched_model(model: pin.Model, mass_scale: float = 1.0, inertia_scale: f
     return out
 
 
+def _share(part: NDArray, total: NDArray) -> list[float]:
+    """RMS of ``part`` over RMS of ``total`` per joint (how much of the torque the feedback supplies)."""
+    num = np.sqrt((np.asarray(part) ** 2).mean(axis=0))
+    den = np.sqrt((np.asarray(total) ** 2).mean(axis=0))
+    return np.where(den > 0, num / np.where(den > 0, den, 1.0), np.nan).tolist()
+
+
 @dataclass(eq=False)
 class Plant:
     """The simulated system.
@@ -161,7 +168,12 @@ class SimResult:
             "mean_tick_us": float(self.tick_us.mean()) if self.tick_us.size else 0.0,
             "diverged": bool(self.diverged),
             "message": self.message,
+            **({"feedback_rms_share": _share(self.tau_fb, self.tau)} if self.tau_fb is not None else {}),
         }
+
+    def feedback_share(self) -> NDArray[np.float64] | None:
+        """RMS of the feedback torque over RMS of the total, per joint (None without a split)."""
+        return None if self.tau_fb is None else np.asarray(_share(self.tau_fb, self.tau))
 
     def write(self, output: str | Path) -> Path:
         """Write ``metrics.json`` and ``timeseries.csv`` into the folder ``output``."""

@@ -17,9 +17,11 @@ their purpose) but never change its dtype or device.
 from __future__ import annotations
 
 import math
+import os
 import sys
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -29,12 +31,32 @@ from .dataset.store import Dataset
 from .network import InverseDynamicsNet
 from .paper import PAPER_SPLIT
 
-__all__ = ["fit_scalers", "train_lm", "train_adam", "evaluate", "plot_curves", "History"]
+__all__ = ["fit_scalers", "joint_loss_weights", "train_lm", "train_adam", "evaluate", "plot_curves", "History"]
 
 
 def fit_scalers(net: InverseDynamicsNet, ds: Dataset) -> None:
-    """Set the network's mapminmax scalers from the ranges of the whole data set."""
-    net.set_scalers(*ds.ranges())
+    """Set the network's scalers from the whole data set: its ranges (``minmax``) or moments (``standard``)."""
+    if net.scaler == "minmax":
+        net.set_scalers(*ds.ranges())
+    else:
+        net.set_standard_scalers(*ds.moments())
+
+
+def joint_loss_weights(net: InverseDynamicsNet, y_sd: NDArray, loss: str = "nmse") -> NDArray[np.float64]:
+    """Per-joint weights of the squared error on scaled outputs.
+
+    ``mse``: 1 (the paper's: MSE of the scaled outputs, so min-max scaling weights joints by
+    their ranges); ``nmse``: each joint's error divided by a torque variance, ``y_sd`` squared
+    (N m; training passes the paper grid's, :func:`~exo_pin.training_run.nmse_normaliser`, so
+    the loss is the reported NMSE), whatever the scaler. Normalised to mean 1.
+    """
+    if loss == "mse":
+        return np.ones(net.n_outputs)
+    if loss != "nmse":
+        raise ValueError(f"loss: expected mse or nmse, got {loss!r}")
+    var = (np.asarray(y_sd, dtype=np.float64) * net.y_scale.cpu().double().numpy()) ** 2
+    w = np.where(var > 0, 1.0 / np.where(var > 0, var, 1.0), 0.0)
+    return w / w[w > 0].mean()
 
 
 @dataclass
@@ -48,28 +70,71 @@ class History:
     stop_reason: str = ""
 
 
-def _mse(net: InverseDynamicsNet, xn: torch.Tensor, yn: torch.Tensor, chunk: int = 1 << 16) -> float:
+def _history_state(hist: History) -> dict:
+    return {"h_train": list(hist.train), "h_val": list(hist.val), "h_test": list(hist.test), "h_seconds": list(hist.seconds)}
+
+
+def _restore_history(hist: History, state: dict) -> None:
+    hist.train, hist.val = list(state["h_train"]), list(state["h_val"])
+    hist.test, hist.seconds = list(state["h_test"]), list(state["h_seconds"])
+
+
+def _save_state(path: str | Path | None, state: dict) -> None:
+    """Write a training state atomically (a kill mid-write leaves the previous one)."""
+    if path is None:
+        return
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".partial")
+    torch.save(state, tmp)
+    os.replace(tmp, path)
+
+
+def _load_state(path: str | Path | None, expect: dict) -> dict | None:
+    """The saved state at ``path`` if it is of the same run (``expect``'s keys equal), else None."""
+    if path is None or not Path(path).is_file():
+        return None
+    try:
+        state = torch.load(path, weights_only=True)
+    except Exception as exc:  # a truncated or foreign file: start again rather than fail
+        print(f"exo-pin: warning: cannot resume from {path} ({type(exc).__name__}); starting again", file=sys.stderr)
+        return None
+    if any(state.get(k) != v for k, v in expect.items()):
+        print(f"exo-pin: warning: {path} is from another run; starting again", file=sys.stderr)
+        return None
+    return state
+
+
+def _mse(net: InverseDynamicsNet, xn: torch.Tensor, yn: torch.Tensor, weights: torch.Tensor | None = None,
+         chunk: int = 1 << 16) -> float:
     with torch.no_grad():
         total = 0.0
         for s in range(0, xn.shape[0], chunk):
-            total += float(((net.forward_normalized(xn[s:s + chunk]) - yn[s:s + chunk]) ** 2).sum())
+            e2 = (net.forward_normalized(xn[s:s + chunk]) - yn[s:s + chunk]) ** 2
+            total += float((e2 if weights is None else e2 * weights).sum())
     return total / (xn.shape[0] * yn.shape[1])
 
 
 def train_lm(net: InverseDynamicsNet, train: tuple, val: tuple, test: tuple | None = None, *, epochs: int = 1000,
              mu: float = 1e-3, mu_dec: float = 0.1, mu_inc: float = 10.0, mu_max: float = 1e10,
              max_fail: int = 6, min_grad: float = 1e-7, chunk: int = 2048, progress: bool = True,
-             time_limit_s: float | None = None) -> History:
+             time_limit_s: float | None = None, joint_weights: NDArray | None = None,
+             sample_weights: NDArray | None = None, checkpoint: str | Path | None = None) -> History:
     """Levenberg-Marquardt (MATLAB trainlm's defaults) on in-memory (x, y) arrays, physical units.
 
     The network must have its scalers set. The iteration runs on a float64 copy of its weights;
     the best-validation weights are copied back in the network's own dtype.
+    ``joint_weights`` (per output) and ``sample_weights`` (per training row) weight the squared
+    errors (:func:`joint_loss_weights`; per-family weights). ``checkpoint``: a file where the
+    state is saved after every epoch and from which a rerun with the same data resumes.
     """
     f64 = torch.float64
     to = lambda a: torch.as_tensor(np.asarray(a), dtype=f64, device=net.x_scale.device)  # noqa: E731
     sets = [(k, v) for k, v in (("train", train), ("val", val), ("test", test)) if v is not None]
+    root_w = to(np.sqrt(np.ones(net.n_outputs) if joint_weights is None else joint_weights))
     xs = {k: net.normalize_inputs(to(v[0]), f64) for k, v in sets}
-    ys = {k: net.normalize_outputs(to(v[1]), f64) for k, v in sets}
+    ys = {k: net.normalize_outputs(to(v[1]), f64) * root_w for k, v in sets}  # weighted residuals: sqrt(w) e
+    row_w = None if sample_weights is None else to(np.sqrt(np.asarray(sample_weights, dtype=np.float64)))[:, None]
     names = [n for n, _ in net.named_parameters()]
     shapes = [p.shape for p in net.parameters()]
     sizes = [p.numel() for p in net.parameters()]
@@ -85,7 +150,7 @@ def train_lm(net: InverseDynamicsNet, train: tuple, val: tuple, test: tuple | No
             h = h @ params[f"layers.{i}.weight"].T + params[f"layers.{i}.bias"]
             if i < n_layers - 1:
                 h = torch.tanh(h)
-        return h
+        return h * root_w
 
     jac = torch.func.jacfwd(_forward)  # forward mode: fewer parameters (973) than outputs per chunk
     theta = torch.cat([p.detach().reshape(-1).to(f64) for p in net.parameters()])
@@ -96,7 +161,10 @@ def train_lm(net: InverseDynamicsNet, train: tuple, val: tuple, test: tuple | No
         x, y = xs[split], ys[split]
         total = 0.0
         for s in range(0, x.shape[0], 1 << 16):
-            total += float(((_forward(th, x[s:s + (1 << 16)]) - y[s:s + (1 << 16)]) ** 2).sum())
+            e2 = (_forward(th, x[s:s + (1 << 16)]) - y[s:s + (1 << 16)]) ** 2
+            if split == "train" and row_w is not None:
+                e2 = e2 * row_w[s:s + (1 << 16)] ** 2
+            total += float(e2.sum())
         return total / (x.shape[0] * y.shape[1])
 
     def record(th, t0):
@@ -106,18 +174,29 @@ def train_lm(net: InverseDynamicsNet, train: tuple, val: tuple, test: tuple | No
         hist.seconds.append(time.perf_counter() - t0)
 
     t0 = time.perf_counter()
-    record(theta, t0)
-    best = (hist.val[-1], theta.clone())
-    fails = 0
+    state = _load_state(checkpoint, {"kind": "lm", "rows": int(xs["train"].shape[0]), "P": P})
+    if state is not None:
+        theta, mu, fails, start = state["theta"], float(state["mu"]), int(state["fails"]), int(state["epoch"]) + 1
+        best = (float(state["best_val"]), state["best"])
+        _restore_history(hist, state)
+        t0 -= hist.seconds[-1]
+        # always said, progress or not: the user should know that a run continues rather than starts
+        print(f"  LM: resumed from {checkpoint} after epoch {start - 1}", file=sys.stderr, flush=True)
+    else:
+        record(theta, t0)
+        best, fails, start = (hist.val[-1], theta.clone()), 0, 1
     eye = torch.eye(P, dtype=f64, device=theta.device)
-    for epoch in range(1, epochs + 1):
+    for epoch in range(start, epochs + 1):
         JtJ = torch.zeros(P, P, dtype=f64, device=theta.device)
         Jte = torch.zeros(P, dtype=f64, device=theta.device)
         x, y = xs["train"], ys["train"]
         for s in range(0, x.shape[0], chunk):
             xb, yb = x[s:s + chunk], y[s:s + chunk]
-            J = jac(theta, xb).reshape(-1, P)           # d prediction / d theta, (B*7, P)
-            e = (yb - _forward(theta, xb)).reshape(-1)  # residuals
+            J = jac(theta, xb)                          # d prediction / d theta, (B, 7, P)
+            e = yb - _forward(theta, xb)                # residuals
+            if row_w is not None:
+                J, e = J * row_w[s:s + chunk, :, None], e * row_w[s:s + chunk]
+            J, e = J.reshape(-1, P), e.reshape(-1)
             JtJ.addmm_(J.T, J)
             Jte.addmv_(J.T, e)
         grad = float(Jte.norm()) / x.shape[0]
@@ -145,9 +224,12 @@ def train_lm(net: InverseDynamicsNet, train: tuple, val: tuple, test: tuple | No
             best, fails = (hist.val[-1], theta.clone()), 0
         else:
             fails += 1
-            if fails >= max_fail:
-                hist.stop_reason = f"validation failed to improve {max_fail} times"
-                break
+        _save_state(checkpoint, {"kind": "lm", "rows": int(xs["train"].shape[0]), "P": P, "theta": theta, "mu": mu,
+                                 "fails": fails, "epoch": epoch, "best_val": best[0], "best": best[1],
+                                 **_history_state(hist)})
+        if fails >= max_fail:
+            hist.stop_reason = f"validation failed to improve {max_fail} times"
+            break
         if time_limit_s is not None and hist.seconds[-1] > time_limit_s:
             hist.stop_reason = f"time limit {time_limit_s:g} s"
             break
@@ -159,61 +241,103 @@ def train_lm(net: InverseDynamicsNet, train: tuple, val: tuple, test: tuple | No
     return hist
 
 
+def _cosine_lr(step: int, total: int, lr: float, warmup: float = 0.05) -> float:
+    """One-cycle schedule: linear warm-up over ``warmup`` of the steps, then cosine down to lr / 1e4."""
+    w = max(1, int(total * warmup))
+    if step < w:
+        return lr * (0.04 + 0.96 * step / w)
+    frac = min(1.0, (step - w) / max(1, total - w))
+    return lr * (1e-4 + (1 - 1e-4) * 0.5 * (1 + math.cos(math.pi * frac)))
+
+
 def train_adam(net: InverseDynamicsNet, ds: Dataset, *, epochs: int = 4, batch_size: int = 2048, lr: float = 3e-3,
                seed: int = 0, val: tuple | None = None, test: tuple | None = None, stride: int = 1,
-               rows_per_read: int = 1 << 18, progress: bool = True, time_limit_s: float | None = None) -> History:
-    """Adam with a cosine schedule over the training split of ``ds``, streamed from the store.
+               rows_per_read: int = 1 << 18, progress: bool = True, time_limit_s: float | None = None,
+               joint_weights: NDArray | None = None, family_weights: NDArray | None = None,
+               checkpoint: str | Path | None = None) -> History:
+    """Adam with a one-cycle cosine schedule over the training split of ``ds``, streamed from the store.
 
     Each epoch reads the store in blocks of ``rows_per_read`` rows in a random order, shuffled
     within each block (:meth:`~exo_pin.dataset.store.Dataset.blocks`); ``stride`` keeps every n-th
     row. ``val``/``test`` (in-memory arrays) are scored after each epoch; the best-validation
     weights are kept. Trains in the network's own dtype (float32 is about twice as fast).
+    ``joint_weights`` weight each output's squared error (:func:`joint_loss_weights`);
+    ``family_weights`` (one per :data:`~exo_pin.dataset.plan.FAMILIES` entry) each row's by its
+    family. ``checkpoint``: a file where the whole state (weights, optimiser, schedule step,
+    random generator, history) is saved after every epoch; a rerun resumes from it.
+    ``time_limit_s`` counts the time of resumed runs too.
     """
     rng = np.random.default_rng(seed)
     torch.manual_seed(seed)
     opt = torch.optim.Adam(net.parameters(), lr=lr)
+    dtype = net.layers[0].weight.dtype
     n_blocks = ds.n_blocks(rows_per_read)
-    est_steps = max(1, epochs * int(len(ds) * PAPER_SPLIT[0] / stride) // batch_size)
-    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=lr, total_steps=est_steps + n_blocks * epochs + 10,
-                                                pct_start=0.05, anneal_strategy="cos")
+    total_steps = max(1, epochs * (int(len(ds) * PAPER_SPLIT[0] / stride) // batch_size + n_blocks))
     to = lambda a: torch.as_tensor(np.asarray(a))  # noqa: E731
     evals = {k: (net.normalize_inputs(to(v[0])), net.normalize_outputs(to(v[1])))
              for k, v in (("val", val), ("test", test)) if v is not None}
+    jw = torch.as_tensor(np.ones(net.n_outputs) if joint_weights is None else joint_weights, dtype=dtype)
+    fw = None if family_weights is None else torch.as_tensor(np.asarray(family_weights), dtype=dtype)
     hist = History()
     best = (math.inf, None)
-    t0 = time.perf_counter()
+    step, start = 0, 0
+    expect = {"kind": "adam", "rows": len(ds), "epochs": epochs, "batch_size": batch_size, "lr": lr, "seed": seed,
+              "stride": stride}
+    state = _load_state(checkpoint, expect)
+    if state is not None:
+        net.load_state_dict(state["net"])
+        opt.load_state_dict(state["opt"])
+        rng.bit_generator.state = state["rng"]
+        torch.set_rng_state(state["torch_rng"])
+        step, start = int(state["step"]), int(state["epoch"])
+        best = (float(state["best_val"]), state["best"])
+        _restore_history(hist, state)
+        # always said, progress or not: the user should know that a run continues rather than starts
+        print(f"adam: resumed from {checkpoint} after epoch {start}", file=sys.stderr, flush=True)
+    t0 = time.perf_counter() - (hist.seconds[-1] if hist.seconds else 0.0)
     bar = None
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=epochs * n_blocks, desc="adam", unit="block", file=sys.stderr)
-    for _ in range(epochs):
+        bar = tqdm(total=epochs * n_blocks, initial=start * n_blocks, desc="adam", unit="block", file=sys.stderr)
+    timed_out = False
+    for epoch in range(start, epochs):
         total, count = 0.0, 0
-        for x, y in ds.blocks("train", seed=seed, stride=stride, rows_per_read=rows_per_read, rng=rng):
+        for x, y, fam in ds.blocks("train", seed=seed, stride=stride, rows_per_read=rows_per_read, rng=rng,
+                                   with_family=True):
             xn, yn = net.normalize_inputs(to(x)), net.normalize_outputs(to(y))
+            rw = None if fw is None else fw[torch.as_tensor(fam.astype(np.int64))]
             for i in range(0, xn.shape[0], batch_size):
                 xb, yb = xn[i:i + batch_size], yn[i:i + batch_size]
+                for group in opt.param_groups:
+                    group["lr"] = _cosine_lr(step, total_steps, lr)
                 opt.zero_grad(set_to_none=True)
                 err = net.forward_normalized(xb) - yb
-                loss = (err * err).mean()
+                e2 = err * err * jw
+                if rw is not None:
+                    e2 = e2 * rw[i:i + batch_size, None]
+                loss = e2.mean()
                 loss.backward()
                 opt.step()
-                if sched.last_epoch < sched.total_steps - 1:
-                    sched.step()
+                step += 1
                 total += float(loss.detach()) * xb.shape[0]
                 count += xb.shape[0]
             if bar is not None:
                 bar.update(1)
                 bar.set_postfix(loss=f"{total / max(count, 1):.2e}")
             if time_limit_s is not None and time.perf_counter() - t0 > time_limit_s:
+                timed_out = True
                 break
         hist.train.append(total / max(count, 1))
-        hist.val.append(_mse(net, *evals["val"]) if "val" in evals else float("nan"))
-        hist.test.append(_mse(net, *evals["test"]) if "test" in evals else float("nan"))
+        hist.val.append(_mse(net, *evals["val"], jw) if "val" in evals else float("nan"))
+        hist.test.append(_mse(net, *evals["test"], jw) if "test" in evals else float("nan"))
         hist.seconds.append(time.perf_counter() - t0)
         if hist.val[-1] < best[0]:
             best = (hist.val[-1], {k: v.clone() for k, v in net.state_dict().items()})
-        if time_limit_s is not None and time.perf_counter() - t0 > time_limit_s:
+        _save_state(checkpoint, {**expect, "net": net.state_dict(), "opt": opt.state_dict(), "rng": rng.bit_generator.state,
+                                 "torch_rng": torch.get_rng_state(), "step": step, "epoch": epoch + 1,
+                                 "best_val": best[0], "best": best[1], **_history_state(hist)})
+        if timed_out:
             hist.stop_reason = f"time limit {time_limit_s:g} s"
             break
     else:
@@ -225,14 +349,20 @@ def train_adam(net: InverseDynamicsNet, ds: Dataset, *, epochs: int = 4, batch_s
     return hist
 
 
-def evaluate(net: InverseDynamicsNet, x: NDArray, y: NDArray) -> dict:
-    """Per-joint RMSE (N m) and normalised MSE (MSE over the target's variance) on (x, y)."""
+def evaluate(net: InverseDynamicsNet, x: NDArray, y: NDArray, normaliser: NDArray | None = None) -> dict:
+    """Per-joint RMSE (N m) and normalised MSE on (x, y).
+
+    NMSE divides each joint's MSE by ``normaliser`` (a torque variance per joint, N^2 m^2: the
+    paper grid's test split, :func:`~exo_pin.training_run.nmse_normaliser`), or by the
+    variance of ``y`` itself when none is given (``nmse_by`` says which).
+    """
     names = net.layout.output_names
     pred = net.predict(x)
     err = pred - np.asarray(y, dtype=np.float64)
     mse = (err ** 2).mean(axis=0)
-    var = np.asarray(y, dtype=np.float64).var(axis=0)
+    var = np.asarray(y, dtype=np.float64).var(axis=0) if normaliser is None else np.asarray(normaliser, dtype=np.float64)
     return {
+        "nmse_by": "own variance" if normaliser is None else "reference variance",
         "n": int(x.shape[0]),
         "rmse_nm": dict(zip(names, np.sqrt(mse).round(6).tolist())),
         "nmse": dict(zip(names, np.where(var > 0, mse / np.where(var > 0, var, 1), np.nan).round(6).tolist())),

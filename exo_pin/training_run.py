@@ -25,18 +25,31 @@ from . import __version__
 from .dataset.store import open_dataset
 from .errors import ExoPinError
 from .network import InverseDynamicsNet, load, save
-from .train import evaluate, fit_scalers, plot_curves, train_adam, train_lm
+from .paper import PAPER_HIDDEN
+from .train import History, evaluate, fit_scalers, joint_loss_weights, plot_curves, train_adam, train_lm
 
 __all__ = ["TrainOptions", "run_training", "package_provenance", "evaluate_checkpoint", "metrics_table"]
 
 EVAL_ROWS = 200_000
 
 
+MODELS = {"paper": PAPER_HIDDEN, "wide": (128, 128)}
+"""Architectures by name: the paper's 23-21-14-7-7 MLP and a wider one (its hidden sizes: ``--hidden``)."""
+OPTIMIZERS = ("lm", "adam", "adam+lm")
+LM_MAX_PARAMETERS = 3000
+"""LM's J'J is P x P: above this many weights (the wide MLP has 20,487) it is refused."""
+
+
 @dataclass(frozen=True)
 class TrainOptions:
-    """Options of :func:`run_training` (see ``exo-pin train --help``)."""
+    """Options of :func:`run_training` (see ``exo-pin train --help``).
 
-    optimizer: str = "lm"
+    ``optimizer`` None: ``lm`` for the paper's architecture (as the paper), ``adam`` for wider
+    ones. ``adam+lm``: Adam, then LM fine-tuning from its weights (``lm_time_limit_s``).
+    ``family_weights``: loss weight per data family (:data:`~exo_pin.dataset.plan.FAMILIES`).
+    """
+
+    optimizer: str | None = None
     epochs: int | None = None
     lr: float = 1e-2
     batch_size: int = 4096
@@ -46,12 +59,42 @@ class TrainOptions:
     time_limit_s: float | None = None
     progress: bool = True
     init: str | None = None
+    model: str = "paper"
+    hidden: tuple[int, ...] | None = None
+    scaler: str = "standard"
+    loss: str = "nmse"
+    family_weights: tuple[tuple[str, float], ...] = ()
+    lm_epochs: int | None = None
+    lm_time_limit_s: float | None = None
 
     def __post_init__(self) -> None:
-        if self.optimizer not in ("lm", "adam"):
-            raise ExoPinError(f"optimizer: expected lm or adam, got {self.optimizer!r}")
+        from .dataset.plan import FAMILIES
+        from .network import SCALERS
+
+        if self.optimizer is not None and self.optimizer not in OPTIMIZERS:
+            raise ExoPinError(f"optimizer: expected one of {', '.join(OPTIMIZERS)}, got {self.optimizer!r}")
+        if self.model not in MODELS:
+            raise ExoPinError(f"model: expected one of {', '.join(MODELS)}, got {self.model!r}")
+        if self.hidden is not None and (not self.hidden or any(int(h) != h or h < 1 for h in self.hidden)):
+            raise ExoPinError(f"hidden: expected positive whole layer sizes, got {self.hidden!r}")
+        if self.scaler not in SCALERS:
+            raise ExoPinError(f"scaler: expected one of {', '.join(SCALERS)}, got {self.scaler!r}")
+        if self.loss not in ("nmse", "mse"):
+            raise ExoPinError(f"loss: expected nmse or mse, got {self.loss!r}")
+        for fam, w in self.family_weights:
+            if fam not in FAMILIES or not (w >= 0 and w < float("inf")):
+                raise ExoPinError(f"family weight: expected FAMILY=W with FAMILY one of {', '.join(FAMILIES)} and W >= 0, "
+                                  f"got {fam}={w}")
         if (self.epochs is not None and self.epochs < 1) or self.stride < 1 or self.lm_samples < 10 or self.batch_size < 1:
             raise ExoPinError("epochs, stride, lm_samples, batch_size: out of range")
+
+    @property
+    def architecture(self) -> tuple[int, ...]:
+        return tuple(self.hidden) if self.hidden else MODELS[self.model]
+
+    @property
+    def resolved_optimizer(self) -> str:
+        return self.optimizer or ("lm" if self.architecture == PAPER_HIDDEN else "adam")
 
 
 def package_provenance() -> dict:
@@ -77,13 +120,53 @@ def package_provenance() -> dict:
     return {"version": __version__, "commit": commit}
 
 
+def nmse_normaliser(ds, seed: int = 0) -> dict:
+    """The per-joint torque variance that NMSE divides by: the paper grid's test split.
+
+    One normaliser per joint for every evaluation set, so a joint that barely moves in a set
+    (real walking has no ankle inversion) keeps a meaningful figure. From the rows of ``ds``'s
+    ``paper`` family in its test split (seed ``seed``); a store without that family: its whole
+    test split (and ``what`` says so).
+    """
+    fams = ds.families()
+    sub, what = (ds.select("paper"), "paper grid, test split") if "paper" in fams else (ds, "whole store, test split")
+    sd = sub.moments("test", seed)[3]
+    return {"what": what, "config_sha256": ds.config_sha256, "torque_variance": (sd ** 2).tolist()}
+
+
+def _family_weights(opts: TrainOptions):
+    import numpy as np
+
+    from .dataset.plan import FAMILIES
+
+    if not opts.family_weights:
+        return None
+    w = np.ones(len(FAMILIES))
+    for fam, value in opts.family_weights:
+        w[FAMILIES.index(fam)] = value
+    return w
+
+
 def run_training(data: str | Path, output: str | Path, opts: TrainOptions = TrainOptions(),
                  evals: dict[str, str | Path] | None = None) -> dict:
-    """Train on ``data`` and write the checkpoint and report into ``output``."""
+    """Train on ``data`` and write the checkpoint and report into ``output``.
+
+    Metrics: per-joint RMSE (N m) and NMSE (divided by :func:`nmse_normaliser`) on the test
+    split and on every ``evals`` store.
+
+    Resumable: the optimiser's state is saved after every epoch in ``output/train_state_*.pt``;
+    the same command after an interruption continues from there (a state of other options or
+    data is ignored, with a warning). A finished run's state is kept, so rerunning it is cheap.
+    """
+    import numpy as np
+
     ds = open_dataset(data)
     if len(ds) == 0:
         raise ExoPinError(f"data: {data} holds no finished runs")
     extra = {name: open_dataset(path) for name, path in (evals or {}).items()}
+    out = Path(output)
+    out.mkdir(parents=True, exist_ok=True)
+    optimizer = opts.resolved_optimizer
     torch.manual_seed(opts.seed)
     parent = None
     if opts.init:  # continue from a checkpoint (e.g. LM fine-tuning after Adam): its scalers too
@@ -91,32 +174,45 @@ def run_training(data: str | Path, output: str | Path, opts: TrainOptions = Trai
         parent = {"sha256": parent_meta.get("sha256"), "trained_on": (parent_meta.get("trained_on") or {}).get("config_sha256"),
                   "options": parent_meta.get("options")}
     else:
-        net = InverseDynamicsNet()
+        net = InverseDynamicsNet(opts.architecture, scaler=opts.scaler)
         fit_scalers(net, ds)
+    if "lm" in optimizer.split("+") and net.n_parameters() > LM_MAX_PARAMETERS:
+        raise ExoPinError(f"optimizer: LM needs a {net.n_parameters()}^2 matrix for this network's {net.n_parameters()} "
+                          f"weights; use --optimizer adam (LM is for networks up to {LM_MAX_PARAMETERS} weights)")
+    normaliser = nmse_normaliser(ds, opts.seed)
+    # nmse: the loss is the metric, each joint's squared error over the paper grid's torque variance
+    jw = joint_loss_weights(net, np.sqrt(normaliser["torque_variance"]), opts.loss) if opts.loss == "nmse" else None
+    fw = _family_weights(opts)
     val = ds.load("val", seed=opts.seed, max_rows=EVAL_ROWS)
     test = ds.load("test", seed=opts.seed, max_rows=EVAL_ROWS)
     t0 = time.perf_counter()
-    if opts.optimizer == "lm":
-        train = ds.load("train", seed=opts.seed, stride=opts.stride, max_rows=opts.lm_samples)
-        hist = train_lm(net, train, val, test, epochs=opts.epochs or 1000, progress=opts.progress,
-                        time_limit_s=opts.time_limit_s)
-    else:
-        hist = train_adam(net, ds, epochs=opts.epochs or 20, batch_size=opts.batch_size, lr=opts.lr, seed=opts.seed,
-                          val=val, test=test, stride=opts.stride, progress=opts.progress,
-                          time_limit_s=opts.time_limit_s)
+    hists: list[History] = []
+    if optimizer in ("adam", "adam+lm"):
+        hists.append(train_adam(net, ds, epochs=opts.epochs or 20, batch_size=opts.batch_size, lr=opts.lr, seed=opts.seed,
+                                val=val, test=test, stride=opts.stride, progress=opts.progress,
+                                time_limit_s=opts.time_limit_s, joint_weights=jw, family_weights=fw,
+                                checkpoint=out / "train_state_adam.pt"))
+    if optimizer in ("lm", "adam+lm"):
+        train, fam = _lm_rows(ds, opts)
+        limit = opts.lm_time_limit_s if optimizer == "adam+lm" else opts.time_limit_s
+        epochs = opts.lm_epochs or (opts.epochs if optimizer == "lm" else None) or 1000
+        hists.append(train_lm(net, train, val, test, epochs=epochs, progress=opts.progress, time_limit_s=limit,
+                              joint_weights=jw, sample_weights=None if fw is None else fw[fam],
+                              checkpoint=out / "train_state_lm.pt"))
+    hist = hists[0] if len(hists) == 1 else _joined(hists)
     seconds = time.perf_counter() - t0
-    metrics = {"test": evaluate(net, *test)}
+    metrics = {"test": evaluate(net, *test, normaliser["torque_variance"])}
     for name, eds in extra.items():
-        metrics[name] = evaluate(net, *eds.load(max_rows=EVAL_ROWS))
-    out = Path(output)
-    out.mkdir(parents=True, exist_ok=True)
-    plot_curves(hist, out / "curves.png", title=f"Training ({opts.optimizer}), Fig 11")
+        metrics[name] = evaluate(net, *eds.load(max_rows=EVAL_ROWS), normaliser["torque_variance"])
+    plot_curves(hist, out / "curves.png", title=f"Training ({optimizer}), Fig 11")
     report = {
-        "trained_on": ds.provenance() | {"coefficients": (ds.config or {}).get("coefficients")},
+        "trained_on": ds.provenance() | {"coefficients": (ds.config or {}).get("coefficients"), "families": ds.families()},
         "evaluated_on": {name: eds.config_sha256 for name, eds in extra.items()},
         "parent": parent,
         "package": package_provenance(),
-        "options": asdict(opts),
+        "options": asdict(opts) | {"optimizer": optimizer},
+        "loss_joint_weights": None if jw is None else [float(v) for v in jw],
+        "nmse_normaliser": normaliser,
         "history": asdict(hist),
         "train_seconds": seconds,
         "metrics": metrics,
@@ -126,23 +222,59 @@ def run_training(data: str | Path, output: str | Path, opts: TrainOptions = Trai
     return report
 
 
+def _lm_rows(ds, opts: TrainOptions):
+    """LM's in-memory training rows and their families (a seeded sample of the training split)."""
+    import numpy as np
+
+    xs, ys, fs = [], [], []
+    stride = max(opts.stride, int(len(ds) * 0.7 // (2 * opts.lm_samples)))
+    for x, y, f in ds.blocks("train", opts.seed, stride, with_family=True):
+        xs.append(x), ys.append(y), fs.append(f)
+    x, y, f = np.concatenate(xs), np.concatenate(ys), np.concatenate(fs)
+    if x.shape[0] > opts.lm_samples:
+        pick = np.sort(np.random.default_rng(opts.seed).choice(x.shape[0], opts.lm_samples, replace=False))
+        x, y, f = x[pick], y[pick], f[pick]
+    return (x.astype(np.float64), y.astype(np.float64)), f.astype(np.int64)
+
+
+def _joined(hists: list[History]) -> History:
+    out = History()
+    offset = 0.0
+    for h in hists:
+        out.train += h.train
+        out.val += h.val
+        out.test += h.test
+        out.seconds += [s + offset for s in h.seconds]
+        offset = out.seconds[-1] if out.seconds else 0.0
+    out.stop_reason = "; ".join(h.stop_reason for h in hists)
+    return out
+
+
 def evaluate_checkpoint(model: str | Path | None, stores: dict[str, str | Path], test: str | Path | None = None,
-                        seed: int = 0, max_rows: int = EVAL_ROWS) -> dict:
-    """Per-joint RMSE and NMSE of a checkpoint (``None``: the shipped one) on data sets.
+                        seed: int = 0, max_rows: int = EVAL_ROWS, normaliser: str | Path | None = None) -> dict:
+    """Per-joint RMSE and NMSE of a checkpoint (``None``: the shipped paper network) on data sets.
 
     ``test``: a training store, scored on its test split (the split :func:`run_training` held
     out with the same ``seed``); ``stores``: whole data sets by name (held-out subjects, speeds,
-    gait). At most ``max_rows`` rows of each, drawn at random (seeded).
+    gait). At most ``max_rows`` rows of each, drawn at random (seeded). NMSE divides by the
+    paper grid's test-split torque variance: of ``normaliser`` (a store) if given, else the one
+    recorded in the checkpoint at training, else (older checkpoints) each set's own variance.
     """
     from .network import load_pretrained
 
     net, meta = load_pretrained() if model is None else load(model)
+    if normaliser is not None:
+        norm = nmse_normaliser(open_dataset(normaliser), seed)
+    else:
+        norm = meta.get("nmse_normaliser")
+    var = None if norm is None else norm["torque_variance"]
     metrics: dict = {}
     if test is not None:
-        metrics["test"] = evaluate(net, *open_dataset(test).load("test", seed=seed, max_rows=max_rows))
+        metrics["test"] = evaluate(net, *open_dataset(test).load("test", seed=seed, max_rows=max_rows), var)
     for name, path in stores.items():
-        metrics[name] = evaluate(net, *open_dataset(path).load(seed=seed, max_rows=max_rows))
-    return {"model": str(model) if model is not None else "shipped", "sha256": meta.get("sha256"), "metrics": metrics}
+        metrics[name] = evaluate(net, *open_dataset(path).load(seed=seed, max_rows=max_rows), var)
+    return {"model": str(model) if model is not None else "shipped", "sha256": meta.get("sha256"),
+            "nmse_normaliser": norm, "metrics": metrics}
 
 
 def metrics_table(metrics: dict, key: str = "nmse") -> str:

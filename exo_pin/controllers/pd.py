@@ -16,6 +16,7 @@ on its own (docs/paper-notes.md, control and stability).
 from __future__ import annotations
 
 from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -90,12 +91,27 @@ class PDGravity(PD):
         return pin.computeGeneralizedGravityDerivatives(self.model, self.data, q).copy()
 
 
-@lru_cache(maxsize=1)
-def _pretrained():
+@lru_cache(maxsize=4)
+def _shipped(name: str):
     from ..network import load_pretrained
 
-    net, meta = load_pretrained()
-    return net, meta
+    return load_pretrained(name)
+
+
+def resolve_network(net):
+    """A network object from ``net``: an :class:`~exo_pin.network.InverseDynamicsNet`, a shipped
+    network's name (``paper``, ``wide``; loaded once per process) or a checkpoint folder."""
+    from ..network import SHIPPED, load_network
+
+    if net is None:
+        from ..network import DEFAULT_NETWORK
+
+        net = DEFAULT_NETWORK
+    if isinstance(net, str) and net in SHIPPED:
+        return _shipped(net)[0]
+    if isinstance(net, (str, Path)):
+        return load_network(net)[0]
+    return net
 
 
 class Hybrid(PD):
@@ -108,7 +124,8 @@ class Hybrid(PD):
 
     Args:
         robot: must carry its ``subject`` (height and mass are network inputs).
-        net: an :class:`~exo_pin.network.InverseDynamicsNet`; default the shipped model.
+        net: an :class:`~exo_pin.network.InverseDynamicsNet`, a shipped network's name
+            (``paper``, the default; ``wide``) or a checkpoint folder.
     """
 
     name = "hybrid"
@@ -123,8 +140,7 @@ class Hybrid(PD):
         if robot.subject is None:
             raise ExoPinError("hybrid: the robot has no subject (height and mass are the network's inputs); "
                              "load it with exo_pin.load_subject")
-        if net is None:
-            net, _ = _pretrained()
+        net = resolve_network(net)
         layout = layout_for(net.n_inputs, net.n_outputs)
         if layout.nv != robot.nv:
             raise ExoPinError(f"hybrid: the network maps {net.n_inputs} inputs to {net.n_outputs} torques; "

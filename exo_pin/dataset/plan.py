@@ -1,8 +1,16 @@
 """What to generate, and where every run's rows go: the configuration and the plan (Fig 9, Table 2).
 
 A :class:`GenerationConfig` names the grid (Table 2's speeds x heights x weights x Fig 10's two
-modes, optionally gait-family motions) and the settings; :func:`make_plan` fixes every run's
-row range before any work, so a store can be written in any order and resumed after a kill.
+modes) and, beyond the paper, other motion families and the settings; :func:`make_plan` fixes
+every run's row range before any work, so a store can be written in any order and resumed after
+a kill.
+
+Families (:data:`FAMILIES`, :attr:`Motion.family`): ``paper`` (Fig 10's movements at Table 2's
+speeds), ``random`` (:func:`exo_pin.motions.gait_motion`), ``normative`` (the seeded normative
+walking family, :func:`exo_pin.walking.normative_motion`), ``walking`` (the mean real curves at
+a class or speed, :func:`exo_pin.walking.walking_motion`) and ``states`` (rows at independent
+random states, each block for its own random subjects of the grid's envelope, labelled with the
+ideal inverse dynamics plus friction: there is no trajectory to track).
 """
 
 from __future__ import annotations
@@ -10,7 +18,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import MISSING, asdict, dataclass, field, fields
 
 import numpy as np
 from numpy.typing import NDArray
@@ -18,10 +26,12 @@ from numpy.typing import NDArray
 from ..errors import ExoPinError
 from ..motions import gait_motion, paper_motion
 from ..paper import TABLE2_HEIGHTS_IN, TABLE2_MODES, TABLE2_SPEEDS_DEG_S, TABLE2_WEIGHTS_LB
+from ..resources import rom_limits
 from ..subject import Subject
 from ..trajectory import Trajectory
 
-__all__ = ["LABELS", "LABEL_KP", "LABEL_KV", "Motion", "GenerationConfig", "Task", "Plan", "make_plan", "config_hash"]
+__all__ = ["FAMILIES", "STATE_QD_SD", "STATE_QDD_SD", "random_states",
+           "LABELS", "LABEL_KP", "LABEL_KV", "Motion", "GenerationConfig", "Task", "Plan", "make_plan", "config_hash"]
 
 LABELS = ("ctc", "ideal")
 LABEL_KP = 400.0
@@ -30,23 +40,64 @@ LABEL_KV = 40.0
 """The label CTC's velocity gain, 1/s (both error poles at -20 rad/s)."""
 
 
+FAMILIES = ("paper", "random", "normative", "walking", "states")
+STATE_QD_SD = 3.0
+"""Standard deviation of the states family's joint speeds, rad/s (172 deg/s: walking peaks at 2-3 sigma)."""
+STATE_QDD_SD = 30.0
+"""Standard deviation of the states family's joint accelerations, rad/s^2."""
+
+
+def random_states(seed: int, n: int, rate_hz: float = 1000.0) -> Trajectory:
+    """``n`` independent states: q uniform over the range of motion, qd ~ N(0, 3 rad/s), qdd ~ N(0, 30 rad/s^2).
+
+    Returned as a :class:`~exo_pin.trajectory.Trajectory` on a nominal time grid so the label
+    code takes it like a motion; consecutive rows are unrelated (no derivative relation holds).
+    """
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x57A7E5]))
+    lo, hi = rom_limits()
+    q = rng.uniform(lo, hi, size=(n, lo.size))
+    return Trajectory(np.arange(n) / rate_hz, q, rng.normal(0.0, STATE_QD_SD, q.shape),
+                      rng.normal(0.0, STATE_QDD_SD, q.shape), name=f"states_seed{seed}")
+
+
 @dataclass(frozen=True)
 class Motion:
-    """A reference motion: a paper mode at a speed, or a gait-family motion by seed."""
+    """A reference motion of one family: a paper mode at a speed, a seeded motion, real walking, random states.
+
+    ``mode``: a Fig 10 mode, ``gait`` (the random family), ``normative``, ``walking`` (``walking``
+    holds the class or speed) or ``states`` (``rows`` states, ``subjects`` their own subjects).
+    """
 
     mode: str
     speed_deg_s: float = 0.0
     seed: int = 0
     duration_s: float = 0.0
+    walking: str = ""
+    rows: int = 0
+    subjects: tuple[tuple[float, float], ...] = ()
+
+    @property
+    def family(self) -> str:
+        return {"gait": "random", "normative": "normative", "walking": "walking", "states": "states"}.get(self.mode, "paper")
 
     def build(self, rate_hz: float) -> Trajectory:
+        from ..walking import normative_motion, parse_speed, walking_motion
+
         if self.mode == "gait":
             return gait_motion(self.seed, self.duration_s, rate_hz)
+        if self.mode == "normative":
+            return normative_motion(self.seed, self.duration_s, rate_hz)
+        if self.mode == "walking":
+            return walking_motion(parse_speed(self.walking), self.duration_s, rate_hz)
+        if self.mode == "states":
+            return random_states(self.seed, self.rows, rate_hz)
         return paper_motion(self.mode, self.speed_deg_s, rate_hz)
 
     @property
     def label(self) -> str:
-        return f"gait seed {self.seed}" if self.mode == "gait" else f"{self.mode} {self.speed_deg_s:g} deg/s"
+        return {"gait": f"gait seed {self.seed}", "normative": f"normative seed {self.seed}",
+                "walking": f"walking {self.walking}", "states": f"states block {self.seed}"}.get(
+                    self.mode, f"{self.mode} {self.speed_deg_s:g} deg/s")
 
 
 @dataclass(frozen=True)
@@ -55,9 +106,16 @@ class GenerationConfig:
 
     Attributes:
         speeds_deg_s, heights_in, weights_lb, modes: the grid (Table 2).
-        gait_motions: number of gait-family motions added per subject (0 = the paper's set).
+        gait_motions: number of random-family gait motions added per subject (0 = the paper's set).
         gait_duration_s: length of each gait motion.
-        seed: seed of the gait family (motion i uses ``seed + i``).
+        seed: seed of the seeded families (random gait motion i uses ``seed + i``, normative
+            motion i ``seed + i`` in its own stream, states block i ``seed + i`` in another).
+        normative_motions, normative_duration_s: motions of the normative walking family per subject.
+        walking: real walking curves (classes ``slow``/``fast`` or speeds in m/s) per subject.
+        walking_duration_s: their length.
+        states: rows at random states (the states family; 0 = none), in blocks of
+            ``states_block`` states for ``states_subjects`` random subjects each.
+        subject_pairs: explicit (height in, weight lb) pairs instead of heights x weights.
         rate_hz: control (and recording) rate.
         labels: ``ctc`` (the controller's torques, the paper's) or ``ideal`` (rnea(q_d, qd_d,
             qdd_d) + friction(qd_d), open loop).
@@ -81,10 +139,29 @@ class GenerationConfig:
     kp: float = LABEL_KP
     kv: float = LABEL_KV
     subjects_per_task: int = 55
+    normative_motions: int = 0
+    normative_duration_s: float = 4.0
+    walking: tuple[str, ...] = ()
+    walking_duration_s: float = 5.0
+    states: int = 0
+    states_block: int = 5000
+    states_subjects: int = 4
+    subject_pairs: tuple[tuple[float, float], ...] = ()
 
     def __post_init__(self) -> None:
-        for key in ("speeds_deg_s", "heights_in", "weights_lb", "modes"):
+        for key in ("speeds_deg_s", "heights_in", "weights_lb", "modes", "walking"):
             object.__setattr__(self, key, tuple(getattr(self, key)))
+        object.__setattr__(self, "subject_pairs", tuple((float(h), float(w)) for h, w in self.subject_pairs))
+        for h, w in self.subject_pairs:
+            Subject.from_imperial(h, w)
+        from ..walking import parse_speed, walking_motion
+
+        for speed in self.walking:
+            walking_motion(parse_speed(speed), 0.01, 1000.0)  # an unknown class or a speed beyond the data
+        if min(self.normative_motions, self.states) < 0 or self.states_block < 1 or self.states_subjects < 1:
+            raise ExoPinError("normative_motions, states, states_block, states_subjects: out of range")
+        if not (self.normative_duration_s > 0 and self.walking_duration_s > 0 and self.gait_duration_s > 0):
+            raise ExoPinError("gait_duration_s, normative_duration_s, walking_duration_s: must be positive")
         bad = [m for m in self.modes if m not in TABLE2_MODES]
         if bad:
             raise ExoPinError(f"modes: unknown mode(s) {', '.join(bad)}; expected {', '.join(TABLE2_MODES)}")
@@ -100,7 +177,7 @@ class GenerationConfig:
             raise ExoPinError(f"downsample: must be a whole number >= 1, got {self.downsample!r}")
         if self.gait_motions < 0 or self.subjects_per_task < 1 or not self.rate_hz > 0:
             raise ExoPinError("gait_motions, subjects_per_task, rate_hz: out of range")
-        if not self.motions() or not self.subjects():
+        if not self.motions() or (not self.subjects() and any(m.family != "states" for m in self.motions())):
             raise ExoPinError("the grid is empty: give at least one speed and mode (or gait motions), height and weight")
 
     @classmethod
@@ -109,19 +186,58 @@ class GenerationConfig:
         return cls(**overrides)
 
     def motions(self) -> list[Motion]:
+        """Every motion, family by family (:data:`FAMILIES` order); each runs for :meth:`subjects`,
+        except a states block, which holds its own subjects."""
         out = [Motion(m, float(s)) for m in self.modes for s in self.speeds_deg_s]
         out += [Motion("gait", seed=self.seed + i, duration_s=self.gait_duration_s) for i in range(self.gait_motions)]
+        out += [Motion("normative", seed=self.seed + i, duration_s=self.normative_duration_s)
+                for i in range(self.normative_motions)]
+        out += [Motion("walking", walking=str(w), duration_s=self.walking_duration_s) for w in self.walking]
+        per_block = self.states_block * self.states_subjects
+        for i in range(-(-self.states // per_block)):
+            left = self.states - i * per_block
+            rows = min(self.states_block, -(-left // self.states_subjects))
+            out.append(Motion("states", seed=self.seed + i, rows=rows, subjects=self._state_subjects(self.seed + i)))
         return out
 
+    def _state_subjects(self, seed: int) -> tuple[tuple[float, float], ...]:
+        """Random subjects, uniform over the grid's envelope (its height and weight ranges)."""
+        grid = self.subjects() or [(70.0, 170.0)]
+        hs, ws = [h for h, _ in grid], [w for _, w in grid]
+        rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x5B1EC7]))
+        return tuple((round(float(rng.uniform(min(hs), max(hs))), 3), round(float(rng.uniform(min(ws), max(ws))), 3))
+                     for _ in range(self.states_subjects))
+
     def subjects(self) -> list[tuple[float, float]]:
+        """The subjects (height in, weight lb) every trajectory motion runs for."""
+        if self.subject_pairs:
+            return list(self.subject_pairs)
         return [(float(h), float(w)) for h in self.heights_in for w in self.weights_lb]
 
+    def all_subjects(self) -> list[tuple[float, float]]:
+        """:meth:`subjects`, then every states block's own subjects (what a store's ``run_subject`` indexes)."""
+        out = self.subjects()
+        for m in self.motions():
+            out += list(m.subjects)
+        return out
+
     def to_dict(self) -> dict:
-        return json.loads(json.dumps(asdict(self)))
+        """The configuration as JSON; fields added after the paper grid are left out at their defaults,
+        so a configuration that does not use them keeps its hash (and its stores stay resumable)."""
+        d = json.loads(json.dumps(asdict(self)))
+        for key in _LATER_FIELDS:
+            if d[key] == json.loads(json.dumps(_DEFAULTS[key])):
+                d.pop(key)
+        return d
 
     def hash(self) -> str:
         """SHA-256 of the configuration (:func:`config_hash`): names a data set reproducibly."""
         return config_hash(self.to_dict())
+
+
+_LATER_FIELDS = ("normative_motions", "normative_duration_s", "walking", "walking_duration_s", "states",
+                 "states_block", "states_subjects", "subject_pairs")
+_DEFAULTS = {f.name: (f.default if f.default is not MISSING else None) for f in fields(GenerationConfig)}
 
 
 def config_hash(config: dict) -> str:
@@ -162,17 +278,24 @@ class Plan:
 def make_plan(config: GenerationConfig) -> Plan:
     """Fix every run's rows before any work: motion-major, subjects in Table 2 order."""
     motions, subjects = config.motions(), config.subjects()
-    lengths_per_motion = [-(-m.build(config.rate_hz).n // config.downsample) for m in motions]
     runs_motion, runs_subject, lengths, tasks = [], [], [], []
     step = config.subjects_per_task
+    n_subjects = len(subjects)
     for mi, motion in enumerate(motions):
-        for s0 in range(0, len(subjects), step):
-            block = tuple(subjects[s0:s0 + step])
+        if motion.family == "states":  # its own subjects, after the grid's and earlier blocks'
+            length, ids = motion.rows, list(range(n_subjects, n_subjects + len(motion.subjects)))
+            n_subjects += len(motion.subjects)
+            blocks = [(motion.subjects, ids)]
+        else:
+            length = -(-motion.build(config.rate_hz).n // config.downsample)
+            blocks = [(tuple(subjects[s0:s0 + step]), list(range(s0, min(s0 + step, len(subjects)))))
+                      for s0 in range(0, len(subjects), step)]
+        for block, ids in blocks:
             tasks.append(Task(len(tasks), motion, block, len(runs_motion), config))
-            for si in range(s0, s0 + len(block)):
+            for si in ids:
                 runs_motion.append(mi)
                 runs_subject.append(si)
-                lengths.append(lengths_per_motion[mi])
+                lengths.append(length)
     lengths = np.array(lengths, dtype=np.int64)
     offsets = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
     return Plan(runs_motion, runs_subject, offsets, lengths, tasks)

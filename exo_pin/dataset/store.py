@@ -104,7 +104,7 @@ def create_store(path: Path, config: GenerationConfig, plan: Plan, layout: Layou
         "config": config.to_dict(),
         "config_sha256": config.hash(),
         "motions": [asdict(mo) | {"label": mo.label} for mo in config.motions()],
-        "subjects_in_lb": config.subjects(),
+        "subjects_in_lb": config.all_subjects(),
         "input_names": list(layout.input_names),
         "output_names": list(layout.output_names),
         "joint_names": list(JOINT_NAMES),
@@ -217,6 +217,39 @@ class Dataset:
     def __len__(self) -> int:
         return int(self.rows.size)
 
+    def run_families(self) -> NDArray[np.int8]:
+        """Each run's family, as an index into :data:`~exo_pin.dataset.plan.FAMILIES`."""
+        from .plan import FAMILIES, Motion
+
+        fams = [Motion(mode=m["mode"]).family for m in self.root.attrs.get("motions", [])]
+        per_motion = np.array([FAMILIES.index(f) for f in fams] or [0], dtype=np.int8)
+        return per_motion[self.root["run_motion"][:]]
+
+    def families(self) -> dict[str, int]:
+        """Rows per family present."""
+        from .plan import FAMILIES
+
+        counts = np.zeros(len(FAMILIES), np.int64)
+        fam = self.run_families()
+        lengths = self.root["run_length"][:]
+        done = self.root["run_done"][:]
+        np.add.at(counts, fam[done], lengths[done])
+        return {f: int(c) for f, c in zip(FAMILIES, counts) if c}
+
+    def select(self, families: str | tuple[str, ...] | list[str]) -> Dataset:
+        """The same store restricted to the rows of ``families`` (names of :data:`~exo_pin.dataset.plan.FAMILIES`)."""
+        from .plan import FAMILIES
+
+        wanted = (families,) if isinstance(families, str) else tuple(families)
+        bad = [f for f in wanted if f not in FAMILIES]
+        if bad:
+            raise ExoPinError(f"families: unknown {', '.join(bad)}; expected some of {', '.join(FAMILIES)}")
+        fam = self.run_families()
+        off, length, done = self.root["run_offset"][:], self.root["run_length"][:], self.root["run_done"][:]
+        keep = [np.arange(o, o + n) for o, n, d, f in zip(off, length, done, fam) if d and FAMILIES[f] in wanted]
+        rows = np.concatenate(keep).astype(np.int64) if keep else np.empty(0, np.int64)
+        return Dataset(self.root, rows, self.path)
+
     def arrays(self, start: int = 0, stop: int | None = None) -> tuple[NDArray, NDArray, NDArray]:
         """(inputs, torques, run) of the finished rows ``start:stop`` (positions in :attr:`rows`)."""
         sel = self.rows[start:stop]
@@ -237,23 +270,25 @@ class Dataset:
         return keep
 
     def blocks(self, split: str | None = None, seed: int = 0, stride: int = 1, rows_per_read: int = ROWS_PER_READ,
-               rng: np.random.Generator | None = None) -> Iterator[tuple[NDArray, NDArray]]:
+               rng: np.random.Generator | None = None, with_family: bool = False) -> Iterator[tuple[NDArray, ...]]:
         """(inputs, torques) of ``split`` in blocks of up to ``rows_per_read`` store rows.
 
         In store order; with ``rng``, the blocks in a random order and the rows of each block
         shuffled (the shuffled minibatches of first-order training, without loading the store).
+        ``with_family``: (inputs, torques, family index) instead.
         """
         n_blocks = -(-len(self) // rows_per_read)
         order = range(n_blocks) if rng is None else rng.permutation(n_blocks)
+        run_family = self.run_families() if with_family else None
         for b in order:
             s = int(b) * rows_per_read
-            x, y, _ = self.arrays(s, s + rows_per_read)
+            x, y, run = self.arrays(s, s + rows_per_read)
             keep = self._keep(self.rows[s:s + rows_per_read], split, seed, stride)
-            x, y = x[keep], y[keep]
+            x, y, run = x[keep], y[keep], run[keep]
             if rng is not None:
                 perm = rng.permutation(x.shape[0])
-                x, y = x[perm], y[perm]
-            yield x, y
+                x, y, run = x[perm], y[perm], run[perm]
+            yield (x, y, run_family[run]) if with_family else (x, y)
 
     def n_blocks(self, rows_per_read: int = ROWS_PER_READ) -> int:
         return -(-len(self) // rows_per_read)
@@ -291,6 +326,31 @@ class Dataset:
                 lo_x, hi_x = np.minimum(lo_x, x.min(0)), np.maximum(hi_x, x.max(0))
                 lo_y, hi_y = np.minimum(lo_y, y.min(0)), np.maximum(hi_y, y.max(0))
         return lo_x, hi_x, lo_y, hi_y
+
+    def moments(self, split: str | None = None, seed: int = 0) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+        """Per-column (input mean, input SD, torque mean, torque SD) over the rows of ``split``, in float64.
+
+        One streaming pass (shifted sums, so float64 keeps its precision on tens of millions of rows).
+        """
+        lay = self.layout
+        n, shift = 0, None
+        s1 = np.zeros(lay.n_inputs + lay.n_outputs)
+        s2 = np.zeros_like(s1)
+        for x, y in self.blocks(split, seed):
+            if not x.shape[0]:
+                continue
+            z = np.concatenate([x, y], axis=1).astype(np.float64)
+            if shift is None:
+                shift = z[0].copy()
+            z -= shift
+            n, s1, s2 = n + z.shape[0], s1 + z.sum(0), s2 + (z * z).sum(0)
+        if n == 0:
+            raise ExoPinError(f"data: {self.path} has no rows in split {split!r}")
+        mean = s1 / n
+        sd = np.sqrt(np.maximum(s2 / n - mean * mean, 0.0))
+        mean += shift
+        ni = lay.n_inputs
+        return mean[:ni], sd[:ni], mean[ni:], sd[ni:]
 
     def provenance(self) -> dict:
         """What names this data set reproducibly: configuration hash, configuration, rows, version."""

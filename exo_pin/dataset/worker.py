@@ -3,7 +3,8 @@
 A computed torque controller (eq 44 with friction compensation,
 :func:`exo_pin.controllers.ctc.ctc_batch`) drives all the task's subjects at once through one
 Pinocchio model (:class:`~exo_pin.stack.RobotStack`); the desired motion and the controller's
-torques are recorded at the control rate. Workers only compute; the caller writes the store.
+torques are recorded at the control rate. A states block (no trajectory) is labelled open loop
+with the ideal inverse dynamics plus friction. Workers only compute; the caller writes the store.
 """
 
 from __future__ import annotations
@@ -60,8 +61,8 @@ def compute_task(task: Task) -> TaskResult:
     cfg = task.config
     stack = _stack(task.subjects, cfg.coefficients)
     traj = task.motion.build(cfg.rate_hz)
-    K, ds = stack.k, cfg.downsample
-    if cfg.labels == "ctc":
+    K, ds = stack.k, (1 if task.motion.family == "states" else cfg.downsample)
+    if cfg.labels == "ctc" and task.motion.family != "states":  # states have no trajectory to track
         run = ctc_batch(stack, traj, cfg.kp, cfg.kv, dtype=np.float32)
         tau, max_err, diverged = run.tau, run.max_abs_error, run.diverged
         # Distance of the labels from the ideal inverse dynamics, on every 10th sample.

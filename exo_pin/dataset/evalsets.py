@@ -1,0 +1,69 @@
+"""The held-out evaluation sets: what a trained network is scored on beyond its own test split.
+
+:func:`build_evalsets` writes one store per set into a folder, and ``sets.json`` naming them:
+
+* ``paper`` — Fig 10's two movements at Table 2's ten speeds (CTC labels, as training);
+* ``normative`` — the normative walking family, other seeds than training's (CTC labels);
+* ``random`` — the random gait family, other seeds (CTC labels);
+* ``walking_slow``, ``walking_fast`` — the two real speed classes' mean curves (CTC labels);
+
+all for subjects off Table 2's grid (default 65 in / 195 lb and 72 in / 155 lb) and recorded at
+the paper's tenfold downsample. Each store is resumable like any ``generate``; a rerun skips
+finished sets.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from ..errors import ExoPinError
+from .plan import GenerationConfig
+
+__all__ = ["HELD_OUT_SUBJECTS", "evalset_configs", "build_evalsets", "read_index"]
+
+HELD_OUT_SUBJECTS = ((65.0, 195.0), (72.0, 155.0))
+"""Off Table 2's grid (65 in is not a printed height; 195 and 155 lb are between its weights)."""
+INDEX = "sets.json"
+
+
+def evalset_configs(subjects=HELD_OUT_SUBJECTS, seed: int = 1000, motions: int = 3,
+                    downsample: int = 10) -> dict[str, GenerationConfig]:
+    """The configuration of every set, by name."""
+    base = {"subject_pairs": tuple(subjects), "downsample": downsample, "seed": seed}
+    none = {"modes": (), **base}
+    return {
+        "paper": GenerationConfig(**base),
+        "normative": GenerationConfig(normative_motions=motions, **none),
+        "random": GenerationConfig(gait_motions=motions, **none),
+        "walking_slow": GenerationConfig(walking=("slow",), **none),
+        "walking_fast": GenerationConfig(walking=("fast",), **none),
+    }
+
+
+def build_evalsets(output: str | Path, subjects=HELD_OUT_SUBJECTS, seed: int = 1000, motions: int = 3,
+                   workers: int | None = None, progress: bool = True) -> dict[str, str]:
+    """Generate (or resume) every set into ``output`` and write its index; returns name -> store path."""
+    from .run import generate
+
+    out = Path(output)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = {}
+    for name, config in evalset_configs(subjects, seed, motions).items():
+        path = out / f"{name}.zarr"
+        generate(config, path, workers=workers, progress=progress)
+        paths[name] = path.name
+    index = {"format": "exo_pin evaluation sets v1", "subjects_in_lb": [list(s) for s in subjects], "seed": seed,
+             "sets": paths}
+    (out / INDEX).write_text(json.dumps(index, indent=2), encoding="utf-8")
+    return {k: str(out / v) for k, v in paths.items()}
+
+
+def read_index(folder: str | Path) -> dict[str, str]:
+    """name -> store path of a folder written by :func:`build_evalsets`."""
+    folder = Path(folder)
+    try:
+        index = json.loads((folder / INDEX).read_text(encoding="utf-8"))
+        return {name: str(folder / rel) for name, rel in index["sets"].items()}
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise ExoPinError(f"--eval: {folder / INDEX} is not an `exo-pin evalsets` index ({exc})") from None

@@ -1,0 +1,105 @@
+"""How each shipped network was made: its data set, its evaluation sets and its training options.
+
+``exo-pin reproduce NAME --work DIR`` runs a recipe end to end (on 2 cores, within 30 minutes
+each; docs/results.md gives the measured wall times): ``generate`` the training store (resumed if
+it is there), ``evalsets`` (the held-out sets), then ``train`` (resumed from its state after an
+interruption) into ``DIR/model-NAME``. The shipped sidecars record the same configuration hash
+and options (a test holds them equal), so a reproduction is the shipped model up to the
+floating-point order of the machine's BLAS.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+from .dataset.plan import GenerationConfig
+from .training_run import TrainOptions
+
+__all__ = ["Recipe", "RECIPES", "TRAINING_SET", "reproduce"]
+
+TRAINING_SET = GenerationConfig.paper(normative_motions=40, gait_motions=20, states=2_000_000, downsample=10)
+"""Both shipped networks' training store: Table 2's grid (1,100 runs), 40 normative and 20 random
+gait motions per subject, 2,000,000 random states, at the paper's tenfold downsample:
+``exo-pin generate --grid paper --gait normative:40 --gait random:20 --states 2000000 --downsample 10``."""
+
+GENERATE_COMMAND = "exo-pin generate --grid paper --gait normative:40 --gait random:20 --states 2000000 --downsample 10"
+
+
+@dataclass(frozen=True)
+class Recipe:
+    """A shipped network's data and training options, and the command line equivalent."""
+
+    name: str
+    data: GenerationConfig
+    options: TrainOptions
+    train_args: str
+
+    def command(self) -> str:
+        return f"exo-pin reproduce {self.name} --work DIR"
+
+
+RECIPES = {
+    "paper": Recipe("paper", TRAINING_SET,
+                    TrainOptions(model="paper", optimizer="adam+lm", epochs=40, lr=1e-2, batch_size=2048,
+                                 lm_samples=40_000, lm_time_limit_s=600.0,
+                                 family_weights=(("random", 0.1), ("states", 0.5)), progress=True),
+                    "--model paper --optimizer adam+lm --epochs 40 --lr 1e-2 --batch-size 2048 --lm-samples 40000 "
+                    "--lm-time-limit 600 --family-weight random=0.1 --family-weight states=0.5"),
+    "wide": Recipe("wide", TRAINING_SET,
+                   TrainOptions(model="wide", optimizer="adam", epochs=100, lr=3e-3, batch_size=2048,
+                                family_weights=(("random", 0.1), ("states", 0.5)), progress=True),
+                   "--model wide --optimizer adam --epochs 100 --lr 3e-3 --batch-size 2048 --family-weight random=0.1 "
+                   "--family-weight states=0.5"),
+}
+
+
+def reproduce(name: str, work: str | Path, output: str | Path | None = None, workers: int | None = None,
+              progress: bool = True) -> dict:
+    """Run recipe ``name`` in ``work``: the training store, the evaluation sets, the training.
+
+    Every stage resumes: a rerun after an interruption continues where it stopped. Returns the
+    training report with the stages' wall times added.
+    """
+    from .dataset.evalsets import build_evalsets
+    from .dataset.run import generate
+    from .errors import ExoPinError
+    from .training_run import run_training
+
+    if name not in RECIPES:
+        raise ExoPinError(f"reproduce: expected one of {', '.join(RECIPES)}, got {name!r}")
+    recipe = RECIPES[name]
+    work = Path(work)
+    work.mkdir(parents=True, exist_ok=True)
+    out = Path(output) if output is not None else work / f"model-{name}"
+    times = {}
+    t0 = time.perf_counter()
+    print(f"reproduce {name} [1/3]: {GENERATE_COMMAND} --output {work / 'train.zarr'}", flush=True)
+    generate(recipe.data, work / "train.zarr", workers=workers, progress=progress)
+    times["generate_s"] = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    print(f"reproduce {name} [2/3]: exo-pin evalsets --output {work / 'evalsets'}", flush=True)
+    sets = build_evalsets(work / "evalsets", workers=workers, progress=progress)
+    times["evalsets_s"] = time.perf_counter() - t1
+    t2 = time.perf_counter()
+    print(f"reproduce {name} [3/3]: exo-pin train --data {work / 'train.zarr'} {recipe.train_args} "
+          f"--eval {work / 'evalsets'} --output {out}", flush=True)
+    report = run_training(work / "train.zarr", out, replace(recipe.options, progress=progress), sets)
+    times["train_s"] = time.perf_counter() - t2
+    times["total_s"] = time.perf_counter() - t0
+    report["reproduce_seconds"] = times
+    # The sidecar says how the model was made and how long each stage took (its tensors' hash is unchanged).
+    sidecar = out / "model.json"
+    meta = json.loads(sidecar.read_text(encoding="utf-8"))
+    meta["reproduce"] = {"command": recipe.command(), "stages": [GENERATE_COMMAND, "exo-pin evalsets",
+                         f"exo-pin train {recipe.train_args}"], "seconds": times, "machine": _machine()}
+    sidecar.write_text(json.dumps(meta, indent=2), encoding="utf-8")
+    return report
+
+
+def _machine() -> dict:
+    from .bench import machine_info
+
+    return machine_info()
