@@ -28,13 +28,9 @@ DOCS = ROOT / "docs"
 EXO = [sys.executable, "-m", "exo_pin.cli"]
 QUIET = {"generate", "compare", "anova", "bench", "demo"}  # the subcommands that take --no-progress
 
-HELD_OUT = {
-    "subject_65_195": "generate --heights-in 65 --weights-lb 195 --output ho_65_195.zarr",
-    "subject_72_155": "generate --heights-in 72 --weights-lb 155 --output ho_72_155.zarr",
-    "speeds_15_45_85": "generate --speeds-deg-s 15,45,85 --heights-in 70 --weights-lb 170 --output ho_speeds.zarr",
-    "gait": "generate --modes '' --gait-motions 6 --seed 1000 --heights-in 60,70 --weights-lb 150,200 "
-            "--output ho_gait.zarr",
-}
+TRAIN_STORE = ("generate --grid paper --gait normative:40 --gait random:20 --states 2000000 --downsample 10 "
+               "--output train.zarr")
+NETWORKS = {"paper": "paper", "wide": "wide", "paper-grid": "exo_pin/pretrained/paper-grid"}
 
 
 class Runner:
@@ -155,42 +151,55 @@ def section_training_set(r: Runner) -> str:
     )
 
 
-def section_network(r: Runner, lm_adam: bool) -> str:
-    from exo_pin.network import load_pretrained
+def section_networks(r: Runner, lm_adam: bool) -> tuple[str, dict]:
+    from exo_pin.network import PRETRAINED_DIR
+    from exo_pin.recipes import RECIPES
     from exo_pin.training_run import metrics_table
 
-    for cmd in HELD_OUT.values():
-        r.exo(cmd, creates=cmd.split()[-1])
-    evals = " ".join(f"--eval {n}={c.split()[-1]}" for n, c in HELD_OUT.items())
-    cmd = f"evaluate --test paper.zarr {evals} --output network.json"
-    r.exo(cmd)
-    res = json.loads((r.work / "network.json").read_text())["metrics"]
-    _, meta = load_pretrained()
-    lineage = [step["command"] for step in meta["parent"]["lineage"]]
-    test = res["test"]["nmse"]
-    ok = [j for j, v in test.items() if v <= 0.005]
-    gait = res["gait"]["nmse"]
-    text = (
-        "## Network\n\nThe shipped network (`exo_pin/pretrained`, `load_pretrained()`), scored on the paper grid's "
-        "test split and on held-out sets (subjects that are not grid points, speeds that are not Table 2's, gait-family "
-        "motions with other seeds), 200,000 rows each:\n\n"
-        + fence(*("exo-pin " + c for c in HELD_OUT.values()), "exo-pin " + cmd)
-        + "\nNormalised MSE (MSE over the variance of each set's own torques) per joint:\n\n"
-        + metrics_table(res, "nmse") + "\n\nRMSE per joint, N m:\n\n" + metrics_table(res, "rmse_nm") + "\n\n"
-        f"On the test split {len(ok)} of 7 joints are at or below NMSE 0.005 ({', '.join(ok) or 'none'}). The gait "
-        f"family's NMSE ({min(gait.values()):.2g}-{max(gait.values()):.2g}) says the network, trained on Table 2's "
-        "range-of-motion movements at up to 100 deg/s, does not predict gait-speed motions at all.\n\n"
-        "It was trained by these commands (its `model.json` records each step's tensor SHA-256 and the data set's "
-        f"configuration hash `{meta['trained_on']['config_sha256'][:16]}...`):\n\n"
-        + fence(*lineage) + "\n"
-    )
+    r.exo(TRAIN_STORE, creates="train.zarr")
+    r.exo("evalsets --output evalsets", creates="evalsets")
+    scores, cmds = {}, []
+    for name, net in NETWORKS.items():
+        norm = " --normaliser train.zarr" if name == "paper-grid" else ""  # it predates the recorded normaliser
+        net_arg = str(PRETRAINED_DIR / "paper-grid") if name == "paper-grid" else net
+        cmd = f"evaluate --network {net_arg} --test train.zarr --eval evalsets{norm} --output net_{name}.json"
+        r.exo(cmd)
+        cmds.append("exo-pin " + cmd.replace(net_arg, net))
+        scores[name] = json.loads((r.work / f"net_{name}.json").read_text())["metrics"]
+    metas = {n: json.loads((PRETRAINED_DIR / n / "model.json").read_text()) for n in RECIPES}
+    var = metas["paper"]["nmse_normaliser"]["torque_variance"]
+    timing = []
+    for meta in metas.values():
+        sec = meta["reproduce"]["seconds"]
+        timing.append([f"`{meta['reproduce']['command']}`", f"{sec['generate_s'] / 60:.1f}", f"{sec['evalsets_s'] / 60:.1f}",
+                       f"{sec['train_s'] / 60:.1f}", f"{sec['total_s'] / 60:.1f}", meta["architecture"]["n_parameters"],
+                       meta["history"]["stop_reason"]])
+    from exo_pin.report import markdown_table
+
+    text = ("## Networks\n\nThe two shipped networks, both trained on one store (Table 2's grid, 40 normative and 20 "
+            "random gait motions per subject, 2,000,000 random states, tenfold downsample), each made by one command; "
+            "the wall times below were measured on this machine when the shipped files were made (they are in each "
+            "`model.json`, `reproduce.seconds`; a second recipe in the same `--work` reuses the store, so its generate "
+            "stage is short):\n\n"
+            + fence(*(f"exo-pin reproduce {n} --work work/" for n in RECIPES)) + "\n"
+            + markdown_table(["command", "generate (min)", "evalsets (min)", "train (min)", "total (min)", "weights",
+                              "stopped"], timing) + "\n\n"
+            "Scored here on the store's test split and on the held-out sets (subjects 65 in / 195 lb and 72 in / 155 lb; "
+            "normative and random gait with seeds the training never saw; the two real walking classes), 200,000 rows "
+            "each at most:\n\n" + fence("exo-pin " + TRAIN_STORE, "exo-pin evalsets --output evalsets", *cmds)
+            + "\nNMSE is each joint's MSE over the variance of that joint's torque on the paper grid's test split ("
+            + ", ".join(f"{v:.3g}" for v in var) + " N^2 m^2 for joints 1-7): one normaliser per joint for every set.\n\n")
+    for name in NETWORKS:
+        text += (f"**{name}** ({'shipped' if name in RECIPES else 'the earlier paper-grid-only network'}), NMSE:\n\n"
+                 + metrics_table(scores[name], "nmse") + "\n\nRMSE, N m:\n\n" + metrics_table(scores[name], "rmse_nm")
+                 + "\n\n")
     if lm_adam:
         out = r.run([sys.executable, str(ROOT / "benchmarks" / "compare_lm_adam.py"), "--data", "paper.zarr",
                      "--budget", "300"], "python benchmarks/compare_lm_adam.py --data paper.zarr --budget 300")
         text += ("**LM on the paper's downsample against Adam on the full set**, from the same initialisation and "
-                 "scalers, 300 s each, NMSE on 100,000 test rows:\n\n"
+                 "scalers, 300 s each, NMSE (by each set's own variance) on 100,000 test rows of the paper grid:\n\n"
                  + fence("python benchmarks/compare_lm_adam.py --data paper.zarr --budget 300") + "\n" + out.strip() + "\n")
-    return text
+    return text, scores
 
 
 WALK_SUBJECTS = ((65, 195), (72, 155))
@@ -257,6 +266,39 @@ def section_comparison(r: Runner) -> tuple[str, dict]:
     return sections, results
 
 
+def hybrid_networks_text(r: Runner, results: dict) -> str:
+    """The hybrid's Tables 6-7 rows with each network: the shipped paper and wide, and paper-grid (main before them)."""
+    from exo_pin.network import PRETRAINED_DIR
+    from exo_pin.paper import TABLES_6_7
+    from exo_pin.report import markdown_table
+
+    rows, cmds = [], []
+    other = {"wide": "wide", "paper-grid": str(PRETRAINED_DIR / "paper-grid")}
+    runs = {"paper": results["runs"]}
+    for name, net in other.items():
+        cmd = (f"compare --controllers hybrid --modes sequential,simultaneous --network {net} --no-robustness --no-plots "
+               f"--output cmp_{name}")
+        r.exo(cmd, creates=f"cmp_{name}")
+        cmds.append("exo-pin " + cmd.replace(str(PRETRAINED_DIR), "exo_pin/pretrained"))
+        runs[name] = json.loads((r.work / f"cmp_{name}" / "results.json").read_text())["runs"]
+    worse = []
+    for mode, (label, paper) in TABLES_6_7.items():
+        base = runs["paper-grid"][mode]["hybrid"]["max_abs_error_deg"]
+        for name in ("paper", "wide", "paper-grid"):
+            ours = runs[name][mode]["hybrid"]["max_abs_error_deg"]
+            rows.append([label, name, *ours])
+            if name != "paper-grid":
+                worse += [f"{name} on {label} joint {j + 1} ({o:.3g} against {b:.3g})"
+                          for j, (o, b) in enumerate(zip(ours, base)) if o > b * 1.0001]
+        rows.append([label, "paper (printed)", *paper["hybrid"]])
+    return ("### The hybrid with each network\n\nThe hybrid's maximum |error| (deg) on Fig 10's movements with the shipped "
+            "paper network (the comparison above), the wide network, and the paper-grid network that main shipped "
+            "before them:\n\n" + fence(*cmds) + "\n"
+            + markdown_table(["table", "network", *[f"joint {j}" for j in range(1, 8)]], rows) + "\n\n"
+            + ("Worse than the paper-grid network: " + "; ".join(worse) + ".\n" if worse else
+               "Neither shipped network is worse than the paper-grid network on any joint.\n"))
+
+
 def comparison_text(sections: dict, results: dict) -> str:
     from exo_pin.paper import TABLES_6_7
 
@@ -272,11 +314,14 @@ def comparison_text(sections: dict, results: dict) -> str:
                      f"{len(at_or_below)} of 7 joints" + (f" (not on joint {', '.join(map(str, missed))})" if missed else "")
                      + f", and below `pd_gravity`'s on {len(better)} of 7.")
     heads = [h for h in sections if "Table 6" in h or "Table 7" in h]
+    walk = [h for h in sections if h.lower().startswith("walking")]
     body = "".join(f"### {h}\n\n{sections[h]}\n" for h in heads)
+    body += "".join(f"### {h}\n\n{sections[h]}\n" for h in walk)
     return ("## Tables 6 and 7\n\n" + fence("exo-pin compare --output docs/comparison")
-            + "\nDefault subject, both movements at 100 deg/s (the paper does not say which speed), 1 kHz, implicit "
-              "scheme, one plant for all. The folder (report, results.json, figures) is committed without its "
-              "per-run time series.\n\n" + "\n".join(lines) + "\n\n" + body)
+            + "\nDefault subject, both movements at 100 deg/s (the paper does not say which speed), and the normative "
+              "walking curves of the slow and the fast class (5 s each), 1 kHz, implicit scheme, one plant for all, "
+              "the hybrid with the shipped paper network. The folder (report, results.json, figures) is committed "
+              "without its per-run time series.\n\n" + "\n".join(lines) + "\n\n" + body)
 
 
 def section_anova(r: Runner) -> str:
@@ -310,7 +355,8 @@ def section_bench(r: Runner) -> str:
         f"- Per control tick the network does not reduce the computation on a CPU: the fused compiled network costs "
         f"{ra['fast_numba_over_rnea']:.2f} times a full `pin.rnea` ({t['fast_numba']:.3g} against {t['rnea']:.3g} us), "
         f"torch eager {ra['torch_eager_over_rnea']:.0f} times. The hybrid tick is {ra['hybrid_tick_over_ctc_tick']:.2f} "
-        f"of our CTC tick, because the CTC tick also evaluates the Stribeck friction through numpy.\n"
+        f"of our CTC tick (the wide network's {ra['hybrid_wide_tick_over_ctc_tick']:.2f}), because the CTC tick also "
+        "evaluates the Stribeck friction through numpy.\n"
         f"- Batched, the best network path beats `rneaInParallel` per sample from B = {min(crossover) if crossover else 'never'}"
         f" up; at B = {big} it is {ra['rnea_in_parallel_over_best_network'][big]:.1f} times faster. That serves data "
         "generation and Monte Carlo studies, not one robot's control loop, which needs one sample per tick.\n"
@@ -318,18 +364,22 @@ def section_bench(r: Runner) -> str:
     return "## Benchmarks\n\n" + fence("exo-pin bench --output bench") + "\n" + md.strip() + "\n\n" + text
 
 
-def write_readme_summary(r: Runner, comparison: dict) -> None:
+def write_readme_summary(r: Runner, comparison: dict, scores: dict, walk: list[dict]) -> None:
     """The README's "Results in short", between its markers, from the same outputs."""
     import zarr
 
+    from exo_pin.network import PRETRAINED_DIR
     from exo_pin.paper import TABLES_6_7
 
     s = dict(zarr.open_group(str(r.work / "paper.zarr"), mode="r").attrs)["summary"]
     secs = r.seconds.get("exo-pin generate --grid paper --output paper.zarr")
-    net = json.loads((r.work / "network.json").read_text())["metrics"]
     bench = json.loads((r.work / "bench" / "bench.json").read_text())["ratios"]
-    test, gait = net["test"]["nmse"], net["gait"]["nmse"]
-    held = [v for k, m in net.items() if k.startswith("subject_") for v in m["nmse"].values()]
+
+    def span(name, sets):
+        vals = [v for k in sets for v in scores[name][k]["nmse"].values()]
+        return f"{min(vals):.2g}-{max(vals):.2g}"
+
+    gait_sets = [k for k in scores["wide"] if k not in ("test", "paper")]
     runs = comparison["runs"]
     rows = []
     for mode, (label, paper) in TABLES_6_7.items():
@@ -342,16 +392,26 @@ def write_readme_summary(r: Runner, comparison: dict) -> None:
     b = bench["rnea_in_parallel_over_best_network"]
     big = max(b, key=lambda k: int(k))
     demo_s = r.seconds.get("exo-pin demo --output demo")
+    minutes = {n: json.loads((PRETRAINED_DIR / n / "model.json").read_text())["reproduce"]["seconds"]["total_s"] / 60
+               for n in ("paper", "wide")}
+    share = {n: max(max(x["pd_share_hip_knee"][f"hybrid_{n}"]) for x in walk) for n in ("paper", "wide")}
+    ratio = {n: max(x["worst_max_error_deg"][f"hybrid_{n}"] / x["worst_max_error_deg"]["pd_gravity"] for x in walk)
+             for n in ("paper", "wide")}
     text = "\n".join([
         f"- `exo-pin generate --grid paper --output paper.zarr`: {s['rows']:,} rows (the paper: "
         f"{s['paper_samples']:,})" + (f" in {secs / 60:.0f} minutes" if secs else "")
         + f"; CTC labels track within {max(s['max_tracking_error_deg']):.2g} deg on every run.",
-        f"- `exo-pin evaluate` (the shipped network): NMSE {min(test.values()):.2g}-{max(test.values()):.2g} per joint "
-        f"on the grid's test split, {min(held):.2g}-{max(held):.2g} on two held-out subjects, "
-        f"{min(gait.values()):.2g}-{max(gait.values()):.2g} on gait-speed motions it never saw.",
+        f"- `exo-pin reproduce paper` / `wide`: {minutes['paper']:.0f} and {minutes['wide']:.0f} minutes from nothing "
+        "to a shipped network.",
+        f"- `exo-pin evaluate` (NMSE per joint, by the paper grid's torque variance; joint 7 included): the wide network "
+        f"{span('wide', ['paper'])} on the paper movements of two held-out subjects and {span('wide', gait_sets)} on the "
+        f"gait sets; the paper network {span('paper', ['paper'])} and {span('paper', gait_sets)}.",
+        f"- The hybrid on walking (two real speed classes and three normative motions, two held-out subjects): the PD "
+        f"supplies at most {share['wide']:.2f} (wide network) and {share['paper']:.2f} (paper network) of the hip and knee "
+        f"flexion torque; the maximum error is at most {ratio['wide']:.2f} and {ratio['paper']:.2f} of `pd_gravity`'s.",
         "- `exo-pin compare`, maximum error of the hybrid: " + "; ".join(rows) + ".",
-        f"- `exo-pin bench`: the hybrid's tick costs {bench['hybrid_tick_over_ctc_tick']:.2f} of a CTC tick; "
-        f"one fused network call costs {bench['fast_numba_over_rnea']:.1f} `pin.rnea` calls; batched at "
+        f"- `exo-pin bench`: the hybrid's tick costs {bench['hybrid_tick_over_ctc_tick']:.2f} of a CTC tick with the "
+        f"paper network and {bench['hybrid_wide_tick_over_ctc_tick']:.2f} with the wide one; batched at "
         f"B = {big}, the network is {b[big]:.1f} times faster per sample than `rneaInParallel`.",
         f"- `exo-pin demo`: {demo_s / 60:.1f} minutes here." if demo_s else "",
     ]).strip()
@@ -371,9 +431,12 @@ def main() -> None:
     args.work.mkdir(parents=True, exist_ok=True)
     r = Runner(args.work.resolve(), args.reuse)
     t0 = time.perf_counter()
-    parts = [section_model(r), section_training_set(r), section_network(r, not args.no_lm_adam)]
+    networks, scores = section_networks(r, not args.no_lm_adam)
+    parts = [section_model(r), section_training_set(r), networks]
     sections, results = section_comparison(r)
-    parts.append(comparison_text(sections, results))
+    parts.append(comparison_text(sections, results) + "\n" + hybrid_networks_text(r, results))
+    walking, walk_records = section_walking(r)
+    parts.append(walking)
     rob = next((h for h in sections if h.lower().startswith("robustness")), None)
     stab = next((h for h in sections if h.lower().startswith("stability")), None)
     if rob:
@@ -392,7 +455,7 @@ def main() -> None:
             "compare ratios measured in one run. Sections: " + ", ".join(
                 f"[{p.splitlines()[0][3:]}](#{p.splitlines()[0][3:].lower().replace(' ', '-')})" for p in parts) + ".\n\n")
     (DOCS / "results.md").write_text(head + "\n".join(parts), encoding="utf-8")
-    write_readme_summary(r, results)
+    write_readme_summary(r, results, scores, walk_records)
     print(f"build_results: wrote {DOCS / 'results.md'}", file=sys.stderr)
 
 

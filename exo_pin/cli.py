@@ -286,6 +286,7 @@ def train_options(args: argparse.Namespace):
                         stride=args.stride, lm_samples=args.lm_samples, seed=args.seed, time_limit_s=args.time_limit,
                         progress=not args.no_progress, init=args.init, model=args.model, hidden=args.hidden,
                         scaler=args.scaler, loss=args.loss, family_weights=tuple(args.family_weight or ()),
+                        family_strides=tuple(args.family_stride or ()),
                         lm_epochs=args.lm_epochs, lm_time_limit_s=args.lm_time_limit)
 
 
@@ -322,6 +323,15 @@ def _family_weight(text: str) -> tuple[str, float]:
     if fam not in FAMILIES or not sep:
         raise argparse.ArgumentTypeError(f"expected FAMILY=WEIGHT with FAMILY one of {', '.join(FAMILIES)}, got {text!r}")
     return fam, _non_negative(w)
+
+
+def _family_stride(text: str) -> tuple[str, int]:
+    from .dataset.plan import FAMILIES
+
+    fam, sep, n = text.partition("=")
+    if fam not in FAMILIES or not sep:
+        raise argparse.ArgumentTypeError(f"expected FAMILY=N with FAMILY one of {', '.join(FAMILIES)}, got {text!r}")
+    return fam, _count1(n)
 
 
 def _sizes(text: str) -> tuple[int, ...]:
@@ -578,6 +588,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "(the paper's)")
     p.add_argument("--family-weight", action="append", type=_family_weight, metavar="FAMILY=W",
                    help="loss weight of a data family (paper, random, normative, walking, states); repeatable")
+    p.add_argument("--family-stride", action="append", type=_family_stride, metavar="FAMILY=N",
+                   help="use every N-th row of a data family (per-family sampling); repeatable")
     p.add_argument("--optimizer", choices=("lm", "adam", "adam+lm"),
                    help="lm: the paper's (default for --model paper); adam: at scale (default for wide); "
                         "adam+lm: Adam, then LM fine-tuning")

@@ -254,7 +254,7 @@ def train_adam(net: InverseDynamicsNet, ds: Dataset, *, epochs: int = 4, batch_s
                seed: int = 0, val: tuple | None = None, test: tuple | None = None, stride: int = 1,
                rows_per_read: int = 1 << 18, progress: bool = True, time_limit_s: float | None = None,
                joint_weights: NDArray | None = None, family_weights: NDArray | None = None,
-               checkpoint: str | Path | None = None) -> History:
+               family_stride: NDArray | None = None, checkpoint: str | Path | None = None) -> History:
     """Adam with a one-cycle cosine schedule over the training split of ``ds``, streamed from the store.
 
     Each epoch reads the store in blocks of ``rows_per_read`` rows in a random order, shuffled
@@ -263,7 +263,8 @@ def train_adam(net: InverseDynamicsNet, ds: Dataset, *, epochs: int = 4, batch_s
     weights are kept. Trains in the network's own dtype (float32 is about twice as fast).
     ``joint_weights`` weight each output's squared error (:func:`joint_loss_weights`);
     ``family_weights`` (one per :data:`~exo_pin.dataset.plan.FAMILIES` entry) each row's by its
-    family. ``checkpoint``: a file where the whole state (weights, optimiser, schedule step,
+    family, and ``family_stride`` keeps every n-th row of each family (per-family sampling).
+    ``checkpoint``: a file where the whole state (weights, optimiser, schedule step,
     random generator, history) is saved after every epoch; a rerun resumes from it.
     ``time_limit_s`` counts the time of resumed runs too.
     """
@@ -272,7 +273,13 @@ def train_adam(net: InverseDynamicsNet, ds: Dataset, *, epochs: int = 4, batch_s
     opt = torch.optim.Adam(net.parameters(), lr=lr)
     dtype = net.layers[0].weight.dtype
     n_blocks = ds.n_blocks(rows_per_read)
-    total_steps = max(1, epochs * (int(len(ds) * PAPER_SPLIT[0] / stride) // batch_size + n_blocks))
+    share = 1.0
+    if family_stride is not None:  # the rows an epoch keeps, for the schedule's length
+        counts = ds.families()
+        from .dataset.plan import FAMILIES
+
+        share = sum(n / family_stride[FAMILIES.index(f)] for f, n in counts.items()) / max(1, len(ds))
+    total_steps = max(1, epochs * (int(len(ds) * share * PAPER_SPLIT[0] / stride) // batch_size + n_blocks))
     to = lambda a: torch.as_tensor(np.asarray(a))  # noqa: E731
     evals = {k: (net.normalize_inputs(to(v[0])), net.normalize_outputs(to(v[1])))
              for k, v in (("val", val), ("test", test)) if v is not None}
@@ -282,7 +289,7 @@ def train_adam(net: InverseDynamicsNet, ds: Dataset, *, epochs: int = 4, batch_s
     best = (math.inf, None)
     step, start = 0, 0
     expect = {"kind": "adam", "rows": len(ds), "epochs": epochs, "batch_size": batch_size, "lr": lr, "seed": seed,
-              "stride": stride}
+              "stride": stride, "family_stride": None if family_stride is None else [int(v) for v in family_stride]}
     state = _load_state(checkpoint, expect)
     if state is not None:
         net.load_state_dict(state["net"])
@@ -304,7 +311,7 @@ def train_adam(net: InverseDynamicsNet, ds: Dataset, *, epochs: int = 4, batch_s
     for epoch in range(start, epochs):
         total, count = 0.0, 0
         for x, y, fam in ds.blocks("train", seed=seed, stride=stride, rows_per_read=rows_per_read, rng=rng,
-                                   with_family=True):
+                                   with_family=True, family_stride=family_stride):
             xn, yn = net.normalize_inputs(to(x)), net.normalize_outputs(to(y))
             rw = None if fw is None else fw[torch.as_tensor(fam.astype(np.int64))]
             for i in range(0, xn.shape[0], batch_size):

@@ -46,7 +46,8 @@ class TrainOptions:
 
     ``optimizer`` None: ``lm`` for the paper's architecture (as the paper), ``adam`` for wider
     ones. ``adam+lm``: Adam, then LM fine-tuning from its weights (``lm_time_limit_s``).
-    ``family_weights``: loss weight per data family (:data:`~exo_pin.dataset.plan.FAMILIES`).
+    ``family_weights``: loss weight per data family (:data:`~exo_pin.dataset.plan.FAMILIES`);
+    ``family_strides``: keep every n-th row of a family (per-family sampling).
     """
 
     optimizer: str | None = None
@@ -64,6 +65,7 @@ class TrainOptions:
     scaler: str = "standard"
     loss: str = "nmse"
     family_weights: tuple[tuple[str, float], ...] = ()
+    family_strides: tuple[tuple[str, int], ...] = ()
     lm_epochs: int | None = None
     lm_time_limit_s: float | None = None
 
@@ -85,6 +87,10 @@ class TrainOptions:
             if fam not in FAMILIES or not (w >= 0 and w < float("inf")):
                 raise ExoPinError(f"family weight: expected FAMILY=W with FAMILY one of {', '.join(FAMILIES)} and W >= 0, "
                                   f"got {fam}={w}")
+        for fam, n in self.family_strides:
+            if fam not in FAMILIES or int(n) != n or n < 1:
+                raise ExoPinError(f"family stride: expected FAMILY=N with FAMILY one of {', '.join(FAMILIES)} and N a "
+                                  f"whole number >= 1, got {fam}={n}")
         if (self.epochs is not None and self.epochs < 1) or self.stride < 1 or self.lm_samples < 10 or self.batch_size < 1:
             raise ExoPinError("epochs, stride, lm_samples, batch_size: out of range")
 
@@ -134,15 +140,16 @@ def nmse_normaliser(ds, seed: int = 0) -> dict:
     return {"what": what, "config_sha256": ds.config_sha256, "torque_variance": (sd ** 2).tolist()}
 
 
-def _family_weights(opts: TrainOptions):
+def _per_family(pairs, dtype=float):
+    """One value per :data:`~exo_pin.dataset.plan.FAMILIES` entry (default 1) from (family, value) pairs; None if none."""
     import numpy as np
 
     from .dataset.plan import FAMILIES
 
-    if not opts.family_weights:
+    if not pairs:
         return None
-    w = np.ones(len(FAMILIES))
-    for fam, value in opts.family_weights:
+    w = np.ones(len(FAMILIES), dtype=dtype)
+    for fam, value in pairs:
         w[FAMILIES.index(fam)] = value
     return w
 
@@ -182,7 +189,8 @@ def run_training(data: str | Path, output: str | Path, opts: TrainOptions = Trai
     normaliser = nmse_normaliser(ds, opts.seed)
     # nmse: the loss is the metric, each joint's squared error over the paper grid's torque variance
     jw = joint_loss_weights(net, np.sqrt(normaliser["torque_variance"]), opts.loss) if opts.loss == "nmse" else None
-    fw = _family_weights(opts)
+    fw = _per_family(opts.family_weights)
+    fs = _per_family(opts.family_strides, int)
     val = ds.load("val", seed=opts.seed, max_rows=EVAL_ROWS)
     test = ds.load("test", seed=opts.seed, max_rows=EVAL_ROWS)
     t0 = time.perf_counter()
@@ -191,9 +199,9 @@ def run_training(data: str | Path, output: str | Path, opts: TrainOptions = Trai
         hists.append(train_adam(net, ds, epochs=opts.epochs or 20, batch_size=opts.batch_size, lr=opts.lr, seed=opts.seed,
                                 val=val, test=test, stride=opts.stride, progress=opts.progress,
                                 time_limit_s=opts.time_limit_s, joint_weights=jw, family_weights=fw,
-                                checkpoint=out / "train_state_adam.pt"))
+                                family_stride=fs, checkpoint=out / "train_state_adam.pt"))
     if optimizer in ("lm", "adam+lm"):
-        train, fam = _lm_rows(ds, opts)
+        train, fam = _lm_rows(ds, opts, fs)
         limit = opts.lm_time_limit_s if optimizer == "adam+lm" else opts.time_limit_s
         epochs = opts.lm_epochs or (opts.epochs if optimizer == "lm" else None) or 1000
         hists.append(train_lm(net, train, val, test, epochs=epochs, progress=opts.progress, time_limit_s=limit,
@@ -222,13 +230,13 @@ def run_training(data: str | Path, output: str | Path, opts: TrainOptions = Trai
     return report
 
 
-def _lm_rows(ds, opts: TrainOptions):
+def _lm_rows(ds, opts: TrainOptions, family_stride=None):
     """LM's in-memory training rows and their families (a seeded sample of the training split)."""
     import numpy as np
 
     xs, ys, fs = [], [], []
     stride = max(opts.stride, int(len(ds) * 0.7 // (2 * opts.lm_samples)))
-    for x, y, f in ds.blocks("train", opts.seed, stride, with_family=True):
+    for x, y, f in ds.blocks("train", opts.seed, stride, with_family=True, family_stride=family_stride):
         xs.append(x), ys.append(y), fs.append(f)
     x, y, f = np.concatenate(xs), np.concatenate(ys), np.concatenate(fs)
     if x.shape[0] > opts.lm_samples:

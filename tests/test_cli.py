@@ -88,7 +88,8 @@ def test_demo_writes_its_outputs(tmp_path):
         assert (tmp_path / "demo" / f"replay_hybrid_{mode}.html").stat().st_size > 500_000
 
 
-@pytest.mark.parametrize("command", ["urdf", "track", "generate", "train", "compare", "anova", "bench", "view", "demo"])
+@pytest.mark.parametrize("command", ["urdf", "track", "generate", "evalsets", "train", "reproduce", "evaluate", "compare",
+                                     "anova", "bench", "view", "demo"])
 def test_every_conventions_command_has_help(command):
     res = run(command, "--help")
     assert res.returncode == 0 and res.stdout.startswith(f"usage: exo-pin {command}")
@@ -107,7 +108,8 @@ def test_evaluate_scores_a_network_on_stores(tmp_path):
     assert res.returncode == 0, res.stderr
     assert "| test |" in res.stdout and "| whole |" in res.stdout and "tau7" in res.stdout
     got = json.loads((tmp_path / "m.json").read_text())["metrics"]
-    expected = evaluate(load_pretrained()[0], *open_dataset(store).load(max_rows=200_000))
+    net, meta = load_pretrained()
+    expected = evaluate(net, *open_dataset(store).load(max_rows=200_000), meta["nmse_normaliser"]["torque_variance"])
     assert got["whole"]["nmse"] == pytest.approx(expected["nmse"], rel=1e-6)
     assert got["test"]["n"] < got["whole"]["n"]
     for bad, needle in ((["--eval", "nonsense"], "--eval: expected NAME=STORE.zarr"),

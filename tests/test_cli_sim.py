@@ -180,12 +180,16 @@ def test_train_lm_and_adam_from_the_command_line(tmp_path):
     assert bad.returncode == 2 and "--eval: expected NAME=STORE.zarr" in bad.stderr
 
 
-def test_no_pretrained_model_is_a_clear_error():
-    from exo_pin.network import PRETRAINED_DIR, CheckpointError, load_pretrained
+def test_shipped_networks_and_clear_errors(monkeypatch, tmp_path):
+    from exo_pin import network
+    from exo_pin.network import CheckpointError, load_network, load_pretrained
 
-    if (PRETRAINED_DIR / "model.json").exists():
-        net, meta = load_pretrained()
-        assert net.n_parameters() == 973
-    else:
-        with pytest.raises(CheckpointError, match="ships no pretrained network yet"):
-            load_pretrained()
+    assert load_pretrained("paper")[0].n_parameters() == 973
+    assert load_network("wide")[0].hidden == (128, 128)
+    with pytest.raises(CheckpointError, match="expected one of paper, wide"):
+        load_pretrained("huge")
+    with pytest.raises(CheckpointError, match="neither a shipped network"):
+        load_network(str(tmp_path / "none"))
+    monkeypatch.setattr(network, "PRETRAINED_DIR", tmp_path)
+    with pytest.raises(CheckpointError, match="does not ship the 'wide' network"):
+        load_pretrained("wide")

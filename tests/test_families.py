@@ -80,6 +80,20 @@ def test_states_are_labelled_with_ideal_dynamics_of_their_own_subjects(mixed_sto
     np.testing.assert_allclose(y[first], expected, rtol=1e-5, atol=1e-3)
 
 
+def test_family_stride_samples_each_family(mixed_store):
+    from exo_pin.dataset.plan import FAMILIES
+
+    ds = open_dataset(mixed_store)
+    every = np.ones(len(FAMILIES), int)
+    every[FAMILIES.index("states")] = 3
+    kept = np.concatenate([f for _, _, f in ds.blocks(family_stride=every, with_family=True)])
+    counts = np.bincount(kept, minlength=len(FAMILIES))
+    fams = ds.families()
+    assert counts[FAMILIES.index("paper")] == fams["paper"]
+    states = ds.select("states").rows
+    assert counts[FAMILIES.index("states")] == int((states % 3 == 0).sum()) < fams["states"] / 2
+
+
 def test_moments_match_numpy(mixed_store):
     ds = open_dataset(mixed_store)
     x, y, _ = ds.arrays()
@@ -211,11 +225,16 @@ def _run(capsys, *args):
     (["train", "--data", "x.zarr", "--family-weight", "gym=2"], "--family-weight: expected FAMILY=WEIGHT"),
     (["train", "--data", "x.zarr", "--family-weight", "states=-1"], "--family-weight"),
     (["train", "--data", "x.zarr", "--scaler", "robust"], "--scaler"),
+    (["train", "--data", "x.zarr", "--family-stride", "states=0"], "--family-stride"),
+    (["train", "--data", "x.zarr", "--family-stride", "gym=2"], "--family-stride: expected FAMILY=N"),
     (["train", "--data", "x.zarr", "--model", "huge"], "--model"),
     (["track", "--controller", "hybrid", "--trajectory", "walking:slow:0.1", "--network", "no/such/dir"],
      "neither a shipped network"),
     (["track", "--controller", "pd", "--trajectory", "walking:brisk"], "--trajectory: expected walking"),
     (["compare", "--modes", "walking,running"], "--modes: unknown running"),
+    (["compare", "--network", "no/such/dir"], "neither a shipped network"),
+    (["anova", "--network", "no/such/dir"], "neither a shipped network"),
+    (["demo", "--network", "huge"], "neither a shipped network"),
     (["evaluate", "--network", "huge", "--test", "x.zarr"], "neither a shipped network"),
 ])
 def test_new_options_refuse_bad_values(capsys, tmp_path, args, needle):

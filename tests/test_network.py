@@ -201,11 +201,12 @@ def test_numba_caches_outside_the_package(tmp_path):
 
 
 def test_the_shipped_model_says_what_it_was_trained_from():
-    """Reproducible provenance: the data set's configuration hash (the paper grid's), the parent's hash."""
+    """Reproducible provenance: the data set's configuration hash, the parent's hash (the paper-grid network's
+    lineage; the shipped paper and wide networks: tests/test_recipes.py)."""
     from exo_pin.dataset import GenerationConfig
-    from exo_pin.network import load_pretrained
+    from exo_pin.network import PRETRAINED_DIR, load
 
-    _, meta = load_pretrained()
+    _, meta = load(PRETRAINED_DIR / "paper-grid")
     assert meta["trained_on"]["config_sha256"] == GenerationConfig.paper().hash()
     assert "/tmp" not in json.dumps(meta["trained_on"])
     assert len(meta["parent"]["sha256"]) == 64 and meta["parent"]["lineage"][-1]["sha256"] == meta["sha256"]

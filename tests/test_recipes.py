@@ -11,6 +11,7 @@ import pytest
 from exo_pin.cli import build_parser, generation_config, train_options
 from exo_pin.network import PRETRAINED_DIR
 from exo_pin.recipes import GENERATE_COMMAND, RECIPES, TRAINING_SET
+from exo_pin.training_run import TrainOptions
 
 
 def test_generate_command_is_the_training_set():
@@ -36,6 +37,9 @@ def test_shipped_network_came_from_its_recipe(name):
     opts = {k: v for k, v in meta["options"].items() if k != "progress"}
     want = json.loads(json.dumps({k: v for k, v in vars(recipe.options).items() if k != "progress"}))
     want["optimizer"] = recipe.options.resolved_optimizer
+    default = json.loads(json.dumps(vars(TrainOptions())))
+    for key in set(want) - set(opts):  # options added after the model was trained: at their defaults in the recipe
+        assert want.pop(key) == default[key], key
     assert opts == want
     assert meta["reproduce"]["command"] == recipe.command()
     assert meta["reproduce"]["seconds"]["train_s"] < 30 * 60

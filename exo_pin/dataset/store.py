@@ -270,20 +270,26 @@ class Dataset:
         return keep
 
     def blocks(self, split: str | None = None, seed: int = 0, stride: int = 1, rows_per_read: int = ROWS_PER_READ,
-               rng: np.random.Generator | None = None, with_family: bool = False) -> Iterator[tuple[NDArray, ...]]:
+               rng: np.random.Generator | None = None, with_family: bool = False,
+               family_stride: NDArray | None = None) -> Iterator[tuple[NDArray, ...]]:
         """(inputs, torques) of ``split`` in blocks of up to ``rows_per_read`` store rows.
 
         In store order; with ``rng``, the blocks in a random order and the rows of each block
         shuffled (the shuffled minibatches of first-order training, without loading the store).
-        ``with_family``: (inputs, torques, family index) instead.
+        ``with_family``: (inputs, torques, family index) instead. ``family_stride`` (one whole
+        number per :data:`~exo_pin.dataset.plan.FAMILIES` entry) keeps every n-th row of each
+        family on top of ``stride`` (per-family sampling).
         """
         n_blocks = -(-len(self) // rows_per_read)
         order = range(n_blocks) if rng is None else rng.permutation(n_blocks)
-        run_family = self.run_families() if with_family else None
+        run_family = self.run_families() if (with_family or family_stride is not None) else None
         for b in order:
             s = int(b) * rows_per_read
             x, y, run = self.arrays(s, s + rows_per_read)
             keep = self._keep(self.rows[s:s + rows_per_read], split, seed, stride)
+            if family_stride is not None:
+                every = np.asarray(family_stride, dtype=np.int64)[run_family[run]]
+                keep &= self.rows[s:s + rows_per_read] % every == 0
             x, y, run = x[keep], y[keep], run[keep]
             if rng is not None:
                 perm = rng.permutation(x.shape[0])
