@@ -41,13 +41,18 @@ class Recipe:
         return f"exo-pin reproduce {self.name} --work DIR"
 
 
+# The paper network's 973 weights cannot fit the random family's sprint-like torques (fifteen times the
+# grid's) and the grid's small ones at once (measured: docs/results.md); it is trained to serve the
+# paper's movements and walking, with the random family and the states sampled and weighted down.
 RECIPES = {
     "paper": Recipe("paper", TRAINING_SET,
                     TrainOptions(model="paper", optimizer="adam+lm", epochs=40, lr=1e-2, batch_size=2048,
                                  lm_samples=40_000, lm_time_limit_s=600.0,
-                                 family_weights=(("random", 0.1), ("states", 0.5)), progress=True),
+                                 family_weights=(("random", 0.02), ("states", 0.1)),
+                                 family_strides=(("random", 10), ("states", 4)), progress=True),
                     "--model paper --optimizer adam+lm --epochs 40 --lr 1e-2 --batch-size 2048 --lm-samples 40000 "
-                    "--lm-time-limit 600 --family-weight random=0.1 --family-weight states=0.5"),
+                    "--lm-time-limit 600 --family-weight random=0.02 --family-weight states=0.1 "
+                    "--family-stride random=10 --family-stride states=4"),
     "wide": Recipe("wide", TRAINING_SET,
                    TrainOptions(model="wide", optimizer="adam", epochs=100, lr=3e-3, batch_size=2048,
                                 family_weights=(("random", 0.1), ("states", 0.5)), progress=True),
