@@ -18,10 +18,14 @@ def test_every_subpackage_is_listed_for_the_wheel():
 def test_data_files_are_declared():
     config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]
     assert "coefficients/*.yaml" in config["exo_pin.urdf"] and "*.xacro" in config["exo_pin.urdf"]
-    shipped = {p.name for p in (ROOT / "exo_pin" / "pretrained").glob("*")}
-    if shipped:
-        assert {"model.json", "model.safetensors"} <= shipped
-        assert any(pattern.startswith("pretrained/") for pattern in config["exo_pin"])
+    # Every shipped network and the gait tables (with their licence notice) match a declared pattern.
+    for name in ("paper", "wide", "paper-grid"):
+        assert {p.name for p in (ROOT / "exo_pin" / "pretrained" / name).glob("*")} >= {"model.json", "model.safetensors"}
+    files = [p for sub in ("pretrained", "data") for p in (ROOT / "exo_pin" / sub).rglob("*") if p.is_file()]
+    assert any(p.name == "README.md" and "gait" in p.parts for p in files)
+    for f in files:
+        rel = f.relative_to(ROOT / "exo_pin")
+        assert any(rel.match(pattern) for pattern in config["exo_pin"]), f"{rel} is not declared in package-data"
 
 
 def test_the_benchmark_suites_import():
