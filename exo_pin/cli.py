@@ -630,8 +630,11 @@ def build_parser() -> argparse.ArgumentParser:
                                    "paper's movements, normative and random gait with other seeds, and both real walking "
                                    "classes, for subjects off the training grid; resumable.")
     p.add_argument("--output", "-o", required=True, metavar="DIR")
-    p.add_argument("--subjects", type=_subject_pairs, default=((65.0, 195.0), (72.0, 155.0)), metavar="H:W,...",
-                   help="held-out subjects, height in : weight lb (default 65:195,72:155)")
+    from .dataset.evalsets import HELD_OUT_SUBJECTS
+
+    p.add_argument("--subjects", type=_subject_pairs, default=HELD_OUT_SUBJECTS, metavar="H:W,...",
+                   help="held-out subjects, height in : weight lb (default "
+                        + ",".join(f"{h:g}:{w:g}" for h, w in HELD_OUT_SUBJECTS) + ")")
     p.add_argument("--seed", type=_count0, default=1000, help="seed of the gait motions (default 1000: not the training's)")
     p.add_argument("--motions", type=_count1, default=3, metavar="N", help="normative and random gait motions each (default 3)")
     p.add_argument("--workers", type=_count1, metavar="N")
@@ -648,9 +651,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=cmd_reproduce)
 
-    p = sub.add_parser("compare", help="every controller on the paper's motions: Tables 6-7, Figs 14-28, robustness",
-                       description="Run every controller on the sequential and simultaneous movements under one plant, "
-                                   "rate and integrator; write Tables 6-7 beside the paper's, figures and report.md.")
+    p = sub.add_parser("compare", help="every controller on the paper's motions and on walking: Tables 6-7, Figs 14-28, "
+                                       "robustness",
+                       description="Run every controller on the sequential and simultaneous movements and on normative "
+                                   "walking (slow and fast classes) under one plant, rate and integrator; write Tables 6-7 "
+                                   "beside the paper's, the walking rows, figures and report.md.")
     add_subject_options(p)
     p.add_argument("--output", "-o", required=True, metavar="DIR")
     p.add_argument("--controllers", default=",".join(CONTROLLER_NAMES), metavar="LIST")
