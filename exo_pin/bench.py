@@ -81,8 +81,7 @@ def _network_for(robot, net=None, name: str = "paper"):
     import torch
 
     from .features import Layout
-    from .network import CheckpointError, InverseDynamicsNet, load_pretrained
-    from .training_run import MODELS
+    from .network import MODELS, CheckpointError, InverseDynamicsNet, load_pretrained
 
     if net is None and robot.subject is not None and robot.nv == 7:
         try:

@@ -316,22 +316,21 @@ def _named_stores(items: list[str] | None, option: str) -> dict[str, str]:
     return out
 
 
-def _family_weight(text: str) -> tuple[str, float]:
-    from .dataset.plan import FAMILIES
+def _per_family(value, what: str):
+    """An argparse type for ``FAMILY=VALUE``, the value read by ``value`` (``what`` names it in errors)."""
+    def parse(text: str) -> tuple[str, float]:
+        from .dataset.plan import FAMILIES
 
-    fam, sep, w = text.partition("=")
-    if fam not in FAMILIES or not sep:
-        raise argparse.ArgumentTypeError(f"expected FAMILY=WEIGHT with FAMILY one of {', '.join(FAMILIES)}, got {text!r}")
-    return fam, _non_negative(w)
+        fam, sep, v = text.partition("=")
+        if fam not in FAMILIES or not sep:
+            raise argparse.ArgumentTypeError(f"expected FAMILY={what} with FAMILY one of {', '.join(FAMILIES)}, got {text!r}")
+        return fam, value(v)
+
+    return parse
 
 
-def _family_stride(text: str) -> tuple[str, int]:
-    from .dataset.plan import FAMILIES
-
-    fam, sep, n = text.partition("=")
-    if fam not in FAMILIES or not sep:
-        raise argparse.ArgumentTypeError(f"expected FAMILY=N with FAMILY one of {', '.join(FAMILIES)}, got {text!r}")
-    return fam, _count1(n)
+_family_weight = _per_family(_non_negative, "WEIGHT")
+_family_stride = _per_family(_count1, "N")
 
 
 def _sizes(text: str) -> tuple[int, ...]:
@@ -365,17 +364,10 @@ def cmd_evalsets(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from .network import load_network
     from .training_run import evaluate_checkpoint, metrics_table
 
     model = "paper" if args.network == "shipped" else args.network  # "shipped": the name before there were two
-    path = model if Path(model).is_dir() else None
-    if path is None:
-        load_network(model)  # an unknown name: bad input now
-        from .network import PRETRAINED_DIR
-
-        path = PRETRAINED_DIR / model
-    result = evaluate_checkpoint(path, _named_stores(args.eval, "--eval"), test=args.test, seed=args.seed,
+    result = evaluate_checkpoint(model, _named_stores(args.eval, "--eval"), test=args.test, seed=args.seed,
                                  max_rows=args.max_rows, normaliser=args.normaliser)
     if not result["metrics"]:
         raise ExoPinError("evaluate: give --test STORE.zarr and/or --eval NAME=STORE.zarr")

@@ -205,45 +205,38 @@ def _plots(results: dict[str, dict[str, SimResult]], out: Path) -> list[str]:
         fig.suptitle(title)
         save(fig, name)
 
+    def numbered(num, title, stem):
+        """A figure's title and file name, with the paper's figure number where it has one."""
+        return (f"Fig {num}: " if num else "") + title, f"fig{num}_{stem}.png" if num else f"{stem}.png"
+
     ref_style = {"color": "k", "linestyle": "--"}
     for mode, by_ctl in results.items():
-        ft, fe, fs = fig_numbers.get(mode, (None, None, None))
-        if "hybrid" in by_ctl and ft is None:  # walking: the same three figures, without paper numbers
+        ft, fe, fs = fig_numbers.get(mode, (None, None, None))  # walking: the same figures, no paper numbers
+        if "hybrid" in by_ctl:
             r = by_ctl["hybrid"]
             joints_figure([("reference", r.t, np.degrees(r.q_ref), {**ref_style, "lw": 1.2}),
-                           ("actual", r.t, np.degrees(r.q), {"lw": 0.9})],
-                          "q{} (deg)", f"hybrid, {mode}, reference and actual", f"hybrid_tracking_{mode}.png",
+                           ("actual", r.t, np.degrees(r.q), {"lw": 0.9})], "q{} (deg)",
+                          *numbered(ft, f"hybrid, {mode} movement, reference and actual", f"hybrid_tracking_{mode}"),
                           legend={"fontsize": 8})
-            if r.tau_ff is not None:
-                joints_figure([("network (feedforward)", r.t, r.tau_ff, {"lw": 0.9}),
-                               ("PD (feedback)", r.t, r.tau_fb, {"lw": 0.9})],
-                              "tau{} (N m)", f"hybrid, {mode}, torque split", f"hybrid_torque_split_{mode}.png",
-                              legend={"fontsize": 8})
-        elif "hybrid" in by_ctl:
-            r = by_ctl["hybrid"]
-            joints_figure([("reference", r.t, np.degrees(r.q_ref), {**ref_style, "lw": 1.2}),
-                           ("actual", r.t, np.degrees(r.q), {"lw": 0.9})],
-                          "q{} (deg)", f"Fig {ft}: hybrid, {mode} movement, reference and actual",
-                          f"fig{ft}_hybrid_tracking_{mode}.png", legend={"fontsize": 8})
             joints_figure([(None, r.t, np.degrees(r.error), {"lw": 0.9})], "e{} (deg)",
-                          f"Fig {fe}: hybrid, {mode} movement, tracking error", f"fig{fe}_hybrid_error_{mode}.png")
+                          *numbered(fe, f"hybrid, {mode} movement, tracking error", f"hybrid_error_{mode}"))
             if r.tau_ff is not None:
                 joints_figure([("network (feedforward)", r.t, r.tau_ff, {"lw": 0.9}),
-                               ("PD (feedback)", r.t, r.tau_fb, {"lw": 0.9})],
-                              "tau{} (N m)", f"Fig {fs}: hybrid, {mode} movement, torque split",
-                              f"fig{fs}_hybrid_torque_split_{mode}.png", legend={"fontsize": 8})
+                               ("PD (feedback)", r.t, r.tau_fb, {"lw": 0.9})], "tau{} (N m)",
+                              *numbered(fs, f"hybrid, {mode} movement, torque split", f"hybrid_torque_split_{mode}"),
+                              legend={"fontsize": 8})
         # Fig 22: every controller's tracking; and every controller's error on one page.
         # The reference from the longest run (a diverged run stops early).
         r = max(by_ctl.values(), key=lambda x: x.t.size)
         many = {"fontsize": 7, "ncol": 3}
         joints_figure([(n, x.t, np.degrees(x.q), {"lw": 0.8}) for n, x in by_ctl.items()]
                       + [("reference", r.t, np.degrees(r.q_ref), {**ref_style, "lw": 1.0})],
-                      "q{} (deg)", f"{'Fig 22: ' if ft else ''}tracking, every controller, {mode} movement",
-                      f"fig22_tracking_{mode}.png" if ft else f"tracking_{mode}.png", legend=many)
+                      "q{} (deg)", *numbered(22 if ft else None, f"tracking, every controller, {mode} movement",
+                                        f"tracking_{mode}"), legend=many)
         joints_figure([(n, x.t, np.degrees(np.abs(x.error)) + 1e-7, {"lw": 0.8}) for n, x in by_ctl.items()],
                       "|e{}| (deg)", f"|error| of every controller, {mode} movement", f"errors_all_{mode}.png",
                       log=True, legend=many)
-    # Figs 23-28: each controller's torques, sequential left, simultaneous right.
+    # Figs 23-28: each controller's torques, one column per movement (sequential, simultaneous, walking).
     names = list(next(iter(results.values())))
     fig_of = {"hybrid": 23, "ctc": 24, "mrctc": 25, "smc": 26, "adaptive": 27, "lqr": 28}
     for name in names:
@@ -255,9 +248,9 @@ def _plots(results: dict[str, dict[str, SimResult]], out: Path) -> list[str]:
                 axes[j, c].set_ylabel(f"tau{j + 1} (N m)")
             axes[0, c].set_title(mode)
             axes[-1, c].set_xlabel("t (s)")
-        num = fig_of.get(name)
-        fig.suptitle(f"{f'Fig {num}: ' if num else ''}joint torques, {name}")
-        save(fig, f"fig{num}_torques_{name}.png" if num else f"torques_{name}.png")
+        title, file_name = numbered(fig_of.get(name), f"joint torques, {name}", f"torques_{name}")
+        fig.suptitle(title)
+        save(fig, file_name)
     return written
 
 

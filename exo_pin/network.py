@@ -50,6 +50,7 @@ __all__ = [
     "load_pretrained",
     "load_network",
     "SHIPPED",
+    "MODELS",
     "DEFAULT_NETWORK",
     "PRETRAINED_DIR",
     "CheckpointError",
@@ -305,6 +306,8 @@ def load(directory: str | Path, device: str | torch.device = "cpu") -> tuple[Inv
     return net.to(device).eval(), meta
 
 
+MODELS = {"paper": PAPER_HIDDEN, "wide": (128, 128)}
+"""Hidden layer sizes by name: the paper's 23-21-14-7-7 MLP and a wider one (``train --model``, ``--hidden``)."""
 SHIPPED = ("paper", "wide")
 """The shipped networks (``exo_pin/pretrained/NAME``): the paper's 23-21-14-7-7 MLP and a wider MLP,
 both trained on the paper grid, the walking families and random states (README: how to reproduce)."""

@@ -56,6 +56,7 @@ def reference_from_spec(spec: str, rate_hz: float = 1000.0, what: str = "traject
         if not (math.isfinite(speed) and speed > 0):
             raise ExoPinError(f"{what}: the speed in {spec!r} must be a positive finite number of deg/s")
         return paper_motion(parts[1], speed, rate_hz)
+    leg = NOMINAL_LEG_M if subject is None else leg_length_m(subject.height_m)  # scales walking references
     for prefix, build in (("gait", gait_motion), ("normative", normative_motion)):
         if not spec.startswith(prefix + ":"):
             continue
@@ -71,8 +72,7 @@ def reference_from_spec(spec: str, rate_hz: float = 1000.0, what: str = "traject
             raise ExoPinError(f"{what}: the seed in {spec!r} must be a whole number >= 0")
         if duration and not (math.isfinite(duration["duration_s"]) and duration["duration_s"] > 0):
             raise ExoPinError(f"{what}: the duration in {spec!r} must be a positive finite number of seconds")
-        leg = {} if prefix == "gait" else {"leg_m": NOMINAL_LEG_M if subject is None else leg_length_m(subject.height_m)}
-        return build(seed, rate_hz=rate_hz, **duration, **leg)
+        return build(seed, rate_hz=rate_hz, **duration, **({} if prefix == "gait" else {"leg_m": leg}))
     if spec.startswith("walking:"):
         parts = spec.split(":")
         if len(parts) not in (2, 3) or not parts[1]:
@@ -85,7 +85,6 @@ def reference_from_spec(spec: str, rate_hz: float = 1000.0, what: str = "traject
                               f"a speed in m/s, got {spec!r}") from None
         if not (math.isfinite(seconds) and seconds > 0):
             raise ExoPinError(f"{what}: the duration in {spec!r} must be a positive finite number of seconds")
-        leg = NOMINAL_LEG_M if subject is None else leg_length_m(subject.height_m)
         try:
             return walking_motion(speed, seconds, rate_hz, leg)
         except ExoPinError as exc:

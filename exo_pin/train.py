@@ -174,7 +174,8 @@ def train_lm(net: InverseDynamicsNet, train: tuple, val: tuple, test: tuple | No
         hist.seconds.append(time.perf_counter() - t0)
 
     t0 = time.perf_counter()
-    state = _load_state(checkpoint, {"kind": "lm", "rows": int(xs["train"].shape[0]), "P": P})
+    expect = {"kind": "lm", "rows": int(xs["train"].shape[0]), "P": P}
+    state = _load_state(checkpoint, expect)
     if state is not None:
         theta, mu, fails, start = state["theta"], float(state["mu"]), int(state["fails"]), int(state["epoch"]) + 1
         best = (float(state["best_val"]), state["best"])
@@ -224,9 +225,8 @@ def train_lm(net: InverseDynamicsNet, train: tuple, val: tuple, test: tuple | No
             best, fails = (hist.val[-1], theta.clone()), 0
         else:
             fails += 1
-        _save_state(checkpoint, {"kind": "lm", "rows": int(xs["train"].shape[0]), "P": P, "theta": theta, "mu": mu,
-                                 "fails": fails, "epoch": epoch, "best_val": best[0], "best": best[1],
-                                 **_history_state(hist)})
+        _save_state(checkpoint, {**expect, "theta": theta, "mu": mu, "fails": fails, "epoch": epoch,
+                                 "best_val": best[0], "best": best[1], **_history_state(hist)})
         if fails >= max_fail:
             hist.stop_reason = f"validation failed to improve {max_fail} times"
             break

@@ -24,7 +24,7 @@ import torch
 from . import __version__
 from .dataset.store import open_dataset
 from .errors import ExoPinError
-from .network import InverseDynamicsNet, load, save
+from .network import MODELS, InverseDynamicsNet, load, save
 from .paper import PAPER_HIDDEN
 from .train import History, evaluate, fit_scalers, joint_loss_weights, plot_curves, train_adam, train_lm
 
@@ -33,8 +33,6 @@ __all__ = ["TrainOptions", "run_training", "package_provenance", "evaluate_check
 EVAL_ROWS = 200_000
 
 
-MODELS = {"paper": PAPER_HIDDEN, "wide": (128, 128)}
-"""Architectures by name: the paper's 23-21-14-7-7 MLP and a wider one (its hidden sizes: ``--hidden``)."""
 OPTIMIZERS = ("lm", "adam", "adam+lm")
 LM_MAX_PARAMETERS = 3000
 """LM's J'J is P x P: above this many weights (the wide MLP has 20,487) it is refused."""
@@ -201,10 +199,11 @@ def run_training(data: str | Path, output: str | Path, opts: TrainOptions = Trai
                                 time_limit_s=opts.time_limit_s, joint_weights=jw, family_weights=fw,
                                 family_stride=fs, checkpoint=out / "train_state_adam.pt"))
     if optimizer in ("lm", "adam+lm"):
-        train, fam = _lm_rows(ds, opts, fs)
+        # LM's in-memory rows and their families: a seeded sample of the training split
+        x, y, fam = ds.load("train", opts.seed, opts.stride, opts.lm_samples, with_family=True, family_stride=fs)
         limit = opts.lm_time_limit_s if optimizer == "adam+lm" else opts.time_limit_s
         epochs = opts.lm_epochs or (opts.epochs if optimizer == "lm" else None) or 1000
-        hists.append(train_lm(net, train, val, test, epochs=epochs, progress=opts.progress, time_limit_s=limit,
+        hists.append(train_lm(net, (x, y), val, test, epochs=epochs, progress=opts.progress, time_limit_s=limit,
                               joint_weights=jw, sample_weights=None if fw is None else fw[fam],
                               checkpoint=out / "train_state_lm.pt"))
     hist = hists[0] if len(hists) == 1 else _joined(hists)
@@ -230,21 +229,6 @@ def run_training(data: str | Path, output: str | Path, opts: TrainOptions = Trai
     return report
 
 
-def _lm_rows(ds, opts: TrainOptions, family_stride=None):
-    """LM's in-memory training rows and their families (a seeded sample of the training split)."""
-    import numpy as np
-
-    xs, ys, fs = [], [], []
-    stride = max(opts.stride, int(len(ds) * 0.7 // (2 * opts.lm_samples)))
-    for x, y, f in ds.blocks("train", opts.seed, stride, with_family=True, family_stride=family_stride):
-        xs.append(x), ys.append(y), fs.append(f)
-    x, y, f = np.concatenate(xs), np.concatenate(ys), np.concatenate(fs)
-    if x.shape[0] > opts.lm_samples:
-        pick = np.sort(np.random.default_rng(opts.seed).choice(x.shape[0], opts.lm_samples, replace=False))
-        x, y, f = x[pick], y[pick], f[pick]
-    return (x.astype(np.float64), y.astype(np.float64)), f.astype(np.int64)
-
-
 def _joined(hists: list[History]) -> History:
     out = History()
     offset = 0.0
@@ -260,7 +244,8 @@ def _joined(hists: list[History]) -> History:
 
 def evaluate_checkpoint(model: str | Path | None, stores: dict[str, str | Path], test: str | Path | None = None,
                         seed: int = 0, max_rows: int = EVAL_ROWS, normaliser: str | Path | None = None) -> dict:
-    """Per-joint RMSE and NMSE of a checkpoint (``None``: the shipped paper network) on data sets.
+    """Per-joint RMSE and NMSE of a checkpoint on data sets: a shipped network's name, a folder, or
+    ``None`` (the shipped paper network; :func:`~exo_pin.network.load_network`).
 
     ``test``: a training store, scored on its test split (the split :func:`run_training` held
     out with the same ``seed``); ``stores``: whole data sets by name (held-out subjects, speeds,
@@ -268,9 +253,9 @@ def evaluate_checkpoint(model: str | Path | None, stores: dict[str, str | Path],
     paper grid's test-split torque variance: of ``normaliser`` (a store) if given, else the one
     recorded in the checkpoint at training, else (older checkpoints) each set's own variance.
     """
-    from .network import load_pretrained
+    from .network import DEFAULT_NETWORK, load_network
 
-    net, meta = load_pretrained() if model is None else load(model)
+    net, meta = load_network(DEFAULT_NETWORK if model is None else model)
     if normaliser is not None:
         norm = nmse_normaliser(open_dataset(normaliser), seed)
     else:
@@ -281,7 +266,7 @@ def evaluate_checkpoint(model: str | Path | None, stores: dict[str, str | Path],
         metrics["test"] = evaluate(net, *open_dataset(test).load("test", seed=seed, max_rows=max_rows), var)
     for name, path in stores.items():
         metrics[name] = evaluate(net, *open_dataset(path).load(seed=seed, max_rows=max_rows), var)
-    return {"model": str(model) if model is not None else "shipped", "sha256": meta.get("sha256"),
+    return {"model": str(model) if model is not None else DEFAULT_NETWORK, "sha256": meta.get("sha256"),
             "nmse_normaliser": norm, "metrics": metrics}
 
 

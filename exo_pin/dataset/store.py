@@ -225,15 +225,21 @@ class Dataset:
         per_motion = np.array([FAMILIES.index(f) for f in fams] or [0], dtype=np.int8)
         return per_motion[self.root["run_motion"][:]]
 
+    def _runs(self) -> NDArray[np.bool_]:
+        """Which runs this data set serves (it always serves whole runs: their first rows tell)."""
+        off = self.root["run_offset"][:]
+        if not self.rows.size:
+            return np.zeros(off.size, bool)
+        at = np.minimum(np.searchsorted(self.rows, off), self.rows.size - 1)  # rows ascend
+        return self.root["run_done"][:] & (self.rows[at] == off)
+
     def families(self) -> dict[str, int]:
         """Rows per family present."""
         from .plan import FAMILIES
 
         counts = np.zeros(len(FAMILIES), np.int64)
-        fam = self.run_families()
-        lengths = self.root["run_length"][:]
-        done = self.root["run_done"][:]
-        np.add.at(counts, fam[done], lengths[done])
+        runs = self._runs()
+        np.add.at(counts, self.run_families()[runs], self.root["run_length"][:][runs])
         return {f: int(c) for f, c in zip(FAMILIES, counts) if c}
 
     def select(self, families: str | tuple[str, ...] | list[str]) -> Dataset:
@@ -244,11 +250,8 @@ class Dataset:
         bad = [f for f in wanted if f not in FAMILIES]
         if bad:
             raise ExoPinError(f"families: unknown {', '.join(bad)}; expected some of {', '.join(FAMILIES)}")
-        fam = self.run_families()
-        off, length, done = self.root["run_offset"][:], self.root["run_length"][:], self.root["run_done"][:]
-        keep = [np.arange(o, o + n) for o, n, d, f in zip(off, length, done, fam) if d and FAMILIES[f] in wanted]
-        rows = np.concatenate(keep).astype(np.int64) if keep else np.empty(0, np.int64)
-        return Dataset(self.root, rows, self.path)
+        runs = self._runs() & np.isin(self.run_families(), [FAMILIES.index(f) for f in wanted])
+        return Dataset(self.root, _run_rows(self.root, runs), self.path)
 
     def arrays(self, start: int = 0, stop: int | None = None) -> tuple[NDArray, NDArray, NDArray]:
         """(inputs, torques, run) of the finished rows ``start:stop`` (positions in :attr:`rows`)."""
@@ -299,28 +302,28 @@ class Dataset:
     def n_blocks(self, rows_per_read: int = ROWS_PER_READ) -> int:
         return -(-len(self) // rows_per_read)
 
-    def load(self, split: str | None = None, seed: int = 0, stride: int = 1,
-             max_rows: int | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def load(self, split: str | None = None, seed: int = 0, stride: int = 1, max_rows: int | None = None,
+             with_family: bool = False, family_stride: NDArray | None = None) -> tuple[NDArray, ...]:
         """Rows of ``split`` (or all rows), every ``stride``-th, at most ``max_rows``, as float64.
 
         With ``max_rows`` the stride grows so that about twice ``max_rows`` rows are read, spread
         over the whole store (every run contributes, memory stays bounded), then a seeded random
-        subset of ``max_rows`` is taken.
+        subset of ``max_rows`` is taken. ``with_family`` and ``family_stride`` as in :meth:`blocks`
+        (the families come back as int64).
         """
         if max_rows is not None:
             share = 1.0 if split is None else PAPER_SPLIT[SPLITS[split]]
             stride = max(stride, int(len(self) * share // (2 * max_rows)))
-        xs, ys = [], []
-        for x, y in self.blocks(split, seed, stride):
-            xs.append(x)
-            ys.append(y)
+        parts = list(zip(*self.blocks(split, seed, stride, with_family=True, family_stride=family_stride)))
         lay = self.layout
-        x = np.concatenate(xs) if xs else np.empty((0, lay.n_inputs), np.float32)
-        y = np.concatenate(ys) if ys else np.empty((0, lay.n_outputs), np.float32)
+        x = np.concatenate(parts[0]) if parts else np.empty((0, lay.n_inputs), np.float32)
+        y = np.concatenate(parts[1]) if parts else np.empty((0, lay.n_outputs), np.float32)
+        fam = np.concatenate(parts[2]) if parts else np.empty(0, np.int8)
         if max_rows is not None and x.shape[0] > max_rows:
             pick = np.sort(np.random.default_rng(seed).choice(x.shape[0], max_rows, replace=False))
-            x, y = x[pick], y[pick]
-        return x.astype(np.float64), y.astype(np.float64)
+            x, y, fam = x[pick], y[pick], fam[pick]
+        out = (x.astype(np.float64), y.astype(np.float64))
+        return (*out, fam.astype(np.int64)) if with_family else out
 
     def ranges(self) -> tuple[NDArray, NDArray, NDArray, NDArray]:
         """Per-column (input min, input max, torque min, torque max) over every finished row."""
@@ -364,6 +367,13 @@ class Dataset:
                 "package_version": self.root.attrs.get("package_version")}
 
 
+def _run_rows(root, runs: NDArray[np.bool_]) -> NDArray[np.int64]:
+    """Store row indices, ascending, of the runs selected by ``runs`` (a mask over the runs)."""
+    off, length = root["run_offset"][:], root["run_length"][:]
+    return np.concatenate([np.arange(o, o + n) for o, n, k in zip(off, length, runs) if k]
+                          or [np.empty(0, np.int64)]).astype(np.int64)
+
+
 def open_dataset(path: str | Path) -> Dataset:
     """Open a training set; rows of runs that are not done (an interrupted generate) are left out."""
     import zarr
@@ -375,7 +385,4 @@ def open_dataset(path: str | Path) -> Dataset:
         raise ExoPinError(f"data: {path} is a Zarr group but not an exo_pin training set (its format is not {FORMAT!r})")
     root = zarr.open_group(str(path), mode="r")
     _readable(root, path, "data")
-    done = root["run_done"][:]
-    off, length = root["run_offset"][:], root["run_length"][:]
-    rows = np.concatenate([np.arange(o, o + n) for o, n, d in zip(off, length, done) if d] or [np.empty(0, np.int64)])
-    return Dataset(root, rows.astype(np.int64), path)
+    return Dataset(root, _run_rows(root, root["run_done"][:]), path)
