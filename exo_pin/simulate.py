@@ -143,6 +143,10 @@ class SimResult:
     diverged: bool
     message: str
     subject: dict | None = None
+    estimate: Vector | None = None
+    """Adaptive controllers: the parameter estimate at each sample (n, 10 per link), else None."""
+    estimate_true: Vector | None = None
+    """The plant's own parameters (what the estimate is compared with), with ``estimate``."""
 
     @property
     def error(self) -> Vector:
@@ -169,7 +173,27 @@ class SimResult:
             "diverged": bool(self.diverged),
             "message": self.message,
             **({"feedback_rms_share": _share(self.tau_fb, self.tau)} if self.tau_fb is not None else {}),
+            **(self._estimate_metrics() if self.estimate is not None else {}),
         }
+
+    def parameter_error(self) -> Vector | None:
+        """Relative distance of the estimate from the plant's parameters at each sample
+        (:func:`~exo_pin.controllers.adaptive.parameter_distance`), None without an estimate."""
+        if self.estimate is None:
+            return None
+        if getattr(self, "_param_error", None) is None:
+            from .controllers.adaptive import parameter_distance
+
+            self._param_error = np.array([parameter_distance(e, self.estimate_true) for e in self.estimate])
+        return self._param_error
+
+    def _estimate_metrics(self) -> dict:
+        from .controllers.adaptive import physically_consistent
+
+        d = self.parameter_error()
+        return {"parameter_error": {"initial": float(d[0]), "final": float(d[-1]), "max": float(d.max())},
+                "estimate_physically_consistent": bool(all(physically_consistent(e) for e in self.estimate[::10])),
+                "estimate_final": self.estimate[-1].tolist()}
 
     def feedback_share(self) -> NDArray[np.float64] | None:
         """RMS of the feedback torque over RMS of the total, per joint (None without a split)."""
@@ -188,6 +212,10 @@ class SimResult:
         if self.tau_ff is not None:
             cols += [f"{p}{j}" for p in ("tau_ff", "tau_fb") for j in range(1, n + 1)]
             blocks += [self.tau_ff, self.tau_fb]
+        if self.estimate is not None:  # the estimated mass of each link that has one, and the distance
+            links = [i for i in range(self.estimate.shape[1] // 10) if self.estimate_true[10 * i] > 0]
+            cols += ["param_error"] + [f"mass_hat{i + 1}" for i in links]
+            blocks += [self.parameter_error()[:, None], self.estimate[:, [10 * i for i in links]]]
         np.savetxt(out / "timeseries.csv", np.hstack(blocks), delimiter=",", header=",".join(cols),
                    comments="", fmt="%.10g")
         return out
@@ -299,10 +327,16 @@ class _Log:
         self.q, self.v, self.tau, self.ticks = np.zeros((n, nv)), np.zeros((n, nv)), np.zeros((n, nv)), np.zeros(n)
         self.ff: Vector | None = None
         self.fb: Vector | None = None
+        self.est: Vector | None = None
 
-    def record(self, k: int, tau: Vector, split: tuple[Vector, Vector] | None) -> None:
-        """The torque at sample k and, for controllers that have one, its (feedforward, feedback) split."""
+    def record(self, k: int, tau: Vector, split: tuple[Vector, Vector] | None, estimate: Vector | None = None) -> None:
+        """The torque at sample k and, for controllers that have them, its (feedforward, feedback)
+        split and the controller's parameter estimate."""
         self.tau[k] = tau
+        if estimate is not None:
+            if self.est is None:
+                self.est = np.zeros((self.tau.shape[0], estimate.size))
+            self.est[k] = estimate
         if split is not None:
             if self.ff is None:
                 self.ff, self.fb = np.zeros_like(self.tau), np.zeros_like(self.tau)
@@ -319,6 +353,8 @@ class _Log:
             tau_ff=None if self.ff is None else self.ff[sl], tau_fb=None if self.fb is None else self.fb[sl],
             tau_ideal=_ideal_torques(plant, traj.q[sl], traj.qd[sl], traj.qdd[sl]), tick_us=self.ticks[sl],
             diverged=bool(diverged), message=message, subject=_subject(plant),
+            estimate=None if self.est is None else self.est[sl],
+            estimate_true=None if self.est is None else _link_parameters(plant.model),
         )
 
 
@@ -386,12 +422,18 @@ def simulate(
         tau = controller.compute(t, qm, vm, ref)
         log.ticks[k] = (time.perf_counter() - t0) * 1e6
         tau = _saturate(tau, limit)
-        log.record(k, tau, controller.last_split)
+        log.record(k, tau, controller.last_split, controller.estimate)
         if k == n - 1:
             break
         q, v = step(s, k, q, v, qm, vm, ref, tau)
         controller.advance(h, t, qm, vm, ref)
     return log.result(controller, plant, scheme, control_rate_hz, traj, last, diverged, message)
+
+
+def _link_parameters(model: pin.Model) -> Vector:
+    from .controllers.adaptive import link_parameters
+
+    return link_parameters(model)
 
 
 def _subject(plant: Plant) -> dict | None:

@@ -100,12 +100,18 @@ def test_adaptive_regressor_times_true_parameters_is_rnea(robot, rng):
 
 
 def test_adaptation_reduces_the_error_of_a_mismatched_model(robot):
+    """Plant +20 % mass: adaptation cuts the late error 10x without a dead zone; with the default
+    dead zone (5e-3 rad/s on s) the error settles at about dead_zone / Lambda."""
     plant = Plant(robot, mass_scale=1.2)
     motion = paper_motion("simultaneous", 100.0)
     fixed = simulate(make_controller("adaptive", robot, gamma=0.0), plant, motion)
-    adapting = simulate(make_controller("adaptive", robot), plant, motion)
+    exact = simulate(make_controller("adaptive", robot, dead_zone=0.0), plant, motion)
+    default = simulate(make_controller("adaptive", robot), plant, motion)
     tail = slice(2 * motion.n // 3, None)
-    assert np.abs(adapting.error[tail]).max() < 0.2 * np.abs(fixed.error[tail]).max()
+    late = {k: np.abs(r.error[tail]).max() for k, r in (("fixed", fixed), ("exact", exact), ("default", default))}
+    assert late["exact"] < 0.1 * late["fixed"], late
+    assert late["default"] < 0.35 * late["fixed"], late
+    assert late["default"] < 1.5 * 5e-3 / (3000.0 / 250.0), late
 
 
 def test_lqr_gain_matches_the_closed_form_on_integrators():

@@ -1,20 +1,41 @@
-"""Regressor-based adaptive control (``adaptive``; Slotine & Li 1987, the paper's ref [12]).
+"""Regressor-based adaptive control (``adaptive``; Slotine & Li 1987, the paper's ref [12]),
+made robust: the estimate is kept physically consistent and bounded, the adaptation gain is
+normalised, and a dead zone stops noise from driving it.
 
-The rigid-body dynamics are linear in the links' inertial parameters: ``rnea(q, v, a) =
-Y(q, v, a) theta + armature * a``, with Y from Pinocchio's ``computeJointTorqueRegressor`` and
-theta the 10 dynamic parameters of each link (mass, first moments, rotational inertia). With
-e = q_d - q, the reference velocity qd_r = qd_d + Lambda e and acceleration qdd_r = qdd_d +
-Lambda de, and s = de + Lambda e,
+The rigid-body dynamics are linear in the links' inertial parameters. With e = q_d - q, the
+reference velocity qd_r = qd_d + Lambda e and acceleration qdd_r = qdd_d + Lambda de, and
+s = de + Lambda e,
 
 .. math::
 
-    \\tau = Y(q, \\dot q, \\ddot q_r)\\,\\hat\\theta + J_m \\ddot q_r + \\hat\\tau_f(\\dot q) + K_D s,
-    \\qquad \\dot{\\hat\\theta} = \\Gamma\\, Y^T s
+    \\tau = Y(q, \\dot q, \\dot q_r, \\ddot q_r)\\,\\hat\\theta + J_m \\ddot q_r + \\hat\\tau_f(\\dot q) + K_D s,
+    \\qquad \\dot{\\hat\\phi} = \\mathrm{Proj}\\Big(\\frac{\\Gamma\\, Y_\\phi^T s_\\Delta}{n(Y)}\\Big)
 
-Departure from Slotine-Li: their regressor is Y(q, qd, qd_r, qdd_r), with the Coriolis matrix
-applied to qd_r; Pinocchio's regressor evaluates C(q, qd) qd instead, which differs by
-C(q, qd) s, a term that vanishes on the sliding surface. The motors' armature J_m and the
-friction model are taken as known. theta_hat starts at the model's parameters.
+* **Regressor.** Y theta = M(q) qdd_r + C(q, qd) qd_r + g(q), C from the Christoffel symbols (the
+  form Slotine-Li's proof needs). Pinocchio's ``computeJointTorqueRegressor(q, v, a)`` gives
+  M a + C(q, v) v + g; C(q, v) w is the symmetric bilinear form of c(v) = C(q, v) v, so
+  C(q, v) w = [c(v + w) - c(v - w)] / 4 (polarisation), three regressor calls per tick.
+* **Parameters.** Each massive link's 10 parameters (mass, first and second moments) are adapted
+  through its pseudo-inertia J = [[Sigma, m c], [m c^T, m]] (Wensing, Kim, Slotine 2017):
+  theta is physically consistent exactly when J is positive definite. The coordinates phi are
+  J's entries after scaling lengths by the link's radius of gyration, in an orthonormal basis of
+  symmetric matrices, so a scalar gain per link moves mass and moments alike and the
+  projection below is the Euclidean one of the adaptation metric (which keeps the
+  Lyapunov argument). Links without mass (the modified-DH intermediate frames) stay at zero.
+* **Projection.** Onto {J : lo I <= J <= hi I} (eigenvalues of the scaled J clipped): positive
+  definite (consistent) and bounded; lo and hi are the nominal link's extreme eigenvalues
+  divided and multiplied by ``bound`` (default 3, so a link may weigh a third to three times its
+  nominal mass).
+* **Normalised gain.** Adaptation acts as an integral action on s of gain Y Gamma Y^T; dividing by
+  n(Y) = 1 + ||Y Gamma^(1/2)||_F^2 / (K_D,min omega_a) keeps its corner frequency below omega_a
+  (``adapt_bandwidth``) whatever the speed. Without it the gain grows with the square of the
+  motion's accelerations and the law ran away within 0.05 s on fast gait (gait:4, 800 deg/s).
+* **Dead zone and leakage.** s_Delta = s minus its clip to +-``dead_zone`` per joint: sensor noise
+  (1e-3 rad/s on qd, 1e-4 rad on q give s noise of 1.6e-3 rad/s) does not adapt; an optional
+  sigma-modification (``sigma``) leaks the estimate toward the model's.
+
+The motors' armature J_m and the friction model are taken as known. The estimate starts at the
+model's parameters; :attr:`Adaptive.estimate` is recorded by the simulator every tick.
 """
 
 from __future__ import annotations
@@ -29,7 +50,8 @@ from ..model import Robot
 from ..paper import HYBRID_KP, HYBRID_KV
 from .base import Controller, Reference, Vector
 
-__all__ = ["Adaptive", "link_parameters"]
+__all__ = ["Adaptive", "link_parameters", "pseudo_inertias", "physically_consistent", "parameter_distance",
+           "InertialCoordinates"]
 
 
 def link_parameters(model: pin.Model) -> Vector:
@@ -37,58 +59,212 @@ def link_parameters(model: pin.Model) -> Vector:
     return np.concatenate([model.inertias[i].toDynamicParameters() for i in range(1, model.njoints)])
 
 
+def pseudo_inertias(theta: Vector) -> np.ndarray:
+    """The 4 x 4 pseudo-inertia of each link of the stacked parameters ``theta``: (links, 4, 4)."""
+    return np.array([pin.PseudoInertia.FromDynamicParameters(p).toMatrix() for p in np.reshape(theta, (-1, 10))])
+
+
+def physically_consistent(theta: Vector, tol: float = 0.0) -> bool:
+    """Whether every link of ``theta`` with mass has a positive-definite pseudo-inertia (a real
+    body: positive mass, inertia satisfying the triangle inequalities), smallest eigenvalue > ``tol``.
+    Links with every parameter zero (massless frames) are allowed."""
+    for J in pseudo_inertias(theta):
+        if np.any(J != 0.0) and np.linalg.eigvalsh(J)[0] <= tol:
+            return False
+    return True
+
+
+def _sym_basis() -> np.ndarray:
+    """An orthonormal basis (Frobenius) of symmetric 4 x 4 matrices: (10, 4, 4)."""
+    out = []
+    for i in range(4):
+        for j in range(i, 4):
+            E = np.zeros((4, 4))
+            E[i, j] = E[j, i] = 1.0 if i == j else np.sqrt(0.5)
+            out.append(E)
+    return np.array(out)
+
+
+_BASIS = _sym_basis()
+
+
+def _gyration_scale(J: np.ndarray) -> np.ndarray:
+    """S = diag(1/L, 1/L, 1/L, 1), L the radius of gyration sqrt(tr Sigma / m) of the body J."""
+    L = np.sqrt(np.trace(J[:3, :3]) / J[3, 3])
+    return np.diag([1 / L, 1 / L, 1 / L, 1.0])
+
+
+class InertialCoordinates:
+    """The adapted coordinates phi of the massive links of a model, and their projection.
+
+    For link i with scale S_i (from the nominal body), phi_i are the coordinates of S_i J_i S_i in
+    :data:`_BASIS`; theta_i = P_i phi_i with P_i a constant 10 x 10 matrix (J is linear in theta).
+    """
+
+    def __init__(self, theta0: Vector, bound: float = 3.0) -> None:
+        if not bound > 1.0:
+            raise ExoPinError(f"bound: must be > 1, got {bound!r}")
+        self.theta0 = np.asarray(theta0, dtype=float).copy()
+        J0 = pseudo_inertias(self.theta0)
+        self.links = [i for i, J in enumerate(J0) if J[3, 3] > 0]
+        if not physically_consistent(self.theta0):
+            raise ExoPinError("adaptive: the model's own inertial parameters are not physically consistent")
+        self.scale, self.P, self.lo, self.hi = [], [], [], []
+        for i in self.links:
+            S = _gyration_scale(J0[i])
+            Sinv = np.linalg.inv(S)
+            # theta of the body whose scaled pseudo-inertia is basis element k
+            P = np.column_stack([pin.PseudoInertia.FromMatrix(Sinv @ E @ Sinv).toDynamicParameters() for E in _BASIS])
+            lam = np.linalg.eigvalsh(S @ J0[i] @ S)
+            self.scale.append(S)
+            self.P.append(P)
+            self.lo.append(lam[0] / bound)
+            self.hi.append(lam[-1] * bound)
+        self.phi0 = self.to_phi(self.theta0)
+
+    @property
+    def size(self) -> int:
+        """Number of adapted coordinates (10 per massive link)."""
+        return 10 * len(self.links)
+
+    def to_phi(self, theta: Vector) -> Vector:
+        """The coordinates of ``theta``'s massive links."""
+        J = pseudo_inertias(theta)
+        return np.concatenate([np.einsum("kab,ab->k", _BASIS, S @ J[i] @ S) for i, S in zip(self.links, self.scale)])
+
+    def to_theta(self, phi: Vector) -> Vector:
+        """The full stacked parameters (massless links zero, as in the model) of ``phi``."""
+        theta = self.theta0.copy()
+        for n, (i, P) in enumerate(zip(self.links, self.P)):
+            theta[10 * i:10 * i + 10] = P @ phi[10 * n:10 * n + 10]
+        return theta
+
+    def regressor(self, Y: np.ndarray) -> np.ndarray:
+        """Y_phi = Y P: the regressor in the adapted coordinates (n x size)."""
+        return np.hstack([Y[:, 10 * i:10 * i + 10] @ P for i, P in zip(self.links, self.P)])
+
+    def project(self, phi: Vector) -> Vector:
+        """Euclidean projection of ``phi`` onto the consistent, bounded set: each link's scaled
+        pseudo-inertia with its eigenvalues clipped to [lo, hi]."""
+        out = np.empty_like(phi)
+        for n in range(len(self.links)):
+            Jt = np.einsum("k,kab->ab", phi[10 * n:10 * n + 10], _BASIS)
+            w, V = np.linalg.eigh(Jt)
+            Jt = (V * np.clip(w, self.lo[n], self.hi[n])) @ V.T
+            out[10 * n:10 * n + 10] = np.einsum("kab,ab->k", _BASIS, Jt)
+        return out
+
+
+def parameter_distance(theta_hat: Vector, theta_true: Vector) -> float:
+    """Relative distance of an estimate from the true parameters: the Frobenius norm of the
+    pseudo-inertias' difference over the true ones', lengths scaled by each true link's radius of
+    gyration (mass, first and second moments weigh alike). 0: exact."""
+    Jh, Jt = pseudo_inertias(theta_hat), pseudo_inertias(theta_true)
+    num = den = 0.0
+    for a, b in zip(Jh, Jt):
+        if b[3, 3] <= 0:
+            continue
+        S = _gyration_scale(b)
+        num += float(np.sum((S @ (a - b) @ S) ** 2))
+        den += float(np.sum((S @ b @ S) ** 2))
+    return float(np.sqrt(num / den))
+
+
 class Adaptive(Controller):
-    """Adaptive computed torque on the model ``robot`` (its parameters are the initial estimate).
+    """Robust Slotine-Li adaptive control on the model ``robot`` (its parameters: the initial estimate).
 
     Args:
         lam: Lambda, 1/s, the sliding surface's pole.
         kd: K_D, N m s/rad, the feedback on s.
-        gamma: adaptation rate: Gamma = gamma * diag(|theta_0| + 1e-3), so each parameter adapts in
-            proportion to its own size (parameters span 1e-4 kg m^2 to 10 kg). With the default 10,
-            under a +20 % mass error on the simultaneous movement at 100 deg/s, the maximum error over
-            the last third falls from 0.108 deg (gamma = 0) to 0.007 deg (1: 0.029; 100: 0.0014).
+        gamma: adaptation gain, 1/(N m s) per unit of the scaled coordinates, scaled by each
+            link's nominal mass (Gamma_i = gamma m_i). Default 200.
+        adapt_bandwidth: omega_a, 1/s: the normalisation keeps the adaptation's integral
+            corner below it (default 20, under the loop's slow pole Kp/Kv = 12 1/s times 2).
+        dead_zone: per-joint dead zone on s, rad/s (default 5e-3: three times the s noise of
+            1e-3 rad/s velocity and 1e-4 rad position noise; the tracking error it admits,
+            dead_zone / Lambda, is 0.024 deg).
+        sigma: sigma-modification (leakage toward the model's parameters), 1/s; default 0 (the
+            projection already bounds the estimate).
+        bound: each link's scaled pseudo-inertia stays within [1/bound, bound] times its
+            nominal extreme eigenvalues (default 3).
     """
 
     name = "adaptive"
 
     def __init__(self, robot: Robot, lam: float | Vector = HYBRID_KP / HYBRID_KV, kd: float | Vector = HYBRID_KV,
-                 gamma: float = 10.0, compensate_friction: bool = True) -> None:
+                 gamma: float = 200.0, adapt_bandwidth: float = 20.0, dead_zone: float | Vector = 5e-3,
+                 sigma: float = 0.0, bound: float = 3.0, compensate_friction: bool = True) -> None:
         super().__init__()
         n = robot.nv
         self.model, self.data = robot.model, robot.model.createData()
         self.lam = np.broadcast_to(np.asarray(lam, dtype=float), (n,)).copy()
         self.kd = np.broadcast_to(np.asarray(kd, dtype=float), (n,)).copy()
-        if np.any(self.lam <= 0) or np.any(self.kd <= 0) or not gamma >= 0:
-            raise ExoPinError("lam, kd: must be positive; gamma: must be >= 0")
-        self.theta0 = link_parameters(self.model)
-        self.gamma = float(gamma) * (np.abs(self.theta0) + 1e-3)
+        self.dead_zone = np.broadcast_to(np.asarray(dead_zone, dtype=float), (n,)).copy()
+        if np.any(self.lam <= 0) or np.any(self.kd <= 0):
+            raise ExoPinError("lam, kd: must be positive")
+        for key, x in (("gamma", gamma), ("sigma", sigma)):
+            if not (np.isfinite(x) and x >= 0):
+                raise ExoPinError(f"{key}: must be >= 0 and finite, got {x!r}")
+        if not (np.isfinite(adapt_bandwidth) and adapt_bandwidth > 0):
+            raise ExoPinError(f"adapt_bandwidth: must be positive, got {adapt_bandwidth!r}")
+        if not np.all(np.isfinite(self.dead_zone)) or np.any(self.dead_zone < 0):
+            raise ExoPinError("dead_zone: must be >= 0 and finite")
+        self.coords = InertialCoordinates(link_parameters(self.model), bound)
+        masses = np.repeat([self.model.inertias[i + 1].mass for i in self.coords.links], 10)
+        self.gain = float(gamma) * masses  # diagonal of Gamma in phi
+        self.adapt_bandwidth, self.sigma = float(adapt_bandwidth), float(sigma)
         self.armature = np.array(self.model.armature, dtype=float)
         self.friction: StribeckFriction | None = robot.friction if compensate_friction else None
         self.reset()
 
     def reset(self) -> None:
         super().reset()
-        self.theta = self.theta0.copy()
+        self.phi = self.coords.phi0.copy()
+        self.estimate = self.coords.to_theta(self.phi)
 
-    def _terms(self, q: Vector, v: Vector, ref: Reference) -> tuple[Vector, Vector, Vector]:
+    @property
+    def theta0(self) -> Vector:
+        """The model's parameters (the initial estimate)."""
+        return self.coords.theta0
+
+    def _regressor(self, q: Vector, v: Vector, w: Vector, a: Vector) -> np.ndarray:
+        """Y with Y theta = M(q) a + C(q, v) w + g(q) (Christoffel C; module docstring)."""
+        m, d = self.model, self.data
+        Y = pin.computeJointTorqueRegressor(m, d, q, np.zeros_like(v), a).copy()
+        Yp = pin.computeJointTorqueRegressor(m, d, q, v + w, np.zeros_like(a)).copy()
+        Ym = pin.computeJointTorqueRegressor(m, d, q, v - w, np.zeros_like(a))
+        Y += 0.25 * (Yp - Ym)
+        return Y
+
+    def _terms(self, q: Vector, v: Vector, ref: Reference) -> tuple[np.ndarray, Vector, Vector]:
         e, de = ref.q - q, ref.qd - v
         a_r = ref.qdd + self.lam * de
         s = de + self.lam * e
-        Y = pin.computeJointTorqueRegressor(self.model, self.data, q, v, a_r)
-        return Y, a_r, s
+        return self._regressor(q, v, ref.qd + self.lam * e, a_r), a_r, s
 
     def compute(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
         Y, a_r, s = self._terms(q, v, ref)
-        ff = Y @ self.theta + self.armature * a_r
+        ff = Y @ self.estimate + self.armature * a_r
         if self.friction is not None:
             ff += self.friction.torque(v)
         fb = self.kd * s
         self.last_split = (ff, fb)
         return ff + fb
 
+    def phi_rate(self, Y: np.ndarray, s: Vector) -> Vector:
+        """d phi/dt before projection: normalised gradient on the dead-zoned s, with leakage."""
+        Yp = self.coords.regressor(Y)
+        s_dz = s - np.clip(s, -self.dead_zone, self.dead_zone)
+        norm = 1.0 + float(np.sum(Yp * Yp * self.gain)) / (float(self.kd.min()) * self.adapt_bandwidth)
+        rate = self.gain * (Yp.T @ s_dz) / norm
+        if self.sigma:
+            rate -= self.sigma * (self.phi - self.coords.phi0)
+        return rate
+
     def advance(self, dt: float, t: float, q: Vector, v: Vector, ref: Reference) -> None:
         Y, _, s = self._terms(q, v, ref)
-        self.theta = self.theta + dt * self.gamma * (Y.T @ s)
+        self.phi = self.coords.project(self.phi + dt * self.phi_rate(Y, s))
+        self.estimate = self.coords.to_theta(self.phi)
 
     def feedback_jacobian(self, t: float, q: Vector, v: Vector, ref: Reference) -> tuple[Vector, Vector]:
         # The stiff part: K_D s and the model's M(q) Lambda on de (through qdd_r).

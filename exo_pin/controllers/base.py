@@ -14,6 +14,8 @@ Two optional hooks serve the simulator:
   is a pure function of (t, state, reference) and the controller's state.
 * :attr:`Controller.last_split` holds (feedforward, feedback) torques of the last call for
   controllers that have such a split (Figs 16 and 19), else ``None``.
+* :attr:`Controller.estimate` holds an adaptive controller's current parameter estimate (the
+  regressor's order, 10 per link), else ``None``; the simulator records it every sample.
 """
 
 from __future__ import annotations
@@ -44,6 +46,7 @@ class Controller(abc.ABC):
 
     def __init__(self) -> None:
         self.last_split: tuple[Vector, Vector] | None = None
+        self.estimate: Vector | None = None
 
     def reset(self) -> None:
         """Forget internal state before a new run (integrators, adaptive estimates, ...)."""
