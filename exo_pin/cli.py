@@ -180,12 +180,29 @@ def network_from_args(args: argparse.Namespace) -> str:
     return args.network
 
 
-def load_reference(spec: str, rate_hz: float, subject: Subject | None = None):
+def load_reference(spec: str, rate_hz: float, subject: Subject | None = None, check_limits: bool = True):
     """``--trajectory``'s trajectory: :func:`exo_pin.references.reference_from_spec` (a CSV path,
     ``paper:MODE:SPEED`` or ``gait:SEED[:SECONDS]``), its messages naming the option."""
     from .references import reference_from_spec
 
-    return reference_from_spec(spec, rate_hz, what="--trajectory", subject=subject)
+    return reference_from_spec(spec, rate_hz, what="--trajectory", subject=subject, check_limits=check_limits)
+
+
+def limit_messages(report: dict) -> list[str]:
+    """The stderr lines of ``track --limits warn|clip``: one per joint outside the range (warn) or changed (clip)."""
+    lines = []
+    for key, j in report["joints"].items():
+        which = {"upper": "its upper limit", "lower": "its lower limit", "both": "its limits"}[j["limit"]]
+        joint = f"{key} ({j['name']}, range of motion {j['lower_deg']:g} .. {j['upper_deg']:g} deg)"
+        share = f"{j['samples']} samples ({100 * j['fraction']:.1f} % of the reference, {j['duration_s']:.3g} s)"
+        if report["mode"] == "warn":
+            lines.append(f"exo-pin: warning: {joint}: the reference goes up to {j['max_excess_deg']:.2f} deg beyond "
+                         f"{which} for {share}; tracked as given (--limits warn)")
+        elif report["mode"] == "clip":
+            lines.append(f"exo-pin: {joint}: the reference, up to {j['max_excess_deg']:.2f} deg beyond {which}, was "
+                         f"saturated smoothly inside the range: cut by up to {j['max_cut_deg']:.2f} deg, {share} "
+                         f"changed (--limits clip)")
+    return lines
 
 
 def cmd_track(args: argparse.Namespace) -> int:
@@ -199,7 +216,12 @@ def cmd_track(args: argparse.Namespace) -> int:
     robot = load_subject(subject, args.coefficients, geometry=False)
     opts = {"net": network_from_args(args)} if args.controller == "hybrid" else {}
     controller = make_controller(args.controller, robot, **opts)
-    trajectory = load_reference(args.trajectory, args.control_rate, subject)
+    from .references import apply_limits
+
+    trajectory = load_reference(args.trajectory, args.control_rate, subject, check_limits=args.limits == "refuse")
+    trajectory, limits_report = apply_limits(trajectory, args.limits)
+    for line in limit_messages(limits_report):
+        print(line, file=sys.stderr)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", SingularityWarning)
         warn_near_singularity(trajectory.q, what=f"trajectory {trajectory.name or args.trajectory}")
@@ -220,6 +242,9 @@ def cmd_track(args: argparse.Namespace) -> int:
           f"{subject}, {args.scheme} at {args.control_rate:g} Hz", file=sys.stderr)
     result = simulate(controller, plant, trajectory, scheme=args.scheme, control_rate_hz=args.control_rate)
     out = result.write(args.output)
+    metrics_file = out / "metrics.json"  # SimResult.write's, with what --limits did to the reference
+    written = json.loads(metrics_file.read_text(encoding="utf-8"))
+    metrics_file.write_text(json.dumps({**written, "reference_limits": limits_report}, indent=2), encoding="utf-8")
     metrics = result.metrics()
     print(json.dumps({k: metrics[k] for k in ("max_abs_error_deg", "rms_error_deg", "peak_abs_torque_nm",
                                                "mean_tick_us", "diverged")}, indent=1))
@@ -497,6 +522,7 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     from .motions import DEFAULT_SPEED_DEG_S
+    from .references import LIMIT_MODES
     from .simulate import SCHEMES
     from .subject import DEFAULT_HEIGHT_IN, DEFAULT_WEIGHT_LB
 
@@ -529,6 +555,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--noise-q", type=_non_negative, default=0.0, metavar="RAD", help="position sensor noise, std")
     p.add_argument("--noise-v", type=_non_negative, default=0.0, metavar="RAD_S", help="velocity sensor noise, std")
     p.add_argument("--torque-limits", action="store_true", help="saturate at the URDF's effort limits")
+    p.add_argument("--limits", default="refuse", choices=LIMIT_MODES,
+                   help="a reference outside the range of motion: refuse (default) a file more than 10 deg beyond it; "
+                        "warn: track it as given, one warning per joint outside (how far, how long); clip: saturate it "
+                        "smoothly inside the range (velocities and accelerations by the chain rule) and report the cut "
+                        "on stderr and in metrics.json")
     p.add_argument("--seed", type=_count0, default=0, help="seed of the sensor noise")
     add_network_option(p)
     p.set_defaults(func=cmd_track)

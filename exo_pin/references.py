@@ -14,6 +14,11 @@ The forms (what ``exo-pin track --trajectory`` accepts):
   --gait normative:N`` motions), by :func:`exo_pin.walking.normative_motion` (default 4 s);
 * anything else — the path of a trajectory CSV (``docs/conventions.md``), by
   :func:`exo_pin.trajectory.read_csv`, checked against the leg's range of motion.
+
+What a reference outside the range of motion gets (``exo-pin track --limits``) is
+:func:`apply_limits`'s: ``refuse`` (a file more than 10 deg out is refused on reading),
+``warn`` (tracked as given, its excess reported) or ``clip`` (saturated smoothly inside by
+:func:`exo_pin.trajectory.clip_to_limits`).
 """
 
 from __future__ import annotations
@@ -22,18 +27,25 @@ import math
 
 from .errors import ExoPinError
 from .motions import MODES, gait_motion, paper_motion
+from .resources import JOINT_NAMES, rom_limits
 from .subject import Subject
-from .trajectory import Trajectory, read_csv
+from .trajectory import CLIP_MARGIN_RAD, LIMIT_MARGIN_RAD, Trajectory, clip_to_limits, limit_excess, read_csv
 from .walking import NOMINAL_LEG_M, leg_length_m, normative_motion, parse_speed, walking_motion
 
-__all__ = ["reference_from_spec"]
+__all__ = ["reference_from_spec", "apply_limits", "LIMIT_MODES"]
+
+LIMIT_MODES = ("refuse", "clip", "warn")
+"""What a reference outside the range of motion gets (``exo-pin track --limits``); the first is the default."""
 
 
 def reference_from_spec(spec: str, rate_hz: float = 1000.0, what: str = "trajectory",
-                        subject: Subject | None = None) -> Trajectory:
+                        subject: Subject | None = None, check_limits: bool = True) -> Trajectory:
     """The trajectory ``spec`` names (forms in the module docstring), built-in motions sampled at ``rate_hz``.
 
     ``subject`` sets the leg length that scales a ``walking:`` reference (default: a 0.9 m leg).
+
+    ``check_limits``: a file with an angle more than 10 deg beyond the range of motion is refused
+    (the default); false: it is read as it is, for :func:`apply_limits` to clip or report.
 
     ``what`` prefixes the error messages (the CLI passes its option, ``--trajectory``). A CSV is
     read at its own samples (``rate_hz`` does not resample it).
@@ -89,4 +101,39 @@ def reference_from_spec(spec: str, rate_hz: float = 1000.0, what: str = "traject
             return walking_motion(speed, seconds, rate_hz, leg)
         except ExoPinError as exc:
             raise ExoPinError(f"{what}: {exc}") from None
-    return read_csv(spec)
+    return read_csv(spec, limits_margin_rad=LIMIT_MARGIN_RAD if check_limits else None)
+
+
+def apply_limits(trajectory: Trajectory, mode: str = "refuse", margin_rad: float = CLIP_MARGIN_RAD,
+                 ) -> tuple[Trajectory, dict]:
+    """The reference ``mode`` makes of ``trajectory`` against the leg's range of motion, and a report.
+
+    Args:
+        trajectory: the leg's reference (seven joints).
+        mode: one of :data:`LIMIT_MODES`. ``refuse``: returned as it is (the refusal of a file far
+            outside happens on reading, :func:`reference_from_spec`); ``warn``: returned as it
+            is; ``clip``: saturated smoothly inside the range,
+            :func:`exo_pin.trajectory.clip_to_limits` with ``margin_rad``.
+        margin_rad: the clip's band inside each limit, rad (default 2 deg).
+
+    Returns:
+        ``(reference, report)``; the report, for ``metrics.json``'s ``reference_limits``, is
+        ``{"mode": mode, "joints": {...}}`` with, for each joint outside the range (``refuse``,
+        ``warn``) or changed by the clip (``clip``, which adds ``margin_deg``), keyed ``q1`` ...
+        ``q7``: its ``name``, ``lower_deg`` and ``upper_deg``, ``max_excess_deg`` (how far beyond
+        the range it goes), ``samples``, ``fraction`` and ``duration_s`` (of the samples outside,
+        or changed) and, for ``clip``, ``max_cut_deg`` (the largest change, deg).
+    """
+    if mode not in LIMIT_MODES:
+        raise ExoPinError(f"limits: expected one of {', '.join(LIMIT_MODES)}, got {mode!r}")
+    lo, hi = rom_limits()
+    if mode == "clip":
+        trajectory, clip = clip_to_limits(trajectory, lo, hi, margin_rad)
+        joints, extra = clip["joints"], {"margin_deg": clip["margin_deg"]}
+    else:
+        joints, extra = limit_excess(trajectory, lo, hi), {}
+    for key, entry in joints.items():
+        j = int(key[1:]) - 1
+        joints[key] = {"name": JOINT_NAMES[j], "lower_deg": math.degrees(lo[j]), "upper_deg": math.degrees(hi[j]),
+                       **entry}
+    return trajectory, {"mode": mode, **extra, "joints": joints}

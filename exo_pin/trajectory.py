@@ -10,6 +10,9 @@ rows): recordings are noisy and sampled at tens to hundreds of hertz, and finite
 would amplify the noise. UTF-8 with or without a byte-order mark is read, other 8-bit text
 too. A malformed file is
 refused with a message naming the file, the row (as the file's line number) and the column.
+
+A reference outside the range of motion can be saturated smoothly inside it
+(:func:`clip_to_limits`) or measured (:func:`limit_excess`); ``exo-pin track --limits`` chooses.
 """
 
 from __future__ import annotations
@@ -25,11 +28,14 @@ from numpy.typing import ArrayLike, NDArray
 from .errors import ExoPinError
 from .resources import rom_limits
 
-__all__ = ["Trajectory", "read_csv", "write_csv", "LIMIT_MARGIN_RAD", "TrajectoryFileError"]
+__all__ = ["Trajectory", "read_csv", "write_csv", "LIMIT_MARGIN_RAD", "CLIP_MARGIN_RAD", "TrajectoryFileError",
+           "clip_to_limits", "limit_excess"]
 
 N_JOINTS = 7
 LIMIT_MARGIN_RAD = math.radians(10.0)
 """How far beyond a joint limit a file's angle may go before the file is refused."""
+CLIP_MARGIN_RAD = math.radians(2.0)
+"""Width of the band inside each limit where :func:`clip_to_limits` bends the reference."""
 
 
 class TrajectoryFileError(ExoPinError):
@@ -186,15 +192,19 @@ def _derive(t: NDArray, q: NDArray, progress: bool = False) -> tuple[NDArray, ND
 
 
 def read_csv(path: str | Path, limits: tuple[ArrayLike, ArrayLike] | None = None,
-             n_joints: int = N_JOINTS, progress: bool = True) -> Trajectory:
+             n_joints: int = N_JOINTS, progress: bool = True,
+             limits_margin_rad: float | None = LIMIT_MARGIN_RAD) -> Trajectory:
     """Read a trajectory CSV per the conventions.
 
     Args:
         path: the file.
-        limits: (lower, upper) joint limits, rad; angles more than 10 deg beyond them are refused.
-            Defaults to the leg's range of motion (:func:`exo_pin.resources.rom_limits`) when
-            ``n_joints`` is 7.
+        limits: (lower, upper) joint limits, rad; angles more than ``limits_margin_rad`` beyond
+            them are refused. Defaults to the leg's range of motion
+            (:func:`exo_pin.resources.rom_limits`) when ``n_joints`` is 7.
         n_joints: number of joint columns.
+        limits_margin_rad: how far beyond ``limits`` an angle may go (default
+            :data:`LIMIT_MARGIN_RAD`, 10 deg); None: angles are not checked against the limits
+            (``exo-pin track --limits clip|warn``, which handle them after reading).
         progress: a progress bar on stderr while a long recording is smoothed.
 
     Raises:
@@ -261,11 +271,11 @@ def read_csv(path: str | Path, limits: tuple[ArrayLike, ArrayLike] | None = None
         raise TrajectoryFileError(f"{where}: row {r}, column t: a time step of {float(dt[tiny[0]]):.3g} s, under "
                                   f"1/1000 of the median step {float(np.median(dt)):.3g} s (a duplicated sample?)")
     q = data[:, 1:1 + n_joints]
-    if limits is None and n_joints == N_JOINTS:
+    if limits is None and n_joints == N_JOINTS and limits_margin_rad is not None:
         limits = rom_limits()
-    if limits is not None:
+    if limits is not None and limits_margin_rad is not None:
         lo, hi = (np.asarray(x, dtype=float) for x in limits)
-        out = (q < lo - LIMIT_MARGIN_RAD) | (q > hi + LIMIT_MARGIN_RAD)
+        out = (q < lo - limits_margin_rad) | (q > hi + limits_margin_rad)
         if out.any():
             r, j = map(int, np.argwhere(out)[0])
             raise TrajectoryFileError(
@@ -301,3 +311,124 @@ def write_csv(trajectory: Trajectory, path: str | Path, derivatives: bool = True
         blocks += [trajectory.qd, trajectory.qdd]
     np.savetxt(path, np.hstack(blocks), delimiter=",", header=",".join(cols), comments="", fmt="%.17g")
     return path
+
+
+def _sample_durations(t: NDArray) -> NDArray:
+    """Each sample's share of the time span (half the steps on either side): they add up to it."""
+    dt = np.diff(t)
+    return np.concatenate([[0.0], dt / 2]) + np.concatenate([dt / 2, [0.0]])
+
+
+def _samples_report(t: NDArray, mask: NDArray) -> dict:
+    """How many samples ``mask`` marks, their fraction and the time they cover."""
+    return {"samples": int(mask.sum()), "fraction": float(mask.mean()),
+            "duration_s": float(_sample_durations(t)[mask].sum())}
+
+
+def _bounds(traj: Trajectory, lo: ArrayLike, hi: ArrayLike) -> tuple[NDArray, NDArray]:
+    n = traj.q.shape[1]
+    lo, hi = (np.broadcast_to(np.asarray(x, dtype=float), (n,)) for x in (lo, hi))
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(lo < hi)):
+        raise ExoPinError("limits: need finite lower limits below the upper ones")
+    return lo, hi
+
+
+def limit_excess(traj: Trajectory, lo: ArrayLike, hi: ArrayLike) -> dict[str, dict]:
+    """How far and how long each joint of ``traj`` lies outside ``[lo, hi]``.
+
+    Args:
+        traj: the trajectory.
+        lo, hi: lower and upper limits per joint, rad.
+
+    Returns:
+        For each joint with a sample outside, keyed ``q1``, ``q2``, ...: ``max_excess_deg`` (the
+        largest distance beyond a limit, deg), ``limit`` (``lower``, ``upper`` or ``both``: which
+        limits it crosses), ``samples``, ``fraction`` (of all samples) and ``duration_s`` (the
+        time those samples cover). Empty where the trajectory is inside.
+    """
+    lo, hi = _bounds(traj, lo, hi)
+    below, above = np.maximum(lo - traj.q, 0.0), np.maximum(traj.q - hi, 0.0)
+    out = {}
+    for j in range(traj.q.shape[1]):
+        b, a = below[:, j].max() > 0, above[:, j].max() > 0
+        if b or a:
+            out[f"q{j + 1}"] = {"max_excess_deg": math.degrees(max(below[:, j].max(), above[:, j].max())),
+                                "limit": "both" if (a and b) else ("upper" if a else "lower"),
+                                **_samples_report(traj.t, (below[:, j] > 0) | (above[:, j] > 0))}
+    return out
+
+
+def _soft_side(x: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+    """g(x) = 1 - tanh(x), -g'(x) = sech^2(x) and g''(x) = 2 tanh(x) sech^2(x) for x >= 0, without overflow."""
+    e = np.exp(-2.0 * x)  # in (0, 1]: tanh(x) = (1 - e) / (1 + e)
+    g = 2.0 * e / (1.0 + e)
+    sech2 = 4.0 * e / (1.0 + e) ** 2
+    return g, sech2, 2.0 * (1.0 - e) / (1.0 + e) * sech2
+
+
+def clip_to_limits(traj: Trajectory, lo: ArrayLike, hi: ArrayLike,
+                   margin_rad: float = CLIP_MARGIN_RAD) -> tuple[Trajectory, dict]:
+    """Saturate a trajectory smoothly inside joint limits, its derivatives by the chain rule.
+
+    Smooth, not a hard clip: a hard clip has a kink where the reference meets the limit, an
+    infinite acceleration there, which inverse-dynamics-based controllers turn into torque spikes.
+
+    Each angle goes through ``f``, the identity on ``[lo + m, hi - m]`` (``m = margin_rad``) and
+    beyond ``c = hi - m`` the soft saturation ``f(q) = c + m tanh((q - c) / m)`` (mirrored at the
+    lower limit). ``f`` is strictly increasing, twice continuously differentiable where the
+    identity ends (value, slope 1 and curvature 0 match), tends to the limit and never passes
+    it: however far out the reference goes, it is saturated. Velocities and accelerations follow
+    by the chain rule, ``qd' = f'(q) qd`` and ``qdd' = f''(q) qd^2 + f'(q) qdd``, so the result
+    stays consistent (its derivatives are the derivatives of its positions).
+
+    Only a limit that the trajectory passes is bent: a joint side that stays within its limit,
+    even one that reaches it (Fig 10's movements end at the range of motion), is left as it is,
+    and a trajectory inside the limits comes back unchanged (the same values, bit for bit).
+
+    Args:
+        traj: the reference.
+        lo, hi: lower and upper limits per joint, rad (``exo_pin.resources.rom_limits()`` for the leg).
+        margin_rad: width of the band inside each limit where the reference is bent, rad
+            (default :data:`CLIP_MARGIN_RAD`, 2 deg); under half of every joint's range.
+
+    Returns:
+        ``(clipped, report)``: the saturated trajectory (``traj`` itself where nothing is
+        outside), and a report ``{"margin_deg": ..., "joints": {...}}`` whose joints, keyed
+        ``q1``, ``q2``, ..., are those changed: ``max_cut_deg`` (the largest ``|q - q_clipped|``,
+        deg), ``max_excess_deg`` (how far the reference went beyond the limit, deg), ``limit``
+        (``lower``, ``upper`` or ``both``), and the changed samples' ``samples``, ``fraction`` and
+        ``duration_s``.
+
+    Raises:
+        ExoPinError: limits not finite or not increasing, or a margin that is not positive or
+            not under half a joint's range.
+    """
+    lo, hi = _bounds(traj, lo, hi)
+    m = float(margin_rad)
+    if not (math.isfinite(m) and m > 0 and np.all(2 * m < hi - lo)):
+        raise ExoPinError(f"margin_rad: must be positive and under half of every joint's range, got {margin_rad!r}")
+    report: dict = {"margin_deg": math.degrees(m), "joints": {}}
+    excess = limit_excess(traj, lo, hi)
+    if not excess:
+        return traj, report
+    q, qd, qdd = traj.q.copy(), traj.qd.copy(), traj.qdd.copy()
+    for key, ex in excess.items():
+        j = int(key[1:]) - 1
+        changed = np.zeros(traj.n, dtype=bool)
+        for side in ("upper", "lower"):
+            if ex["limit"] not in (side, "both"):
+                continue
+            sign = 1.0 if side == "upper" else -1.0
+            limit = hi[j] if side == "upper" else lo[j]
+            x = sign * (traj.q[:, j] - limit) / m + 1.0  # distance past the band's inner edge, in margins
+            band = x > 0
+            g, d1, d2 = _soft_side(x[band])
+            v, a = traj.qd[band, j], traj.qdd[band, j]
+            q[band, j] = limit - sign * m * g  # never beyond the limit: g >= 0
+            qd[band, j] = d1 * v
+            qdd[band, j] = -sign * d2 / m * v * v + d1 * a
+            changed |= band
+        report["joints"][key] = {"max_cut_deg": math.degrees(float(np.abs(traj.q[:, j] - q[:, j]).max())),
+                                 "max_excess_deg": ex["max_excess_deg"], "limit": ex["limit"],
+                                 **_samples_report(traj.t, changed)}
+    return Trajectory(traj.t, q, qd, qdd, traj.name), report

@@ -193,3 +193,97 @@ def test_shipped_networks_and_clear_errors(monkeypatch, tmp_path):
     monkeypatch.setattr(network, "PRETRAINED_DIR", tmp_path)
     with pytest.raises(CheckpointError, match="does not ship the 'wide' network"):
         load_pretrained("wide")
+
+
+# --- track --limits: a reference outside the range of motion -------------------------------------
+
+def ankle_past_its_limit(path, past_deg=14.0):
+    """0.4 s at 1000 Hz: the ankle's dorsiflexion rises to ``past_deg`` above its upper limit and back."""
+    import math
+
+    from exo_pin.resources import JOINT_NAMES, rom_limits
+    from exo_pin.trajectory import Trajectory
+
+    j = JOINT_NAMES.index("ankle_dorsiflexion")
+    hi = rom_limits()[1][j]
+    t = np.arange(401) / 1000.0
+    w, amp = math.pi / 0.4, hi + math.radians(past_deg)
+    q, qd, qdd = np.zeros((t.size, 7)), np.zeros((t.size, 7)), np.zeros((t.size, 7))
+    q[:, 3] = 0.3  # knee flexed, inside its 0 .. 135 deg
+    q[:, j], qd[:, j], qdd[:, j] = amp * np.sin(w * t), amp * w * np.cos(w * t), -amp * w * w * np.sin(w * t)
+    return write_csv(Trajectory(t, q, qd, qdd), path), j
+
+
+@pytest.mark.parametrize("option", [[], ["--limits", "refuse"]])
+def test_track_refuses_a_reference_far_outside_by_default(tmp_path, option):
+    path, j = ankle_past_its_limit(tmp_path / "ankle.csv")
+    res = run("track", "--controller", "ctc", "--trajectory", str(path), *option, "--output", str(tmp_path / "x"))
+    assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1
+    assert f"ankle.csv: row 140, column q{j + 1}: 0.5244 rad is far outside the joint limits" in res.stderr
+    assert not (tmp_path / "x" / "metrics.json").exists()
+
+
+def test_track_limits_warn_tracks_the_reference_as_given(tmp_path):
+    import math
+
+    from exo_pin.resources import rom_limits
+
+    path, j = ankle_past_its_limit(tmp_path / "ankle.csv")
+    res = run("track", "--controller", "ctc", "--trajectory", str(path), "--limits", "warn", "--output", str(tmp_path / "w"))
+    assert res.returncode == 0, res.stderr
+    warnings = [line for line in res.stderr.splitlines() if line.startswith("exo-pin: warning:")]
+    assert len(warnings) == 1  # one joint outside, one line
+    assert f"q{j + 1} (ankle_dorsiflexion" in warnings[0] and "14.00 deg beyond its upper limit" in warnings[0]
+    m = json.loads((tmp_path / "w" / "metrics.json").read_text())
+    assert m["controller"] == "ctc" and not m["diverged"] and len(m["max_abs_error_deg"]) == 7
+    lim = m["reference_limits"]
+    assert lim["mode"] == "warn" and set(lim["joints"]) == {f"q{j + 1}"}
+    entry = lim["joints"][f"q{j + 1}"]
+    assert entry["name"] == "ankle_dorsiflexion" and entry["max_excess_deg"] == pytest.approx(14.0)
+    assert entry["upper_deg"] == pytest.approx(20.0) and 0.2 < entry["duration_s"] < 0.3
+    data = np.loadtxt(tmp_path / "w" / "timeseries.csv", delimiter=",", skiprows=1)
+    assert math.degrees(data[:, 1 + j].max() - rom_limits()[1][j]) == pytest.approx(14.0, abs=0.01)  # not clipped
+
+
+@pytest.mark.parametrize("derivatives", [True, False])  # False: velocities from read_csv's spline, clipped after it
+def test_track_limits_clip_saturates_the_reference_inside(tmp_path, derivatives):
+    from exo_pin.resources import rom_limits
+    from exo_pin.trajectory import read_csv
+
+    path, j = ankle_past_its_limit(tmp_path / "ankle.csv")
+    if not derivatives:
+        path = write_csv(read_csv(path, limits_margin_rad=None), tmp_path / "pos.csv", derivatives=False)
+    res = run("track", "--controller", "ctc", "--trajectory", str(path), "--limits", "clip", "--output", str(tmp_path / "c"))
+    assert res.returncode == 0, res.stderr
+    said = [line for line in res.stderr.splitlines() if "--limits clip" in line]
+    assert len(said) == 1 and f"q{j + 1} (ankle_dorsiflexion" in said[0] and "cut by up to 14.00 deg" in said[0]
+    m = json.loads((tmp_path / "c" / "metrics.json").read_text())
+    assert {"controller", "subject", "max_abs_error_deg", "rms_error_deg", "peak_abs_torque_nm", "mean_tick_us",
+            "diverged", "message"} <= set(m) and not m["diverged"]
+    lim = m["reference_limits"]
+    assert lim["mode"] == "clip" and set(lim["joints"]) == {f"q{j + 1}"} and lim["margin_deg"] == pytest.approx(2.0)
+    entry = lim["joints"][f"q{j + 1}"]
+    assert entry["max_cut_deg"] == pytest.approx(14.0, abs=0.01) and 0.2 < entry["fraction"] < 0.8
+    assert entry["samples"] > 0 and 0.2 < entry["duration_s"] < 0.3
+    lo, hi = rom_limits()
+    q_ref = np.loadtxt(tmp_path / "c" / "timeseries.csv", delimiter=",", skiprows=1)[:, 1:8]
+    assert np.all(q_ref >= lo - 1e-9) and np.all(q_ref <= hi + 1e-9)  # 1e-9: the file's 10 digits
+    assert q_ref[:, j].max() > hi[j] - 1e-4  # saturated at the limit, not short of it
+    assert max(m["max_abs_error_deg"]) < 0.5  # the smooth reference is tracked
+
+
+def test_track_limits_bad_value(tmp_path):
+    res = run("track", "--controller", "ctc", "--trajectory", "paper:sequential:100", "--limits", "bogus",
+              "--output", str(tmp_path / "x"))
+    assert res.returncode == 2 and "argument --limits: invalid choice: 'bogus'" in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("mode", ["refuse", "clip", "warn"])
+def test_track_limits_on_a_builtin_motion_inside_the_range(tmp_path, mode):
+    res = run("track", "--controller", "ctc", "--trajectory", "gait:1:0.3", "--limits", mode, "--control-rate", "500",
+              "--output", str(tmp_path / "g"))
+    assert res.returncode == 0, res.stderr
+    assert "--limits" not in res.stderr and "beyond" not in res.stderr  # nothing outside, nothing said
+    lim = json.loads((tmp_path / "g" / "metrics.json").read_text())["reference_limits"]
+    assert lim["mode"] == mode and lim["joints"] == {}
