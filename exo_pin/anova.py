@@ -92,7 +92,8 @@ def tracking_errors(subjects: list[Subject], controller: str = "hybrid", mode: s
     out = []
     for s in tqdm(subjects, desc=f"anova {controller}", unit="subject", disable=not progress, leave=False):
         robot = load_subject(s, coefficients, geometry=False)
-        res = simulate(make_controller(controller, robot, **opts), Plant(robot), traj, control_rate_hz=control_rate_hz)
+        ctl = make_controller(controller, robot, control_rate_hz=control_rate_hz, **opts)
+        res = simulate(ctl, Plant(robot), traj, control_rate_hz=control_rate_hz)
         if res.diverged:
             raise RuntimeError(f"anova: {controller} diverged for {s}: {res.message}")
         out.append(np.degrees(res.error))

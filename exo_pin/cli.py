@@ -215,7 +215,7 @@ def cmd_track(args: argparse.Namespace) -> int:
     subject = subject_from_args(args)
     robot = load_subject(subject, args.coefficients, geometry=False)
     opts = {"net": network_from_args(args)} if args.controller == "hybrid" else {}
-    controller = make_controller(args.controller, robot, **opts)
+    controller = make_controller(args.controller, robot, control_rate_hz=args.control_rate, **opts)
     from .references import apply_limits
 
     trajectory = load_reference(args.trajectory, args.control_rate, subject, check_limits=args.limits == "refuse")

@@ -85,7 +85,7 @@ def run_comparison(subject: Subject = DEFAULT_SUBJECT, controllers=tuple(CONTROL
         for name in controllers:
             bar.set_postfix_str(f"{mode} {name}")
             opts = {"net": net} if (name == "hybrid" and net is not None) else {}
-            out[mode][name] = simulate(make_controller(name, robot, **opts), Plant(robot), traj,
+            out[mode][name] = simulate(make_controller(name, robot, control_rate_hz=control_rate_hz, **opts), Plant(robot), traj,
                                        scheme=scheme, control_rate_hz=control_rate_hz)
             bar.update()
     bar.close()
@@ -135,7 +135,7 @@ def run_robustness(scenarios=ROBUSTNESS_SCENARIOS, subject: Subject = DEFAULT_SU
         for name in controllers:
             bar.set_postfix_str(f"{sc.name} {name}")
             opts = {"net": net} if (name == "hybrid" and net is not None) else {}
-            res = simulate(make_controller(name, robot, **opts), Plant(robot, **sc.plant), traj,
+            res = simulate(make_controller(name, robot, control_rate_hz=control_rate_hz, **opts), Plant(robot, **sc.plant), traj,
                            scheme=scheme, control_rate_hz=control_rate_hz)
             out[sc.name][name] = res.metrics()
             bar.update()

@@ -299,7 +299,11 @@ def _implicit_step(s: _Loop, k: int, q: Vector, v: Vector, qm: Vector, vm: Vecto
     lhs = M - h * kv - 0.5 * h * h * kq
     if fr is not None:
         rhs -= fr.torque(v)
-        lhs += h * np.diag(fr.dtorque_dv(v))
+        # The slope at the measured velocity, where the controllers linearise their friction
+        # compensation: the two steep slopes (Coulomb tanh, up to 2,000 N m s/rad) cancel as the
+        # torques do. At the true velocity, sensor noise of the tanh's width left them apart by
+        # up to h * 2,000 on joints of 0.02 kg m^2 and threw the velocity at reversals.
+        lhs += h * np.diag(fr.dtorque_dv(vm))
     dv = h * np.linalg.solve(lhs, rhs)
     return q + h * v + 0.5 * h * dv, v + dv
 

@@ -140,7 +140,7 @@ def test_tuning_matches_the_hybrid_error_polynomial(robot):
     np.testing.assert_allclose(p1 * p2, 3000.0 / m, rtol=1e-10)
     s = paper_setting(robot)
     np.testing.assert_allclose(s["ctc"]["kp"] * m, 3000.0)
-    np.testing.assert_allclose(s["smc"]["lam"] + s["smc"]["eta"] / s["smc"]["phi"], 250.0 / m, rtol=1e-10)
+    np.testing.assert_allclose(s["smc"]["lam"] + s["smc"]["bandwidth"], 250.0 / m, rtol=1e-10)
 
 
 @pytest.mark.parametrize("name", ["pd", "pd_gravity", "hybrid", "lqr"])

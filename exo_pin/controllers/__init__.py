@@ -32,16 +32,17 @@ CONTROLLERS: dict[str, type[Controller]] = {
 """Controller classes by their command-line name, in the order of the comparison's tables."""
 
 
-def make_controller(name: str, robot: Robot, tuned: bool = True, **options) -> Controller:
+def make_controller(name: str, robot: Robot, tuned: bool = True, control_rate_hz: float = 1000.0,
+                    **options) -> Controller:
     """A controller by name on the controller's model ``robot``.
 
     With ``tuned`` (default) its gains come from :func:`~exo_pin.controllers.tuning.paper_setting`
-    for ``robot``; ``options`` override them (e.g. ``net=`` for the hybrid).
+    for ``robot`` at ``control_rate_hz``; ``options`` override them (e.g. ``net=`` for the hybrid).
     """
     try:
         cls = CONTROLLERS[name]
     except KeyError:
         raise ExoPinError(f"controller: unknown controller {name!r}; available: {', '.join(CONTROLLERS)}") from None
-    kwargs = dict(paper_setting(robot)[name]) if tuned else {}
+    kwargs = dict(paper_setting(robot, control_rate_hz=control_rate_hz)[name]) if tuned else {}
     kwargs.update(options)
     return cls(robot, **kwargs)

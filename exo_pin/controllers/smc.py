@@ -1,14 +1,28 @@
-"""Sliding-mode control with a boundary layer (``smc``; Slotine & Li, *Applied Nonlinear
-Control*, 1991, ch. 7; the paper's ref [14]).
+"""Sliding-mode control with a boundary layer sized from the model-error bound (``smc``;
+Slotine & Li, *Applied Nonlinear Control*, 1991, ch. 7; the paper's ref [14]).
 
 Sliding variable s = de + Lambda e (e = q_d - q). The control is computed torque on the
 reference acceleration a_r = qdd_d + Lambda de plus a switching term,
 
-.. math::  \\tau = M(q)\\,[a_r + \\eta\\,\\mathrm{sat}(s/\\phi)] + V(q, \\dot q) + G(q) + \\hat\\tau_f(\\dot q)
+.. math::  \\tau = \\hat M(q)\\,[a_r + \\eta(t)\\,\\mathrm{sat}(s/\\phi(t))] + \\hat h(q, \\dot q) + \\hat\\tau_f(\\dot q)
 
-Inside the boundary layer |s| < phi it is a linear loop with error polynomial
-(p + Lambda)(p + eta/phi); outside it the term saturates at eta (rad/s^2), which bounds the
-control effort a large error can command and makes s decay at a rate eta at least.
+**Switching gain from the model error at the motion's accelerations.** If the plant's inertial
+parameters are the model's times (1 + delta), |delta| <= ``model_error``, then
+ds/dt = [delta (a_r + M^-1 h) - eta sat(s/phi)] / (1 + delta) (h = V + G), so the sliding
+condition holds when eta exceeds delta times the rigid-body acceleration the motion asks for:
+
+    eta_j(t) = eta_0 + model_error * max_{t' <= t} |qdd_d + M^-1 h(q_d, qd_d)|_j
+
+evaluated on the reference (one ABA call a tick), its peak held: after one stride eta is the
+motion's bound, constant. (The instantaneous value thinned the layer to eta_0 / omega wherever
+a joint's own demand crossed zero while the coupled error did not, and s left it: torque
+wiggles at 2-8 times the ideal torque's turning rate.) **Boundary layer by the balance
+condition**: phi_j(t) = eta_j(t) / omega_j, so inside the layer the loop is linear with the
+error polynomial (p + Lambda)(p + omega) and the guaranteed precision is |e| <= phi / Lambda.
+The layer's bandwidth omega must stay below what the sampling can carry (Slotine & Li 7.3:
+about a fifth of the sampling rate): ``bandwidth`` is clipped to ``control_rate_hz / 5``. A
+fixed 0.5 rad/s layer with the hybrid's fast poles (up to 22,000 1/s on the foot) chattered
+on walking under sampled control (2-24 deg on the hip rotation, knee rotation and ankle at 1 kHz).
 """
 
 from __future__ import annotations
@@ -30,38 +44,72 @@ class SlidingMode(Controller):
 
     Args:
         lam: Lambda, 1/s (one per joint or scalar): the sliding surface's pole.
-        eta: switching gain, rad/s^2.
-        phi: boundary-layer thickness on s, rad/s.
+        bandwidth: omega, 1/s: the boundary layer's linear-zone pole (per joint or scalar),
+            clipped to ``control_rate_hz / 5``.
+        model_error: delta, the relative error of the model's inertial parameters the switching
+            gain covers (default 0.5: the robustness study's +-20 % mass reaches the light distal
+            joints amplified by the inertial coupling through M^-1; with 0.2, s left the layer on
+            the ankle on gait:1 under +20 % mass (4 deg); from 0.5 on, the error is the layer's
+            linear precision and stops falling: 1.16 deg at 0.5 and at 1.0).
+        eta0: the switching gain's floor, rad/s^2 (default 1).
+        control_rate_hz: the rate the controller runs at (default 1000).
     """
 
     name = "smc"
 
-    def __init__(self, robot: Robot, lam: float | Vector = 20.0, eta: float | Vector = 2.0,
-                 phi: float | Vector = 0.1, compensate_friction: bool = True) -> None:
+    def __init__(self, robot: Robot, lam: float | Vector = 20.0, bandwidth: float | Vector = 200.0,
+                 model_error: float = 0.5, eta0: float | Vector = 1.0, control_rate_hz: float = 1000.0,
+                 compensate_friction: bool = True) -> None:
         super().__init__()
         n = robot.nv
         self.model, self.data = robot.model, robot.model.createData()
-        self.lam, self.eta, self.phi = (np.broadcast_to(np.asarray(x, dtype=float), (n,)).copy() for x in (lam, eta, phi))
-        for name, x in (("lam", self.lam), ("eta", self.eta), ("phi", self.phi)):
+        if not (np.isfinite(control_rate_hz) and control_rate_hz > 0):
+            raise ExoPinError(f"control_rate_hz: must be positive, got {control_rate_hz!r}")
+        if not (np.isfinite(model_error) and model_error >= 0):
+            raise ExoPinError(f"model_error: must be >= 0 and finite, got {model_error!r}")
+        self.lam, omega, self.eta0 = (np.broadcast_to(np.asarray(x, dtype=float), (n,)).copy()
+                                      for x in (lam, bandwidth, eta0))
+        for name, x in (("lam", self.lam), ("bandwidth", omega), ("eta0", self.eta0)):
             if not np.all(np.isfinite(x)) or np.any(x <= 0):
                 raise ExoPinError(f"{name}: must be positive and finite")
+        self.omega = np.minimum(omega, control_rate_hz / 5.0)
+        self.model_error = float(model_error)
         self.friction: StribeckFriction | None = robot.friction if compensate_friction else None
+        self._zero = np.zeros(n)
+        self.reset()
 
-    def _terms(self, q: Vector, v: Vector, ref: Reference) -> tuple[Vector, Vector]:
+    def reset(self) -> None:
+        super().reset()
+        self.peak = np.zeros_like(self.lam)  # the largest |qdd_d + M^-1 h| seen so far, rad/s^2
+
+    def demand(self, ref: Reference) -> Vector:
+        """|qdd_d + M^-1 h(q_d, qd_d)|, rad/s^2: the rigid-body acceleration the reference asks for."""
+        return np.abs(ref.qdd - pin.aba(self.model, self.data, ref.q, ref.qd, self._zero))
+
+    def switching_gain(self, ref: Reference) -> Vector:
+        """eta(t), rad/s^2: eta_0 + model_error times the peak demand so far (module docstring)."""
+        return self.eta0 + self.model_error * np.maximum(self.peak, self.demand(ref))
+
+    def advance(self, dt: float, t: float, q: Vector, v: Vector, ref: Reference) -> None:
+        self.peak = np.maximum(self.peak, self.demand(ref))
+
+    def _terms(self, q: Vector, v: Vector, ref: Reference) -> tuple[Vector, Vector, Vector]:
         e, de = ref.q - q, ref.qd - v
         s = de + self.lam * e
-        return ref.qdd + self.lam * de + self.eta * np.clip(s / self.phi, -1.0, 1.0), s
+        eta = self.switching_gain(ref)
+        phi = eta / self.omega
+        return ref.qdd + self.lam * de + eta * np.clip(s / phi, -1.0, 1.0), s, phi
 
     def compute(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
-        a, _ = self._terms(q, v, ref)
+        a, _, _ = self._terms(q, v, ref)
         tau = pin.rnea(self.model, self.data, q, v, a).copy()
         if self.friction is not None:
             tau += self.friction.torque(v)
         return tau
 
     def feedback_jacobian(self, t: float, q: Vector, v: Vector, ref: Reference) -> tuple[Vector, Vector]:
-        _, s = self._terms(q, v, ref)
-        g = np.where(np.abs(s) < self.phi, self.eta / self.phi, 0.0)  # slope of eta sat(s/phi)
+        _, s, phi = self._terms(q, v, ref)
+        g = np.where(np.abs(s) < phi, self.omega, 0.0)  # slope of eta sat(s / phi) in s
         M = mass_matrix(self.model, self.data, q)
         kq = -M * (g * self.lam)
         kv = -M * (self.lam + g)

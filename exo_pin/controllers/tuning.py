@@ -9,10 +9,10 @@ has the error polynomial m_j p^2 + Kv p + Kp, with roots -p1 (slow, about Kp/Kv 
 
 * ``ctc``, ``mrctc``: eq (44) gains in acceleration units, kp_j = Kp/m_j, kv_j = Kv/m_j;
   ``mrctc``'s reference model has bandwidth p1 (of the heaviest joint);
-* ``smc``: Lambda_j = p1, eta_j/phi = p2 (the boundary layer's linear zone), phi = 0.5 rad/s,
-  so eta_j = p2_j phi >= 36 rad/s^2 exceeds the acceleration error of a +-20 % mass error on this
-  leg (a few rad/s^2: the sliding condition holds); a 0.05 rad/s layer left the hip's eta at
-  3.6 rad/s^2, below it, and the loop chattered to 38 deg under that mismatch;
+* ``smc``: Lambda_j = p1, boundary-layer bandwidth omega_j = p2 clipped to a fifth of the
+  control rate (what sampling carries: 200 1/s at 1 kHz, so the light joints' p2 of
+  2,000-22,000 1/s are not reproduced); switching gain from a 20 % model-error bound along the
+  reference and the layer by the balance condition (:mod:`exo_pin.controllers.smc`);
 * ``adaptive``: K_D = Kv, Lambda = Kp/Kv: poles -Kp/Kv and -Kv/m_j (equal to the hybrid's to
   first order in Kp m_j / Kv^2, below 0.3 on every joint);
 * ``lqr``: Q = diag(Kp^2, Kv^2 - 2 Kp m_j), R = 1: on a decoupled double integrator of inertia
@@ -32,10 +32,7 @@ from ..dynamics import mass_matrix
 from ..model import Robot
 from ..paper import HYBRID_KP, HYBRID_KV
 
-__all__ = ["tuning_inertias", "error_poles", "paper_setting", "SMC_PHI"]
-
-SMC_PHI = 0.5
-"""Boundary-layer thickness of ``smc`` on s = de + Lambda e, rad/s."""
+__all__ = ["tuning_inertias", "error_poles", "paper_setting"]
 
 
 def tuning_inertias(robot: Robot, q0=None) -> np.ndarray:
@@ -54,8 +51,10 @@ def error_poles(m: np.ndarray, kp: float = HYBRID_KP, kv: float = HYBRID_KV) -> 
     return p1, p2
 
 
-def paper_setting(robot: Robot, kp: float = HYBRID_KP, kv: float = HYBRID_KV, q0=None) -> dict[str, dict]:
-    """Keyword options of every controller under the procedure above, by controller name."""
+def paper_setting(robot: Robot, kp: float = HYBRID_KP, kv: float = HYBRID_KV, q0=None,
+                  control_rate_hz: float = 1000.0) -> dict[str, dict]:
+    """Keyword options of every controller under the procedure above, by controller name
+    (``control_rate_hz``: the rate the controllers run at, which bounds ``smc``'s layer)."""
     m = tuning_inertias(robot, q0)
     p1, p2 = error_poles(m, kp, kv)
     q_diag = np.concatenate([np.full(robot.nv, kp ** 2), np.maximum(kv ** 2 - 2 * kp * m, 1e-6 * kv ** 2)])
@@ -65,7 +64,7 @@ def paper_setting(robot: Robot, kp: float = HYBRID_KP, kv: float = HYBRID_KV, q0
         "pd_gravity": {"kp": kp, "kv": kv},
         "ctc": {"kp": kp / m, "kv": kv / m},
         "mrctc": {"kp": kp / m, "kv": kv / m, "model_bandwidth": float(p1.min())},
-        "smc": {"lam": p1, "eta": p2 * SMC_PHI, "phi": SMC_PHI},
+        "smc": {"lam": p1, "bandwidth": p2, "control_rate_hz": control_rate_hz},
         "adaptive": {"lam": kp / kv, "kd": kv},
         "lqr": {"Q": q_diag, "R": np.ones(robot.nv), "q0": q0},
     }
