@@ -255,6 +255,89 @@ def section_walking(r: Runner) -> tuple[str, list[dict]]:
     return text, records
 
 
+BASELINE_SUBJECTS = ((66, 185), (73, 225))
+BASELINE_MOTIONS = ("walking:slow", "walking:fast", "gait:1")
+GAIT_SWEEP = tuple(f"gait:{k}" for k in range(6))
+
+
+def section_baselines_walking(r: Runner) -> tuple[str, dict]:
+    """Every controller on the two real walking classes and a gait motion, two subjects off the grid;
+    adaptive and sliding mode on more gait seeds."""
+    from exo_pin.controllers import CONTROLLERS
+    from exo_pin.report import markdown_table
+
+    def worst(out):
+        m = json.loads((r.work / out / "metrics.json").read_text())
+        return f"diverged at {m['duration_s']:.3g} s" if m["diverged"] else m["max_abs_error_deg"], m
+
+    rows, summary = [], {"max": {}, "diverged": []}
+    for h, w in BASELINE_SUBJECTS:
+        for motion in BASELINE_MOTIONS:
+            for ctl in CONTROLLERS:
+                out = f"base/{h}_{w}/{motion.replace(':', '_')}/{ctl}"
+                r.exo(f"track --controller {ctl} --trajectory {motion} --height-in {h} --weight-lb {w} --output {out}",
+                      creates=out)
+                err, m = worst(out)
+                if isinstance(err, str):
+                    summary["diverged"].append(f"{ctl} on {motion} ({h}/{w}): {err}")
+                    rows.append([f"{h} / {w}", motion, ctl, err] + [""] * 6)
+                    continue
+                summary["max"][ctl] = max(summary["max"].get(ctl, 0.0), max(err))
+                rows.append([f"{h} / {w}", motion, ctl, *err])
+    sweep_rows = []
+    for h, w in BASELINE_SUBJECTS:
+        for motion in GAIT_SWEEP:
+            row = [f"{h} / {w}", motion]
+            for ctl in ("adaptive", "smc", "ctc", "lqr"):
+                out = f"base/{h}_{w}/sweep_{motion.replace(':', '_')}/{ctl}"
+                r.exo(f"track --controller {ctl} --trajectory {motion}:5 --height-in {h} --weight-lb {w} --output {out}",
+                      creates=out)
+                err, _ = worst(out)
+                row.append(err if isinstance(err, str) else max(err))
+            sweep_rows.append(row)
+    shown = ("for S in 66:185 73:225; do for M in walking:slow walking:fast gait:1; do for C in "
+             + " ".join(CONTROLLERS) + "; do\n  exo-pin track --controller $C --trajectory $M --height-in ${S%:*} "
+             "--weight-lb ${S#*:} --output base/$S/$M/$C\ndone; done; done")
+    sweep = ("for S in 66:185 73:225; do for K in 0 1 2 3 4 5; do for C in adaptive smc ctc lqr; do\n"
+             "  exo-pin track --controller $C --trajectory gait:$K:5 --height-in ${S%:*} --weight-lb ${S#*:} "
+             "--output base/$S/sweep_gait_$K/$C\ndone; done; done")
+    mx = summary["max"]
+    text = ("## Every controller on walking\n\nThe two real speed classes (`walking:slow`, `walking:fast`: the "
+            "normative curves at each class's stride period, 5 s, scaled to the subject's leg) and a random gait-speed "
+            "motion (`gait:1`, 10 s, up to 480 deg/s), for two subjects off Table 2's grid; every controller with the "
+            "comparison's common tuning, 1 kHz, implicit scheme, nominal plant. Maximum |error| per joint, deg:\n\n"
+            + fence(shown) + "\n"
+            + markdown_table(["subject (in / lb)", "motion", "controller", *[f"joint {j}" for j in range(1, 8)]], rows)
+            + "\n\n"
+            + ("No run diverged. " if not summary["diverged"] else "Diverged: " + "; ".join(summary["diverged"]) + ". ")
+            + "Worst joint over the six runs: " + ", ".join(f"`{c}` {v:.3g} deg" for c, v in mx.items()) + ".\n\n"
+            "Adaptive control, sliding mode, CTC and LQR on six random gait motions (5 s each; `gait:4` and `gait:5` "
+            "reach 800 deg/s and 23,000 deg/s^2, running rather than walking), worst joint's maximum |error|, deg:\n\n"
+            + fence(sweep) + "\n"
+            + markdown_table(["subject (in / lb)", "motion", "adaptive", "smc", "ctc", "lqr"], sweep_rows) + "\n")
+    return text, summary
+
+
+def section_adaptive_long(r: Runner) -> str:
+    """Adaptive control on 60 s of walking under the robustness scenarios, with its estimate."""
+    parts, cmds = [], []
+    for h, w in BASELINE_SUBJECTS:
+        out = f"adaptive60_{h}_{w}"
+        cmd = (f"compare --controllers adaptive --modes walking --walking-seconds 60 --height-in {h} --weight-lb {w} "
+               f"--no-plots --output {out}")
+        r.exo(cmd, creates=out)
+        cmds.append("exo-pin " + cmd)
+        sec = report_sections((r.work / out / "report.md").read_text())
+        for head in sec:
+            if head.lower().startswith("robustness, walking"):
+                parts.append(f"### {h} in / {w} lb: {head[len('Robustness, '):]}\n\n{sec[head]}")
+    return ("## Adaptive control on 60 s of walking\n\nThe robustness scenarios (plant mass +-20 %, sensor noise 1e-4 rad "
+            "and 1e-3 rad/s, torque limits, held-out subjects) on 60 s of each walking class; under each table, the "
+            "estimate's relative distance from the plant's parameters and whether it stayed a physically consistent "
+            "body (its time series: `param_error` and `mass_hat*` in each run's `timeseries.csv`):\n\n"
+            + fence(*cmds) + "\n" + "\n".join(parts))
+
+
 def section_comparison(r: Runner) -> tuple[str, dict]:
     out = DOCS / "comparison"
     if not (r.reuse and (out / "results.json").exists() and r._log("exo-pin compare --output docs/comparison").exists()):
@@ -364,7 +447,7 @@ def section_bench(r: Runner) -> str:
     return "## Benchmarks\n\n" + fence("exo-pin bench --output bench") + "\n" + md.strip() + "\n\n" + text
 
 
-def write_readme_summary(r: Runner, comparison: dict, scores: dict, walk: list[dict]) -> None:
+def write_readme_summary(r: Runner, comparison: dict, scores: dict, walk: list[dict], base: dict) -> None:
     """The README's "Results in short", between its markers, from the same outputs."""
     import zarr
 
@@ -410,6 +493,9 @@ def write_readme_summary(r: Runner, comparison: dict, scores: dict, walk: list[d
         f"supplies at most {share['wide']:.2f} (wide network) and {share['paper']:.2f} (paper network) of the hip and knee "
         f"flexion torque; the maximum error is at most {ratio['wide']:.2f} and {ratio['paper']:.2f} of `pd_gravity`'s.",
         "- `exo-pin compare`, maximum error of the hybrid: " + "; ".join(rows) + ".",
+        "- Every controller on the two real walking classes and `gait:1`, subjects 66 in / 185 lb and 73 in / 225 lb: "
+        + ("no run diverged" if not base["diverged"] else f"{len(base['diverged'])} runs diverged")
+        + "; worst joint's maximum error " + ", ".join(f"`{c}` {v:.2g} deg" for c, v in base["max"].items()) + ".",
         f"- `exo-pin bench`: the hybrid's tick costs {bench['hybrid_tick_over_ctc_tick']:.2f} of a CTC tick with the "
         f"paper network and {bench['hybrid_wide_tick_over_ctc_tick']:.2f} with the wide one; batched at "
         f"B = {big}, the network is {b[big]:.1f} times faster per sample than `rneaInParallel`.",
@@ -437,13 +523,16 @@ def main() -> None:
     parts.append(comparison_text(sections, results) + "\n" + hybrid_networks_text(r, results))
     walking, walk_records = section_walking(r)
     parts.append(walking)
-    rob = next((h for h in sections if h.lower().startswith("robustness")), None)
+    baselines, base_summary = section_baselines_walking(r)
+    parts += [baselines, section_adaptive_long(r)]
     stab = next((h for h in sections if h.lower().startswith("stability")), None)
-    if rob:
-        parts.append("## Robustness\n\nFrom the same command, simultaneous movement: the worst joint's maximum |error|, "
-                     "deg. The controllers keep the nominal model while the plant changes (mass +-20 %; sensor noise "
-                     "1e-4 rad and 1e-3 rad/s; the URDF's torque limits; subjects that are not grid points):\n\n"
-                     + sections[rob])
+    robs = [h for h in sections if h.lower().startswith("robustness")]
+    if robs:
+        parts.append("## Robustness\n\nFrom the same command: the worst joint's maximum |error|, deg, on the "
+                     "simultaneous movement and on both walking classes. The controllers keep the nominal model while the "
+                     "plant changes (mass +-20 %; sensor noise 1e-4 rad and 1e-3 rad/s; the URDF's torque limits; "
+                     "subjects that are not grid points, walking scaled to their legs); a diverged entry reads "
+                     "`diverged at T s`:\n\n" + "".join(f"### {h}\n\n{sections[h]}\n" for h in robs))
     if stab:
         parts.append("## Stability\n\nFrom the same command:\n\n" + sections[stab])
     parts += [section_anova(r), section_bench(r)]
@@ -455,7 +544,7 @@ def main() -> None:
             "compare ratios measured in one run. Sections: " + ", ".join(
                 f"[{p.splitlines()[0][3:]}](#{p.splitlines()[0][3:].lower().replace(' ', '-')})" for p in parts) + ".\n\n")
     (DOCS / "results.md").write_text(head + "\n".join(parts), encoding="utf-8")
-    write_readme_summary(r, results, scores, walk_records)
+    write_readme_summary(r, results, scores, walk_records, base_summary)
     print(f"build_results: wrote {DOCS / 'results.md'}", file=sys.stderr)
 
 

@@ -421,6 +421,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
         ROBUSTNESS_SCENARIOS,
         Scenario,
         max_error_table,
+        robustness_movements,
+        robustness_table,
         run_comparison,
         run_robustness,
         write_report,
@@ -441,19 +443,28 @@ def cmd_compare(args: argparse.Namespace) -> int:
     print(f"compare: {len(controllers)} controllers x {len(modes)} movements at {args.speed:g} deg/s, {subject}, "
           f"{args.scheme} at {args.control_rate:g} Hz", file=sys.stderr)
     results = run_comparison(subject, controllers, modes, args.speed, args.control_rate, args.scheme,
-                             args.coefficients, net=network, progress=not args.no_progress)
+                             args.coefficients, net=network, progress=not args.no_progress,
+                             walking_seconds=args.walking_seconds)
     robustness = None
     if not args.no_robustness:
-        robustness = run_robustness(tuple(ROBUSTNESS_SCENARIOS) + tuple(extra), subject, controllers,
-                                    speed_deg_s=args.speed, control_rate_hz=args.control_rate, scheme=args.scheme,
-                                    coefficients=args.coefficients, net=network, progress=not args.no_progress)
+        movements = robustness_movements(modes)
+        robustness = {mv: run_robustness(tuple(ROBUSTNESS_SCENARIOS) + (tuple(extra) if i == 0 else ()), subject,
+                                         controllers, mode=mv, speed_deg_s=args.speed,
+                                         control_rate_hz=args.control_rate, scheme=args.scheme,
+                                         coefficients=args.coefficients, net=network, progress=not args.no_progress,
+                                         walking_seconds=args.walking_seconds)
+                      for i, mv in enumerate(movements)}
     stab = stability_report(load_subject(subject, args.coefficients, geometry=False), rate_hz=args.control_rate)
     settings = {"subject": str(subject), "speed_deg_s": args.speed, "control_rate_hz": args.control_rate,
-                "scheme": args.scheme, "coefficients": args.coefficients, "network": network}
+                "scheme": args.scheme, "coefficients": args.coefficients, "network": network,
+                **({"walking_seconds": args.walking_seconds} if "walking" in modes else {})}
     report = write_report(results, args.output, robustness, settings, stab, plots=not args.no_plots)
     for mode, by_ctl in results.items():
         print(f"\nMaximum |error| (deg), {mode} movement:\n")
         print(max_error_table(by_ctl, mode))
+    for mv, rob in (robustness or {}).items():
+        print(f"\nRobustness, {mv} movement (worst joint's maximum |error|, deg):\n")
+        print(robustness_table(rob))
     print(f"\nwrote {report}", file=sys.stderr)
     return 1 if any(r.diverged for by in results.values() for r in by.values()) else 0
 
@@ -689,9 +700,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="joint speed of the movements (default 100, Table 2's fastest; the paper does not say)")
     p.add_argument("--control-rate", type=_positive, default=1000.0, metavar="HZ")
     p.add_argument("--scheme", default="implicit", choices=SCHEMES)
+    p.add_argument("--walking-seconds", type=_positive, default=5.0, metavar="S",
+                   help="length of the walking runs, in the comparison and its robustness tables (default 5)")
     p.add_argument("--trajectory", action="append", metavar="SPEC",
                    help="add a trajectory (a CSV, paper:MODE:SPEED or gait:SEED[:S]) to the robustness table; repeatable")
-    p.add_argument("--no-robustness", action="store_true", help="skip the robustness table")
+    p.add_argument("--no-robustness", action="store_true",
+                   help="skip the robustness tables (mass +-20 %%, sensor noise, torque limits, held-out subjects, on "
+                        "the simultaneous movement and, when walking is compared, on both walking classes)")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--no-progress", action="store_true")
     add_network_option(p)

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from .controllers import CONTROLLERS, make_controller
+from .errors import ExoPinError
 from .model import load_subject
 from .motions import DEFAULT_SPEED_DEG_S, MODES, paper_motion
 from .paper import TABLE6 as PAPER_TABLE6  # re-exported: Table 6 as printed
@@ -32,7 +33,8 @@ from .simulate import Plant, SimResult, simulate
 from .subject import DEFAULT_SUBJECT, Subject
 from .trajectory import Trajectory
 
-__all__ = ["COMPARE_MODES", "WALKING_CLASSES", "WALKING_SECONDS", "movement_trajectories",
+__all__ = ["COMPARE_MODES", "WALKING_CLASSES", "WALKING_SECONDS", "movement_trajectories", "robustness_movements",
+           "estimate_table",
            "PAPER_TABLE6", "PAPER_TABLE7", "Scenario", "ROBUSTNESS_SCENARIOS", "run_comparison",
            "run_robustness", "write_report", "max_error_table", "metric_table", "robustness_table", "markdown_table"]
 
@@ -51,20 +53,32 @@ WALKING_SECONDS = 5.0
 
 
 def movement_trajectories(mode: str, subject: Subject, speed_deg_s: float = DEFAULT_SPEED_DEG_S,
-                          control_rate_hz: float = 1000.0) -> dict[str, Trajectory]:
+                          control_rate_hz: float = 1000.0, walking_seconds: float = WALKING_SECONDS
+                          ) -> dict[str, Trajectory]:
     """The trajectories of one movement of :data:`COMPARE_MODES`, by result name
-    (``walking`` gives ``walking_slow`` and ``walking_fast``)."""
-    if mode == "walking":
+    (``walking`` gives ``walking_slow`` and ``walking_fast``, ``walking_seconds`` long, scaled to
+    ``subject``'s leg; ``walking_slow`` or ``walking_fast`` alone gives that one)."""
+    if mode == "walking" or mode.removeprefix("walking_") in WALKING_CLASSES:
         from .walking import leg_length_m, walking_motion
 
+        if not (walking_seconds > 0 and np.isfinite(walking_seconds)):
+            raise ExoPinError(f"walking_seconds: must be positive, got {walking_seconds!r}")
         leg = leg_length_m(subject.height_m)
-        return {f"walking_{c}": walking_motion(c, WALKING_SECONDS, control_rate_hz, leg) for c in WALKING_CLASSES}
+        classes = WALKING_CLASSES if mode == "walking" else (mode.removeprefix("walking_"),)
+        return {f"walking_{c}": walking_motion(c, walking_seconds, control_rate_hz, leg) for c in classes}
     return {mode: paper_motion(mode, speed_deg_s, control_rate_hz)}
+
+
+def robustness_movements(modes) -> tuple[str, ...]:
+    """The movements the robustness study runs on for a comparison of ``modes``: the simultaneous
+    movement (the paper's harder one), and both walking classes when ``walking`` is compared."""
+    return ("simultaneous", *(f"walking_{c}" for c in WALKING_CLASSES if "walking" in modes))
 
 
 def run_comparison(subject: Subject = DEFAULT_SUBJECT, controllers=tuple(CONTROLLERS), modes=MODES,
                    speed_deg_s: float = DEFAULT_SPEED_DEG_S, control_rate_hz: float = 1000.0, scheme: str = "implicit",
-                   coefficients: str = "paper", net=None, progress: bool = True) -> dict[str, dict[str, SimResult]]:
+                   coefficients: str = "paper", net=None, progress: bool = True,
+                   walking_seconds: float = WALKING_SECONDS) -> dict[str, dict[str, SimResult]]:
     """Every controller on each movement for ``subject``: ``{movement: {controller: result}}``.
 
     Movements: Fig 10's (``sequential``, ``simultaneous``) and ``walking`` (two runs,
@@ -78,7 +92,8 @@ def run_comparison(subject: Subject = DEFAULT_SUBJECT, controllers=tuple(CONTROL
     robot = load_subject(subject, coefficients, geometry=False)
     out: dict[str, dict[str, SimResult]] = {}
     net = resolve_network(net) if "hybrid" in controllers else None
-    trajs = {k: v for mode in modes for k, v in movement_trajectories(mode, subject, speed_deg_s, control_rate_hz).items()}
+    trajs = {k: v for mode in modes
+             for k, v in movement_trajectories(mode, subject, speed_deg_s, control_rate_hz, walking_seconds).items()}
     bar = _progress(len(trajs) * len(controllers), "compare", progress)
     for mode, traj in trajs.items():
         out[mode] = {}
@@ -117,26 +132,31 @@ ROBUSTNESS_SCENARIOS = (
 def run_robustness(scenarios=ROBUSTNESS_SCENARIOS, subject: Subject = DEFAULT_SUBJECT, controllers=tuple(CONTROLLERS),
                    mode: str = "simultaneous", speed_deg_s: float = DEFAULT_SPEED_DEG_S,
                    control_rate_hz: float = 1000.0, scheme: str = "implicit", coefficients: str = "paper", net=None,
-                   progress: bool = True) -> dict[str, dict[str, dict]]:
+                   progress: bool = True, walking_seconds: float = WALKING_SECONDS) -> dict[str, dict[str, dict]]:
     """Metrics of every controller under each scenario: ``{scenario: {controller: metrics}}``.
 
-    The controllers always use the nominal model of the scenario's subject; the plant differs.
+    ``mode``: one movement (``sequential``, ``simultaneous``, ``walking_slow``, ``walking_fast``;
+    walking is scaled to each scenario's subject). The controllers always use the nominal model
+    of the scenario's subject; the plant differs.
     """
     from .controllers.pd import resolve_network
 
+    if mode == "walking":
+        raise ExoPinError("mode: the robustness study runs one movement; name walking_slow or walking_fast")
     out: dict[str, dict[str, dict]] = {}
     net = resolve_network(net) if "hybrid" in controllers else None
-    bar = _progress(len(scenarios) * len(controllers), "robustness", progress)
-    base = paper_motion(mode, speed_deg_s, control_rate_hz)
+    bar = _progress(len(scenarios) * len(controllers), f"robustness {mode}", progress)
     for sc in scenarios:
-        robot = load_subject(sc.subject or subject, coefficients, geometry=False)
-        traj = sc.trajectory if sc.trajectory is not None else base
+        who = sc.subject or subject
+        robot = load_subject(who, coefficients, geometry=False)
+        traj = sc.trajectory if sc.trajectory is not None else movement_trajectories(
+            mode, who, speed_deg_s, control_rate_hz, walking_seconds)[mode]
         out[sc.name] = {}
         for name in controllers:
             bar.set_postfix_str(f"{sc.name} {name}")
             opts = {"net": net} if (name == "hybrid" and net is not None) else {}
-            res = simulate(make_controller(name, robot, control_rate_hz=control_rate_hz, **opts), Plant(robot, **sc.plant), traj,
-                           scheme=scheme, control_rate_hz=control_rate_hz)
+            res = simulate(make_controller(name, robot, control_rate_hz=control_rate_hz, **opts),
+                           Plant(robot, **sc.plant), traj, scheme=scheme, control_rate_hz=control_rate_hz)
             out[sc.name][name] = res.metrics()
             bar.update()
     bar.close()
@@ -166,13 +186,34 @@ def metric_table(results: dict[str, SimResult], key: str, extra: tuple[str, ...]
     return markdown_table(["controller"] + [f"joint {j}" for j in range(1, 8)] + list(extra), rows)
 
 
+def _worst(m: dict, key: str):
+    """A run's worst joint's ``key``, or where it diverged (never a number for a diverged run)."""
+    return f"diverged at {m['duration_s']:.3g} s" if m["diverged"] else max(m[key])
+
+
 def robustness_table(rob: dict[str, dict[str, dict]], key: str = "max_abs_error_deg") -> str:
-    """Worst joint's value of ``key`` per scenario (rows) and controller (columns)."""
+    """Worst joint's value of ``key`` per scenario (rows) and controller (columns); a diverged run
+    reads ``diverged at T s`` (T from the run's start)."""
     controllers = list(next(iter(rob.values())))
+    rows = [[sc] + [_worst(by_ctl[c], key) for c in controllers] for sc, by_ctl in rob.items()]
+    return markdown_table(["scenario"] + controllers, rows)
+
+
+def estimate_table(rob: dict[str, dict[str, dict]], controller: str = "adaptive") -> str | None:
+    """An adaptive controller's parameter estimate per scenario: its relative distance from the
+    plant's parameters (initial, final, largest) and whether it stayed physically consistent;
+    None if no scenario ran it."""
     rows = []
     for sc, by_ctl in rob.items():
-        rows.append([sc] + [("diverged" if by_ctl[c]["diverged"] else max(by_ctl[c][key])) for c in controllers])
-    return markdown_table(["scenario"] + controllers, rows)
+        m = by_ctl.get(controller)
+        if m is None or "parameter_error" not in m:
+            continue
+        d = m["parameter_error"]
+        rows.append([sc, d["initial"], d["final"], d["max"], "yes" if m["estimate_physically_consistent"] else "NO",
+                     f"diverged at {m['duration_s']:.3g} s" if m["diverged"] else "no"])
+    if not rows:
+        return None
+    return markdown_table(["scenario", "initial", "final", "largest", "physically consistent", "diverged"], rows)
 
 
 def _plots(results: dict[str, dict[str, SimResult]], out: Path) -> list[str]:
@@ -258,7 +299,8 @@ def write_report(results: dict[str, dict[str, SimResult]], output: str | Path, r
                  settings: dict | None = None, stability: dict | None = None, plots: bool = True) -> Path:
     """Write ``report.md``, ``results.json``, the figures and each run's metrics/time series.
 
-    Returns the report's path.
+    ``robustness``: ``{movement: run_robustness(...)}``, one table per movement. Returns the
+    report's path.
     """
     out = Path(output)
     out.mkdir(parents=True, exist_ok=True)
@@ -280,7 +322,13 @@ def write_report(results: dict[str, dict[str, SimResult]], output: str | Path, r
                   "Peak absolute torque, N m:", "", metric_table(by_ctl, "peak_abs_torque_nm"), ""]
     if robustness:
         summary["robustness"] = robustness
-        lines += ["## Robustness (worst joint's maximum |error|, deg)", "", robustness_table(robustness), ""]
+        for movement, rob in robustness.items():
+            lines += [f"## Robustness, {movement.replace('_', ' ')} movement (worst joint's maximum |error|, deg)", "",
+                      robustness_table(rob), ""]
+            est = estimate_table(rob)
+            if est:
+                lines += ["Adaptive control's parameter estimate: relative distance from the plant's parameters "
+                          "(length-scaled pseudo-inertias; 0 = exact):", "", est, ""]
     if stability:
         summary["stability"] = stability
         rows = [[j["joint"], j["m_min"], j["m_max"], f"{j['min_rate_hz']:,.0f}"] for j in stability["joints"]]

@@ -89,7 +89,15 @@ def run_demo(subject: Subject, coefficients: str, output: Path, robustness: bool
     _say("[4/7] the paper's Figure 4 (friction model)")
     plot_figure4(output / "figure4_friction.png")
 
-    from .compare import COMPARE_MODES, max_error_table, robustness_table, run_comparison, run_robustness, write_report
+    from .compare import (
+        COMPARE_MODES,
+        max_error_table,
+        robustness_movements,
+        robustness_table,
+        run_comparison,
+        run_robustness,
+        write_report,
+    )
     from .controllers import CONTROLLERS
     from .stability import stability_report
     from .view import replay
@@ -103,8 +111,9 @@ def run_demo(subject: Subject, coefficients: str, output: Path, robustness: bool
     rob = None
     if robustness:
         _say("[6/7] robustness: plant mass +-20 %, sensor noise, torque limits, held-out subjects")
-        rob = run_robustness(subject=subject, speed_deg_s=speed, control_rate_hz=rate, coefficients=coefficients,
-                             net=network, progress=progress)
+        rob = {mv: run_robustness(subject=subject, mode=mv, speed_deg_s=speed, control_rate_hz=rate,
+                                  coefficients=coefficients, net=network, progress=progress)
+               for mv in robustness_movements(COMPARE_MODES)}
     stab = stability_report(robot, rate_hz=rate)  # the hybrid's gains, HYBRID_KP and HYBRID_KV (section 3)
     settings = {"subject": str(subject), "speed_deg_s": speed, "control_rate_hz": rate, "scheme": "implicit",
                 "coefficients": coefficients, "network": network}
@@ -117,9 +126,9 @@ def run_demo(subject: Subject, coefficients: str, output: Path, robustness: bool
     for mode, by_ctl in results.items():
         _say(f"\nMaximum |error| (deg), {mode} movement:\n")
         _say(max_error_table(by_ctl, mode))
-    if rob:
-        _say("\nRobustness (worst joint's maximum |error|, deg, simultaneous movement):\n")
-        _say(robustness_table(rob))
+    for mv, table in (rob or {}).items():
+        _say(f"\nRobustness (worst joint's maximum |error|, deg, {mv.replace('_', ' ')} movement):\n")
+        _say(robustness_table(table))
     summary["comparison"] = {mode: {name: res.metrics() for name, res in by.items()} for mode, by in results.items()}
     summary["report"] = str(report)
     summary["replays"] = replays

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from exo_pin.motions import gait_motion
+from exo_pin.subject import Subject
 from exo_pin.trajectory import write_csv
 
 
@@ -88,6 +89,26 @@ def test_compare_robustness_with_a_trajectory_file(tmp_path):
     # a heavier plant hurts PD without a model more than CTC with one
     assert max(rob["mass+20"]["pd"]["max_abs_error_deg"]) > max(rob["mass+20"]["ctc"]["max_abs_error_deg"])
     assert "| mass+20 |" in robustness_table(rob)
+
+
+def test_robustness_on_walking_reports_divergence_with_its_time():
+    """Walking robustness rows, scaled to each scenario's subject, with the adaptive estimate's
+    table; a diverged entry is reported with its time, never as a number."""
+    from exo_pin.compare import Scenario, estimate_table, robustness_table, run_robustness
+
+    scenarios = (Scenario("mass+20", "", {"mass_scale": 1.2}),
+                 Scenario("subject_72_155", "", subject=Subject.from_imperial(72, 155)))
+    rob = run_robustness(scenarios, controllers=("adaptive", "smc"), mode="walking_fast", walking_seconds=0.6,
+                         progress=False)
+    assert rob["mass+20"]["adaptive"]["duration_s"] == pytest.approx(0.6)
+    assert rob["subject_72_155"]["smc"]["subject"]["height_m"] == pytest.approx(72 * 0.0254)
+    assert max(rob["mass+20"]["smc"]["max_abs_error_deg"]) < 2.0
+    est = estimate_table(rob)
+    assert est is not None and "| mass+20 |" in est and "yes" in est
+    table = robustness_table({"x": {"pd": {"diverged": True, "duration_s": 0.25, "max_abs_error_deg": [99.0] * 7}}})
+    assert "diverged at 0.25 s" in table and "99" not in table
+    with pytest.raises(ValueError, match="walking_slow or walking_fast"):
+        run_robustness(scenarios, controllers=("ctc",), mode="walking", progress=False)
 
 
 def test_anova_from_the_command_line(tmp_path):

@@ -87,7 +87,8 @@ class _Run:
 
     def __init__(self, max_err, diverged=False):
         self._m = {"max_abs_error_deg": list(max_err), "rms_error_deg": [x / 3 for x in max_err],
-                   "peak_abs_torque_nm": [120.5] * 7, "mean_tick_us": 12.3456, "diverged": diverged}
+                   "peak_abs_torque_nm": [120.5] * 7, "mean_tick_us": 12.3456, "diverged": diverged,
+                   "duration_s": 0.153 if diverged else 6.0}
 
     def metrics(self):
         return self._m
@@ -105,4 +106,4 @@ def test_comparison_tables_use_the_builder():
     assert lines[4].startswith("| pd (diverged) | ours | 1 |") and len(lines) == 5  # no paper row for pd
     assert metric_table(runs, "rms_error_deg", ("mean_tick_us",)).splitlines()[2].endswith("| 12.35 |")
     rob = {"nominal": {c: r.metrics() for c, r in runs.items()}}
-    assert robustness_table(rob).splitlines()[2] == "| nominal | 2.5 | diverged |"
+    assert robustness_table(rob).splitlines()[2] == "| nominal | 2.5 | diverged at 0.153 s |"  # never a number
