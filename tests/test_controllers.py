@@ -185,3 +185,21 @@ def test_bad_controller_requests_are_refused(robot, bare_robot):
         make_controller("pd", robot, kp=-1.0)
     with pytest.raises(ValueError, match="no subject"):
         Hybrid(dataclasses.replace(bare_robot, subject=None))
+
+
+def test_lqr_inertial_feedforward_is_the_linear_models_input(robot):
+    """LQ tracking: the feedforward is M(q0) qdd_d + G(q_d) (+ friction); on a fast gait motion it
+    halves the quasi-static form's error at least. Bad options are refused."""
+    from exo_pin.dynamics import mass_matrix
+    from exo_pin.motions import gait_motion
+
+    c, g = make_controller("lqr", robot), make_controller("lqr", robot, feedforward="gravity")
+    ref = Reference(np.full(7, 0.1), np.zeros(7), np.linspace(-3, 3, 7))
+    M0 = mass_matrix(robot.model, robot.model.createData(), np.zeros(7))
+    np.testing.assert_allclose(c.compute(0.0, ref.q, ref.qd, ref) - g.compute(0.0, ref.q, ref.qd, ref), M0 @ ref.qdd,
+                               atol=1e-10)
+    traj = gait_motion(1, duration_s=1.5)
+    e = {k: np.abs(simulate(x, Plant(robot), traj).error).max() for k, x in (("inertial", c), ("gravity", g))}
+    assert e["inertial"] < 0.5 * e["gravity"], e
+    with pytest.raises(ValueError, match="feedforward"):
+        make_controller("lqr", robot, feedforward="full")

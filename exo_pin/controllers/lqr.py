@@ -44,16 +44,20 @@ class LQR(Controller):
         Q: 2n x 2n state weight, or a 2n vector of its diagonal; default diag(1e6, 1e2) per joint.
         R: n x n input weight or its diagonal; default identity.
         q0: linearisation posture.
+        feedforward: ``inertial`` (default: M0 qdd_d + G(q_d) + friction) or ``gravity``
+            (G(q_d) + friction only).
     """
 
     name = "lqr"
 
     def __init__(self, robot: Robot, Q=None, R=None, q0: Vector | None = None,
-                 compensate_friction: bool = True) -> None:
+                 compensate_friction: bool = True, feedforward: str = "inertial") -> None:
         import control
 
         super().__init__()
         n = robot.nv
+        if feedforward not in ("inertial", "gravity"):
+            raise ExoPinError(f"feedforward: expected inertial or gravity, got {feedforward!r}")
         Q = np.concatenate([np.full(n, 1e6), np.full(n, 1e2)]) if Q is None else np.asarray(Q, dtype=float)
         R = np.ones(n) if R is None else np.asarray(R, dtype=float)
         Q = np.diag(Q) if Q.ndim == 1 else Q
@@ -66,9 +70,13 @@ class LQR(Controller):
         self.Kq, self.Kv = self.K[:, :n].copy(), self.K[:, n:].copy()
         self.model, self.data = robot.model, robot.model.createData()
         self.friction: StribeckFriction | None = robot.friction if compensate_friction else None
+        q_lin = np.zeros(n) if q0 is None else np.asarray(q0, dtype=float)
+        self.M0 = mass_matrix(self.model, self.data, q_lin) if feedforward == "inertial" else None
 
     def compute(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
         ff = pin.computeGeneralizedGravity(self.model, self.data, ref.q).copy()
+        if self.M0 is not None:
+            ff += self.M0 @ ref.qdd
         if self.friction is not None:
             ff += self.friction.torque(ref.qd)
         fb = self.Kq @ (ref.q - q) + self.Kv @ (ref.qd - v)
