@@ -272,7 +272,9 @@ def test_generate_on_a_dask_cluster(tmp_path, small_store):
 
 def test_ctrl_c_stops_promptly_and_says_how_to_resume(tmp_path):
     out = tmp_path / "int.zarr"
-    proc = run_generate(out, "--workers", "1")
+    # 10 deg/s: about 12 s of work, so the interrupt always lands mid-run (at 70-100 deg/s the
+    # whole store could finish within the half second before it, and the test then failed)
+    proc = run_generate(out, "--workers", "1", "--speeds-deg-s", "10")
     deadline = time.time() + 120
     while not (out / "zarr.json").exists() and time.time() < deadline:
         time.sleep(0.05)
