@@ -272,9 +272,11 @@ def test_generate_on_a_dask_cluster(tmp_path, small_store):
 
 def test_ctrl_c_stops_promptly_and_says_how_to_resume(tmp_path):
     out = tmp_path / "int.zarr"
-    # 10 deg/s: about 12 s of work, so the interrupt always lands mid-run (at 70-100 deg/s the
-    # whole store could finish within the half second before it, and the test then failed)
-    proc = run_generate(out, "--workers", "1", "--speeds-deg-s", "10")
+    # 10 deg/s: about 12 s of work, so the interrupt lands mid-run whatever the machine's load.
+    # SIGINT as a terminal delivers it: a suite started in the background (`pytest &`) inherits
+    # SIGINT ignored, and Python then never raises KeyboardInterrupt in the child.
+    proc = run_generate(out, "--workers", "1", "--speeds-deg-s", "10",
+                        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.time() + 120
     while not (out / "zarr.json").exists() and time.time() < deadline:
         time.sleep(0.05)
