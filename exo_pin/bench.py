@@ -88,6 +88,11 @@ def _network_for(robot, net=None, name: str = "paper"):
             net = load_pretrained(name)[0]
         except CheckpointError:
             net = None
+    if net is None and name == "lagrangian":
+        from .lagrangian import LagrangianNet
+
+        torch.manual_seed(0)
+        return LagrangianNet(robot.nv, MODELS[name], armature=robot.armature).eval()
     if net is None:
         torch.manual_seed(0)
         layout = Layout(robot.nv)
@@ -125,6 +130,8 @@ def tick_cases(robot, net=None, tmpdir: str | Path | None = None) -> dict[str, C
         cases["hybrid_tick"] = lambda: hybrid.compute(0.0, q, v, ref)
         hybrid_wide = Hybrid(robot, net=_network_for(robot, None, "wide"))
         cases["hybrid_wide_tick"] = lambda: hybrid_wide.compute(0.0, q, v, ref)
+        hybrid_lagrangian = Hybrid(robot, net=_network_for(robot, None, "lagrangian"))
+        cases["hybrid_lagrangian_tick"] = lambda: hybrid_lagrangian.compute(0.0, q, v, ref)
     xt = torch.from_numpy(x.astype(np.float32))[None]
 
     def eager():
@@ -295,6 +302,7 @@ def run_bench(quick: bool = False, progress: bool = True) -> dict:
     result["ratios"] = {
         "hybrid_tick_over_ctc_tick": t["hybrid_tick"] / t["ctc_tick"],
         "hybrid_wide_tick_over_ctc_tick": t["hybrid_wide_tick"] / t["ctc_tick"],
+        "hybrid_lagrangian_tick_over_ctc_tick": t["hybrid_lagrangian_tick"] / t["ctc_tick"],
         "fast_numba_over_rnea": t["fast_numba"] / t["rnea"],
         "torch_eager_over_rnea": t["torch_eager"] / t["rnea"],
         "rnea_in_parallel_over_best_network": {B: b["rnea_in_parallel"][B] / best_net[B] for B in best_net},
@@ -324,7 +332,8 @@ def format_bench(res: dict) -> str:
     ra = res["ratios"]
     lines += ["Ratios (leg, same process):", "",
               f"- hybrid tick / CTC tick: {ra['hybrid_tick_over_ctc_tick']:.3f} (paper network), "
-              f"{ra['hybrid_wide_tick_over_ctc_tick']:.3f} (wide network)",
+              f"{ra['hybrid_wide_tick_over_ctc_tick']:.3f} (wide network), "
+              f"{ra['hybrid_lagrangian_tick_over_ctc_tick']:.3f} (Lagrangian model)",
               f"- fused network / pin.rnea: {ra['fast_numba_over_rnea']:.2f}; "
               f"torch eager / pin.rnea: {ra['torch_eager_over_rnea']:.1f}",
               "- rneaInParallel / best batched network, per sample: "

@@ -388,6 +388,39 @@ def cmd_evalsets(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_inspect(args: argparse.Namespace) -> int:
+    """The learned M, gravity and friction of a Lagrangian model beside Pinocchio's for a subject."""
+    from .lagrangian import LagrangianNet, compare_with_model, plot_comparison
+    from .model import load_subject
+    from .network import load_network
+
+    net, _ = load_network(args.network)
+    if not isinstance(net, LagrangianNet):
+        raise ExoPinError(f"--network: {args.network} is not a Lagrangian model (its M, gravity and friction are not "
+                          "separate terms); train one with `exo-pin train --model lagrangian`")
+    subject = subject_from_args(args)
+    robot = load_subject(subject, args.coefficients, geometry=False)
+    trajectory = load_reference(args.trajectory, 1000.0, subject)
+    result = compare_with_model(net, robot, trajectory)
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    figs = plot_comparison(result, out)
+    summary = {"network": str(args.network), "subject": str(subject), "trajectory": args.trajectory, **result["summary"],
+               "figures": figs}
+    (out / "inspect.json").write_text(json.dumps(summary, indent=2), encoding="utf-8")
+    s = result["summary"]
+    print(f"M, relative Frobenius error along {args.trajectory}: median {s['mass_matrix_relative_error']['median']:.3g}, "
+          f"max {s['mass_matrix_relative_error']['max']:.3g}")
+    print("gravity, RMS error / RMS (N m): " + ", ".join(
+        f"q{j + 1} {e:.3g}/{r:.3g}" for j, (e, r) in enumerate(zip(s["gravity_rms_error_nm"], s["gravity_rms_nm"]))))
+    print("friction, Coulomb torque learned / model (N m): " + ", ".join(
+        f"q{j + 1} {a:.3g}/{b:.3g}" for j, (a, b) in enumerate(zip(s["friction_learned"]["coulomb_torque"],
+                                                                   (s["friction_model"] or {}).get("coulomb_torque",
+                                                                                                   [0.0] * 7)))))
+    print(f"wrote {out}/inspect.json and {', '.join(figs)}", file=sys.stderr)
+    return 0
+
+
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from .training_run import evaluate_checkpoint, metrics_table
 
@@ -611,8 +644,11 @@ def build_parser() -> argparse.ArgumentParser:
                                    "on a Zarr data set; resumes an interrupted run from its state in --output.")
     p.add_argument("--data", required=True, metavar="STORE.zarr")
     p.add_argument("--output", "-o", required=True, metavar="DIR")
-    p.add_argument("--model", default="paper", choices=("paper", "wide"),
-                   help="paper: 23-21-14-7-7 (default); wide: a wider MLP (--hidden, default 128,128)")
+    p.add_argument("--model", default="paper", choices=("paper", "wide", "lagrangian"),
+                   help="paper: 23-21-14-7-7 (default); wide: a wider MLP (--hidden, default 128,128); lagrangian: "
+                        "M = L L^T + armature and a potential from a softplus trunk over (sin q, cos q, subject), "
+                        "torque by the Euler-Lagrange equation, learned eqs 41-43 friction (--hidden: its trunk, "
+                        "default 64,64; Adam)")
     p.add_argument("--hidden", type=_sizes, metavar="N,N,...", help="hidden layer sizes (overrides --model's)")
     p.add_argument("--scaler", default="standard", choices=("standard", "minmax"),
                    help="input/output scaling inside the model: standard (per column mean/SD, default) or minmax "
@@ -658,6 +694,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-rows", type=_count1, default=200_000, metavar="N", help="rows scored per set, drawn at random")
     p.add_argument("--output", "-o", metavar="FILE.json", help="also write the metrics as JSON")
     p.set_defaults(func=cmd_evaluate)
+
+    p = sub.add_parser("inspect", help="a Lagrangian model's learned M, gravity and friction beside Pinocchio's",
+                       description="Plot and print a Lagrangian model's mass matrix (eigenvalues along a motion), gravity "
+                                   "torques and friction curves beside the subject's Pinocchio model and eqs 41-43.")
+    p.add_argument("--network", required=True, metavar="DIR", help="a checkpoint of `exo-pin train --model lagrangian`")
+    add_subject_options(p)
+    p.add_argument("--trajectory", default="walking:slow", metavar="SPEC",
+                   help="the motion along which M and gravity are compared (default walking:slow)")
+    p.add_argument("--output", "-o", required=True, metavar="DIR")
+    p.set_defaults(func=cmd_inspect)
 
     p = sub.add_parser("evalsets", help="build the held-out evaluation sets (paper motions, walking) for two subjects",
                        description="Generate the held-out sets that `train --eval DIR` and `evaluate --eval DIR` score: the "

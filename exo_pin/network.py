@@ -238,8 +238,24 @@ def _tensors(net: InverseDynamicsNet) -> dict[str, torch.Tensor]:
     return {k: v.detach().cpu().contiguous() for k, v in net.state_dict().items()}
 
 
+def _architecture(net) -> dict:
+    """The sidecar's description of ``net``'s architecture (what :func:`load` rebuilds it from)."""
+    from .lagrangian import LagrangianNet
+
+    if isinstance(net, LagrangianNet):
+        return {"kind": "lagrangian", "n_inputs": net.n_inputs, "hidden": list(net.hidden), "n_outputs": net.n_outputs,
+                "activation": "softplus", "n_parameters": net.n_parameters(),
+                "structure": "tau = M qdd + dM/dt qd - d(qd^T M qd / 2)/dq + dV/dq + friction(qd), M = L L^T + armature; "
+                             "L and V from (sin q, cos q, standardised height and mass); eqs 41-43 friction",
+                "armature": net.armature.tolist()}
+    return {"kind": "mlp", "n_inputs": net.n_inputs, "hidden": list(net.hidden), "n_outputs": net.n_outputs,
+            "activation": "tanh", "output": "linear", "n_parameters": net.n_parameters(),
+            "scaler": net.scaler, "scaling": _SCALING_TEXT[net.scaler]}
+
+
 def save(net: InverseDynamicsNet, directory: str | Path, metadata: dict[str, Any] | None = None) -> Path:
-    """Write ``model.safetensors`` and ``model.json`` into ``directory``."""
+    """Write ``model.safetensors`` and ``model.json`` into ``directory`` (an MLP or a
+    :class:`~exo_pin.lagrangian.LagrangianNet`)."""
     from safetensors.torch import save_file
 
     out = Path(directory)
@@ -248,9 +264,7 @@ def save(net: InverseDynamicsNet, directory: str | Path, metadata: dict[str, Any
     save_file(_tensors(net), str(weights))
     sidecar = {
         "format": FORMAT,
-        "architecture": {"n_inputs": net.n_inputs, "hidden": list(net.hidden), "n_outputs": net.n_outputs,
-                         "activation": "tanh", "output": "linear", "n_parameters": net.n_parameters(),
-                         "scaler": net.scaler, "scaling": _SCALING_TEXT[net.scaler]},
+        "architecture": _architecture(net),
         "input_names": list(net.layout.input_names),
         "output_names": list(net.layout.output_names),
         "package_version": __version__,
@@ -294,8 +308,13 @@ def load(directory: str | Path, device: str | torch.device = "cpu") -> tuple[Inv
         raise CheckpointError(f"model: its inputs or outputs are not exo_pin's {layout.n_inputs} inputs and "
                               f"{layout.n_outputs} torques (exo_pin.features)")
     try:
-        net = InverseDynamicsNet(tuple(arch["hidden"]), int(arch["n_inputs"]), int(arch["n_outputs"]),
-                                 scaler=arch.get("scaler", "minmax"))  # checkpoints before the choice: minmax
+        if arch.get("kind", "mlp") == "lagrangian":
+            from .lagrangian import LagrangianNet
+
+            net = LagrangianNet(int(arch["n_outputs"]), tuple(arch["hidden"]), armature=arch["armature"])
+        else:
+            net = InverseDynamicsNet(tuple(arch["hidden"]), int(arch["n_inputs"]), int(arch["n_outputs"]),
+                                     scaler=arch.get("scaler", "minmax"))  # checkpoints before the choice: minmax
         tensors = load_file(str(weights))
         net.load_state_dict(tensors, strict=True)
     except (KeyError, TypeError, ValueError, RuntimeError, SafetensorError) as exc:
@@ -306,8 +325,9 @@ def load(directory: str | Path, device: str | torch.device = "cpu") -> tuple[Inv
     return net.to(device).eval(), meta
 
 
-MODELS = {"paper": PAPER_HIDDEN, "wide": (128, 128)}
-"""Hidden layer sizes by name: the paper's 23-21-14-7-7 MLP and a wider one (``train --model``, ``--hidden``)."""
+MODELS = {"paper": PAPER_HIDDEN, "wide": (128, 128), "lagrangian": (64, 64)}
+"""Hidden layer sizes by name (``train --model``, ``--hidden``): the paper's 23-21-14-7-7 MLP, a wider
+MLP, and the trunk of the Lagrangian-structured model (:mod:`exo_pin.lagrangian`)."""
 SHIPPED = ("paper", "wide")
 """The shipped networks (``exo_pin/pretrained/NAME``): the paper's 23-21-14-7-7 MLP and a wider MLP,
 both trained on the paper grid, the walking families and random states (README: how to reproduce)."""

@@ -98,7 +98,25 @@ class TrainOptions:
 
     @property
     def resolved_optimizer(self) -> str:
+        if self.model == "lagrangian":
+            return self.optimizer or "adam"
         return self.optimizer or ("lm" if self.architecture == PAPER_HIDDEN else "adam")
+
+    def new_network(self, ds) -> torch.nn.Module:
+        """A fresh network of these options, its scalers (and, for ``lagrangian``, its heads' units
+        and the leg's armature) fitted to the data set ``ds``."""
+        if self.model == "lagrangian":
+            from .lagrangian import LagrangianNet
+            from .model import load_subject
+            from .subject import DEFAULT_SUBJECT
+
+            armature = load_subject(DEFAULT_SUBJECT, geometry=False).armature  # the motors'; no subject dependence
+            net = LagrangianNet(ds.layout.nv, self.architecture, armature=armature)
+            net.fit_scalers(dict(zip(("x_mean", "x_sd", "y_mean", "y_sd"), ds.moments())))
+            return net
+        net = InverseDynamicsNet(self.architecture, scaler=self.scaler)
+        fit_scalers(net, ds)
+        return net
 
 
 def package_provenance() -> dict:
@@ -179,8 +197,9 @@ def run_training(data: str | Path, output: str | Path, opts: TrainOptions = Trai
         parent = {"sha256": parent_meta.get("sha256"), "trained_on": (parent_meta.get("trained_on") or {}).get("config_sha256"),
                   "options": parent_meta.get("options")}
     else:
-        net = InverseDynamicsNet(opts.architecture, scaler=opts.scaler)
-        fit_scalers(net, ds)
+        net = opts.new_network(ds)
+    if "lm" in optimizer.split("+") and opts.model == "lagrangian":
+        raise ExoPinError("optimizer: LM fits the MLPs; train the Lagrangian model with --optimizer adam")
     if "lm" in optimizer.split("+") and net.n_parameters() > LM_MAX_PARAMETERS:
         raise ExoPinError(f"optimizer: LM needs a {net.n_parameters()}^2 matrix for this network's {net.n_parameters()} "
                           f"weights; use --optimizer adam (LM is for networks up to {LM_MAX_PARAMETERS} weights)")

@@ -28,8 +28,8 @@ def test_bench_command_writes_the_conventions_keys(tmp_path):
                           str(tmp_path / "b")], capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr
     b = json.loads((tmp_path / "b" / "bench.json").read_text())
-    for key in ("rnea", "crba_nle", "ctc_tick", "hybrid_tick", "hybrid_wide_tick", "torch_eager", "torchscript",
-                "onnxruntime", "fast_numba"):
+    for key in ("rnea", "crba_nle", "ctc_tick", "hybrid_tick", "hybrid_wide_tick", "hybrid_lagrangian_tick",
+                "torch_eager", "torchscript", "onnxruntime", "fast_numba"):
         assert b["per_tick_us"][key] > 0
     assert set(b["batched_us_per_sample"]) >= {"rnea_in_parallel", "torch_cpu"}
     assert b["machine"]["cores"] >= 1 and "pinocchio" in b["machine"]

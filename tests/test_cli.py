@@ -89,7 +89,7 @@ def test_demo_writes_its_outputs(tmp_path):
 
 
 @pytest.mark.parametrize("command", ["urdf", "track", "generate", "evalsets", "train", "reproduce", "evaluate", "compare",
-                                     "anova", "bench", "view", "demo"])
+                                     "anova", "bench", "view", "demo", "inspect"])
 def test_every_conventions_command_has_help(command):
     res = run(command, "--help")
     assert res.returncode == 0 and res.stdout.startswith(f"usage: exo-pin {command}")

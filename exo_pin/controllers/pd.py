@@ -145,7 +145,15 @@ class Hybrid(PD):
         if layout.nv != robot.nv:
             raise ExoPinError(f"hybrid: the network maps {net.n_inputs} inputs to {net.n_outputs} torques; "
                              f"this robot of {robot.nv} joints needs a layout of {robot.nv} torques")
-        self.mlp = FusedMLP(*folded_layers(net))  # the network's weights, copied: net is not kept
+        from ..lagrangian import LagrangianNet
+
+        self._lagrangian = isinstance(net, LagrangianNet)
+        if self._lagrangian:  # its own compiled single-sample kernel, then the PD
+            from ..lagrangian_fast import FusedLagrangian
+
+            self.mlp = FusedLagrangian(net)
+        else:
+            self.mlp = FusedMLP(*folded_layers(net))  # the network's weights, copied: net is not kept
         self._tick, self._pack_into = hybrid_tick, pack_into
         self._offsets = layout.offsets
         n = robot.nv
@@ -161,7 +169,17 @@ class Hybrid(PD):
         return self.mlp(self._x, self._ff)
 
     def compute(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
-        """One fused compiled call (:func:`exo_pin.fastpath.hybrid_tick`): network + PD."""
+        """One fused compiled call (:func:`exo_pin.fastpath.hybrid_tick`): network + PD (the
+        Lagrangian model: its kernel, :mod:`exo_pin.lagrangian_fast`, then the PD)."""
+        if self._lagrangian:
+            self._pack_into(self._x, ref.q, ref.qd, ref.qdd, self._subject)
+            self.mlp(self._x, self._ff)
+            np.subtract(ref.q, q, out=self._fb)
+            self._fb *= self.kp
+            self._fb += self.kv * (ref.qd - v)
+            np.add(self._ff, self._fb, out=self._tau)
+            self.last_split = (self._ff, self._fb)
+            return self._tau.copy()
         m = self.mlp
         self._tick(m.flat, m.shapes, self._offsets, ref.q, ref.qd, ref.qdd, self._subject, q, v, self.kp, self.kv,
                    self._x, m.work, self._ff, self._fb, self._tau)

@@ -1,0 +1,317 @@
+"""A Lagrangian-structured inverse-dynamics model (Deep Lagrangian Networks; Lutter, Ritter and
+Peters, ICLR 2019), for the leg and any subject.
+
+From (q, height, mass) one network gives the Cholesky factor L(q) of the mass matrix (positive
+diagonal) and a potential V(q); the torque is the Euler-Lagrange equation of
+T = qd^T M qd / 2 with M = L L^T + J_m (the motors' armature, known) and V, plus a learned
+per-joint friction curve of eqs 41-43's form:
+
+.. math::
+
+    \\tau = M\\ddot q + \\dot M \\dot q - \\tfrac12 \\partial_q(\\dot q^T M \\dot q) + \\partial_q V
+            + \\tau_f(\\dot q)
+
+so torque is linear in qdd and quadratic in qd by construction, and M is symmetric positive
+definite for every input. dL/dq and dV/dq come from the network's own Jacobian, propagated layer
+by layer in closed form (forward mode through the trunk), as the reference code does: one
+forward pass gives the torque, with no nested autograd.
+
+Inputs: sin q and cos q (the joint angles enter periodically) and the standardised subject
+(height, mass). Trunk: softplus layers; heads: L's diagonal (softplus + ``min_diag``), L's strictly
+lower part, V. Scales (``m_scale`` kg m^2, ``v_scale`` N m) set the heads' units so a network at
+initialisation is within an order of magnitude of a leg.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+from torch import nn
+
+from .errors import ExoPinError
+
+__all__ = ["LagrangianNet", "LagrangianTerms"]
+
+
+def _softplus(z: torch.Tensor) -> torch.Tensor:
+    """log(1 + e^z), stably, from elementary ops (onnxruntime has no float64 Softplus)."""
+    return torch.clamp(z, min=0.0) + torch.log1p(torch.exp(-z.abs()))
+
+
+class LagrangianTerms(dict):
+    """The model's terms at a batch: ``tau``, ``M``, ``Mdot_qd`` (dM/dt qd), ``dT_dq``
+    (d(qd^T M qd / 2)/dq), ``dV_dq``, ``friction``, ``V``; tensors with the batch first."""
+
+
+class LagrangianNet(nn.Module):
+    """tau = M(q) qdd + C(q, qd) qd + dV/dq + friction(qd), M = L L^T + armature.
+
+    Args:
+        n: number of joints.
+        hidden: widths of the softplus trunk.
+        armature: J_m per joint, kg m^2 (added to L L^T; known, not learned).
+        m_scale: scale of L's entries squared, kg m^2 (M's order of magnitude).
+        v_scale: scale of the potential, J (gravity torque's order of magnitude, N m).
+        min_diag: floor of L's diagonal (times sqrt(m_scale)): M >= min_diag^2 m_scale + armature.
+        subject_mean, subject_sd: standardisation of (height m, mass kg).
+    """
+
+    def __init__(self, n: int = 7, hidden: tuple[int, ...] = (64, 64), armature=0.0, m_scale: float = 0.1,
+                 v_scale: float = 50.0, min_diag: float = 1e-2, subject_mean=(1.75, 75.0), subject_sd=(0.1, 15.0)):
+        super().__init__()
+        if n < 1 or not hidden or any(h < 1 for h in hidden):
+            raise ExoPinError(f"lagrangian: need n >= 1 and positive widths, got n={n}, hidden={hidden}")
+        self.n = n
+        self.hidden = tuple(int(h) for h in hidden)
+        sizes = (2 * n + 2, *self.hidden)
+        self.trunk = nn.ModuleList(nn.Linear(a, b) for a, b in zip(sizes[:-1], sizes[1:]))
+        self.head_diag = nn.Linear(self.hidden[-1], n)
+        self.head_low = nn.Linear(self.hidden[-1], n * (n - 1) // 2)
+        self.head_v = nn.Linear(self.hidden[-1], 1)
+        # eqs 41-43 per joint, positive through softplus: T_C, T_brk - T_C, f; omega_brk through exp
+        self.fr_coulomb = nn.Parameter(torch.full((n,), -2.0))
+        self.fr_stribeck = nn.Parameter(torch.full((n,), -3.0))
+        self.fr_viscous = nn.Parameter(torch.full((n,), -2.0))
+        self.fr_log_vbrk = nn.Parameter(torch.full((n,), math.log(0.01)))
+        arm = torch.as_tensor(np.broadcast_to(np.asarray(armature, dtype=float), (n,)).copy())
+        self.register_buffer("armature", arm)
+        self.register_buffer("subject_mean", torch.as_tensor(np.asarray(subject_mean, dtype=float)))
+        self.register_buffer("subject_sd", torch.as_tensor(np.asarray(subject_sd, dtype=float)))
+        self.register_buffer("scales", torch.tensor([float(m_scale), float(v_scale), float(min_diag)]))
+        rows, cols = torch.tril_indices(n, n, offset=-1)
+        self.register_buffer("low_rows", rows)
+        self.register_buffer("low_cols", cols)
+        low_map = torch.zeros(rows.numel(), n, n, dtype=torch.float64)
+        low_map[torch.arange(rows.numel()), rows, cols] = 1.0
+        self.register_buffer("low_map", low_map, persistent=False)
+        self.register_buffer("eye", torch.eye(n, dtype=torch.float64), persistent=False)
+        with torch.no_grad():  # start near a diagonal M of m_scale and no potential
+            self.head_low.weight.mul_(0.1)
+            self.head_low.bias.zero_()
+            self.head_v.weight.mul_(0.1)
+
+        from .features import layout_for
+
+        self.layout = layout_for(3 * n + 2, n)
+        self.scaler = "lagrangian"
+        # training's output scaling: y_n = y * y_scale (1 / each joint's torque SD), no offset
+        self.register_buffer("y_scale", torch.ones(n, dtype=torch.float64))
+
+    @property
+    def n_inputs(self) -> int:
+        """The layout's inputs (q, qd, qdd, height, mass): 3 n + 2."""
+        return 3 * self.n + 2
+
+    @property
+    def n_outputs(self) -> int:
+        return self.n
+
+    @property
+    def layers(self) -> nn.ModuleList:
+        """The trunk (what training reads the dtype from)."""
+        return self.trunk
+
+    def n_parameters(self) -> int:
+        """Weights, biases and the friction parameters."""
+        return sum(p.numel() for p in self.parameters())
+
+    def fit_scalers(self, stats: dict[str, np.ndarray]) -> None:
+        """From column statistics (``x_mean``, ``x_sd``, ``y_sd``; :meth:`Dataset.moments`): the
+        subject's standardisation, the loss's output scale, and the heads' units: m_scale the median
+        of SD(tau_j) / SD(qdd_j) (an inertia, kg m^2), v_scale the largest torque SD (N m)."""
+        n = self.n
+        x_mean, x_sd, y_sd = (np.asarray(stats[k], dtype=np.float64) for k in ("x_mean", "x_sd", "y_sd"))
+        self.subject_mean.copy_(torch.as_tensor(x_mean[3 * n:3 * n + 2]))
+        self.subject_sd.copy_(torch.as_tensor(np.where(x_sd[3 * n:3 * n + 2] > 0, x_sd[3 * n:3 * n + 2], 1.0)))
+        self.y_scale.copy_(torch.as_tensor(np.where(y_sd > 0, 1.0 / np.where(y_sd > 0, y_sd, 1.0), 1.0)))
+        qdd_sd = x_sd[2 * n:3 * n]
+        ratio = y_sd[qdd_sd > 0] / qdd_sd[qdd_sd > 0]
+        self.scales[0] = float(np.median(ratio)) if ratio.size else 0.1
+        self.scales[1] = float(y_sd.max()) if y_sd.size else 50.0
+
+    def normalize_inputs(self, x: torch.Tensor, dtype: torch.dtype | None = None) -> torch.Tensor:
+        """The inputs as they are (the model standardises the subject itself), in ``dtype``."""
+        return x.to(dtype or self.trunk[0].weight.dtype)
+
+    def normalize_outputs(self, y: torch.Tensor, dtype: torch.dtype | None = None) -> torch.Tensor:
+        """Torques over each joint's SD, in ``dtype`` (what training fits)."""
+        return (y.to(torch.float64) * self.y_scale).to(dtype or self.trunk[0].weight.dtype)
+
+    def forward_normalized(self, xn: torch.Tensor) -> torch.Tensor:
+        """The torques over each joint's SD, from physical inputs (:meth:`normalize_inputs`)."""
+        return self(xn) * self.y_scale.to(xn.dtype)
+
+    @torch.no_grad()
+    def predict(self, x: np.ndarray, device: str | torch.device = "cpu", batch_size: int = 1 << 14) -> np.ndarray:
+        """Batched prediction on numpy inputs ``(n, n_inputs)`` or ``(n_inputs,)``, float64."""
+        x = np.asarray(x, dtype=np.float64)
+        single = x.ndim == 1
+        xs = np.atleast_2d(x)
+        if xs.shape[-1] != self.n_inputs:
+            raise ExoPinError(f"x: expected shape (n, {self.n_inputs}) or ({self.n_inputs},), got {x.shape}")
+        dtype = self.trunk[0].weight.dtype
+        out = np.empty((xs.shape[0], self.n))
+        for s in range(0, xs.shape[0], batch_size):
+            xb = torch.as_tensor(xs[s:s + batch_size], device=device).to(dtype)
+            out[s:s + batch_size] = self(xb).double().cpu().numpy()
+        return out[0] if single else out
+
+    def friction_parameters(self) -> dict[str, torch.Tensor]:
+        """The learned eqs 41-43 parameters: ``breakaway_torque``, ``coulomb_torque``, ``viscous``,
+        ``breakaway_velocity`` (per joint)."""
+        tc = _softplus(self.fr_coulomb)
+        return {"breakaway_torque": tc + _softplus(self.fr_stribeck), "coulomb_torque": tc,
+                "viscous": _softplus(self.fr_viscous), "breakaway_velocity": torch.exp(self.fr_log_vbrk)}
+
+    def friction(self, qd: torch.Tensor) -> torch.Tensor:
+        """Eq (41) with the learned parameters (omega_St = sqrt 2 omega_brk, omega_Coul = omega_brk / 10)."""
+        p = self.friction_parameters()
+        w_st = math.sqrt(2.0) * p["breakaway_velocity"]
+        x = qd / w_st
+        return (math.sqrt(2.0 * math.e) * (p["breakaway_torque"] - p["coulomb_torque"]) * torch.exp(-x * x) * x
+                + p["coulomb_torque"] * torch.tanh(qd / (p["breakaway_velocity"] / 10.0)) + p["viscous"] * qd)
+
+    def _trunk(self, q: torch.Tensor, subject: torch.Tensor):
+        """Last hidden layer h (B, H) and its Jacobian dh/dq (B, H, n), forward mode."""
+        s, c = torch.sin(q), torch.cos(q)
+        sub = (subject - self.subject_mean.to(q.dtype)) / self.subject_sd.to(q.dtype)
+        x = torch.cat([s, c, sub], dim=-1)
+        first = self.trunk[0]
+        n = self.n
+        z = first(x)
+        # dz/dq_k = W[:, k] cos q_k - W[:, n + k] sin q_k
+        dz = first.weight[:, :n].unsqueeze(0) * c.unsqueeze(1) - first.weight[:, n:2 * n].unsqueeze(0) * s.unsqueeze(1)
+        h, dh = _softplus(z), torch.sigmoid(z).unsqueeze(-1) * dz
+        for layer in self.trunk[1:]:
+            z = layer(h)
+            dz = torch.einsum("ij,bjk->bik", layer.weight, dh)
+            h, dh = _softplus(z), torch.sigmoid(z).unsqueeze(-1) * dz
+        return h, dh
+
+    def cholesky(self, q: torch.Tensor, subject: torch.Tensor):
+        """(L, dL/dq, V, dV/dq): L (B, n, n) lower triangular with positive diagonal, dL/dq (B, n, n, n)
+        with dL[b, i, j, k] = dL_ij / dq_k, V (B,), dV/dq (B, n)."""
+        m_scale, v_scale, min_diag = self.scales.to(q.dtype)
+        root = torch.sqrt(m_scale)
+        h, dh = self._trunk(q, subject)
+        zd = self.head_diag(h)
+        diag = root * (_softplus(zd) + min_diag)
+        ddiag = root * torch.sigmoid(zd).unsqueeze(-1) * torch.einsum("ij,bjk->bik", self.head_diag.weight, dh)
+        low = root * self.head_low(h)
+        dlow = root * torch.einsum("ij,bjk->bik", self.head_low.weight, dh)
+        # L and dL/dq from their entries through constant one-hot maps (traceable and ONNX-exportable)
+        eye, E = self.eye.to(q.dtype), self.low_map.to(q.dtype)
+        L = diag.unsqueeze(-1) * eye + torch.einsum("bm,mij->bij", low, E)
+        dL = torch.einsum("bik,ij->bijk", ddiag, eye) + torch.einsum("bmk,mij->bijk", dlow, E)
+        V = v_scale * self.head_v(h).squeeze(-1)
+        dV = v_scale * torch.einsum("j,bjk->bk", self.head_v.weight[0], dh)
+        return L, dL, V, dV
+
+    def terms(self, q: torch.Tensor, qd: torch.Tensor, qdd: torch.Tensor, subject: torch.Tensor) -> LagrangianTerms:
+        """Every term of the model at a batch (see :class:`LagrangianTerms`)."""
+        L, dL, V, dV = self.cholesky(q, subject)
+        M = L @ L.transpose(1, 2) + self.armature.to(q.dtype) * self.eye.to(q.dtype)
+        Ld = torch.einsum("bijk,bk->bij", dL, qd)  # dL/dt
+        y = torch.einsum("bji,bj->bi", L, qd)  # L^T qd
+        Mdot_qd = torch.einsum("bij,bj->bi", Ld, y) + torch.einsum("bij,bj->bi", L, torch.einsum("bji,bj->bi", Ld, qd))
+        dT = torch.einsum("bi,bijk,bj->bk", qd, dL, y)  # d(qd^T M qd / 2)/dq_k = (dL_k^T qd) . (L^T qd)
+        fr = self.friction(qd)
+        tau = torch.einsum("bij,bj->bi", M, qdd) + Mdot_qd - dT + dV + fr
+        return LagrangianTerms(tau=tau, M=M, Mdot_qd=Mdot_qd, dT_dq=dT, dV_dq=dV, friction=fr, V=V)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Torques (B, n), N m, from the layout's inputs (q, qd, qdd, height, mass); computed in the
+        weights' dtype, returned in the input's."""
+        n = self.n
+        xw = x.to(self.trunk[0].weight.dtype)
+        tau = self.terms(xw[:, :n], xw[:, n:2 * n], xw[:, 2 * n:3 * n], xw[:, 3 * n:3 * n + 2])["tau"]
+        return tau.to(x.dtype)
+
+
+def compare_with_model(net: LagrangianNet, robot, trajectory, stride: int = 10) -> dict:
+    """The learned M, gravity and friction beside Pinocchio's for ``robot`` (its subject) along
+    ``trajectory`` (every ``stride``-th sample): M's eigenvalues, the gravity torques, and the
+    friction curves over +-2 rad/s.
+
+    Returns a dict of arrays (``t``, ``eig_model``/``eig_learned`` (n_samples, n), ``gravity_*``,
+    ``v``, ``friction_*``) and a ``summary`` of scalar errors (M's relative Frobenius error, each
+    joint's gravity RMS error, the learned and the model's eqs 41-43 parameters).
+    """
+    import pinocchio as pin
+
+    from .dynamics import mass_matrix
+
+    if robot.subject is None:
+        raise ExoPinError("inspect: the robot has no subject (height and mass are the model's inputs)")
+    q = trajectory.q[::stride]
+    n = q.shape[0]
+    data = robot.model.createData()
+    sub = torch.tensor([[robot.subject.height_m, robot.subject.mass_kg]], dtype=torch.float64).expand(n, 2)
+    with torch.no_grad():
+        t = net.double().terms(torch.as_tensor(q), torch.zeros(n, net.n, dtype=torch.float64),
+                               torch.zeros(n, net.n, dtype=torch.float64), sub)
+    M_hat, g_hat = t["M"].numpy(), t["dV_dq"].numpy()
+    M = np.array([mass_matrix(robot.model, data, x) for x in q])
+    g = np.array([pin.computeGeneralizedGravity(robot.model, data, x).copy() for x in q])
+    v = np.linspace(-2.0, 2.0, 801)
+    with torch.no_grad():
+        f_hat = net.friction(torch.as_tensor(np.repeat(v[:, None], net.n, axis=1))).numpy()
+    f = robot.friction.torque(np.repeat(v[:, None], net.n, axis=1)) if robot.friction is not None else np.zeros_like(f_hat)
+    rel = np.linalg.norm(M_hat - M, axis=(1, 2)) / np.linalg.norm(M, axis=(1, 2))
+    learned = {k: x.detach().double().numpy().tolist() for k, x in net.friction_parameters().items()}
+    fr = robot.friction
+    model_fr = None if fr is None else {"breakaway_torque": fr.breakaway_torque.tolist(),
+                                        "coulomb_torque": fr.coulomb_torque.tolist(), "viscous": fr.viscous.tolist(),
+                                        "breakaway_velocity": fr.breakaway_velocity.tolist()}
+    return {"t": trajectory.t[::stride], "eig_model": np.linalg.eigvalsh(M), "eig_learned": np.linalg.eigvalsh(M_hat),
+            "gravity_model": g, "gravity_learned": g_hat, "v": v, "friction_model": f, "friction_learned": f_hat,
+            "summary": {"mass_matrix_relative_error": {"median": float(np.median(rel)), "max": float(rel.max())},
+                        "gravity_rms_error_nm": np.sqrt(((g_hat - g) ** 2).mean(axis=0)).tolist(),
+                        "gravity_rms_nm": np.sqrt((g ** 2).mean(axis=0)).tolist(),
+                        "friction_learned": learned, "friction_model": model_fr}}
+
+
+def plot_comparison(result: dict, output) -> list[str]:
+    """Three figures of :func:`compare_with_model`'s result into the folder ``output``: M's
+    eigenvalues, the gravity torques, the friction curves (learned dashed, Pinocchio's solid)."""
+    from pathlib import Path
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(output)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    t, n = result["t"], result["eig_model"].shape[1]
+
+    fig, ax = plt.subplots(figsize=(9, 5))
+    for j in range(n):
+        line, = ax.plot(t, result["eig_model"][:, j], lw=1.0)
+        ax.plot(t, result["eig_learned"][:, j], "--", lw=1.0, color=line.get_color())
+    ax.set_yscale("log")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("eigenvalues of M (kg m^2)")
+    ax.set_title("M along the motion: Pinocchio (solid), learned (dashed)")
+    fig.tight_layout()
+    fig.savefig(out / "mass_matrix_eigenvalues.png", dpi=110)
+    plt.close(fig)
+    written.append("mass_matrix_eigenvalues.png")
+    for key, ylabel, name, x, xlabel in (
+            ("gravity", "G{} (N m)", "gravity_torques.png", t, "t (s)"),
+            ("friction", "friction{} (N m)", "friction_curves.png", result["v"], "joint velocity (rad/s)")):
+        fig, axes = plt.subplots(n, 1, figsize=(8, 11), sharex=True)
+        for j, a in enumerate(axes):
+            a.plot(x, result[f"{key}_model"][:, j], lw=1.0, label="Pinocchio / eqs 41-43")
+            a.plot(x, result[f"{key}_learned"][:, j], "--", lw=1.0, label="learned")
+            a.set_ylabel(ylabel.format(j + 1))
+        axes[0].legend(fontsize=8)
+        axes[-1].set_xlabel(xlabel)
+        fig.tight_layout()
+        fig.savefig(out / name, dpi=110)
+        plt.close(fig)
+        written.append(name)
+    return written

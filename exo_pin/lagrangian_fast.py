@@ -1,0 +1,215 @@
+"""The Lagrangian model's allocation-free single-sample path, compiled with numba.
+
+:func:`lagrangian_forward` evaluates :class:`~exo_pin.lagrangian.LagrangianNet` for one input
+row in one call (trunk with its forward-mode Jacobian, the heads, L and dL/dq, the
+Euler-Lagrange torque and the friction), into preallocated buffers: what the hybrid calls once
+per control tick. Same numbers as the torch module to 1e-9 in float64 (tested).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .fastpath import numba_cache_dir
+
+numba_cache_dir()  # before numba compiles anything
+from numba import njit  # noqa: E402
+
+__all__ = ["FusedLagrangian", "lagrangian_forward"]
+
+_SQRT_2E = math.sqrt(2.0 * math.e)
+
+
+@njit(cache=True, nogil=True)
+def _softplus(z):  # pragma: no cover - compiled
+    return z + math.log1p(math.exp(-z)) if z > 0 else math.log1p(math.exp(z))
+
+
+@njit(cache=True, nogil=True)
+def _sigmoid(z):  # pragma: no cover - compiled
+    return 1.0 / (1.0 + math.exp(-z)) if z >= 0 else math.exp(z) / (1.0 + math.exp(z))
+
+
+@njit(cache=True, nogil=True, fastmath=False)
+def lagrangian_forward(flat, shapes, heads, scal, arm, sub_mean, sub_sd, fric, low_rows, low_cols, x,
+                       h, dh, L, dL, Ld, tmp, out):  # pragma: no cover - compiled
+    """Torque for one row ``x`` = (q, qd, qdd, height, mass) into ``out``.
+
+    ``flat``/``shapes``: the trunk's layers packed (W row-major, then b), :func:`exo_pin.fastpath.pack`;
+    ``heads``: Wd (n x H), bd, Wl (m x H), bl, Wv (H), bv, packed in that order; ``scal``: m_scale,
+    v_scale, min_diag; ``fric``: (4, n) T_brk, T_C, f, omega_brk. Scratch: ``h`` (2, H), ``dh``
+    (2, H, n), ``L`` and ``Ld`` (n, n), ``dL`` (n, n, n), ``tmp`` (6, n).
+    """
+    n = arm.shape[0]
+    q = x[0:n]
+    qd = x[n:2 * n]
+    qdd = x[2 * n:3 * n]
+    for k in range(n):
+        tmp[3, k] = math.sin(q[k])
+        tmp[4, k] = math.cos(q[k])
+    n_layers = shapes.shape[0]
+    off = 0
+    src = 0
+    for layer in range(n_layers):
+        n_out = shapes[layer, 0]
+        n_in = shapes[layer, 1]
+        bias = off + n_out * n_in
+        for i in range(n_out):
+            row = off + i * n_in
+            z = flat[bias + i]
+            if layer == 0:
+                for k in range(n):
+                    z += flat[row + k] * tmp[3, k] + flat[row + n + k] * tmp[4, k]
+                for k in range(2):
+                    z += flat[row + 2 * n + k] * (x[3 * n + k] - sub_mean[k]) / sub_sd[k]
+            else:
+                for j in range(n_in):
+                    z += flat[row + j] * h[src, j]
+            s = _sigmoid(z)
+            h[1 - src, i] = _softplus(z)
+            if layer == 0:
+                for k in range(n):
+                    dh[1 - src, i, k] = s * (flat[row + k] * tmp[4, k] - flat[row + n + k] * tmp[3, k])
+            else:
+                for k in range(n):
+                    tmp[5, k] = 0.0
+                for j in range(n_in):
+                    w = flat[row + j]
+                    for k in range(n):
+                        tmp[5, k] += w * dh[src, j, k]
+                for k in range(n):
+                    dh[1 - src, i, k] = s * tmp[5, k]
+        off = bias + n_out
+        src = 1 - src
+    H = shapes[n_layers - 1, 0]
+    m = low_rows.shape[0]
+    root = math.sqrt(scal[0])
+    # heads: diagonal, strictly lower part, potential
+    for a in range(n):
+        for b in range(n):
+            L[a, b] = 0.0
+            for k in range(n):
+                dL[a, b, k] = 0.0
+    pos = 0
+    bd = n * H
+    for i in range(n):
+        z = heads[bd + i]
+        for j in range(H):
+            z += heads[pos + i * H + j] * h[src, j]
+        s = _sigmoid(z)
+        L[i, i] = root * (_softplus(z) + scal[2])
+        for k in range(n):
+            tmp[5, k] = 0.0
+        for j in range(H):
+            w = heads[pos + i * H + j]
+            for k in range(n):
+                tmp[5, k] += w * dh[src, j, k]
+        for k in range(n):
+            dL[i, i, k] = root * s * tmp[5, k]
+    pos = bd + n
+    bl = pos + m * H
+    for r in range(m):
+        z = heads[bl + r]
+        for j in range(H):
+            z += heads[pos + r * H + j] * h[src, j]
+        a, b = low_rows[r], low_cols[r]
+        L[a, b] = root * z
+        for k in range(n):
+            tmp[5, k] = 0.0
+        for j in range(H):
+            w = heads[pos + r * H + j]
+            for k in range(n):
+                tmp[5, k] += w * dh[src, j, k]
+        for k in range(n):
+            dL[a, b, k] = root * tmp[5, k]
+    pos = bl + m
+    # tmp[0] = y = L^T qd; tmp[1] = Ld^T qd; tmp[2] = dV/dq
+    for k in range(n):
+        tmp[2, k] = 0.0
+    for j in range(H):
+        w = heads[pos + j]
+        for k in range(n):
+            tmp[2, k] += w * dh[src, j, k]
+    for k in range(n):
+        tmp[2, k] *= scal[1]
+    for j in range(n):
+        acc = 0.0
+        for i in range(n):
+            acc += L[i, j] * qd[i]
+        tmp[0, j] = acc
+    for i in range(n):
+        for j in range(n):
+            ld = 0.0
+            for k in range(n):
+                ld += dL[i, j, k] * qd[k]
+            Ld[i, j] = ld
+    for j in range(n):
+        acc = 0.0
+        for i in range(n):
+            acc += Ld[i, j] * qd[i]
+        tmp[1, j] = acc
+    for i in range(n):
+        # (L L^T + J_m) qdd
+        acc = arm[i] * qdd[i]
+        for j in range(n):
+            lq = 0.0
+            for c in range(n):
+                lq += L[j, c] * L[i, c]
+            acc += lq * qdd[j]
+        # dM/dt qd = Ld y + L (Ld^T qd)
+        for j in range(n):
+            acc += Ld[i, j] * tmp[0, j] + L[i, j] * tmp[1, j]
+        # - d(qd^T M qd / 2)/dq_i = - sum_ab qd_a dL[a, b, i] y_b
+        dt = 0.0
+        for a in range(n):
+            for b in range(n):
+                dt += qd[a] * dL[a, b, i] * tmp[0, b]
+        acc += tmp[2, i] - dt
+        # friction, eq (41)
+        w_st = math.sqrt(2.0) * fric[3, i]
+        xs = qd[i] / w_st
+        acc += (_SQRT_2E * (fric[0, i] - fric[1, i]) * math.exp(-xs * xs) * xs
+                + fric[1, i] * math.tanh(qd[i] / (fric[3, i] / 10.0)) + fric[2, i] * qd[i])
+        out[i] = acc
+    return out
+
+
+class FusedLagrangian:
+    """Single-sample inference of a :class:`~exo_pin.lagrangian.LagrangianNet` through
+    :func:`lagrangian_forward`; ``f(x)`` writes into and returns an internal buffer, ``f(x, out)``
+    into ``out``. The weights are copied (float64): the torch module is not kept."""
+
+    def __init__(self, net) -> None:
+        import torch
+
+        from .fastpath import pack
+
+        with torch.no_grad():
+            W = [layer.weight.double().numpy().copy() for layer in net.trunk]
+            b = [layer.bias.double().numpy().copy() for layer in net.trunk]
+            self.flat, self.shapes = pack(W, b)
+            self.heads = np.concatenate([t.double().numpy().ravel() for t in (
+                net.head_diag.weight, net.head_diag.bias, net.head_low.weight, net.head_low.bias,
+                net.head_v.weight, net.head_v.bias)])
+            p = net.friction_parameters()
+            self.fric = np.stack([p[k].double().numpy() for k in ("breakaway_torque", "coulomb_torque", "viscous",
+                                                                  "breakaway_velocity")])
+            self.scal = net.scales.double().numpy().copy()
+            self.arm = net.armature.double().numpy().copy()
+            self.sub_mean = net.subject_mean.double().numpy().copy()
+            self.sub_sd = net.subject_sd.double().numpy().copy()
+            self.low_rows = net.low_rows.numpy().astype(np.int64)
+            self.low_cols = net.low_cols.numpy().astype(np.int64)
+        n, H = net.n, int(self.shapes[:, 0].max())
+        self.n_inputs = 3 * n + 2
+        self.h, self.dh = np.zeros((2, H)), np.zeros((2, H, n))
+        self.L, self.Ld, self.dL, self.tmp = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n, n)), np.zeros((6, n))
+        self.out = np.empty(n)
+
+    def __call__(self, x: NDArray[np.float64], out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+        return lagrangian_forward(self.flat, self.shapes, self.heads, self.scal, self.arm, self.sub_mean, self.sub_sd,
+                                  self.fric, self.low_rows, self.low_cols, x, self.h, self.dh, self.L, self.dL,
+                                  self.Ld, self.tmp, self.out if out is None else out)

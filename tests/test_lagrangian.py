@@ -1,0 +1,233 @@
+"""The Lagrangian-structured model: physical structure by construction, checked against
+independent computations (finite-difference Christoffel symbols, energy balance, a known arm),
+and parity of its inference paths."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import torch
+
+from exo_pin.lagrangian import LagrangianNet
+from exo_pin.lagrangian_fast import FusedLagrangian
+
+SUBJECT = torch.tensor([[1.78, 77.0]], dtype=torch.float64)
+
+
+@pytest.fixture(scope="module")
+def net():
+    torch.manual_seed(3)
+    m = LagrangianNet(hidden=(24, 24), armature=0.01).double()
+    with torch.no_grad():  # a non-trivial potential, coupling and friction
+        m.head_v.weight.mul_(20.0)
+        m.head_low.weight.mul_(10.0)
+        for p in (m.fr_coulomb, m.fr_stribeck, m.fr_viscous):
+            p.add_(torch.randn(7))
+    return m.eval()
+
+
+@torch.no_grad()
+def _terms(net, q, qd, qdd):
+    return net.terms(*(torch.as_tensor(np.atleast_2d(a)) for a in (q, qd, qdd)), SUBJECT.expand(np.atleast_2d(q).shape[0], 2))
+
+
+def test_mass_matrix_is_symmetric_positive_definite(net, rng):
+    q = torch.as_tensor(rng.uniform(-3, 3, (200, 7)))
+    sub = torch.as_tensor(np.column_stack([rng.uniform(1.5, 2.0, 200), rng.uniform(50, 120, 200)]))
+    with torch.no_grad():
+        M = net.terms(q, torch.zeros_like(q), torch.zeros_like(q), sub)["M"]
+    assert torch.allclose(M, M.transpose(1, 2), atol=1e-14)
+    assert float(torch.linalg.eigvalsh(M).min()) >= 0.01 - 1e-12  # at least the armature
+
+
+def test_torque_is_M_qdd_plus_christoffel_coriolis_plus_gravity(net, rng):
+    """tau - friction = M qdd + C qd + g with C from the Christoffel symbols of the model's own M
+    and g = dV/dq, both by central finite differences (independent of the closed-form Jacobian)."""
+    q, qd, qdd = rng.uniform(-1.5, 1.5, (3, 7))
+    t = _terms(net, q, qd, qdd)
+    h = 1e-6
+
+    def M_at(x):
+        return _terms(net, x, np.zeros(7), np.zeros(7))["M"][0].numpy()
+
+    def V_at(x):
+        return float(_terms(net, x, np.zeros(7), np.zeros(7))["V"][0])
+
+    dM = np.stack([(M_at(q + h * e) - M_at(q - h * e)) / (2 * h) for e in np.eye(7)], axis=-1)  # [i, j, k]
+    c = 0.5 * (dM + dM.transpose(0, 2, 1) - dM.transpose(2, 1, 0))  # c_ijk = (M_ij,k + M_ik,j - M_jk,i) / 2
+    C = np.einsum("ijk,k->ij", c, qd)
+    g = np.array([(V_at(q + h * e) - V_at(q - h * e)) / (2 * h) for e in np.eye(7)])
+    expect = M_at(q) @ qdd + C @ qd + g
+    got = (t["tau"] - t["friction"])[0].numpy()
+    np.testing.assert_allclose(got, expect, rtol=1e-6, atol=1e-6 * np.abs(expect).max())
+
+
+def test_energy_balance_along_a_simulated_motion_of_the_learned_model(net):
+    """Forward dynamics of the learned model under an applied torque (RK4, 0.2 ms): the energy
+    E = qd^T M qd / 2 + V changes by the work of (tau - friction): dE/dt = qd^T (tau - friction)."""
+    def accel(q, qd, tau):
+        t = _terms(net, q, qd, np.zeros(7))  # tau(qdd = 0) = C qd + g + friction
+        return np.linalg.solve(t["M"][0].numpy(), tau - t["tau"][0].numpy())
+
+    def energy(q, qd):
+        t = _terms(net, q, qd, np.zeros(7))
+        return 0.5 * qd @ t["M"][0].numpy() @ qd + float(t["V"][0])
+
+    def power(q, qd, tau):
+        return qd @ (tau - _terms(net, q, qd, np.zeros(7))["friction"][0].numpy())
+
+    dt, steps = 2e-4, 1500
+    q, qd = np.full(7, 0.2), np.linspace(-1, 1, 7)
+    e0, work = energy(q, qd), 0.0
+    for k in range(steps):
+        t = k * dt
+
+        def tau_at(s):
+            return 2.0 * np.sin(7.0 * s + np.arange(7))
+
+        def f(x, s):
+            return np.concatenate([x[7:], accel(x[:7], x[7:], tau_at(s))])
+
+        x = np.concatenate([q, qd])
+        k1 = f(x, t)
+        k2 = f(x + dt / 2 * k1, t + dt / 2)
+        k3 = f(x + dt / 2 * k2, t + dt / 2)
+        k4 = f(x + dt * k3, t + dt)
+        # the work over the step by Simpson's rule on the same stages
+        w1 = power(x[:7], x[7:], tau_at(t))
+        xm = x + dt / 2 * k2
+        wm = power(xm[:7], xm[7:], tau_at(t + dt / 2))
+        x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        w2 = power(x[:7], x[7:], tau_at(t + dt))
+        work += dt / 6 * (w1 + 4 * wm + w2)
+        q, qd = x[:7], x[7:]
+    change = energy(q, qd) - e0
+    assert abs(change) > 1e-2  # the test is not vacuous: energy moved
+    assert change == pytest.approx(work, rel=2e-3, abs=1e-6)
+
+
+def _two_link():
+    model = pin.Model()
+    j1 = model.addJoint(0, pin.JointModelRX(), pin.SE3.Identity(), "j1")
+    model.appendBodyToJoint(j1, pin.Inertia(2.0, np.array([0.0, 0.0, -0.2]), np.diag([0.02, 0.018, 0.006])),
+                            pin.SE3.Identity())
+    j2 = model.addJoint(j1, pin.JointModelRX(), pin.SE3(np.eye(3), np.array([0.0, 0.0, -0.4])), "j2")
+    model.appendBodyToJoint(j2, pin.Inertia(1.0, np.array([0.0, 0.0, -0.2]), np.diag([0.01, 0.009, 0.003])),
+                            pin.SE3.Identity())
+    return model
+
+
+def test_fitting_a_known_two_link_arm_recovers_its_mass_matrix():
+    """Trained on the torques of a 2-link arm at random states (no mass-matrix labels), the
+    model's M matches Pinocchio's to 10 % (relative Frobenius) at held-out postures."""
+    model = _two_link()
+    data = model.createData()
+    rng = np.random.default_rng(0)
+    N = 6000
+    q, qd, qdd = rng.uniform(-np.pi, np.pi, (N, 2)), rng.normal(0, 2, (N, 2)), rng.normal(0, 10, (N, 2))
+    tau = np.array([pin.rnea(model, data, a, b, c) for a, b, c in zip(q, qd, qdd)])
+    x = torch.as_tensor(np.column_stack([q, qd, qdd, np.full((N, 1), 1.78), np.full((N, 1), 77.0)]))
+    torch.manual_seed(0)
+    net = LagrangianNet(n=2, hidden=(32, 32), m_scale=0.1, v_scale=5.0, subject_sd=(1.0, 1.0)).double()
+    with torch.no_grad():  # the arm has no friction: start the learned curve near zero
+        for p in (net.fr_coulomb, net.fr_stribeck, net.fr_viscous):
+            p.fill_(-8.0)
+    opt = torch.optim.Adam(net.parameters(), lr=3e-3)
+    y = torch.as_tensor(tau)
+    sd = y.std(0)
+    for _ in range(1500):
+        idx = torch.randint(0, N, (256,))
+        opt.zero_grad()
+        loss = (((net(x[idx]) - y[idx]) / sd) ** 2).mean()
+        loss.backward()
+        opt.step()
+    errs = []
+    for qq in rng.uniform(-np.pi, np.pi, (20, 2)):
+        M_true = pin.crba(model, data, qq)
+        M_true = np.triu(M_true) + np.triu(M_true, 1).T
+        M_hat = net.terms(torch.as_tensor(qq[None]), torch.zeros(1, 2, dtype=torch.float64),
+                          torch.zeros(1, 2, dtype=torch.float64), x[:1, 6:8])["M"][0].detach().numpy()
+        errs.append(np.linalg.norm(M_hat - M_true) / np.linalg.norm(M_true))
+    assert max(errs) < 0.10, max(errs)
+
+
+def test_the_compiled_single_sample_path_matches_torch(net, rng):
+    fused = FusedLagrangian(net)
+    for _ in range(5):
+        x = np.concatenate([rng.uniform(-2, 2, 7), rng.normal(0, 2, 7), rng.normal(0, 20, 7), [1.7, 90.0]])
+        np.testing.assert_allclose(fused(x), net.predict(x), rtol=0, atol=1e-9)
+    out = np.empty(7)
+    assert fused(x, out) is out
+
+
+def test_checkpoint_round_trip_and_refusal_of_a_tampered_file(net, tmp_path):
+    from exo_pin.network import CheckpointError, load, save
+
+    save(net, tmp_path / "m", {"note": "test"})
+    back, meta = load(tmp_path / "m")
+    assert meta["architecture"]["kind"] == "lagrangian" and meta["note"] == "test"
+    x = np.concatenate([np.linspace(-1, 1, 21), [1.8, 70.0]])
+    np.testing.assert_allclose(back.predict(x), net.float().predict(x), atol=1e-5)
+    net.double()
+    w = tmp_path / "m" / "model.safetensors"
+    raw = bytearray(w.read_bytes())
+    raw[-3] ^= 0xFF
+    w.write_bytes(bytes(raw))
+    with pytest.raises(CheckpointError, match="does not match the hash"):
+        load(tmp_path / "m")
+
+
+def test_exports_and_the_hybrid_match_the_module(net, robot, tmp_path, rng):
+    import onnxruntime
+
+    from exo_pin.controllers import Hybrid, Reference
+    from exo_pin.network import export_onnx, export_torchscript
+
+    x = np.concatenate([rng.uniform(-1, 1, (4, 21)), np.tile([1.78, 77.0], (4, 1))], axis=1)
+    ref = net.predict(x)
+    ts = torch.jit.load(str(export_torchscript(net, tmp_path / "m.pt")))
+    np.testing.assert_allclose(ts(torch.as_tensor(x)).detach().numpy(), ref, atol=1e-9)
+    sess = onnxruntime.InferenceSession(str(export_onnx(net, tmp_path / "m.onnx")))
+    np.testing.assert_allclose(sess.run(None, {"inputs": x})[0], ref, atol=1e-6)
+    h = Hybrid(robot, net=net)
+    r = Reference(x[0, :7], x[0, 7:14], x[0, 14:21])
+    q, v = r.q + 0.01, r.qd - 0.02
+    tau = h.compute(0.0, q, v, r)
+    xs = np.concatenate([r.q, r.qd, r.qdd, [robot.subject.height_m, robot.subject.mass_kg]])
+    np.testing.assert_allclose(h.last_split[0], net.predict(xs), atol=1e-9)
+    np.testing.assert_allclose(tau, h.last_split[0] + 3000.0 * (r.q - q) + 250.0 * (r.qd - v), rtol=1e-12)
+
+
+def test_train_the_lagrangian_model_from_the_command_line(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    def run(*args):
+        return subprocess.run([sys.executable, "-m", "exo_pin.cli", *args], capture_output=True, text=True, timeout=600)
+
+    data = tmp_path / "d.zarr"
+    assert run("generate", "--speeds-deg-s", "100", "--heights-in", "60,70", "--weights-lb", "150",
+               "--modes", "simultaneous", "--output", str(data), "--no-progress").returncode == 0
+    res = run("train", "--data", str(data), "--model", "lagrangian", "--hidden", "16,16", "--epochs", "2",
+              "--batch-size", "512", "--output", str(tmp_path / "lag"), "--no-progress")
+    assert res.returncode == 0, res.stderr
+    from exo_pin.lagrangian import LagrangianNet
+    from exo_pin.network import load
+
+    m, meta = load(tmp_path / "lag")
+    assert isinstance(m, LagrangianNet) and meta["options"]["optimizer"] == "adam"
+    assert meta["history"]["train"][-1] < meta["history"]["train"][0]
+    assert set(json.loads((tmp_path / "lag" / "metrics.json").read_text())["test"]["nmse"]) == {f"tau{j}" for j in
+                                                                                               range(1, 8)}
+    bad = run("train", "--data", str(data), "--model", "lagrangian", "--optimizer", "lm", "--output", str(tmp_path / "x"))
+    assert bad.returncode == 2 and "LM fits the MLPs" in bad.stderr
+    res = run("inspect", "--network", str(tmp_path / "lag"), "--trajectory", "walking:slow:1", "--output",
+              str(tmp_path / "insp"))
+    assert res.returncode == 0, res.stderr
+    summary = json.loads((tmp_path / "insp" / "inspect.json").read_text())
+    assert len(summary["gravity_rms_error_nm"]) == 7 and summary["mass_matrix_relative_error"]["max"] >= 0
+    assert {"mass_matrix_eigenvalues.png", "gravity_torques.png", "friction_curves.png"} <= set(summary["figures"])
+    refused = run("inspect", "--network", "paper", "--output", str(tmp_path / "i2"))
+    assert refused.returncode == 2 and "not a Lagrangian model" in refused.stderr
