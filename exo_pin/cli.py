@@ -273,7 +273,8 @@ def generation_config(args: argparse.Namespace):
         families[family] += n
     return GenerationConfig(**grid, gait_motions=families["random"], gait_duration_s=args.gait_duration,
                             normative_motions=families["normative"], normative_duration_s=args.normative_duration,
-                            states=args.states, subject_pairs=tuple(args.subjects or ()),
+                            states=args.states, states_max_speed_deg_s=args.states_max_speed,
+                            subject_pairs=tuple(args.subjects or ()),
                             seed=args.seed, rate_hz=args.control_rate, labels=args.labels,
                             downsample=args.downsample, coefficients=args.coefficients)
 
@@ -624,6 +625,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--states", type=_count0, default=0, metavar="N",
                    help="add N rows at random states (q over the range of motion, qd and qdd to running magnitudes, "
                         "subjects over the grid's envelope) labelled with the ideal inverse dynamics + friction")
+    p.add_argument("--states-max-speed", type=_non_negative, default=0.0, metavar="DEG_S",
+                   help="cap the random states' joint speeds at DEG_S (a truncated normal; default 0: no cap)")
     p.add_argument("--gait-motions", type=_count0, default=0, metavar="N", help="same as --gait random:N")
     p.add_argument("--gait-duration", type=_positive, default=10.0, metavar="S", help="random gait motions' length")
     p.add_argument("--normative-duration", type=_positive, default=4.0, metavar="S", help="normative motions' length")

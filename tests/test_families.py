@@ -280,3 +280,24 @@ def test_wide_hybrid_tick_is_the_network_plus_pd(robot):
     h, m = subject_row(robot.subject)
     ff = net.predict(LEG.pack(ref.q, ref.qd, ref.qdd, h, m))
     np.testing.assert_allclose(tau, ff + hybrid.kp * (ref.q - q) + hybrid.kv * (ref.qd - v), rtol=1e-5, atol=1e-4)
+
+
+def test_states_speed_cap_truncates_qd_and_keeps_the_rest():
+    """--states-max-speed: every joint speed within the cap, q and qdd drawn as without it, the
+    uncapped stream unchanged, the configuration's hash unchanged at the default."""
+    import math
+
+    from exo_pin.dataset.plan import GenerationConfig, random_states
+
+    free, capped = random_states(3, 4000), random_states(3, 4000, max_speed_deg_s=100.0)
+    assert np.abs(free.qd).max() > math.radians(100.0)
+    assert np.abs(capped.qd).max() <= math.radians(100.0)
+    np.testing.assert_array_equal(capped.q, free.q)
+    np.testing.assert_array_equal(capped.qdd, free.qdd)
+    inside = np.abs(free.qd) <= math.radians(100.0)
+    np.testing.assert_array_equal(capped.qd[inside], free.qd[inside])
+    base = GenerationConfig(states=100)
+    assert "states_max_speed_deg_s" not in base.to_dict()
+    assert GenerationConfig(states=100, states_max_speed_deg_s=100.0).hash() != base.hash()
+    with pytest.raises(ValueError, match="states_max_speed"):
+        GenerationConfig(states=100, states_max_speed_deg_s=-1.0)

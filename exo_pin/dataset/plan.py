@@ -47,17 +47,26 @@ STATE_QDD_SD = 30.0
 """Standard deviation of the states family's joint accelerations, rad/s^2."""
 
 
-def random_states(seed: int, n: int, rate_hz: float = 1000.0) -> Trajectory:
+def random_states(seed: int, n: int, rate_hz: float = 1000.0, max_speed_deg_s: float = 0.0) -> Trajectory:
     """``n`` independent states: q uniform over the range of motion, qd ~ N(0, 3 rad/s), qdd ~ N(0, 30 rad/s^2).
 
-    Returned as a :class:`~exo_pin.trajectory.Trajectory` on a nominal time grid so the label
-    code takes it like a motion; consecutive rows are unrelated (no derivative relation holds).
+    ``max_speed_deg_s`` > 0 truncates qd's normal at +-that speed (values beyond are drawn
+    again; 0, the default, draws exactly as before). Returned as a
+    :class:`~exo_pin.trajectory.Trajectory` on a nominal time grid so the label code takes it
+    like a motion; consecutive rows are unrelated (no derivative relation holds).
     """
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x57A7E5]))
     lo, hi = rom_limits()
     q = rng.uniform(lo, hi, size=(n, lo.size))
-    return Trajectory(np.arange(n) / rate_hz, q, rng.normal(0.0, STATE_QD_SD, q.shape),
-                      rng.normal(0.0, STATE_QDD_SD, q.shape), name=f"states_seed{seed}")
+    qd = rng.normal(0.0, STATE_QD_SD, q.shape)
+    qdd = rng.normal(0.0, STATE_QDD_SD, q.shape)
+    if max_speed_deg_s > 0:
+        cap = math.radians(max_speed_deg_s)
+        out = np.abs(qd) > cap
+        while out.any():  # rejection: a truncated normal, from the same seeded stream
+            qd[out] = rng.normal(0.0, STATE_QD_SD, int(out.sum()))
+            out = np.abs(qd) > cap
+    return Trajectory(np.arange(n) / rate_hz, q, qd, qdd, name=f"states_seed{seed}")
 
 
 @dataclass(frozen=True)
@@ -75,6 +84,7 @@ class Motion:
     walking: str = ""
     rows: int = 0
     subjects: tuple[tuple[float, float], ...] = ()
+    max_speed_deg_s: float = 0.0
 
     @property
     def family(self) -> str:
@@ -90,7 +100,7 @@ class Motion:
         if self.mode == "walking":
             return walking_motion(parse_speed(self.walking), self.duration_s, rate_hz)
         if self.mode == "states":
-            return random_states(self.seed, self.rows, rate_hz)
+            return random_states(self.seed, self.rows, rate_hz, self.max_speed_deg_s)
         return paper_motion(self.mode, self.speed_deg_s, rate_hz)
 
     @property
@@ -115,6 +125,7 @@ class GenerationConfig:
         walking_duration_s: their length.
         states: rows at random states (the states family; 0 = none), in blocks of
             ``states_block`` states for ``states_subjects`` random subjects each.
+        states_max_speed_deg_s: caps the states' joint speeds (0 = no cap; a truncated normal).
         subject_pairs: explicit (height in, weight lb) pairs instead of heights x weights.
         rate_hz: control (and recording) rate.
         labels: ``ctc`` (the controller's torques, the paper's) or ``ideal`` (rnea(q_d, qd_d,
@@ -147,6 +158,7 @@ class GenerationConfig:
     states_block: int = 5000
     states_subjects: int = 4
     subject_pairs: tuple[tuple[float, float], ...] = ()
+    states_max_speed_deg_s: float = 0.0
 
     def __post_init__(self) -> None:
         for key in ("speeds_deg_s", "heights_in", "weights_lb", "modes", "walking"):
@@ -160,6 +172,8 @@ class GenerationConfig:
             walking_motion(parse_speed(speed), 0.01, 1000.0)  # an unknown class or a speed beyond the data
         if min(self.normative_motions, self.states) < 0 or self.states_block < 1 or self.states_subjects < 1:
             raise ExoPinError("normative_motions, states, states_block, states_subjects: out of range")
+        if not (math.isfinite(self.states_max_speed_deg_s) and self.states_max_speed_deg_s >= 0):
+            raise ExoPinError(f"states_max_speed_deg_s: must be >= 0 (0: no cap), got {self.states_max_speed_deg_s!r}")
         if not (self.normative_duration_s > 0 and self.walking_duration_s > 0 and self.gait_duration_s > 0):
             raise ExoPinError("gait_duration_s, normative_duration_s, walking_duration_s: must be positive")
         bad = [m for m in self.modes if m not in TABLE2_MODES]
@@ -197,7 +211,8 @@ class GenerationConfig:
         for i in range(-(-self.states // per_block)):
             left = self.states - i * per_block
             rows = min(self.states_block, -(-left // self.states_subjects))
-            out.append(Motion("states", seed=self.seed + i, rows=rows, subjects=self._state_subjects(self.seed + i)))
+            out.append(Motion("states", seed=self.seed + i, rows=rows, subjects=self._state_subjects(self.seed + i),
+                              max_speed_deg_s=self.states_max_speed_deg_s))
         return out
 
     def _state_subjects(self, seed: int) -> tuple[tuple[float, float], ...]:
@@ -236,7 +251,7 @@ class GenerationConfig:
 
 
 _LATER_FIELDS = ("normative_motions", "normative_duration_s", "walking", "walking_duration_s", "states",
-                 "states_block", "states_subjects", "subject_pairs")
+                 "states_block", "states_subjects", "subject_pairs", "states_max_speed_deg_s")
 _DEFAULTS = {f.name: (f.default if f.default is not MISSING else None) for f in fields(GenerationConfig)}
 
 
