@@ -92,17 +92,17 @@ class LagrangianNet(nn.Module):
             self.head_low.bias.zero_()
             self.head_v.weight.mul_(0.1)
 
-        from .features import layout_for
+        from .features import Layout
 
-        self.layout = layout_for(3 * n + 2, n)
+        self.layout = Layout(n)
         self.scaler = "lagrangian"
         # training's output scaling: y_n = y * y_scale (1 / each joint's torque SD), no offset
         self.register_buffer("y_scale", torch.ones(n, dtype=torch.float64))
 
     @property
     def n_inputs(self) -> int:
-        """The layout's inputs (q, qd, qdd, height, mass): 3 n + 2."""
-        return 3 * self.n + 2
+        """The layout's inputs (q, qd, qdd, height, mass; :class:`exo_pin.features.Layout`)."""
+        return self.layout.n_inputs
 
     @property
     def n_outputs(self) -> int:
@@ -121,12 +121,13 @@ class LagrangianNet(nn.Module):
         """From column statistics (``x_mean``, ``x_sd``, ``y_sd``; :meth:`Dataset.moments`): the
         subject's standardisation, the loss's output scale, and the heads' units: m_scale the median
         of SD(tau_j) / SD(qdd_j) (an inertia, kg m^2), v_scale the largest torque SD (N m)."""
-        n = self.n
+        cols = self.layout.slices()
         x_mean, x_sd, y_sd = (np.asarray(stats[k], dtype=np.float64) for k in ("x_mean", "x_sd", "y_sd"))
-        self.subject_mean.copy_(torch.as_tensor(x_mean[3 * n:3 * n + 2]))
-        self.subject_sd.copy_(torch.as_tensor(np.where(x_sd[3 * n:3 * n + 2] > 0, x_sd[3 * n:3 * n + 2], 1.0)))
+        sub_sd = x_sd[cols["subject"]]
+        self.subject_mean.copy_(torch.as_tensor(x_mean[cols["subject"]]))
+        self.subject_sd.copy_(torch.as_tensor(np.where(sub_sd > 0, sub_sd, 1.0)))
         self.y_scale.copy_(torch.as_tensor(np.where(y_sd > 0, 1.0 / np.where(y_sd > 0, y_sd, 1.0), 1.0)))
-        qdd_sd = x_sd[2 * n:3 * n]
+        qdd_sd = x_sd[cols["qdd"]]
         ratio = y_sd[qdd_sd > 0] / qdd_sd[qdd_sd > 0]
         self.scales[0] = float(np.median(ratio)) if ratio.size else 0.1
         self.scales[1] = float(y_sd.max()) if y_sd.size else 50.0
@@ -179,10 +180,10 @@ class LagrangianNet(nn.Module):
         sub = (subject - self.subject_mean.to(q.dtype)) / self.subject_sd.to(q.dtype)
         x = torch.cat([s, c, sub], dim=-1)
         first = self.trunk[0]
-        n = self.n
         z = first(x)
-        # dz/dq_k = W[:, k] cos q_k - W[:, n + k] sin q_k
-        dz = first.weight[:, :n].unsqueeze(0) * c.unsqueeze(1) - first.weight[:, n:2 * n].unsqueeze(0) * s.unsqueeze(1)
+        # dz/dq_k = W_sin[:, k] cos q_k - W_cos[:, k] sin q_k
+        w_sin, w_cos, _ = torch.split(first.weight, [self.n, self.n, first.weight.shape[1] - 2 * self.n], dim=1)
+        dz = w_sin.unsqueeze(0) * c.unsqueeze(1) - w_cos.unsqueeze(0) * s.unsqueeze(1)
         h, dh = _softplus(z), torch.sigmoid(z).unsqueeze(-1) * dz
         for layer in self.trunk[1:]:
             z = layer(h)
@@ -224,9 +225,9 @@ class LagrangianNet(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """Torques (B, n), N m, from the layout's inputs (q, qd, qdd, height, mass); computed in the
         weights' dtype, returned in the input's."""
-        n = self.n
+        cols = self.layout.slices()
         xw = x.to(self.trunk[0].weight.dtype)
-        tau = self.terms(xw[:, :n], xw[:, n:2 * n], xw[:, 2 * n:3 * n], xw[:, 3 * n:3 * n + 2])["tau"]
+        tau = self.terms(*(xw[:, cols[k]] for k in ("q", "qd", "qdd", "subject")))["tau"]
         return tau.to(x.dtype)
 
 
@@ -248,7 +249,9 @@ def compare_with_model(net: LagrangianNet, robot, trajectory, stride: int = 10) 
     q = trajectory.q[::stride]
     n = q.shape[0]
     data = robot.model.createData()
-    sub = torch.tensor([[robot.subject.height_m, robot.subject.mass_kg]], dtype=torch.float64).expand(n, 2)
+    from .features import subject_row
+
+    sub = torch.as_tensor(subject_row(robot.subject)[None]).expand(n, -1)
     with torch.no_grad():
         t = net.double().terms(torch.as_tensor(q), torch.zeros(n, net.n, dtype=torch.float64),
                                torch.zeros(n, net.n, dtype=torch.float64), sub)

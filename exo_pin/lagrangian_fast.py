@@ -34,19 +34,21 @@ def _sigmoid(z):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True, fastmath=False)
-def lagrangian_forward(flat, shapes, heads, scal, arm, sub_mean, sub_sd, fric, low_rows, low_cols, x,
+def lagrangian_forward(flat, shapes, heads, scal, arm, sub_mean, sub_sd, fric, low_rows, low_cols, offsets, x,
                        h, dh, L, dL, Ld, tmp, out):  # pragma: no cover - compiled
     """Torque for one row ``x`` = (q, qd, qdd, height, mass) into ``out``.
 
-    ``flat``/``shapes``: the trunk's layers packed (W row-major, then b), :func:`exo_pin.fastpath.pack`;
+    ``offsets``: the first columns of the q, qd, qdd and subject blocks of ``x``
+    (:attr:`exo_pin.features.Layout.offsets`); ``flat``/``shapes``: the trunk's layers packed
+    (W row-major, then b), :func:`exo_pin.fastpath.pack`;
     ``heads``: Wd (n x H), bd, Wl (m x H), bl, Wv (H), bv, packed in that order; ``scal``: m_scale,
     v_scale, min_diag; ``fric``: (4, n) T_brk, T_C, f, omega_brk. Scratch: ``h`` (2, H), ``dh``
     (2, H, n), ``L`` and ``Ld`` (n, n), ``dL`` (n, n, n), ``tmp`` (6, n).
     """
     n = arm.shape[0]
-    q = x[0:n]
-    qd = x[n:2 * n]
-    qdd = x[2 * n:3 * n]
+    q = x[offsets[0]:offsets[0] + n]
+    qd = x[offsets[1]:offsets[1] + n]
+    qdd = x[offsets[2]:offsets[2] + n]
     for k in range(n):
         tmp[3, k] = math.sin(q[k])
         tmp[4, k] = math.cos(q[k])
@@ -64,7 +66,7 @@ def lagrangian_forward(flat, shapes, heads, scal, arm, sub_mean, sub_sd, fric, l
                 for k in range(n):
                     z += flat[row + k] * tmp[3, k] + flat[row + n + k] * tmp[4, k]
                 for k in range(2):
-                    z += flat[row + 2 * n + k] * (x[3 * n + k] - sub_mean[k]) / sub_sd[k]
+                    z += flat[row + n + n + k] * (x[offsets[3] + k] - sub_mean[k]) / sub_sd[k]
             else:
                 for j in range(n_in):
                     z += flat[row + j] * h[src, j]
@@ -204,12 +206,13 @@ class FusedLagrangian:
             self.low_rows = net.low_rows.numpy().astype(np.int64)
             self.low_cols = net.low_cols.numpy().astype(np.int64)
         n, H = net.n, int(self.shapes[:, 0].max())
-        self.n_inputs = 3 * n + 2
+        self.offsets = net.layout.offsets
+        self.n_inputs = net.layout.n_inputs
         self.h, self.dh = np.zeros((2, H)), np.zeros((2, H, n))
         self.L, self.Ld, self.dL, self.tmp = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n, n)), np.zeros((6, n))
         self.out = np.empty(n)
 
     def __call__(self, x: NDArray[np.float64], out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
         return lagrangian_forward(self.flat, self.shapes, self.heads, self.scal, self.arm, self.sub_mean, self.sub_sd,
-                                  self.fric, self.low_rows, self.low_cols, x, self.h, self.dh, self.L, self.dL,
+                                  self.fric, self.low_rows, self.low_cols, self.offsets, x, self.h, self.dh, self.L, self.dL,
                                   self.Ld, self.tmp, self.out if out is None else out)
