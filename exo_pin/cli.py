@@ -241,10 +241,7 @@ def cmd_track(args: argparse.Namespace) -> int:
     print(f"track: {args.controller} on {trajectory.name or args.trajectory} ({trajectory.duration:.2f} s), "
           f"{subject}, {args.scheme} at {args.control_rate:g} Hz", file=sys.stderr)
     result = simulate(controller, plant, trajectory, scheme=args.scheme, control_rate_hz=args.control_rate)
-    out = result.write(args.output)
-    metrics_file = out / "metrics.json"  # SimResult.write's, with what --limits did to the reference
-    written = json.loads(metrics_file.read_text(encoding="utf-8"))
-    metrics_file.write_text(json.dumps({**written, "reference_limits": limits_report}, indent=2), encoding="utf-8")
+    out = result.write(args.output, extra={"reference_limits": limits_report})  # what --limits did to the reference
     metrics = result.metrics()
     print(json.dumps({k: metrics[k] for k in ("max_abs_error_deg", "rms_error_deg", "peak_abs_torque_nm",
                                                "mean_tick_us", "diverged")}, indent=1))

@@ -33,6 +33,17 @@ def _sigmoid(z):  # pragma: no cover - compiled
     return 1.0 / (1.0 + math.exp(-z)) if z >= 0 else math.exp(z) / (1.0 + math.exp(z))
 
 
+@njit(cache=True, nogil=True)
+def _weighted_jacobian(w, pos, count, dh, src, acc):  # pragma: no cover - compiled
+    """acc[k] = sum_j w[pos + j] dh[src, j, k] over j < count: one output's row of the Jacobian."""
+    for k in range(acc.shape[0]):
+        acc[k] = 0.0
+    for j in range(count):
+        wj = w[pos + j]
+        for k in range(acc.shape[0]):
+            acc[k] += wj * dh[src, j, k]
+
+
 @njit(cache=True, nogil=True, fastmath=False)
 def lagrangian_forward(flat, shapes, heads, scal, arm, sub_mean, sub_sd, fric, low_rows, low_cols, offsets, x,
                        h, dh, L, dL, Ld, tmp, out):  # pragma: no cover - compiled
@@ -76,12 +87,7 @@ def lagrangian_forward(flat, shapes, heads, scal, arm, sub_mean, sub_sd, fric, l
                 for k in range(n):
                     dh[1 - src, i, k] = s * (flat[row + k] * tmp[4, k] - flat[row + n + k] * tmp[3, k])
             else:
-                for k in range(n):
-                    tmp[5, k] = 0.0
-                for j in range(n_in):
-                    w = flat[row + j]
-                    for k in range(n):
-                        tmp[5, k] += w * dh[src, j, k]
+                _weighted_jacobian(flat, row, n_in, dh, src, tmp[5])
                 for k in range(n):
                     dh[1 - src, i, k] = s * tmp[5, k]
         off = bias + n_out
@@ -103,12 +109,7 @@ def lagrangian_forward(flat, shapes, heads, scal, arm, sub_mean, sub_sd, fric, l
             z += heads[pos + i * H + j] * h[src, j]
         s = _sigmoid(z)
         L[i, i] = root * (_softplus(z) + scal[2])
-        for k in range(n):
-            tmp[5, k] = 0.0
-        for j in range(H):
-            w = heads[pos + i * H + j]
-            for k in range(n):
-                tmp[5, k] += w * dh[src, j, k]
+        _weighted_jacobian(heads, pos + i * H, H, dh, src, tmp[5])
         for k in range(n):
             dL[i, i, k] = root * s * tmp[5, k]
     pos = bd + n
@@ -119,22 +120,12 @@ def lagrangian_forward(flat, shapes, heads, scal, arm, sub_mean, sub_sd, fric, l
             z += heads[pos + r * H + j] * h[src, j]
         a, b = low_rows[r], low_cols[r]
         L[a, b] = root * z
-        for k in range(n):
-            tmp[5, k] = 0.0
-        for j in range(H):
-            w = heads[pos + r * H + j]
-            for k in range(n):
-                tmp[5, k] += w * dh[src, j, k]
+        _weighted_jacobian(heads, pos + r * H, H, dh, src, tmp[5])
         for k in range(n):
             dL[a, b, k] = root * tmp[5, k]
     pos = bl + m
     # tmp[0] = y = L^T qd; tmp[1] = Ld^T qd; tmp[2] = dV/dq
-    for k in range(n):
-        tmp[2, k] = 0.0
-    for j in range(H):
-        w = heads[pos + j]
-        for k in range(n):
-            tmp[2, k] += w * dh[src, j, k]
+    _weighted_jacobian(heads, pos, H, dh, src, tmp[2])
     for k in range(n):
         tmp[2, k] *= scal[1]
     for j in range(n):

@@ -199,13 +199,13 @@ class SimResult:
         """RMS of the feedback torque over RMS of the total, per joint (None without a split)."""
         return None if self.tau_fb is None else np.asarray(_share(self.tau_fb, self.tau))
 
-    def write(self, output: str | Path) -> Path:
-        """Write ``metrics.json`` and ``timeseries.csv`` into the folder ``output``."""
+    def write(self, output: str | Path, extra: dict | None = None) -> Path:
+        """Write ``metrics.json`` (with ``extra``'s keys added) and ``timeseries.csv`` into the folder ``output``."""
         import json
 
         out = Path(output)
         out.mkdir(parents=True, exist_ok=True)
-        (out / "metrics.json").write_text(json.dumps(self.metrics(), indent=2), encoding="utf-8")
+        (out / "metrics.json").write_text(json.dumps({**self.metrics(), **(extra or {})}, indent=2), encoding="utf-8")
         n = self.q.shape[1]
         cols = ["t"] + [f"{p}{j}" for p in ("q_ref", "q", "tau") for j in range(1, n + 1)]
         blocks = [self.t[:, None], self.q_ref, self.q, self.tau]
