@@ -21,6 +21,7 @@ from .resources import COEFFICIENT_SETS
 from .subject import Subject
 
 CONTROLLER_NAMES = tuple(CONTROLLERS)
+RECIPE_NAMES = ("paper", "wide", "lagrangian")  # exo_pin.recipes.RECIPES (kept light: no torch at start-up; a test holds them equal)
 
 __all__ = ["main", "build_parser"]
 
@@ -724,7 +725,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("reproduce", help="remake a shipped network from scratch: data, evaluation sets, training",
                        description="Run the recipe of a shipped network (exo_pin.recipes): generate its training store, "
                                    "the evaluation sets, and train it, in --work; every stage resumes after an interruption.")
-    p.add_argument("name", choices=("paper", "wide"), help="which shipped network")
+    p.add_argument("name", choices=RECIPE_NAMES, help="which shipped network")
     p.add_argument("--work", required=True, metavar="DIR", help="folder for the stores and the model (reused by both)")
     p.add_argument("--output", "-o", metavar="DIR", help="the model's folder (default WORK/model-NAME)")
     p.add_argument("--workers", type=_count1, metavar="N")
