@@ -407,6 +407,163 @@ def comparison_text(sections: dict, results: dict) -> str:
               "without its per-run time series.\n\n" + "\n".join(lines) + "\n\n" + body)
 
 
+LAG_MOTIONS = ("walking:slow", "walking:fast", "normative:1000", "normative:1001", "normative:1002", "gait:1000",
+               "gait:1001", "gait:1002")
+LAG_RUNS = (("hybrid", "lagrangian"), ("hybrid", "paper"), ("hybrid", "wide"), ("pd_gravity", None))
+SLOW_STORE = "generate --grid paper --states 500000 --states-max-speed 100 --downsample 10 --output slow.zarr"
+EXTRAP_TRAIN = ("--epochs 1000 --time-limit {t} --lr 3e-3 --batch-size 2048 --family-weight states=0.5 "
+                "--eval evalsets --no-progress")
+HIP_KNEE = ("tau2", "tau4")  # hip and knee flexion (docs/conventions.md)
+
+
+def section_lagrangian(r: Runner, extrap_seconds: int = 600, fresh_bench: bool = True) -> tuple[str, dict]:
+    """Issue 14's must-show: the Lagrangian model's NMSE beside the wide MLP's, its extrapolation beyond the
+    training speeds, the hybrid with it on walking, its Tables 6-7 rows, and its tick (bench)."""
+    from exo_pin.network import PRETRAINED_DIR
+    from exo_pin.paper import TABLES_6_7
+    from exo_pin.report import markdown_table
+    from exo_pin.training_run import metrics_table
+
+    out: dict = {}
+    r.exo(TRAIN_STORE, creates="train.zarr")
+    r.exo("evalsets --output evalsets", creates="evalsets")
+    scores = {}
+    for name in ("lagrangian", "wide"):
+        r.exo(f"evaluate --network {name} --test train.zarr --eval evalsets --output net_{name}.json")
+        scores[name] = json.loads((r.work / f"net_{name}.json").read_text())["metrics"]
+    metas = {n: json.loads((PRETRAINED_DIR / n / "model.json").read_text()) for n in ("lagrangian", "wide")}
+    sets = [k for k in scores["lagrangian"] if k != "test"]
+    over = [(k, j, v) for k in sets for j, v in scores["lagrangian"][k]["nmse"].items() if v > 0.01]
+    out["nmse_over_0.01"] = over
+    rows = [[k, j, scores["lagrangian"][k]["nmse"][j], scores["wide"][k]["nmse"][j]]
+            for k in sets for j in scores["lagrangian"][k]["nmse"]]
+    text = ("## The Lagrangian model\n\nBeyond the paper (`exo_pin.lagrangian`, guide: *The Lagrangian model*): one "
+            "softplus trunk over (sin q, cos q, subject) gives the Cholesky factor of M and a potential V; the torque is "
+            "the Euler-Lagrange equation with learned eqs 41-43 friction. Shipped as `--network lagrangian`, made by\n\n"
+            + fence("exo-pin reproduce lagrangian --work work/") + "\n"
+            + markdown_table(["network", "weights", "train (min)", "reproduce total (min)", "stopped"],
+                             [[n, m["architecture"]["n_parameters"], f"{m['reproduce']['seconds']['train_s'] / 60:.1f}",
+                               f"{m['reproduce']['seconds']['total_s'] / 60:.1f}", m["history"]["stop_reason"]]
+                              for n, m in metas.items()]) + "\n\n"
+            "### NMSE beside the wide MLP\n\nSame store, same held-out sets, about the same training wall time (above); "
+            "NMSE as in *Networks* (each joint's MSE over its torque variance on the paper grid's test split):\n\n"
+            + fence("exo-pin evaluate --network lagrangian --test train.zarr --eval evalsets --output net_lagrangian.json",
+                    "exo-pin evaluate --network wide --test train.zarr --eval evalsets --output net_wide.json") + "\n"
+            "**lagrangian**, NMSE:\n\n" + metrics_table(scores["lagrangian"], "nmse") + "\n\n"
+            "**wide**, NMSE:\n\n" + metrics_table(scores["wide"], "nmse") + "\n\n"
+            + ("Every held-out set's NMSE is at most 0.01 on every joint.\n\n" if not over else
+               f"Above 0.01 on {len(over)} of {sum(len(scores['lagrangian'][k]['nmse']) for k in sets)} (set, joint) "
+               "pairs: " + ", ".join(f"{k} {j} {v:.3g}" for k, j, v in over) + ".\n\n"))
+    del rows
+    # extrapolation: both trained on slow data only, the same wall time, scored on the gait sets
+    r.exo(SLOW_STORE, creates="slow.zarr")
+    ext = {}
+    cmds = []
+    for name in ("lagrangian", "wide"):
+        cmd = (f"train --data slow.zarr --model {name} " + EXTRAP_TRAIN.format(t=extrap_seconds)
+               + f" --output extrap_{name}")
+        r.exo(cmd, creates=f"extrap_{name}")
+        cmds.append("exo-pin " + cmd)
+        meta = json.loads((r.work / f"extrap_{name}" / "model.json").read_text())
+        ext[name] = {"metrics": json.loads((r.work / f"extrap_{name}" / "metrics.json").read_text()),
+                     "seconds": meta["train_seconds"], "epochs": len(meta["history"]["train"])}
+    gait = [k for k in ext["lagrangian"]["metrics"] if k not in ("test", "paper")]
+    erows, ratios = [], []
+    for k in ["paper", *gait]:
+        for j in HIP_KNEE:
+            a, b = ext["lagrangian"]["metrics"][k]["nmse"][j], ext["wide"]["metrics"][k]["nmse"][j]
+            erows.append([k, {"tau2": "hip flexion", "tau4": "knee flexion"}[j], a, b, a / b])
+            if k in gait:
+                ratios.append(a / b)
+    out["extrapolation_ratio_max"] = max(ratios)
+    out["extrapolation_ratio_min"] = min(ratios)
+    hit = sum(x <= 1 / 3 for x in ratios)
+    text += ("### Extrapolation beyond the training speeds\n\nBoth models trained only on data with joint speeds up to "
+             "100 deg/s (Table 2's grid, whose speeds stop there, and 500,000 random states with speeds capped at "
+             f"100 deg/s), each for the same {extrap_seconds} s of wall time (the cosine schedule anneals over that "
+             "budget), then scored on the gait sets, whose speeds reach several hundred deg/s:\n\n"
+             + fence("exo-pin " + SLOW_STORE, *cmds) + "\n"
+             + markdown_table(["set", "joint", "NMSE, lagrangian", "NMSE, wide", "lagrangian / wide"], erows) + "\n\n"
+             f"Trained for {ext['lagrangian']['seconds']:.0f} s ({ext['lagrangian']['epochs']} epochs) and "
+             f"{ext['wide']['seconds']:.0f} s ({ext['wide']['epochs']} epochs). On the gait sets' hip and knee flexion the "
+             f"Lagrangian model's NMSE is {min(ratios):.2g}-{max(ratios):.2g} of the MLP's; at most a third on {hit} of "
+             f"{len(ratios)} (set, joint) pairs.\n\nAll joints, lagrangian:\n\n"
+             + metrics_table(ext["lagrangian"]["metrics"], "nmse") + "\n\nAll joints, wide:\n\n"
+             + metrics_table(ext["wide"]["metrics"], "nmse") + "\n\n")
+    # the hybrid on walking with each shipped network
+    shown = ("for S in 65:195 72:155; do for M in " + " ".join(LAG_MOTIONS) + "; do\n"
+             "  exo-pin track --controller hybrid --network lagrangian --trajectory $M --height-in ${S%:*} "
+             "--weight-lb ${S#*:} --output lag/$S/$M/hybrid_lagrangian\n"
+             "  exo-pin track --controller hybrid --network paper ... --output lag/$S/$M/hybrid_paper  # and wide\n"
+             "  exo-pin track --controller pd_gravity ... --output lag/$S/$M/pd_gravity\ndone; done")
+    hrows, records = [], []
+    for h, w in WALK_SUBJECTS:
+        for motion in LAG_MOTIONS:
+            m = {}
+            for ctl, net in LAG_RUNS:
+                name = f"{ctl}_{net}" if net else ctl
+                o = f"lag/{h}_{w}/{motion.replace(':', '_')}/{name}"
+                r.exo(f"track --controller {ctl} {'--network ' + net + ' ' if net else ''}--trajectory {motion} "
+                      f"--height-in {h} --weight-lb {w} --output {o}", creates=o)
+                m[name] = json.loads((r.work / o / "metrics.json").read_text())
+            worst = {k: max(v["max_abs_error_deg"]) for k, v in m.items()}
+            share = {k: (v["feedback_rms_share"][1], v["feedback_rms_share"][3]) for k, v in m.items() if k != "pd_gravity"}
+            records.append({"subject": f"{h} in / {w} lb", "motion": motion, "worst": worst, "share": share})
+            hrows.append([f"{h} in / {w} lb", motion, *(f"{share[f'hybrid_{n}'][0]:.2f} / {share[f'hybrid_{n}'][1]:.2f}"
+                                                         for n in ("lagrangian", "paper", "wide")),
+                          worst["hybrid_lagrangian"], worst["hybrid_paper"], worst["hybrid_wide"], worst["pd_gravity"],
+                          worst["hybrid_lagrangian"] / worst["pd_gravity"]])
+    nets = ("lagrangian", "paper", "wide")
+    share_max = {n: max(max(x["share"][f"hybrid_{n}"]) for x in records) for n in nets}
+    ratio_max = {n: max(x["worst"][f"hybrid_{n}"] / x["worst"]["pd_gravity"] for x in records) for n in nets}
+    worst_all = {n: max(x["worst"][f"hybrid_{n}"] for x in records) for n in nets}
+    wins = {n: sum(x["worst"][f"hybrid_{n}"] == min(x["worst"][f"hybrid_{k}"] for k in nets) for x in records)
+            for n in nets}
+    out.update(share_max=share_max, ratio_max=ratio_max, worst_all=worst_all, wins=wins)
+    text += ("### The hybrid on walking with each network\n\nThe two real speed classes, three normative and three "
+             "random gait motions (seeds the training never saw), both held-out subjects, 1 kHz, implicit scheme, PD Kp "
+             "3000, Kv 250. *PD share*: RMS of the feedback torque over RMS of the total torque, hip / knee flexion; "
+             "*max error*: the worst joint's maximum |error|, deg.\n\n" + fence(shown) + "\n"
+             + markdown_table(["subject", "motion", "PD share, lagrangian", "PD share, paper", "PD share, wide",
+                               "max error, lagrangian", "paper", "wide", "pd_gravity", "lagrangian / pd_gravity"], hrows)
+             + "\n\nWorst case over the 16 runs, per network:\n\n"
+             + markdown_table(["network", "PD share (hip, knee flexion), at most", "max error / pd_gravity's, at most",
+                               "max error (deg), at most", "runs where it is the lowest of the three"],
+                              [[n, share_max[n], ratio_max[n], worst_all[n], wins[n]] for n in nets]) + "\n\n")
+    # Tables 6-7 with the lagrangian network beside the paper network
+    tab = {}
+    tcmds = []
+    for name in ("lagrangian", "paper"):
+        cmd = (f"compare --controllers hybrid --modes sequential,simultaneous --network {name} --no-robustness "
+               f"--no-plots --output cmp_lag_{name}")
+        r.exo(cmd, creates=f"cmp_lag_{name}")
+        tcmds.append("exo-pin " + cmd)
+        tab[name] = json.loads((r.work / f"cmp_lag_{name}" / "results.json").read_text())["runs"]
+    trows, worse = [], []
+    for mode, (label, paper) in TABLES_6_7.items():
+        a, b = tab["lagrangian"][mode]["hybrid"]["max_abs_error_deg"], tab["paper"][mode]["hybrid"]["max_abs_error_deg"]
+        trows += [[label, "lagrangian", *a], [label, "paper network", *b], [label, "paper (printed)", *paper["hybrid"]]]
+        worse += [f"{label} joint {j + 1} ({x:.3g} against {y:.3g})" for j, (x, y) in enumerate(zip(a, b)) if x > y]
+    out["tables_worse"] = worse
+    text += ("### Tables 6 and 7 with the Lagrangian network\n\nThe hybrid's maximum |error| (deg) on Fig 10's "
+             "movements, default subject:\n\n" + fence(*tcmds) + "\n"
+             + markdown_table(["table", "network", *[f"joint {j}" for j in range(1, 8)]], trows) + "\n\n"
+             + ("Worse than the paper network's hybrid on: " + "; ".join(worse) + ".\n\n" if worse else
+                "No worse than the paper network's hybrid on any joint of either table.\n\n"))
+    # the control tick
+    if fresh_bench or not (r.work / "bench" / "bench.json").exists():
+        r.exo("bench --output bench", creates="bench")
+    res = json.loads((r.work / "bench" / "bench.json").read_text())
+    t, ra = res["per_tick_us"], res["ratios"]
+    out["tick_ratio"] = ra["hybrid_lagrangian_tick_over_ctc_tick"]
+    text += ("### The control tick\n\n" + fence("exo-pin bench --output bench") + "\n"
+             f"In that one run (*Benchmarks*), the hybrid's tick with the Lagrangian network cost "
+             f"{t['hybrid_lagrangian_tick']:.3g} us against the CTC tick's {t['ctc_tick']:.3g} us: "
+             f"{ra['hybrid_lagrangian_tick_over_ctc_tick']:.2f} times (with the paper network "
+             f"{ra['hybrid_tick_over_ctc_tick']:.2f}).\n")
+    return text, out
+
+
 def section_anova(r: Runner) -> str:
     r.exo("anova --output anova", creates="anova")
     md = (r.work / "anova" / "anova.md").read_text()
@@ -508,15 +665,62 @@ def write_readme_summary(r: Runner, comparison: dict, scores: dict, walk: list[d
     (ROOT / "README.md").write_text(f"{head}{a}\n{text}\n{z}{tail}", encoding="utf-8")
 
 
+def lagrangian_summary(out: dict) -> str:
+    """The README's line on the Lagrangian model, from :func:`section_lagrangian`'s outputs."""
+    n = out["wins"]
+    return (f"- The Lagrangian model (`--network lagrangian`, beyond the paper): NMSE above 0.01 on "
+            f"{len(out['nmse_over_0.01'])} (set, joint) pairs of the held-out sets; trained to 100 deg/s only, its gait "
+            f"NMSE on hip and knee flexion is {out['extrapolation_ratio_min']:.2g}-{out['extrapolation_ratio_max']:.2g} of "
+            f"the wide MLP's; the hybrid with it on walking: PD share at most {out['share_max']['lagrangian']:.2f}, "
+            f"maximum error at most {out['ratio_max']['lagrangian']:.2f} of `pd_gravity`'s, lowest of the three networks "
+            f"in {n['lagrangian']} of {sum(n.values())} runs; its tick costs {out['tick_ratio']:.2f} CTC ticks.")
+
+
+def splice_section(md: str, text: str, before: str = "## ANOVA") -> str:
+    """``md`` with its ``## `` section of ``text``'s title replaced by ``text`` (or inserted before ``before``)."""
+    title = text.splitlines()[0]
+    if title + "\n" in md:
+        head, rest = md.split(title + "\n", 1)
+        tail = rest.split("\n## ", 1)
+        return head + text.rstrip() + "\n\n" + ("## " + tail[1] if len(tail) > 1 else "")
+    head, rest = md.split(before + "\n", 1)
+    name = title[3:]
+    link = f"[{name}](#{name.lower().replace(' ', '-')})"
+    first, body = head.split("\n", 1)
+    body = body.replace("[ANOVA](#anova)", f"{link}, [ANOVA](#anova)", 1)
+    return first + "\n" + body + text.rstrip() + "\n\n" + before + "\n" + rest
+
+
+def write_readme_marked(marker: str, text: str) -> None:
+    readme = (ROOT / "README.md").read_text()
+    a, z = f"<!-- {marker} -->", f"<!-- /{marker} -->"
+    head, rest = readme.split(a, 1)
+    (ROOT / "README.md").write_text(f"{head}{a}\n{text}\n{z}{rest.split(z, 1)[1]}", encoding="utf-8")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--work", type=Path, required=True, help="scratch folder for stores and outputs")
     ap.add_argument("--reuse", action="store_true", help="keep stores that exist (not for publishing)")
     ap.add_argument("--no-lm-adam", action="store_true", help="skip the 10-minute LM against Adam comparison")
+    ap.add_argument("--only", choices=("lagrangian",),
+                    help="rebuild one section and splice it into the page (and its README line)")
+    ap.add_argument("--extrapolation-seconds", type=int, default=600, help="training budget of each extrapolation model")
     args = ap.parse_args()
     args.work.mkdir(parents=True, exist_ok=True)
     r = Runner(args.work.resolve(), args.reuse)
     t0 = time.perf_counter()
+    commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
+                            text=True).stdout.strip()
+    if args.only == "lagrangian":
+        text, out = section_lagrangian(r, args.extrapolation_seconds)
+        text = text.replace("\n\n", f"\n\nThis section was rebuilt alone by `python docs/build_results.py --work DIR "
+                            f"--only lagrangian` at commit `{commit}` ({(time.perf_counter() - t0) / 60:.0f} minutes).\n\n", 1)
+        (DOCS / "results.md").write_text(splice_section((DOCS / "results.md").read_text(), text), encoding="utf-8")
+        (args.work / "lagrangian.json").write_text(json.dumps(out, indent=2))
+        write_readme_marked("lagrangian-summary", lagrangian_summary(out))
+        print(f"build_results: spliced the Lagrangian section into {DOCS / 'results.md'}", file=sys.stderr)
+        return
     networks, scores = section_networks(r, not args.no_lm_adam)
     parts = [section_model(r), section_training_set(r), networks]
     sections, results = section_comparison(r)
@@ -535,9 +739,9 @@ def main() -> None:
                      "`diverged at T s`:\n\n" + "".join(f"### {h}\n\n{sections[h]}\n" for h in robs))
     if stab:
         parts.append("## Stability\n\nFrom the same command:\n\n" + sections[stab])
-    parts += [section_anova(r), section_bench(r)]
-    commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
-                            text=True).stdout.strip()
+    bench = section_bench(r)
+    lagrangian, lag_out = section_lagrangian(r, args.extrapolation_seconds, fresh_bench=False)
+    parts += [lagrangian, section_anova(r), bench]
     head = ("# Results\n\nEvery number on this page was produced by the command shown above it, run by "
             f"`python docs/build_results.py` at commit `{commit}` on {machine()} "
             f"({(time.perf_counter() - t0) / 60:.0f} minutes in all). Absolute times on a shared machine are noisy; "
@@ -545,6 +749,7 @@ def main() -> None:
                 f"[{p.splitlines()[0][3:]}](#{p.splitlines()[0][3:].lower().replace(' ', '-')})" for p in parts) + ".\n\n")
     (DOCS / "results.md").write_text(head + "\n".join(parts), encoding="utf-8")
     write_readme_summary(r, results, scores, walk_records, base_summary)
+    write_readme_marked("lagrangian-summary", lagrangian_summary(lag_out))
     print(f"build_results: wrote {DOCS / 'results.md'}", file=sys.stderr)
 
 

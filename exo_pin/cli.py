@@ -21,7 +21,8 @@ from .resources import COEFFICIENT_SETS
 from .subject import Subject
 
 CONTROLLER_NAMES = tuple(CONTROLLERS)
-RECIPE_NAMES = ("paper", "wide", "lagrangian")  # exo_pin.recipes.RECIPES (kept light: no torch at start-up; a test holds them equal)
+# exo_pin.recipes.RECIPES, kept light (no torch at start-up); a test holds them equal
+RECIPE_NAMES = ("paper", "wide", "lagrangian")
 
 __all__ = ["main", "build_parser"]
 
@@ -565,6 +566,7 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     from .motions import DEFAULT_SPEED_DEG_S
+    from .network import SHIPPED
     from .references import LIMIT_MODES
     from .simulate import SCHEMES
     from .subject import DEFAULT_HEIGHT_IN, DEFAULT_WEIGHT_LB
@@ -683,8 +685,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("evaluate", help="per-joint RMSE and NMSE of a trained network on data sets",
                        description="Score a checkpoint (default: the shipped network) on a training store's test "
                                    "split and on whole held-out stores; prints Markdown tables.")
-    p.add_argument("--network", default="paper", metavar="paper|wide|DIR",
-                   help="a shipped network (paper, default; wide) or a checkpoint folder")
+    p.add_argument("--network", default="paper", metavar="|".join(SHIPPED) + "|DIR",
+                   help=f"a shipped network ({', '.join(SHIPPED)}; default paper) or a checkpoint folder")
     p.add_argument("--test", metavar="STORE.zarr", help="a training store: score its test split (the one training held out)")
     p.add_argument("--eval", action="append", metavar="NAME=STORE.zarr|DIR",
                    help="a held-out store, scored whole, or every set of an `exo-pin evalsets` folder; repeatable")
@@ -699,7 +701,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("inspect", help="a Lagrangian model's learned M, gravity and friction beside Pinocchio's",
                        description="Plot and print a Lagrangian model's mass matrix (eigenvalues along a motion), gravity "
                                    "torques and friction curves beside the subject's Pinocchio model and eqs 41-43.")
-    p.add_argument("--network", required=True, metavar="DIR", help="a checkpoint of `exo-pin train --model lagrangian`")
+    p.add_argument("--network", default="lagrangian", metavar="lagrangian|DIR",
+                   help="the shipped Lagrangian model (default) or a checkpoint of `exo-pin train --model lagrangian`")
     add_subject_options(p)
     p.add_argument("--trajectory", default="walking:slow", metavar="SPEC",
                    help="the motion along which M and gravity are compared (default walking:slow)")

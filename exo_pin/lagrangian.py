@@ -240,6 +240,8 @@ def compare_with_model(net: LagrangianNet, robot, trajectory, stride: int = 10) 
     ``v``, ``friction_*``) and a ``summary`` of scalar errors (M's relative Frobenius error, each
     joint's gravity RMS error, the learned and the model's eqs 41-43 parameters).
     """
+    import copy
+
     import pinocchio as pin
 
     from .dynamics import mass_matrix
@@ -252,8 +254,9 @@ def compare_with_model(net: LagrangianNet, robot, trajectory, stride: int = 10) 
     from .features import subject_row
 
     sub = torch.as_tensor(subject_row(robot.subject)[None]).expand(n, -1)
+    net = copy.deepcopy(net).double()  # the caller's network keeps its dtype
     with torch.no_grad():
-        t = net.double().terms(torch.as_tensor(q), torch.zeros(n, net.n, dtype=torch.float64),
+        t = net.terms(torch.as_tensor(q), torch.zeros(n, net.n, dtype=torch.float64),
                                torch.zeros(n, net.n, dtype=torch.float64), sub)
     M_hat, g_hat = t["M"].numpy(), t["dV_dq"].numpy()
     M = np.array([mass_matrix(robot.model, data, x) for x in q])

@@ -328,14 +328,15 @@ def load(directory: str | Path, device: str | torch.device = "cpu") -> tuple[Inv
 MODELS = {"paper": PAPER_HIDDEN, "wide": (128, 128), "lagrangian": (64, 64)}
 """Hidden layer sizes by name (``train --model``, ``--hidden``): the paper's 23-21-14-7-7 MLP, a wider
 MLP, and the trunk of the Lagrangian-structured model (:mod:`exo_pin.lagrangian`)."""
-SHIPPED = ("paper", "wide")
-"""The shipped networks (``exo_pin/pretrained/NAME``): the paper's 23-21-14-7-7 MLP and a wider MLP,
-both trained on the paper grid, the walking families and random states (README: how to reproduce)."""
+SHIPPED = ("paper", "wide", "lagrangian")
+"""The shipped networks (``exo_pin/pretrained/NAME``): the paper's 23-21-14-7-7 MLP, a wider MLP and
+the Lagrangian-structured model (:mod:`exo_pin.lagrangian`), all trained on the paper grid, the
+walking families and random states (README: how to reproduce)."""
 DEFAULT_NETWORK = "paper"
 
 
 def load_pretrained(name: str = DEFAULT_NETWORK, device: str | torch.device = "cpu") -> tuple[InverseDynamicsNet, dict]:
-    """A network shipped inside the package: ``paper`` or ``wide`` (:data:`SHIPPED`).
+    """A network shipped inside the package: ``paper``, ``wide`` or ``lagrangian`` (:data:`SHIPPED`).
 
     Raises:
         CheckpointError: an unknown name, or this installation does not ship that network.

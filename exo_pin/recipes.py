@@ -59,12 +59,14 @@ RECIPES = {
                    "--model wide --optimizer adam --epochs 100 --lr 3e-3 --batch-size 2048 --family-weight random=0.1 "
                    "--family-weight states=0.5"),
     # The Lagrangian model (beyond the paper): the wide recipe's data weighting with the random family
-    # and the states strided as for the paper network; 16 epochs keep the command inside 30 minutes (about 90 s each).
+    # and the states strided as for the paper network. Its epochs cost 95-210 s here (the shared machine's
+    # speed varied 2x within one run), so a 20-minute budget, over which the cosine schedule anneals, keeps
+    # the command inside 30 minutes on any machine; 16 epochs bound it on a fast one.
     "lagrangian": Recipe("lagrangian", TRAINING_SET,
                          TrainOptions(model="lagrangian", optimizer="adam", epochs=16, lr=3e-3, batch_size=2048,
-                                      family_weights=(("random", 0.1), ("states", 0.5)),
+                                      time_limit_s=1200.0, family_weights=(("random", 0.1), ("states", 0.5)),
                                       family_strides=(("random", 10), ("states", 4)), progress=True),
-                         "--model lagrangian --optimizer adam --epochs 16 --lr 3e-3 --batch-size 2048 "
+                         "--model lagrangian --optimizer adam --epochs 16 --time-limit 1200 --lr 3e-3 --batch-size 2048 "
                          "--family-weight random=0.1 --family-weight states=0.5 --family-stride random=10 "
                          "--family-stride states=4"),
 }

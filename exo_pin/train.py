@@ -241,8 +241,13 @@ def train_lm(net: InverseDynamicsNet, train: tuple, val: tuple, test: tuple | No
     return hist
 
 
-def _cosine_lr(step: int, total: int, lr: float, warmup: float = 0.05) -> float:
-    """One-cycle schedule: linear warm-up over ``warmup`` of the steps, then cosine down to lr / 1e4."""
+def _cosine_lr(step: int, total: int, lr: float, warmup: float = 0.05, elapsed: float = 0.0) -> float:
+    """One-cycle schedule: linear warm-up over ``warmup`` of the steps, then cosine down to lr / 1e4.
+
+    ``elapsed``, the fraction of a time budget spent, advances the schedule when it is ahead of
+    ``step / total``, so a run with a time limit anneals fully within it.
+    """
+    step = max(step, min(1.0, elapsed) * total)
     w = max(1, int(total * warmup))
     if step < w:
         return lr * (0.04 + 0.96 * step / w)
@@ -266,7 +271,8 @@ def train_adam(net: InverseDynamicsNet, ds: Dataset, *, epochs: int = 4, batch_s
     family, and ``family_stride`` keeps every n-th row of each family (per-family sampling).
     ``checkpoint``: a file where the whole state (weights, optimiser, schedule step,
     random generator, history) is saved after every epoch; a rerun resumes from it.
-    ``time_limit_s`` counts the time of resumed runs too.
+    ``time_limit_s`` counts the time of resumed runs too, and the schedule anneals over it (or over
+    the epochs, whichever ends first): two models given the same limit get the same wall time.
     """
     rng = np.random.default_rng(seed)
     torch.manual_seed(seed)
@@ -316,8 +322,9 @@ def train_adam(net: InverseDynamicsNet, ds: Dataset, *, epochs: int = 4, batch_s
             rw = None if fw is None else fw[torch.as_tensor(fam.astype(np.int64))]
             for i in range(0, xn.shape[0], batch_size):
                 xb, yb = xn[i:i + batch_size], yn[i:i + batch_size]
+                spent = 0.0 if time_limit_s is None else (time.perf_counter() - t0) / time_limit_s
                 for group in opt.param_groups:
-                    group["lr"] = _cosine_lr(step, total_steps, lr)
+                    group["lr"] = _cosine_lr(step, total_steps, lr, elapsed=spent)
                 opt.zero_grad(set_to_none=True)
                 err = net.forward_normalized(xb) - yb
                 e2 = err * err * jw

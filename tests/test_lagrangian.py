@@ -221,6 +221,10 @@ def test_train_the_lagrangian_model_from_the_command_line(tmp_path):
     assert meta["history"]["train"][-1] < meta["history"]["train"][0]
     assert set(json.loads((tmp_path / "lag" / "metrics.json").read_text())["test"]["nmse"]) == {f"tau{j}" for j in
                                                                                                range(1, 8)}
+    timed = run("train", "--data", str(data), "--model", "lagrangian", "--hidden", "8", "--epochs", "100000",
+                "--time-limit", "2", "--output", str(tmp_path / "lag_t"), "--no-progress")
+    assert timed.returncode == 0, timed.stderr
+    assert load(tmp_path / "lag_t")[1]["history"]["stop_reason"] == "time limit 2 s"
     bad = run("train", "--data", str(data), "--model", "lagrangian", "--optimizer", "lm", "--output", str(tmp_path / "x"))
     assert bad.returncode == 2 and "LM fits the MLPs" in bad.stderr
     res = run("inspect", "--network", str(tmp_path / "lag"), "--trajectory", "walking:slow:1", "--output",
@@ -231,3 +235,24 @@ def test_train_the_lagrangian_model_from_the_command_line(tmp_path):
     assert {"mass_matrix_eigenvalues.png", "gravity_torques.png", "friction_curves.png"} <= set(summary["figures"])
     refused = run("inspect", "--network", "paper", "--output", str(tmp_path / "i2"))
     assert refused.returncode == 2 and "not a Lagrangian model" in refused.stderr
+
+
+def test_the_shipped_lagrangian_model_is_physical_and_close_to_the_leg(robot):
+    """The shipped model: M symmetric positive definite over the envelope, and its M, gravity and friction
+    near the subject's Pinocchio model along walking (what `exo-pin inspect` prints)."""
+    from exo_pin.lagrangian import compare_with_model
+    from exo_pin.network import load_network
+    from exo_pin.references import reference_from_spec
+
+    net, meta = load_network("lagrangian")
+    assert isinstance(net, LagrangianNet) and meta["architecture"]["kind"] == "lagrangian"
+    rng = np.random.default_rng(5)
+    q = torch.as_tensor(rng.uniform(-2, 2, (500, 7)))
+    sub = torch.as_tensor(np.column_stack([rng.uniform(1.5, 1.95, 500), rng.uniform(50, 115, 500)]))
+    with torch.no_grad():
+        M = net.double().terms(q, torch.zeros_like(q), torch.zeros_like(q), sub)["M"]
+    assert torch.linalg.eigvalsh(M).min() > 0
+    s = compare_with_model(net, robot, reference_from_spec("walking:slow", 1000.0, subject=robot.subject))["summary"]
+    assert s["mass_matrix_relative_error"]["median"] < MASS_TOL
+    g_err, g_rms = np.array(s["gravity_rms_error_nm"]), np.array(s["gravity_rms_nm"])
+    assert np.all(g_err[[1, 3]] < GRAVITY_TOL * g_rms[[1, 3]])  # hip and knee flexion carry the weight

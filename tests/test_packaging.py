@@ -19,7 +19,7 @@ def test_data_files_are_declared():
     config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]
     assert "coefficients/*.yaml" in config["exo_pin.urdf"] and "*.xacro" in config["exo_pin.urdf"]
     # Every shipped network and the gait tables (with their licence notice) match a declared pattern.
-    for name in ("paper", "wide", "paper-grid"):
+    for name in ("paper", "wide", "lagrangian", "paper-grid"):
         assert {p.name for p in (ROOT / "exo_pin" / "pretrained" / name).glob("*")} >= {"model.json", "model.safetensors"}
     files = [p for sub in ("pretrained", "data") for p in (ROOT / "exo_pin" / sub).rglob("*") if p.is_file()]
     assert any(p.name == "README.md" and "gait" in p.parts for p in files)

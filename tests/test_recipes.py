@@ -6,6 +6,7 @@ import json
 import shlex
 from dataclasses import replace
 
+import numpy as np
 import pytest
 
 from exo_pin.cli import build_parser, generation_config, train_options
@@ -43,3 +44,23 @@ def test_shipped_network_came_from_its_recipe(name):
     assert opts == want
     assert meta["reproduce"]["command"] == recipe.command()
     assert meta["reproduce"]["seconds"]["train_s"] < 30 * 60
+
+
+def test_reproduce_offers_every_recipe():
+    from exo_pin.cli import RECIPE_NAMES
+
+    assert set(RECIPE_NAMES) == set(RECIPES)
+    build_parser().parse_args(["reproduce", "lagrangian", "--work", "w"])
+
+
+def test_a_time_limit_anneals_the_schedule_within_it():
+    """With a time budget the cosine reaches its floor when the budget is spent, whatever the epochs say."""
+    from exo_pin.train import _cosine_lr
+
+    total, lr = 10_000, 1e-2
+    assert _cosine_lr(10, total, lr) == _cosine_lr(10, total, lr, elapsed=0.0)  # no budget: by steps, unchanged
+    assert _cosine_lr(10, total, lr, elapsed=1.0) == pytest.approx(lr * 1e-4)
+    assert _cosine_lr(10, total, lr, elapsed=0.5) == pytest.approx(_cosine_lr(total // 2, total, lr))
+    assert _cosine_lr(total // 2, total, lr, elapsed=0.1) == _cosine_lr(total // 2, total, lr)  # steps ahead: steps
+    seq = [_cosine_lr(0, total, lr, elapsed=e) for e in np.linspace(0.06, 1, 50)]
+    assert all(a >= b for a, b in zip(seq, seq[1:]))
