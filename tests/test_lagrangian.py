@@ -237,6 +237,11 @@ def test_train_the_lagrangian_model_from_the_command_line(tmp_path):
     assert refused.returncode == 2 and "not a Lagrangian model" in refused.stderr
 
 
+# The shipped model as made (docs/results.md): M within 2.4 % (median) of Pinocchio's along walking:slow,
+# gravity within 9 % and 19 % RMS on hip and knee flexion; the bounds leave room for a retrained model.
+MASS_TOL, GRAVITY_TOL = 0.06, 0.35
+
+
 def test_the_shipped_lagrangian_model_is_physical_and_close_to_the_leg(robot):
     """The shipped model: M symmetric positive definite over the envelope, and its M, gravity and friction
     near the subject's Pinocchio model along walking (what `exo-pin inspect` prints)."""
