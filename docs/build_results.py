@@ -714,8 +714,10 @@ def main() -> None:
                             text=True).stdout.strip()
     if args.only == "lagrangian":
         text, out = section_lagrangian(r, args.extrapolation_seconds)
-        text = text.replace("\n\n", f"\n\nThis section was rebuilt alone by `python docs/build_results.py --work DIR "
-                            f"--only lagrangian` at commit `{commit}` ({(time.perf_counter() - t0) / 60:.0f} minutes).\n\n", 1)
+        argv = " ".join(a if a != str(args.work) else "DIR" for a in sys.argv[1:])
+        text = text.replace("\n\n", f"\n\nThis section was rebuilt alone by `python docs/build_results.py {argv}` at "
+                            f"commit `{commit}` ({(time.perf_counter() - t0) / 60:.0f} minutes; `--reuse` takes the "
+                            "training store and evaluation sets that the full build made, same configuration hash).\n\n", 1)
         (DOCS / "results.md").write_text(splice_section((DOCS / "results.md").read_text(), text), encoding="utf-8")
         (args.work / "lagrangian.json").write_text(json.dumps(out, indent=2))
         write_readme_marked("lagrangian-summary", lagrangian_summary(out))
