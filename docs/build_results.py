@@ -4,9 +4,10 @@
 
 Each section of the page is the output of the commands printed above it, run here in order in
 ``--work`` (the training set takes about 2 GB and a few minutes); nothing in the page is typed by
-hand except the prose, and the prose's numbers are computed from the same outputs. About 20
-minutes on 2 cores, 10 with ``--no-lm-adam``. ``--reuse`` keeps stores that
-already exist in ``--work`` (for iterating on the page, not for publishing it).
+hand except the prose, and the prose's numbers are computed from the same outputs. About an hour
+on 2 cores (33 minutes at commit 1658322 with ``--no-lm-adam``, before the Lagrangian section's
+23). ``--reuse`` keeps stores that already exist in ``--work`` (for iterating on the page, not for
+publishing it); ``--only lagrangian`` rebuilds that section alone and splices it into the page.
 """
 
 from __future__ import annotations
@@ -416,7 +417,7 @@ EXTRAP_TRAIN = ("--epochs 1000 --time-limit {t} --lr 3e-3 --batch-size 2048 --fa
 HIP_KNEE = ("tau2", "tau4")  # hip and knee flexion (docs/conventions.md)
 
 
-def section_lagrangian(r: Runner, extrap_seconds: int = 600, fresh_bench: bool = True) -> tuple[str, dict]:
+def section_lagrangian(r: Runner, extrap_seconds: int = 480, fresh_bench: bool = True) -> tuple[str, dict]:
     """Issue 14's must-show: the Lagrangian model's NMSE beside the wide MLP's, its extrapolation beyond the
     training speeds, the hybrid with it on walking, its Tables 6-7 rows, and its tick (bench)."""
     from exo_pin.network import PRETRAINED_DIR
@@ -705,7 +706,7 @@ def main() -> None:
     ap.add_argument("--no-lm-adam", action="store_true", help="skip the 10-minute LM against Adam comparison")
     ap.add_argument("--only", choices=("lagrangian",),
                     help="rebuild one section and splice it into the page (and its README line)")
-    ap.add_argument("--extrapolation-seconds", type=int, default=600, help="training budget of each extrapolation model")
+    ap.add_argument("--extrapolation-seconds", type=int, default=480, help="training budget of each extrapolation model")
     args = ap.parse_args()
     args.work.mkdir(parents=True, exist_ok=True)
     r = Runner(args.work.resolve(), args.reuse)

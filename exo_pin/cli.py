@@ -566,7 +566,7 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     from .motions import DEFAULT_SPEED_DEG_S
-    from .network import SHIPPED
+    from .network import DEFAULT_NETWORK, SHIPPED
     from .references import LIMIT_MODES
     from .simulate import SCHEMES
     from .subject import DEFAULT_HEIGHT_IN, DEFAULT_WEIGHT_LB
@@ -685,8 +685,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("evaluate", help="per-joint RMSE and NMSE of a trained network on data sets",
                        description="Score a checkpoint (default: the shipped network) on a training store's test "
                                    "split and on whole held-out stores; prints Markdown tables.")
-    p.add_argument("--network", default="paper", metavar="|".join(SHIPPED) + "|DIR",
-                   help=f"a shipped network ({', '.join(SHIPPED)}; default paper) or a checkpoint folder")
+    p.add_argument("--network", default=DEFAULT_NETWORK, metavar="|".join(SHIPPED) + "|DIR",
+                   help=f"a shipped network ({', '.join(SHIPPED)}; default {DEFAULT_NETWORK}) or a checkpoint folder")
     p.add_argument("--test", metavar="STORE.zarr", help="a training store: score its test split (the one training held out)")
     p.add_argument("--eval", action="append", metavar="NAME=STORE.zarr|DIR",
                    help="a held-out store, scored whole, or every set of an `exo-pin evalsets` folder; repeatable")

@@ -332,7 +332,11 @@ SHIPPED = ("paper", "wide", "lagrangian")
 """The shipped networks (``exo_pin/pretrained/NAME``): the paper's 23-21-14-7-7 MLP, a wider MLP and
 the Lagrangian-structured model (:mod:`exo_pin.lagrangian`), all trained on the paper grid, the
 walking families and random states (README: how to reproduce)."""
-DEFAULT_NETWORK = "paper"
+DEFAULT_NETWORK = "lagrangian"
+"""The network ``--network`` defaults to: the shipped model whose hybrid tracks walking best, measured
+(docs/results.md, *The hybrid with each network on walking*: the lowest maximum error on both real
+walking classes and the normative motions for both held-out subjects; `wide` is lower on the random,
+sprint-like gait motions)."""
 
 
 def load_pretrained(name: str = DEFAULT_NETWORK, device: str | torch.device = "cpu") -> tuple[InverseDynamicsNet, dict]:
