@@ -208,6 +208,23 @@ WALK_MOTIONS = ("walking:slow", "walking:fast", "normative:1000", "normative:100
 WALK_RUNS = (("hybrid", "paper"), ("hybrid", "wide"), ("pd_gravity", None))
 
 
+def track_metrics(r: Runner, folder: str, subjects, motions, runs) -> dict:
+    """``metrics.json`` of ``exo-pin track`` for every subject, motion and (controller, network) of ``runs``,
+    run in ``folder/H_W/MOTION/NAME``: ``{(h, w, motion): {name: metrics}}``."""
+    out = {}
+    for h, w in subjects:
+        for motion in motions:
+            m = {}
+            for ctl, net in runs:
+                name = f"{ctl}_{net}" if net else ctl
+                o = f"{folder}/{h}_{w}/{motion.replace(':', '_')}/{name}"
+                r.exo(f"track --controller {ctl} {'--network ' + net + ' ' if net else ''}--trajectory {motion} "
+                      f"--height-in {h} --weight-lb {w} --output {o}", creates=o)
+                m[name] = json.loads((r.work / o / "metrics.json").read_text())
+            out[(h, w, motion)] = m
+    return out
+
+
 def section_walking(r: Runner) -> tuple[str, list[dict]]:
     """The hybrid on walking: the real classes and three normative motions, both held-out subjects."""
     from exo_pin.report import markdown_table
@@ -218,25 +235,16 @@ def section_walking(r: Runner) -> tuple[str, list[dict]]:
              "--height-in ${S%:*} --weight-lb ${S#*:} --output walk/$S/$M/hybrid_paper\n"
              "  exo-pin track --controller hybrid --network wide ... --output walk/$S/$M/hybrid_wide\n"
              "  exo-pin track --controller pd_gravity ... --output walk/$S/$M/pd_gravity\ndone; done")
-    for h, w in WALK_SUBJECTS:
-        for motion in WALK_MOTIONS:
-            m = {}
-            for ctl, net in WALK_RUNS:
-                name = f"{ctl}_{net}" if net else ctl
-                out = f"walk/{h}_{w}/{motion.replace(':', '_')}/{name}"
-                text = (f"track --controller {ctl} {'--network ' + net + ' ' if net else ''}--trajectory {motion} "
-                        f"--height-in {h} --weight-lb {w} --output {out}")
-                r.exo(text, creates=out)
-                m[name] = json.loads((r.work / out / "metrics.json").read_text())
-            worst = {k: max(v["max_abs_error_deg"]) for k, v in m.items()}
-            share = {k: (v["feedback_rms_share"][1], v["feedback_rms_share"][3]) for k, v in m.items() if k != "pd_gravity"}
-            records.append({"subject": f"{h} in / {w} lb", "motion": motion, "worst_max_error_deg": worst,
-                            "pd_share_hip_knee": share})
-            rows.append([f"{h} in / {w} lb", motion,
-                         f"{share['hybrid_paper'][0]:.2f} / {share['hybrid_paper'][1]:.2f}",
-                         f"{share['hybrid_wide'][0]:.2f} / {share['hybrid_wide'][1]:.2f}",
-                         worst["hybrid_paper"], worst["hybrid_wide"], worst["pd_gravity"],
-                         worst["hybrid_paper"] / worst["pd_gravity"], worst["hybrid_wide"] / worst["pd_gravity"]])
+    for (h, w, motion), m in track_metrics(r, "walk", WALK_SUBJECTS, WALK_MOTIONS, WALK_RUNS).items():
+        worst = {k: max(v["max_abs_error_deg"]) for k, v in m.items()}
+        share = {k: (v["feedback_rms_share"][1], v["feedback_rms_share"][3]) for k, v in m.items() if k != "pd_gravity"}
+        records.append({"subject": f"{h} in / {w} lb", "motion": motion, "worst_max_error_deg": worst,
+                        "pd_share_hip_knee": share})
+        rows.append([f"{h} in / {w} lb", motion,
+                     f"{share['hybrid_paper'][0]:.2f} / {share['hybrid_paper'][1]:.2f}",
+                     f"{share['hybrid_wide'][0]:.2f} / {share['hybrid_wide'][1]:.2f}",
+                     worst["hybrid_paper"], worst["hybrid_wide"], worst["pd_gravity"],
+                     worst["hybrid_paper"] / worst["pd_gravity"], worst["hybrid_wide"] / worst["pd_gravity"]])
     table = markdown_table(["subject", "motion", "PD share, paper (hip / knee flexion)", "PD share, wide",
                             "max error, hybrid paper (deg)", "hybrid wide", "pd_gravity", "paper / pd_gravity",
                             "wide / pd_gravity"], rows)
@@ -498,22 +506,14 @@ def section_lagrangian(r: Runner, extrap_seconds: int = 480, fresh_bench: bool =
              "  exo-pin track --controller hybrid --network paper ... --output lag/$S/$M/hybrid_paper  # and wide\n"
              "  exo-pin track --controller pd_gravity ... --output lag/$S/$M/pd_gravity\ndone; done")
     hrows, records = [], []
-    for h, w in WALK_SUBJECTS:
-        for motion in LAG_MOTIONS:
-            m = {}
-            for ctl, net in LAG_RUNS:
-                name = f"{ctl}_{net}" if net else ctl
-                o = f"lag/{h}_{w}/{motion.replace(':', '_')}/{name}"
-                r.exo(f"track --controller {ctl} {'--network ' + net + ' ' if net else ''}--trajectory {motion} "
-                      f"--height-in {h} --weight-lb {w} --output {o}", creates=o)
-                m[name] = json.loads((r.work / o / "metrics.json").read_text())
-            worst = {k: max(v["max_abs_error_deg"]) for k, v in m.items()}
-            share = {k: (v["feedback_rms_share"][1], v["feedback_rms_share"][3]) for k, v in m.items() if k != "pd_gravity"}
-            records.append({"subject": f"{h} in / {w} lb", "motion": motion, "worst": worst, "share": share})
-            hrows.append([f"{h} in / {w} lb", motion, *(f"{share[f'hybrid_{n}'][0]:.2f} / {share[f'hybrid_{n}'][1]:.2f}"
-                                                         for n in ("lagrangian", "paper", "wide")),
-                          worst["hybrid_lagrangian"], worst["hybrid_paper"], worst["hybrid_wide"], worst["pd_gravity"],
-                          worst["hybrid_lagrangian"] / worst["pd_gravity"]])
+    for (h, w, motion), m in track_metrics(r, "lag", WALK_SUBJECTS, LAG_MOTIONS, LAG_RUNS).items():
+        worst = {k: max(v["max_abs_error_deg"]) for k, v in m.items()}
+        share = {k: (v["feedback_rms_share"][1], v["feedback_rms_share"][3]) for k, v in m.items() if k != "pd_gravity"}
+        records.append({"subject": f"{h} in / {w} lb", "motion": motion, "worst": worst, "share": share})
+        hrows.append([f"{h} in / {w} lb", motion, *(f"{share[f'hybrid_{n}'][0]:.2f} / {share[f'hybrid_{n}'][1]:.2f}"
+                                                     for n in ("lagrangian", "paper", "wide")),
+                      worst["hybrid_lagrangian"], worst["hybrid_paper"], worst["hybrid_wide"], worst["pd_gravity"],
+                      worst["hybrid_lagrangian"] / worst["pd_gravity"]])
     nets = ("lagrangian", "paper", "wide")
     share_max = {n: max(max(x["share"][f"hybrid_{n}"]) for x in records) for n in nets}
     ratio_max = {n: max(x["worst"][f"hybrid_{n}"] / x["worst"]["pd_gravity"] for x in records) for n in nets}
