@@ -44,6 +44,16 @@ def _weighted_jacobian(w, pos, count, dh, src, acc):  # pragma: no cover - compi
             acc[k] += wj * dh[src, j, k]
 
 
+@njit(cache=True, nogil=True)
+def _transpose_times(A, v, out):  # pragma: no cover - compiled
+    """out[j] = sum_i A[i, j] v[i] (A^T v)."""
+    for j in range(out.shape[0]):
+        acc = 0.0
+        for i in range(v.shape[0]):
+            acc += A[i, j] * v[i]
+        out[j] = acc
+
+
 @njit(cache=True, nogil=True, fastmath=False)
 def lagrangian_forward(flat, shapes, heads, scal, arm, sub_mean, sub_sd, fric, low_rows, low_cols, offsets, x,
                        h, dh, L, dL, Ld, tmp, out):  # pragma: no cover - compiled
@@ -128,22 +138,14 @@ def lagrangian_forward(flat, shapes, heads, scal, arm, sub_mean, sub_sd, fric, l
     _weighted_jacobian(heads, pos, H, dh, src, tmp[2])
     for k in range(n):
         tmp[2, k] *= scal[1]
-    for j in range(n):
-        acc = 0.0
-        for i in range(n):
-            acc += L[i, j] * qd[i]
-        tmp[0, j] = acc
+    _transpose_times(L, qd, tmp[0])
     for i in range(n):
         for j in range(n):
             ld = 0.0
             for k in range(n):
                 ld += dL[i, j, k] * qd[k]
             Ld[i, j] = ld
-    for j in range(n):
-        acc = 0.0
-        for i in range(n):
-            acc += Ld[i, j] * qd[i]
-        tmp[1, j] = acc
+    _transpose_times(Ld, qd, tmp[1])
     for i in range(n):
         # (L L^T + J_m) qdd
         acc = arm[i] * qdd[i]
