@@ -21,8 +21,6 @@ from .resources import COEFFICIENT_SETS
 from .subject import Subject
 
 CONTROLLER_NAMES = tuple(CONTROLLERS)
-# exo_pin.recipes.RECIPES, kept light (no torch at start-up); a test holds them equal
-RECIPE_NAMES = ("paper", "wide", "lagrangian")
 
 __all__ = ["main", "build_parser"]
 
@@ -567,6 +565,7 @@ def cmd_view(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     from .motions import DEFAULT_SPEED_DEG_S
     from .network import DEFAULT_NETWORK, SHIPPED
+    from .recipes import RECIPES
     from .references import LIMIT_MODES
     from .simulate import SCHEMES
     from .subject import DEFAULT_HEIGHT_IN, DEFAULT_WEIGHT_LB
@@ -728,7 +727,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("reproduce", help="remake a shipped network from scratch: data, evaluation sets, training",
                        description="Run the recipe of a shipped network (exo_pin.recipes): generate its training store, "
                                    "the evaluation sets, and train it, in --work; every stage resumes after an interruption.")
-    p.add_argument("name", choices=RECIPE_NAMES, help="which shipped network")
+    p.add_argument("name", choices=tuple(RECIPES), help="which shipped network")
     p.add_argument("--work", required=True, metavar="DIR", help="folder for the stores and the model (reused by both)")
     p.add_argument("--output", "-o", metavar="DIR", help="the model's folder (default WORK/model-NAME)")
     p.add_argument("--workers", type=_count1, metavar="N")

@@ -46,11 +46,9 @@ def test_shipped_network_came_from_its_recipe(name):
     assert meta["reproduce"]["seconds"]["train_s"] < 30 * 60
 
 
-def test_reproduce_offers_every_recipe():
-    from exo_pin.cli import RECIPE_NAMES
-
-    assert set(RECIPE_NAMES) == set(RECIPES)
-    build_parser().parse_args(["reproduce", "lagrangian", "--work", "w"])
+@pytest.mark.parametrize("name", sorted(RECIPES))
+def test_reproduce_offers_every_recipe(name):
+    assert build_parser().parse_args(["reproduce", name, "--work", "w"]).name == name
 
 
 def test_a_time_limit_anneals_the_schedule_within_it():
