@@ -358,16 +358,20 @@ def section_comparison(r: Runner) -> tuple[str, dict]:
     return sections, results
 
 
-def hybrid_networks_text(r: Runner, results: dict) -> str:
-    """The hybrid's Tables 6-7 rows with each network: the shipped paper and wide, and paper-grid (main before them)."""
-    from exo_pin.network import PRETRAINED_DIR
+def hybrid_networks_text(r: Runner, results: dict) -> tuple[str, dict]:
+    """The hybrid's Tables 6-7 rows with each shipped network and paper-grid (main before them); also
+    returns each network's comparison runs (the default's are ``results``'s)."""
+    from exo_pin.network import DEFAULT_NETWORK, PRETRAINED_DIR, SHIPPED
     from exo_pin.paper import TABLES_6_7
     from exo_pin.report import markdown_table
 
     rows, cmds = [], []
-    other = {"wide": "wide", "paper-grid": str(PRETRAINED_DIR / "paper-grid")}
-    runs = {"paper": results["runs"]}
-    for name, net in other.items():
+    names = (*SHIPPED, "paper-grid")
+    runs = {DEFAULT_NETWORK: results["runs"]}
+    for name in names:
+        if name == DEFAULT_NETWORK:
+            continue
+        net = str(PRETRAINED_DIR / name) if name == "paper-grid" else name
         cmd = (f"compare --controllers hybrid --modes sequential,simultaneous --network {net} --no-robustness --no-plots "
                f"--output cmp_{name}")
         r.exo(cmd, creates=f"cmp_{name}")
@@ -376,22 +380,24 @@ def hybrid_networks_text(r: Runner, results: dict) -> str:
     worse = []
     for mode, (label, paper) in TABLES_6_7.items():
         base = runs["paper-grid"][mode]["hybrid"]["max_abs_error_deg"]
-        for name in ("paper", "wide", "paper-grid"):
+        for name in names:
             ours = runs[name][mode]["hybrid"]["max_abs_error_deg"]
             rows.append([label, name, *ours])
             if name != "paper-grid":
                 worse += [f"{name} on {label} joint {j + 1} ({o:.3g} against {b:.3g})"
                           for j, (o, b) in enumerate(zip(ours, base)) if o > b * 1.0001]
         rows.append([label, "paper (printed)", *paper["hybrid"]])
-    return ("### The hybrid with each network\n\nThe hybrid's maximum |error| (deg) on Fig 10's movements with the shipped "
-            "paper network (the comparison above), the wide network, and the paper-grid network that main shipped "
-            "before them:\n\n" + fence(*cmds) + "\n"
+    text = ("### The hybrid with each network\n\nThe hybrid's maximum |error| (deg) on Fig 10's movements with each "
+            f"shipped network ({DEFAULT_NETWORK}, the default: the comparison above) and the paper-grid network that main "
+            "shipped before them:\n\n" + fence(*cmds) + "\n"
             + markdown_table(["table", "network", *[f"joint {j}" for j in range(1, 8)]], rows) + "\n\n"
             + ("Worse than the paper-grid network: " + "; ".join(worse) + ".\n" if worse else
-               "Neither shipped network is worse than the paper-grid network on any joint.\n"))
+               "No shipped network is worse than the paper-grid network on any joint.\n"))
+    return text, runs
 
 
 def comparison_text(sections: dict, results: dict) -> str:
+    from exo_pin.network import DEFAULT_NETWORK
     from exo_pin.paper import TABLES_6_7
 
     runs = results["runs"]
@@ -412,7 +418,8 @@ def comparison_text(sections: dict, results: dict) -> str:
     return ("## Tables 6 and 7\n\n" + fence("exo-pin compare --output docs/comparison")
             + "\nDefault subject, both movements at 100 deg/s (the paper does not say which speed), and the normative "
               "walking curves of the slow and the fast class (5 s each), 1 kHz, implicit scheme, one plant for all, "
-              "the hybrid with the shipped paper network. The folder (report, results.json, figures) is committed "
+              f"the hybrid with the default shipped network ({DEFAULT_NETWORK}). The folder (report, results.json, "
+              "figures) is committed "
               "without its per-run time series.\n\n" + "\n".join(lines) + "\n\n" + body)
 
 
@@ -425,27 +432,33 @@ EXTRAP_TRAIN = ("--epochs 1000 --time-limit {t} --lr 3e-3 --batch-size 2048 --fa
 HIP_KNEE = ("tau2", "tau4")  # hip and knee flexion (docs/conventions.md)
 
 
-def section_lagrangian(r: Runner, extrap_seconds: int = 480, fresh_bench: bool = True) -> tuple[str, dict]:
+def section_lagrangian(r: Runner, extrap_seconds: int = 480, scores: dict | None = None,
+                       network_runs: dict | None = None) -> tuple[str, dict]:
     """Issue 14's must-show: the Lagrangian model's NMSE beside the wide MLP's, its extrapolation beyond the
-    training speeds, the hybrid with it on walking, its Tables 6-7 rows, and its tick (bench)."""
+    training speeds, the hybrid with it on walking, its Tables 6-7 rows, and its tick (bench).
+
+    ``scores``, ``network_runs``: the full build's :func:`section_networks` scores and
+    :func:`hybrid_networks_text` comparison runs; this section then uses their store, evaluation
+    sets, wide scores, Tables 6-7 runs and the build's bench. None when it is built alone (``--only``).
+    """
     from exo_pin.network import PRETRAINED_DIR
     from exo_pin.paper import TABLES_6_7
     from exo_pin.report import markdown_table
     from exo_pin.training_run import metrics_table
 
     out: dict = {}
-    r.exo(TRAIN_STORE, creates="train.zarr")
-    r.exo("evalsets --output evalsets", creates="evalsets")
-    scores = {}
-    for name in ("lagrangian", "wide"):
+    alone = scores is None
+    if alone:
+        r.exo(TRAIN_STORE, creates="train.zarr")
+        r.exo("evalsets --output evalsets", creates="evalsets")
+    scores = {} if alone else {"wide": scores["wide"]}
+    for name in ("lagrangian", "wide") if alone else ("lagrangian",):
         r.exo(f"evaluate --network {name} --test train.zarr --eval evalsets --output net_{name}.json")
         scores[name] = json.loads((r.work / f"net_{name}.json").read_text())["metrics"]
     metas = {n: json.loads((PRETRAINED_DIR / n / "model.json").read_text()) for n in ("lagrangian", "wide")}
     sets = [k for k in scores["lagrangian"] if k != "test"]
     over = [(k, j, v) for k in sets for j, v in scores["lagrangian"][k]["nmse"].items() if v > 0.01]
     out["nmse_over_0.01"] = over
-    rows = [[k, j, scores["lagrangian"][k]["nmse"][j], scores["wide"][k]["nmse"][j]]
-            for k in sets for j in scores["lagrangian"][k]["nmse"]]
     text = ("## The Lagrangian model\n\nBeyond the paper (`exo_pin.lagrangian`, guide: *The Lagrangian model*): one "
             "softplus trunk over (sin q, cos q, subject) gives the Cholesky factor of M and a potential V; the torque is "
             "the Euler-Lagrange equation with learned eqs 41-43 friction. Shipped as `--network lagrangian`, made by\n\n"
@@ -463,7 +476,6 @@ def section_lagrangian(r: Runner, extrap_seconds: int = 480, fresh_bench: bool =
             + ("Every held-out set's NMSE is at most 0.01 on every joint.\n\n" if not over else
                f"Above 0.01 on {len(over)} of {sum(len(scores['lagrangian'][k]['nmse']) for k in sets)} (set, joint) "
                "pairs: " + ", ".join(f"{k} {j} {v:.3g}" for k, j, v in over) + ".\n\n"))
-    del rows
     # extrapolation: both trained on slow data only, the same wall time, scored on the gait sets
     r.exo(SLOW_STORE, creates="slow.zarr")
     ext = {}
@@ -532,9 +544,9 @@ def section_lagrangian(r: Runner, extrap_seconds: int = 480, fresh_bench: bool =
                                "max error (deg), at most", "runs where it is the lowest of the three"],
                               [[n, share_max[n], ratio_max[n], worst_all[n], wins[n]] for n in nets]) + "\n\n")
     # Tables 6-7 with the lagrangian network beside the paper network
-    tab = {}
+    tab = {} if alone else {k: network_runs[k] for k in ("lagrangian", "paper")}
     tcmds = []
-    for name in ("lagrangian", "paper"):
+    for name in ("lagrangian", "paper") if alone else ():
         cmd = (f"compare --controllers hybrid --modes sequential,simultaneous --network {name} --no-robustness "
                f"--no-plots --output cmp_lag_{name}")
         r.exo(cmd, creates=f"cmp_lag_{name}")
@@ -547,12 +559,13 @@ def section_lagrangian(r: Runner, extrap_seconds: int = 480, fresh_bench: bool =
         worse += [f"{label} joint {j + 1} ({x:.3g} against {y:.3g})" for j, (x, y) in enumerate(zip(a, b)) if x > y]
     out["tables_worse"] = worse
     text += ("### Tables 6 and 7 with the Lagrangian network\n\nThe hybrid's maximum |error| (deg) on Fig 10's "
-             "movements, default subject:\n\n" + fence(*tcmds) + "\n"
+             "movements, default subject" + (":\n\n" + fence(*tcmds) + "\n" if tcmds else
+                                              " (the runs of *The hybrid with each network*, above):\n\n")
              + markdown_table(["table", "network", *[f"joint {j}" for j in range(1, 8)]], trows) + "\n\n"
              + ("Worse than the paper network's hybrid on: " + "; ".join(worse) + ".\n\n" if worse else
                 "No worse than the paper network's hybrid on any joint of either table.\n\n"))
     # the control tick
-    if fresh_bench or not (r.work / "bench" / "bench.json").exists():
+    if alone:
         r.exo("bench --output bench", creates="bench")
     res = json.loads((r.work / "bench" / "bench.json").read_text())
     t, ra = res["per_tick_us"], res["ratios"]
@@ -727,7 +740,8 @@ def main() -> None:
     networks, scores = section_networks(r, not args.no_lm_adam)
     parts = [section_model(r), section_training_set(r), networks]
     sections, results = section_comparison(r)
-    parts.append(comparison_text(sections, results) + "\n" + hybrid_networks_text(r, results))
+    networks_text, network_runs = hybrid_networks_text(r, results)
+    parts.append(comparison_text(sections, results) + "\n" + networks_text)
     walking, walk_records = section_walking(r)
     parts.append(walking)
     baselines, base_summary = section_baselines_walking(r)
@@ -743,7 +757,7 @@ def main() -> None:
     if stab:
         parts.append("## Stability\n\nFrom the same command:\n\n" + sections[stab])
     bench = section_bench(r)
-    lagrangian, lag_out = section_lagrangian(r, args.extrapolation_seconds, fresh_bench=False)
+    lagrangian, lag_out = section_lagrangian(r, args.extrapolation_seconds, scores, network_runs)
     parts += [lagrangian, section_anova(r), bench]
     head = ("# Results\n\nEvery number on this page was produced by the command shown above it, run by "
             f"`python docs/build_results.py` at commit `{commit}` on {machine()} "
