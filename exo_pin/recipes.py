@@ -60,8 +60,8 @@ RECIPES = {
                    "--family-weight states=0.5"),
     # The Lagrangian model (beyond the paper): the wide recipe's data weighting with the random family
     # and the states strided as for the paper network. Its epochs cost 95-210 s here (the shared machine's
-    # speed varied 2x within one run), so a 20-minute budget, over which the cosine schedule anneals, keeps
-    # the command inside 30 minutes on any machine; 16 epochs bound it on a fast one.
+    # speed varied 2x within one run), so a 20-minute budget, over which the cosine schedule anneals, bounds
+    # the training whatever the machine's speed (measured: 23.9 minutes in all); 16 epochs bound it on a fast one.
     "lagrangian": Recipe("lagrangian", TRAINING_SET,
                          TrainOptions(model="lagrangian", optimizer="adam", epochs=16, lr=3e-3, batch_size=2048,
                                       time_limit_s=1200.0, family_weights=(("random", 0.1), ("states", 0.5)),
