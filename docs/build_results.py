@@ -578,6 +578,111 @@ def section_lagrangian(r: Runner, extrap_seconds: int = 480, scores: dict | None
     return text, out
 
 
+RECORDING_CONTROLLERS = ("ctc", "hybrid", "mrctc", "smc", "adaptive", "lqr", "pd", "pd_gravity")
+
+
+def section_recordings(r: Runner) -> str:
+    """Position-only files read back: derivative accuracy, CTC's torque against the motion's, and
+    every controller on walking written at 200 and 30 Hz (issue 20)."""
+    import math
+
+    import pinocchio as pin
+
+    import exo_pin
+    from exo_pin.report import markdown_table
+    from exo_pin.trajectory import Trajectory, read_csv, write_csv
+    from exo_pin.walking import leg_length_m, walking_motion
+
+    sys.path.insert(0, str(ROOT))
+    from tests.test_recordings import MOTIONS, NOISE_DEG, RATES  # the suite's analytic motions, one definition
+
+    robot = exo_pin.load_subject(exo_pin.Subject.from_imperial(70, 170))
+    data = robot.model.createData()
+
+    def ideal_peak(q, qd, qdd):
+        return np.abs([pin.rnea(robot.model, data, a, b, c) + robot.friction.torque(b) for a, b, c in zip(q, qd, qdd)]).max(0)
+
+    def rel(est, truth):
+        return float((np.sqrt(np.mean((est - truth) ** 2, 0)) / np.sqrt(np.mean(truth ** 2, 0))).max())
+
+    folder = r.work / "recordings"
+    folder.mkdir(exist_ok=True)
+    rows = []
+    for motion, (fn, duration) in MOTIONS.items():
+        fine = np.arange(int(duration * 1000) + 1) / 1000.0
+        analytic = ideal_peak(*fn(fine))
+        for rate in RATES:
+            t = np.arange(int(round(duration * rate)) + 1) / rate
+            q, qd, qdd = fn(t)
+            for noisy in (False, True):
+                measured = q + (math.radians(NOISE_DEG) * np.random.default_rng(0).standard_normal(q.shape) if noisy else 0)
+                name = f"{motion}_{rate}hz{'_noise' if noisy else ''}"
+                path = write_csv(Trajectory(t, measured, qd, qdd), folder / f"{name}.csv", derivatives=False)
+                read = read_csv(path, progress=False)
+                row = [motion, rate, f"{NOISE_DEG:g}" if noisy else "0", rel(read.qd, qd), rel(read.qdd, qdd)]
+                if motion != "recording_60s" or rate <= 100:
+                    out = f"recordings/runs/{name}/ctc"
+                    r.exo(f"track --controller ctc --trajectory recordings/{name}.csv --output {out}", creates=out)
+                    m = json.loads((r.work / out / "metrics.json").read_text())
+                    ratio = np.array(m["peak_abs_torque_nm"]) / analytic
+                    carrying = analytic >= 0.2 * analytic.max()
+                    row += [f"{ratio.min():.3f} .. {ratio.max():.3f}", f"{ratio[carrying].max():.3f}",
+                            float(np.abs(np.array(m["peak_abs_torque_nm"]) - analytic).max())]
+                else:
+                    row += ["not run (60,000 ticks)", "", ""]
+                rows.append(row)
+    table = markdown_table(["motion", "file rate (Hz)", "noise (deg)", "qd error", "qdd error",
+                            "CTC peak / analytic peak, joints", "on the joints carrying the motion",
+                            "largest excess (N m)"], rows)
+    walk_rows = []
+    leg = leg_length_m(robot.subject.height_m)
+    for cls in ("slow", "fast"):
+        motion = walking_motion(cls, 6.0, leg_m=leg)
+        analytic = ideal_peak(motion.q, motion.qd, motion.qdd)
+        for rate in (200, 30):
+            name = f"walking_{cls}_{rate}hz"
+            write_csv(motion.resample(rate), folder / f"{name}.csv", derivatives=False)
+            for ctl in RECORDING_CONTROLLERS:
+                out = f"recordings/runs/{name}/{ctl}"
+                r.exo(f"track --controller {ctl} --trajectory recordings/{name}.csv --output {out}", creates=out)
+                m = json.loads((r.work / out / "metrics.json").read_text())
+                peak = np.array(m["peak_abs_torque_nm"])
+                walk_rows.append([f"walking:{cls}", rate, ctl, max(m["max_abs_error_deg"]), peak[1],
+                                  m["reference_ideal_peak_nm"][1], analytic[1],
+                                  float((peak / np.maximum(analytic, 0.05 * analytic.max())).max())])
+    walk_table = markdown_table(["motion", "file rate (Hz)", "controller", "worst max error (deg)",
+                                 "peak hip flexion torque (N m)", "reference_ideal_peak_nm, hip flexion",
+                                 "the motion's own, hip flexion", "worst joint's peak / the motion's"], walk_rows)
+    worst_walk = max(row[-1] for row in walk_rows if row[2] in ("ctc", "hybrid", "mrctc", "adaptive", "smc", "lqr"))
+    shown = ("# recordings/MOTION_RATEhz[_noise].csv (t,q1..q7): written by section_recordings in docs/build_results.py\n"
+             "for F in recordings/[!w]*.csv; do\n"
+             "  exo-pin track --controller ctc --trajectory $F --output recordings/runs/$(basename ${F%.csv})/ctc\ndone")
+    return ("## Recordings\n\nPosition-only files (`t,q1..q7`), as motion capture and inverse kinematics write them, read "
+            "back by `exo_pin.trajectory.read_csv`: positions, velocities and accelerations from one quintic spline per "
+            "joint, cross-validated over the whole record ([conventions](conventions.md#trajectories)). The files are "
+            "the test suite's analytic motions (`tests/test_recordings.py`: sums of sines at 0.9, 1.8 and 2.7 Hz, a "
+            "minimum-jerk movement between rests, a 60 s recording), sampled at each rate, exact or with "
+            f"{NOISE_DEG:g} deg of white noise (seed 0). *qd error*, *qdd error*: RMS of the derived minus the analytic "
+            "over the record, relative to the analytic RMS, worst joint. *CTC peak / analytic peak*: `exo-pin track "
+            "--controller ctc` on the file, each joint's `peak_abs_torque_nm` over the analytic motion's own inverse "
+            "dynamics (Pinocchio RNEA + friction at 1 kHz); *carrying the motion*: joints whose analytic peak is at least "
+            "a fifth of the largest.\n\n" + fence(shown) + "\n" + table + "\n\n"
+            "Exact files: every joint within 10 % of the motion's torque at every rate. With noise, the accelerations carry "
+            "an absolute noise floor of about a newton-metre: the joints carrying the motion stay within about 10 % and "
+            "the small joints (a few N m) go higher in relative terms; the last column says by how much in N m.\n\n"
+            "Normative walking (the shipped Schwartz classes, 6 s, the default subject's leg) written positions only at "
+            "200 and 30 Hz and tracked by every controller. Before this reader (issue 20) CTC commanded 781 N m of hip "
+            "flexion on a free-speed file whose inverse dynamics peak at 73, and 13,750 N m on a faster one. *Worst joint's "
+            "peak / the motion's*: the largest ratio over joints of `peak_abs_torque_nm` to the analytic motion's peak "
+            "(joints under 5 % of the largest peak are held against 5 % of it):\n\n"
+            + fence("for F in recordings/walking_*.csv; do for C in " + " ".join(RECORDING_CONTROLLERS) + "; do\n"
+                    "  exo-pin track --controller $C --trajectory $F \\\n"
+                    "    --output recordings/runs/$(basename ${F%.csv})/$C\ndone; done")
+            + "\n" + walk_table + "\n\n"
+            f"The model-based controllers and the hybrid command at most {worst_walk:.2f} times the motion's own torque on "
+            "any joint of these files.\n")
+
+
 def section_anova(r: Runner) -> str:
     r.exo("anova --output anova", creates="anova")
     md = (r.work / "anova" / "anova.md").read_text()
@@ -717,7 +822,7 @@ def main() -> None:
     ap.add_argument("--work", type=Path, required=True, help="scratch folder for stores and outputs")
     ap.add_argument("--reuse", action="store_true", help="keep stores that exist (not for publishing)")
     ap.add_argument("--no-lm-adam", action="store_true", help="skip the 10-minute LM against Adam comparison")
-    ap.add_argument("--only", choices=("lagrangian",),
+    ap.add_argument("--only", choices=("lagrangian", "recordings"),
                     help="rebuild one section and splice it into the page (and its README line)")
     ap.add_argument("--extrapolation-seconds", type=int, default=480, help="training budget of each extrapolation model")
     args = ap.parse_args()
@@ -726,6 +831,14 @@ def main() -> None:
     t0 = time.perf_counter()
     commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True).stdout.strip()
+    if args.only == "recordings":
+        text = section_recordings(r)
+        argv = " ".join(a if a != str(args.work) else "DIR" for a in sys.argv[1:])
+        text = text.replace("\n\n", f"\n\nThis section was rebuilt alone by `python docs/build_results.py {argv}` at "
+                            f"commit `{commit}` ({(time.perf_counter() - t0) / 60:.0f} minutes).\n\n", 1)
+        (DOCS / "results.md").write_text(splice_section((DOCS / "results.md").read_text(), text), encoding="utf-8")
+        print(f"build_results: spliced the Recordings section into {DOCS / 'results.md'}", file=sys.stderr)
+        return
     if args.only == "lagrangian":
         text, out = section_lagrangian(r, args.extrapolation_seconds)
         argv = " ".join(a if a != str(args.work) else "DIR" for a in sys.argv[1:])
@@ -758,7 +871,7 @@ def main() -> None:
         parts.append("## Stability\n\nFrom the same command:\n\n" + sections[stab])
     bench = section_bench(r)
     lagrangian, lag_out = section_lagrangian(r, args.extrapolation_seconds, scores, network_runs)
-    parts += [lagrangian, section_anova(r), bench]
+    parts += [lagrangian, section_recordings(r), section_anova(r), bench]
     head = ("# Results\n\nEvery number on this page was produced by the command shown above it, run by "
             f"`python docs/build_results.py` at commit `{commit}` on {machine()} "
             f"({(time.perf_counter() - t0) / 60:.0f} minutes in all). Absolute times on a shared machine are noisy; "

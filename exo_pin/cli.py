@@ -244,7 +244,7 @@ def cmd_track(args: argparse.Namespace) -> int:
     out = result.write(args.output, extra={"reference_limits": limits_report})  # what --limits did to the reference
     metrics = result.metrics()
     print(json.dumps({k: metrics[k] for k in ("max_abs_error_deg", "rms_error_deg", "peak_abs_torque_nm",
-                                               "mean_tick_us", "diverged")}, indent=1))
+                                               "reference_ideal_peak_nm", "mean_tick_us", "diverged")}, indent=1))
     if result.diverged:
         print(f"exo-pin: {result.message}", file=sys.stderr)
     print(f"wrote {out}/metrics.json and timeseries.csv", file=sys.stderr)

@@ -147,6 +147,8 @@ class SimResult:
     """Adaptive controllers: the parameter estimate at each sample (n, 10 per link), else None."""
     estimate_true: Vector | None = None
     """The plant's own parameters (what the estimate is compared with), with ``estimate``."""
+    reference_ideal_peak: Vector | None = None
+    """Peak |rnea + friction| of the whole reference on the plant, per joint (``tau_ideal``'s, if None)."""
 
     @property
     def error(self) -> Vector:
@@ -167,6 +169,8 @@ class SimResult:
             "max_abs_error_deg": np.abs(err).max(axis=0).tolist(),
             "rms_error_deg": np.sqrt((err ** 2).mean(axis=0)).tolist(),
             "peak_abs_torque_nm": np.abs(self.tau).max(axis=0).tolist(),
+            "reference_ideal_peak_nm": (np.abs(self.tau_ideal).max(axis=0) if self.reference_ideal_peak is None
+                                        else self.reference_ideal_peak).tolist(),
             "torque_minus_ideal_rms_nm": np.sqrt((dtau ** 2).mean(axis=0)).tolist(),
             "torque_minus_ideal_max_nm": np.abs(dtau).max(axis=0).tolist(),
             "mean_tick_us": float(self.tick_us.mean()) if self.tick_us.size else 0.0,
@@ -348,14 +352,16 @@ class _Log:
 
     def result(self, controller: Controller, plant: Plant, scheme: str, control_rate_hz: float, traj: Trajectory,
                m: int, diverged: bool, message: str) -> SimResult:
-        """The :class:`SimResult` of the first ``m`` samples, with their ideal torques."""
+        """The :class:`SimResult` of the first ``m`` samples, with their ideal torques (and the
+        whole reference's ideal peak, which a run that stopped early did not reach)."""
         sl = slice(0, m)
+        ideal = _ideal_torques(plant, traj.q, traj.qd, traj.qdd)
         return SimResult(
             controller=getattr(controller, "name", type(controller).__name__), scheme=scheme,
             control_rate_hz=control_rate_hz, t=traj.t[sl], q_ref=traj.q[sl], qd_ref=traj.qd[sl], qdd_ref=traj.qdd[sl],
             q=self.q[sl], v=self.v[sl], tau=self.tau[sl],
             tau_ff=None if self.ff is None else self.ff[sl], tau_fb=None if self.fb is None else self.fb[sl],
-            tau_ideal=_ideal_torques(plant, traj.q[sl], traj.qd[sl], traj.qdd[sl]), tick_us=self.ticks[sl],
+            tau_ideal=ideal[sl], tick_us=self.ticks[sl], reference_ideal_peak=np.abs(ideal).max(axis=0),
             diverged=bool(diverged), message=message, subject=_subject(plant),
             estimate=None if self.est is None else self.est[sl],
             estimate_true=None if self.est is None else _link_parameters(plant.model),

@@ -2,14 +2,14 @@
 
 A CSV has the header ``t,q1,...,q7``; ``t`` in seconds, strictly increasing, uniform or not;
 angles in radians; optional ``qd1..qd7`` (rad/s) and ``qdd1..qdd7`` (rad/s^2); extra columns
-are ignored. Where velocities or accelerations are absent they are derived from the positions
-with a cubic smoothing spline per joint (:func:`scipy.interpolate.make_smoothing_spline`, the
-smoothing chosen by generalised cross-validation; in a recording longer than
-:data:`GCV_WINDOW` samples, chosen on three windows of it, so the cost grows linearly with the
-rows): recordings are noisy and sampled at tens to hundreds of hertz, and finite differences
-would amplify the noise. UTF-8 with or without a byte-order mark is read, other 8-bit text
-too. A malformed file is
-refused with a message naming the file, the row (as the file's line number) and the column.
+are ignored. Where velocities or accelerations are absent, positions, velocities and
+accelerations all come from one C2 curve per joint (:func:`derive`): the cubic smoothing spline
+cross-validated over the whole record, or the interpolating cubic spline where the samples are
+exact (:mod:`exo_pin.smoothing`); recordings are noisy and sampled at tens to hundreds of hertz,
+and finite differences would amplify the noise. Every derived velocity is held against the
+samples' finite differences (:func:`check_derivatives`). UTF-8 with or without a byte-order
+mark is read, other 8-bit text too. A malformed file is refused with a message naming the
+file, the row (as the file's line number) and the column.
 
 A reference outside the range of motion can be saturated smoothly inside it
 (:func:`clip_to_limits`) or measured (:func:`limit_excess`); ``exo-pin track --limits`` chooses.
@@ -28,8 +28,8 @@ from numpy.typing import ArrayLike, NDArray
 from .errors import ExoPinError
 from .resources import rom_limits
 
-__all__ = ["Trajectory", "read_csv", "write_csv", "LIMIT_MARGIN_RAD", "CLIP_MARGIN_RAD", "TrajectoryFileError",
-           "clip_to_limits", "limit_excess"]
+__all__ = ["Trajectory", "read_csv", "write_csv", "derive", "check_derivatives", "LIMIT_MARGIN_RAD", "CLIP_MARGIN_RAD",
+           "TrajectoryFileError", "DerivativeCheckError", "clip_to_limits", "limit_excess"]
 
 N_JOINTS = 7
 LIMIT_MARGIN_RAD = math.radians(10.0)
@@ -121,74 +121,122 @@ class Trajectory:
         return q, dq / h, ddq / (h * h)
 
 
-GCV_WINDOW = 2000
-"""Samples over which the smoothing is chosen by generalised cross-validation in a long file."""
-MIN_ROWS_DERIVED = 5
-"""Samples a file needs when velocities or accelerations are derived (a cubic smoothing spline)."""
+MIN_ROWS_DERIVED = 6
+"""Samples a file needs when velocities or accelerations are derived (a quintic spline)."""
+DERIVATIVE_CHECK_FACTOR = 2.0
+"""How far (a ratio either way) a derived velocity's RMS may stand from the finite differences'
+before :func:`check_derivatives` calls the reader wrong."""
+DERIVATIVE_CHECK_SPAN_S = 0.01
+"""Span of the finite differences :func:`check_derivatives` compares with (at least one step)."""
 
 
-def _gcv_lambda(t: NDArray, y: NDArray) -> float | None:
-    """The lambda scipy's :func:`~scipy.interpolate.make_smoothing_spline` chooses by GCV.
+class DerivativeCheckError(TrajectoryFileError):
+    """Derived velocities that disagree with the samples' finite differences: a reader failure."""
 
-    scipy does not return it; its choice is read from the private helper it calls (wrapped for
-    the one call). None where that helper is not there (another scipy): the caller then
-    cross-validates the whole record, slow but the same result.
+
+def derive(t: NDArray, y: NDArray, progress: bool = False, what: str = "q") -> tuple[NDArray, NDArray, NDArray, list]:
+    """Positions, velocities and accelerations of every column of ``y`` from one C2 curve each.
+
+    Each column gets the cubic smoothing spline cross-validated over the whole record, or the
+    interpolating spline where cross-validation finds the samples exact
+    (:func:`exo_pin.smoothing.fit_joint`); all three outputs are that curve and its derivatives at
+    the sample times, so the quintic Hermite of :meth:`Trajectory.resample` reproduces the curve
+    between the samples.
+
+    Returns:
+        ``(y_fit, dy, ddy, fits)``: the curve, its first and second derivatives at ``t`` (each
+        ``y.shape``) and the per-column :class:`~exo_pin.smoothing.SplineFit`.
     """
-    from scipy.interpolate import _bsplines, make_smoothing_spline
+    import os
+    from concurrent.futures import ThreadPoolExecutor
 
-    original = getattr(_bsplines, "_compute_optimal_gcv_parameter", None)
-    if original is None:
-        return None
-    seen: list[float] = []
+    from .smoothing import SmoothingProblem, fit_joint
 
-    def spy(*args, **kwargs):
-        seen.append(float(original(*args, **kwargs)))
-        return seen[-1]
+    problem = SmoothingProblem(t)
+    workers = max(1, min(os.cpu_count() or 1, y.shape[1], 8))
+    with ThreadPoolExecutor(workers) as pool:  # the compiled kernels release the GIL
+        fits = pool.map(lambda j: fit_joint(t, y[:, j], problem), range(y.shape[1]))
+        if progress:
+            from tqdm import tqdm
 
-    _bsplines._compute_optimal_gcv_parameter = spy
+            fits = tqdm(fits, total=y.shape[1], desc=f"smoothing {t.size:,} samples", unit=what, leave=False)
+        fits = list(fits)
+    out = [np.column_stack([f.spline(t, k) for f in fits]) for k in (0, 1, 2)]
+    return out[0], out[1], out[2], fits
+
+
+def _noise_std(y: NDArray) -> NDArray:
+    """Each column's white-noise level from its third differences (robust: median absolute value;
+    var(diff3) = 20 sigma^2 for white noise). A smooth signal adds to it, so it errs high."""
+    d3 = np.diff(y, n=3, axis=0)
+    return 1.4826 * np.median(np.abs(d3 - np.median(d3, axis=0)), axis=0) / math.sqrt(20.0)
+
+
+def check_derivatives(t: NDArray, q: NDArray, qd: NDArray, where: str = "", name: str = "q",
+                      factor: float = DERIVATIVE_CHECK_FACTOR, span_s: float = DERIVATIVE_CHECK_SPAN_S) -> dict[str, dict]:
+    """Hold derived velocities against the samples' own finite differences, per joint.
+
+    The finite differences span about ``span_s`` (at least one step), so noise does not swamp
+    them, and their noise share (the third-difference noise level through the difference) is
+    taken out of their RMS. A joint that moves above that noise must have a derived velocity RMS
+    within ``factor`` of theirs either way; a joint that does not must not move faster than
+    ``factor`` times its noise. Either failure means the differentiation is wrong, not the file.
+
+    Returns:
+        Per joint, keyed ``q1``..: ``derived_rms``, ``finite_difference_rms`` (noise removed),
+        ``noise_rms`` (rad/s) and ``moving``.
+
+    Raises:
+        DerivativeCheckError: naming the first joint that fails, with both RMS values in deg/s.
+    """
+    dt = float(np.median(np.diff(t)))
+    k = max(1, min(int(round(span_s / dt)), t.size - 1))
+    fd = (q[k:] - q[:-k]) / (t[k:] - t[:-k])[:, None]
+    noise = _noise_std(q) * math.sqrt(2.0) / (k * dt) if t.size > 3 else np.zeros(q.shape[1])
+    raw = np.sqrt(np.mean(fd ** 2, axis=0))
+    signal = np.sqrt(np.maximum(raw ** 2 - noise ** 2, 0.0))
+    derived = np.sqrt(np.mean(qd ** 2, axis=0))
+    what, unit = ("acceleration", "deg/s^2") if name == "qd" else ("velocity", "deg/s")
+    report = {}
+    for j in range(q.shape[1]):
+        moving = bool(signal[j] > 3.0 * noise[j] and signal[j] > 1e-6)
+        report[f"{name}{j + 1}"] = {"derived_rms": float(derived[j]), "finite_difference_rms": float(signal[j]),
+                               "noise_rms": float(noise[j]), "moving": moving}
+        ok = (signal[j] / factor <= derived[j] <= factor * signal[j]) if moving else derived[j] <= factor * max(raw[j], 1e-6)
+        if not ok:
+            raise DerivativeCheckError(
+                f"{where}: column {name}{j + 1}: the derived {what}'s RMS, {math.degrees(derived[j]):.4g} {unit}, is not "
+                f"within a factor {factor:g} of the finite differences' ({math.degrees(signal[j] if moving else raw[j]):.4g} "
+                f"{unit} over {k * dt * 1e3:.3g} ms): exo_pin's differentiation failed on this file; please report it")
+    return report
+
+
+def _fast_cells(rows: list[list[str]], columns: list[int]) -> NDArray | None:
+    """The cells of ``columns`` as floats, converted by numpy; None where a row is short or a cell is
+    not a finite number (the cell-by-cell loop then finds it and says where)."""
     try:
-        make_smoothing_spline(t, y)
-    finally:
-        _bsplines._compute_optimal_gcv_parameter = original
-    return seen[0] if seen else None
+        data = np.array([[row[i] for i in columns] for row in rows[1:]], dtype=str).astype(float)
+    except (IndexError, ValueError):
+        return None
+    if data.ndim != 2 or data.shape[1] != len(columns) or not np.all(np.isfinite(data)):
+        return None
+    return data
 
 
-def smoothing_parameter(t: NDArray, y: NDArray, window: int = GCV_WINDOW) -> float | None:
-    """The smoothing spline's lambda for one joint of a long recording, by GCV on windows.
-
-    GCV costs about 0.4 ms per sample here, so a long recording is not cross-validated whole:
-    the median of the GCV choices on three windows of ``window`` samples (start, middle, end)
-    is used. Lambda belongs to the noise level and the sampling, which a window of a recording
-    shares with the whole of it. None: cross-validate the whole record (see :func:`_gcv_lambda`).
-    """
-    n = t.size
-    starts = (0, (n - window) // 2, n - window) if n > window else (0,)
-    lams = [_gcv_lambda(t[s:s + window], y[s:s + window]) for s in starts]
-    return None if any(lam is None for lam in lams) else float(np.median(lams))
-
-
-def _derive(t: NDArray, q: NDArray, progress: bool = False) -> tuple[NDArray, NDArray]:
-    """qd and qdd of every joint from a cubic smoothing spline of its positions.
-
-    Files of up to :data:`GCV_WINDOW` samples are cross-validated whole (as scipy does); longer
-    ones take their smoothing from windows (:func:`smoothing_parameter`) and then one fit of the
-    whole record at that smoothing, whose cost grows linearly with the samples.
-    """
-    from scipy.interpolate import make_smoothing_spline  # 0.3 s to import: only where it is used
-
-    qd = np.empty_like(q)
-    qdd = np.empty_like(q)
-    joints = range(q.shape[1])
-    if progress:
-        from tqdm import tqdm
-
-        joints = tqdm(joints, desc=f"smoothing {t.size:,} samples", unit="joint", leave=False)
-    for j in joints:
-        lam = None if t.size <= GCV_WINDOW else smoothing_parameter(t, q[:, j])
-        spline = make_smoothing_spline(t, q[:, j], lam=lam)
-        qd[:, j] = spline.derivative(1)(t)
-        qdd[:, j] = spline.derivative(2)(t)
-    return qd, qdd
+def _cells(rows: list[list[str]], use: list[str], index: dict[str, int], where: str) -> NDArray:
+    """The cells cell by cell, refusing the first that is not a finite number by row and column."""
+    data = np.empty((len(rows) - 1, len(use)))
+    for r, row in enumerate(rows[1:], start=2):
+        for k, col in enumerate(use):
+            try:
+                value = float(row[index[col]])
+            except (IndexError, ValueError):
+                cell = row[index[col]] if index[col] < len(row) else ""
+                raise TrajectoryFileError(f"{where}: row {r}, column {col}: not a number: {cell!r}") from None
+            if not math.isfinite(value):
+                raise TrajectoryFileError(f"{where}: row {r}, column {col}: {value} is not finite")
+            data[r - 2, k] = value
+    return data
 
 
 def read_csv(path: str | Path, limits: tuple[ArrayLike, ArrayLike] | None = None,
@@ -237,21 +285,13 @@ def read_csv(path: str | Path, limits: tuple[ArrayLike, ArrayLike] | None = None
     present = {p: all(c in header for c in cols) for p, cols in optional.items()}
     use = need + [c for p, cols in optional.items() if present[p] for c in cols]
     index = {c: header.index(c) for c in use}
-    data = np.empty((len(rows) - 1, len(use)))
-    for r, row in enumerate(rows[1:], start=2):
-        for k, col in enumerate(use):
-            try:
-                value = float(row[index[col]])
-            except (IndexError, ValueError):
-                cell = row[index[col]] if index[col] < len(row) else ""
-                raise TrajectoryFileError(f"{where}: row {r}, column {col}: not a number: {cell!r}") from None
-            if not math.isfinite(value):
-                raise TrajectoryFileError(f"{where}: row {r}, column {col}: {value} is not finite")
-            data[r - 2, k] = value
-    derive = not (present["qd"] and present["qdd"])
-    need_rows = MIN_ROWS_DERIVED if derive else 2
+    data = _fast_cells(rows, [index[c] for c in use])
+    if data is None:
+        data = _cells(rows, use, index, where)
+    derived = not (present["qd"] and present["qdd"])
+    need_rows = MIN_ROWS_DERIVED if derived else 2
     if data.shape[0] < need_rows:
-        why = " (velocities or accelerations are derived by a cubic smoothing spline)" if derive else ""
+        why = " (velocities or accelerations are derived by a quintic spline)" if derived else ""
         raise TrajectoryFileError(f"{where}: needs at least {need_rows} samples{why}, has {data.shape[0]}")
     t = data[:, 0]
     dt = np.diff(t)
@@ -283,19 +323,28 @@ def read_csv(path: str | Path, limits: tuple[ArrayLike, ArrayLike] | None = None
                 f"[{lo[j]:.4g}, {hi[j]:.4g}] rad"
             )
     col = 1 + n_joints
+    qd = qdd = None
     if present["qd"]:
         qd = data[:, col:col + n_joints]
         col += n_joints
     if present["qdd"]:
         qdd = data[:, col:col + n_joints]
-    if derive:
+    if derived:
+        # Absent derivatives come from one C2 curve per joint; positions-only files take their
+        # positions from that curve too, so q, qd and qdd agree (see derive()).
+        source, name = (q, "q") if qd is None else (qd, "qd")
         try:
-            qd_s, qdd_s = _derive(t, q, progress=progress and t.size > 20 * GCV_WINDOW)
-        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:  # scipy's numerics on odd samples
-            raise TrajectoryFileError(f"{where}: cannot derive velocities from its positions "
+            fit, d1, d2, _ = derive(t, source, progress=progress and t.size > 50_000, what="joint")
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:  # numerics on odd samples
+            raise TrajectoryFileError(f"{where}: cannot derive velocities from its {name} columns "
                                       f"({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})") from None
-        qd = qd if present["qd"] else qd_s
-        qdd = qdd if present["qdd"] else qdd_s
+        if not (np.all(np.isfinite(d1)) and np.all(np.isfinite(d2))):
+            raise TrajectoryFileError(f"{where}: cannot derive velocities from its {name} columns (non-finite fit)")
+        check_derivatives(t, source, d1, where=where, name=name)
+        if qd is None:
+            q, qd, qdd = fit, d1, (d2 if qdd is None else qdd)
+        else:
+            qdd = d1
     return Trajectory(t, q, qd, qdd, name=path.stem)
 
 

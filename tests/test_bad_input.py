@@ -264,7 +264,7 @@ def test_csv_encodings_duplicates_rows_and_time_steps(capsys, tmp_path):
     tiny = lines[:3] + [t2 + lines[3][len(lines[3].split(",")[0]):]] + lines[4:]
     cases = {
         "dup.csv": ("\n".join([lines[0] + ",q1"] + [ln + ",0" for ln in lines[1:]]), "column(s) q1 appear more than once"),
-        "four.csv": ("\n".join(lines[:5]), "needs at least 5 samples (velocities or accelerations are derived"),
+        "five.csv": ("\n".join(lines[:6]), "needs at least 6 samples (velocities or accelerations are derived"),
         "tiny.csv": ("\n".join(tiny), "row 4, column t: a time step of 1e-09 s"),
     }
     for name, (body, needle) in cases.items():
@@ -272,27 +272,3 @@ def test_csv_encodings_duplicates_rows_and_time_steps(capsys, tmp_path):
         code, err = run(capsys, "track", "--controller", "pd", "--trajectory", tmp_path / name, "--output", tmp_path / "o")
         assert code == 2 and one_line(err) and needle in err and name in err, (name, err)
 
-
-def test_long_recordings_are_smoothed_in_linear_time_and_as_accurately(tmp_path):
-    """A 20,000-sample noisy recording: the windowed choice of smoothing is as accurate as GCV on the whole."""
-    import time
-
-    from scipy.interpolate import make_smoothing_spline
-
-    from exo_pin.trajectory import _derive, smoothing_parameter
-
-    rng = np.random.default_rng(0)
-    t = np.arange(20_000) / 200.0  # 100 s at 200 Hz
-    truth = 0.5 * np.sin(2 * np.pi * 0.9 * t) + 0.2 * np.sin(2 * np.pi * 2.3 * t + 1.0)
-    dtruth = 0.5 * 2 * np.pi * 0.9 * np.cos(2 * np.pi * 0.9 * t) + 0.2 * 2 * np.pi * 2.3 * np.cos(2 * np.pi * 2.3 * t + 1.0)
-    q = (truth + rng.normal(0, 1e-3, t.size))[:, None]
-    t0 = time.perf_counter()
-    qd, _ = _derive(t, q)
-    fast = time.perf_counter() - t0
-    lam = smoothing_parameter(t, q[:, 0])
-    assert lam is not None and lam > 0
-    whole = make_smoothing_spline(t[:4000], q[:4000, 0]).derivative(1)(t[:4000])  # GCV on 4,000 samples
-    err_fast = np.sqrt(np.mean((qd[:4000, 0] - dtruth[:4000]) ** 2))
-    err_whole = np.sqrt(np.mean((whole - dtruth[:4000]) ** 2))
-    assert err_fast <= 1.5 * err_whole, (err_fast, err_whole)
-    assert fast < 10.0  # linear: 20,000 samples of one joint in well under the 8 s GCV alone would take

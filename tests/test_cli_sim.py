@@ -148,7 +148,7 @@ def test_track_bad_input(tmp_path, args, needle):
 def test_track_refuses_a_malformed_file(tmp_path):
     bad = tmp_path / "bad.csv"
     bad.write_text("t,q1,q2,q3,q4,q5,q6,q7\n0,0,0,0,0,0,0,0\n0.1,0,0,0,0,0,0,0\n0.1,0,0,0,0,0,0,0\n0.3,0,0,0,0,0,0,0\n"
-                   "0.4,0,0,0,0,0,0,0\n")
+                   "0.4,0,0,0,0,0,0,0\n0.5,0,0,0,0,0,0,0\n")
     res = run("track", "--controller", "ctc", "--trajectory", str(bad), "--output", str(tmp_path / "x"))
     assert res.returncode == 2 and "bad.csv: row 4, column t" in res.stderr
 

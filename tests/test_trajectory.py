@@ -83,7 +83,7 @@ GOOD = [[0.1 * i] + [0.0] * 7 for i in range(6)]
         (HEADER, GOOD[:2] + [[0.2, 0, 0, 0, 3.5, 0, 0, 0]] + GOOD[3:],
          r"row 4, column q4: 3.5 rad is far outside the joint limits"),
         (HEADER, GOOD[:1] + [[0.1, 0, 0, "abc", 0, 0, 0, 0]] + GOOD[2:], r"row 3, column q3: not a number: 'abc'"),
-        (HEADER, GOOD[:2], r"needs at least 5 samples \(velocities or accelerations are derived"),
+        (HEADER, GOOD[:2], r"needs at least 6 samples \(velocities or accelerations are derived"),
     ],
 )
 def test_malformed_files_are_refused(tmp_path, header, rows, pattern):
