@@ -581,9 +581,9 @@ def section_lagrangian(r: Runner, extrap_seconds: int = 480, scores: dict | None
 RECORDING_CONTROLLERS = ("ctc", "hybrid", "mrctc", "smc", "adaptive", "lqr", "pd", "pd_gravity")
 
 
-def section_recordings(r: Runner) -> str:
+def section_recordings(r: Runner) -> tuple[str, str]:
     """Position-only files read back: derivative accuracy, CTC's torque against the motion's, and
-    every controller on walking written at 200 and 30 Hz (issue 20)."""
+    every controller on walking written at 200 and 30 Hz (issue 20). Returns (section, README line)."""
     import math
 
     import pinocchio as pin
@@ -634,11 +634,20 @@ def section_recordings(r: Runner) -> str:
     table = markdown_table(["motion", "file rate (Hz)", "noise (deg)", "qd error", "qdd error",
                             "CTC peak / analytic peak, joints", "on the joints carrying the motion",
                             "largest excess (N m)"], rows)
-    walk_rows = []
+    walk_rows, diffs = [], {200: 0.0, 30: 0.0}
     leg = leg_length_m(robot.subject.height_m)
+
+    def worst_ratio(peak, analytic):
+        return float((peak / np.maximum(analytic, 0.05 * analytic.max())).max())
+
     for cls in ("slow", "fast"):
         motion = walking_motion(cls, 6.0, leg_m=leg)
         analytic = ideal_peak(motion.q, motion.qd, motion.qdd)
+        builtin = {}
+        for ctl in RECORDING_CONTROLLERS:
+            out = f"recordings/runs/walking_{cls}_builtin/{ctl}"
+            r.exo(f"track --controller {ctl} --trajectory walking:{cls}:6 --output {out}", creates=out)
+            builtin[ctl] = np.array(json.loads((r.work / out / "metrics.json").read_text())["peak_abs_torque_nm"])
         for rate in (200, 30):
             name = f"walking_{cls}_{rate}hz"
             write_csv(motion.resample(rate), folder / f"{name}.csv", derivatives=False)
@@ -647,13 +656,22 @@ def section_recordings(r: Runner) -> str:
                 r.exo(f"track --controller {ctl} --trajectory recordings/{name}.csv --output {out}", creates=out)
                 m = json.loads((r.work / out / "metrics.json").read_text())
                 peak = np.array(m["peak_abs_torque_nm"])
+                diffs[rate] = max(diffs[rate], float(np.abs(peak - builtin[ctl]).max()))
                 walk_rows.append([f"walking:{cls}", rate, ctl, max(m["max_abs_error_deg"]), peak[1],
-                                  m["reference_ideal_peak_nm"][1], analytic[1],
-                                  float((peak / np.maximum(analytic, 0.05 * analytic.max())).max())])
+                                  m["reference_ideal_peak_nm"][1], analytic[1], worst_ratio(peak, analytic),
+                                  worst_ratio(builtin[ctl], analytic), float(np.abs(peak - builtin[ctl]).max())])
     walk_table = markdown_table(["motion", "file rate (Hz)", "controller", "worst max error (deg)",
                                  "peak hip flexion torque (N m)", "reference_ideal_peak_nm, hip flexion",
-                                 "the motion's own, hip flexion", "worst joint's peak / the motion's"], walk_rows)
-    worst_walk = max(row[-1] for row in walk_rows if row[2] in ("ctc", "hybrid", "mrctc", "adaptive", "smc", "lqr"))
+                                 "the motion's own, hip flexion", "worst joint's peak / the motion's",
+                                 "the same, built-in reference", "largest peak difference from it (N m)"], walk_rows)
+    exact = [row for row in rows if row[2] == "0" and row[6]]
+    noisy = [row for row in rows if row[2] != "0" and row[6]]
+    summary = (f"- Position-only recordings (30-1000 Hz): CTC's peak torque within "
+               f"{100 * max(abs(float(x) - 1) for row in exact for x in row[5].split(' .. ')):.1f} % of the motion's own "
+               f"inverse dynamics on exact files; with {NOISE_DEG:g} deg of noise within "
+               f"{100 * max(float(row[6]) - 1 for row in noisy):.0f} % on the joints carrying the motion; walking written at "
+               f"200 Hz gives every controller the torque peaks of the built-in reference to {diffs[200]:.2g} N m "
+               "(before issue 20: 781 N m of hip flexion against the motion's 73).")
     shown = ("# recordings/MOTION_RATEhz[_noise].csv (t,q1..q7): written by section_recordings in docs/build_results.py\n"
              "for F in recordings/[!w]*.csv; do\n"
              "  exo-pin track --controller ctc --trajectory $F --output recordings/runs/$(basename ${F%.csv})/ctc\ndone")
@@ -674,13 +692,24 @@ def section_recordings(r: Runner) -> str:
             "200 and 30 Hz and tracked by every controller. Before this reader (issue 20) CTC commanded 781 N m of hip "
             "flexion on a free-speed file whose inverse dynamics peak at 73, and 13,750 N m on a faster one. *Worst joint's "
             "peak / the motion's*: the largest ratio over joints of `peak_abs_torque_nm` to the analytic motion's peak "
-            "(joints under 5 % of the largest peak are held against 5 % of it):\n\n"
-            + fence("for F in recordings/walking_*.csv; do for C in " + " ".join(RECORDING_CONTROLLERS) + "; do\n"
-                    "  exo-pin track --controller $C --trajectory $F \\\n"
-                    "    --output recordings/runs/$(basename ${F%.csv})/$C\ndone; done")
+            "(joints under 5 % of the largest peak are held against 5 % of it); beside it the same controller on the "
+            "built-in reference (`--trajectory walking:CLASS:6`, no file), and the largest difference of a joint's peak "
+            "torque between the two:\n\n"
+            + fence("for C in " + " ".join(RECORDING_CONTROLLERS) + "; do\n"
+                    "  for F in recordings/walking_*.csv; do\n"
+                    "    exo-pin track --controller $C --trajectory $F --output recordings/runs/$(basename ${F%.csv})/$C\n"
+                    "  done\n"
+                    "  for W in slow fast; do\n"
+                    "    exo-pin track --controller $C --trajectory walking:$W:6 \\\n"
+                    "      --output recordings/runs/walking_${W}_builtin/$C\n"
+                    "  done\ndone")
             + "\n" + walk_table + "\n\n"
-            f"The model-based controllers and the hybrid command at most {worst_walk:.2f} times the motion's own torque on "
-            "any joint of these files.\n")
+            f"At 200 Hz the file gives every controller the built-in reference's torque peaks to {diffs[200]:.2g} N m. At "
+            f"30 Hz they differ by up to {diffs[30]:.2g} N m: the walking data's fastest content (ankle push-off) is barely "
+            "sampled there, the curve's accelerations at the record's two ends are extrapolated, and the controllers that "
+            "react to those (`mrctc`'s start-up transient, the PD's error on the ankle) do; `reference_ideal_peak_nm` still "
+            "matches the motion's own. The excess of `mrctc`, `pd` and `pd_gravity` over the motion's torque on the "
+            "built-in reference is theirs, not the file's.\n"), summary
 
 
 def section_anova(r: Runner) -> str:
@@ -832,7 +861,8 @@ def main() -> None:
     commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True).stdout.strip()
     if args.only == "recordings":
-        text = section_recordings(r)
+        text, summary = section_recordings(r)
+        write_readme_marked("recordings-summary", summary)
         argv = " ".join(a if a != str(args.work) else "DIR" for a in sys.argv[1:])
         text = text.replace("\n\n", f"\n\nThis section was rebuilt alone by `python docs/build_results.py {argv}` at "
                             f"commit `{commit}` ({(time.perf_counter() - t0) / 60:.0f} minutes).\n\n", 1)
@@ -871,7 +901,8 @@ def main() -> None:
         parts.append("## Stability\n\nFrom the same command:\n\n" + sections[stab])
     bench = section_bench(r)
     lagrangian, lag_out = section_lagrangian(r, args.extrapolation_seconds, scores, network_runs)
-    parts += [lagrangian, section_recordings(r), section_anova(r), bench]
+    recordings, recordings_summary = section_recordings(r)
+    parts += [lagrangian, recordings, section_anova(r), bench]
     head = ("# Results\n\nEvery number on this page was produced by the command shown above it, run by "
             f"`python docs/build_results.py` at commit `{commit}` on {machine()} "
             f"({(time.perf_counter() - t0) / 60:.0f} minutes in all). Absolute times on a shared machine are noisy; "
@@ -880,6 +911,7 @@ def main() -> None:
     (DOCS / "results.md").write_text(head + "\n".join(parts), encoding="utf-8")
     write_readme_summary(r, results, scores, walk_records, base_summary)
     write_readme_marked("lagrangian-summary", lagrangian_summary(lag_out))
+    write_readme_marked("recordings-summary", recordings_summary)
     print(f"build_results: wrote {DOCS / 'results.md'}", file=sys.stderr)
 
 
