@@ -16,9 +16,10 @@ closer to the truth than the cubic's at the same cross-validation.
 ``lambda`` is chosen per joint by generalised cross-validation (Craven and Wahba 1979), which needs
 no noise model: it goes to interpolation on exact data and smooths white measurement noise near
 the mean-squared-error optimum. The whole record is cross-validated, each evaluation in O(n): in
-the B-spline basis the normal equations are banded (bandwidth 5), solved by a banded LDL^T, and
-the hat matrix's trace comes from the eleven central bands of their inverse (the recurrence of
-Hutchinson and de Hoog 1985), compiled with numba. The search runs over the smoothing bandwidth
+the B-spline basis the penalised least squares is banded (six entries a row), solved by a banded
+Givens QR (FITPACK's scheme; the normal equations' Cholesky loses the fit at wide smoothing), and
+the hat matrix's trace comes from the eleven central bands of the inverse of R^T R (the recurrence
+of Hutchinson and de Hoog 1985), compiled with numba. The search runs over the smoothing bandwidth
 in samples (``lambda = b**6`` in time scaled by the median step), on a logarithmic grid refined
 by Brent's method around its minimum.
 
@@ -54,8 +55,8 @@ MIN_BANDWIDTH_SAMPLES = 0.1
 """The narrowest smoothing searched, in samples; cross-validation's choice here means the samples
 are exact, and they are interpolated."""
 MAX_BANDWIDTH_SAMPLES = 300.0
-"""The widest smoothing searched, in samples: beyond any recording's noise (0.3 s at 1 kHz), and
-where the banded system (condition about b**6) stays well posed in double precision."""
+"""The widest smoothing searched, in samples: beyond any recording's noise (0.3 s at 1 kHz); the QR
+fit stays within 1e-8 of a dense least squares there."""
 GCV_GAMMA = 1.4
 """The weight of the fit's degrees of freedom in the GCV score: Gu's default (R package gss; Kim and
 Gu 2004), against plain GCV's known tendency to undersmooth now and then (seen here: one joint in
@@ -66,6 +67,8 @@ _BAND = DEGREE
 """Bandwidth of the normal equations: B-splines of degree 5 overlap their five neighbours."""
 _WIDTH = DEGREE + 1
 """Nonzeros in a row of the least squares (B-splines active on one interval)."""
+_BAND_ORDER = 3
+"""m: the penalised derivative; lambda = bandwidth**(2 m) in scaled time."""
 
 
 @dataclass(frozen=True)
@@ -181,9 +184,10 @@ def _derivative_map(knots: NDArray, k: int):
 class SmoothingProblem:
     """The penalised least squares of one sample grid, in time scaled by the median step.
 
-    Normal equations ``(B^T B + lam Omega) c = B^T y`` in the degree-5 B-spline basis with knots
-    at the samples (its minimiser is the natural quintic smoothing spline), ``Omega`` the exact
-    Gram matrix of the basis' third derivatives (three-point Gauss-Legendre per interval).
+    The stacked least squares ``[B; sqrt(lam) P] c = [y; 0]`` in the degree-5 B-spline basis with
+    knots at the samples (its minimiser is the natural quintic smoothing spline): ``B`` the basis at
+    the samples, ``P`` its third derivatives at three Gauss-Legendre points per interval times the
+    square roots of their weights, so ``P^T P`` is the penalty's exact Gram matrix.
     """
 
     def __init__(self, t: NDArray) -> None:
@@ -249,9 +253,6 @@ class SmoothingProblem:
         return BSpline(self.t0 + self.step * self.knots, c, DEGREE)  # extrapolates only the rounding of the ends
 
 
-_BAND_ORDER = 3
-"""m: the penalised derivative; lambda = bandwidth**(2 m) in scaled time."""
-
 
 def _choose_bandwidth(problem: SmoothingProblem, y: NDArray) -> float | None:
     """log10 of the cross-validated bandwidth (samples), or None where the samples are exact.
@@ -267,11 +268,9 @@ def _choose_bandwidth(problem: SmoothingProblem, y: NDArray) -> float | None:
     top = math.log10(min(MAX_BANDWIDTH_SAMPLES, max(problem.n / 4.0, 2 * MIN_BANDWIDTH_SAMPLES)))
     grid = np.arange(lo, top + 1e-9, _GRID_STEP)
     plain, weighted = (np.array(v) for v in zip(*(problem.gcv(y, u) for u in grid)))
-    if not np.isfinite(plain).any() or int(np.nanargmin(np.where(np.isfinite(plain), plain, np.nan))) == 0:
+    if not np.isfinite(plain).any() or int(np.argmin(plain)) == 0 or not np.isfinite(weighted).any():
         return None
-    if not np.isfinite(weighted).any():
-        return None
-    k = int(np.nanargmin(np.where(np.isfinite(weighted), weighted, np.nan)))
+    k = int(np.argmin(weighted))  # scores are finite or +inf (no degrees of freedom left)
     if k == 0 or k == grid.size - 1:
         return float(grid[k])
     best = minimize_scalar(lambda u: problem.gcv(y, u)[1], bounds=(grid[k - 1], grid[k + 1]), method="bounded",

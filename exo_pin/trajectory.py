@@ -3,9 +3,9 @@
 A CSV has the header ``t,q1,...,q7``; ``t`` in seconds, strictly increasing, uniform or not;
 angles in radians; optional ``qd1..qd7`` (rad/s) and ``qdd1..qdd7`` (rad/s^2); extra columns
 are ignored. Where velocities or accelerations are absent, positions, velocities and
-accelerations all come from one C2 curve per joint (:func:`derive`): the cubic smoothing spline
-cross-validated over the whole record, or the interpolating cubic spline where the samples are
-exact (:mod:`exo_pin.smoothing`); recordings are noisy and sampled at tens to hundreds of hertz,
+accelerations all come from one quintic spline per joint (:func:`derive`): the smoothing spline
+cross-validated over the whole record, or the interpolating spline where the samples are exact
+(:mod:`exo_pin.smoothing`); recordings are noisy and sampled at tens to hundreds of hertz,
 and finite differences would amplify the noise. Every derived velocity is held against the
 samples' finite differences (:func:`check_derivatives`). UTF-8 with or without a byte-order
 mark is read, other 8-bit text too. A malformed file is refused with a message naming the
@@ -134,10 +134,10 @@ class DerivativeCheckError(TrajectoryFileError):
     """Derived velocities that disagree with the samples' finite differences: a reader failure."""
 
 
-def derive(t: NDArray, y: NDArray, progress: bool = False, what: str = "q") -> tuple[NDArray, NDArray, NDArray, list]:
-    """Positions, velocities and accelerations of every column of ``y`` from one C2 curve each.
+def derive(t: NDArray, y: NDArray, progress: bool = False) -> tuple[NDArray, NDArray, NDArray, list]:
+    """Positions, velocities and accelerations of every column of ``y`` from one quintic spline each.
 
-    Each column gets the cubic smoothing spline cross-validated over the whole record, or the
+    Each column gets the quintic smoothing spline cross-validated over the whole record, or the
     interpolating spline where cross-validation finds the samples exact
     (:func:`exo_pin.smoothing.fit_joint`); all three outputs are that curve and its derivatives at
     the sample times, so the quintic Hermite of :meth:`Trajectory.resample` reproduces the curve
@@ -159,7 +159,7 @@ def derive(t: NDArray, y: NDArray, progress: bool = False, what: str = "q") -> t
         if progress:
             from tqdm import tqdm
 
-            fits = tqdm(fits, total=y.shape[1], desc=f"smoothing {t.size:,} samples", unit=what, leave=False)
+            fits = tqdm(fits, total=y.shape[1], desc=f"smoothing {t.size:,} samples", unit="joint", leave=False)
         fits = list(fits)
     out = [np.column_stack([f.spline(t, k) for f in fits]) for k in (0, 1, 2)]
     return out[0], out[1], out[2], fits
@@ -330,11 +330,11 @@ def read_csv(path: str | Path, limits: tuple[ArrayLike, ArrayLike] | None = None
     if present["qdd"]:
         qdd = data[:, col:col + n_joints]
     if derived:
-        # Absent derivatives come from one C2 curve per joint; positions-only files take their
+        # Absent derivatives come from one curve per joint; positions-only files take their
         # positions from that curve too, so q, qd and qdd agree (see derive()).
         source, name = (q, "q") if qd is None else (qd, "qd")
         try:
-            fit, d1, d2, _ = derive(t, source, progress=progress and t.size > 50_000, what="joint")
+            fit, d1, d2, _ = derive(t, source, progress=progress and t.size > 50_000)
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:  # numerics on odd samples
             raise TrajectoryFileError(f"{where}: cannot derive velocities from its {name} columns "
                                       f"({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})") from None
