@@ -14,7 +14,7 @@ import pytest
 
 import exo_pin
 from exo_pin.controllers.ctc import DEFAULT_KP, DEFAULT_KV, ctc_batch
-from exo_pin.motions import paper_motion
+from exo_pin.motion.movements import paper_motion
 from exo_pin.paper import TABLE2_HEIGHTS_IN, TABLE2_WEIGHTS_LB
 from exo_pin.stack import RobotStack
 

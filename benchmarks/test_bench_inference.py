@@ -2,7 +2,7 @@
 
     python -m pytest benchmarks/test_bench_inference.py --benchmark-only
 
-The cases are exo_pin.bench's (the same callables `exo-pin bench` times); compare ratios within one
+The cases are exo_pin.studies.bench's (the same callables `exo-pin bench` times); compare ratios within one
 run. Batched cases time rneaInParallel and torch at one batch size per parameter.
 """
 
@@ -14,8 +14,8 @@ import pytest
 import torch
 
 import exo_pin
-from exo_pin.bench import tick_cases
 from exo_pin.features import LEG
+from exo_pin.studies.bench import tick_cases
 
 ROBOTS = {"leg": lambda: exo_pin.load_subject(geometry=False),
           "panda": lambda: exo_pin.load_example_robot("panda", geometry=False)}
@@ -48,7 +48,7 @@ def test_batched_rnea_in_parallel(benchmark, batch):
 
 @pytest.mark.parametrize("batch", [1, 256, 4096, 65536])
 def test_batched_network_cpu(benchmark, batch):
-    from exo_pin.network import load_pretrained
+    from exo_pin.networks.checkpoint import load_pretrained
 
     net, _ = load_pretrained()
     net = net.float().eval()

@@ -3,7 +3,7 @@
     python -m pytest benchmarks/test_bench_trajectory.py --benchmark-only -s
 
 200,000 rows of seven joints at 200 Hz with 1 mrad noise, derivatives from the smoothing spline
-(:func:`exo_pin.trajectory.read_csv`: the quintic smoothing spline cross-validated over each
+(:func:`exo_pin.motion.files.read_csv`: the quintic smoothing spline cross-validated over each
 joint's whole record); the target is at most 60 s on 2 cores (33 s measured at issue 20).
 """
 
@@ -12,8 +12,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from exo_pin.motions import gait_motion
-from exo_pin.trajectory import read_csv
+from exo_pin.motion.files import read_csv
+from exo_pin.motion.movements import gait_motion
 
 
 @pytest.fixture(scope="module")

@@ -86,7 +86,7 @@ def report_sections(md: str) -> dict[str, str]:
 
 
 def machine() -> str:
-    from exo_pin.bench import machine_info
+    from exo_pin.studies.bench import machine_info
 
     m = machine_info()
     return f"{m['cpu']}, {m['cores']} cores, Python {m['python']}"
@@ -153,9 +153,9 @@ def section_training_set(r: Runner) -> str:
 
 
 def section_networks(r: Runner, lm_adam: bool) -> tuple[str, dict]:
-    from exo_pin.network import PRETRAINED_DIR
-    from exo_pin.recipes import RECIPES
-    from exo_pin.training_run import metrics_table
+    from exo_pin.networks.checkpoint import PRETRAINED_DIR
+    from exo_pin.training.recipes import RECIPES
+    from exo_pin.training.run import metrics_table
 
     r.exo(TRAIN_STORE, creates="train.zarr")
     r.exo("evalsets --output evalsets", creates="evalsets")
@@ -361,7 +361,7 @@ def section_comparison(r: Runner) -> tuple[str, dict]:
 def hybrid_networks_text(r: Runner, results: dict) -> tuple[str, dict]:
     """The hybrid's Tables 6-7 rows with each shipped network and paper-grid (main before them); also
     returns each network's comparison runs (the default's are ``results``'s)."""
-    from exo_pin.network import DEFAULT_NETWORK, PRETRAINED_DIR, SHIPPED
+    from exo_pin.networks.checkpoint import DEFAULT_NETWORK, PRETRAINED_DIR, SHIPPED
     from exo_pin.paper import TABLES_6_7
     from exo_pin.report import markdown_table
 
@@ -397,7 +397,7 @@ def hybrid_networks_text(r: Runner, results: dict) -> tuple[str, dict]:
 
 
 def comparison_text(sections: dict, results: dict) -> str:
-    from exo_pin.network import DEFAULT_NETWORK
+    from exo_pin.networks.checkpoint import DEFAULT_NETWORK
     from exo_pin.paper import TABLES_6_7
 
     runs = results["runs"]
@@ -441,10 +441,10 @@ def section_lagrangian(r: Runner, extrap_seconds: int = 480, scores: dict | None
     :func:`hybrid_networks_text` comparison runs; this section then uses their store, evaluation
     sets, wide scores, Tables 6-7 runs and the build's bench. None when it is built alone (``--only``).
     """
-    from exo_pin.network import PRETRAINED_DIR
+    from exo_pin.networks.checkpoint import PRETRAINED_DIR
     from exo_pin.paper import TABLES_6_7
     from exo_pin.report import markdown_table
-    from exo_pin.training_run import metrics_table
+    from exo_pin.training.run import metrics_table
 
     out: dict = {}
     alone = scores is None
@@ -459,7 +459,7 @@ def section_lagrangian(r: Runner, extrap_seconds: int = 480, scores: dict | None
     sets = [k for k in scores["lagrangian"] if k != "test"]
     over = [(k, j, v) for k in sets for j, v in scores["lagrangian"][k]["nmse"].items() if v > 0.01]
     out["nmse_over_0.01"] = over
-    text = ("## The Lagrangian model\n\nBeyond the paper (`exo_pin.lagrangian`, guide: *The Lagrangian model*): one "
+    text = ("## The Lagrangian model\n\nBeyond the paper (`exo_pin.networks.lagrangian`, guide: *The Lagrangian model*): one "
             "softplus trunk over (sin q, cos q, subject) gives the Cholesky factor of M and a potential V; the torque is "
             "the Euler-Lagrange equation with learned eqs 41-43 friction. Shipped as `--network lagrangian`, made by\n\n"
             + fence("exo-pin reproduce lagrangian --work work/") + "\n"
@@ -589,9 +589,10 @@ def section_recordings(r: Runner) -> tuple[str, str]:
     import pinocchio as pin
 
     import exo_pin
+    from exo_pin.motion.files import read_csv, write_csv
+    from exo_pin.motion.trajectory import Trajectory
+    from exo_pin.motion.walking import leg_length_m, walking_motion
     from exo_pin.report import markdown_table
-    from exo_pin.trajectory import Trajectory, read_csv, write_csv
-    from exo_pin.walking import leg_length_m, walking_motion
 
     sys.path.insert(0, str(ROOT))
     from tests.test_recordings import MOTIONS, NOISE_DEG, RATES  # the suite's analytic motions, one definition
@@ -676,7 +677,7 @@ def section_recordings(r: Runner) -> tuple[str, str]:
              "for F in recordings/[!w]*.csv; do\n"
              "  exo-pin track --controller ctc --trajectory $F --output recordings/runs/$(basename ${F%.csv})/ctc\ndone")
     return ("## Recordings\n\nPosition-only files (`t,q1..q7`), as motion capture and inverse kinematics write them, read "
-            "back by `exo_pin.trajectory.read_csv`: positions, velocities and accelerations from one quintic spline per "
+            "back by `exo_pin.motion.files.read_csv`: positions, velocities and accelerations from one quintic spline per "
             "joint, cross-validated over the whole record ([conventions](conventions.md#trajectories)). The files are "
             "the test suite's analytic motions (`tests/test_recordings.py`: sums of sines at 0.9, 1.8 and 2.7 Hz, a "
             "minimum-jerk movement between rests, a 60 s recording), sampled at each rate, exact or with "
@@ -756,7 +757,7 @@ def write_readme_summary(r: Runner, comparison: dict, scores: dict, walk: list[d
     """The README's "Results in short", between its markers, from the same outputs."""
     import zarr
 
-    from exo_pin.network import PRETRAINED_DIR
+    from exo_pin.networks.checkpoint import PRETRAINED_DIR
     from exo_pin.paper import TABLES_6_7
 
     s = dict(zarr.open_group(str(r.work / "paper.zarr"), mode="r").attrs)["summary"]

@@ -5,9 +5,9 @@
 
 import exo_pin
 from exo_pin.controllers import make_controller
+from exo_pin.motion.walking import leg_length_m, normative_motion, walking_motion
 from exo_pin.simulate import Plant, simulate
 from exo_pin.view import replay
-from exo_pin.walking import leg_length_m, normative_motion, walking_motion
 
 subject = exo_pin.Subject.from_imperial(height_in=65, weight_lb=195)   # not a Table 2 grid point
 robot = exo_pin.load_subject(subject)
@@ -21,7 +21,8 @@ runs = {"hybrid (paper)": ("hybrid", "paper"), "hybrid (wide)": ("hybrid", "wide
 print(f"{'motion':18s} {'controller':15s} {'worst max |e| deg':>18s} {'PD share hip/knee flexion':>26s}")
 for label, motion in motions.items():
     for name, (ctl, net) in runs.items():
-        result = simulate(make_controller(ctl, robot, **({"net": net} if net else {})), Plant(robot), motion)
+        options = {"net": exo_pin.networks.resolve(net)} if net else {}  # a shipped network, loaded once
+        result = simulate(make_controller(ctl, robot, **options), Plant(robot), motion)
         m = result.metrics()
         share = m.get("feedback_rms_share")
         split = f"{share[1]:.2f} / {share[3]:.2f}" if share else ""

@@ -1,5 +1,8 @@
 """exo_pin: subject-parametric lower-limb exoskeleton models on URDF and Pinocchio.
 
+The package face loads nothing until a name is used (module ``__getattr__``): ``import
+exo_pin.features`` or ``exo_pin.errors`` does not import Pinocchio, xacro or torch.
+
 The pipeline, one module per stage: subject (:mod:`exo_pin.subject`) -> anthropometry
 (:mod:`exo_pin.anthropometry`, paper eqs 15-35) -> URDF (:mod:`exo_pin.template`, the xacro
 template in ``urdf/``) -> Pinocchio model (:mod:`exo_pin.model`) -> dynamics
@@ -22,39 +25,40 @@ Example:
     True
 """
 
-from importlib.metadata import PackageNotFoundError, version
+from __future__ import annotations
 
-try:
-    __version__ = version("exo_pin")
-except PackageNotFoundError:  # running from a source tree that is not installed
-    __version__ = "0.0.0+unknown"
+import importlib
 
-from . import dynamics  # noqa: E402
-from .anthropometry import Anthropometry, CoefficientSet, Segment, compute_anthropometry  # noqa: E402
-from .friction import StribeckFriction, leg_friction, paper_demo_friction  # noqa: E402
-from .model import Robot, SingularityWarning, load_example_robot, load_subject, load_urdf  # noqa: E402
-from .resources import COEFFICIENT_SETS, JOINT_NAMES  # noqa: E402
-from .subject import DEFAULT_SUBJECT, Subject  # noqa: E402
-from .template import render_urdf  # noqa: E402
+from ._version import __version__
 
-__all__ = [
-    "__version__",
-    "dynamics",
-    "Anthropometry",
-    "CoefficientSet",
-    "Segment",
-    "compute_anthropometry",
-    "StribeckFriction",
-    "leg_friction",
-    "paper_demo_friction",
-    "Robot",
-    "SingularityWarning",
-    "load_example_robot",
-    "load_subject",
-    "load_urdf",
-    "COEFFICIENT_SETS",
-    "JOINT_NAMES",
-    "DEFAULT_SUBJECT",
-    "Subject",
-    "render_urdf",
-]
+_NAMES = {
+    "Anthropometry": "anthropometry", "CoefficientSet": "anthropometry", "Segment": "anthropometry",
+    "compute_anthropometry": "anthropometry",
+    "StribeckFriction": "friction", "leg_friction": "friction", "paper_demo_friction": "friction",
+    "Robot": "model", "load_example_robot": "model", "load_subject": "model", "load_urdf": "model",
+    "SingularityWarning": "errors", "ExoPinError": "errors", "ExoPinWarning": "errors",
+    "COEFFICIENT_SETS": "resources", "JOINT_NAMES": "resources",
+    "DEFAULT_SUBJECT": "subject", "Subject": "subject",
+    "render_urdf": "template",
+}
+"""The names the package face offers, by the module that defines them."""
+_SUBPACKAGES = ("anthropometry", "cli", "controllers", "dataset", "dynamics", "errors", "features", "friction", "model",
+                "motion", "networks", "paper", "report", "resources", "simulate", "stability", "stack", "studies",
+                "subject", "template", "training", "view")
+
+__all__ = ["__version__", "dynamics", *_NAMES]
+
+
+def __getattr__(name: str):
+    if name in _NAMES:
+        value = getattr(importlib.import_module(f".{_NAMES[name]}", __name__), name)
+    elif name in _SUBPACKAGES:
+        value = importlib.import_module(f".{name}", __name__)
+    else:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    globals()[name] = value  # once loaded, a plain attribute
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_NAMES, *_SUBPACKAGES})

@@ -16,11 +16,10 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import ExoPinError
+from .errors import ExoPinError, SingularConfigurationError
 from .friction import StribeckFriction
 
 __all__ = [
-    "SingularConfigurationError",
     "mass_matrix",
     "nonlinear_effects",
     "coriolis_centrifugal",
@@ -33,10 +32,6 @@ __all__ = [
 ]
 
 Vector = NDArray[np.float64]
-
-
-class SingularConfigurationError(RuntimeError):
-    """Forward dynamics is undefined: M(q) is singular (e.g. the hip gimbal without armature)."""
 
 
 def _vec(x: ArrayLike, n: int, name: str) -> Vector:

@@ -30,7 +30,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from .anthropometry import Anthropometry, compute_anthropometry, resolve_coefficients
-from .errors import ExoPinError
+from .errors import ExoPinError, SingularityWarning
 from .friction import StribeckFriction, leg_friction
 from .resources import JOINT_NAMES
 from .subject import DEFAULT_SUBJECT, Subject
@@ -43,7 +43,6 @@ __all__ = [
     "load_example_robot",
     "example_robot_urdf",
     "read_armature",
-    "SingularityWarning",
     "hip_singularity_margin",
     "warn_near_singularity",
     "HIP_FLEXION_INDEX",
@@ -51,10 +50,6 @@ __all__ = [
 
 HIP_FLEXION_INDEX = JOINT_NAMES.index("hip_flexion")
 DRAKE_NS = "http://drake.mit.edu"
-
-
-class SingularityWarning(UserWarning):
-    """A motion passes near the hip gimbal singularity (hip flexion near +-90 deg)."""
 
 
 @dataclass(frozen=True, eq=False)

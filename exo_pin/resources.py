@@ -84,7 +84,7 @@ def rom_limits() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Lower and upper range of motion per joint, rad, in Table 1's order (``leg.yaml``; AAOS 1965).
 
     These are also the leg URDF's joint limits, and the waypoints of Fig 10's range-of-motion
-    movements (:func:`exo_pin.motions.paper_motion`).
+    movements (:func:`exo_pin.motion.movements.paper_motion`).
     """
     joints = leg_table()["joints"]
     return (np.radians([j["lower_deg"] for j in joints]), np.radians([j["upper_deg"] for j in joints]))

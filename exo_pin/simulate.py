@@ -53,7 +53,7 @@ from .controllers.base import Controller, Reference
 from .errors import ExoPinError
 from .friction import StribeckFriction
 from .model import Robot
-from .trajectory import Trajectory
+from .motion.trajectory import Trajectory
 
 __all__ = ["Plant", "SimResult", "simulate", "SCHEMES", "mismatched_model"]
 

@@ -26,17 +26,13 @@ import numpy as np
 import pinocchio as pin
 
 from .dynamics import mass_matrix
-from .errors import ExoPinError
+from .errors import ExoPinError, SampledStabilityWarning
 from .model import Robot
 from .paper import HYBRID_KP, HYBRID_KV
 
 __all__ = ["routh_table", "continuous_loop", "continuous_poles", "sampled_loop", "sampled_spectral_radius",
            "min_stable_rate", "UNLIMITED_SPAN_RAD", "sampling_box", "inertia_range", "stability_report",
-           "check_control_rate", "SampledStabilityWarning"]
-
-
-class SampledStabilityWarning(UserWarning):
-    """A sampled (zero-order-hold) control loop is unstable at the requested rate."""
+           "check_control_rate"]
 
 
 def routh_table(coefficients) -> list[list[float]]:

@@ -25,7 +25,7 @@ from .friction import StribeckFriction
 
 if TYPE_CHECKING:  # annotations only
     from .model import Robot
-    from .trajectory import Trajectory
+    from .motion.trajectory import Trajectory
 
 __all__ = ["RobotStack", "ideal_torques_batch"]
 

@@ -31,6 +31,15 @@ def panda():
     return exo_pin.load_example_robot("panda", geometry=False)
 
 
+@pytest.fixture(scope="session")
+def controller_options():
+    """``make_controller``'s options by controller: the hybrid needs its network (the default shipped one)."""
+    from exo_pin.networks import resolve
+
+    net = resolve()
+    return lambda name: {"net": net} if name == "hybrid" else {}
+
+
 @pytest.fixture()
 def rng() -> np.random.Generator:
     return np.random.default_rng(20261213)

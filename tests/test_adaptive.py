@@ -17,9 +17,9 @@ from exo_pin.controllers.adaptive import (
     pseudo_inertias,
 )
 from exo_pin.model import Robot
-from exo_pin.motions import gait_motion
+from exo_pin.motion.movements import gait_motion
+from exo_pin.motion.trajectory import Trajectory
 from exo_pin.simulate import Plant, simulate
-from exo_pin.trajectory import Trajectory
 
 
 def two_link(m1: float = 2.0, m2: float = 1.0, c2: float = -0.2) -> Robot:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.stats import f_oneway
 
-from exo_pin.anova import anova_report, format_one_way, one_way, summary_table, two_way, write_report
+from exo_pin.studies.anova import anova_report, format_one_way, one_way, summary_table, two_way, write_report
 
 
 def test_one_way_detects_a_known_effect_and_agrees_with_scipy(rng):

@@ -18,9 +18,10 @@ from hypothesis import strategies as st
 
 import exo_pin
 from exo_pin.cli import main
-from exo_pin.motions import paper_motion
+from exo_pin.motion.files import write_csv
+from exo_pin.motion.movements import paper_motion
+from exo_pin.motion.trajectory import Trajectory
 from exo_pin.resources import URDF_DIR
-from exo_pin.trajectory import Trajectory, write_csv
 
 PAPER_YAML = yaml.safe_load((URDF_DIR / "coefficients" / "paper.yaml").read_text())
 
@@ -250,7 +251,7 @@ def test_random_trajectory_files_never_give_a_traceback(capsys, tmp_path, kind, 
 
 
 def test_csv_encodings_duplicates_rows_and_time_steps(capsys, tmp_path):
-    from exo_pin.trajectory import read_csv
+    from exo_pin.motion.files import read_csv
 
     src = short_motion(tmp_path, "base.csv")
     text = src.read_text()

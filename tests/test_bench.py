@@ -8,7 +8,7 @@ import sys
 
 import numpy as np
 
-from exo_pin.bench import tick_cases, time_us
+from exo_pin.studies.bench import tick_cases, time_us
 
 
 def test_inference_paths_agree_and_time(robot, tmp_path):

@@ -9,9 +9,9 @@ import sys
 import numpy as np
 import pytest
 
-from exo_pin.motions import gait_motion
+from exo_pin.motion.files import write_csv
+from exo_pin.motion.movements import gait_motion
 from exo_pin.subject import Subject
-from exo_pin.trajectory import write_csv
 
 
 def run(*args, timeout=600):
@@ -78,8 +78,8 @@ def test_compare_writes_tables_figures_and_report(tmp_path):
 
 
 def test_compare_robustness_with_a_trajectory_file(tmp_path):
-    from exo_pin.compare import Scenario, robustness_table, run_robustness
-    from exo_pin.trajectory import read_csv
+    from exo_pin.motion.files import read_csv
+    from exo_pin.studies.compare import Scenario, robustness_table, run_robustness
 
     path = write_csv(gait_motion(4, 0.5, rate_hz=100.0), tmp_path / "walk.csv", derivatives=False)
     scenarios = (Scenario("mass+20", "", {"mass_scale": 1.2}), Scenario("walk", "", trajectory=read_csv(path)))
@@ -94,7 +94,7 @@ def test_compare_robustness_with_a_trajectory_file(tmp_path):
 def test_robustness_on_walking_reports_divergence_with_its_time():
     """Walking robustness rows, scaled to each scenario's subject, with the adaptive estimate's
     table; a diverged entry is reported with its time, never as a number."""
-    from exo_pin.compare import Scenario, estimate_table, robustness_table, run_robustness
+    from exo_pin.studies.compare import Scenario, estimate_table, robustness_table, run_robustness
 
     scenarios = (Scenario("mass+20", "", {"mass_scale": 1.2}),
                  Scenario("subject_72_155", "", subject=Subject.from_imperial(72, 155)))
@@ -183,7 +183,7 @@ def test_train_lm_and_adam_from_the_command_line(tmp_path):
     metrics = json.loads((tmp_path / "lm" / "metrics.json").read_text())
     assert set(metrics) == {"test", "again"} and set(metrics["test"]["nmse"]) == {f"tau{j}" for j in range(1, 8)}
     assert (tmp_path / "lm" / "curves.png").stat().st_size > 10_000
-    from exo_pin.network import load
+    from exo_pin.networks.checkpoint import load
 
     net, meta = load(tmp_path / "lm")
     assert meta["options"]["optimizer"] == "lm" and len(meta["history"]["val"]) >= 2
@@ -202,8 +202,9 @@ def test_train_lm_and_adam_from_the_command_line(tmp_path):
 
 
 def test_shipped_networks_and_clear_errors(monkeypatch, tmp_path):
-    from exo_pin import network
-    from exo_pin.network import CheckpointError, load_network, load_pretrained
+    from exo_pin.errors import CheckpointError
+    from exo_pin.networks import checkpoint as network
+    from exo_pin.networks.checkpoint import load_network, load_pretrained
 
     assert load_pretrained("paper")[0].n_parameters() == 973
     assert load_network("wide")[0].hidden == (128, 128)
@@ -222,8 +223,8 @@ def ankle_past_its_limit(path, past_deg=14.0):
     """0.4 s at 1000 Hz: the ankle's dorsiflexion rises to ``past_deg`` above its upper limit and back."""
     import math
 
+    from exo_pin.motion.trajectory import Trajectory
     from exo_pin.resources import JOINT_NAMES, rom_limits
-    from exo_pin.trajectory import Trajectory
 
     j = JOINT_NAMES.index("ankle_dorsiflexion")
     hi = rom_limits()[1][j]
@@ -268,8 +269,8 @@ def test_track_limits_warn_tracks_the_reference_as_given(tmp_path):
 
 @pytest.mark.parametrize("derivatives", [True, False])  # False: velocities from read_csv's spline, clipped after it
 def test_track_limits_clip_saturates_the_reference_inside(tmp_path, derivatives):
+    from exo_pin.motion.files import read_csv
     from exo_pin.resources import rom_limits
-    from exo_pin.trajectory import read_csv
 
     path, j = ankle_past_its_limit(tmp_path / "ankle.csv")
     if not derivatives:

@@ -13,10 +13,11 @@ import pytest
 from exo_pin.controllers import CONTROLLERS, Hybrid, Reference, make_controller, paper_setting
 from exo_pin.controllers.adaptive import link_parameters
 from exo_pin.controllers.tuning import error_poles, tuning_inertias
-from exo_pin.motions import paper_motion
-from exo_pin.network import InverseDynamicsNet
+from exo_pin.errors import ExoPinError
+from exo_pin.motion.movements import paper_motion
+from exo_pin.motion.trajectory import Trajectory
+from exo_pin.networks.mlp import InverseDynamicsNet
 from exo_pin.simulate import Plant, simulate
-from exo_pin.trajectory import Trajectory
 
 
 def _head(traj: Trajectory, seconds: float) -> Trajectory:
@@ -36,8 +37,8 @@ TRACKING_BOUND_DEG = {"hybrid": 0.1, "ctc": 0.005, "mrctc": 0.005, "smc": 0.005,
 
 
 @pytest.mark.parametrize("name", list(CONTROLLERS))
-def test_each_controller_tracks_a_short_motion(name, robot, short_motion):
-    res = simulate(make_controller(name, robot), Plant(robot), short_motion)
+def test_each_controller_tracks_a_short_motion(name, robot, short_motion, controller_options):
+    res = simulate(make_controller(name, robot, **controller_options(name)), Plant(robot), short_motion)
     m = res.metrics()
     assert not m["diverged"], m["message"]
     assert max(m["max_abs_error_deg"]) < TRACKING_BOUND_DEG[name]
@@ -144,8 +145,8 @@ def test_tuning_matches_the_hybrid_error_polynomial(robot):
 
 
 @pytest.mark.parametrize("name", ["pd", "pd_gravity", "hybrid", "lqr"])
-def test_analytic_feedback_jacobian_matches_finite_differences(name, robot, rng):
-    c = make_controller(name, robot)
+def test_analytic_feedback_jacobian_matches_finite_differences(name, robot, rng, controller_options):
+    c = make_controller(name, robot, **controller_options(name))
     q = rng.uniform(-0.5, 0.5, robot.nv)
     v = rng.normal(size=robot.nv)
     ref = Reference(q + 0.01, v + 0.01, rng.normal(size=robot.nv))
@@ -184,14 +185,19 @@ def test_bad_controller_requests_are_refused(robot, bare_robot):
     with pytest.raises(ValueError, match="gains must be positive"):
         make_controller("pd", robot, kp=-1.0)
     with pytest.raises(ValueError, match="no subject"):
-        Hybrid(dataclasses.replace(bare_robot, subject=None))
+        Hybrid(dataclasses.replace(bare_robot, subject=None), net=InverseDynamicsNet())
+    with pytest.raises(ExoPinError, match="net must be a network, got 'paper'; resolve") as info:
+        make_controller("hybrid", robot, net="paper")  # a controller never resolves a name
+    assert info.value.option == "net"
+    with pytest.raises(ExoPinError, match="net must be a network, got None"):
+        make_controller("hybrid", robot)
 
 
 def test_lqr_inertial_feedforward_is_the_linear_models_input(robot):
     """LQ tracking: the feedforward is M(q0) qdd_d + G(q_d) (+ friction); on a fast gait motion it
     halves the quasi-static form's error at least. Bad options are refused."""
     from exo_pin.dynamics import mass_matrix
-    from exo_pin.motions import gait_motion
+    from exo_pin.motion.movements import gait_motion
 
     c, g = make_controller("lqr", robot), make_controller("lqr", robot, feedforward="gravity")
     ref = Reference(np.full(7, 0.1), np.zeros(7), np.linspace(-3, 3, 7))

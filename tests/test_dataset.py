@@ -17,7 +17,7 @@ import exo_pin
 from exo_pin.controllers.ctc import ctc_batch
 from exo_pin.dataset import GenerationConfig, correlation_table, generate, make_plan, open_dataset
 from exo_pin.dataset.stats import correlation_from_moments, run_moments
-from exo_pin.motions import paper_motion
+from exo_pin.motion.movements import paper_motion
 from exo_pin.stack import RobotStack, ideal_torques_batch
 
 SMALL = dict(speeds_deg_s=(90.0, 100.0), heights_in=(60.0, 70.0), weights_lb=(150.0, 200.0, 250.0), subjects_per_task=2)
@@ -55,7 +55,7 @@ def test_store_contents(small_store):
     ref = ctc_batch(RobotStack([leg]), tr).tau[:, 0]
     np.testing.assert_allclose(y[rows], ref, rtol=1e-5, atol=1e-4)
     attrs = ds.attrs
-    assert attrs["config"]["labels"] == "ctc" and attrs["package_version"] == exo_pin.__version__
+    assert attrs["config"]["labels"] == "ctc" and attrs["package_version"] == exo_pin._version.__version__
     assert attrs["input_names"][21:] == ["height_m", "mass_kg"] and attrs["paper_samples"] == 43_560_880
     assert max(summary["max_tracking_error_deg"]) < 0.05 and summary["diverged_runs"] == 0
 

@@ -12,7 +12,8 @@ from scipy.integrate import solve_ivp
 
 import exo_pin
 from exo_pin import dynamics as dyn
-from exo_pin.model import SingularityWarning, hip_singularity_margin, warn_near_singularity
+from exo_pin.errors import SingularConfigurationError, SingularityWarning
+from exo_pin.model import hip_singularity_margin, warn_near_singularity
 
 from .conftest import random_state
 
@@ -138,7 +139,7 @@ def test_armature_keeps_mass_matrix_regular_at_gimbal(robot, bare_robot):
     assert lam == pytest.approx(0.01, rel=1e-6)
     data = bare_robot.create_data()
     assert abs(dyn.min_mass_eigenvalue(bare_robot.model, data, q)) < 1e-12
-    with pytest.raises(dyn.SingularConfigurationError, match="singular"):
+    with pytest.raises(SingularConfigurationError, match="singular"):
         dyn.forward_dynamics(bare_robot.model, data, q, np.zeros(7), np.zeros(7))
     # Slightly off the singularity the bare model is regular again.
     q[1] -= 0.05

@@ -14,10 +14,11 @@ from exo_pin.dataset import GenerationConfig, generate, make_plan, open_dataset
 from exo_pin.dataset.evalsets import evalset_configs, read_index
 from exo_pin.dataset.plan import FAMILIES, STATE_QD_SD, random_states
 from exo_pin.errors import ExoPinError
-from exo_pin.network import InverseDynamicsNet, folded_layers, load, save
+from exo_pin.motion.walking import normative_motion
+from exo_pin.networks.checkpoint import load, save
+from exo_pin.networks.mlp import InverseDynamicsNet, folded_layers
 from exo_pin.resources import rom_limits
 from exo_pin.stack import RobotStack, ideal_torques_batch
-from exo_pin.walking import normative_motion
 
 MIXED = dict(speeds_deg_s=(100.0,), modes=("simultaneous",), heights_in=(60.0, 70.0), weights_lb=(160.0, 220.0),
              normative_motions=2, normative_duration_s=1.5, gait_motions=1, gait_duration_s=1.0, states=6000,
@@ -34,7 +35,7 @@ def mixed_store(tmp_path_factory):
 def test_paper_grid_keeps_its_configuration_hash():
     """Fields added for the new families stay out of an old configuration: the shipped paper-grid
     model's data set still has the same name (and its stores stay resumable)."""
-    meta = json.loads((exo_pin.network.PRETRAINED_DIR / "paper-grid" / "model.json").read_text())
+    meta = json.loads((exo_pin.networks.checkpoint.PRETRAINED_DIR / "paper-grid" / "model.json").read_text())
     assert GenerationConfig.paper().hash() == meta["trained_on"]["config_sha256"]
     assert GenerationConfig.paper(states=10).hash() != GenerationConfig.paper().hash()
 
@@ -137,8 +138,8 @@ def test_scalers_round_trip(kind, tmp_path):
 
 
 def test_nmse_divides_by_the_reference_variance(mixed_store, tmp_path):
-    from exo_pin.train import evaluate
-    from exo_pin.training_run import nmse_normaliser
+    from exo_pin.training.optimizers import evaluate
+    from exo_pin.training.run import nmse_normaliser
 
     ds = open_dataset(mixed_store)
     norm = nmse_normaliser(ds)
@@ -162,8 +163,8 @@ class _Stop(Exception):
 @pytest.mark.parametrize("optimizer", ["adam", "lm"])
 def test_training_resumes_where_it_stopped(mixed_store, tmp_path, monkeypatch, optimizer):
     """Killed after its first epoch, the same call continues and ends with the same weights."""
-    from exo_pin import train as train_mod
-    from exo_pin.training_run import TrainOptions, run_training
+    from exo_pin.training import optimizers as train_mod
+    from exo_pin.training.run import TrainOptions, run_training
 
     opts = TrainOptions(optimizer=optimizer, epochs=3, batch_size=512, lm_samples=300, hidden=(6,), progress=False,
                         family_weights=(("states", 0.5),))
@@ -244,7 +245,7 @@ def test_new_options_refuse_bad_values(capsys, tmp_path, args, needle):
 
 
 def test_lm_refuses_a_wide_network(mixed_store, tmp_path):
-    from exo_pin.training_run import TrainOptions, run_training
+    from exo_pin.training.run import TrainOptions, run_training
 
     with pytest.raises(ExoPinError, match="use --optimizer adam"):
         run_training(mixed_store, tmp_path / "w", TrainOptions(model="wide", optimizer="lm", progress=False))

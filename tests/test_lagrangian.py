@@ -9,8 +9,8 @@ import pinocchio as pin
 import pytest
 import torch
 
-from exo_pin.lagrangian import LagrangianNet
-from exo_pin.lagrangian_fast import FusedLagrangian
+from exo_pin.networks.lagrangian import LagrangianNet
+from exo_pin.networks.lagrangian_kernel import FusedLagrangian
 
 SUBJECT = torch.tensor([[1.78, 77.0]], dtype=torch.float64)
 
@@ -162,7 +162,8 @@ def test_the_compiled_single_sample_path_matches_torch(net, rng):
 
 
 def test_checkpoint_round_trip_and_refusal_of_a_tampered_file(net, tmp_path):
-    from exo_pin.network import CheckpointError, load, save
+    from exo_pin.errors import CheckpointError
+    from exo_pin.networks.checkpoint import load, save
 
     save(net, tmp_path / "m", {"note": "test"})
     back, meta = load(tmp_path / "m")
@@ -182,7 +183,7 @@ def test_exports_and_the_hybrid_match_the_module(net, robot, tmp_path, rng):
     import onnxruntime
 
     from exo_pin.controllers import Hybrid, Reference
-    from exo_pin.network import export_onnx, export_torchscript
+    from exo_pin.networks.checkpoint import export_onnx, export_torchscript
 
     x = np.concatenate([rng.uniform(-1, 1, (4, 21)), np.tile([1.78, 77.0], (4, 1))], axis=1)
     ref = net.predict(x)
@@ -213,8 +214,8 @@ def test_train_the_lagrangian_model_from_the_command_line(tmp_path):
     res = run("train", "--data", str(data), "--model", "lagrangian", "--hidden", "16,16", "--epochs", "2",
               "--batch-size", "512", "--output", str(tmp_path / "lag"), "--no-progress")
     assert res.returncode == 0, res.stderr
-    from exo_pin.lagrangian import LagrangianNet
-    from exo_pin.network import load
+    from exo_pin.networks.checkpoint import load
+    from exo_pin.networks.lagrangian import LagrangianNet
 
     m, meta = load(tmp_path / "lag")
     assert isinstance(m, LagrangianNet) and meta["options"]["optimizer"] == "adam"
@@ -245,9 +246,9 @@ MASS_TOL, GRAVITY_TOL = 0.06, 0.35
 def test_the_shipped_lagrangian_model_is_physical_and_close_to_the_leg(robot):
     """The shipped model: M symmetric positive definite over the envelope, and its M, gravity and friction
     near the subject's Pinocchio model along walking (what `exo-pin inspect` prints)."""
-    from exo_pin.lagrangian import compare_with_model
-    from exo_pin.network import load_network
-    from exo_pin.references import reference_from_spec
+    from exo_pin.motion.spec import reference_from_spec
+    from exo_pin.networks.checkpoint import load_network
+    from exo_pin.networks.inspection import compare_with_model
 
     net, meta = load_network("lagrangian")
     assert isinstance(net, LagrangianNet) and meta["architecture"]["kind"] == "lagrangian"

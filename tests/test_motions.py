@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from exo_pin.motions import MODES, TABLE2_SPEEDS_DEG_S, gait_motion, paper_motion, paper_motion_duration, rom_limits
+from exo_pin.motion.movements import MODES, TABLE2_SPEEDS_DEG_S, gait_motion, paper_motion, paper_motion_duration, rom_limits
 
 
 def central_difference(x, t):
@@ -62,7 +62,8 @@ def test_table2_speeds():
 
 def test_paper_numbers_and_rom_limits_are_re_exports():
     """motions keeps its old names, but they are defined once: in exo_pin.paper and exo_pin.resources."""
-    from exo_pin import motions, paper, resources
+    from exo_pin import paper, resources
+    from exo_pin.motion import movements as motions
 
     assert motions.TABLE2_SPEEDS_DEG_S is paper.TABLE2_SPEEDS_DEG_S
     assert motions.MODES is paper.TABLE2_MODES == ("sequential", "simultaneous")

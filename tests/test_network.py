@@ -11,8 +11,10 @@ import pytest
 import torch
 
 from exo_pin.dataset import split_of
-from exo_pin.network import CheckpointError, FastMLP, InverseDynamicsNet, export_onnx, export_torchscript, load, save
-from exo_pin.train import History, evaluate, plot_curves, train_lm
+from exo_pin.errors import CheckpointError
+from exo_pin.networks.checkpoint import export_onnx, export_torchscript, load, save
+from exo_pin.networks.mlp import FastMLP, InverseDynamicsNet
+from exo_pin.training.optimizers import History, evaluate, plot_curves, train_lm
 
 
 @pytest.fixture()
@@ -187,12 +189,12 @@ def test_numba_caches_outside_the_package(tmp_path):
     import subprocess
     import sys
 
-    import exo_pin.fastpath
+    import exo_pin.networks.mlp_kernel
 
-    package = Path(exo_pin.fastpath.__file__).parent
+    package = Path(exo_pin.networks.mlp_kernel.__file__).parent
     before = set(package.rglob("*.nb[ic]"))
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"} | {"XDG_CACHE_HOME": str(tmp_path)}
-    code = ("import numpy as np; from exo_pin.fastpath import FusedMLP; "
+    code = ("import numpy as np; from exo_pin.networks.mlp_kernel import FusedMLP; "
             "f = FusedMLP([np.ones((3, 2)), np.ones((1, 3))], [np.zeros(3), np.zeros(1)]); print(f(np.ones(2))[0])")
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
     assert float(out.stdout) == pytest.approx(3 * np.tanh(2.0))
@@ -204,7 +206,7 @@ def test_the_shipped_model_says_what_it_was_trained_from():
     """Reproducible provenance: the data set's configuration hash, the parent's hash (the paper-grid network's
     lineage; the shipped paper and wide networks: tests/test_recipes.py)."""
     from exo_pin.dataset import GenerationConfig
-    from exo_pin.network import PRETRAINED_DIR, load
+    from exo_pin.networks.checkpoint import PRETRAINED_DIR, load
 
     _, meta = load(PRETRAINED_DIR / "paper-grid")
     assert meta["trained_on"]["config_sha256"] == GenerationConfig.paper().hash()
@@ -214,7 +216,7 @@ def test_the_shipped_model_says_what_it_was_trained_from():
 
 def test_a_trained_model_records_its_data_parent_and_package(tmp_path):
     from exo_pin.dataset import GenerationConfig, generate, open_dataset
-    from exo_pin.training_run import TrainOptions, run_training
+    from exo_pin.training.run import TrainOptions, run_training
 
     cfg = GenerationConfig(modes=(), gait_motions=1, gait_duration_s=0.5, heights_in=(70.0,), weights_lb=(170.0,),
                            labels="ideal")

@@ -12,7 +12,8 @@ import pytest
 import torch
 
 from exo_pin.features import LEG
-from exo_pin.network import InverseDynamicsNet, export_onnx, export_torchscript
+from exo_pin.networks.checkpoint import export_onnx, export_torchscript
+from exo_pin.networks.mlp import InverseDynamicsNet
 
 
 def _net(dtype=torch.float32, training=True) -> InverseDynamicsNet:
@@ -67,7 +68,7 @@ def _data(n=400, seed=0):
 
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
 def test_train_lm_keeps_the_networks_dtype(dtype):
-    from exo_pin.train import train_lm
+    from exo_pin.training.optimizers import train_lm
 
     net = _net(dtype)
     snap = _snapshot(net)
@@ -78,7 +79,7 @@ def test_train_lm_keeps_the_networks_dtype(dtype):
 
 def test_train_adam_keeps_the_networks_dtype(tmp_path):
     from exo_pin.dataset import GenerationConfig, generate, open_dataset
-    from exo_pin.train import train_adam
+    from exo_pin.training.optimizers import train_adam
 
     store = tmp_path / "s.zarr"
     cfg = GenerationConfig(modes=(), gait_motions=1, gait_duration_s=0.5, heights_in=(70.0,), weights_lb=(170.0,),
@@ -91,8 +92,8 @@ def test_train_adam_keeps_the_networks_dtype(tmp_path):
 
 
 def test_the_hybrid_and_bench_leave_the_network_alone(robot):
-    from exo_pin.bench import tick_cases
     from exo_pin.controllers import Hybrid
+    from exo_pin.studies.bench import tick_cases
 
     net = _net(torch.float64, training=True)
     snap = _snapshot(net)
@@ -106,7 +107,7 @@ def test_the_hybrid_and_bench_leave_the_network_alone(robot):
 
 def test_simulate_and_stability_leave_the_robot_alone(robot):
     from exo_pin.controllers import make_controller
-    from exo_pin.motions import paper_motion
+    from exo_pin.motion.movements import paper_motion
     from exo_pin.simulate import Plant, simulate
     from exo_pin.stability import stability_report
 

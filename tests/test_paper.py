@@ -46,15 +46,17 @@ def test_tables_6_and_7_cover_every_compared_controller():
 
 def test_the_package_takes_the_papers_numbers_from_paper():
     """The modules that use a printed number read it from exo_pin.paper (one definition)."""
-    from exo_pin import compare, motions
     from exo_pin.controllers import pd
+    from exo_pin.motion import movements as motions
+    from exo_pin.studies import compare
 
     assert compare.PAPER_TABLE6 is paper.TABLE6 and compare.PAPER_TABLE7 is paper.TABLE7
     assert motions.TABLE2_SPEEDS_DEG_S is paper.TABLE2_SPEEDS_DEG_S and motions.MODES is paper.TABLE2_MODES
     assert (pd.PAPER_KP, pd.PAPER_KV) == (paper.HYBRID_KP, paper.HYBRID_KV)
 
 
-@pytest.mark.parametrize("module", ["motions.py", "compare.py", "stability.py", "friction.py", "anova.py",
+@pytest.mark.parametrize("module", ["motion/movements.py", "studies/compare.py", "stability.py", "friction.py",
+                                    "studies/anova.py",
                                     "controllers/tuning.py"])
 def test_no_copy_of_a_printed_table_or_gain(module):
     """No literal copy of Tables 6-7's rows, or of the hybrid's gains as code (docstrings may cite them)."""

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from exo_pin.cli import build_parser, generation_config, train_options
-from exo_pin.network import PRETRAINED_DIR
-from exo_pin.recipes import GENERATE_COMMAND, RECIPES, TRAINING_SET
-from exo_pin.training_run import TrainOptions
+from exo_pin.networks.checkpoint import PRETRAINED_DIR
+from exo_pin.training.recipes import GENERATE_COMMAND, RECIPES, TRAINING_SET
+from exo_pin.training.run import TrainOptions
 
 
 def test_generate_command_is_the_training_set():
@@ -53,7 +53,7 @@ def test_reproduce_offers_every_recipe(name):
 
 def test_a_time_limit_anneals_the_schedule_within_it():
     """With a time budget the cosine reaches its floor when the budget is spent, whatever the epochs say."""
-    from exo_pin.train import _cosine_lr
+    from exo_pin.training.optimizers import _cosine_lr
 
     total, lr = 10_000, 1e-2
     assert _cosine_lr(10, total, lr) == _cosine_lr(10, total, lr, elapsed=0.0)  # no budget: by steps, unchanged

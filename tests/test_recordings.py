@@ -18,8 +18,10 @@ from hypothesis import strategies as st
 
 import exo_pin
 from exo_pin.controllers import make_controller
+from exo_pin.errors import DerivativeCheckError
+from exo_pin.motion.files import check_derivatives, derive, read_csv, write_csv
+from exo_pin.motion.trajectory import Trajectory
 from exo_pin.simulate import Plant, simulate
-from exo_pin.trajectory import DerivativeCheckError, Trajectory, check_derivatives, derive, read_csv, write_csv
 
 FREQS_HZ = np.array([0.9, 1.8, 2.7])  # a stride at 0.9 Hz and its first harmonics
 AMP = np.radians([[6, 2, 1], [25, 8, 3], [5, 2, 1], [30, 12, 5], [4, 2, 1], [10, 5, 2], [4, 2, 1]])
@@ -143,7 +145,7 @@ def test_walking_files_keep_their_speed(tmp_path):
     """Issue 20's case: periodic walking written positions only at 200 and 30 Hz. The derived
     velocity peaks match the motion's on every moving joint (scipy's own GCV gave 0.0-1.5 deg/s
     against 54-340)."""
-    from exo_pin.walking import leg_length_m, walking_motion
+    from exo_pin.motion.walking import leg_length_m, walking_motion
 
     walk = walking_motion("fast", 4.0, leg_m=leg_length_m(1.778))
     for rate, tol in ((200, 0.01), (30, 0.05)):
@@ -175,7 +177,7 @@ def test_the_derivative_check_names_a_collapsed_or_inflated_joint():
 def test_the_derivative_check_runs_on_every_file(tmp_path, monkeypatch):
     """read_csv refuses a file whose derived velocity disagrees with its samples (a reader bug),
     as one line naming the joint through the command line."""
-    import exo_pin.trajectory as trajectory
+    import exo_pin.motion.files as trajectory
     from exo_pin.cli import main
 
     truth, _ = recording(tmp_path, "sines", 100, False)

@@ -9,10 +9,10 @@ import pytest
 import exo_pin
 from exo_pin.controllers import ComputedTorque, Controller, Reference
 from exo_pin.controllers.ctc import ctc_batch
-from exo_pin.motions import paper_motion
+from exo_pin.motion.movements import paper_motion
+from exo_pin.motion.trajectory import Trajectory
 from exo_pin.simulate import Plant, simulate
 from exo_pin.stack import RobotStack
-from exo_pin.trajectory import Trajectory
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.interpolate import BSpline
 
-from exo_pin.smoothing import SmoothingProblem, fit_joint
+from exo_pin.motion.smoothing import SmoothingProblem, fit_joint
 
 
 @pytest.fixture(scope="module")

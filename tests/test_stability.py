@@ -8,9 +8,9 @@ import warnings
 import numpy as np
 import pytest
 
+from exo_pin.errors import SampledStabilityWarning
 from exo_pin.paper import HYBRID_KP, HYBRID_KV, TABLE3
 from exo_pin.stability import (
-    SampledStabilityWarning,
     check_control_rate,
     continuous_poles,
     inertia_range,

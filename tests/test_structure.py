@@ -96,16 +96,16 @@ def test_the_package_has_no_import_cycle():
 
 def test_the_cycle_finder_finds_a_planted_cycle():
     graph = import_graph()
-    graph["exo_pin.features"].add("exo_pin.network")  # network imports features
+    graph["exo_pin.features"].add("exo_pin.networks.mlp")  # network imports features
     assert find_cycle(graph) is not None
     assert {"exo_pin.controllers", "exo_pin.controllers.ctc"} <= graph["exo_pin.dataset.worker"]  # package __init__ too
 
 
 @pytest.mark.parametrize("module, forbidden", [
-    ("exo_pin.network", ("exo_pin.controllers", "exo_pin.dataset")),
+    ("exo_pin.networks.mlp", ("exo_pin.controllers", "exo_pin.dataset")),
     ("exo_pin.dataset.store", ("exo_pin.controllers",)),
-    ("exo_pin.train", ("exo_pin.controllers",)),
-    ("exo_pin.features", ("exo_pin.dataset", "exo_pin.controllers", "exo_pin.network")),
+    ("exo_pin.training.optimizers", ("exo_pin.controllers",)),
+    ("exo_pin.features", ("exo_pin.dataset", "exo_pin.controllers", "exo_pin.networks.mlp")),
 ])
 def test_importing_a_layer_does_not_import_the_layers_above(module, forbidden):
     code = f"import sys, {module}; print(' '.join(m for m in sys.modules if m.startswith('exo_pin')))"

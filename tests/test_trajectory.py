@@ -9,9 +9,11 @@ import sys
 import numpy as np
 import pytest
 
-from exo_pin.motions import gait_motion, paper_motion
-from exo_pin.references import reference_from_spec
-from exo_pin.trajectory import Trajectory, TrajectoryFileError, read_csv, write_csv
+from exo_pin.errors import TrajectoryFileError
+from exo_pin.motion.files import read_csv, write_csv
+from exo_pin.motion.movements import gait_motion, paper_motion
+from exo_pin.motion.spec import reference_from_spec
+from exo_pin.motion.trajectory import Trajectory
 
 
 def test_round_trip_with_derivatives(tmp_path):
@@ -100,14 +102,14 @@ def test_missing_file(tmp_path):
 
 def test_trajectory_does_not_import_motions(tmp_path):
     """trajectory sits below motions (motions builds Trajectory objects): no import back, lazy or not."""
-    code = ("import sys, exo_pin.trajectory as t; t.read_csv(sys.argv[1]); "
-            "assert 'exo_pin.motions' not in sys.modules, 'exo_pin.motions imported'")
+    code = ("import sys, exo_pin.motion.files as t; t.read_csv(sys.argv[1]); "
+            "assert 'exo_pin.motion.movements' not in sys.modules, 'exo_pin.motion.movements imported'")
     path = write_rows(tmp_path / "ok.csv", HEADER, GOOD)
     res = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
 
 
-# --- trajectory specs (exo_pin.references), as `exo-pin track --trajectory` takes them ---------
+# --- trajectory specs (exo_pin.motion.spec), as `exo-pin track --trajectory` takes them ---------
 
 
 def test_spec_paper_and_gait_motions():
@@ -154,9 +156,8 @@ def test_cli_load_reference_is_the_library_function():
 
 # --- references outside the range of motion (exo-pin track --limits) ---------------------------
 
-from exo_pin.references import LIMIT_MODES, apply_limits  # noqa: E402
+from exo_pin.motion.limits import CLIP_MARGIN_RAD, LIMIT_MARGIN_RAD, LIMIT_MODES, apply_limits, clip_to_limits, limit_excess  # noqa: E402  # noqa: E402
 from exo_pin.resources import JOINT_NAMES, rom_limits  # noqa: E402
-from exo_pin.trajectory import CLIP_MARGIN_RAD, LIMIT_MARGIN_RAD, clip_to_limits, limit_excess  # noqa: E402
 
 LO, HI = rom_limits()
 M = CLIP_MARGIN_RAD

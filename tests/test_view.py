@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import exo_pin
-from exo_pin.motions import paper_motion
+from exo_pin.motion.movements import paper_motion
 from exo_pin.view import load_run, replay
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser") or shutil.which("google-chrome")

@@ -8,10 +8,8 @@ import numpy as np
 import pytest
 
 from exo_pin.errors import ExoPinError
-from exo_pin.references import reference_from_spec
-from exo_pin.resources import rom_limits
-from exo_pin.subject import Subject
-from exo_pin.walking import (
+from exo_pin.motion.spec import reference_from_spec
+from exo_pin.motion.walking import (
     EXTRAPOLATION,
     NOMINAL_LEG_M,
     SPEED_CLASSES,
@@ -24,12 +22,14 @@ from exo_pin.walking import (
     speed_fraction,
     walking_motion,
 )
+from exo_pin.resources import rom_limits
+from exo_pin.subject import Subject
 
 G = 9.81
 
 
 def test_tables_ship_with_the_package_and_their_licence():
-    from exo_pin.walking import _data_dir
+    from exo_pin.motion.walking import _data_dir
 
     readme = (_data_dir() / "README.md").read_text(encoding="utf-8")
     assert "Schwartz" in readme and "CC BY-SA" in readme

@@ -27,8 +27,8 @@ from ..model import Robot
 from .base import Controller, Reference, Vector
 
 if TYPE_CHECKING:  # for annotations only: importing the controllers stays light
+    from ..motion.trajectory import Trajectory
     from ..stack import RobotStack
-    from ..trajectory import Trajectory
 
 __all__ = ["ComputedTorque", "ModelReferenceCTC", "BatchRun", "ctc_batch", "DEFAULT_KP", "DEFAULT_KV"]
 

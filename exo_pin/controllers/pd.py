@@ -15,7 +15,6 @@ on its own (docs/paper-notes.md, control and stability).
 
 from __future__ import annotations
 
-from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -91,71 +90,51 @@ class PDGravity(PD):
         return pin.computeGeneralizedGravityDerivatives(self.model, self.data, q).copy()
 
 
-@lru_cache(maxsize=4)
-def _shipped(name: str):
-    from ..network import load_pretrained
-
-    return load_pretrained(name)
-
-
-def resolve_network(net):
-    """A network object from ``net``: an :class:`~exo_pin.network.InverseDynamicsNet`, a shipped
-    network's name (``paper``, ``wide``; loaded once per process) or a checkpoint folder."""
-    from ..network import SHIPPED, load_network
-
-    if net is None:
-        from ..network import DEFAULT_NETWORK
-
-        net = DEFAULT_NETWORK
-    if isinstance(net, str) and net in SHIPPED:
-        return _shipped(net)[0]
-    if isinstance(net, (str, Path)):
-        return load_network(net)[0]
-    return net
-
-
 class Hybrid(PD):
     """The paper's controller (Figs 12-13): network feedforward + PD feedback.
 
     The feedforward is the network's torque for the desired motion and the subject,
     ``net([q_d, qd_d, qdd_d, height_m, mass_kg])``: it depends on the reference only, so the
-    loop's stability is the PD's (eqs 45-48). Network and PD run as one allocation-free compiled
-    call per tick (:func:`exo_pin.fastpath.hybrid_tick`).
+    loop's stability is the PD's (eqs 45-48). Network and PD run as the network's single-sample
+    kernel, one compiled call per tick (:meth:`exo_pin.networks.base.InverseDynamicsModel.fused`).
 
-    Args:
-        robot: must carry its ``subject`` (height and mass are network inputs).
-        net: an :class:`~exo_pin.network.InverseDynamicsNet`, a shipped network's name
-            (``paper``, the default; ``wide``) or a checkpoint folder.
+    Parameters
+    ----------
+    robot : Robot
+        Must carry its ``subject`` (height and mass are network inputs).
+    kp, kv : float or array, optional
+        The PD's gains, N m/rad and N m s/rad (default the paper's 3000 and 250).
+    net : InverseDynamicsModel
+        The network, resolved: a controller never reads a name or a folder
+        (:func:`exo_pin.networks.resolve` does, e.g. ``resolve("lagrangian")``, the default shipped one).
+        Its weights are copied: later training does not reach the controller.
+
+    Raises
+    ------
+    ExoPinError
+        No network, a name instead of one, a robot without its subject, or a network of another layout.
     """
 
     name = "hybrid"
 
     def __init__(self, robot: Robot, kp: float | Vector = PAPER_KP, kv: float | Vector = PAPER_KV,
                  net=None) -> None:
-        from ..fastpath import FusedMLP, hybrid_tick  # numba: imported by the hybrid only
         from ..features import layout_for, pack_into, subject_row
-        from ..network import folded_layers
 
         super().__init__(robot, kp, kv)
         if robot.subject is None:
             raise ExoPinError("hybrid: the robot has no subject (height and mass are the network's inputs); "
                              "load it with exo_pin.load_subject")
-        net = resolve_network(net)
+        if net is None or isinstance(net, (str, Path)):
+            raise ExoPinError(f"hybrid: net must be a network, got {net!r}; resolve a shipped network's name or a "
+                              "checkpoint folder with exo_pin.networks.resolve (e.g. resolve('lagrangian'))",
+                              option="net")
         layout = layout_for(net.n_inputs, net.n_outputs)
         if layout.nv != robot.nv:
             raise ExoPinError(f"hybrid: the network maps {net.n_inputs} inputs to {net.n_outputs} torques; "
                              f"this robot of {robot.nv} joints needs a layout of {robot.nv} torques")
-        from ..lagrangian import LagrangianNet
-
-        self._lagrangian = isinstance(net, LagrangianNet)
-        if self._lagrangian:  # its own compiled single-sample kernel, then the PD
-            from ..lagrangian_fast import FusedLagrangian
-
-            self.mlp = FusedLagrangian(net)
-        else:
-            self.mlp = FusedMLP(*folded_layers(net))  # the network's weights, copied: net is not kept
-        self._tick, self._pack_into = hybrid_tick, pack_into
-        self._offsets = layout.offsets
+        self.mlp = net.fused()  # the network's weights, copied: net is not kept
+        self._pack_into = pack_into
         n = robot.nv
         self._subject = subject_row(robot.subject)
         self._x = np.empty(layout.n_inputs)
@@ -169,19 +148,8 @@ class Hybrid(PD):
         return self.mlp(self._x, self._ff)
 
     def compute(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
-        """One fused compiled call (:func:`exo_pin.fastpath.hybrid_tick`): network + PD (the
-        Lagrangian model: its kernel, :mod:`exo_pin.lagrangian_fast`, then the PD)."""
-        if self._lagrangian:
-            self._pack_into(self._x, ref.q, ref.qd, ref.qdd, self._subject)
-            self.mlp(self._x, self._ff)
-            np.subtract(ref.q, q, out=self._fb)
-            self._fb *= self.kp
-            self._fb += self.kv * (ref.qd - v)
-            np.add(self._ff, self._fb, out=self._tau)
-            self.last_split = (self._ff, self._fb)
-            return self._tau.copy()
-        m = self.mlp
-        self._tick(m.flat, m.shapes, self._offsets, ref.q, ref.qd, ref.qdd, self._subject, q, v, self.kp, self.kv,
-                   self._x, m.work, self._ff, self._fb, self._tau)
+        """One tick of the network's kernel with the PD (:meth:`exo_pin.networks.base.TickKernel.hybrid`)."""
+        self.mlp.hybrid(ref.q, ref.qd, ref.qdd, self._subject, q, v, self.kp, self.kv, self._x, self._ff, self._fb,
+                        self._tau)
         self.last_split = (self._ff, self._fb)
         return self._tau.copy()

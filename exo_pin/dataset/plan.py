@@ -6,9 +6,9 @@ every run's row range before any work, so a store can be written in any order an
 a kill.
 
 Families (:data:`FAMILIES`, :attr:`Motion.family`): ``paper`` (Fig 10's movements at Table 2's
-speeds), ``random`` (:func:`exo_pin.motions.gait_motion`), ``normative`` (the seeded normative
-walking family, :func:`exo_pin.walking.normative_motion`), ``walking`` (the mean real curves at
-a class or speed, :func:`exo_pin.walking.walking_motion`) and ``states`` (rows at independent
+speeds), ``random`` (:func:`exo_pin.motion.movements.gait_motion`), ``normative`` (the seeded normative
+walking family, :func:`exo_pin.motion.walking.normative_motion`), ``walking`` (the mean real curves at
+a class or speed, :func:`exo_pin.motion.walking.walking_motion`) and ``states`` (rows at independent
 random states, each block for its own random subjects of the grid's envelope, labelled with the
 ideal inverse dynamics plus friction: there is no trajectory to track).
 """
@@ -24,11 +24,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ExoPinError
-from ..motions import gait_motion, paper_motion
+from ..motion.movements import gait_motion, paper_motion
+from ..motion.trajectory import Trajectory
 from ..paper import TABLE2_HEIGHTS_IN, TABLE2_MODES, TABLE2_SPEEDS_DEG_S, TABLE2_WEIGHTS_LB
 from ..resources import rom_limits
 from ..subject import Subject
-from ..trajectory import Trajectory
 
 __all__ = ["FAMILIES", "STATE_QD_SD", "STATE_QDD_SD", "random_states",
            "LABELS", "LABEL_KP", "LABEL_KV", "Motion", "GenerationConfig", "Task", "Plan", "make_plan", "config_hash"]
@@ -52,7 +52,7 @@ def random_states(seed: int, n: int, rate_hz: float = 1000.0, max_speed_deg_s: f
 
     ``max_speed_deg_s`` > 0 truncates qd's normal at +-that speed (values beyond are drawn
     again; 0, the default, draws exactly as before). Returned as a
-    :class:`~exo_pin.trajectory.Trajectory` on a nominal time grid so the label code takes it
+    :class:`~exo_pin.motion.trajectory.Trajectory` on a nominal time grid so the label code takes it
     like a motion; consecutive rows are unrelated (no derivative relation holds).
     """
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x57A7E5]))
@@ -91,7 +91,7 @@ class Motion:
         return {"gait": "random", "normative": "normative", "walking": "walking", "states": "states"}.get(self.mode, "paper")
 
     def build(self, rate_hz: float) -> Trajectory:
-        from ..walking import normative_motion, parse_speed, walking_motion
+        from ..motion.walking import normative_motion, parse_speed, walking_motion
 
         if self.mode == "gait":
             return gait_motion(self.seed, self.duration_s, rate_hz)
@@ -166,7 +166,7 @@ class GenerationConfig:
         object.__setattr__(self, "subject_pairs", tuple((float(h), float(w)) for h, w in self.subject_pairs))
         for h, w in self.subject_pairs:
             Subject.from_imperial(h, w)
-        from ..walking import parse_speed, walking_motion
+        from ..motion.walking import parse_speed, walking_motion
 
         for speed in self.walking:
             walking_motion(parse_speed(speed), 0.01, 1000.0)  # an unknown class or a speed beyond the data

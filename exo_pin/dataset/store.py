@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from .. import __version__
+from .._version import __version__
 from ..errors import ExoPinError
 from ..features import LEG, Layout
 from ..paper import PAPER_SAMPLES, PAPER_SPLIT

@@ -18,9 +18,9 @@ from numpy.typing import NDArray
 from ..controllers.ctc import ctc_batch
 from ..features import LEG, subject_row
 from ..model import load_subject
+from ..motion.trajectory import Trajectory
 from ..stack import RobotStack, ideal_torques_batch
 from ..subject import Subject
-from ..trajectory import Trajectory
 from .plan import Task
 from .stats import run_moments
 

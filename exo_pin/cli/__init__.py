@@ -13,12 +13,12 @@ import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
-from . import __version__
-from .controllers import CONTROLLERS
-from .errors import ExoPinError
-from .paper import TABLE2_MODES
-from .resources import COEFFICIENT_SETS
-from .subject import Subject
+from .._version import __version__
+from ..controllers import CONTROLLERS
+from ..errors import ExoPinError
+from ..paper import TABLE2_MODES
+from ..resources import COEFFICIENT_SETS
+from ..subject import Subject
 
 CONTROLLER_NAMES = tuple(CONTROLLERS)
 
@@ -62,8 +62,8 @@ def _armature(text: str | None) -> list[float] | None:
 
 
 def cmd_urdf(args: argparse.Namespace) -> int:
-    from .anthropometry import compute_anthropometry, resolve_coefficients
-    from .template import render_urdf
+    from ..anthropometry import compute_anthropometry, resolve_coefficients
+    from ..template import render_urdf
 
     subject = subject_from_args(args)
     coefficients = resolve_coefficients(args.coefficients)
@@ -80,7 +80,7 @@ def cmd_urdf(args: argparse.Namespace) -> int:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from .demo import run_demo
+    from ..studies.demo import run_demo
 
     run_demo(subject_from_args(args), args.coefficients, Path(args.output), robustness=not args.no_robustness,
              progress=not args.no_progress, network=network_from_args(args))
@@ -165,25 +165,24 @@ def _names(text: str) -> tuple[str, ...]:
 
 
 def add_network_option(p: argparse.ArgumentParser) -> None:
-    from .network import DEFAULT_NETWORK, SHIPPED
+    from ..networks.checkpoint import DEFAULT_NETWORK, SHIPPED
 
     p.add_argument("--network", default=DEFAULT_NETWORK, metavar="|".join(SHIPPED) + "|DIR",
                    help=f"the hybrid's network: a shipped one ({', '.join(SHIPPED)}; default {DEFAULT_NETWORK}) "
                         "or a checkpoint folder written by `exo-pin train`")
 
 
-def network_from_args(args: argparse.Namespace) -> str:
-    """``--network``, checked now (a missing folder or a damaged checkpoint is bad input, before any run)."""
-    from .controllers.pd import resolve_network
+def network_from_args(args: argparse.Namespace):
+    """``--network``, resolved now (a missing folder or a damaged checkpoint is bad input, before any run)."""
+    from ..networks import resolve
 
-    resolve_network(args.network)
-    return args.network
+    return resolve(args.network)
 
 
 def load_reference(spec: str, rate_hz: float, subject: Subject | None = None, check_limits: bool = True):
-    """``--trajectory``'s trajectory: :func:`exo_pin.references.reference_from_spec` (a CSV path,
+    """``--trajectory``'s trajectory: :func:`exo_pin.motion.spec.reference_from_spec` (a CSV path,
     ``paper:MODE:SPEED`` or ``gait:SEED[:SECONDS]``), its messages naming the option."""
-    from .references import reference_from_spec
+    from ..motion.spec import reference_from_spec
 
     return reference_from_spec(spec, rate_hz, what="--trajectory", subject=subject, check_limits=check_limits)
 
@@ -208,15 +207,16 @@ def limit_messages(report: dict) -> list[str]:
 def cmd_track(args: argparse.Namespace) -> int:
     import warnings
 
-    from .controllers import make_controller
-    from .model import SingularityWarning, load_subject, warn_near_singularity
-    from .simulate import Plant, simulate
+    from ..controllers import make_controller
+    from ..errors import SingularityWarning
+    from ..model import load_subject, warn_near_singularity
+    from ..simulate import Plant, simulate
 
     subject = subject_from_args(args)
     robot = load_subject(subject, args.coefficients, geometry=False)
     opts = {"net": network_from_args(args)} if args.controller == "hybrid" else {}
     controller = make_controller(args.controller, robot, control_rate_hz=args.control_rate, **opts)
-    from .references import apply_limits
+    from ..motion.limits import apply_limits
 
     trajectory = load_reference(args.trajectory, args.control_rate, subject, check_limits=args.limits == "refuse")
     trajectory, limits_report = apply_limits(trajectory, args.limits)
@@ -228,8 +228,9 @@ def cmd_track(args: argparse.Namespace) -> int:
     for w in caught:
         print(f"exo-pin: warning: {w.message}", file=sys.stderr)
     if args.scheme == "zoh" and args.controller in ("hybrid", "pd", "pd_gravity"):
-        from .paper import HYBRID_KP, HYBRID_KV
-        from .stability import SampledStabilityWarning, check_control_rate
+        from ..errors import SampledStabilityWarning
+        from ..paper import HYBRID_KP, HYBRID_KV
+        from ..stability import check_control_rate
 
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", SampledStabilityWarning)
@@ -253,7 +254,7 @@ def cmd_track(args: argparse.Namespace) -> int:
 
 def generation_config(args: argparse.Namespace):
     """``generate``'s options as a :class:`~exo_pin.dataset.plan.GenerationConfig`."""
-    from .dataset import GenerationConfig
+    from ..dataset import GenerationConfig
 
     grid = {}
     if args.grid not in ("paper", "none"):
@@ -277,7 +278,7 @@ def generation_config(args: argparse.Namespace):
 
 
 def cmd_generate(args: argparse.Namespace) -> int:
-    from .dataset import correlation_table, generate, open_dataset
+    from ..dataset import correlation_table, generate, open_dataset
 
     config = generation_config(args)
     motions = config.motions()
@@ -302,8 +303,8 @@ def cmd_generate(args: argparse.Namespace) -> int:
 
 
 def train_options(args: argparse.Namespace):
-    """``train``'s options as :class:`~exo_pin.training_run.TrainOptions`."""
-    from .training_run import TrainOptions
+    """``train``'s options as :class:`~exo_pin.training.run.TrainOptions`."""
+    from ..training.run import TrainOptions
 
     return TrainOptions(optimizer=args.optimizer, epochs=args.epochs, lr=args.lr, batch_size=args.batch_size,
                         stride=args.stride, lm_samples=args.lm_samples, seed=args.seed, time_limit_s=args.time_limit,
@@ -314,7 +315,7 @@ def train_options(args: argparse.Namespace):
 
 
 def cmd_train(args: argparse.Namespace) -> int:
-    from .training_run import run_training
+    from ..training.run import run_training
 
     evals = _named_stores(args.eval, "--eval")
     report = run_training(args.data, args.output, train_options(args), evals)
@@ -325,7 +326,7 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 def _named_stores(items: list[str] | None, option: str) -> dict[str, str]:
     """``NAME=STORE.zarr`` items, or a folder written by ``exo-pin evalsets`` (all its sets)."""
-    from .dataset.evalsets import read_index
+    from ..dataset.evalsets import read_index
 
     out = {}
     for item in items or []:
@@ -342,7 +343,7 @@ def _named_stores(items: list[str] | None, option: str) -> dict[str, str]:
 def _per_family(value, what: str):
     """An argparse type for ``FAMILY=VALUE``, the value read by ``value`` (``what`` names it in errors)."""
     def parse(text: str) -> tuple[str, float]:
-        from .dataset.plan import FAMILIES
+        from ..dataset.plan import FAMILIES
 
         fam, sep, v = text.partition("=")
         if fam not in FAMILIES or not sep:
@@ -364,7 +365,7 @@ def _sizes(text: str) -> tuple[int, ...]:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from .recipes import reproduce
+    from ..training.recipes import reproduce
 
     report = reproduce(args.name, args.work, args.output, workers=args.workers, progress=not args.no_progress)
     times = report["reproduce_seconds"]
@@ -375,7 +376,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def cmd_evalsets(args: argparse.Namespace) -> int:
-    from .dataset.evalsets import build_evalsets
+    from ..dataset.evalsets import build_evalsets
 
     sets = build_evalsets(args.output, subjects=args.subjects, seed=args.seed, motions=args.motions,
                           workers=args.workers, progress=not args.no_progress)
@@ -388,25 +389,17 @@ def cmd_evalsets(args: argparse.Namespace) -> int:
 
 def cmd_inspect(args: argparse.Namespace) -> int:
     """The learned M, gravity and friction of a Lagrangian model beside Pinocchio's for a subject."""
-    from .lagrangian import LagrangianNet, compare_with_model, plot_comparison
-    from .model import load_subject
-    from .network import load_network
+    from ..model import load_subject
+    from ..networks import inspect_network, load_network
 
     net, _ = load_network(args.network)
-    if not isinstance(net, LagrangianNet):
-        raise ExoPinError(f"--network: {args.network} is not a Lagrangian model (its M, gravity and friction are not "
-                          "separate terms); train one with `exo-pin train --model lagrangian`")
     subject = subject_from_args(args)
     robot = load_subject(subject, args.coefficients, geometry=False)
     trajectory = load_reference(args.trajectory, 1000.0, subject)
-    result = compare_with_model(net, robot, trajectory)
     out = Path(args.output)
-    out.mkdir(parents=True, exist_ok=True)
-    figs = plot_comparison(result, out)
-    summary = {"network": str(args.network), "subject": str(subject), "trajectory": args.trajectory, **result["summary"],
-               "figures": figs}
-    (out / "inspect.json").write_text(json.dumps(summary, indent=2), encoding="utf-8")
-    s = result["summary"]
+    s = inspect_network(net, robot, trajectory, out, {"network": str(args.network), "subject": str(subject),
+                                                     "trajectory": args.trajectory})
+    figs = s["figures"]
     print(f"M, relative Frobenius error along {args.trajectory}: median {s['mass_matrix_relative_error']['median']:.3g}, "
           f"max {s['mass_matrix_relative_error']['max']:.3g}")
     print("gravity, RMS error / RMS (N m): " + ", ".join(
@@ -420,7 +413,7 @@ def cmd_inspect(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from .training_run import evaluate_checkpoint, metrics_table
+    from ..training.run import evaluate_checkpoint, metrics_table
 
     model = "paper" if args.network == "shipped" else args.network  # "shipped": the name before there were two
     result = evaluate_checkpoint(model, _named_stores(args.eval, "--eval"), test=args.test, seed=args.seed,
@@ -447,7 +440,10 @@ def _names_of(text: str, allowed: Sequence[str], option: str) -> list[str]:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from .compare import (
+    from ..model import load_subject
+    from ..motion.spec import reference_from_spec
+    from ..stability import stability_report
+    from ..studies.compare import (
         COMPARE_MODES,
         ROBUSTNESS_SCENARIOS,
         Scenario,
@@ -458,9 +454,6 @@ def cmd_compare(args: argparse.Namespace) -> int:
         run_robustness,
         write_report,
     )
-    from .model import load_subject
-    from .references import reference_from_spec
-    from .stability import stability_report
 
     subject = subject_from_args(args)
     controllers = _names_of(args.controllers, CONTROLLER_NAMES, "--controllers")
@@ -487,7 +480,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
                       for i, mv in enumerate(movements)}
     stab = stability_report(load_subject(subject, args.coefficients, geometry=False), rate_hz=args.control_rate)
     settings = {"subject": str(subject), "speed_deg_s": args.speed, "control_rate_hz": args.control_rate,
-                "scheme": args.scheme, "coefficients": args.coefficients, "network": network,
+                "scheme": args.scheme, "coefficients": args.coefficients,
+                "network": args.network if network is not None else None,
                 **({"walking_seconds": args.walking_seconds} if "walking" in modes else {})}
     report = write_report(results, args.output, robustness, settings, stab, plots=not args.no_plots)
     for mode, by_ctl in results.items():
@@ -501,8 +495,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def cmd_anova(args: argparse.Namespace) -> int:
-    from .anova import anova_tables, write_report
-    from .paper import TABLE2_HEIGHTS_IN, TABLE2_WEIGHTS_LB
+    from ..paper import TABLE2_HEIGHTS_IN, TABLE2_WEIGHTS_LB
+    from ..studies.anova import anova_tables, write_report
 
     heights = args.heights_in or list(TABLE2_HEIGHTS_IN)
     weights = args.weights_lb or list(TABLE2_WEIGHTS_LB)
@@ -522,7 +516,7 @@ def cmd_anova(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from .bench import format_bench, run_bench
+    from ..studies.bench import format_bench, run_bench
 
     print("bench: timing the dynamics and the network side by side (one process)", file=sys.stderr)
     res = run_bench(quick=args.quick, progress=not args.no_progress)
@@ -537,9 +531,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
-    from .model import load_subject
-    from .trajectory import read_csv
-    from .view import load_run, replay
+    from ..model import load_subject
+    from ..motion.files import read_csv
+    from ..view import load_run, replay
 
     src = Path(args.source)
     if src.is_dir():
@@ -563,12 +557,12 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .motions import DEFAULT_SPEED_DEG_S
-    from .network import DEFAULT_NETWORK, SHIPPED
-    from .recipes import RECIPES
-    from .references import LIMIT_MODES
-    from .simulate import SCHEMES
-    from .subject import DEFAULT_HEIGHT_IN, DEFAULT_WEIGHT_LB
+    from ..motion.limits import LIMIT_MODES
+    from ..motion.movements import DEFAULT_SPEED_DEG_S
+    from ..networks.checkpoint import DEFAULT_NETWORK, SHIPPED
+    from ..simulate import SCHEMES
+    from ..subject import DEFAULT_HEIGHT_IN, DEFAULT_WEIGHT_LB
+    from ..training.recipes import RECIPES
 
     parser = _Parser(prog="exo-pin", description="Subject-parametric lower-limb exoskeleton models and controllers.")
     parser.add_argument("--version", action="version", version=f"exo_pin {__version__}")
@@ -713,7 +707,7 @@ def build_parser() -> argparse.ArgumentParser:
                                    "paper's movements, normative and random gait with other seeds, and both real walking "
                                    "classes, for subjects off the training grid; resumable.")
     p.add_argument("--output", "-o", required=True, metavar="DIR")
-    from .dataset.evalsets import HELD_OUT_SUBJECTS
+    from ..dataset.evalsets import HELD_OUT_SUBJECTS
 
     p.add_argument("--subjects", type=_subject_pairs, default=HELD_OUT_SUBJECTS, metavar="H:W,...",
                    help="held-out subjects, height in : weight lb (default "
@@ -725,7 +719,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_evalsets)
 
     p = sub.add_parser("reproduce", help="remake a shipped network from scratch: data, evaluation sets, training",
-                       description="Run the recipe of a shipped network (exo_pin.recipes): generate its training store, "
+                       description="Run the recipe of a shipped network (exo_pin.training.recipes): generate its training store, "
                                    "the evaluation sets, and train it, in --work; every stage resumes after an interruption.")
     p.add_argument("name", choices=tuple(RECIPES), help="which shipped network")
     p.add_argument("--work", required=True, metavar="DIR", help="folder for the stores and the model (reused by both)")
@@ -840,7 +834,7 @@ def _check_outputs(args: argparse.Namespace) -> None:
     elif args.func in (cmd_urdf, cmd_evaluate):
         output_file(out)
     elif args.func is cmd_generate:
-        from .dataset.store import check_new_store, is_store
+        from ..dataset.store import check_new_store, is_store
 
         p = Path(out)
         if not is_store(p):
@@ -883,6 +877,3 @@ def main(argv: Sequence[str] | None = None) -> int:
               file=sys.stderr)
         return 1
 
-
-if __name__ == "__main__":
-    sys.exit(main())

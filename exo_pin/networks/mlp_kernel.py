@@ -1,75 +1,26 @@
 """The fused, allocation-free single-sample path of the control loop, compiled with numba.
 
 One compiled call evaluates the whole network (scalers folded into the first and last layers,
-as :class:`~exo_pin.network.FastMLP`) and, for the hybrid controller, the PD feedback too:
+as :class:`~exo_pin.networks.mlp.FastMLP`) and, for the hybrid controller, the PD feedback too:
 ``tau = net([q_d, qd_d, qdd_d, height, mass]) + Kp (q_d - q) + Kv (qd_d - qd)``. A numpy
 version costs one interpreter round trip per matrix product, bias and tanh (11 calls for the
 paper's 4 layers, about 6 us); the fused kernel does the 973 multiply-adds in one call.
 Compiled on first use and cached on disk (``cache=True``) in the user's cache directory
-(:func:`numba_cache_dir`), never inside the installed package.
+(:func:`exo_pin.numba_cache.numba_cache_dir`), never inside the installed package.
 """
 
 from __future__ import annotations
 
-import os
-import sys
-import tempfile
-from pathlib import Path
-
 import numpy as np
 from numpy.typing import NDArray
 
-
-def _user_cache_base() -> Path | None:
-    """The platform's per-user cache folder, or None where there is no home."""
-    try:
-        if sys.platform == "win32":
-            return Path(os.environ.get("LOCALAPPDATA") or Path.home() / "AppData" / "Local")
-        if sys.platform == "darwin":
-            return Path.home() / "Library" / "Caches"
-        return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    except (KeyError, RuntimeError, OSError):  # no home directory (a container with an arbitrary uid)
-        return None
-
-
-def _private(path: Path) -> bool:
-    """``path`` exists or was made, is ours and writable (a shared /tmp name could be someone else's)."""
-    try:
-        path.mkdir(parents=True, exist_ok=True, mode=0o700)
-        st = path.stat()
-        owner_ok = not hasattr(os, "getuid") or st.st_uid == os.getuid()
-        return owner_ok and os.access(path, os.W_OK | os.X_OK)
-    except OSError:
-        return False
-
-
-def numba_cache_dir() -> Path:
-    """Where numba caches the compiled kernels: ``$NUMBA_CACHE_DIR`` if set, else the user's cache.
-
-    ``exo_pin/numba`` in the platform's user cache (``$XDG_CACHE_HOME`` or ``~/.cache`` on Linux,
-    ``~/Library/Caches`` on macOS, ``%LOCALAPPDATA%`` on Windows); failing that, a private
-    temporary folder of this process. Never the installed package: numba's default, a
-    ``__pycache__`` beside this file, leaves files pip did not install, and a later
-    ``pip install -e`` of the same environment then finds an ``exo_pin`` folder that shadows the
-    editable package.
-    """
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        return Path(os.environ["NUMBA_CACHE_DIR"])
-    base = _user_cache_base()
-    path = base / "exo_pin" / "numba" if base is not None else None
-    if path is None or not _private(path):
-        path = Path(tempfile.mkdtemp(prefix="exo_pin-numba-"))  # ours alone, 0700; not kept across runs
-    os.environ["NUMBA_CACHE_DIR"] = str(path)
-    if "numba" in sys.modules:  # imported before us: make it read the variable again
-        sys.modules["numba"].core.config.reload_config()
-    return path
-
+from ..numba_cache import numba_cache_dir
 
 numba_cache_dir()  # before the kernels below are decorated
 # numba is imported after its cache directory is set:
 from numba import njit  # noqa: E402
 
-__all__ = ["pack", "mlp_forward", "hybrid_tick", "FusedMLP", "numba_cache_dir"]
+__all__ = ["pack", "mlp_forward", "hybrid_tick", "FusedMLP"]
 
 
 def pack(W: list[NDArray], b: list[NDArray]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
@@ -133,13 +84,31 @@ class FusedMLP:
     """Single-sample inference through :func:`mlp_forward` (same numbers as the torch module to 1e-6).
 
     ``f(x)`` writes into and returns an internal buffer; ``f(x, out)`` writes into ``out``.
+    With the input layout's block ``offsets`` (:attr:`exo_pin.features.Layout.offsets`),
+    :meth:`hybrid` is the hybrid controller's whole tick, :func:`hybrid_tick`
+    (:class:`exo_pin.networks.base.TickKernel`).
+
+    Parameters
+    ----------
+    W, b : list of arrays
+        The layers' weights (out x in) and biases, scalers folded in
+        (:func:`exo_pin.networks.mlp.folded_layers`).
+    offsets : array of int, optional
+        First columns of the q, qd, qdd and subject blocks of the input row; needed by :meth:`hybrid`.
     """
 
-    def __init__(self, W: list[NDArray], b: list[NDArray]) -> None:
+    def __init__(self, W: list[NDArray], b: list[NDArray], offsets: NDArray | None = None) -> None:
         self.flat, self.shapes = pack(W, b)
         self.work = np.zeros((2, int(self.shapes[:, 0].max())))
         self.out = np.empty(int(self.shapes[-1, 0]))
         self.n_inputs = int(self.shapes[0, 1])
+        self.offsets = offsets
 
     def __call__(self, x: NDArray[np.float64], out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
         return mlp_forward(self.flat, self.shapes, x, self.work, self.out if out is None else out)
+
+    def hybrid(self, q_d: NDArray, qd_d: NDArray, qdd_d: NDArray, subject: NDArray, q: NDArray, v: NDArray,
+               kp: NDArray, kv: NDArray, x: NDArray, ff: NDArray, fb: NDArray, tau: NDArray) -> None:
+        """One hybrid tick, network and PD in one compiled call (:func:`hybrid_tick`); fills x, ff, fb, tau."""
+        hybrid_tick(self.flat, self.shapes, self.offsets, q_d, qd_d, qdd_d, subject, q, v, kp, kv, x, self.work, ff, fb,
+                    tau)

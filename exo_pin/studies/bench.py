@@ -16,7 +16,6 @@ of example-robot-data (a network of the same hidden sizes, untrained: only its c
 from __future__ import annotations
 
 import os
-import platform
 import time
 import timeit
 from collections.abc import Callable
@@ -25,7 +24,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["time_us", "machine_info", "tick_cases", "per_tick", "batched", "throughput", "run_bench", "format_bench"]
+from ..provenance import machine_info
+
+__all__ = ["time_us", "tick_cases", "per_tick", "batched", "throughput", "run_bench", "format_bench"]
 
 BATCH_SIZES = (1, 16, 256, 1024, 4096, 16384, 65536)
 
@@ -40,27 +41,6 @@ def time_us(fn: Callable[[], object], repeat: int = 5, min_s: float = 0.05) -> f
             break
         number *= 2
     return min(timer.repeat(repeat=repeat, number=number)) / number * 1e6
-
-
-def machine_info() -> dict:
-    """CPU model, cores, threads and library versions."""
-    from importlib.metadata import version
-
-    import onnxruntime
-    import torch
-
-    cpu = platform.processor() or "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    cuda = torch.cuda.get_device_name(0) if torch.cuda.is_available() else None
-    return {"cpu": cpu, "cores": os.cpu_count(), "torch_threads": torch.get_num_threads(), "cuda": cuda,
-            "python": platform.python_version(), "numpy": np.__version__, "pinocchio": pin.__version__,
-            "torch": torch.__version__, "onnxruntime": onnxruntime.__version__, "numba": version("numba")}
 
 
 def _state(robot, seed: int = 0):
@@ -80,25 +60,22 @@ def _network_for(robot, net=None, name: str = "paper"):
 
     import torch
 
-    from .features import Layout
-    from .network import MODELS, CheckpointError, InverseDynamicsNet, load_pretrained
+    from ..errors import CheckpointError
+    from ..networks.checkpoint import load_pretrained
+    from ..networks.registry import build
 
     if net is None and robot.subject is not None and robot.nv == 7:
         try:
             net = load_pretrained(name)[0]
         except CheckpointError:
             net = None
-    if net is None and name == "lagrangian":
-        from .lagrangian import LagrangianNet
-
-        torch.manual_seed(0)
-        return LagrangianNet(robot.nv, MODELS[name], armature=robot.armature).eval()
     if net is None:
         torch.manual_seed(0)
-        layout = Layout(robot.nv)
-        net = InverseDynamicsNet(MODELS[name], n_inputs=layout.n_inputs, n_outputs=layout.n_outputs)
-        net.set_scalers(np.full(layout.n_inputs, -5.0), np.full(layout.n_inputs, 5.0),
-                        np.full(layout.n_outputs, -50.0), np.full(layout.n_outputs, 50.0))
+        net = build(name, robot.nv, scaler="minmax", armature=robot.armature)
+        ni, no = net.n_inputs, net.n_outputs
+        net.fit_scalers({"x_min": np.full(ni, -5.0), "x_max": np.full(ni, 5.0), "y_min": np.full(no, -50.0),
+                         "y_max": np.full(no, 50.0), "x_mean": np.zeros(ni), "x_sd": np.full(ni, 5.0),
+                         "y_mean": np.zeros(no), "y_sd": np.full(no, 50.0)})
     return copy.deepcopy(net).float().eval()
 
 
@@ -109,10 +86,11 @@ def tick_cases(robot, net=None, tmpdir: str | Path | None = None) -> dict[str, C
     import onnxruntime
     import torch
 
-    from .controllers import ComputedTorque, Reference
-    from .controllers.pd import Hybrid
-    from .features import Layout
-    from .network import FastMLP, export_onnx, export_torchscript
+    from ..controllers import ComputedTorque, Reference
+    from ..controllers.pd import Hybrid
+    from ..features import Layout
+    from ..networks.checkpoint import export_onnx, export_torchscript
+    from ..networks.mlp import FastMLP
 
     model, data = robot.model, robot.model.createData()
     q, v, a = _state(robot)
@@ -140,7 +118,7 @@ def tick_cases(robot, net=None, tmpdir: str | Path | None = None) -> dict[str, C
 
     with tempfile.TemporaryDirectory(prefix="exo_pin_bench_", dir=tmpdir) as tmp:  # loaded into memory, then removed
         ts = torch.jit.load(str(export_torchscript(net, Path(tmp) / "net.pt")))
-        # The ONNX graph is exported in float64 (exo_pin.network.export_onnx): fed float64.
+        # The ONNX graph is exported in float64 (exo_pin.networks.checkpoint.export_onnx): fed float64.
         sess = onnxruntime.InferenceSession(str(export_onnx(net.double(), Path(tmp) / "net.onnx")),
                                             providers=["CPUExecutionProvider"])
     net.float()  # our own copy: the float64 graph is exported, torch times float32
@@ -175,7 +153,7 @@ def batched(robot, net=None, sizes=BATCH_SIZES, threads: int | None = None) -> d
     import onnxruntime
     import torch
 
-    from .network import export_onnx
+    from ..networks.checkpoint import export_onnx
 
     threads = threads or os.cpu_count() or 1
     net = _network_for(robot, net)
@@ -224,15 +202,15 @@ def throughput(seconds: float = 2.0) -> dict[str, float]:
     """Samples per second of data generation (batched CTC, one process) and of training steps."""
     import torch
 
-    from .controllers.ctc import ctc_batch
-    from .features import LEG
-    from .model import load_subject
-    from .motions import paper_motion
-    from .network import InverseDynamicsNet
-    from .stack import RobotStack
-    from .subject import Subject
-    from .train import train_lm
-    from .trajectory import Trajectory
+    from ..controllers.ctc import ctc_batch
+    from ..features import LEG
+    from ..model import load_subject
+    from ..motion.movements import paper_motion
+    from ..motion.trajectory import Trajectory
+    from ..networks.mlp import InverseDynamicsNet
+    from ..stack import RobotStack
+    from ..subject import Subject
+    from ..training.optimizers import train_lm
 
     robots = [load_subject(Subject.from_imperial(h, w), geometry=False) for h in (60, 70) for w in (150, 200)]
     stack = RobotStack(robots)
@@ -274,7 +252,7 @@ def run_bench(quick: bool = False, progress: bool = True) -> dict:
     """The whole benchmark: leg and Panda, per tick and batched, and throughput."""
     from tqdm import tqdm
 
-    from .model import load_example_robot, load_subject
+    from ..model import load_example_robot, load_subject
 
     sizes = (1, 256, 4096) if quick else BATCH_SIZES
     robots = {"leg": lambda: load_subject(geometry=False), "panda": lambda: load_example_robot("panda", geometry=False)}
@@ -313,7 +291,7 @@ def run_bench(quick: bool = False, progress: bool = True) -> dict:
 def format_bench(res: dict) -> str:
     """Markdown tables of a :func:`run_bench` result (:func:`exo_pin.report.markdown_table`: times at
     four significant digits, a missing case as ``n/a``)."""
-    from .report import markdown_table  # the ground-floor table builder (no package imports)
+    from ..report import markdown_table  # the ground-floor table builder (no package imports)
 
     m = res["machine"]
     lines = [f"Machine: {m['cpu']}, {m['cores']} cores, torch {m['torch']} ({m['torch_threads']} threads), "

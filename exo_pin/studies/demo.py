@@ -18,12 +18,12 @@ from pathlib import Path
 
 import numpy as np
 
-from . import dynamics as dyn
-from .friction import plot_figure4
-from .model import load_subject
-from .motions import DEFAULT_SPEED_DEG_S, MODES
-from .resources import JOINT_NAMES
-from .subject import Subject
+from .. import dynamics as dyn
+from ..friction import plot_figure4
+from ..model import load_subject
+from ..motion.movements import DEFAULT_SPEED_DEG_S, MODES
+from ..resources import JOINT_NAMES
+from ..subject import Subject
 
 __all__ = ["run_demo", "CONTROL_RATE_HZ"]
 
@@ -89,6 +89,9 @@ def run_demo(subject: Subject, coefficients: str, output: Path, robustness: bool
     _say("[4/7] the paper's Figure 4 (friction model)")
     plot_figure4(output / "figure4_friction.png")
 
+    from ..controllers import CONTROLLERS
+    from ..stability import stability_report
+    from ..view import replay
     from .compare import (
         COMPARE_MODES,
         max_error_table,
@@ -98,9 +101,6 @@ def run_demo(subject: Subject, coefficients: str, output: Path, robustness: bool
         run_robustness,
         write_report,
     )
-    from .controllers import CONTROLLERS
-    from .stability import stability_report
-    from .view import replay
 
     speed, rate = DEFAULT_SPEED_DEG_S, CONTROL_RATE_HZ
     _say(f"[5/7] the controller comparison: {len(CONTROLLERS)} controllers x {len(MODES)} movements at "

@@ -27,33 +27,42 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
-from .dataset.store import Dataset
-from .network import InverseDynamicsNet
-from .paper import PAPER_SPLIT
+from ..dataset.store import Dataset
+from ..errors import ExoPinError
+from ..networks.base import InverseDynamicsModel
+from ..paper import PAPER_SPLIT
 
 __all__ = ["fit_scalers", "joint_loss_weights", "train_lm", "train_adam", "evaluate", "plot_curves", "History"]
 
 
-def fit_scalers(net: InverseDynamicsNet, ds: Dataset) -> None:
-    """Set the network's scalers from the whole data set: its ranges (``minmax``) or moments (``standard``)."""
-    if net.scaler == "minmax":
-        net.set_scalers(*ds.ranges())
+def fit_scalers(net: InverseDynamicsModel, ds: Dataset) -> None:
+    """Set the network's scalers from the whole data set: its ranges or its moments, as the network asks.
+
+    Parameters
+    ----------
+    net : InverseDynamicsModel
+        Its ``scaler_statistics`` says which (:class:`~exo_pin.networks.base.InverseDynamicsModel`).
+    ds : Dataset
+        The training store.
+    """
+    if net.scaler_statistics == "ranges":
+        net.fit_scalers(dict(zip(("x_min", "x_max", "y_min", "y_max"), ds.ranges())))
     else:
-        net.set_standard_scalers(*ds.moments())
+        net.fit_scalers(dict(zip(("x_mean", "x_sd", "y_mean", "y_sd"), ds.moments())))
 
 
-def joint_loss_weights(net: InverseDynamicsNet, y_sd: NDArray, loss: str = "nmse") -> NDArray[np.float64]:
+def joint_loss_weights(net: InverseDynamicsModel, y_sd: NDArray, loss: str = "nmse") -> NDArray[np.float64]:
     """Per-joint weights of the squared error on scaled outputs.
 
     ``mse``: 1 (the paper's: MSE of the scaled outputs, so min-max scaling weights joints by
     their ranges); ``nmse``: each joint's error divided by a torque variance, ``y_sd`` squared
-    (N m; training passes the paper grid's, :func:`~exo_pin.training_run.nmse_normaliser`, so
+    (N m; training passes the paper grid's, :func:`~exo_pin.training.run.nmse_normaliser`, so
     the loss is the reported NMSE), whatever the scaler. Normalised to mean 1.
     """
     if loss == "mse":
         return np.ones(net.n_outputs)
     if loss != "nmse":
-        raise ValueError(f"loss: expected mse or nmse, got {loss!r}")
+        raise ExoPinError(f"loss: expected mse or nmse, got {loss!r}")
     var = (np.asarray(y_sd, dtype=np.float64) * net.y_scale.cpu().double().numpy()) ** 2
     w = np.where(var > 0, 1.0 / np.where(var > 0, var, 1.0), 0.0)
     return w / w[w > 0].mean()
@@ -105,7 +114,7 @@ def _load_state(path: str | Path | None, expect: dict) -> dict | None:
     return state
 
 
-def _mse(net: InverseDynamicsNet, xn: torch.Tensor, yn: torch.Tensor, weights: torch.Tensor | None = None,
+def _mse(net: InverseDynamicsModel, xn: torch.Tensor, yn: torch.Tensor, weights: torch.Tensor | None = None,
          chunk: int = 1 << 16) -> float:
     with torch.no_grad():
         total = 0.0
@@ -115,7 +124,7 @@ def _mse(net: InverseDynamicsNet, xn: torch.Tensor, yn: torch.Tensor, weights: t
     return total / (xn.shape[0] * yn.shape[1])
 
 
-def train_lm(net: InverseDynamicsNet, train: tuple, val: tuple, test: tuple | None = None, *, epochs: int = 1000,
+def train_lm(net: InverseDynamicsModel, train: tuple, val: tuple, test: tuple | None = None, *, epochs: int = 1000,
              mu: float = 1e-3, mu_dec: float = 0.1, mu_inc: float = 10.0, mu_max: float = 1e10,
              max_fail: int = 6, min_grad: float = 1e-7, chunk: int = 2048, progress: bool = True,
              time_limit_s: float | None = None, joint_weights: NDArray | None = None,
@@ -255,7 +264,7 @@ def _cosine_lr(step: int, total: int, lr: float, warmup: float = 0.05, elapsed: 
     return lr * (1e-4 + (1 - 1e-4) * 0.5 * (1 + math.cos(math.pi * frac)))
 
 
-def train_adam(net: InverseDynamicsNet, ds: Dataset, *, epochs: int = 4, batch_size: int = 2048, lr: float = 3e-3,
+def train_adam(net: InverseDynamicsModel, ds: Dataset, *, epochs: int = 4, batch_size: int = 2048, lr: float = 3e-3,
                seed: int = 0, val: tuple | None = None, test: tuple | None = None, stride: int = 1,
                rows_per_read: int = 1 << 18, progress: bool = True, time_limit_s: float | None = None,
                joint_weights: NDArray | None = None, family_weights: NDArray | None = None,
@@ -277,12 +286,12 @@ def train_adam(net: InverseDynamicsNet, ds: Dataset, *, epochs: int = 4, batch_s
     rng = np.random.default_rng(seed)
     torch.manual_seed(seed)
     opt = torch.optim.Adam(net.parameters(), lr=lr)
-    dtype = net.layers[0].weight.dtype
+    dtype = net.weights_dtype
     n_blocks = ds.n_blocks(rows_per_read)
     share = 1.0
     if family_stride is not None:  # the rows an epoch keeps, for the schedule's length
         counts = ds.families()
-        from .dataset.plan import FAMILIES
+        from ..dataset.plan import FAMILIES
 
         share = sum(n / family_stride[FAMILIES.index(f)] for f, n in counts.items()) / max(1, len(ds))
     total_steps = max(1, epochs * (int(len(ds) * share * PAPER_SPLIT[0] / stride) // batch_size + n_blocks))
@@ -363,11 +372,11 @@ def train_adam(net: InverseDynamicsNet, ds: Dataset, *, epochs: int = 4, batch_s
     return hist
 
 
-def evaluate(net: InverseDynamicsNet, x: NDArray, y: NDArray, normaliser: NDArray | None = None) -> dict:
+def evaluate(net: InverseDynamicsModel, x: NDArray, y: NDArray, normaliser: NDArray | None = None) -> dict:
     """Per-joint RMSE (N m) and normalised MSE on (x, y).
 
     NMSE divides each joint's MSE by ``normaliser`` (a torque variance per joint, N^2 m^2: the
-    paper grid's test split, :func:`~exo_pin.training_run.nmse_normaliser`), or by the
+    paper grid's test split, :func:`~exo_pin.training.run.nmse_normaliser`), or by the
     variance of ``y`` itself when none is given (``nmse_by`` says which).
     """
     names = net.layout.output_names

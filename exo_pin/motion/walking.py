@@ -28,8 +28,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import ExoPinError
-from .resources import JOINT_NAMES, rom_limits
+from ..errors import ExoPinError
+from ..resources import JOINT_NAMES, rom_limits
 from .trajectory import Trajectory
 
 __all__ = ["SPEED_CLASSES", "NOMINAL_LEG_M", "HARMONICS", "TIMING_SHIFT", "GaitCurves", "gait_table",

@@ -4,12 +4,12 @@
 integrator; :func:`write_report` writes the tables (ours beside the paper's Tables 6-7, from
 :mod:`exo_pin.paper`), the figures and a Markdown report, every table through
 :func:`exo_pin.report.markdown_table`. The paper does not say at which joint speed Tables 6-7
-were measured; the default :data:`exo_pin.motions.DEFAULT_SPEED_DEG_S` (Table 2's fastest,
+were measured; the default :data:`exo_pin.motion.movements.DEFAULT_SPEED_DEG_S` (Table 2's fastest,
 100 deg/s, the hardest) is our choice, and ``speed_deg_s`` changes it. So are the held-out
 subjects of the robustness scenarios (65 in / 195 lb, 72 in / 155 lb: off Table 2's grid).
 
 Beyond the paper, the movement ``walking`` (:data:`COMPARE_MODES`) runs every controller on the
-normative mean walking curves (:func:`exo_pin.walking.walking_motion`) of the slow and the fast
+normative mean walking curves (:func:`exo_pin.motion.walking.walking_motion`) of the slow and the fast
 class, scaled to the subject's leg: Table 6-style rows, without paper values (it has none).
 """
 
@@ -21,17 +21,17 @@ from pathlib import Path
 
 import numpy as np
 
-from .controllers import CONTROLLERS, make_controller
-from .errors import ExoPinError
-from .model import load_subject
-from .motions import DEFAULT_SPEED_DEG_S, MODES, paper_motion
-from .paper import TABLE6 as PAPER_TABLE6  # re-exported: Table 6 as printed
-from .paper import TABLE7 as PAPER_TABLE7  # re-exported: Table 7 as printed
-from .paper import TABLES_6_7
-from .report import fmt, markdown_table  # markdown_table re-exported: the one table builder
-from .simulate import Plant, SimResult, simulate
-from .subject import DEFAULT_SUBJECT, Subject
-from .trajectory import Trajectory
+from ..controllers import CONTROLLERS, make_controller
+from ..errors import ExoPinError
+from ..model import load_subject
+from ..motion.movements import DEFAULT_SPEED_DEG_S, MODES, paper_motion
+from ..motion.trajectory import Trajectory
+from ..paper import TABLE6 as PAPER_TABLE6  # re-exported: Table 6 as printed
+from ..paper import TABLE7 as PAPER_TABLE7  # re-exported: Table 7 as printed
+from ..paper import TABLES_6_7
+from ..report import fmt, markdown_table  # markdown_table re-exported: the one table builder
+from ..simulate import Plant, SimResult, simulate
+from ..subject import DEFAULT_SUBJECT, Subject
 
 __all__ = ["COMPARE_MODES", "WALKING_CLASSES", "WALKING_SECONDS", "movement_trajectories", "robustness_movements",
            "estimate_table",
@@ -59,7 +59,7 @@ def movement_trajectories(mode: str, subject: Subject, speed_deg_s: float = DEFA
     (``walking`` gives ``walking_slow`` and ``walking_fast``, ``walking_seconds`` long, scaled to
     ``subject``'s leg; ``walking_slow`` or ``walking_fast`` alone gives that one)."""
     if mode == "walking" or mode.removeprefix("walking_") in WALKING_CLASSES:
-        from .walking import leg_length_m, walking_motion
+        from ..motion.walking import leg_length_m, walking_motion
 
         if not (walking_seconds > 0 and np.isfinite(walking_seconds)):
             raise ExoPinError(f"walking_seconds: must be positive, got {walking_seconds!r}")
@@ -87,11 +87,11 @@ def run_comparison(subject: Subject = DEFAULT_SUBJECT, controllers=tuple(CONTROL
     from the common tuning procedure (:mod:`exo_pin.controllers.tuning`). ``net``: the hybrid's
     network (a shipped name, a folder or a network; default the shipped ``paper``).
     """
-    from .controllers.pd import resolve_network
+    from ..networks import resolve
 
     robot = load_subject(subject, coefficients, geometry=False)
     out: dict[str, dict[str, SimResult]] = {}
-    net = resolve_network(net) if "hybrid" in controllers else None
+    net = resolve(net) if "hybrid" in controllers else None
     trajs = {k: v for mode in modes
              for k, v in movement_trajectories(mode, subject, speed_deg_s, control_rate_hz, walking_seconds).items()}
     bar = _progress(len(trajs) * len(controllers), "compare", progress)
@@ -139,12 +139,12 @@ def run_robustness(scenarios=ROBUSTNESS_SCENARIOS, subject: Subject = DEFAULT_SU
     walking is scaled to each scenario's subject). The controllers always use the nominal model
     of the scenario's subject; the plant differs.
     """
-    from .controllers.pd import resolve_network
+    from ..networks import resolve
 
     if mode == "walking":
         raise ExoPinError("mode: the robustness study runs one movement; name walking_slow or walking_fast")
     out: dict[str, dict[str, dict]] = {}
-    net = resolve_network(net) if "hybrid" in controllers else None
+    net = resolve(net) if "hybrid" in controllers else None
     bar = _progress(len(scenarios) * len(controllers), f"robustness {mode}", progress)
     for sc in scenarios:
         who = sc.subject or subject

@@ -15,8 +15,9 @@ import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from .dataset.plan import GenerationConfig
-from .training_run import TrainOptions
+from ..dataset.plan import GenerationConfig
+from ..provenance import machine_info
+from .run import TrainOptions
 
 __all__ = ["Recipe", "RECIPES", "TRAINING_SET", "reproduce"]
 
@@ -79,10 +80,10 @@ def reproduce(name: str, work: str | Path, output: str | Path | None = None, wor
     Every stage resumes: a rerun after an interruption continues where it stopped. Returns the
     training report with the stages' wall times added.
     """
-    from .dataset.evalsets import build_evalsets
-    from .dataset.run import generate
-    from .errors import ExoPinError
-    from .training_run import run_training
+    from ..dataset.evalsets import build_evalsets
+    from ..dataset.run import generate
+    from ..errors import ExoPinError
+    from .run import run_training
 
     if name not in RECIPES:
         raise ExoPinError(f"reproduce: expected one of {', '.join(RECIPES)}, got {name!r}")
@@ -110,12 +111,6 @@ def reproduce(name: str, work: str | Path, output: str | Path | None = None, wor
     sidecar = out / "model.json"
     meta = json.loads(sidecar.read_text(encoding="utf-8"))
     meta["reproduce"] = {"command": recipe.command(), "stages": [GENERATE_COMMAND, "exo-pin evalsets",
-                         f"exo-pin train {recipe.train_args}"], "seconds": times, "machine": _machine()}
+                         f"exo-pin train {recipe.train_args}"], "seconds": times, "machine": machine_info()}
     sidecar.write_text(json.dumps(meta, indent=2), encoding="utf-8")
     return report
-
-
-def _machine() -> dict:
-    from .bench import machine_info
-
-    return machine_info()

@@ -4,39 +4,36 @@ The forms (what ``exo-pin track --trajectory`` accepts):
 
 * ``paper:MODE:SPEED`` — Fig 10's range-of-motion movement ``MODE`` (``sequential`` or
   ``simultaneous``) at the joint speed ``SPEED`` deg/s (Table 2 has 10 ... 100), by
-  :func:`exo_pin.motions.paper_motion`;
+  :func:`exo_pin.motion.movements.paper_motion`;
 * ``gait:SEED[:SECONDS]`` — a gait-speed motion beyond the paper, by
-  :func:`exo_pin.motions.gait_motion` (default duration that function's);
+  :func:`exo_pin.motion.movements.gait_motion` (default duration that function's);
 * ``walking:CLASS_OR_SPEED[:SECONDS]`` — normative walking (real gait data) at a class
   (``slow``, ``fast``) or a speed in m/s, scaled to the subject's leg length, by
-  :func:`exo_pin.walking.walking_motion` (default 5 s);
+  :func:`exo_pin.motion.walking.walking_motion` (default 5 s);
 * ``normative:SEED[:SECONDS]`` — a member of the normative walking family (the ``generate
-  --gait normative:N`` motions), by :func:`exo_pin.walking.normative_motion` (default 4 s);
+  --gait normative:N`` motions), by :func:`exo_pin.motion.walking.normative_motion` (default 4 s);
 * anything else — the path of a trajectory CSV (``docs/conventions.md``), by
-  :func:`exo_pin.trajectory.read_csv`, checked against the leg's range of motion.
+  :func:`exo_pin.motion.files.read_csv`, checked against the leg's range of motion.
 
 What a reference outside the range of motion gets (``exo-pin track --limits``) is
 :func:`apply_limits`'s: ``refuse`` (a file more than 10 deg out is refused on reading),
 ``warn`` (tracked as given, its excess reported) or ``clip`` (saturated smoothly inside by
-:func:`exo_pin.trajectory.clip_to_limits`).
+:func:`exo_pin.motion.limits.clip_to_limits`).
 """
 
 from __future__ import annotations
 
 import math
 
-from .errors import ExoPinError
-from .motions import MODES, gait_motion, paper_motion
-from .resources import JOINT_NAMES, rom_limits
-from .subject import Subject
-from .trajectory import CLIP_MARGIN_RAD, LIMIT_MARGIN_RAD, Trajectory, clip_to_limits, limit_excess, read_csv
+from ..errors import ExoPinError
+from ..subject import Subject
+from .files import read_csv
+from .limits import LIMIT_MARGIN_RAD
+from .movements import MODES, gait_motion, paper_motion
+from .trajectory import Trajectory
 from .walking import NOMINAL_LEG_M, leg_length_m, normative_motion, parse_speed, walking_motion
 
-__all__ = ["reference_from_spec", "apply_limits", "LIMIT_MODES"]
-
-LIMIT_MODES = ("refuse", "clip", "warn")
-"""What a reference outside the range of motion gets (``exo-pin track --limits``); the first is the default."""
-
+__all__ = ["reference_from_spec"]
 
 def reference_from_spec(spec: str, rate_hz: float = 1000.0, what: str = "trajectory",
                         subject: Subject | None = None, check_limits: bool = True) -> Trajectory:
@@ -52,7 +49,7 @@ def reference_from_spec(spec: str, rate_hz: float = 1000.0, what: str = "traject
 
     Raises:
         ValueError: a malformed ``paper:`` or ``gait:`` spec, an unknown mode, a non-positive
-            speed or rate; :class:`~exo_pin.trajectory.TrajectoryFileError` (a ``ValueError``)
+            speed or rate; :class:`~exo_pin.errors.TrajectoryFileError` (a ``ValueError``)
             for an unreadable or malformed file.
     """
     if spec.startswith("paper:"):
@@ -102,38 +99,3 @@ def reference_from_spec(spec: str, rate_hz: float = 1000.0, what: str = "traject
         except ExoPinError as exc:
             raise ExoPinError(f"{what}: {exc}") from None
     return read_csv(spec, limits_margin_rad=LIMIT_MARGIN_RAD if check_limits else None)
-
-
-def apply_limits(trajectory: Trajectory, mode: str = "refuse", margin_rad: float = CLIP_MARGIN_RAD,
-                 ) -> tuple[Trajectory, dict]:
-    """The reference ``mode`` makes of ``trajectory`` against the leg's range of motion, and a report.
-
-    Args:
-        trajectory: the leg's reference (seven joints).
-        mode: one of :data:`LIMIT_MODES`. ``refuse``: returned as it is (the refusal of a file far
-            outside happens on reading, :func:`reference_from_spec`); ``warn``: returned as it
-            is; ``clip``: saturated smoothly inside the range,
-            :func:`exo_pin.trajectory.clip_to_limits` with ``margin_rad``.
-        margin_rad: the clip's band inside each limit, rad (default 2 deg).
-
-    Returns:
-        ``(reference, report)``; the report, for ``metrics.json``'s ``reference_limits``, is
-        ``{"mode": mode, "joints": {...}}`` with, for each joint outside the range (``refuse``,
-        ``warn``) or changed by the clip (``clip``, which adds ``margin_deg``), keyed ``q1`` ...
-        ``q7``: its ``name``, ``lower_deg`` and ``upper_deg``, ``max_excess_deg`` (how far beyond
-        the range it goes), ``samples``, ``fraction`` and ``duration_s`` (of the samples outside,
-        or changed) and, for ``clip``, ``max_cut_deg`` (the largest change, deg).
-    """
-    if mode not in LIMIT_MODES:
-        raise ExoPinError(f"limits: expected one of {', '.join(LIMIT_MODES)}, got {mode!r}")
-    lo, hi = rom_limits()
-    if mode == "clip":
-        trajectory, clip = clip_to_limits(trajectory, lo, hi, margin_rad)
-        joints, extra = clip["joints"], {"margin_deg": clip["margin_deg"]}
-    else:
-        joints, extra = limit_excess(trajectory, lo, hi), {}
-    for key, entry in joints.items():
-        j = int(key[1:]) - 1
-        joints[key] = {"name": JOINT_NAMES[j], "lower_deg": math.degrees(lo[j]), "upper_deg": math.degrees(hi[j]),
-                       **entry}
-    return trajectory, {"mode": mode, **extra, "joints": joints}

@@ -9,7 +9,7 @@
 * :func:`gait_motion` — beyond the paper: smooth random periodic motions inside the ranges of
   motion at walking-to-running cadences, with knee speeds of several hundred deg/s.
 
-All generators sample at a control rate and return a :class:`~exo_pin.trajectory.Trajectory`
+All generators sample at a control rate and return a :class:`~exo_pin.motion.trajectory.Trajectory`
 with analytic derivatives.
 """
 
@@ -20,10 +20,10 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import ExoPinError
-from .paper import TABLE2_MODES as MODES
-from .paper import TABLE2_SPEEDS_DEG_S
-from .resources import JOINT_NAMES, rom_limits
+from ..errors import ExoPinError
+from ..paper import TABLE2_MODES as MODES
+from ..paper import TABLE2_SPEEDS_DEG_S
+from ..resources import JOINT_NAMES, rom_limits
 from .trajectory import Trajectory
 
 __all__ = [

@@ -1,6 +1,6 @@
 """The Lagrangian model's allocation-free single-sample path, compiled with numba.
 
-:func:`lagrangian_forward` evaluates :class:`~exo_pin.lagrangian.LagrangianNet` for one input
+:func:`lagrangian_forward` evaluates :class:`~exo_pin.networks.lagrangian.LagrangianNet` for one input
 row in one call (trunk with its forward-mode Jacobian, the heads, L and dL/dq, the
 Euler-Lagrange torque and the friction), into preallocated buffers: what the hybrid calls once
 per control tick. Same numbers as the torch module to 1e-9 in float64 (tested).
@@ -13,7 +13,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from .fastpath import numba_cache_dir
+from ..features import pack_into
+from ..numba_cache import numba_cache_dir
 
 numba_cache_dir()  # before numba compiles anything
 from numba import njit  # noqa: E402
@@ -61,7 +62,7 @@ def lagrangian_forward(flat, shapes, heads, scal, arm, sub_mean, sub_sd, fric, l
 
     ``offsets``: the first columns of the q, qd, qdd and subject blocks of ``x``
     (:attr:`exo_pin.features.Layout.offsets`); ``flat``/``shapes``: the trunk's layers packed
-    (W row-major, then b), :func:`exo_pin.fastpath.pack`;
+    (W row-major, then b), :func:`exo_pin.networks.mlp_kernel.pack`;
     ``heads``: Wd (n x H), bd, Wl (m x H), bl, Wv (H), bv, packed in that order; ``scal``: m_scale,
     v_scale, min_diag; ``fric``: (4, n) T_brk, T_C, f, omega_brk. Scratch: ``h`` (2, H), ``dh``
     (2, H, n), ``L`` and ``Ld`` (n, n), ``dL`` (n, n, n), ``tmp`` (6, n).
@@ -173,14 +174,15 @@ def lagrangian_forward(flat, shapes, heads, scal, arm, sub_mean, sub_sd, fric, l
 
 
 class FusedLagrangian:
-    """Single-sample inference of a :class:`~exo_pin.lagrangian.LagrangianNet` through
+    """Single-sample inference of a :class:`~exo_pin.networks.lagrangian.LagrangianNet` through
     :func:`lagrangian_forward`; ``f(x)`` writes into and returns an internal buffer, ``f(x, out)``
-    into ``out``. The weights are copied (float64): the torch module is not kept."""
+    into ``out``; :meth:`hybrid` adds the hybrid's PD (:class:`exo_pin.networks.base.TickKernel`).
+    The weights are copied (float64): the torch module is not kept."""
 
     def __init__(self, net) -> None:
         import torch
 
-        from .fastpath import pack
+        from .mlp_kernel import pack
 
         with torch.no_grad():
             W = [layer.weight.double().numpy().copy() for layer in net.trunk]
@@ -209,3 +211,13 @@ class FusedLagrangian:
         return lagrangian_forward(self.flat, self.shapes, self.heads, self.scal, self.arm, self.sub_mean, self.sub_sd,
                                   self.fric, self.low_rows, self.low_cols, self.offsets, x, self.h, self.dh, self.L, self.dL,
                                   self.Ld, self.tmp, self.out if out is None else out)
+
+    def hybrid(self, q_d: NDArray, qd_d: NDArray, qdd_d: NDArray, subject: NDArray, q: NDArray, v: NDArray,
+               kp: NDArray, kv: NDArray, x: NDArray, ff: NDArray, fb: NDArray, tau: NDArray) -> None:
+        """One hybrid tick: the model's kernel on the packed input row, then the PD; fills x, ff, fb, tau."""
+        pack_into(x, q_d, qd_d, qdd_d, subject)
+        self(x, ff)
+        np.subtract(q_d, q, out=fb)
+        fb *= kp
+        fb += kv * (qd_d - v)
+        np.add(ff, fb, out=tau)

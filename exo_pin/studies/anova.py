@@ -20,14 +20,14 @@ from pathlib import Path
 
 import numpy as np
 
-from .controllers import make_controller
-from .errors import ExoPinError
-from .model import load_subject
-from .motions import DEFAULT_SPEED_DEG_S, paper_motion
-from .paper import TABLE2_HEIGHTS_IN, TABLE2_WEIGHTS_LB
-from .report import markdown_table
-from .simulate import Plant, simulate
-from .subject import DEFAULT_HEIGHT_IN, DEFAULT_WEIGHT_LB, Subject
+from ..controllers import make_controller
+from ..errors import ExoPinError
+from ..model import load_subject
+from ..motion.movements import DEFAULT_SPEED_DEG_S, paper_motion
+from ..paper import TABLE2_HEIGHTS_IN, TABLE2_WEIGHTS_LB
+from ..report import markdown_table
+from ..simulate import Plant, simulate
+from ..subject import DEFAULT_HEIGHT_IN, DEFAULT_WEIGHT_LB, Subject
 
 __all__ = ["one_way", "two_way", "tracking_errors", "anova_tables", "format_one_way", "format_two_way", "summary_table",
            "anova_report", "write_report", "DEFAULT_FIXED_HEIGHT_IN", "DEFAULT_FIXED_WEIGHT_LB"]
@@ -85,9 +85,9 @@ def tracking_errors(subjects: list[Subject], controller: str = "hybrid", mode: s
     ``net``: the hybrid's network (a shipped name, a folder or a network; default ``paper``)."""
     from tqdm import tqdm
 
-    from .controllers.pd import resolve_network
+    from ..networks import resolve
 
-    opts = {"net": resolve_network(net)} if controller == "hybrid" else {}
+    opts = {"net": resolve(net)} if controller == "hybrid" else {}
     traj = paper_motion(mode, speed_deg_s, control_rate_hz)
     out = []
     for s in tqdm(subjects, desc=f"anova {controller}", unit="subject", disable=not progress, leave=False):
@@ -172,7 +172,7 @@ def anova_report(t: dict, controller: str = "hybrid", mode: str = "simultaneous"
     """
     weights, heights = t["weights_lb"], t["heights_in"]
     lines = [f"# ANOVA of the {controller} controller's tracking error ({mode}, {speed_deg_s:g} deg/s)", "",
-             f"Observations: signed per-sample errors (deg), {t['samples_per_group']} per subject. See exo_pin.anova "
+             f"Observations: signed per-sample errors (deg), {t['samples_per_group']} per subject. See exo_pin.studies.anova "
              "for the caveat on autocorrelated samples.", "",
              "## Summary (F statistics and p-values per joint)", "", summary_table(t), "",
              f"## Table 4: across weights {', '.join(f'{w:g}' for w in weights)} lb at {t['fixed_height_in']:g} in", ""]

@@ -30,7 +30,9 @@ import numpy as np
 import torch
 from torch import nn
 
-from .errors import ExoPinError
+from ..errors import ExoPinError
+from ..features import Layout
+from .base import InverseDynamicsModel
 
 __all__ = ["LagrangianNet", "LagrangianTerms"]
 
@@ -45,8 +47,8 @@ class LagrangianTerms(dict):
     (d(qd^T M qd / 2)/dq), ``dV_dq``, ``friction``, ``V``; tensors with the batch first."""
 
 
-class LagrangianNet(nn.Module):
-    """tau = M(q) qdd + C(q, qd) qd + dV/dq + friction(qd), M = L L^T + armature.
+class LagrangianNet(InverseDynamicsModel):
+    """tau = M(q) qdd + C(q, qd) qd + dV/dq + friction(qd), M = L L^T + armature (kind ``lagrangian``).
 
     Args:
         n: number of joints.
@@ -57,6 +59,9 @@ class LagrangianNet(nn.Module):
         min_diag: floor of L's diagonal (times sqrt(m_scale)): M >= min_diag^2 m_scale + armature.
         subject_mean, subject_sd: standardisation of (height m, mass kg).
     """
+
+    kind = "lagrangian"
+    separates_terms = True
 
     def __init__(self, n: int = 7, hidden: tuple[int, ...] = (64, 64), armature=0.0, m_scale: float = 0.1,
                  v_scale: float = 50.0, min_diag: float = 1e-2, subject_mean=(1.75, 75.0), subject_sd=(0.1, 15.0)):
@@ -92,30 +97,39 @@ class LagrangianNet(nn.Module):
             self.head_low.bias.zero_()
             self.head_v.weight.mul_(0.1)
 
-        from .features import Layout
-
         self.layout = Layout(n)
-        self.scaler = "lagrangian"
         # training's output scaling: y_n = y * y_scale (1 / each joint's torque SD), no offset
         self.register_buffer("y_scale", torch.ones(n, dtype=torch.float64))
 
-    @property
-    def n_inputs(self) -> int:
-        """The layout's inputs (q, qd, qdd, height, mass; :class:`exo_pin.features.Layout`)."""
-        return self.layout.n_inputs
+    @classmethod
+    def create(cls, n_joints: int, hidden: tuple[int, ...], *, scaler: str = "standard",
+               armature: float | np.ndarray = 0.0) -> LagrangianNet:
+        """A fresh model for ``n_joints`` joints with the motors' ``armature`` (it has no ``scaler`` choice)."""
+        return cls(n_joints, hidden, armature=armature)
+
+    @classmethod
+    def from_architecture(cls, arch: dict) -> LagrangianNet:
+        """The model ``arch`` records (its sizes and the armature)."""
+        return cls(int(arch["n_outputs"]), tuple(arch["hidden"]), armature=arch["armature"])
+
+    def architecture(self) -> dict:
+        """``kind`` lagrangian, the sizes, the structure in words and the armature."""
+        return {"kind": "lagrangian", "n_inputs": self.n_inputs, "hidden": list(self.hidden), "n_outputs": self.n_outputs,
+                "activation": "softplus", "n_parameters": self.n_parameters(),
+                "structure": "tau = M qdd + dM/dt qd - d(qd^T M qd / 2)/dq + dV/dq + friction(qd), M = L L^T + armature; "
+                             "L and V from (sin q, cos q, standardised height and mass); eqs 41-43 friction",
+                "armature": self.armature.tolist()}
 
     @property
-    def n_outputs(self) -> int:
-        return self.n
+    def scaler_statistics(self) -> str:
+        """``moments``: the subject's standardisation and each joint's torque SD."""
+        return "moments"
 
-    @property
-    def layers(self) -> nn.ModuleList:
-        """The trunk (what training reads the dtype from)."""
-        return self.trunk
+    def fused(self):
+        """The compiled single-sample kernel (:class:`~exo_pin.networks.lagrangian_kernel.FusedLagrangian`)."""
+        from .lagrangian_kernel import FusedLagrangian
 
-    def n_parameters(self) -> int:
-        """Weights, biases and the friction parameters."""
-        return sum(p.numel() for p in self.parameters())
+        return FusedLagrangian(self)
 
     def fit_scalers(self, stats: dict[str, np.ndarray]) -> None:
         """From column statistics (``x_mean``, ``x_sd``, ``y_sd``; :meth:`Dataset.moments`): the
@@ -229,95 +243,3 @@ class LagrangianNet(nn.Module):
         xw = x.to(self.trunk[0].weight.dtype)
         tau = self.terms(*(xw[:, cols[k]] for k in ("q", "qd", "qdd", "subject")))["tau"]
         return tau.to(x.dtype)
-
-
-def compare_with_model(net: LagrangianNet, robot, trajectory, stride: int = 10) -> dict:
-    """The learned M, gravity and friction beside Pinocchio's for ``robot`` (its subject) along
-    ``trajectory`` (every ``stride``-th sample): M's eigenvalues, the gravity torques, and the
-    friction curves over +-2 rad/s.
-
-    Returns a dict of arrays (``t``, ``eig_model``/``eig_learned`` (n_samples, n), ``gravity_*``,
-    ``v``, ``friction_*``) and a ``summary`` of scalar errors (M's relative Frobenius error, each
-    joint's gravity RMS error, the learned and the model's eqs 41-43 parameters).
-    """
-    import copy
-
-    import pinocchio as pin
-
-    from .dynamics import mass_matrix
-
-    if robot.subject is None:
-        raise ExoPinError("inspect: the robot has no subject (height and mass are the model's inputs)")
-    q = trajectory.q[::stride]
-    n = q.shape[0]
-    data = robot.model.createData()
-    from .features import subject_row
-
-    sub = torch.as_tensor(subject_row(robot.subject)[None]).expand(n, -1)
-    net = copy.deepcopy(net).double()  # the caller's network keeps its dtype
-    with torch.no_grad():
-        t = net.terms(torch.as_tensor(q), torch.zeros(n, net.n, dtype=torch.float64),
-                               torch.zeros(n, net.n, dtype=torch.float64), sub)
-    M_hat, g_hat = t["M"].numpy(), t["dV_dq"].numpy()
-    M = np.array([mass_matrix(robot.model, data, x) for x in q])
-    g = np.array([pin.computeGeneralizedGravity(robot.model, data, x).copy() for x in q])
-    v = np.linspace(-2.0, 2.0, 801)
-    with torch.no_grad():
-        f_hat = net.friction(torch.as_tensor(np.repeat(v[:, None], net.n, axis=1))).numpy()
-    f = robot.friction.torque(np.repeat(v[:, None], net.n, axis=1)) if robot.friction is not None else np.zeros_like(f_hat)
-    rel = np.linalg.norm(M_hat - M, axis=(1, 2)) / np.linalg.norm(M, axis=(1, 2))
-    learned = {k: x.detach().double().numpy().tolist() for k, x in net.friction_parameters().items()}
-    fr = robot.friction
-    model_fr = None if fr is None else {"breakaway_torque": fr.breakaway_torque.tolist(),
-                                        "coulomb_torque": fr.coulomb_torque.tolist(), "viscous": fr.viscous.tolist(),
-                                        "breakaway_velocity": fr.breakaway_velocity.tolist()}
-    return {"t": trajectory.t[::stride], "eig_model": np.linalg.eigvalsh(M), "eig_learned": np.linalg.eigvalsh(M_hat),
-            "gravity_model": g, "gravity_learned": g_hat, "v": v, "friction_model": f, "friction_learned": f_hat,
-            "summary": {"mass_matrix_relative_error": {"median": float(np.median(rel)), "max": float(rel.max())},
-                        "gravity_rms_error_nm": np.sqrt(((g_hat - g) ** 2).mean(axis=0)).tolist(),
-                        "gravity_rms_nm": np.sqrt((g ** 2).mean(axis=0)).tolist(),
-                        "friction_learned": learned, "friction_model": model_fr}}
-
-
-def plot_comparison(result: dict, output) -> list[str]:
-    """Three figures of :func:`compare_with_model`'s result into the folder ``output``: M's
-    eigenvalues, the gravity torques, the friction curves (learned dashed, Pinocchio's solid)."""
-    from pathlib import Path
-
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out = Path(output)
-    out.mkdir(parents=True, exist_ok=True)
-    written = []
-    t, n = result["t"], result["eig_model"].shape[1]
-
-    fig, ax = plt.subplots(figsize=(9, 5))
-    for j in range(n):
-        line, = ax.plot(t, result["eig_model"][:, j], lw=1.0)
-        ax.plot(t, result["eig_learned"][:, j], "--", lw=1.0, color=line.get_color())
-    ax.set_yscale("log")
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel("eigenvalues of M (kg m^2)")
-    ax.set_title("M along the motion: Pinocchio (solid), learned (dashed)")
-    fig.tight_layout()
-    fig.savefig(out / "mass_matrix_eigenvalues.png", dpi=110)
-    plt.close(fig)
-    written.append("mass_matrix_eigenvalues.png")
-    for key, ylabel, name, x, xlabel in (
-            ("gravity", "G{} (N m)", "gravity_torques.png", t, "t (s)"),
-            ("friction", "friction{} (N m)", "friction_curves.png", result["v"], "joint velocity (rad/s)")):
-        fig, axes = plt.subplots(n, 1, figsize=(8, 11), sharex=True)
-        for j, a in enumerate(axes):
-            a.plot(x, result[f"{key}_model"][:, j], lw=1.0, label="Pinocchio / eqs 41-43")
-            a.plot(x, result[f"{key}_learned"][:, j], "--", lw=1.0, label="learned")
-            a.set_ylabel(ylabel.format(j + 1))
-        axes[0].legend(fontsize=8)
-        axes[-1].set_xlabel(xlabel)
-        fig.tight_layout()
-        fig.savefig(out / name, dpi=110)
-        plt.close(fig)
-        written.append(name)
-    return written

@@ -14,21 +14,21 @@ and git commit.
 from __future__ import annotations
 
 import json
-import subprocess
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import torch
 
-from . import __version__
-from .dataset.store import open_dataset
-from .errors import ExoPinError
-from .network import MODELS, InverseDynamicsNet, load, save
-from .paper import PAPER_HIDDEN
-from .train import History, evaluate, fit_scalers, joint_loss_weights, plot_curves, train_adam, train_lm
+from ..dataset.store import open_dataset
+from ..errors import ExoPinError
+from ..networks.checkpoint import load, save
+from ..networks.registry import MODELS, build, model_class
+from ..paper import PAPER_HIDDEN
+from ..provenance import package_provenance
+from .optimizers import History, evaluate, fit_scalers, joint_loss_weights, plot_curves, train_adam, train_lm
 
-__all__ = ["TrainOptions", "run_training", "package_provenance", "evaluate_checkpoint", "metrics_table"]
+__all__ = ["TrainOptions", "run_training", "nmse_normaliser", "evaluate_checkpoint", "metrics_table"]
 
 EVAL_ROWS = 200_000
 
@@ -68,8 +68,8 @@ class TrainOptions:
     lm_time_limit_s: float | None = None
 
     def __post_init__(self) -> None:
-        from .dataset.plan import FAMILIES
-        from .network import SCALERS
+        from ..dataset.plan import FAMILIES
+        from ..networks.mlp import SCALERS
 
         if self.optimizer is not None and self.optimizer not in OPTIMIZERS:
             raise ExoPinError(f"optimizer: expected one of {', '.join(OPTIMIZERS)}, got {self.optimizer!r}")
@@ -94,52 +94,25 @@ class TrainOptions:
 
     @property
     def architecture(self) -> tuple[int, ...]:
-        return tuple(self.hidden) if self.hidden else MODELS[self.model]
+        """The hidden widths: ``hidden``, or those of the named ``model``."""
+        return tuple(self.hidden) if self.hidden else MODELS[self.model].hidden
 
     @property
     def resolved_optimizer(self) -> str:
-        if self.model == "lagrangian":
-            return self.optimizer or "adam"
-        return self.optimizer or ("lm" if self.architecture == PAPER_HIDDEN else "adam")
+        """``optimizer``, or its default: ``lm`` for the paper's architecture where LM applies, else ``adam``."""
+        lm = model_class(self.model).lm_applies and self.architecture == PAPER_HIDDEN
+        return self.optimizer or ("lm" if lm else "adam")
 
     def new_network(self, ds) -> torch.nn.Module:
-        """A fresh network of these options, its scalers (and, for ``lagrangian``, its heads' units
-        and the leg's armature) fitted to the data set ``ds``."""
-        if self.model == "lagrangian":
-            from .lagrangian import LagrangianNet
-            from .model import load_subject
-            from .subject import DEFAULT_SUBJECT
+        """A fresh network of these options, its scalers fitted to the data set ``ds``, with the
+        leg's armature (the motors': no subject dependence) for a kind whose M includes it."""
+        from ..model import load_subject
+        from ..subject import DEFAULT_SUBJECT
 
-            armature = load_subject(DEFAULT_SUBJECT, geometry=False).armature  # the motors'; no subject dependence
-            net = LagrangianNet(ds.layout.nv, self.architecture, armature=armature)
-            net.fit_scalers(dict(zip(("x_mean", "x_sd", "y_mean", "y_sd"), ds.moments())))
-            return net
-        net = InverseDynamicsNet(self.architecture, scaler=self.scaler)
+        armature = load_subject(DEFAULT_SUBJECT, geometry=False).armature
+        net = build(self.model, ds.layout.nv, self.architecture, scaler=self.scaler, armature=armature)
         fit_scalers(net, ds)
         return net
-
-
-def package_provenance() -> dict:
-    """The package version and, when it runs from its own git checkout, the commit (``+dirty``
-    with uncommitted changes). An installed copy (site-packages) records no commit, even inside
-    somebody else's repository."""
-    root = Path(__file__).resolve().parent.parent
-    commit = None
-    try:
-        top = subprocess.run(["git", "-C", str(root), "rev-parse", "--show-toplevel"], capture_output=True, text=True,
-                             timeout=10)
-        ours = top.returncode == 0 and Path(top.stdout.strip()).resolve() == root and (root / "pyproject.toml").is_file()
-        out = ours and subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
-                                      timeout=10)
-        if out and out.returncode == 0:
-            commit = out.stdout.strip()
-            dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
-                                   capture_output=True, text=True, timeout=10)
-            if dirty.returncode == 0 and dirty.stdout.strip():
-                commit += "+dirty"
-    except (OSError, subprocess.SubprocessError):
-        pass
-    return {"version": __version__, "commit": commit}
 
 
 def nmse_normaliser(ds, seed: int = 0) -> dict:
@@ -160,7 +133,7 @@ def _per_family(pairs, dtype=float):
     """One value per :data:`~exo_pin.dataset.plan.FAMILIES` entry (default 1) from (family, value) pairs; None if none."""
     import numpy as np
 
-    from .dataset.plan import FAMILIES
+    from ..dataset.plan import FAMILIES
 
     if not pairs:
         return None
@@ -198,8 +171,8 @@ def run_training(data: str | Path, output: str | Path, opts: TrainOptions = Trai
                   "options": parent_meta.get("options")}
     else:
         net = opts.new_network(ds)
-    if "lm" in optimizer.split("+") and opts.model == "lagrangian":
-        raise ExoPinError("optimizer: LM fits the MLPs; train the Lagrangian model with --optimizer adam")
+    if "lm" in optimizer.split("+") and not net.lm_applies:
+        raise ExoPinError(f"optimizer: LM fits the MLPs; train the {net.kind} model with --optimizer adam")
     if "lm" in optimizer.split("+") and net.n_parameters() > LM_MAX_PARAMETERS:
         raise ExoPinError(f"optimizer: LM needs a {net.n_parameters()}^2 matrix for this network's {net.n_parameters()} "
                           f"weights; use --optimizer adam (LM is for networks up to {LM_MAX_PARAMETERS} weights)")
@@ -264,7 +237,7 @@ def _joined(hists: list[History]) -> History:
 def evaluate_checkpoint(model: str | Path | None, stores: dict[str, str | Path], test: str | Path | None = None,
                         seed: int = 0, max_rows: int = EVAL_ROWS, normaliser: str | Path | None = None) -> dict:
     """Per-joint RMSE and NMSE of a checkpoint on data sets: a shipped network's name, a folder, or
-    ``None`` (the shipped paper network; :func:`~exo_pin.network.load_network`).
+    ``None`` (the shipped paper network; :func:`~exo_pin.networks.checkpoint.load_network`).
 
     ``test``: a training store, scored on its test split (the split :func:`run_training` held
     out with the same ``seed``); ``stores``: whole data sets by name (held-out subjects, speeds,
@@ -272,7 +245,7 @@ def evaluate_checkpoint(model: str | Path | None, stores: dict[str, str | Path],
     paper grid's test-split torque variance: of ``normaliser`` (a store) if given, else the one
     recorded in the checkpoint at training, else (older checkpoints) each set's own variance.
     """
-    from .network import DEFAULT_NETWORK, load_network
+    from ..networks.checkpoint import DEFAULT_NETWORK, load_network
 
     net, meta = load_network(DEFAULT_NETWORK if model is None else model)
     if normaliser is not None:
@@ -291,7 +264,7 @@ def evaluate_checkpoint(model: str | Path | None, stores: dict[str, str | Path],
 
 def metrics_table(metrics: dict, key: str = "nmse") -> str:
     """A Markdown table of one metric (``nmse`` or ``rmse_nm``) per set and joint."""
-    from .report import markdown_table
+    from ..report import markdown_table
 
     names = list(next(iter(metrics.values()))[key]) if metrics else []
     rows = [[name, m["n"], *(m[key][j] for j in names)] for name, m in metrics.items()]

@@ -1,0 +1,9 @@
+"""Joint motions: the trajectory type, its files, limits, and every built-in motion.
+
+* :mod:`.trajectory` — :class:`~exo_pin.motion.trajectory.Trajectory` and its interpolation;
+* :mod:`.files` — CSV reading (one smoothing spline per joint, :mod:`.smoothing`) and writing;
+* :mod:`.limits` — the range of motion: how far a motion leaves it, clipping, the refuse/clip/warn policy;
+* :mod:`.movements` — Fig 10's range-of-motion movements and the random family;
+* :mod:`.walking` — normative walking from real gait data;
+* :mod:`.spec` — the short texts the command line names a motion by (``paper:MODE:SPEED``, ...).
+"""

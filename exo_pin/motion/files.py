@@ -1,0 +1,273 @@
+"""Trajectory CSV files (``docs/conventions.md``): reading, with derivatives where a file has none, and writing.
+
+A CSV has the header ``t,q1,...,q7``; ``t`` in seconds, strictly increasing, uniform or not;
+angles in radians; optional ``qd1..qd7`` (rad/s) and ``qdd1..qdd7`` (rad/s^2); extra columns
+are ignored. Where velocities or accelerations are absent, positions, velocities and
+accelerations all come from one quintic spline per joint (:func:`derive`): the smoothing spline
+cross-validated over the whole record, or the interpolating spline where the samples are exact
+(:mod:`exo_pin.motion.smoothing`); recordings are noisy and sampled at tens to hundreds of hertz,
+and finite differences would amplify the noise. Every derived velocity is held against the
+samples' finite differences (:func:`check_derivatives`). UTF-8 with or without a byte-order
+mark is read, other 8-bit text too. A malformed file is refused with a
+:class:`~exo_pin.errors.TrajectoryFileError` naming the file, the row (as the file's line
+number) and the column, which it also carries as attributes.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..errors import DerivativeCheckError, TrajectoryFileError
+from ..resources import rom_limits
+from .limits import LIMIT_MARGIN_RAD
+from .trajectory import N_JOINTS, Trajectory
+
+__all__ = ["read_csv", "write_csv", "derive", "check_derivatives", "MIN_ROWS_DERIVED"]
+
+MIN_ROWS_DERIVED = 6
+"""Samples a file needs when velocities or accelerations are derived (a quintic spline)."""
+DERIVATIVE_CHECK_FACTOR = 2.0
+"""How far (a ratio either way) a derived velocity's RMS may stand from the finite differences'
+before :func:`check_derivatives` calls the reader wrong."""
+DERIVATIVE_CHECK_SPAN_S = 0.01
+"""Span of the finite differences :func:`check_derivatives` compares with (at least one step)."""
+
+
+def derive(t: NDArray, y: NDArray, progress: bool = False) -> tuple[NDArray, NDArray, NDArray, list]:
+    """Positions, velocities and accelerations of every column of ``y`` from one quintic spline each.
+
+    Each column gets the quintic smoothing spline cross-validated over the whole record, or the
+    interpolating spline where cross-validation finds the samples exact
+    (:func:`exo_pin.motion.smoothing.fit_joint`); all three outputs are that curve and its derivatives at
+    the sample times, so the quintic Hermite of :meth:`Trajectory.resample` reproduces the curve
+    between the samples.
+
+    Returns:
+        ``(y_fit, dy, ddy, fits)``: the curve, its first and second derivatives at ``t`` (each
+        ``y.shape``) and the per-column :class:`~exo_pin.motion.smoothing.SplineFit`.
+    """
+    import os
+    from concurrent.futures import ThreadPoolExecutor
+
+    from .smoothing import SmoothingProblem, fit_joint
+
+    problem = SmoothingProblem(t)
+    workers = max(1, min(os.cpu_count() or 1, y.shape[1], 8))
+    with ThreadPoolExecutor(workers) as pool:  # the compiled kernels release the GIL
+        fits = pool.map(lambda j: fit_joint(t, y[:, j], problem), range(y.shape[1]))
+        if progress:
+            from tqdm import tqdm
+
+            fits = tqdm(fits, total=y.shape[1], desc=f"smoothing {t.size:,} samples", unit="joint", leave=False)
+        fits = list(fits)
+    out = [np.column_stack([f.spline(t, k) for f in fits]) for k in (0, 1, 2)]
+    return out[0], out[1], out[2], fits
+
+
+def _noise_std(y: NDArray) -> NDArray:
+    """Each column's white-noise level from its third differences (robust: median absolute value;
+    var(diff3) = 20 sigma^2 for white noise). A smooth signal adds to it, so it errs high."""
+    d3 = np.diff(y, n=3, axis=0)
+    return 1.4826 * np.median(np.abs(d3 - np.median(d3, axis=0)), axis=0) / math.sqrt(20.0)
+
+
+def check_derivatives(t: NDArray, q: NDArray, qd: NDArray, where: str = "", name: str = "q",
+                      factor: float = DERIVATIVE_CHECK_FACTOR, span_s: float = DERIVATIVE_CHECK_SPAN_S) -> dict[str, dict]:
+    """Hold derived velocities against the samples' own finite differences, per joint.
+
+    The finite differences span about ``span_s`` (at least one step), so noise does not swamp
+    them, and their noise share (the third-difference noise level through the difference) is
+    taken out of their RMS. A joint that moves above that noise must have a derived velocity RMS
+    within ``factor`` of theirs either way; a joint that does not must not move faster than
+    ``factor`` times its noise. Either failure means the differentiation is wrong, not the file.
+
+    Returns:
+        Per joint, keyed ``q1``..: ``derived_rms``, ``finite_difference_rms`` (noise removed),
+        ``noise_rms`` (rad/s) and ``moving``.
+
+    Raises:
+        DerivativeCheckError: naming the first joint that fails, with both RMS values in deg/s.
+    """
+    dt = float(np.median(np.diff(t)))
+    k = max(1, min(int(round(span_s / dt)), t.size - 1))
+    fd = (q[k:] - q[:-k]) / (t[k:] - t[:-k])[:, None]
+    noise = _noise_std(q) * math.sqrt(2.0) / (k * dt) if t.size > 3 else np.zeros(q.shape[1])
+    raw = np.sqrt(np.mean(fd ** 2, axis=0))
+    signal = np.sqrt(np.maximum(raw ** 2 - noise ** 2, 0.0))
+    derived = np.sqrt(np.mean(qd ** 2, axis=0))
+    what, unit = ("acceleration", "deg/s^2") if name == "qd" else ("velocity", "deg/s")
+    report = {}
+    for j in range(q.shape[1]):
+        moving = bool(signal[j] > 3.0 * noise[j] and signal[j] > 1e-6)
+        report[f"{name}{j + 1}"] = {"derived_rms": float(derived[j]), "finite_difference_rms": float(signal[j]),
+                               "noise_rms": float(noise[j]), "moving": moving}
+        ok = (signal[j] / factor <= derived[j] <= factor * signal[j]) if moving else derived[j] <= factor * max(raw[j], 1e-6)
+        if not ok:
+            raise DerivativeCheckError(
+                f"{where}: column {name}{j + 1}: the derived {what}'s RMS, {math.degrees(derived[j]):.4g} {unit}, is not "
+                f"within a factor {factor:g} of the finite differences' ({math.degrees(signal[j] if moving else raw[j]):.4g} "
+                f"{unit} over {k * dt * 1e3:.3g} ms): exo_pin's differentiation failed on this file; please report it",
+                file=where or None, column=f"{name}{j + 1}")
+    return report
+
+
+def _fast_cells(rows: list[list[str]], columns: list[int]) -> NDArray | None:
+    """The cells of ``columns`` as floats, converted by numpy; None where a row is short or a cell is
+    not a finite number (the cell-by-cell loop then finds it and says where)."""
+    try:
+        data = np.array([[row[i] for i in columns] for row in rows[1:]], dtype=str).astype(float)
+    except (IndexError, ValueError):
+        return None
+    if data.ndim != 2 or data.shape[1] != len(columns) or not np.all(np.isfinite(data)):
+        return None
+    return data
+
+
+def _cells(rows: list[list[str]], use: list[str], index: dict[str, int], where: str) -> NDArray:
+    """The cells cell by cell, refusing the first that is not a finite number by row and column."""
+    data = np.empty((len(rows) - 1, len(use)))
+    for r, row in enumerate(rows[1:], start=2):
+        for k, col in enumerate(use):
+            try:
+                value = float(row[index[col]])
+            except (IndexError, ValueError):
+                cell = row[index[col]] if index[col] < len(row) else ""
+                raise TrajectoryFileError(f"{where}: row {r}, column {col}: not a number: {cell!r}",
+                                          file=where, row=r, column=col) from None
+            if not math.isfinite(value):
+                raise TrajectoryFileError(f"{where}: row {r}, column {col}: {value} is not finite", file=where, row=r, column=col)
+            data[r - 2, k] = value
+    return data
+
+
+def read_csv(path: str | Path, limits: tuple[ArrayLike, ArrayLike] | None = None,
+             n_joints: int = N_JOINTS, progress: bool = True,
+             limits_margin_rad: float | None = LIMIT_MARGIN_RAD) -> Trajectory:
+    """Read a trajectory CSV per the conventions.
+
+    Args:
+        path: the file.
+        limits: (lower, upper) joint limits, rad; angles more than ``limits_margin_rad`` beyond
+            them are refused. Defaults to the leg's range of motion
+            (:func:`exo_pin.resources.rom_limits`) when ``n_joints`` is 7.
+        n_joints: number of joint columns.
+        limits_margin_rad: how far beyond ``limits`` an angle may go (default
+            :data:`LIMIT_MARGIN_RAD`, 10 deg); None: angles are not checked against the limits
+            (``exo-pin track --limits clip|warn``, which handle them after reading).
+        progress: a progress bar on stderr while a long recording is smoothed.
+
+    Raises:
+        TrajectoryFileError: missing or unreadable file, missing or duplicated column, too few
+            rows, non-numeric or NaN value, non-increasing or degenerate time steps, angle far
+            outside the limits.
+    """
+    path = Path(path)
+    where = str(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise TrajectoryFileError(f"{where}: cannot read: {exc.strerror or exc}", file=where) from None
+    try:
+        text = raw.decode("utf-8-sig")  # a byte-order mark (Excel's UTF-8 CSV) is not part of "t"
+    except UnicodeDecodeError:
+        text = raw.decode("latin-1")  # numbers are ASCII in any 8-bit encoding; the header says the rest
+    rows = list(csv.reader(text.splitlines()))
+    if not rows:
+        raise TrajectoryFileError(f"{where}: empty file, expected a header t,q1,...,q{n_joints}", file=where, row=1)
+    header = [h.strip() for h in rows[0]]
+    dupes = sorted({h for h in header if h and header.count(h) > 1})
+    if dupes:
+        raise TrajectoryFileError(f"{where}: row 1 (header): column(s) {', '.join(dupes)} appear more than once",
+                                  file=where, row=1, column=dupes[0])
+    need = ["t"] + [f"q{j}" for j in range(1, n_joints + 1)]
+    missing = [c for c in need if c not in header]
+    if missing:
+        raise TrajectoryFileError(f"{where}: row 1 (header): missing column(s) {', '.join(missing)}", file=where, row=1,
+                                  column=missing[0])
+    optional = {p: [f"{p}{j}" for j in range(1, n_joints + 1)] for p in ("qd", "qdd")}
+    present = {p: all(c in header for c in cols) for p, cols in optional.items()}
+    use = need + [c for p, cols in optional.items() if present[p] for c in cols]
+    index = {c: header.index(c) for c in use}
+    data = _fast_cells(rows, [index[c] for c in use])
+    if data is None:
+        data = _cells(rows, use, index, where)
+    derived = not (present["qd"] and present["qdd"])
+    need_rows = MIN_ROWS_DERIVED if derived else 2
+    if data.shape[0] < need_rows:
+        why = " (velocities or accelerations are derived by a quintic spline)" if derived else ""
+        raise TrajectoryFileError(f"{where}: needs at least {need_rows} samples{why}, has {data.shape[0]}", file=where)
+    t = data[:, 0]
+    dt = np.diff(t)
+    bad = np.flatnonzero(dt <= 0)
+    if bad.size:
+        r = int(bad[0]) + 3
+        raise TrajectoryFileError(f"{where}: row {r}, column t: time {float(t[bad[0] + 1])!r} does not increase "
+                                  f"(previous {float(t[bad[0]])!r})", file=where, row=r, column="t")
+    huge = np.flatnonzero(dt > 1e4 * np.median(dt))
+    if huge.size:
+        r = int(huge[0]) + 3
+        raise TrajectoryFileError(f"{where}: row {r}, column t: a gap of {float(dt[huge[0]]):.3g} s, over 10,000 times "
+                                  f"the median step {float(np.median(dt)):.3g} s (a wrong time stamp?)",
+                                  file=where, row=r, column="t")
+    tiny = np.flatnonzero(dt < 1e-3 * np.median(dt))
+    if tiny.size:
+        r = int(tiny[0]) + 3
+        raise TrajectoryFileError(f"{where}: row {r}, column t: a time step of {float(dt[tiny[0]]):.3g} s, under "
+                                  f"1/1000 of the median step {float(np.median(dt)):.3g} s (a duplicated sample?)",
+                                  file=where, row=r, column="t")
+    q = data[:, 1:1 + n_joints]
+    if limits is None and n_joints == N_JOINTS and limits_margin_rad is not None:
+        limits = rom_limits()
+    if limits is not None and limits_margin_rad is not None:
+        lo, hi = (np.asarray(x, dtype=float) for x in limits)
+        out = (q < lo - limits_margin_rad) | (q > hi + limits_margin_rad)
+        if out.any():
+            r, j = map(int, np.argwhere(out)[0])
+            raise TrajectoryFileError(
+                f"{where}: row {r + 2}, column q{j + 1}: {q[r, j]:.4g} rad is far outside the joint limits "
+                f"[{lo[j]:.4g}, {hi[j]:.4g}] rad", file=where, row=r + 2, column=f"q{j + 1}")
+    col = 1 + n_joints
+    qd = qdd = None
+    if present["qd"]:
+        qd = data[:, col:col + n_joints]
+        col += n_joints
+    if present["qdd"]:
+        qdd = data[:, col:col + n_joints]
+    if derived:
+        # Absent derivatives come from one curve per joint; positions-only files take their
+        # positions from that curve too, so q, qd and qdd agree (see derive()).
+        source, name = (q, "q") if qd is None else (qd, "qd")
+        try:
+            fit, d1, d2, _ = derive(t, source, progress=progress and t.size > 50_000)
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:  # numerics on odd samples
+            raise TrajectoryFileError(f"{where}: cannot derive velocities from its {name} columns "
+                                      f"({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})",
+                                      file=where) from None
+        if not (np.all(np.isfinite(d1)) and np.all(np.isfinite(d2))):
+            raise TrajectoryFileError(f"{where}: cannot derive velocities from its {name} columns (non-finite fit)",
+                                      file=where)
+        check_derivatives(t, source, d1, where=where, name=name)
+        if qd is None:
+            q, qd, qdd = fit, d1, (d2 if qdd is None else qdd)
+        else:
+            qdd = d1
+    return Trajectory(t, q, qd, qdd, name=path.stem)
+
+
+def write_csv(trajectory: Trajectory, path: str | Path, derivatives: bool = True) -> Path:
+    """Write a trajectory CSV (``t,q1..,qd1..,qdd1..``; positions only if ``derivatives`` is false)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    n = trajectory.q.shape[1]
+    cols = ["t"] + [f"q{j}" for j in range(1, n + 1)]
+    blocks = [trajectory.t[:, None], trajectory.q]
+    if derivatives:
+        cols += [f"qd{j}" for j in range(1, n + 1)] + [f"qdd{j}" for j in range(1, n + 1)]
+        blocks += [trajectory.qd, trajectory.qdd]
+    np.savetxt(path, np.hstack(blocks), delimiter=",", header=",".join(cols), comments="", fmt="%.17g")
+    return path

@@ -1,0 +1,101 @@
+"""The joint trajectory: desired positions, velocities and accelerations on a time grid.
+
+:class:`Trajectory` is what every motion generator returns and every controller follows; its
+:meth:`~Trajectory.evaluate` and :meth:`~Trajectory.resample` interpolate by quintic Hermite
+segments through (q, qd, qdd). Its files: :mod:`exo_pin.motion.files`; its range of motion:
+:mod:`exo_pin.motion.limits`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..errors import ExoPinError
+
+__all__ = ["Trajectory", "N_JOINTS"]
+
+N_JOINTS = 7
+"""The leg's joints (Table 1)."""
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """Desired joint positions, velocities and accelerations on a time grid.
+
+    Attributes:
+        t: sample times, s, strictly increasing, shape ``(n,)``.
+        q, qd, qdd: rad, rad/s, rad/s^2, shape ``(n, 7)`` (``(n, nv)`` for another robot).
+        name: a label for reports.
+    """
+
+    t: NDArray[np.float64]
+    q: NDArray[np.float64]
+    qd: NDArray[np.float64]
+    qdd: NDArray[np.float64]
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.t, dtype=float)
+        if t.ndim != 1 or t.size < 2:
+            raise ExoPinError("t: needs at least two samples")
+        if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+            raise ExoPinError("t: must be finite and strictly increasing")
+        object.__setattr__(self, "t", t)
+        for key in ("q", "qd", "qdd"):
+            arr = np.asarray(getattr(self, key), dtype=float)
+            if arr.ndim != 2 or arr.shape[0] != t.size:
+                raise ExoPinError(f"{key}: expected shape ({t.size}, n_joints), got {arr.shape}")
+            if not np.all(np.isfinite(arr)):
+                raise ExoPinError(f"{key}: must be finite")
+            object.__setattr__(self, key, arr)
+        if not (self.q.shape == self.qd.shape == self.qdd.shape):
+            raise ExoPinError("q, qd, qdd: must have the same shape")
+
+    @property
+    def n(self) -> int:
+        """Number of samples."""
+        return int(self.t.size)
+
+    @property
+    def duration(self) -> float:
+        """Last sample time minus the first, s."""
+        return float(self.t[-1] - self.t[0])
+
+    def peak_speed(self) -> NDArray[np.float64]:
+        """Largest |qd| per joint, rad/s."""
+        return np.abs(self.qd).max(axis=0)
+
+    def resample(self, rate_hz: float) -> Trajectory:
+        """The trajectory on a uniform grid at ``rate_hz`` from its first to last sample.
+
+        Piecewise quintic Hermite interpolation through (q, qd, qdd) at the samples: positions,
+        velocities and accelerations stay continuous and match the samples exactly.
+        """
+        if not (rate_hz > 0 and math.isfinite(rate_hz)):
+            raise ExoPinError(f"rate_hz: must be positive, got {rate_hz!r}")
+        n = int(math.floor(self.duration * rate_hz + 1e-9)) + 1
+        t_new = self.t[0] + np.arange(n) / rate_hz
+        q, qd, qdd = self.evaluate(t_new)
+        return Trajectory(t_new, q, qd, qdd, self.name)
+
+    def evaluate(self, t: ArrayLike) -> tuple[NDArray, NDArray, NDArray]:
+        """(q, qd, qdd) at times ``t`` inside the span, by quintic Hermite interpolation."""
+        t = np.clip(np.asarray(t, dtype=float), self.t[0], self.t[-1])
+        i = np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, self.n - 2)
+        h = (self.t[i + 1] - self.t[i])[:, None]
+        s = ((t - self.t[i])[:, None]) / h
+        p0, v0, a0 = self.q[i], self.qd[i] * h, self.qdd[i] * h * h
+        p1, v1, a1 = self.q[i + 1], self.qd[i + 1] * h, self.qdd[i + 1] * h * h
+        # Quintic in s with value, first and second derivative matched at both ends.
+        c3 = 10 * (p1 - p0) - 6 * v0 - 4 * v1 - 1.5 * a0 + 0.5 * a1
+        c4 = -15 * (p1 - p0) + 8 * v0 + 7 * v1 + 1.5 * a0 - a1
+        c5 = 6 * (p1 - p0) - 3 * v0 - 3 * v1 - 0.5 * a0 + 0.5 * a1
+        c2 = 0.5 * a0
+        q = p0 + s * (v0 + s * (c2 + s * (c3 + s * (c4 + s * c5))))
+        dq = v0 + s * (2 * c2 + s * (3 * c3 + s * (4 * c4 + s * 5 * c5)))
+        ddq = 2 * c2 + s * (6 * c3 + s * (12 * c4 + s * 20 * c5))
+        return q, dq / h, ddq / (h * h)

@@ -1,0 +1,184 @@
+"""The one interface every learned inverse-dynamics model implements.
+
+A model maps the input layout of :mod:`exo_pin.features` (desired q, qd, qdd and the subject)
+to joint torques. Training (:mod:`exo_pin.training`), checkpoints
+(:mod:`exo_pin.networks.checkpoint`), the hybrid controller (:class:`~exo_pin.controllers.Hybrid`)
+and the benchmark use a model only through :class:`InverseDynamicsModel`; which kinds exist is
+the registry's business (:mod:`exo_pin.networks.registry`), so adding a kind is one module and
+one registry line.
+"""
+
+from __future__ import annotations
+
+import abc
+from typing import ClassVar, Protocol
+
+import numpy as np
+import torch
+from numpy.typing import NDArray
+from torch import nn
+
+__all__ = ["InverseDynamicsModel", "TickKernel"]
+
+
+class TickKernel(Protocol):
+    """A model's allocation-free single-sample path, with the hybrid controller's PD fused to it.
+
+    ``kernel(x, out)`` writes the torques for one input row ``x`` into ``out`` and returns it;
+    :meth:`hybrid` computes one hybrid control tick (eq 44's feedforward from the model, then the
+    PD of Figs 12-13) into preallocated buffers.
+    """
+
+    def __call__(self, x: NDArray[np.float64], out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+        ...
+
+    def hybrid(self, q_d: NDArray, qd_d: NDArray, qdd_d: NDArray, subject: NDArray, q: NDArray, v: NDArray,
+               kp: NDArray, kv: NDArray, x: NDArray, ff: NDArray, fb: NDArray, tau: NDArray) -> None:
+        """Fill ``x`` (the input row), ``ff`` (the model's torque), ``fb`` (the PD's) and ``tau = ff + fb``."""
+        ...
+
+
+class InverseDynamicsModel(nn.Module, metaclass=abc.ABCMeta):
+    """A learned inverse-dynamics model: torch module, batched predictor and single-sample kernel.
+
+    Class attributes a kind sets:
+
+    * ``kind`` — its name in the checkpoint's ``architecture.kind`` and in the registry;
+    * ``lm_applies`` — whether Levenberg-Marquardt (:func:`exo_pin.training.optimizers.train_lm`)
+      can fit it (a plain layer stack of tanh layers);
+    * ``separates_terms`` — whether it gives M, gravity and friction as separate terms
+      (``exo-pin inspect``).
+
+    Every instance has a ``layout`` (:class:`exo_pin.features.Layout`) and ``hidden`` (its hidden
+    widths).
+    """
+
+    kind: ClassVar[str]
+    lm_applies: ClassVar[bool] = False
+    separates_terms: ClassVar[bool] = False
+
+    @classmethod
+    @abc.abstractmethod
+    def create(cls, n_joints: int, hidden: tuple[int, ...], *, scaler: str = "standard",
+               armature: float | NDArray = 0.0) -> InverseDynamicsModel:
+        """A fresh, untrained model.
+
+        Parameters
+        ----------
+        n_joints : int
+            Joints of the robot (the layout's ``nv``).
+        hidden : tuple of int
+            Hidden layer widths.
+        scaler : str, optional
+            Input and output scaling, for kinds that have a choice (the MLP: ``standard`` or ``minmax``).
+        armature : float or array, optional
+            The motors' reflected inertia per joint, kg m^2, for kinds that use it.
+
+        Returns
+        -------
+        InverseDynamicsModel
+        """
+
+    @classmethod
+    @abc.abstractmethod
+    def from_architecture(cls, arch: dict) -> InverseDynamicsModel:
+        """An untrained model of the architecture record ``arch`` (as :meth:`architecture` writes it).
+
+        Parameters
+        ----------
+        arch : dict
+            A checkpoint sidecar's ``architecture``.
+
+        Returns
+        -------
+        InverseDynamicsModel
+        """
+
+    @abc.abstractmethod
+    def architecture(self) -> dict:
+        """The architecture record a checkpoint stores (``kind``, sizes, and what rebuilds it).
+
+        Returns
+        -------
+        dict
+        """
+
+    @property
+    @abc.abstractmethod
+    def scaler_statistics(self) -> str:
+        """What :meth:`fit_scalers` needs of a data set: ``ranges`` or ``moments``."""
+
+    @abc.abstractmethod
+    def fit_scalers(self, stats: dict[str, NDArray]) -> None:
+        """Set the scaling from column statistics.
+
+        Parameters
+        ----------
+        stats : dict
+            ``x_min``, ``x_max``, ``y_min``, ``y_max`` (``ranges``) or ``x_mean``, ``x_sd``,
+            ``y_mean``, ``y_sd`` (``moments``), per column.
+        """
+
+    @abc.abstractmethod
+    def normalize_inputs(self, x: torch.Tensor, dtype: torch.dtype | None = None) -> torch.Tensor:
+        """The inputs as :meth:`forward_normalized` takes them, in ``dtype`` (default :attr:`weights_dtype`)."""
+
+    @abc.abstractmethod
+    def normalize_outputs(self, y: torch.Tensor, dtype: torch.dtype | None = None) -> torch.Tensor:
+        """Torques as :meth:`forward_normalized` gives them (what training fits), in ``dtype``."""
+
+    @abc.abstractmethod
+    def forward_normalized(self, xn: torch.Tensor) -> torch.Tensor:
+        """The model on normalised inputs, giving normalised outputs."""
+
+    @abc.abstractmethod
+    def fused(self) -> TickKernel:
+        """The compiled single-sample path (a copy of the weights: later training does not reach it).
+
+        Returns
+        -------
+        TickKernel
+        """
+
+    @property
+    def n_inputs(self) -> int:
+        """Inputs of the layout (23 for the leg)."""
+        return self.layout.n_inputs
+
+    @property
+    def n_outputs(self) -> int:
+        """Torques (7 for the leg)."""
+        return self.layout.n_outputs
+
+    @property
+    def weights_dtype(self) -> torch.dtype:
+        """The dtype the weights are stored and trained in."""
+        return next(self.parameters()).dtype
+
+    def n_parameters(self) -> int:
+        """Trained parameters (weights, biases and any physical parameters)."""
+        return sum(p.numel() for p in self.parameters())
+
+    @abc.abstractmethod
+    def predict(self, x: NDArray, device: str | torch.device = "cpu", batch_size: int = 1 << 14) -> NDArray[np.float64]:
+        """Batched prediction on numpy inputs, float64, without gradients.
+
+        Parameters
+        ----------
+        x : array, shape (n, n_inputs) or (n_inputs,)
+            Inputs in physical units (:mod:`exo_pin.features`).
+        device : str or torch.device, optional
+            Where to run (``cpu``, ``cuda``); the model itself stays where it is.
+        batch_size : int, optional
+            Rows per forward pass.
+
+        Returns
+        -------
+        array, shape (n, n_outputs) or (n_outputs,)
+            Torques, N m.
+
+        Raises
+        ------
+        ExoPinError
+            ``x`` of the wrong width.
+        """

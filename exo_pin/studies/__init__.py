@@ -1,0 +1,1 @@
+"""Studies built on the controllers: the comparison, robustness, ANOVA, the benchmark and the demo."""
