@@ -148,25 +148,70 @@ def _cells(rows: list[list[str]], use: list[str], index: dict[str, int], where: 
 def read_csv(path: str | Path, limits: tuple[ArrayLike, ArrayLike] | None = None,
              n_joints: int = N_JOINTS, progress: bool = True,
              limits_margin_rad: float | None = LIMIT_MARGIN_RAD) -> Trajectory:
-    """Read a trajectory CSV per the conventions.
+    """Read a trajectory CSV per the conventions (``docs/conventions.md``).
 
-    Args:
-        path: the file.
-        limits: (lower, upper) joint limits, rad; angles more than ``limits_margin_rad`` beyond
-            them are refused. Defaults to the leg's range of motion
-            (:func:`exo_pin.resources.rom_limits`) when ``n_joints`` is 7.
-        n_joints: number of joint columns.
-        limits_margin_rad: how far beyond ``limits`` an angle may go (default
-            :data:`LIMIT_MARGIN_RAD`, 10 deg); None: angles are not checked against the limits
-            (``exo-pin track --limits clip|warn``, which handle them after reading).
-        progress: a progress bar on stderr while a long recording is smoothed.
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    limits : (array, array), optional
+        (lower, upper) joint limits, rad; angles more than ``limits_margin_rad`` beyond them are
+        refused. Defaults to the leg's range of motion (:func:`exo_pin.resources.rom_limits`)
+        when ``n_joints`` is 7.
+    n_joints : int, optional
+        Number of joint columns.
+    progress : bool, optional
+        A progress bar on stderr while a long recording is smoothed.
+    limits_margin_rad : float or None, optional
+        How far beyond ``limits`` an angle may go (default :data:`LIMIT_MARGIN_RAD`, 10 deg);
+        None: angles are not checked against the limits (``exo-pin track --limits clip|warn``,
+        which handle them after reading).
 
-    Raises:
-        TrajectoryFileError: missing or unreadable file, missing or duplicated column, too few
-            rows, non-numeric or NaN value, non-increasing or degenerate time steps, angle far
-            outside the limits.
+    Returns
+    -------
+    Trajectory
+        Named after the file's stem; where velocities or accelerations are absent, q, qd and qdd
+        all come from one quintic spline per joint (:func:`derive`).
+
+    Raises
+    ------
+    TrajectoryFileError
+        Missing or unreadable file, missing or duplicated column, too few rows, non-numeric or
+        NaN value, non-increasing or degenerate time steps, angle far outside the limits; its
+        ``file``, ``row`` and ``column`` say where.
+    DerivativeCheckError
+        Derived velocities that disagree with the samples (a reader failure: please report it).
     """
     path = Path(path)
+    where = str(path)
+    data, present = _read_table(path, n_joints)
+    derived = not (present["qd"] and present["qdd"])
+    need_rows = MIN_ROWS_DERIVED if derived else 2
+    if data.shape[0] < need_rows:
+        why = " (velocities or accelerations are derived by a quintic spline)" if derived else ""
+        raise TrajectoryFileError(f"{where}: needs at least {need_rows} samples{why}, has {data.shape[0]}", file=where)
+    t = data[:, 0]
+    _check_times(t, where)
+    q = data[:, 1:1 + n_joints]
+    if limits is None and n_joints == N_JOINTS and limits_margin_rad is not None:
+        limits = rom_limits()
+    if limits is not None and limits_margin_rad is not None:
+        _check_angles(q, limits, limits_margin_rad, where)
+    col = 1 + n_joints
+    qd = qdd = None
+    if present["qd"]:
+        qd = data[:, col:col + n_joints]
+        col += n_joints
+    if present["qdd"]:
+        qdd = data[:, col:col + n_joints]
+    if derived:
+        q, qd, qdd = _derived(t, q, qd, qdd, where, progress)
+    return Trajectory(t, q, qd, qdd, name=path.stem)
+
+
+def _read_table(path: Path, n_joints: int) -> tuple[NDArray[np.float64], dict[str, bool]]:
+    """The file's numbers, columns t, q, then qd and qdd where the header has them all, and which of
+    qd and qdd it has; refuses an unreadable file, a bad header or a bad cell."""
     where = str(path)
     try:
         raw = path.read_bytes()
@@ -196,12 +241,11 @@ def read_csv(path: str | Path, limits: tuple[ArrayLike, ArrayLike] | None = None
     data = _fast_cells(rows, [index[c] for c in use])
     if data is None:
         data = _cells(rows, use, index, where)
-    derived = not (present["qd"] and present["qdd"])
-    need_rows = MIN_ROWS_DERIVED if derived else 2
-    if data.shape[0] < need_rows:
-        why = " (velocities or accelerations are derived by a quintic spline)" if derived else ""
-        raise TrajectoryFileError(f"{where}: needs at least {need_rows} samples{why}, has {data.shape[0]}", file=where)
-    t = data[:, 0]
+    return data, present
+
+
+def _check_times(t: NDArray, where: str) -> None:
+    """Refuse times that do not increase, a gap of over 10,000 median steps, a step under 1/1000 of one."""
     dt = np.diff(t)
     bad = np.flatnonzero(dt <= 0)
     if bad.size:
@@ -220,43 +264,39 @@ def read_csv(path: str | Path, limits: tuple[ArrayLike, ArrayLike] | None = None
         raise TrajectoryFileError(f"{where}: row {r}, column t: a time step of {float(dt[tiny[0]]):.3g} s, under "
                                   f"1/1000 of the median step {float(np.median(dt)):.3g} s (a duplicated sample?)",
                                   file=where, row=r, column="t")
-    q = data[:, 1:1 + n_joints]
-    if limits is None and n_joints == N_JOINTS and limits_margin_rad is not None:
-        limits = rom_limits()
-    if limits is not None and limits_margin_rad is not None:
-        lo, hi = (np.asarray(x, dtype=float) for x in limits)
-        out = (q < lo - limits_margin_rad) | (q > hi + limits_margin_rad)
-        if out.any():
-            r, j = map(int, np.argwhere(out)[0])
-            raise TrajectoryFileError(
-                f"{where}: row {r + 2}, column q{j + 1}: {q[r, j]:.4g} rad is far outside the joint limits "
-                f"[{lo[j]:.4g}, {hi[j]:.4g}] rad", file=where, row=r + 2, column=f"q{j + 1}")
-    col = 1 + n_joints
-    qd = qdd = None
-    if present["qd"]:
-        qd = data[:, col:col + n_joints]
-        col += n_joints
-    if present["qdd"]:
-        qdd = data[:, col:col + n_joints]
-    if derived:
-        # Absent derivatives come from one curve per joint; positions-only files take their
-        # positions from that curve too, so q, qd and qdd agree (see derive()).
-        source, name = (q, "q") if qd is None else (qd, "qd")
-        try:
-            fit, d1, d2, _ = derive(t, source, progress=progress and t.size > 50_000)
-        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:  # numerics on odd samples
-            raise TrajectoryFileError(f"{where}: cannot derive velocities from its {name} columns "
-                                      f"({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})",
-                                      file=where) from None
-        if not (np.all(np.isfinite(d1)) and np.all(np.isfinite(d2))):
-            raise TrajectoryFileError(f"{where}: cannot derive velocities from its {name} columns (non-finite fit)",
-                                      file=where)
-        check_derivatives(t, source, d1, where=where, name=name)
-        if qd is None:
-            q, qd, qdd = fit, d1, (d2 if qdd is None else qdd)
-        else:
-            qdd = d1
-    return Trajectory(t, q, qd, qdd, name=path.stem)
+
+
+def _check_angles(q: NDArray, limits: tuple[ArrayLike, ArrayLike], margin_rad: float, where: str) -> None:
+    """Refuse the first angle more than ``margin_rad`` beyond ``limits``, naming its row and column."""
+    lo, hi = (np.asarray(x, dtype=float) for x in limits)
+    out = (q < lo - margin_rad) | (q > hi + margin_rad)
+    if out.any():
+        r, j = map(int, np.argwhere(out)[0])
+        raise TrajectoryFileError(
+            f"{where}: row {r + 2}, column q{j + 1}: {q[r, j]:.4g} rad is far outside the joint limits "
+            f"[{lo[j]:.4g}, {hi[j]:.4g}] rad", file=where, row=r + 2, column=f"q{j + 1}")
+
+
+def _derived(t: NDArray, q: NDArray, qd: NDArray | None, qdd: NDArray | None, where: str,
+             progress: bool) -> tuple[NDArray, NDArray, NDArray]:
+    """(q, qd, qdd) completed from one curve per joint (:func:`derive`), checked (:func:`check_derivatives`).
+
+    Positions-only files take their positions from that curve too, so q, qd and qdd agree; a file
+    with velocities but no accelerations gets them from a curve through the velocities."""
+    source, name = (q, "q") if qd is None else (qd, "qd")
+    try:
+        fit, d1, d2, _ = derive(t, source, progress=progress and t.size > 50_000)
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:  # numerics on odd samples
+        raise TrajectoryFileError(f"{where}: cannot derive velocities from its {name} columns "
+                                  f"({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})",
+                                  file=where) from None
+    if not (np.all(np.isfinite(d1)) and np.all(np.isfinite(d2))):
+        raise TrajectoryFileError(f"{where}: cannot derive velocities from its {name} columns (non-finite fit)",
+                                  file=where)
+    check_derivatives(t, source, d1, where=where, name=name)
+    if qd is None:
+        return fit, d1, (d2 if qdd is None else qdd)
+    return q, qd, d1
 
 
 def write_csv(trajectory: Trajectory, path: str | Path, derivatives: bool = True) -> Path:

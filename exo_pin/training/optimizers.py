@@ -137,53 +137,12 @@ def train_lm(net: InverseDynamicsModel, train: tuple, val: tuple, test: tuple | 
     errors (:func:`joint_loss_weights`; per-family weights). ``checkpoint``: a file where the
     state is saved after every epoch and from which a rerun with the same data resumes.
     """
-    f64 = torch.float64
-    to = lambda a: torch.as_tensor(np.asarray(a), dtype=f64, device=net.x_scale.device)  # noqa: E731
-    sets = [(k, v) for k, v in (("train", train), ("val", val), ("test", test)) if v is not None]
-    root_w = to(np.sqrt(np.ones(net.n_outputs) if joint_weights is None else joint_weights))
-    xs = {k: net.normalize_inputs(to(v[0]), f64) for k, v in sets}
-    ys = {k: net.normalize_outputs(to(v[1]), f64) * root_w for k, v in sets}  # weighted residuals: sqrt(w) e
-    row_w = None if sample_weights is None else to(np.sqrt(np.asarray(sample_weights, dtype=np.float64)))[:, None]
-    names = [n for n, _ in net.named_parameters()]
-    shapes = [p.shape for p in net.parameters()]
-    sizes = [p.numel() for p in net.parameters()]
-
-    def unflat(theta):
-        return {n: t.view(s) for n, t, s in zip(names, torch.split(theta, sizes), shapes)}
-
-    def _forward(theta, x):
-        params = unflat(theta)
-        h = x
-        n_layers = len(net.layers)
-        for i in range(n_layers):
-            h = h @ params[f"layers.{i}.weight"].T + params[f"layers.{i}.bias"]
-            if i < n_layers - 1:
-                h = torch.tanh(h)
-        return h * root_w
-
-    jac = torch.func.jacfwd(_forward)  # forward mode: fewer parameters (973) than outputs per chunk
-    theta = torch.cat([p.detach().reshape(-1).to(f64) for p in net.parameters()])
+    lm = _LeastSquares(net, train, val, test, joint_weights, sample_weights)
+    theta = torch.cat([p.detach().reshape(-1).to(torch.float64) for p in net.parameters()])
     P = theta.numel()
     hist = History()
-
-    def loss(th, split):
-        x, y = xs[split], ys[split]
-        total = 0.0
-        for s in range(0, x.shape[0], 1 << 16):
-            e2 = (_forward(th, x[s:s + (1 << 16)]) - y[s:s + (1 << 16)]) ** 2
-            if split == "train" and row_w is not None:
-                e2 = e2 * row_w[s:s + (1 << 16)] ** 2
-            total += float(e2.sum())
-        return total / (x.shape[0] * y.shape[1])
-
-    def record(th, t0):
-        hist.train.append(loss(th, "train"))
-        hist.val.append(loss(th, "val"))
-        hist.test.append(loss(th, "test") if "test" in xs else float("nan"))
-        hist.seconds.append(time.perf_counter() - t0)
-
     t0 = time.perf_counter()
-    expect = {"kind": "lm", "rows": int(xs["train"].shape[0]), "P": P}
+    expect = {"kind": "lm", "rows": int(lm.xs["train"].shape[0]), "P": P}
     state = _load_state(checkpoint, expect)
     if state is not None:
         theta, mu, fails, start = state["theta"], float(state["mu"]), int(state["fails"]), int(state["epoch"]) + 1
@@ -193,40 +152,20 @@ def train_lm(net: InverseDynamicsModel, train: tuple, val: tuple, test: tuple | 
         # always said, progress or not: the user should know that a run continues rather than starts
         print(f"  LM: resumed from {checkpoint} after epoch {start - 1}", file=sys.stderr, flush=True)
     else:
-        record(theta, t0)
+        lm.record(hist, theta, t0)
         best, fails, start = (hist.val[-1], theta.clone()), 0, 1
-    eye = torch.eye(P, dtype=f64, device=theta.device)
+    eye = torch.eye(P, dtype=torch.float64, device=theta.device)
     for epoch in range(start, epochs + 1):
-        JtJ = torch.zeros(P, P, dtype=f64, device=theta.device)
-        Jte = torch.zeros(P, dtype=f64, device=theta.device)
-        x, y = xs["train"], ys["train"]
-        for s in range(0, x.shape[0], chunk):
-            xb, yb = x[s:s + chunk], y[s:s + chunk]
-            J = jac(theta, xb)                          # d prediction / d theta, (B, 7, P)
-            e = yb - _forward(theta, xb)                # residuals
-            if row_w is not None:
-                J, e = J * row_w[s:s + chunk, :, None], e * row_w[s:s + chunk]
-            J, e = J.reshape(-1, P), e.reshape(-1)
-            JtJ.addmm_(J.T, J)
-            Jte.addmv_(J.T, e)
-        grad = float(Jte.norm()) / x.shape[0]
+        JtJ, Jte = lm.normal_equations(theta, chunk)
+        grad = float(Jte.norm()) / lm.xs["train"].shape[0]
         if grad < min_grad:
             hist.stop_reason = f"gradient {grad:.2e} below {min_grad:g}"
             break
-        current = hist.train[-1]
-        while True:
-            step = torch.linalg.solve(JtJ + mu * eye, Jte)
-            trial = theta + step
-            if loss(trial, "train") < current:
-                theta, mu = trial, max(mu * mu_dec, 1e-20)
-                break
-            mu *= mu_inc
-            if mu > mu_max:
-                break
+        theta, mu = lm.damped_step(theta, JtJ, Jte, eye, hist.train[-1], mu, mu_dec, mu_inc, mu_max)
         if mu > mu_max:
             hist.stop_reason = f"mu reached {mu_max:g}"
             break
-        record(theta, t0)
+        lm.record(hist, theta, t0)
         if progress:
             print(f"  LM epoch {epoch}: train {hist.train[-1]:.3e} val {hist.val[-1]:.3e} mu {mu:.1e} "
                   f"({hist.seconds[-1]:.0f} s)", file=sys.stderr, flush=True)
@@ -245,9 +184,87 @@ def train_lm(net: InverseDynamicsModel, train: tuple, val: tuple, test: tuple | 
     else:
         hist.stop_reason = f"reached {epochs} epochs"
     with torch.no_grad():
-        for p, v in zip(net.parameters(), torch.split(best[1], sizes)):
+        for p, v in zip(net.parameters(), torch.split(best[1], lm.sizes)):
             p.copy_(v.view(p.shape))  # copy_ casts to the parameter's own dtype
     return hist
+
+
+class _LeastSquares:
+    """LM's weighted least-squares problem on the network's flattened float64 weights ``theta``:
+    the scaled, weighted sets, the functional forward pass, its Jacobian and the losses."""
+
+    def __init__(self, net: InverseDynamicsModel, train: tuple, val: tuple, test: tuple | None,
+                 joint_weights: NDArray | None, sample_weights: NDArray | None) -> None:
+        f64 = torch.float64
+        to = lambda a: torch.as_tensor(np.asarray(a), dtype=f64, device=net.x_scale.device)  # noqa: E731
+        sets = [(k, v) for k, v in (("train", train), ("val", val), ("test", test)) if v is not None]
+        self.root_w = to(np.sqrt(np.ones(net.n_outputs) if joint_weights is None else joint_weights))
+        self.xs = {k: net.normalize_inputs(to(v[0]), f64) for k, v in sets}
+        self.ys = {k: net.normalize_outputs(to(v[1]), f64) * self.root_w for k, v in sets}  # weighted residuals
+        self.row_w = None if sample_weights is None else to(np.sqrt(np.asarray(sample_weights, dtype=np.float64)))[:, None]
+        self.names = [n for n, _ in net.named_parameters()]
+        self.shapes = [p.shape for p in net.parameters()]
+        self.sizes = [p.numel() for p in net.parameters()]
+        self.n_layers = len(net.layers)
+        self.jac = torch.func.jacfwd(self.forward)  # forward mode: fewer parameters (973) than outputs per chunk
+
+    def forward(self, theta: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
+        """The tanh layer stack at weights ``theta`` on scaled inputs, times the joints' root weights."""
+        params = {n: t.view(s) for n, t, s in zip(self.names, torch.split(theta, self.sizes), self.shapes)}
+        h = x
+        for i in range(self.n_layers):
+            h = h @ params[f"layers.{i}.weight"].T + params[f"layers.{i}.bias"]
+            if i < self.n_layers - 1:
+                h = torch.tanh(h)
+        return h * self.root_w
+
+    def loss(self, theta: torch.Tensor, split: str) -> float:
+        """The weighted mean squared error of ``split``."""
+        x, y = self.xs[split], self.ys[split]
+        total = 0.0
+        for s in range(0, x.shape[0], 1 << 16):
+            e2 = (self.forward(theta, x[s:s + (1 << 16)]) - y[s:s + (1 << 16)]) ** 2
+            if split == "train" and self.row_w is not None:
+                e2 = e2 * self.row_w[s:s + (1 << 16)] ** 2
+            total += float(e2.sum())
+        return total / (x.shape[0] * y.shape[1])
+
+    def record(self, hist: History, theta: torch.Tensor, t0: float) -> None:
+        """Append the three losses and the elapsed time to ``hist``."""
+        hist.train.append(self.loss(theta, "train"))
+        hist.val.append(self.loss(theta, "val"))
+        hist.test.append(self.loss(theta, "test") if "test" in self.xs else float("nan"))
+        hist.seconds.append(time.perf_counter() - t0)
+
+    def normal_equations(self, theta: torch.Tensor, chunk: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """J^T J and J^T e over the training rows, ``chunk`` rows of Jacobian at a time."""
+        P = theta.numel()
+        JtJ = torch.zeros(P, P, dtype=torch.float64, device=theta.device)
+        Jte = torch.zeros(P, dtype=torch.float64, device=theta.device)
+        x, y = self.xs["train"], self.ys["train"]
+        for s in range(0, x.shape[0], chunk):
+            xb, yb = x[s:s + chunk], y[s:s + chunk]
+            J = self.jac(theta, xb)                     # d prediction / d theta, (B, 7, P)
+            e = yb - self.forward(theta, xb)            # residuals
+            if self.row_w is not None:
+                J, e = J * self.row_w[s:s + chunk, :, None], e * self.row_w[s:s + chunk]
+            J, e = J.reshape(-1, P), e.reshape(-1)
+            JtJ.addmm_(J.T, J)
+            Jte.addmv_(J.T, e)
+        return JtJ, Jte
+
+    def damped_step(self, theta: torch.Tensor, JtJ: torch.Tensor, Jte: torch.Tensor, eye: torch.Tensor, current: float,
+                    mu: float, mu_dec: float, mu_inc: float, mu_max: float) -> tuple[torch.Tensor, float]:
+        """Raise the damping ``mu`` until a step lowers the training loss below ``current`` (then
+        lower it), or until it passes ``mu_max``; the new weights and damping."""
+        while True:
+            step = torch.linalg.solve(JtJ + mu * eye, Jte)
+            trial = theta + step
+            if self.loss(trial, "train") < current:
+                return trial, max(mu * mu_dec, 1e-20)
+            mu *= mu_inc
+            if mu > mu_max:
+                return theta, mu
 
 
 def _cosine_lr(step: int, total: int, lr: float, warmup: float = 0.05, elapsed: float = 0.0) -> float:
@@ -288,13 +305,7 @@ def train_adam(net: InverseDynamicsModel, ds: Dataset, *, epochs: int = 4, batch
     opt = torch.optim.Adam(net.parameters(), lr=lr)
     dtype = net.weights_dtype
     n_blocks = ds.n_blocks(rows_per_read)
-    share = 1.0
-    if family_stride is not None:  # the rows an epoch keeps, for the schedule's length
-        counts = ds.families()
-        from ..dataset.plan import FAMILIES
-
-        share = sum(n / family_stride[FAMILIES.index(f)] for f, n in counts.items()) / max(1, len(ds))
-    total_steps = max(1, epochs * (int(len(ds) * share * PAPER_SPLIT[0] / stride) // batch_size + n_blocks))
+    total_steps = _adam_steps(ds, epochs, batch_size, stride, family_stride, n_blocks)
     to = lambda a: torch.as_tensor(np.asarray(a))  # noqa: E731
     evals = {k: (net.normalize_inputs(to(v[0])), net.normalize_outputs(to(v[1])))
              for k, v in (("val", val), ("test", test)) if v is not None}
@@ -307,13 +318,7 @@ def train_adam(net: InverseDynamicsModel, ds: Dataset, *, epochs: int = 4, batch
               "stride": stride, "family_stride": None if family_stride is None else [int(v) for v in family_stride]}
     state = _load_state(checkpoint, expect)
     if state is not None:
-        net.load_state_dict(state["net"])
-        opt.load_state_dict(state["opt"])
-        rng.bit_generator.state = state["rng"]
-        torch.set_rng_state(state["torch_rng"])
-        step, start = int(state["step"]), int(state["epoch"])
-        best = (float(state["best_val"]), state["best"])
-        _restore_history(hist, state)
+        step, start, best = _adam_resume(state, net, opt, rng, hist)
         # always said, progress or not: the user should know that a run continues rather than starts
         print(f"adam: resumed from {checkpoint} after epoch {start}", file=sys.stderr, flush=True)
     t0 = time.perf_counter() - (hist.seconds[-1] if hist.seconds else 0.0)
@@ -327,24 +332,9 @@ def train_adam(net: InverseDynamicsModel, ds: Dataset, *, epochs: int = 4, batch
         total, count = 0.0, 0
         for x, y, fam in ds.blocks("train", seed=seed, stride=stride, rows_per_read=rows_per_read, rng=rng,
                                    with_family=True, family_stride=family_stride):
-            xn, yn = net.normalize_inputs(to(x)), net.normalize_outputs(to(y))
             rw = None if fw is None else fw[torch.as_tensor(fam.astype(np.int64))]
-            for i in range(0, xn.shape[0], batch_size):
-                xb, yb = xn[i:i + batch_size], yn[i:i + batch_size]
-                spent = 0.0 if time_limit_s is None else (time.perf_counter() - t0) / time_limit_s
-                for group in opt.param_groups:
-                    group["lr"] = _cosine_lr(step, total_steps, lr, elapsed=spent)
-                opt.zero_grad(set_to_none=True)
-                err = net.forward_normalized(xb) - yb
-                e2 = err * err * jw
-                if rw is not None:
-                    e2 = e2 * rw[i:i + batch_size, None]
-                loss = e2.mean()
-                loss.backward()
-                opt.step()
-                step += 1
-                total += float(loss.detach()) * xb.shape[0]
-                count += xb.shape[0]
+            step, total, count = _adam_block(net, opt, net.normalize_inputs(to(x)), net.normalize_outputs(to(y)), jw, rw,
+                                             batch_size, (step, total, count), total_steps, lr, t0, time_limit_s)
             if bar is not None:
                 bar.update(1)
                 bar.set_postfix(loss=f"{total / max(count, 1):.2e}")
@@ -370,6 +360,57 @@ def train_adam(net: InverseDynamicsModel, ds: Dataset, *, epochs: int = 4, batch
     if best[1] is not None:
         net.load_state_dict(best[1])
     return hist
+
+
+def _adam_resume(state: dict, net: InverseDynamicsModel, opt: torch.optim.Optimizer, rng: np.random.Generator,
+                 hist: History) -> tuple[int, int, tuple[float, dict]]:
+    """Restore a saved Adam run into ``net``, ``opt``, ``rng``, torch's generator and ``hist``;
+    returns (steps done, epochs done, (best validation loss, its weights))."""
+    net.load_state_dict(state["net"])
+    opt.load_state_dict(state["opt"])
+    rng.bit_generator.state = state["rng"]
+    torch.set_rng_state(state["torch_rng"])
+    _restore_history(hist, state)
+    return int(state["step"]), int(state["epoch"]), (float(state["best_val"]), state["best"])
+
+
+def _adam_steps(ds: Dataset, epochs: int, batch_size: int, stride: int, family_stride: NDArray | None,
+                n_blocks: int) -> int:
+    """Optimiser steps over ``epochs`` (the cosine schedule's length): the training rows an epoch keeps
+    (after ``stride`` and each family's stride) in batches, plus one partial batch per block."""
+    share = 1.0
+    if family_stride is not None:
+        from ..dataset.plan import FAMILIES
+
+        counts = ds.families()
+        share = sum(n / family_stride[FAMILIES.index(f)] for f, n in counts.items()) / max(1, len(ds))
+    return max(1, epochs * (int(len(ds) * share * PAPER_SPLIT[0] / stride) // batch_size + n_blocks))
+
+
+def _adam_block(net: InverseDynamicsModel, opt: torch.optim.Optimizer, xn: torch.Tensor, yn: torch.Tensor,
+                jw: torch.Tensor, rw: torch.Tensor | None, batch_size: int, counters: tuple[int, float, int],
+                total_steps: int, lr: float, t0: float, time_limit_s: float | None) -> tuple[int, float, int]:
+    """Adam steps over one block's scaled rows, in batches, at the schedule's learning rate.
+
+    ``counters`` (steps so far, the epoch's summed loss times rows, its rows) come back advanced."""
+    step, total, count = counters
+    for i in range(0, xn.shape[0], batch_size):
+        xb, yb = xn[i:i + batch_size], yn[i:i + batch_size]
+        spent = 0.0 if time_limit_s is None else (time.perf_counter() - t0) / time_limit_s
+        for group in opt.param_groups:
+            group["lr"] = _cosine_lr(step, total_steps, lr, elapsed=spent)
+        opt.zero_grad(set_to_none=True)
+        err = net.forward_normalized(xb) - yb
+        e2 = err * err * jw
+        if rw is not None:
+            e2 = e2 * rw[i:i + batch_size, None]
+        loss = e2.mean()
+        loss.backward()
+        opt.step()
+        step += 1
+        total += float(loss.detach()) * xb.shape[0]
+        count += xb.shape[0]
+    return step, total, count
 
 
 def evaluate(net: InverseDynamicsModel, x: NDArray, y: NDArray, normaliser: NDArray | None = None) -> dict:
