@@ -19,7 +19,8 @@ import torch
 from exo_pin.dataset import SPLITS, open_dataset, split_of
 from exo_pin.networks.mlp import InverseDynamicsNet
 from exo_pin.report import markdown_table
-from exo_pin.training.optimizers import evaluate, fit_scalers, train_adam, train_lm
+from exo_pin.training.metrics import evaluate
+from exo_pin.training.optimizers import fit_scalers, train_adam, train_lm
 
 
 def main() -> None:

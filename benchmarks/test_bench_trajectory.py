@@ -13,13 +13,13 @@ import numpy as np
 import pytest
 
 from exo_pin.motion.files import read_csv
-from exo_pin.motion.movements import gait_motion
+from exo_pin.motion.movements import random_motion
 
 
 @pytest.fixture(scope="module")
 def long_csv(tmp_path_factory):
     n, rate = 200_000, 200.0
-    g = gait_motion(3, duration_s=n / rate, rate_hz=rate)
+    g = random_motion(3, duration_s=n / rate, rate_hz=rate)
     q = g.q[:n] + np.random.default_rng(0).normal(0, 1e-3, (n, 7))
     path = tmp_path_factory.mktemp("long") / "long.csv"
     with open(path, "w") as f:

@@ -46,7 +46,15 @@ SEGMENT_NAMES: tuple[str, ...] = ("thigh", "shank", "foot")
 
 @dataclass(frozen=True)
 class Coefficient:
-    """One coefficient and where it comes from."""
+    """One coefficient and where it comes from.
+
+    Parameters
+    ----------
+    value : float
+        The number; dimensionless unless its key says otherwise (eq 15's regression takes in and lb).
+    source : str
+        Where it comes from (paper equation, table or reference).
+    """
 
     value: float
     source: str
@@ -54,7 +62,22 @@ class Coefficient:
 
 @dataclass(frozen=True)
 class SegmentCoefficients:
-    """Coefficients of one segment (eqs 16-18, 20-22, 26-28, 30-35)."""
+    """Coefficients of one segment (eqs 16-18, 20-22, 26-28, 30-35).
+
+    Parameters
+    ----------
+    density_base, density_slope : Coefficient
+        Segment density as a specific gravity, ``base + slope (B_d - 1)`` (eqs 16-18, offset reading).
+    volume_fraction : Coefficient
+        Segment volume over body volume (eqs 20-22).
+    length_fraction : Coefficient
+        Segment length over height (eqs 26-28).
+    com_fraction : Coefficient
+        COM distance from the proximal joint over segment length (eqs 30-32).
+    gyration_long, gyration_x, gyration_y : Coefficient
+        Radii of gyration over segment length: the long axis (the smallest) and the two
+        transverse axes (eqs 33-35).
+    """
 
     density_base: Coefficient
     density_slope: Coefficient
@@ -119,7 +142,25 @@ def check_segment(seg: Segment, where: str = "") -> None:
 
 @dataclass(frozen=True)
 class CoefficientSet:
-    """A complete anthropometric coefficient set, as read from its YAML file."""
+    """A complete anthropometric coefficient set, as read from its YAML file.
+
+    Parameters
+    ----------
+    name, description : str
+        The set's name (``paper``, ``winter``, ``de_leva`` or the file's) and what it is.
+    path : Path
+        The YAML file it was read from.
+    body_density_a, body_density_b : Coefficient
+        Eq (15)'s regression, ``B_d = a + b H_in W_lb^(-1/3)``, a specific gravity.
+    segments : dict of str to SegmentCoefficients
+        ``thigh``, ``shank`` and ``foot``.
+    ankle_height_fraction : Coefficient
+        Ankle axis to sole over height (eq 29).
+    subtalar_fraction : Coefficient
+        Table 1's a1 (joint 7's axis below the ankle axis) over the ankle height.
+    foot_breadth_fraction : Coefficient
+        Foot breadth over height (visual geometry only).
+    """
 
     name: str
     description: str
@@ -135,9 +176,20 @@ class CoefficientSet:
     def load(cls, coefficients: str | Path = "paper") -> CoefficientSet:
         """Read and validate a set by name (``paper``, ``winter``, ``de_leva``) or YAML path.
 
-        Raises:
-            ValueError: unknown name, or a file that lacks a coefficient or holds a
-                non-numeric one; the message says which.
+        Parameters
+        ----------
+        coefficients : str or Path, optional
+            A shipped set's name, or the path of a YAML set.
+
+        Returns
+        -------
+        CoefficientSet
+
+        Raises
+        ------
+        ExoPinError
+            (a ``ValueError``) Unknown name, or a file that lacks a coefficient or holds a
+            non-numeric or out-of-range one; the message says which.
         """
         path = coefficient_file(coefficients)
         raw = load_coefficients(path)
@@ -170,15 +222,23 @@ class CoefficientSet:
 class Segment:
     """Mass properties of one segment, SI, in its URDF link frame.
 
-    Attributes:
-        name: ``thigh``, ``shank`` or ``foot``.
-        mass: kg (eqs 23-25).
-        length: m (eqs 26-28; the foot's is heel to toe).
-        com: distance of the centre of mass from the proximal joint, m (eqs 30-32): down the
-            long axis for thigh and shank, forward for the foot.
-        inertia: principal moments about the COM, (ixx, iyy, izz) in link axes, kg m^2 (eqs 33-35).
-        density: g/cm^3 (eqs 16-18, offset reading).
-        volume: m^3 (eqs 20-22).
+    Parameters
+    ----------
+    name : str
+        ``thigh``, ``shank`` or ``foot``.
+    mass : float
+        kg (eqs 23-25).
+    length : float
+        m (eqs 26-28; the foot's is heel to toe).
+    com : float
+        Distance of the centre of mass from the proximal joint, m (eqs 30-32): down the
+        long axis for thigh and shank, forward for the foot.
+    inertia : tuple of 3 floats
+        Principal moments about the COM, (ixx, iyy, izz) in link axes, kg m^2 (eqs 33-35).
+    density : float
+        g/cm^3 (eqs 16-18, offset reading).
+    volume : float
+        m^3 (eqs 20-22).
     """
 
     name: str
@@ -194,15 +254,24 @@ class Segment:
 class Anthropometry:
     """The subject's leg: body density and volume, three segments and the foot's heights.
 
-    Attributes:
-        subject: the subject these were computed for.
-        coefficients: name of the coefficient set.
-        body_density: specific gravity, g/cm^3 (eq 15).
-        body_volume: m^3 (eq 19).
-        thigh, shank, foot: segment parameters.
-        ankle_height: ankle axis to sole, m (eq 29).
-        subtalar_drop: Table 1's a1, joint 7's axis below the ankle axis, m.
-        foot_breadth: m (visual geometry only).
+    Parameters
+    ----------
+    subject : Subject
+        The subject these were computed for.
+    coefficients : str
+        Name of the coefficient set.
+    body_density : float
+        Specific gravity, g/cm^3 (eq 15).
+    body_volume : float
+        m^3 (eq 19).
+    thigh, shank, foot : Segment
+        Segment parameters.
+    ankle_height : float
+        Ankle axis to sole, m (eq 29).
+    subtalar_drop : float
+        Table 1's a1, joint 7's axis below the ankle axis, m.
+    foot_breadth : float
+        m (visual geometry only).
     """
 
     subject: Subject
@@ -283,12 +352,22 @@ def _private_dir() -> Path:
 def compute_anthropometry(subject: Subject = DEFAULT_SUBJECT, coefficients: str | Path = "paper") -> Anthropometry:
     """Evaluate eqs (15)-(35) for a subject with a coefficient set.
 
-    Args:
-        subject: height and mass (SI).
-        coefficients: ``"paper"``, ``"winter"``, ``"de_leva"`` or the path of a YAML set.
+    Parameters
+    ----------
+    subject : Subject, optional
+        Height and mass (SI); default :data:`~exo_pin.subject.DEFAULT_SUBJECT`.
+    coefficients : str or Path, optional
+        ``"paper"`` (default), ``"winter"``, ``"de_leva"`` or the path of a YAML set.
 
-    Raises:
-        ValueError: unknown or malformed coefficient set.
+    Returns
+    -------
+    Anthropometry
+
+    Raises
+    ------
+    ExoPinError
+        (a ``ValueError``) Unknown or malformed coefficient set, or one that gives a
+        non-physical segment.
     """
     cset = CoefficientSet.load(coefficients)  # validates before xacro sees it
     doc = run_xacro(URDF_DIR / "anthropometry_report.xacro", subject_mappings(subject, _for_xacro(cset, coefficients)))

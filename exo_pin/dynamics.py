@@ -42,23 +42,92 @@ def _vec(x: ArrayLike, n: int, name: str) -> Vector:
 
 
 def mass_matrix(model: pin.Model, data: pin.Data, q: ArrayLike) -> Vector:
-    """M(q), eq (36): the joint-space inertia matrix including armature (CRBA), symmetric."""
+    """M(q), eq (36): the joint-space inertia matrix including armature (CRBA), symmetric.
+
+    Parameters
+    ----------
+    model : pin.Model
+        The robot's model.
+    data : pin.Data
+        Its workspace, owned by the caller.
+    q : array_like, shape (nq,)
+        Joint positions, rad.
+
+    Returns
+    -------
+    ndarray, shape (nv, nv)
+        kg m^2 (rad-based joints).
+
+    Raises
+    ------
+    ExoPinError
+        ``q`` of the wrong shape (every function here checks its arrays' shapes so).
+    """
     M = pin.crba(model, data, _vec(q, model.nq, "q"))
     return np.triu(M) + np.triu(M, 1).T  # CRBA's contract is the upper triangle
 
 
 def nonlinear_effects(model: pin.Model, data: pin.Data, q: ArrayLike, v: ArrayLike) -> Vector:
-    """V(q, v) + G(q): Coriolis, centrifugal and gravity torques together (``nle``)."""
+    """V(q, v) + G(q): Coriolis, centrifugal and gravity torques together (``nle``).
+
+    Parameters
+    ----------
+    model : pin.Model
+        The robot's model.
+    data : pin.Data
+        Its workspace, owned by the caller.
+    q : array_like, shape (nq,)
+        Joint positions, rad.
+    v : array_like, shape (nv,)
+        Joint velocities, rad/s.
+
+    Returns
+    -------
+    ndarray, shape (nv,)
+        N m.
+    """
     return np.array(pin.nonLinearEffects(model, data, _vec(q, model.nq, "q"), _vec(v, model.nv, "v")))
 
 
 def gravity(model: pin.Model, data: pin.Data, q: ArrayLike) -> Vector:
-    """G(q), eq (36): generalised gravity torques."""
+    """G(q), eq (36): generalised gravity torques.
+
+    Parameters
+    ----------
+    model : pin.Model
+        The robot's model.
+    data : pin.Data
+        Its workspace, owned by the caller.
+    q : array_like, shape (nq,)
+        Joint positions, rad.
+
+    Returns
+    -------
+    ndarray, shape (nv,)
+        N m.
+    """
     return np.array(pin.computeGeneralizedGravity(model, data, _vec(q, model.nq, "q")))
 
 
 def coriolis_centrifugal(model: pin.Model, data: pin.Data, q: ArrayLike, v: ArrayLike) -> Vector:
-    """V(q, v), eq (36): the Coriolis and centrifugal vector, ``nle - G``."""
+    """V(q, v), eq (36): the Coriolis and centrifugal vector, ``nle - G``.
+
+    Parameters
+    ----------
+    model : pin.Model
+        The robot's model.
+    data : pin.Data
+        Its workspace, owned by the caller.
+    q : array_like, shape (nq,)
+        Joint positions, rad.
+    v : array_like, shape (nv,)
+        Joint velocities, rad/s.
+
+    Returns
+    -------
+    ndarray, shape (nv,)
+        N m.
+    """
     return nonlinear_effects(model, data, q, v) - gravity(model, data, q)
 
 
@@ -70,7 +139,28 @@ def inverse_dynamics(
     a: ArrayLike,
     friction: StribeckFriction | None = None,
 ) -> Vector:
-    """Joint torques for a motion, eq (36) by RNEA, plus friction torques as eq (38)."""
+    """Joint torques for a motion, eq (36) by RNEA, plus friction torques as eq (38).
+
+    Parameters
+    ----------
+    model : pin.Model
+        The robot's model.
+    data : pin.Data
+        Its workspace, owned by the caller.
+    q : array_like, shape (nq,)
+        Joint positions, rad.
+    v : array_like, shape (nv,)
+        Joint velocities, rad/s.
+    a : array_like, shape (nv,)
+        Joint accelerations, rad/s^2.
+    friction : StribeckFriction, optional
+        Joint friction, eq (41), added at ``v``; default none.
+
+    Returns
+    -------
+    ndarray, shape (nv,)
+        The torques, N m.
+    """
     tau = np.array(pin.rnea(model, data, _vec(q, model.nq, "q"), _vec(v, model.nv, "v"), _vec(a, model.nv, "a")))
     if friction is not None:
         tau += friction.torque(v)
@@ -88,12 +178,34 @@ def forward_dynamics(
 ) -> Vector:
     """Joint accelerations, eq (37) by ABA, or eq (40) when friction is given.
 
-    ``check_singular`` inspects ABA's pivots (about 10 us on the leg, several times ABA
-    itself); a loop that has already checked its configurations can turn it off.
+    Parameters
+    ----------
+    model : pin.Model
+        The robot's model.
+    data : pin.Data
+        Its workspace, owned by the caller.
+    q : array_like, shape (nq,)
+        Joint positions, rad.
+    v : array_like, shape (nv,)
+        Joint velocities, rad/s.
+    tau : array_like, shape (nv,)
+        The drive torques, N m.
+    friction : StribeckFriction, optional
+        Joint friction, eq (41): subtracted from ``tau`` at ``v``; default none.
+    check_singular : bool, optional
+        Inspect ABA's pivots (about 10 us on the leg, several times ABA itself); a loop that
+        has already checked its configurations can turn it off.
 
-    Raises:
-        SingularConfigurationError: M(q) is singular: ABA returned a non-finite result or
-            divided by an articulated inertia below 1e-12 kg m^2 (the bare hip gimbal).
+    Returns
+    -------
+    ndarray, shape (nv,)
+        The accelerations, rad/s^2.
+
+    Raises
+    ------
+    SingularConfigurationError
+        M(q) is singular: ABA returned a non-finite result or divided by an articulated
+        inertia below 1e-12 kg m^2 (the bare hip gimbal).
     """
     v = _vec(v, model.nv, "v")
     drive = _vec(tau, model.nv, "tau")
@@ -120,7 +232,22 @@ def _max_aba_pivot_inverse(model: pin.Model, data: pin.Data) -> float:
 
 
 def min_mass_eigenvalue(model: pin.Model, data: pin.Data, q: ArrayLike) -> float:
-    """The smallest eigenvalue of M(q), kg m^2: how far M is from singular."""
+    """The smallest eigenvalue of M(q), kg m^2: how far M is from singular.
+
+    Parameters
+    ----------
+    model : pin.Model
+        The robot's model.
+    data : pin.Data
+        Its workspace, owned by the caller.
+    q : array_like, shape (nq,)
+        Joint positions, rad.
+
+    Returns
+    -------
+    float
+        kg m^2.
+    """
     return float(np.linalg.eigvalsh(mass_matrix(model, data, q))[0])
 
 
@@ -130,6 +257,22 @@ def kinetic_energy(model: pin.Model, data: pin.Data, q: ArrayLike, v: ArrayLike)
     Computed link by link (sum of v_i^T I_i v_i / 2 after forward kinematics) and adds
     armature * v^2 / 2, so it is an independent check of v^T M v / 2. (Pinocchio 4.1's
     ``computeKineticEnergy`` accounts armature differently, so it is not used here.)
+
+    Parameters
+    ----------
+    model : pin.Model
+        The robot's model.
+    data : pin.Data
+        Its workspace, owned by the caller (forward kinematics is left in it).
+    q : array_like, shape (nq,)
+        Joint positions, rad.
+    v : array_like, shape (nv,)
+        Joint velocities, rad/s.
+
+    Returns
+    -------
+    float
+        J.
     """
     q = _vec(q, model.nq, "q")
     v = _vec(v, model.nv, "v")
@@ -139,5 +282,20 @@ def kinetic_energy(model: pin.Model, data: pin.Data, q: ArrayLike, v: ArrayLike)
 
 
 def potential_energy(model: pin.Model, data: pin.Data, q: ArrayLike) -> float:
-    """Gravitational potential energy, eqs (10)-(11), with u_ref = 0 at the pelvis origin."""
+    """Gravitational potential energy, eqs (10)-(11), with u_ref = 0 at the pelvis origin.
+
+    Parameters
+    ----------
+    model : pin.Model
+        The robot's model.
+    data : pin.Data
+        Its workspace, owned by the caller.
+    q : array_like, shape (nq,)
+        Joint positions, rad.
+
+    Returns
+    -------
+    float
+        J.
+    """
     return float(pin.computePotentialEnergy(model, data, _vec(q, model.nq, "q")))

@@ -37,7 +37,18 @@ SUBJECT_NAMES: tuple[str, ...] = ("height_m", "mass_kg")
 
 @dataclass(frozen=True)
 class Layout:
-    """Input layout ``[q_d (nv), qd_d (nv), qdd_d (nv), height_m, mass_kg]`` -> ``tau (nv)``."""
+    """Input layout ``[q_d (nv), qd_d (nv), qdd_d (nv), height_m, mass_kg]`` -> ``tau (nv)``.
+
+    Parameters
+    ----------
+    nv : int, optional
+        Joints of the robot (7 for the leg).
+
+    Raises
+    ------
+    ExoPinError
+        ``nv`` is not a positive whole number.
+    """
 
     nv: int = 7
 
@@ -84,7 +95,26 @@ class Layout:
 
     def pack(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, height_m: ArrayLike, mass_kg: ArrayLike,
              dtype=np.float64) -> NDArray:
-        """Input rows from a reference (``(nv,)`` or ``(n, nv)`` each) and a subject (scalars or ``(n,)``)."""
+        """Input rows from a reference (``(nv,)`` or ``(n, nv)`` each) and a subject (scalars or ``(n,)``).
+
+        Parameters
+        ----------
+        q, qd, qdd : array_like, shape (nv,) or (n, nv)
+            Desired positions (rad), velocities (rad/s) and accelerations (rad/s^2).
+        height_m, mass_kg : float or array_like, shape (n,)
+            The subject: height, m, and body mass, kg.
+        dtype : numpy dtype, optional
+            Of the rows.
+
+        Returns
+        -------
+        ndarray, shape (n_inputs,) or (n, n_inputs)
+
+        Raises
+        ------
+        ExoPinError
+            A reference block of the wrong shape.
+        """
         q, qd, qdd = (np.asarray(a, dtype=np.float64) for a in (q, qd, qdd))
         for name, a in (("q", q), ("qd", qd), ("qdd", qdd)):
             if a.shape[-1:] != (self.nv,) or a.ndim > 2:
@@ -98,11 +128,42 @@ class Layout:
         return out
 
     def reference_block(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, dtype=np.float32) -> NDArray:
-        """The reference columns ``(n, 3 nv)`` of a trajectory, shared by every subject's rows."""
+        """The reference columns ``(n, 3 nv)`` of a trajectory, shared by every subject's rows.
+
+        Parameters
+        ----------
+        q, qd, qdd : array_like, shape (n, nv)
+            Desired positions (rad), velocities (rad/s) and accelerations (rad/s^2).
+        dtype : numpy dtype, optional
+            Of the block.
+
+        Returns
+        -------
+        ndarray, shape (n, 3 nv)
+        """
         return np.hstack([np.atleast_2d(q), np.atleast_2d(qd), np.atleast_2d(qdd)]).astype(dtype)
 
     def pack_reference(self, reference: NDArray, subjects: NDArray, dtype=np.float32) -> NDArray:
-        """Rows for ``K`` subjects along one reference: ``(n, 3 nv)`` and ``(K, 2)`` -> ``(K, n, n_inputs)``."""
+        """Rows for ``K`` subjects along one reference: ``(n, 3 nv)`` and ``(K, 2)`` -> ``(K, n, n_inputs)``.
+
+        Parameters
+        ----------
+        reference : ndarray, shape (n, 3 nv)
+            The reference block (:meth:`reference_block`).
+        subjects : ndarray, shape (K, 2)
+            ``[height_m, mass_kg]`` per subject.
+        dtype : numpy dtype, optional
+            Of the rows.
+
+        Returns
+        -------
+        ndarray, shape (K, n, n_inputs)
+
+        Raises
+        ------
+        ExoPinError
+            A block of the wrong shape.
+        """
         reference, subjects = np.asarray(reference), np.asarray(subjects)
         if reference.ndim != 2 or reference.shape[1] != self.n_reference:
             raise ExoPinError(f"reference: expected shape (n, {self.n_reference}), got {reference.shape}")
@@ -115,7 +176,22 @@ class Layout:
 
 
 def pack_into(x: NDArray[np.float64], q: NDArray, qd: NDArray, qdd: NDArray, subject: NDArray) -> NDArray[np.float64]:
-    """Fill a preallocated input row ``x`` (no allocation; the control loop's path)."""
+    """Fill a preallocated input row ``x`` (no allocation; the control loop's path).
+
+    Parameters
+    ----------
+    x : ndarray, shape (3 nv + 2,)
+        The row to fill.
+    q, qd, qdd : ndarray, shape (nv,)
+        Desired positions (rad), velocities (rad/s) and accelerations (rad/s^2).
+    subject : ndarray, shape (2,)
+        ``[height_m, mass_kg]`` (:func:`subject_row`).
+
+    Returns
+    -------
+    ndarray
+        ``x``.
+    """
     n = q.shape[0]
     x[:n] = q
     x[n:2 * n] = qd
@@ -125,12 +201,37 @@ def pack_into(x: NDArray[np.float64], q: NDArray, qd: NDArray, qdd: NDArray, sub
 
 
 def subject_row(subject) -> NDArray[np.float64]:
-    """The subject columns ``[height_m, mass_kg]`` of a :class:`~exo_pin.subject.Subject`."""
+    """The subject columns ``[height_m, mass_kg]`` of a :class:`~exo_pin.subject.Subject`.
+
+    Parameters
+    ----------
+    subject : Subject
+        Anything with ``height_m`` (m) and ``mass_kg`` (kg).
+
+    Returns
+    -------
+    ndarray, shape (2,)
+    """
     return np.array([getattr(subject, name) for name in SUBJECT_NAMES], dtype=np.float64)
 
 
 def layout_for(n_inputs: int, n_outputs: int) -> Layout:
-    """The layout of a network with these sizes; refuses sizes that are not ``3 nv + 2 -> nv``."""
+    """The layout of a network with these sizes; refuses sizes that are not ``3 nv + 2 -> nv``.
+
+    Parameters
+    ----------
+    n_inputs, n_outputs : int
+        The network's input and output widths.
+
+    Returns
+    -------
+    Layout
+
+    Raises
+    ------
+    ExoPinError
+        Sizes that are not ``3 nv + 2 -> nv``.
+    """
     layout = Layout(int(n_outputs))
     if layout.n_inputs != n_inputs:
         raise ExoPinError(f"network: {n_inputs} inputs for {n_outputs} torques; the layout needs "
@@ -151,8 +252,24 @@ N_OUTPUTS = LEG.n_outputs
 def pack(reference, subject, dtype=np.float64) -> NDArray:
     """Network inputs from a reference (anything with ``q``, ``qd``, ``qdd``) and a subject.
 
-    ``subject`` has ``height_m`` and ``mass_kg`` (a :class:`~exo_pin.subject.Subject`) or is a
-    ``(height_m, mass_kg)`` pair. Works for one sample ``(nv,)`` or a trajectory ``(n, nv)``.
+    Parameters
+    ----------
+    reference : Reference or Trajectory
+        Anything with ``q``, ``qd``, ``qdd``: one sample ``(nv,)`` or a trajectory ``(n, nv)``.
+    subject : Subject or tuple of 2 floats
+        Has ``height_m`` and ``mass_kg`` (a :class:`~exo_pin.subject.Subject`) or is a
+        ``(height_m, mass_kg)`` pair.
+    dtype : numpy dtype, optional
+        Of the rows.
+
+    Returns
+    -------
+    ndarray, shape (3 nv + 2,) or (n, 3 nv + 2)
+
+    Raises
+    ------
+    ExoPinError
+        A reference of the wrong shape.
     """
     h, m = subject_row(subject) if hasattr(subject, "height_m") else subject
     q = np.asarray(reference.q)

@@ -36,14 +36,24 @@ _SQRT_2E = math.sqrt(2.0 * math.e)
 class StribeckFriction:
     """Per-joint friction parameters of eq (41), vectorised over joints and batches.
 
-    Attributes:
-        breakaway_torque: T_brk per joint, N m.
-        coulomb_torque: T_C per joint, N m.
-        viscous: f per joint, N m s/rad.
-        breakaway_velocity: omega_brk per joint, rad/s.
+    All four are kept as read-only arrays of one shape ``(n,)`` (scalars broadcast).
 
-    All four are arrays of one shape ``(n,)`` (scalars broadcast). Raises ``ValueError`` on
-    negative or non-finite values, or a non-positive breakaway velocity.
+    Parameters
+    ----------
+    breakaway_torque : array_like
+        T_brk per joint, N m.
+    coulomb_torque : array_like
+        T_C per joint, N m.
+    viscous : array_like
+        f per joint, N m s/rad.
+    breakaway_velocity : array_like
+        omega_brk per joint, rad/s.
+
+    Raises
+    ------
+    ExoPinError
+        (a ``ValueError``) Negative or non-finite values, arrays that are not one-dimensional,
+        or a non-positive breakaway velocity.
     """
 
     breakaway_torque: NDArray[np.float64]
@@ -118,6 +128,11 @@ def leg_friction() -> StribeckFriction:
 
     Each joint's T_C, T_brk and f are the paper's Fig 4 ratios times that joint's torque
     scale ``friction_torque_scale`` (about a tenth of its effort limit for the default subject).
+
+    Returns
+    -------
+    StribeckFriction
+        Seven joints, in :data:`~exo_pin.resources.JOINT_NAMES` order.
     """
     table = leg_table()
     r = table["friction_ratios"]
@@ -133,7 +148,13 @@ def leg_friction() -> StribeckFriction:
 def paper_demo_friction() -> StribeckFriction:
     """The single-joint demonstration values printed under the paper's Figure 4 (``FIG4_FRICTION`` of
     :mod:`exo_pin.paper`): T_brk = 0.15 T_peak, T_C = 0.1 T_peak with T_peak = 100 N m, f = 5 N m s/rad,
-    omega_brk = 0.01 rad/s."""
+    omega_brk = 0.01 rad/s.
+
+    Returns
+    -------
+    StribeckFriction
+        One joint.
+    """
     p = FIG4_FRICTION
     t_peak = p["peak_torque_nm"]
     return StribeckFriction(
@@ -151,6 +172,20 @@ def plot_figure4(path: str | Path, friction: StribeckFriction | None = None,
     Two panels: the paper's sweep range (+-``sweep`` rad/s, default Fig 4's "omega = 100 rad/s"),
     where the viscous term dominates, and a zoom to +-10 omega_brk, where the Stribeck peak and
     the breakaway point (omega_brk, T_brk + f omega_brk) show.
+
+    Parameters
+    ----------
+    path : str or Path
+        The PNG to write (its folder is created).
+    friction : StribeckFriction, optional
+        The friction to plot (its first joint); default :func:`paper_demo_friction`.
+    sweep : float, optional
+        Half-width of the first panel, rad/s.
+
+    Returns
+    -------
+    Path
+        ``path``.
     """
     import matplotlib
 

@@ -56,14 +56,22 @@ DRAKE_NS = "http://drake.mit.edu"
 class Robot:
     """A robot loaded from URDF.
 
-    Attributes:
-        model: Pinocchio model (fixed base), armature set from the URDF's transmissions.
-        visual_model: visual geometry for meshcat (``None`` if loaded without geometry).
-        collision_model: collision geometry (``None`` if loaded without geometry).
-        urdf: the URDF text.
-        friction: joint friction (eqs 41-43), or ``None`` for a frictionless robot.
-        subject: the subject of a leg model, else ``None``.
-        anthropometry: the leg's segment parameters, else ``None``.
+    Parameters
+    ----------
+    model : pin.Model
+        Pinocchio model (fixed base), armature set from the URDF's transmissions.
+    visual_model : pin.GeometryModel or None
+        Visual geometry for meshcat (``None`` if loaded without geometry).
+    collision_model : pin.GeometryModel or None
+        Collision geometry (``None`` if loaded without geometry).
+    urdf : str
+        The URDF text.
+    friction : StribeckFriction, optional
+        Joint friction (eqs 41-43), or ``None`` for a frictionless robot.
+    subject : Subject, optional
+        The subject of a leg model, else ``None``.
+    anthropometry : Anthropometry, optional
+        The leg's segment parameters, else ``None``.
     """
 
     model: pin.Model
@@ -131,6 +139,18 @@ def read_armature(urdf: str, model: pin.Model) -> NDArray[np.float64]:
 
     Reads ``<transmission>`` elements whose ``<actuator>`` carries ``drake:rotor_inertia``
     (and optionally ``drake:gear_ratio``, default 1): armature = rotor_inertia * ratio^2.
+
+    Parameters
+    ----------
+    urdf : str
+        The URDF text.
+    model : pin.Model
+        The model built from it (joint names and velocity indices).
+
+    Returns
+    -------
+    ndarray, shape (nv,)
+        kg m^2.
     """
     armature = np.zeros(model.nv)
     root = ET.fromstring(urdf)
@@ -160,16 +180,29 @@ def load_urdf(
 ) -> Robot:
     """Load any URDF (text or path) into Pinocchio with a fixed base.
 
-    Args:
-        source: URDF text, or the path of a URDF file.
-        package_dirs: where ``package://`` mesh URIs resolve.
-        armature: override of the armature read from the transmissions: one value for
-            every joint or one per velocity coordinate, kg m^2.
-        friction: joint friction to attach, one entry per velocity coordinate.
-        geometry: also build the visual and collision models (meshes are loaded).
+    Parameters
+    ----------
+    source : str or Path
+        URDF text, or the path of a URDF file.
+    package_dirs : sequence of str or Path, optional
+        Where ``package://`` mesh URIs resolve.
+    armature : float or array_like, optional
+        Override of the armature read from the transmissions: one value for every joint or
+        one per velocity coordinate, kg m^2.
+    friction : StribeckFriction, optional
+        Joint friction to attach, one entry per velocity coordinate.
+    geometry : bool, optional
+        Also build the visual and collision models (meshes are loaded).
 
-    Raises:
-        ValueError: missing file, malformed URDF, or parameters of the wrong size.
+    Returns
+    -------
+    Robot
+        Without subject or anthropometry.
+
+    Raises
+    ------
+    ExoPinError
+        (a ``ValueError``) Missing file, malformed URDF, or parameters of the wrong size or sign.
     """
     urdf = _read_text(source)
     try:
@@ -202,14 +235,30 @@ def load_subject(
 ) -> Robot:
     """The subject's leg: render the xacro template, load it, attach friction.
 
-    Args:
-        subject: height and mass (SI); the default is 70 in / 170 lb.
-        coefficients: anthropometric coefficient set (``paper``, ``winter``, ``de_leva`` or a path).
-        armature: reflected rotor inertia, kg m^2: ``None`` for ``leg.yaml``'s defaults
-            (0.01 on every joint), one value, or seven. It is written into the URDF.
-        friction: ``"leg"`` for the documented per-joint friction, ``None`` for none, or a
-            :class:`~exo_pin.friction.StribeckFriction`.
-        geometry: also build visual and collision geometry.
+    Parameters
+    ----------
+    subject : Subject, optional
+        Height and mass (SI); the default is 70 in / 170 lb.
+    coefficients : str or Path, optional
+        Anthropometric coefficient set (``paper``, ``winter``, ``de_leva`` or a path).
+    armature : float or sequence of float, optional
+        Reflected rotor inertia, kg m^2: ``None`` for ``leg.yaml``'s defaults (0.01 on every
+        joint), one value, or seven. It is written into the URDF.
+    friction : {"leg"}, StribeckFriction or None, optional
+        ``"leg"`` for the documented per-joint friction (:func:`~exo_pin.friction.leg_friction`),
+        ``None`` for none, or a :class:`~exo_pin.friction.StribeckFriction`.
+    geometry : bool, optional
+        Also build visual and collision geometry.
+
+    Returns
+    -------
+    Robot
+        With its subject and anthropometry.
+
+    Raises
+    ------
+    ExoPinError
+        (a ``ValueError``) A malformed coefficient set, armature or friction.
     """
     coefficients = resolve_coefficients(coefficients)  # validated; numbers where YAML had strings
     anthropometry = compute_anthropometry(subject, coefficients)  # segments checked before the URDF
@@ -225,7 +274,25 @@ def load_subject(
 
 
 def example_robot_urdf(name: str) -> tuple[Path, list[Path]]:
-    """The URDF file and package directories of a robot from example-robot-data."""
+    """The URDF file and package directories of a robot from example-robot-data.
+
+    Parameters
+    ----------
+    name : str
+        The robot's name in example-robot-data (``panda``, ``ur5``, ...).
+
+    Returns
+    -------
+    urdf : Path
+        The URDF file.
+    package_dirs : list of Path
+        Where its ``package://`` URIs resolve.
+
+    Raises
+    ------
+    ExoPinError
+        An unknown robot, or one without a URDF.
+    """
     from example_robot_data import getModelPath
     from example_robot_data.robots_loader import ROBOTS
 
@@ -242,7 +309,23 @@ def example_robot_urdf(name: str) -> tuple[Path, list[Path]]:
 def load_example_robot(name: str = "panda", *, geometry: bool = True, **kwargs) -> Robot:
     """Load a robot of example-robot-data (e.g. the Panda) through :func:`load_urdf`.
 
-    Extra keyword arguments go to :func:`load_urdf` (``armature``, ``friction``).
+    Parameters
+    ----------
+    name : str, optional
+        The robot's name in example-robot-data.
+    geometry : bool, optional
+        Also build visual and collision geometry.
+    **kwargs
+        Passed to :func:`load_urdf` (``armature``, ``friction``).
+
+    Returns
+    -------
+    Robot
+
+    Raises
+    ------
+    ExoPinError
+        An unknown robot, or one without a URDF.
     """
     path, package_dirs = example_robot_urdf(name)
     return load_urdf(path, package_dirs=package_dirs, geometry=geometry, **kwargs)
@@ -251,7 +334,15 @@ def load_example_robot(name: str = "panda", *, geometry: bool = True, **kwargs) 
 def hip_singularity_margin(q: ArrayLike) -> NDArray[np.float64]:
     """Angular distance (rad) of hip flexion from the gimbal singularity at +-90 deg.
 
-    Works on one configuration ``(7,)`` or a trajectory ``(..., 7)``.
+    Parameters
+    ----------
+    q : array_like, shape (7,) or (..., 7)
+        One configuration or a trajectory of the leg, rad.
+
+    Returns
+    -------
+    ndarray, shape q.shape[:-1]
+        rad, in [0, pi/2].
     """
     q2 = np.asarray(q, dtype=float)[..., HIP_FLEXION_INDEX]
     return np.abs(np.abs(np.remainder(q2 + math.pi, 2 * math.pi) - math.pi) - math.pi / 2)
@@ -261,7 +352,26 @@ def warn_near_singularity(q: ArrayLike, threshold_deg: float = 5.0, what: str = 
     """Warn (:class:`SingularityWarning`) if any configuration is within ``threshold_deg`` of it.
 
     Near the singularity joints 1 and 3 nearly share an axis: their torques are large and
-    ill-conditioned and only the armature keeps M invertible. Returns whether it warned.
+    ill-conditioned and only the armature keeps M invertible.
+
+    Parameters
+    ----------
+    q : array_like, shape (7,) or (n, 7)
+        One configuration or a trajectory of the leg, rad.
+    threshold_deg : float, optional
+        How close counts as near, deg.
+    what : str, optional
+        What the warning calls the configurations.
+
+    Returns
+    -------
+    bool
+        Whether it warned.
+
+    Warns
+    -----
+    SingularityWarning
+        When any configuration is within ``threshold_deg`` of the singularity.
     """
     margin = hip_singularity_margin(np.atleast_2d(q))
     closest = float(np.degrees(margin.min()))

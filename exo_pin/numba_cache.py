@@ -46,6 +46,12 @@ def numba_cache_dir() -> Path:
     ``__pycache__`` beside this file, leaves files pip did not install, and a later
     ``pip install -e`` of the same environment then finds an ``exo_pin`` folder that shadows the
     editable package.
+
+    Returns
+    -------
+    Path
+        The folder, also set as ``$NUMBA_CACHE_DIR`` (and numba's configuration reloaded where
+        numba was already imported).
     """
     if os.environ.get("NUMBA_CACHE_DIR"):
         return Path(os.environ["NUMBA_CACHE_DIR"])

@@ -20,7 +20,13 @@ __all__ = ["package_provenance", "machine_info"]
 def package_provenance() -> dict:
     """The package version and, when it runs from its own git checkout, the commit (``+dirty``
     with uncommitted changes). An installed copy (site-packages) records no commit, even inside
-    somebody else's repository."""
+    somebody else's repository.
+
+    Returns
+    -------
+    dict
+        ``version`` and ``commit`` (``None`` where there is none).
+    """
     root = Path(__file__).resolve().parent.parent
     commit = None
     try:
@@ -41,7 +47,14 @@ def package_provenance() -> dict:
 
 
 def machine_info() -> dict:
-    """CPU model, cores, threads and library versions."""
+    """CPU model, cores, threads and library versions.
+
+    Returns
+    -------
+    dict
+        ``cpu``, ``cores``, ``torch_threads``, ``cuda`` (the GPU's name or ``None``), and the
+        versions of ``python``, ``numpy``, ``pinocchio``, ``torch``, ``onnxruntime`` and ``numba``.
+    """
     from importlib.metadata import version
 
     import numpy as np

@@ -30,8 +30,21 @@ __all__ = ["fmt", "markdown_table"]
 def fmt(x: object, digits: int = 4) -> str:
     """``x`` as a table cell, numbers at ``digits`` significant digits (rule in the module docstring).
 
-    Raises:
-        ValueError: ``digits`` below 1.
+    Parameters
+    ----------
+    x : object
+        A number, bool, string or ``None``; anything else as ``str(x)``.
+    digits : int, optional
+        Significant digits of a float.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    ExoPinError
+        (a ``ValueError``) ``digits`` below 1.
     """
     if digits < 1:
         raise ExoPinError(f"digits: must be at least 1, got {digits!r}")
@@ -68,8 +81,25 @@ def markdown_table(header: Sequence[object], rows: Sequence[Sequence[object]], d
     ``|`` in them escaped so it does not split the cell, a newline made a space; ``None`` an
     empty cell).
 
-    Raises:
-        ValueError: a row with another number of cells than the header.
+    Parameters
+    ----------
+    header : sequence
+        The column titles, at least one.
+    rows : sequence of sequence
+        The rows, each with as many cells as ``header``.
+    digits : int, optional
+        Significant digits of a float (:func:`fmt`).
+
+    Returns
+    -------
+    str
+        The table, without a trailing newline.
+
+    Raises
+    ------
+    ExoPinError
+        (a ``ValueError``) An empty header, a row with another number of cells than the header,
+        or ``digits`` below 1.
     """
     header = list(header)
     if not header:

@@ -49,8 +49,19 @@ COEFFICIENT_SETS: tuple[str, ...] = tuple(sorted(p.stem for p in (URDF_DIR / "co
 def coefficient_file(coefficients: str | Path) -> Path:
     """Resolve a coefficient-set name or a YAML path to an absolute file path.
 
-    Raises:
-        ValueError: ``coefficients`` is neither a shipped set nor an existing ``.yaml`` file.
+    Parameters
+    ----------
+    coefficients : str or Path
+        A shipped set's name (:data:`COEFFICIENT_SETS`) or the path of a ``.yaml`` set.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    ExoPinError
+        (a ``ValueError``) ``coefficients`` is neither a shipped set nor an existing ``.yaml`` file.
     """
     text = str(coefficients)
     if text in COEFFICIENT_SETS:
@@ -76,7 +87,13 @@ def _load_yaml(path: Path) -> Any:
 
 
 def leg_table() -> dict[str, Any]:
-    """The parsed ``leg.yaml``: validity envelope, joints (limits, actuators, friction scale)."""
+    """The parsed ``leg.yaml``: validity envelope, joints (limits, actuators, friction scale).
+
+    Returns
+    -------
+    dict
+        As PyYAML reads it; cached, so not to be modified.
+    """
     return _load_yaml(URDF_DIR / "leg.yaml")
 
 
@@ -85,13 +102,34 @@ def rom_limits() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
 
     These are also the leg URDF's joint limits, and the waypoints of Fig 10's range-of-motion
     movements (:func:`exo_pin.motion.movements.paper_motion`).
+
+    Returns
+    -------
+    lower, upper : ndarray, shape (7,)
+        rad.
     """
     joints = leg_table()["joints"]
     return (np.radians([j["lower_deg"] for j in joints]), np.radians([j["upper_deg"] for j in joints]))
 
 
 def load_coefficients(coefficients: str | Path) -> dict[str, Any]:
-    """The parsed YAML of a coefficient set (see :func:`coefficient_file`)."""
+    """The parsed YAML of a coefficient set (see :func:`coefficient_file`).
+
+    Parameters
+    ----------
+    coefficients : str or Path
+        A shipped set's name or the path of a ``.yaml`` set.
+
+    Returns
+    -------
+    dict
+        As PyYAML reads it, unvalidated (:meth:`~exo_pin.anthropometry.CoefficientSet.load` validates).
+
+    Raises
+    ------
+    ExoPinError
+        (a ``ValueError``) Neither a shipped set nor an existing ``.yaml`` file.
+    """
     return _load_yaml(coefficient_file(coefficients))
 
 

@@ -42,7 +42,6 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -54,8 +53,9 @@ from .errors import ExoPinError
 from .friction import StribeckFriction
 from .model import Robot
 from .motion.trajectory import Trajectory
+from .results import SimResult
 
-__all__ = ["Plant", "SimResult", "simulate", "SCHEMES", "mismatched_model"]
+__all__ = ["Plant", "simulate", "SCHEMES", "mismatched_model"]
 
 Vector = NDArray[np.float64]
 
@@ -63,7 +63,25 @@ Vector = NDArray[np.float64]
 def mismatched_model(model: pin.Model, mass_scale: float = 1.0, inertia_scale: float | None = None) -> pin.Model:
     """A copy of ``model`` whose link masses (and rotational inertias) are scaled.
 
-    ``inertia_scale`` defaults to ``mass_scale`` (a uniformly denser limb).
+    Parameters
+    ----------
+    model : pin.Model
+        The model to copy (left unchanged).
+    mass_scale : float, optional
+        Factor on every link's mass; positive.
+    inertia_scale : float, optional
+        Factor on every link's rotational inertia about its centre of mass; positive. Defaults
+        to ``mass_scale`` (a uniformly denser limb).
+
+    Returns
+    -------
+    pin.Model
+        The scaled copy; centres of mass unchanged.
+
+    Raises
+    ------
+    ExoPinError
+        A scale that is not positive.
     """
     if mass_scale <= 0 or (inertia_scale is not None and inertia_scale <= 0):
         raise ExoPinError("mass_scale, inertia_scale: must be positive")
@@ -75,24 +93,35 @@ def mismatched_model(model: pin.Model, mass_scale: float = 1.0, inertia_scale: f
     return out
 
 
-def _share(part: NDArray, total: NDArray) -> list[float]:
-    """RMS of ``part`` over RMS of ``total`` per joint (how much of the torque the feedback supplies)."""
-    num = np.sqrt((np.asarray(part) ** 2).mean(axis=0))
-    den = np.sqrt((np.asarray(total) ** 2).mean(axis=0))
-    return np.where(den > 0, num / np.where(den > 0, den, 1.0), np.nan).tolist()
-
-
 @dataclass(eq=False)
 class Plant:
     """The simulated system.
 
-    Attributes:
-        robot: the true robot (its model, armature and, by default, friction).
-        friction: plant joint friction; defaults to ``robot.friction``.
-        mass_scale, inertia_scale: plant mass properties relative to ``robot`` (mismatch).
-        torque_limit: per-joint saturation, N m (``True`` for the URDF's effort limits).
-        noise_q, noise_v: standard deviation of Gaussian sensor noise, rad and rad/s.
-        seed: seed of the sensor noise.
+    Parameters
+    ----------
+    robot : Robot
+        The true robot (its model, armature and, by default, friction).
+    friction : StribeckFriction or None, optional
+        Plant joint friction (eq 40); defaults to ``robot.friction``, None for none.
+    mass_scale, inertia_scale : float, optional
+        Plant mass properties relative to ``robot`` (mismatch, :func:`mismatched_model`);
+        ``inertia_scale`` defaults to ``mass_scale``.
+    torque_limit : float or array_like, shape (nv,), or bool, optional
+        Per-joint saturation, N m (``True`` for the URDF's effort limits; None or ``False``: none).
+    noise_q, noise_v : float, optional
+        Standard deviation of Gaussian sensor noise, rad and rad/s.
+    seed : int, optional
+        Seed of the sensor noise.
+
+    Attributes
+    ----------
+    model : pin.Model
+        The plant's model: ``robot.model``, or its mismatched copy.
+
+    Raises
+    ------
+    ExoPinError
+        A torque limit that is not positive, or negative noise.
     """
 
     robot: Robot
@@ -120,109 +149,6 @@ class Plant:
                 raise ExoPinError("torque_limit: must be positive")
         if self.noise_q < 0 or self.noise_v < 0:
             raise ExoPinError("noise_q, noise_v: must be >= 0")
-
-
-@dataclass(eq=False)
-class SimResult:
-    """A simulated run; arrays are sampled at the control rate."""
-
-    controller: str
-    scheme: str
-    control_rate_hz: float
-    t: Vector
-    q_ref: Vector
-    qd_ref: Vector
-    qdd_ref: Vector
-    q: Vector
-    v: Vector
-    tau: Vector
-    tau_ff: Vector | None
-    tau_fb: Vector | None
-    tau_ideal: Vector
-    tick_us: Vector
-    diverged: bool
-    message: str
-    subject: dict | None = None
-    estimate: Vector | None = None
-    """Adaptive controllers: the parameter estimate at each sample (n, 10 per link), else None."""
-    estimate_true: Vector | None = None
-    """The plant's own parameters (what the estimate is compared with), with ``estimate``."""
-    reference_ideal_peak: Vector | None = None
-    """Peak |rnea + friction| of the whole reference on the plant, per joint (``tau_ideal``'s, if None)."""
-
-    @property
-    def error(self) -> Vector:
-        """q_ref - q, rad."""
-        return self.q_ref - self.q
-
-    def metrics(self) -> dict:
-        """The conventions' ``metrics.json`` content (degrees and N m, as the paper reports)."""
-        err = np.degrees(self.error)
-        dtau = self.tau - self.tau_ideal
-        return {
-            "controller": self.controller,
-            "subject": self.subject,
-            "duration_s": float(self.t[-1] - self.t[0]) if self.t.size else 0.0,
-            "control_rate_hz": self.control_rate_hz,
-            "scheme": self.scheme,
-            "n_samples": int(self.t.size),
-            "max_abs_error_deg": np.abs(err).max(axis=0).tolist(),
-            "rms_error_deg": np.sqrt((err ** 2).mean(axis=0)).tolist(),
-            "peak_abs_torque_nm": np.abs(self.tau).max(axis=0).tolist(),
-            "reference_ideal_peak_nm": (np.abs(self.tau_ideal).max(axis=0) if self.reference_ideal_peak is None
-                                        else self.reference_ideal_peak).tolist(),
-            "torque_minus_ideal_rms_nm": np.sqrt((dtau ** 2).mean(axis=0)).tolist(),
-            "torque_minus_ideal_max_nm": np.abs(dtau).max(axis=0).tolist(),
-            "mean_tick_us": float(self.tick_us.mean()) if self.tick_us.size else 0.0,
-            "diverged": bool(self.diverged),
-            "message": self.message,
-            **({"feedback_rms_share": _share(self.tau_fb, self.tau)} if self.tau_fb is not None else {}),
-            **(self._estimate_metrics() if self.estimate is not None else {}),
-        }
-
-    def parameter_error(self) -> Vector | None:
-        """Relative distance of the estimate from the plant's parameters at each sample
-        (:func:`~exo_pin.controllers.adaptive.parameter_distance`), None without an estimate."""
-        if self.estimate is None:
-            return None
-        if getattr(self, "_param_error", None) is None:
-            from .controllers.adaptive import parameter_distance
-
-            self._param_error = np.array([parameter_distance(e, self.estimate_true) for e in self.estimate])
-        return self._param_error
-
-    def _estimate_metrics(self) -> dict:
-        from .controllers.adaptive import physically_consistent
-
-        d = self.parameter_error()
-        return {"parameter_error": {"initial": float(d[0]), "final": float(d[-1]), "max": float(d.max())},
-                "estimate_physically_consistent": bool(all(physically_consistent(e) for e in self.estimate[::10])),
-                "estimate_final": self.estimate[-1].tolist()}
-
-    def feedback_share(self) -> NDArray[np.float64] | None:
-        """RMS of the feedback torque over RMS of the total, per joint (None without a split)."""
-        return None if self.tau_fb is None else np.asarray(_share(self.tau_fb, self.tau))
-
-    def write(self, output: str | Path, extra: dict | None = None) -> Path:
-        """Write ``metrics.json`` (with ``extra``'s keys added) and ``timeseries.csv`` into the folder ``output``."""
-        import json
-
-        out = Path(output)
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "metrics.json").write_text(json.dumps({**self.metrics(), **(extra or {})}, indent=2), encoding="utf-8")
-        n = self.q.shape[1]
-        cols = ["t"] + [f"{p}{j}" for p in ("q_ref", "q", "tau") for j in range(1, n + 1)]
-        blocks = [self.t[:, None], self.q_ref, self.q, self.tau]
-        if self.tau_ff is not None:
-            cols += [f"{p}{j}" for p in ("tau_ff", "tau_fb") for j in range(1, n + 1)]
-            blocks += [self.tau_ff, self.tau_fb]
-        if self.estimate is not None:  # the estimated mass of each link that has one, and the distance
-            links = [i for i in range(self.estimate.shape[1] // 10) if self.estimate_true[10 * i] > 0]
-            cols += ["param_error"] + [f"mass_hat{i + 1}" for i in links]
-            blocks += [self.parameter_error()[:, None], self.estimate[:, [10 * i for i in links]]]
-        np.savetxt(out / "timeseries.csv", np.hstack(blocks), delimiter=",", header=",".join(cols),
-                   comments="", fmt="%.10g")
-        return out
 
 
 def _explicit_stable(plant: Plant, data: pin.Data, kq: Vector, kv: Vector, q: Vector, h: float) -> tuple[bool, float]:
@@ -388,6 +314,37 @@ def simulate(
 
     The plant starts at ``q0``, ``v0``, by default on the reference (q_d(0), qd_d(0)). See the
     module docstring for the schemes.
+
+    Parameters
+    ----------
+    controller : Controller
+        The controller (reset first, never modified otherwise).
+    plant : Plant
+        The simulated system.
+    trajectory : Trajectory
+        The reference, with as many joints as the plant.
+    scheme : {"implicit", "explicit", "zoh", "radau"}, optional
+        The integration scheme (:data:`SCHEMES`).
+    control_rate_hz : float, optional
+        Control and sampling rate, Hz; the fixed step is its inverse.
+    substeps : int, optional
+        Plant steps per sample of ``zoh``.
+    runaway_error_rad : float, optional
+        A tracking error above this on any joint, rad, ends the run as diverged.
+    q0, v0 : array_like, shape (nv,), optional
+        Initial positions and velocities, rad and rad/s (default the reference's).
+
+    Returns
+    -------
+    SimResult
+        The samples up to the end (or the divergence), torques, ideal torques and metrics.
+
+    Raises
+    ------
+    ExoPinError
+        An unknown scheme, a rate that is not positive and finite, a trajectory of another
+        number of joints, ``radau`` with sensor noise, or ``explicit`` on a loop it cannot
+        integrate stably at this rate.
     """
     if scheme not in SCHEMES:
         raise ExoPinError(f"scheme: expected one of {', '.join(SCHEMES)}, got {scheme!r}")

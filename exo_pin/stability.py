@@ -39,6 +39,16 @@ def routh_table(coefficients) -> list[list[float]]:
     """The Routh array of a polynomial (highest power first), rows s^n .. s^0 (Table 3).
 
     A zero first-column entry is replaced by a small epsilon, the textbook rule.
+
+    Parameters
+    ----------
+    coefficients : sequence of float
+        The polynomial's coefficients, highest power first (eq 48: ``[m, kv, kp]``).
+
+    Returns
+    -------
+    list of list of float
+        ``n + 1`` rows of equal width; stable when the first column has no sign change.
     """
     c = [float(x) for x in coefficients]
     n = len(c) - 1
@@ -52,7 +62,21 @@ def routh_table(coefficients) -> list[list[float]]:
 
 
 def continuous_loop(kp: float, kv: float, inertia: float = 1.0):
-    """The closed loop theta/theta_ref = G_c G_p / (1 + G_c G_p H_y) (eq 45 without G_F), as a transfer function."""
+    """The closed loop theta/theta_ref = G_c G_p / (1 + G_c G_p H_y) (eq 45 without G_F), as a transfer function.
+
+    Parameters
+    ----------
+    kp : float
+        Proportional gain, N m/rad.
+    kv : float
+        Derivative gain, N m s/rad.
+    inertia : float, optional
+        The joint's inertia m of G_p = 1/(m s^2), kg m^2 (eq 47 has 1).
+
+    Returns
+    -------
+    control.TransferFunction
+    """
     import control as ct
 
     s = ct.tf("s")
@@ -60,7 +84,22 @@ def continuous_loop(kp: float, kv: float, inertia: float = 1.0):
 
 
 def continuous_poles(kp: float, kv: float, inertia: float = 1.0) -> np.ndarray:
-    """Roots of eq (48), inertia * s^2 + kv s + kp (eq 47 has inertia 1)."""
+    """Roots of eq (48), inertia * s^2 + kv s + kp (eq 47 has inertia 1).
+
+    Parameters
+    ----------
+    kp : float
+        Proportional gain, N m/rad.
+    kv : float
+        Derivative gain, N m s/rad.
+    inertia : float, optional
+        The joint's inertia, kg m^2.
+
+    Returns
+    -------
+    ndarray of complex, shape (2,)
+        The poles, rad/s, sorted.
+    """
     import control as ct
 
     return np.sort_complex(ct.poles(continuous_loop(kp, kv, inertia)))
@@ -69,8 +108,21 @@ def continuous_poles(kp: float, kv: float, inertia: float = 1.0) -> np.ndarray:
 def sampled_loop(kp, kv, inertia, rate_hz: float):
     """The PD loop sampled at ``rate_hz`` with a zero-order hold, as a discrete state space.
 
-    ``inertia`` is a scalar (one joint) or an n x n mass matrix (the coupled leg, gains uniform
-    or per joint).
+    Parameters
+    ----------
+    kp : float or array_like, shape (n,)
+        Proportional gains, N m/rad: uniform or per joint.
+    kv : float or array_like, shape (n,)
+        Derivative gains, N m s/rad.
+    inertia : float or array_like, shape (n, n)
+        A scalar (one joint, kg m^2) or an n x n mass matrix (the coupled leg).
+    rate_hz : float
+        The control rate, Hz.
+
+    Returns
+    -------
+    control.StateSpace
+        Discrete, period ``1 / rate_hz``; state ``[q, qd]``.
     """
     import control as ct
 
@@ -86,7 +138,17 @@ def sampled_loop(kp, kv, inertia, rate_hz: float):
 
 
 def sampled_spectral_radius(kp, kv, inertia, rate_hz: float) -> float:
-    """Largest |discrete pole| of :func:`sampled_loop` (stable below 1)."""
+    """Largest |discrete pole| of :func:`sampled_loop` (stable below 1).
+
+    Parameters
+    ----------
+    kp, kv, inertia, rate_hz
+        As for :func:`sampled_loop`.
+
+    Returns
+    -------
+    float
+    """
     import control as ct
 
     return float(np.abs(ct.poles(sampled_loop(kp, kv, inertia, rate_hz))).max())
@@ -97,6 +159,25 @@ def min_stable_rate(kp, kv, inertia, lo_hz: float = 1.0, hi_hz: float = 1e8, rto
 
     The double integrator under sampled state feedback is stable for all periods below a bound,
     so the stable rates form an interval [rate, inf).
+
+    Parameters
+    ----------
+    kp, kv, inertia
+        As for :func:`sampled_loop`.
+    lo_hz, hi_hz : float, optional
+        The bracket searched, Hz.
+    rtol : float, optional
+        Relative tolerance of the rate.
+
+    Returns
+    -------
+    float
+        Hz; ``lo_hz`` where the loop is already stable there.
+
+    Raises
+    ------
+    ExoPinError
+        The loop is unstable even at ``hi_hz``.
     """
     if sampled_spectral_radius(kp, kv, inertia, hi_hz) >= 1.0:
         raise ExoPinError(f"min_stable_rate: unstable even at {hi_hz:g} Hz")
@@ -121,7 +202,18 @@ _FINITE_LIMIT = 1e10  # |limit| above this is "no limit" (URDF continuous joints
 def sampling_box(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     """Lower and upper bounds of the postures sampled: the robot's own position limits
     (``model.lowerPositionLimit/upperPositionLimit``; for the leg, its range of motion, ``leg.yaml``),
-    a coordinate without a finite limit spanning the neutral value +- :data:`UNLIMITED_SPAN_RAD`."""
+    a coordinate without a finite limit spanning the neutral value +- :data:`UNLIMITED_SPAN_RAD`.
+
+    Parameters
+    ----------
+    robot : Robot
+        Any robot.
+
+    Returns
+    -------
+    lower, upper : ndarray, shape (nq,)
+        rad (m for prismatic joints).
+    """
     lo = np.array(robot.model.lowerPositionLimit, dtype=float)
     hi = np.array(robot.model.upperPositionLimit, dtype=float)
     q0 = robot.neutral()
@@ -152,7 +244,23 @@ def _postures(robot: Robot, samples: int, seed: int) -> np.ndarray:
 
 def inertia_range(robot: Robot, samples: int = 256, seed: int = 0) -> dict:
     """Per joint min and max of M_jj, and the min of lambda_min(M) and its posture, over postures
-    spanning the robot's position limits (the leg's range of motion)."""
+    spanning the robot's position limits (the leg's range of motion).
+
+    Parameters
+    ----------
+    robot : Robot
+        Any robot.
+    samples : int, optional
+        Uniform draws beyond the box's corners, middle and neutral posture.
+    seed : int, optional
+        Of the draws.
+
+    Returns
+    -------
+    dict
+        ``m_min``, ``m_max`` (per joint, kg m^2), ``lambda_min`` (kg m^2), ``q_lambda_min``
+        (its posture) and ``M_lambda_min`` (M there).
+    """
     data = robot.model.createData()
     Q = _postures(robot, samples, seed)
     Ms = np.array([mass_matrix(robot.model, data, q) for q in Q])
@@ -173,6 +281,24 @@ def stability_report(robot: Robot, kp: float = HYBRID_KP, kv: float = HYBRID_KV,
     of eq (48) with that inertia at the lightest posture, the lowest stable control rate (at the
     lightest posture) and, for ``rate_hz``, the discrete spectral radius. ``coupled``: the same for
     all joints together against the full M(q) at the posture of smallest lambda_min(M).
+
+    Parameters
+    ----------
+    robot : Robot
+        Any robot.
+    kp : float, optional
+        Proportional gain, N m/rad.
+    kv : float, optional
+        Derivative gain, N m s/rad.
+    rate_hz : float, optional
+        A control rate to check, Hz; default none (continuous analysis and rates only).
+    samples : int, optional
+        Postures drawn (:func:`inertia_range`).
+
+    Returns
+    -------
+    dict
+        ``kp``, ``kv``, ``rate_hz``, ``routh``, ``joints`` (one dict per joint) and ``coupled``.
     """
     rng = inertia_range(robot, samples)
     joints = []
@@ -192,7 +318,29 @@ def stability_report(robot: Robot, kp: float = HYBRID_KP, kv: float = HYBRID_KV,
 
 
 def check_control_rate(robot: Robot, rate_hz: float, kp: float = HYBRID_KP, kv: float = HYBRID_KV) -> float:
-    """Warn (:class:`SampledStabilityWarning`) if a sampled PD at ``rate_hz`` is unstable; returns the lowest stable rate."""
+    """Warn (:class:`SampledStabilityWarning`) if a sampled PD at ``rate_hz`` is unstable; returns the lowest stable rate.
+
+    Parameters
+    ----------
+    robot : Robot
+        Any robot.
+    rate_hz : float
+        The control rate, Hz.
+    kp : float, optional
+        Proportional gain, N m/rad.
+    kv : float, optional
+        Derivative gain, N m s/rad.
+
+    Returns
+    -------
+    float
+        The lowest stable rate of the coupled robot, Hz.
+
+    Warns
+    -----
+    SampledStabilityWarning
+        When ``rate_hz`` is below it.
+    """
     rng = inertia_range(robot, 64)
     need = min_stable_rate(kp, kv, rng["M_lambda_min"])
     if rate_hz < need:

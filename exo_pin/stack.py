@@ -45,12 +45,28 @@ def _prefixed(model: pin.Model, prefix: str) -> pin.Model:
 class RobotStack:
     """K fixed-base robots with the same number of joints, as one Pinocchio model.
 
-    Attributes:
-        robots: the robots, in order.
-        model: the joint model; robot i owns velocity coordinates ``i*nv:(i+1)*nv``.
-        nv: joints per robot.
-        friction: per-joint friction tiled over the robots (``None`` if any robot has none).
-        data: a ``pin.Data`` of ``model``, reused by every call (one stack per thread).
+    Parameters
+    ----------
+    robots : sequence of Robot
+        At least one; all with the same ``nv`` and ``nq == nv``.
+
+    Attributes
+    ----------
+    robots : list of Robot
+        The robots, in order.
+    model : pin.Model
+        The joint model; robot i owns velocity coordinates ``i*nv:(i+1)*nv``.
+    nv : int
+        Joints per robot.
+    friction : StribeckFriction or None
+        Per-joint friction tiled over the robots (``None`` if any robot has none).
+    data : pin.Data
+        A ``pin.Data`` of ``model``, reused by every call (one stack per thread).
+
+    Raises
+    ------
+    ExoPinError
+        No robots, or robots of different sizes.
     """
 
     def __init__(self, robots: Sequence[Robot]) -> None:
@@ -84,7 +100,20 @@ class RobotStack:
 
 
 def ideal_torques_batch(stack: RobotStack, trajectory: Trajectory) -> NDArray[np.float64]:
-    """rnea(q_d, qd_d, qdd_d) + f(qd_d) for every robot and sample, ``(n, K, nv)``: open-loop labels."""
+    """rnea(q_d, qd_d, qdd_d) + f(qd_d) for every robot and sample, ``(n, K, nv)``: open-loop labels.
+
+    Parameters
+    ----------
+    stack : RobotStack
+        The K robots.
+    trajectory : Trajectory
+        The desired motion, ``nv`` joints.
+
+    Returns
+    -------
+    ndarray, shape (n, K, nv)
+        N m.
+    """
     K, nv = stack.k, stack.nv
     data = stack.data
     out = np.empty((trajectory.n, K, nv))

@@ -14,12 +14,16 @@ from dataclasses import dataclass
 from .errors import ExoPinError
 from .resources import leg_table
 
-__all__ = ["Subject", "DEFAULT_SUBJECT", "DEFAULT_HEIGHT_IN", "DEFAULT_WEIGHT_LB", "INCH", "POUND", "validity_range"]
+__all__ = ["Subject", "DEFAULT_SUBJECT", "DEFAULT_HEIGHT_IN", "DEFAULT_WEIGHT_LB", "HELD_OUT_SUBJECTS", "INCH", "POUND",
+           "validity_range"]
 
 DEFAULT_HEIGHT_IN = 70.0
 """The default subject's height (the conventions), inches."""
 DEFAULT_WEIGHT_LB = 170.0
 """The default subject's weight, pounds."""
+HELD_OUT_SUBJECTS = ((65.0, 195.0), (72.0, 155.0))
+"""The held-out subjects, (height in, weight lb): off Table 2's grid (65 in is not a printed height;
+195 and 155 lb are between its weights). The evaluation sets and the robustness study use them."""
 
 INCH = 0.0254
 """Metres per inch (exact)."""
@@ -28,7 +32,13 @@ POUND = 0.45359237
 
 
 def validity_range() -> dict[str, tuple[float, float]]:
-    """The height (m) and mass (kg) envelope of the anthropometric formulas (``leg.yaml``)."""
+    """The height (m) and mass (kg) envelope of the anthropometric formulas (``leg.yaml``).
+
+    Returns
+    -------
+    dict of str to (float, float)
+        ``height_m`` and ``mass_kg``: (lowest, highest), m and kg.
+    """
     v = leg_table()["validity"]
     return {"height_m": tuple(v["height_m"]), "mass_kg": tuple(v["mass_kg"])}
 
@@ -52,14 +62,19 @@ def _check(name: str, value: float, unit: str, lo: float, hi: float) -> float:
 class Subject:
     """A person to fit the exoskeleton model to.
 
-    Attributes:
-        height_m: standing height, m (valid 1.0 to 2.3 m; Table 2 spans 1.27 to 1.91 m).
-        mass_kg: body mass, kg (valid 25 to 250 kg; Table 2 spans 68 to 113 kg).
+    Parameters
+    ----------
+    height_m : float
+        Standing height, m (valid 1.0 to 2.3 m; Table 2 spans 1.27 to 1.91 m).
+    mass_kg : float
+        Body mass, kg (valid 25 to 250 kg; Table 2 spans 68 to 113 kg).
 
-    Raises:
-        ValueError: a value is not a positive finite number or lies outside the envelope
-            over which the anthropometric regressions are physiological. The message names
-            the parameter.
+    Raises
+    ------
+    ExoPinError
+        A value is not a positive finite number or lies outside the envelope over which the
+        anthropometric regressions are physiological (:func:`validity_range`). The message
+        names the parameter.
     """
 
     height_m: float
@@ -72,7 +87,25 @@ class Subject:
 
     @classmethod
     def from_imperial(cls, height_in: float, weight_lb: float) -> Subject:
-        """A subject from the paper's units (Table 2): height in inches, weight in pounds."""
+        """A subject from the paper's units (Table 2): height in inches, weight in pounds.
+
+        Parameters
+        ----------
+        height_in : float
+            Standing height, in.
+        weight_lb : float
+            Body weight, lb.
+
+        Returns
+        -------
+        Subject
+            The subject in SI (exact inch and pound).
+
+        Raises
+        ------
+        ExoPinError
+            A value out of the envelope, named ``height_in`` or ``weight_lb``.
+        """
         return cls.from_options(height_in=height_in, weight_lb=weight_lb)
 
     @classmethod
@@ -87,6 +120,24 @@ class Subject:
 
         This is what the command line's ``--height-in/--height-m`` and ``--weight-lb/--mass-kg``
         map to; errors name the option's parameter.
+
+        Parameters
+        ----------
+        height_in, weight_lb : float, optional
+            Height, in, and weight, lb; used where the SI value is not given (default 70 in,
+            170 lb: :data:`DEFAULT_HEIGHT_IN`, :data:`DEFAULT_WEIGHT_LB`).
+        height_m, mass_kg : float, optional
+            Height, m, and mass, kg; take precedence over the imperial values.
+
+        Returns
+        -------
+        Subject
+            The subject.
+
+        Raises
+        ------
+        ExoPinError
+            A value out of the envelope; the message names the parameter given.
         """
         v = validity_range()
         if height_m is None:

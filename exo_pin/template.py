@@ -28,12 +28,21 @@ _LOCK = threading.Lock()  # xacro keeps its file stack and symbol tables in modu
 def armature_argument(armature: float | Sequence[float] | None) -> str:
     """Format an armature override for the template's ``armature`` argument.
 
-    Args:
-        armature: ``None`` (the defaults of ``leg.yaml``), one value in kg m^2 for every joint,
-            or seven values in joint order.
+    Parameters
+    ----------
+    armature : float, sequence of float or None
+        ``None`` (the defaults of ``leg.yaml``), one value in kg m^2 for every joint, or seven
+        values in joint order.
 
-    Raises:
-        ValueError: wrong count, or a negative or non-finite value.
+    Returns
+    -------
+    str
+        Space-separated values; empty for ``None``.
+
+    Raises
+    ------
+    ExoPinError
+        (a ``ValueError``) Wrong count, or a negative or non-finite value.
     """
     if armature is None:
         return ""
@@ -54,7 +63,27 @@ def subject_mappings(
     coefficients: str | Path = "paper",
     armature: float | Sequence[float] | None = None,
 ) -> dict[str, str]:
-    """The xacro arguments (``name:=value``) that select one subject model."""
+    """The xacro arguments (``name:=value``) that select one subject model.
+
+    Parameters
+    ----------
+    subject : Subject, optional
+        Height and mass (SI).
+    coefficients : str or Path, optional
+        ``"paper"`` (default), ``"winter"``, ``"de_leva"`` or a YAML path.
+    armature : float, sequence of float or None, optional
+        Reflected rotor inertia override, kg m^2 (see :func:`armature_argument`).
+
+    Returns
+    -------
+    dict of str to str
+        ``height_m``, ``mass_kg``, ``coefficients`` and ``armature``.
+
+    Raises
+    ------
+    ExoPinError
+        (a ``ValueError``) An unknown coefficient set or a malformed armature.
+    """
     path = coefficient_file(coefficients)
     name = path.stem if path.parent == URDF_DIR / "coefficients" else str(path)
     return {
@@ -68,8 +97,21 @@ def subject_mappings(
 def run_xacro(template: str | Path, mappings: Mapping[str, str]) -> xml.dom.minidom.Document:
     """Process one xacro file with the given arguments and return the DOM.
 
-    Raises:
-        ValueError: the template refused the arguments; the message is xacro's, cleaned.
+    Parameters
+    ----------
+    template : str or Path
+        The xacro file.
+    mappings : mapping of str to str
+        Its arguments (``name:=value``).
+
+    Returns
+    -------
+    xml.dom.minidom.Document
+
+    Raises
+    ------
+    ExoPinError
+        (a ``ValueError``) The template refused the arguments; the message is xacro's, cleaned.
     """
     with _LOCK:
         try:
@@ -94,10 +136,24 @@ def render_urdf(
 ) -> str:
     """The URDF text of one subject's leg, from ``urdf/exo_leg.urdf.xacro``.
 
-    Args:
-        subject: height and mass (SI).
-        coefficients: ``"paper"`` (default), ``"winter"``, ``"de_leva"`` or a YAML path.
-        armature: reflected rotor inertia override, kg m^2 (see :func:`armature_argument`).
+    Parameters
+    ----------
+    subject : Subject, optional
+        Height and mass (SI).
+    coefficients : str or Path, optional
+        ``"paper"`` (default), ``"winter"``, ``"de_leva"`` or a YAML path.
+    armature : float, sequence of float or None, optional
+        Reflected rotor inertia override, kg m^2 (see :func:`armature_argument`).
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    ExoPinError
+        (a ``ValueError``) An unknown coefficient set, a malformed armature, or a subject the
+        template refuses.
     """
     doc = run_xacro(TEMPLATE, subject_mappings(subject, coefficients, armature))
     return doc.toprettyxml(indent="  ")

@@ -20,7 +20,6 @@ axes triad are moved by the same translation, and the camera orbits about the le
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
@@ -129,10 +128,38 @@ def replay(robot: Robot, t: np.ndarray, q: np.ndarray, q_ref: np.ndarray | None 
            zmq_url: str | None = None, open_browser: bool = False, wait: bool = False) -> Path | None:
     """Animate ``q`` (and the ghost ``q_ref``) over times ``t`` in meshcat.
 
-    Args:
-        html: write the self-contained page there and return its path.
-        zmq_url: an existing meshcat server (default: start one for this call).
-        open_browser: open the live viewer in a browser; ``wait`` blocks until Ctrl-C.
+    Parameters
+    ----------
+    robot : Robot
+        The robot, loaded with its geometry.
+    t : array_like, shape (n,)
+        Sample times, s, increasing.
+    q : array_like, shape (n, nq)
+        Joint angles of the actual leg, rad.
+    q_ref : array_like, shape (n, nq), optional
+        Reference angles, rad, drawn as the translucent ghost (:data:`GHOST_RGBA`).
+    html : str or Path, optional
+        Write the self-contained page there (parents created) and return its path.
+    fps : float, optional
+        Frames per second of the animation (the samples nearest each frame are shown).
+    ghost_offset : float, optional
+        The ghost's sideways (+y) offset from the actual leg, m.
+    zmq_url : str, optional
+        An existing meshcat server (default: start one for this call).
+    open_browser : bool, optional
+        Open the live viewer in a browser.
+    wait : bool, optional
+        With ``open_browser``, block until Ctrl-C (the server is kept running otherwise).
+
+    Returns
+    -------
+    Path or None
+        The page written, None without ``html``.
+
+    Raises
+    ------
+    ExoPinError
+        A robot without geometry, or ``q`` / ``q_ref`` not of shape (len(t), nq).
     """
     import meshcat
     import meshcat.transformations as tf
@@ -197,26 +224,23 @@ def replay(robot: Robot, t: np.ndarray, q: np.ndarray, q_ref: np.ndarray | None 
 
 
 def load_run(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, dict | None]:
-    """(t, q, q_ref, subject) from a ``track`` output folder (timeseries.csv, metrics.json)."""
-    path = Path(path)
-    ts = path / "timeseries.csv"
-    if not ts.is_file():
-        raise ExoPinError(f"view: {path}: no timeseries.csv (expected an `exo-pin track` output folder)")
-    lines = ts.read_text(encoding="utf-8-sig").splitlines()
-    if len(lines) < 2:
-        raise ExoPinError(f"view: {ts}: holds no samples (a header only)")
-    header = lines[0].split(",")
-    try:
-        data = np.loadtxt(ts, delimiter=",", skiprows=1, ndmin=2)
-    except ValueError as exc:
-        raise ExoPinError(f"view: {ts}: not a table of numbers: {str(exc).splitlines()[0]}") from None
-    col = {name: i for i, name in enumerate(header)}
-    try:
-        q = data[:, [col[f"q{j}"] for j in range(1, 8)]]
-        q_ref = data[:, [col[f"q_ref{j}"] for j in range(1, 8)]]
-    except KeyError as exc:
-        raise ExoPinError(f"view: {ts}: missing column {exc.args[0]}") from None
-    subject = None
-    if (path / "metrics.json").is_file():
-        subject = json.loads((path / "metrics.json").read_text(encoding="utf-8")).get("subject")
-    return data[:, col["t"]], q, q_ref, subject
+    """What a replay needs from an ``exo-pin track`` output folder: :meth:`exo_pin.results.SimResult.read`.
+
+    Parameters
+    ----------
+    path : str or Path
+        The run's folder (``timeseries.csv``, ``metrics.json``).
+
+    Returns
+    -------
+    t, q, q_ref, subject
+        As :meth:`~exo_pin.results.SimResult.read` returns them.
+
+    Raises
+    ------
+    ExoPinError
+        A folder that is not a run's, or a damaged ``timeseries.csv``.
+    """
+    from .results import SimResult
+
+    return SimResult.read(path)

@@ -1,8 +1,6 @@
-"""Anthropometry: hand computation from the paper's equations, Winter's fractions, inputs."""
+"""Anthropometry: hand computation from the paper's equations, Winter's fractions, the coefficient sets."""
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 import pytest
@@ -125,30 +123,3 @@ def test_bad_coefficient_sets_are_refused(tmp_path, subject):
     path.write_text(yaml.safe_dump(raw))
     with pytest.raises(ValueError, match="body_density.a.value must be a finite number"):
         compute_anthropometry(subject, path)
-
-
-@pytest.mark.parametrize(
-    ("kwargs", "match"),
-    [
-        ({"height_m": 0.0, "mass_kg": 70.0}, "height_m: must be a positive finite number"),
-        ({"height_m": -1.7, "mass_kg": 70.0}, "height_m: must be a positive"),
-        ({"height_m": math.nan, "mass_kg": 70.0}, "height_m: must be a positive finite"),
-        ({"height_m": 1.7, "mass_kg": math.inf}, "mass_kg: must be a positive finite"),
-        ({"height_m": 3.0, "mass_kg": 70.0}, r"height_m: 3 m is outside the validity .* \(1 to 2.3 m\)"),
-        ({"height_m": 1.7, "mass_kg": 400.0}, r"mass_kg: 400 kg is outside the validity .* \(25 to 250 kg\)"),
-        ({"height_m": "tall", "mass_kg": 70.0}, "height_m: expected a number"),
-    ],
-)
-def test_subject_refuses_bad_values(kwargs, match):
-    with pytest.raises(ValueError, match=match):
-        Subject(**kwargs)
-
-
-def test_imperial_units():
-    s = Subject.from_imperial(70, 170)
-    assert s.height_m == 70 * 0.0254 and s.mass_kg == 170 * 0.45359237
-    assert s.height_in == pytest.approx(70) and s.weight_lb == pytest.approx(170)
-    with pytest.raises(ValueError, match="weight_lb: must be a positive"):
-        Subject.from_imperial(70, -5)
-    with pytest.raises(ValueError, match="height_in: 20 in is outside"):
-        Subject.from_imperial(20, 170)

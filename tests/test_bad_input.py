@@ -151,12 +151,12 @@ def test_a_damaged_store_is_named(capsys, tmp_path):
 
 
 def test_a_bug_shows_its_traceback_and_says_so(capsys, monkeypatch):
-    import exo_pin.cli as cli
+    import exo_pin.cli.model as model_commands
 
     def boom(args):
         raise ZeroDivisionError("planted")
 
-    monkeypatch.setattr(cli, "cmd_urdf", boom)  # build_parser binds the module's function when it runs
+    monkeypatch.setattr(model_commands, "cmd_urdf", boom)  # register_urdf binds the module's function when it runs
     code, err = run(capsys, "urdf")
     assert code == 1 and "Traceback" in err and "ZeroDivisionError: planted" in err and "this is a bug" in err
 

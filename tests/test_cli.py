@@ -99,7 +99,7 @@ def test_evaluate_scores_a_network_on_stores(tmp_path):
     """`exo-pin evaluate`: per-joint NMSE and RMSE tables of the shipped network, and the same numbers as the library."""
     from exo_pin.dataset import GenerationConfig, generate, open_dataset
     from exo_pin.networks.checkpoint import load_pretrained
-    from exo_pin.training.optimizers import evaluate
+    from exo_pin.training.metrics import evaluate
 
     store = tmp_path / "s.zarr"
     generate(GenerationConfig(speeds_deg_s=(50.0,), modes=("simultaneous",), heights_in=(70.0,), weights_lb=(170.0,),

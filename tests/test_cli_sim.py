@@ -9,8 +9,9 @@ import sys
 import numpy as np
 import pytest
 
+from exo_pin.model import load_subject
 from exo_pin.motion.files import write_csv
-from exo_pin.motion.movements import gait_motion
+from exo_pin.motion.movements import random_motion
 from exo_pin.subject import Subject
 
 
@@ -21,7 +22,7 @@ def run(*args, timeout=600):
 # hybrid: the shipped network (paper grid only) on a gait-family motion, outside its training: the PD carries it
 @pytest.mark.parametrize(("controller", "bound_deg", "columns"), [("ctc", 0.5, 22), ("hybrid", 5.0, 36)])
 def test_track_a_csv(tmp_path, controller, bound_deg, columns):
-    path = write_csv(gait_motion(1, 1.0, rate_hz=200.0), tmp_path / "walk.csv", derivatives=False)
+    path = write_csv(random_motion(1, 1.0, rate_hz=200.0), tmp_path / "walk.csv", derivatives=False)
     res = run("track", "--controller", controller, "--trajectory", str(path), "--height-in", "66", "--weight-lb", "185",
               "--output", str(tmp_path / "run"))
     assert res.returncode == 0, res.stderr
@@ -79,11 +80,12 @@ def test_compare_writes_tables_figures_and_report(tmp_path):
 
 def test_compare_robustness_with_a_trajectory_file(tmp_path):
     from exo_pin.motion.files import read_csv
-    from exo_pin.studies.compare import Scenario, robustness_table, run_robustness
+    from exo_pin.studies.robustness import Scenario, robustness_table, run_robustness
 
-    path = write_csv(gait_motion(4, 0.5, rate_hz=100.0), tmp_path / "walk.csv", derivatives=False)
+    path = write_csv(random_motion(4, 0.5, rate_hz=100.0), tmp_path / "walk.csv", derivatives=False)
     scenarios = (Scenario("mass+20", "", {"mass_scale": 1.2}), Scenario("walk", "", trajectory=read_csv(path)))
-    rob = run_robustness(scenarios, controllers=("ctc", "pd"), speed_deg_s=100.0, progress=False)
+    rob = run_robustness(load_subject(geometry=False), scenarios, controllers=("ctc", "pd"), speed_deg_s=100.0,
+                         progress=False)
     assert set(rob) == {"mass+20", "walk"} and set(rob["walk"]) == {"ctc", "pd"}
     assert rob["walk"]["ctc"]["duration_s"] == pytest.approx(0.5)
     # a heavier plant hurts PD without a model more than CTC with one
@@ -91,15 +93,19 @@ def test_compare_robustness_with_a_trajectory_file(tmp_path):
     assert "| mass+20 |" in robustness_table(rob)
 
 
-def test_robustness_on_walking_reports_divergence_with_its_time():
+def test_robustness_on_walking_reports_divergence_with_its_time(monkeypatch):
     """Walking robustness rows, scaled to each scenario's subject, with the adaptive estimate's
-    table; a diverged entry is reported with its time, never as a number."""
-    from exo_pin.studies.compare import Scenario, estimate_table, robustness_table, run_robustness
+    table; a diverged entry is reported with its time, never as a number. The models come from
+    the caller: the study renders none of its own."""
+    import exo_pin.studies.robustness as robustness
+    from exo_pin.studies.robustness import Scenario, estimate_table, robustness_table, run_robustness, scenario_robots
 
     scenarios = (Scenario("mass+20", "", {"mass_scale": 1.2}),
                  Scenario("subject_72_155", "", subject=Subject.from_imperial(72, 155)))
-    rob = run_robustness(scenarios, controllers=("adaptive", "smc"), mode="walking_fast", walking_seconds=0.6,
-                         progress=False)
+    robot, robots = load_subject(geometry=False), scenario_robots(scenarios)
+    monkeypatch.setattr(robustness, "load_subject", lambda *a, **k: pytest.fail("a model rendered again"))
+    rob = run_robustness(robot, scenarios, controllers=("adaptive", "smc"), mode="walking_fast", walking_seconds=0.6,
+                         progress=False, robots=robots)
     assert rob["mass+20"]["adaptive"]["duration_s"] == pytest.approx(0.6)
     assert rob["subject_72_155"]["smc"]["subject"]["height_m"] == pytest.approx(72 * 0.0254)
     assert max(rob["mass+20"]["smc"]["max_abs_error_deg"]) < 2.0
@@ -108,7 +114,34 @@ def test_robustness_on_walking_reports_divergence_with_its_time():
     table = robustness_table({"x": {"pd": {"diverged": True, "duration_s": 0.25, "max_abs_error_deg": [99.0] * 7}}})
     assert "diverged at 0.25 s" in table and "99" not in table
     with pytest.raises(ValueError, match="walking_slow or walking_fast"):
-        run_robustness(scenarios, controllers=("ctc",), mode="walking", progress=False)
+        run_robustness(robot, scenarios, controllers=("ctc",), mode="walking", progress=False)
+
+
+def test_the_robustness_scenarios_hold_the_held_out_subjects():
+    from exo_pin.dataset.evalsets import HELD_OUT_SUBJECTS as EVALSETS_SUBJECTS
+    from exo_pin.studies.robustness import ROBUSTNESS_SCENARIOS
+    from exo_pin.subject import HELD_OUT_SUBJECTS
+
+    assert EVALSETS_SUBJECTS is HELD_OUT_SUBJECTS  # one definition
+    held = [sc for sc in ROBUSTNESS_SCENARIOS if sc.subject is not None]
+    assert [sc.name for sc in held] == ["subject_65_195", "subject_72_155"]
+    assert [sc.subject for sc in held] == [Subject.from_imperial(h, w) for h, w in HELD_OUT_SUBJECTS]
+
+
+def test_the_comparison_study_renders_each_subject_once(monkeypatch, tmp_path):
+    """The study takes the subject's model and renders only the held-out subjects', once for every movement."""
+    import exo_pin.studies.robustness as robustness
+    from exo_pin.studies.compare import comparison_study
+
+    rendered = []
+    render = robustness.load_subject
+    monkeypatch.setattr(robustness, "load_subject", lambda s, *a, **k: rendered.append(s) or render(s, *a, **k))
+    study = comparison_study(load_subject(geometry=False), tmp_path / "c", ("pd",), ("simultaneous", "walking"),
+                             control_rate_hz=200.0, walking_seconds=0.2, plots=False, progress=False)
+    assert rendered == [sc.subject for sc in robustness.ROBUSTNESS_SCENARIOS if sc.subject]
+    assert set(study.robustness) == {"simultaneous", "walking_slow", "walking_fast"} and not study.diverged
+    settings = json.loads((tmp_path / "c" / "results.json").read_text())["settings"]
+    assert settings["network"] is None and settings["walking_seconds"] == 0.2 and study.report.is_file()
 
 
 def test_anova_from_the_command_line(tmp_path):

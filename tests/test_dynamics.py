@@ -1,8 +1,6 @@
-"""Dynamics identities on random states, energy, the hip gimbal, and any-URDF loading."""
+"""Dynamics identities on random states (the leg, the bare leg, the Panda), energy, gravity by hand, the hip gimbal."""
 
 from __future__ import annotations
-
-import warnings
 
 import numpy as np
 import pytest
@@ -12,8 +10,7 @@ from scipy.integrate import solve_ivp
 
 import exo_pin
 from exo_pin import dynamics as dyn
-from exo_pin.errors import SingularConfigurationError, SingularityWarning
-from exo_pin.model import hip_singularity_margin, warn_near_singularity
+from exo_pin.errors import SingularConfigurationError
 
 from .conftest import random_state
 
@@ -144,23 +141,6 @@ def test_armature_keeps_mass_matrix_regular_at_gimbal(robot, bare_robot):
     # Slightly off the singularity the bare model is regular again.
     q[1] -= 0.05
     assert np.all(np.isfinite(dyn.forward_dynamics(bare_robot.model, data, q, np.zeros(7), np.zeros(7))))
-
-
-def test_singularity_margin_and_warning():
-    q = np.zeros((3, 7))
-    q[:, 1] = np.radians([0.0, 88.0, -91.0])
-    np.testing.assert_allclose(np.degrees(hip_singularity_margin(q)), [90.0, 2.0, 1.0], atol=1e-9)
-    with pytest.warns(SingularityWarning, match="within 1.00 deg"):
-        assert warn_near_singularity(q, threshold_deg=5.0)
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        assert not warn_near_singularity(q[:1])
-
-
-def test_panda_loads_through_the_same_path(panda):
-    assert panda.nq == 9 and not panda.is_exo_leg
-    with_geometry = exo_pin.load_example_robot("panda")
-    assert with_geometry.visual_model.ngeoms > 5
 
 
 def test_shape_errors_name_the_argument(robot):

@@ -138,7 +138,7 @@ def test_scalers_round_trip(kind, tmp_path):
 
 
 def test_nmse_divides_by_the_reference_variance(mixed_store, tmp_path):
-    from exo_pin.training.optimizers import evaluate
+    from exo_pin.training.metrics import evaluate
     from exo_pin.training.run import nmse_normaliser
 
     ds = open_dataset(mixed_store)

@@ -56,7 +56,7 @@ def test_the_package_takes_the_papers_numbers_from_paper():
 
 
 @pytest.mark.parametrize("module", ["motion/movements.py", "studies/compare.py", "stability.py", "friction.py",
-                                    "studies/anova.py",
+                                    "studies/anova.py", "studies/robustness.py",
                                     "controllers/tuning.py"])
 def test_no_copy_of_a_printed_table_or_gain(module):
     """No literal copy of Tables 6-7's rows, or of the hybrid's gains as code (docstrings may cite them)."""

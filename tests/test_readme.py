@@ -55,3 +55,50 @@ def test_readme_tour_runs(tmp_path):
     assert res.returncode == 0, res.stderr
     assert (tmp_path / "hybrid_run" / "metrics.json").is_file()
     assert (tmp_path / "hybrid_run" / "replay.html").stat().st_size > 500_000
+
+
+def equation_index_names(text: str) -> list[str]:
+    """The ``exo_pin.…`` names in docs/guide.md's "Where each equation lives" table."""
+    section = text.split("## Where each equation lives", 1)[1].split("\n## ", 1)[0]
+    return re.findall(r"`(exo_pin(?:\.\w+)+)`", section)
+
+
+def resolve_name(dotted: str):
+    """The object a dotted name names: the longest importable module, then attributes."""
+    import importlib
+
+    parts = dotted.split(".")
+    for i in range(len(parts), 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:i]))
+        except ImportError:
+            continue
+        for attr in parts[i:]:
+            obj = getattr(obj, attr)
+        return obj
+    raise ImportError(dotted)
+
+
+def test_the_equation_index_names_what_exists():
+    """Every function the guide's equation index points to exists, and every equation group the
+    code cites is in it, so the index cannot go stale."""
+    guide = (ROOT / "docs" / "guide.md").read_text()
+    names = equation_index_names(guide)
+    assert len(names) > 30
+    for name in names:
+        obj = resolve_name(name)
+        assert callable(obj) or type(obj).__name__ == "module", name
+    section = guide.split("## Where each equation lives", 1)[1].split("\n## ", 1)[0]
+    for cited in ("(15)-(35)", "(36)", "(37)", "(38)", "(41)-(43)", "(44)", "(45)-(48)", "Tables 4-5", "Tables 6-7"):
+        assert cited in section, cited
+
+
+def test_the_index_check_fails_on_a_name_that_does_not_exist():
+    import pytest
+
+    fake = "## Where each equation lives\n\n| eq (36) | M | `exo_pin.dynamics.mass_matrix`, `exo_pin.dynamics.no_such_thing` |\n"
+    names = equation_index_names(fake)
+    assert names == ["exo_pin.dynamics.mass_matrix", "exo_pin.dynamics.no_such_thing"]
+    assert callable(resolve_name(names[0]))
+    with pytest.raises(AttributeError):
+        resolve_name(names[1])

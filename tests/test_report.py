@@ -96,7 +96,8 @@ class _Run:
 
 def test_comparison_tables_use_the_builder():
     from exo_pin.paper import TABLE7
-    from exo_pin.studies.compare import max_error_table, metric_table, robustness_table
+    from exo_pin.studies.compare import max_error_table, metric_table
+    from exo_pin.studies.robustness import robustness_table
 
     runs = {"hybrid": _Run([4e-6, 0.0123, 0.1, 1.0, 2.5, 0.5, 0.25]), "pd": _Run([1.0] * 7, diverged=True)}
     lines = max_error_table(runs, "simultaneous").splitlines()

@@ -1,4 +1,5 @@
-"""The simulator and CTC: accuracy against a stiff reference solver, stiffness, divergence."""
+"""The simulator (exo_pin.simulate): each scheme against a stiff reference solver, stiffness, divergence, the
+plant's options (limits, noise, mismatch) and what a run records."""
 
 from __future__ import annotations
 
@@ -8,11 +9,9 @@ import pytest
 
 import exo_pin
 from exo_pin.controllers import ComputedTorque, Controller, Reference
-from exo_pin.controllers.ctc import ctc_batch
 from exo_pin.motion.movements import paper_motion
 from exo_pin.motion.trajectory import Trajectory
 from exo_pin.simulate import Plant, simulate
-from exo_pin.stack import RobotStack
 
 
 @pytest.fixture(scope="module")
@@ -64,14 +63,6 @@ def test_ctc_on_a_perfect_model_tracks_to_the_integrators_accuracy(frictionless_
         assert not res.diverged
         assert np.degrees(np.abs(res.error).max()) < 5e-3, scheme
         assert np.degrees(np.abs(res.q - ref.q).max()) < 5e-3, scheme
-
-
-def test_ctc_with_friction_compensation_tracks_the_friction_plant(leg, motion):
-    res = simulate(ComputedTorque(leg), Plant(leg), motion)
-    assert np.degrees(np.abs(res.error).max()) < 5e-3
-    # Eq (44) as printed (no friction term) leaves the distal joints' friction uncompensated.
-    bare = simulate(ComputedTorque(leg, compensate_friction=False), Plant(leg), motion)
-    assert np.degrees(np.abs(bare.error).max()) > 20 * np.degrees(np.abs(res.error).max())
 
 
 def test_recorded_torque_is_rnea_of_the_command_at_the_recorded_state(leg, motion):
@@ -147,31 +138,6 @@ def test_metrics_and_files(leg, motion, tmp_path):
     assert m["subject"] == pytest.approx({"height_m": 1.778, "mass_kg": 170 * 0.45359237})
     header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
     assert header[:2] == ["t", "q_ref1"] and "q7" in header and header[-1] == "tau7"
-
-
-def test_batched_ctc_equals_single_runs(motion):
-    subjects = ((50, 250), (75, 150), (70, 170))
-    legs = [exo_pin.load_subject(exo_pin.Subject.from_imperial(h, w), geometry=False) for h, w in subjects]
-    stack = RobotStack(legs)
-    batch = ctc_batch(stack, motion)
-    for i, leg in enumerate(legs):
-        single = simulate(ComputedTorque(leg), Plant(leg), motion, scheme="explicit")
-        np.testing.assert_allclose(batch.tau[:, i], single.tau, rtol=1e-10, atol=1e-10)
-        np.testing.assert_allclose(np.degrees(batch.max_abs_error[i]), single.metrics()["max_abs_error_deg"],
-                                   rtol=1e-6, atol=1e-9)
-
-
-def test_stack_dynamics_equal_each_robot(rng=np.random.default_rng(4)):
-    legs = [exo_pin.load_subject(exo_pin.Subject.from_imperial(h, 180), geometry=False) for h in (55, 72)]
-    stack = RobotStack(legs)
-    q, v, a = (rng.normal(size=14) for _ in range(3))
-    tau = pin.rnea(stack.model, stack.data, q, v, a).copy()
-    acc = pin.aba(stack.model, stack.data, q, v, tau).copy()
-    for i, leg in enumerate(legs):
-        s = slice(7 * i, 7 * i + 7)
-        d = leg.create_data()
-        np.testing.assert_allclose(pin.rnea(leg.model, d, q[s], v[s], a[s]), tau[s], rtol=1e-14, atol=1e-14)
-        np.testing.assert_allclose(pin.aba(leg.model, d, q[s], v[s], tau[s]), acc[s], rtol=1e-12, atol=1e-12)
 
 
 def test_every_scheme_assembles_the_same_result(leg, motion):

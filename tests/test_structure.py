@@ -101,18 +101,154 @@ def test_the_cycle_finder_finds_a_planted_cycle():
     assert {"exo_pin.controllers", "exo_pin.controllers.ctc"} <= graph["exo_pin.dataset.worker"]  # package __init__ too
 
 
+WINGS = [  # (rank, wing, module prefixes): a module imports its own wing or lower ranks only
+    (0, "ground", ("exo_pin.errors", "exo_pin._version", "exo_pin.numba_cache", "exo_pin.paper", "exo_pin.resources",
+                   "exo_pin.report", "exo_pin.provenance", "exo_pin.features", "exo_pin.subject")),
+    (1, "model", ("exo_pin.anthropometry", "exo_pin.template", "exo_pin.friction", "exo_pin.model", "exo_pin.dynamics")),
+    (1, "motion", ("exo_pin.motion",)),
+    (2, "networks", ("exo_pin.networks",)),
+    (2, "model tools", ("exo_pin.stack", "exo_pin.stability")),
+    (3, "controllers", ("exo_pin.controllers",)),
+    (4, "simulation", ("exo_pin.simulate", "exo_pin.results", "exo_pin.view")),
+    (5, "dataset", ("exo_pin.dataset",)),
+    (6, "training", ("exo_pin.training",)),
+    (7, "studies", ("exo_pin.studies",)),
+    (8, "cli", ("exo_pin.cli",)),
+    (9, "face", ("exo_pin",)),
+]
+
+
+def wing_of(module: str) -> tuple[int, str]:
+    best = max((p for _, _, ps in WINGS for p in ps if module == p or module.startswith(p + ".")), key=len, default=None)
+    assert best is not None, f"{module} is in no wing of WINGS: place it"
+    return next((rank, wing) for rank, wing, ps in WINGS if best in ps)
+
+
+def upward_imports(graph: dict[str, set[str]]) -> list[str]:
+    """Edges to a higher rank, or to another wing of the same rank."""
+    bad = []
+    for mod, deps in graph.items():
+        (r, w) = wing_of(mod)
+        for dep in deps:
+            (rd, wd) = wing_of(dep)
+            if rd > r or (rd == r and wd != w):
+                bad.append(f"{mod} ({w}) -> {dep} ({wd})")
+    return sorted(bad)
+
+
+def test_no_module_imports_a_layer_above_it():
+    """The wings' order (WINGS), lazy imports included: ground, then the model side and motions, networks,
+    controllers, simulation, data, training, studies, the command line; the package face loads lazily."""
+    assert upward_imports(import_graph()) == []
+
+
+def test_the_layer_check_finds_a_planted_upward_import():
+    graph = import_graph()
+    graph["exo_pin.networks.mlp"].add("exo_pin.controllers.pd")   # a network reading a controller
+    graph["exo_pin.motion.spec"].add("exo_pin.model")             # a peer wing of the same rank
+    assert upward_imports(graph) == ["exo_pin.motion.spec (motion) -> exo_pin.model (model)",
+                                     "exo_pin.networks.mlp (networks) -> exo_pin.controllers.pd (controllers)"]
+
+
 @pytest.mark.parametrize("module, forbidden", [
-    ("exo_pin.networks.mlp", ("exo_pin.controllers", "exo_pin.dataset")),
-    ("exo_pin.dataset.store", ("exo_pin.controllers",)),
-    ("exo_pin.training.optimizers", ("exo_pin.controllers",)),
-    ("exo_pin.features", ("exo_pin.dataset", "exo_pin.controllers", "exo_pin.networks.mlp")),
+    ("exo_pin.features", ("pinocchio", "xacro", "torch")),
+    ("exo_pin.errors", ("pinocchio", "xacro", "torch", "numpy")),
+    ("exo_pin.networks", ("pinocchio", "xacro")),
 ])
-def test_importing_a_layer_does_not_import_the_layers_above(module, forbidden):
-    code = f"import sys, {module}; print(' '.join(m for m in sys.modules if m.startswith('exo_pin')))"
-    loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
-    assert module in loaded
-    bad = [m for m in loaded if any(m == f or m.startswith(f + ".") for f in forbidden)]
-    assert not bad, f"import {module} loads {bad}"
+def test_light_modules_import_without_the_heavy_libraries(module, forbidden):
+    """``import exo_pin.features, exo_pin.errors`` loads neither Pinocchio nor xacro (the package face is
+    lazy), and the networks wing, a shipped network resolved and run included, needs no Pinocchio."""
+    run = (f"import {module} as m; from exo_pin.networks import resolve; import numpy as np; "
+           "resolve('lagrangian').predict(np.zeros(23)); resolve('paper').predict(np.zeros(23))"
+           if module == "exo_pin.networks" else f"import {module}")
+    code = f"import sys; {run}; print(' '.join(m.split('.')[0] for m in sys.modules))"
+    loaded = set(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split())
+    assert not loaded & set(forbidden), f"import {module} loads {sorted(loaded & set(forbidden))}"
+
+
+MAX_MODULE_LINES = 500
+MAX_FUNCTION_LINES = 80
+
+
+def _compiled(node: ast.AST) -> bool:
+    """A numba kernel (``@njit``/``@numba.njit(...)``): written as one loop nest for the compiler."""
+    for d in getattr(node, "decorator_list", []):
+        target = d.func if isinstance(d, ast.Call) else d
+        if (target.attr if isinstance(target, ast.Attribute) else getattr(target, "id", "")) in ("njit", "jit"):
+            return True
+    return False
+
+
+def long_functions(source: str, limit: int = MAX_FUNCTION_LINES) -> list[tuple[str, int]]:
+    """Functions longer than ``limit`` lines, signature and body, their docstring aside (a numpydoc
+    Parameters section for a dozen options is documentation, not code to read through)."""
+    out = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and not _compiled(node):
+            n = node.end_lineno - node.lineno + 1
+            first = node.body[0]
+            if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant) and isinstance(first.value.value, str):
+                n -= first.end_lineno - first.lineno + 1
+            if n > limit:
+                out.append((node.name, n))
+    return out
+
+
+def test_no_module_over_500_lines_and_no_function_over_80():
+    lines = {m: len(p.read_text(encoding="utf-8").splitlines()) for m, p in _modules().items()}
+    long_modules = {m: n for m, n in lines.items() if n > MAX_MODULE_LINES}
+    long_funcs = {m: f for m, p in _modules().items() if (f := long_functions(p.read_text(encoding="utf-8")))}
+    assert not long_modules, f"modules over {MAX_MODULE_LINES} lines: {long_modules}"
+    assert not long_funcs, f"functions over {MAX_FUNCTION_LINES} lines (docstrings and compiled kernels aside): {long_funcs}"
+
+
+def test_the_length_check_counts_lines_and_spares_kernels():
+    body = "\n".join(f"    x = {i}" for i in range(80))
+    assert long_functions(f"def f():\n{body}\n") == [("f", 81)]
+    assert long_functions(f"@njit(cache=True)\ndef f():\n{body}\n") == []
+    assert long_functions(f"def f():\n{body[:-10]}\n") == []
+    doc = '    """Summary.\n\n' + "    more\n" * 30 + '    """\n'
+    assert long_functions(f"def f():\n{doc}{body[:-10]}\n") == []        # the docstring is not counted
+    assert long_functions(f"def f():\n{doc}{body}\n") == [("f", 81)]
+
+
+KIND_NAMES = ("mlp", "lagrangian")
+KIND_CLASSES = ("InverseDynamicsNet", "LagrangianNet")
+
+
+def kind_questions(source: str) -> list[str]:
+    """Where code asks which kind a network is: a comparison with a kind's name, ``isinstance`` with a
+    kind's class, or a comparison of a ``.kind``."""
+    out = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Compare):
+            parts = [node.left, *node.comparators]
+            consts = [c.value for p in parts for c in ast.walk(p) if isinstance(c, ast.Constant)]
+            if any(v in KIND_NAMES for v in consts) or any(isinstance(p, ast.Attribute) and p.attr == "kind" for p in parts):
+                out.append(f"line {node.lineno}: comparison")
+        elif isinstance(node, ast.Call) and getattr(node.func, "id", "") in ("isinstance", "issubclass"):
+            names = {getattr(n, "id", getattr(n, "attr", "")) for n in ast.walk(node.args[1])} if len(node.args) > 1 else set()
+            if names & set(KIND_CLASSES):
+                out.append(f"line {node.lineno}: isinstance")
+    return out
+
+
+def test_only_the_registry_asks_which_kind_a_network_is():
+    """Kinds differ through the interface (exo_pin.networks.base) and are listed in exo_pin.networks.registry."""
+    found = {m: q for m, p in _modules().items() if m != "exo_pin.networks.registry"
+             and (q := kind_questions(p.read_text(encoding="utf-8")))}
+    assert not found, f"'is it Lagrangian?' asked outside the registry: {found}"
+
+
+@pytest.mark.parametrize("source", [
+    "if opts.model == 'lagrangian':\n    pass\n",
+    "ok = isinstance(net, LagrangianNet)\n",
+    "ok = net.kind != other\n",
+    "ok = arch.get('kind', 'mlp') in ('mlp',)\n",
+])
+def test_the_kind_check_catches_each_question(source):
+    assert kind_questions(source)
+    assert not kind_questions("kind = 'lagrangian'\nx = net.lm_applies and y\n")
 
 
 def _code_tokens(path: Path) -> str:
@@ -162,3 +298,28 @@ def test_the_layout_check_catches_each_spelling(tmp_path, source, caught):
     hits = [i for i, p in enumerate(LAYOUT_SPELLINGS) if p.search(code)]
     assert hits == ([] if caught == -1 else [caught])
     assert SUBJECT_NAMES_SPELLED.search('names = ("height_m", "mass_kg")')
+
+
+EXEMPT_FROM_OWN_TESTS = {"exo_pin", "exo_pin._version", "exo_pin.cli.__main__", "exo_pin.motion", "exo_pin.studies",
+                         "exo_pin.training"}
+"""The package face (tests/test_packaging.py), the version, and packages whose __init__ is a docstring."""
+
+
+def own_tests_path(module: str) -> Path:
+    """Where a module's tests live: exo_pin/X.py -> tests/test_X.py, exo_pin/P/Y.py -> tests/P/test_Y.py,
+    a package's __init__ -> tests/P/test_init.py; the command line's modules -> tests/test_cli*.py."""
+    parts = module.split(".")[1:]
+    tests = PACKAGE.parent / "tests"
+    if parts[0] == "cli":
+        return tests / "test_cli.py"
+    if _modules()[module].name == "__init__.py":
+        return tests.joinpath(*parts, "test_init.py")
+    return tests.joinpath(*parts[:-1], f"test_{parts[-1]}.py")
+
+
+def test_each_library_module_has_its_own_test_file():
+    missing = [f"{m} -> {own_tests_path(m).relative_to(PACKAGE.parent)}" for m in _modules()
+               if m not in EXEMPT_FROM_OWN_TESTS and not own_tests_path(m).is_file()]
+    assert not missing, "modules without their test file: " + "; ".join(missing)
+    assert own_tests_path("exo_pin.networks.checkpoint").parts[-2:] == ("networks", "test_checkpoint.py")
+    assert own_tests_path("exo_pin.controllers").parts[-2:] == ("controllers", "test_init.py")

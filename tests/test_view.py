@@ -208,3 +208,5 @@ def test_load_run_and_view_command(tmp_path):
     assert (tmp_path / "r" / "replay.html").stat().st_size > 500_000  # meshcat's JavaScript is inlined
     res = run("view", str(tmp_path / "nothing"))
     assert res.returncode == 2 and "not a run folder" in res.stderr
+
+

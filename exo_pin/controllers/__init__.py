@@ -36,8 +36,29 @@ def make_controller(name: str, robot: Robot, tuned: bool = True, control_rate_hz
                     **options) -> Controller:
     """A controller by name on the controller's model ``robot``.
 
-    With ``tuned`` (default) its gains come from :func:`~exo_pin.controllers.tuning.paper_setting`
-    for ``robot`` at ``control_rate_hz``; ``options`` override them (e.g. ``net=`` for the hybrid).
+    Parameters
+    ----------
+    name : str
+        A key of :data:`CONTROLLERS` (``hybrid``, ``ctc``, ``mrctc``, ``smc``, ``adaptive``, ``lqr``,
+        ``pd``, ``pd_gravity``).
+    robot : Robot
+        The controller's model (for the hybrid, with its subject).
+    tuned : bool, optional
+        Take the gains from :func:`~exo_pin.controllers.tuning.paper_setting` for ``robot`` at
+        ``control_rate_hz`` (default); else the class's own defaults.
+    control_rate_hz : float, optional
+        The rate the controller runs at, Hz (it bounds ``smc``'s boundary layer).
+    **options
+        Override the gains and pass the rest to the class (e.g. ``net=`` for the hybrid).
+
+    Returns
+    -------
+    Controller
+
+    Raises
+    ------
+    ExoPinError
+        An unknown name, or options the controller refuses (e.g. the hybrid without a network).
     """
     try:
         cls = CONTROLLERS[name]

@@ -55,19 +55,52 @@ __all__ = ["Adaptive", "link_parameters", "pseudo_inertias", "physically_consist
 
 
 def link_parameters(model: pin.Model) -> Vector:
-    """The stacked dynamic parameters (10 per link) of ``model``, in the regressor's order."""
+    """The stacked dynamic parameters (10 per link) of ``model``, in the regressor's order.
+
+    Parameters
+    ----------
+    model : pin.Model
+        The robot's model.
+
+    Returns
+    -------
+    ndarray, shape (10 (njoints - 1),)
+        Per link: mass (kg), first moments (kg m), second moments (kg m^2), Pinocchio's order.
+    """
     return np.concatenate([model.inertias[i].toDynamicParameters() for i in range(1, model.njoints)])
 
 
 def pseudo_inertias(theta: Vector) -> np.ndarray:
-    """The 4 x 4 pseudo-inertia of each link of the stacked parameters ``theta``: (links, 4, 4)."""
+    """The 4 x 4 pseudo-inertia of each link of the stacked parameters ``theta``: (links, 4, 4).
+
+    Parameters
+    ----------
+    theta : ndarray, shape (10 links,)
+        Stacked dynamic parameters (:func:`link_parameters`).
+
+    Returns
+    -------
+    ndarray, shape (links, 4, 4)
+    """
     return np.array([pin.PseudoInertia.FromDynamicParameters(p).toMatrix() for p in np.reshape(theta, (-1, 10))])
 
 
 def physically_consistent(theta: Vector, tol: float = 0.0) -> bool:
     """Whether every link of ``theta`` with mass has a positive-definite pseudo-inertia (a real
     body: positive mass, inertia satisfying the triangle inequalities), smallest eigenvalue > ``tol``.
-    Links with every parameter zero (massless frames) are allowed."""
+    Links with every parameter zero (massless frames) are allowed.
+
+    Parameters
+    ----------
+    theta : ndarray, shape (10 links,)
+        Stacked dynamic parameters (:func:`link_parameters`).
+    tol : float, optional
+        The smallest eigenvalue a pseudo-inertia must exceed.
+
+    Returns
+    -------
+    bool
+    """
     for J in pseudo_inertias(theta):
         if np.any(J != 0.0) and np.linalg.eigvalsh(J)[0] <= tol:
             return False
@@ -99,6 +132,19 @@ class InertialCoordinates:
 
     For link i with scale S_i (from the nominal body), phi_i are the coordinates of S_i J_i S_i in
     :data:`_BASIS`; theta_i = P_i phi_i with P_i a constant 10 x 10 matrix (J is linear in theta).
+
+    Parameters
+    ----------
+    theta0 : ndarray, shape (10 links,)
+        The nominal stacked parameters (:func:`link_parameters`): the scales and bounds.
+    bound : float, optional
+        Each link's scaled pseudo-inertia stays within [1/bound, bound] times its nominal
+        extreme eigenvalues; above 1.
+
+    Raises
+    ------
+    ExoPinError
+        ``bound`` not above 1, or nominal parameters that are not physically consistent.
     """
 
     def __init__(self, theta0: Vector, bound: float = 3.0) -> None:
@@ -158,7 +204,19 @@ class InertialCoordinates:
 def parameter_distance(theta_hat: Vector, theta_true: Vector) -> float:
     """Relative distance of an estimate from the true parameters: the Frobenius norm of the
     pseudo-inertias' difference over the true ones', lengths scaled by each true link's radius of
-    gyration (mass, first and second moments weigh alike). 0: exact."""
+    gyration (mass, first and second moments weigh alike). 0: exact.
+
+    Parameters
+    ----------
+    theta_hat : ndarray, shape (10 links,)
+        The estimate (e.g. :attr:`Adaptive.estimate`).
+    theta_true : ndarray, shape (10 links,)
+        The true parameters (the plant's :func:`link_parameters`).
+
+    Returns
+    -------
+    float
+    """
     Jh, Jt = pseudo_inertias(theta_hat), pseudo_inertias(theta_true)
     num = den = 0.0
     for a, b in zip(Jh, Jt):
@@ -173,20 +231,38 @@ def parameter_distance(theta_hat: Vector, theta_true: Vector) -> float:
 class Adaptive(Controller):
     """Robust Slotine-Li adaptive control on the model ``robot`` (its parameters: the initial estimate).
 
-    Args:
-        lam: Lambda, 1/s, the sliding surface's pole.
-        kd: K_D, N m s/rad, the feedback on s.
-        gamma: adaptation gain, 1/(N m s) per unit of the scaled coordinates, scaled by each
-            link's nominal mass (Gamma_i = gamma m_i). Default 200.
-        adapt_bandwidth: omega_a, 1/s: the normalisation keeps the adaptation's integral
-            corner below it (default 20, under the loop's slow pole Kp/Kv = 12 1/s times 2).
-        dead_zone: per-joint dead zone on s, rad/s (default 5e-3: three times the s noise of
-            1e-3 rad/s velocity and 1e-4 rad position noise; the tracking error it admits,
-            dead_zone / Lambda, is 0.024 deg).
-        sigma: sigma-modification (leakage toward the model's parameters), 1/s; default 0 (the
-            projection already bounds the estimate).
-        bound: each link's scaled pseudo-inertia stays within [1/bound, bound] times its
-            nominal extreme eigenvalues (default 3).
+    Parameters
+    ----------
+    robot : Robot
+        The controller's model of the plant; its inertial parameters are the initial estimate.
+    lam : float or array_like, shape (nv,), optional
+        Lambda, 1/s, the sliding surface's pole (default the hybrid's Kp/Kv).
+    kd : float or array_like, shape (nv,), optional
+        K_D, N m s/rad, the feedback on s (default the hybrid's Kv).
+    gamma : float, optional
+        Adaptation gain, 1/(N m s) per unit of the scaled coordinates, scaled by each link's
+        nominal mass (Gamma_i = gamma m_i). Default 200.
+    adapt_bandwidth : float, optional
+        omega_a, 1/s: the normalisation keeps the adaptation's integral corner below it
+        (default 20, under the loop's slow pole Kp/Kv = 12 1/s times 2).
+    dead_zone : float or array_like, shape (nv,), optional
+        Per-joint dead zone on s, rad/s (default 5e-3: three times the s noise of 1e-3 rad/s
+        velocity and 1e-4 rad position noise; the tracking error it admits, dead_zone / Lambda,
+        is 0.024 deg).
+    sigma : float, optional
+        Sigma-modification (leakage toward the model's parameters), 1/s; default 0 (the
+        projection already bounds the estimate).
+    bound : float, optional
+        Each link's scaled pseudo-inertia stays within [1/bound, bound] times its nominal
+        extreme eigenvalues (default 3).
+    compensate_friction : bool, optional
+        Add the model's friction at the measured velocity.
+
+    Raises
+    ------
+    ExoPinError
+        A gain, bandwidth, dead zone or bound out of range, or a model whose parameters are not
+        physically consistent.
     """
 
     name = "adaptive"
@@ -252,7 +328,20 @@ class Adaptive(Controller):
         return ff + fb
 
     def phi_rate(self, Y: np.ndarray, s: Vector) -> Vector:
-        """d phi/dt before projection: normalised gradient on the dead-zoned s, with leakage."""
+        """d phi/dt before projection: normalised gradient on the dead-zoned s, with leakage.
+
+        Parameters
+        ----------
+        Y : ndarray, shape (nv, 10 links)
+            The regressor at the sample (Y theta = M qdd_r + C qd_r + g).
+        s : ndarray, shape (nv,)
+            The sliding variable, rad/s.
+
+        Returns
+        -------
+        ndarray, shape (size,)
+            In the adapted coordinates phi, per second.
+        """
         Yp = self.coords.regressor(Y)
         s_dz = s - np.clip(s, -self.dead_zone, self.dead_zone)
         norm = 1.0 + float(np.sum(Yp * Yp * self.gain)) / (float(self.kd.min()) * self.adapt_bandwidth)

@@ -1,8 +1,9 @@
 """The one controller interface: time, measured state and reference in, joint torques out.
 
-Every controller (``ctc`` here; ``hybrid``, ``mrctc``, ``smc``, ``adaptive``, ``lqr``, ``pd``,
-``pd_gravity`` later) implements :meth:`Controller.compute` and :meth:`Controller.reset`. The
-simulator (:mod:`exo_pin.simulate`) runs any of them without controller-specific code.
+Every controller (``hybrid``, ``ctc``, ``mrctc``, ``smc``, ``adaptive``, ``lqr``, ``pd``,
+``pd_gravity``: :data:`exo_pin.controllers.CONTROLLERS`) implements :meth:`Controller.compute` and
+:meth:`Controller.reset`. The simulator (:mod:`exo_pin.simulate`) runs any of them without
+controller-specific code.
 
 Two optional hooks serve the simulator:
 
@@ -32,7 +33,17 @@ Vector = NDArray[np.float64]
 
 
 class Reference(NamedTuple):
-    """The desired motion at one instant: q_d, qd_d, qdd_d."""
+    """The desired motion at one instant: q_d, qd_d, qdd_d.
+
+    Parameters
+    ----------
+    q : ndarray, shape (nv,)
+        Desired positions, rad.
+    qd : ndarray, shape (nv,)
+        Desired velocities, rad/s.
+    qdd : ndarray, shape (nv,)
+        Desired accelerations, rad/s^2.
+    """
 
     q: Vector
     qd: Vector
@@ -59,17 +70,65 @@ class Controller(abc.ABC):
         more than once per tick (the implicit scheme looks at the end of the step). A
         controller with dynamics of its own (integral action, adaptive estimates) updates
         them here, once per tick, from the sample's measurement.
+
+        Parameters
+        ----------
+        dt : float
+            The control period, s.
+        t : float
+            Time of the sample, s.
+        q : ndarray, shape (nv,)
+            Measured positions, rad.
+        v : ndarray, shape (nv,)
+            Measured velocities, rad/s.
+        ref : Reference
+            The desired motion at ``t``.
         """
 
     @abc.abstractmethod
     def compute(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
-        """Joint torques, N m, for measured positions ``q`` and velocities ``v`` at time ``t``."""
+        """Joint torques, N m, for measured positions ``q`` and velocities ``v`` at time ``t``.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        q : ndarray, shape (nv,)
+            Measured positions, rad.
+        v : ndarray, shape (nv,)
+            Measured velocities, rad/s.
+        ref : Reference
+            The desired motion at ``t``.
+
+        Returns
+        -------
+        ndarray, shape (nv,)
+            The torques, N m.
+        """
 
     def feedback_jacobian(self, t: float, q: Vector, v: Vector, ref: Reference) -> tuple[Vector, Vector]:
         """(d tau/dq, d tau/dv) at a state. Default: central finite differences of :meth:`compute`.
 
         Override with the analytic form where the controller has one; it only has to capture
         the stiff part (the simulator's implicit step is exact for linear feedback).
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        q : ndarray, shape (nv,)
+            Measured positions, rad.
+        v : ndarray, shape (nv,)
+            Measured velocities, rad/s.
+        ref : Reference
+            The desired motion at ``t``.
+
+        Returns
+        -------
+        dtau_dq : ndarray, shape (nv, nv)
+            N m/rad.
+        dtau_dv : ndarray, shape (nv, nv)
+            N m s/rad.
         """
         n = q.size
         dq, dv = np.empty((n, n)), np.empty((n, n))

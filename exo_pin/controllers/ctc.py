@@ -41,10 +41,19 @@ DEFAULT_KV = 40.0
 class ComputedTorque(Controller):
     """Eq (44) on a model (``robot``), optionally compensating the model's joint friction.
 
-    Args:
-        robot: the controller's model of the plant (the plant may differ: mismatch).
-        kp, kv: gains in acceleration units, scalars or one per joint.
-        compensate_friction: add the model's friction at the measured velocity.
+    Parameters
+    ----------
+    robot : Robot
+        The controller's model of the plant (the plant may differ: mismatch).
+    kp, kv : float or array_like, shape (nv,), optional
+        Gains in acceleration units, 1/s^2 and 1/s, scalars or one per joint.
+    compensate_friction : bool, optional
+        Add the model's friction at the measured velocity.
+
+    Raises
+    ------
+    ExoPinError
+        A gain that is not positive.
     """
 
     name = "ctc"
@@ -61,7 +70,22 @@ class ComputedTorque(Controller):
         self.friction: StribeckFriction | None = robot.friction if compensate_friction else None
 
     def command(self, q: Vector, v: Vector, ref: Reference) -> Vector:
-        """The commanded acceleration a_cmd of eq (44)."""
+        """The commanded acceleration a_cmd of eq (44).
+
+        Parameters
+        ----------
+        q : ndarray, shape (nv,)
+            Measured positions, rad.
+        v : ndarray, shape (nv,)
+            Measured velocities, rad/s.
+        ref : Reference
+            The desired motion.
+
+        Returns
+        -------
+        ndarray, shape (nv,)
+            rad/s^2.
+        """
         return ref.qdd + self.kv * (ref.qd - v) + self.kp * (ref.q - q)
 
     def compute(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
@@ -88,6 +112,22 @@ class ModelReferenceCTC(ComputedTorque):
     model's response rather than the (much faster) CTC error dynamics; started on the
     trajectory, the model is the trajectory and mrctc equals ctc, as Tables 6-7 suggest. The
     model is integrated exactly (matrix exponential) in :meth:`advance`.
+
+    Parameters
+    ----------
+    robot : Robot
+        The controller's model of the plant.
+    kp, kv : float or array_like, shape (nv,), optional
+        Eq (44)'s gains in acceleration units, 1/s^2 and 1/s.
+    compensate_friction : bool, optional
+        Add the model's friction at the measured velocity.
+    model_bandwidth : float, optional
+        The reference model's bandwidth w, rad/s.
+
+    Raises
+    ------
+    ExoPinError
+        A gain or bandwidth that is not positive.
     """
 
     name = "mrctc"
@@ -106,7 +146,21 @@ class ModelReferenceCTC(ComputedTorque):
         self._dt = None
 
     def model_reference(self, q: Vector, v: Vector, ref: Reference) -> Reference:
-        """The reference model's output (q_m, qd_m, qdd_m)."""
+        """The reference model's output (q_m, qd_m, qdd_m).
+
+        Parameters
+        ----------
+        q : ndarray, shape (nv,)
+            Measured positions, rad (the model's start before the first tick).
+        v : ndarray, shape (nv,)
+            Measured velocities, rad/s.
+        ref : Reference
+            The desired motion.
+
+        Returns
+        -------
+        Reference
+        """
         e, de = (ref.q - q, ref.qd - v) if self.e_m is None else self.e_m
         dde = -2.0 * self.w * de - self.w ** 2 * e
         return Reference(ref.q - e, ref.qd - de, ref.qdd - dde)
@@ -131,10 +185,14 @@ class ModelReferenceCTC(ComputedTorque):
 class BatchRun:
     """Closed-loop results of K robots along one reference, at the control rate.
 
-    Attributes:
-        tau: recorded controller torques, ``(n, K, nv)``, N m.
-        max_abs_error: largest |q_d - q| per robot and joint, ``(K, nv)``, rad.
-        diverged: per robot.
+    Parameters
+    ----------
+    tau : ndarray, shape (n, K, nv)
+        Recorded controller torques, N m.
+    max_abs_error : ndarray, shape (K, nv)
+        Largest |q_d - q| per robot and joint, rad.
+    diverged : ndarray of bool, shape (K,)
+        Per robot.
     """
 
     tau: NDArray[np.float64]
@@ -153,6 +211,30 @@ def ctc_batch(stack: RobotStack, trajectory: Trajectory, kp: float = DEFAULT_KP,
     -sqrt(kp) are far from stiff at control rates). Robots start on the reference. Divergence
     (non-finite state, error above ``runaway_error_rad``) is checked every 1,024 steps; the
     torques of a diverged batch after that point are NaN and the robots flagged.
+
+    Parameters
+    ----------
+    stack : RobotStack
+        The K robots (the plant; also the controller's model).
+    trajectory : Trajectory
+        The reference, uniformly sampled at the control rate.
+    kp, kv : float, optional
+        Eq (44)'s gains in acceleration units, 1/s^2 and 1/s.
+    compensate_friction : bool, optional
+        Add the stack's friction at the measured velocity to the command.
+    runaway_error_rad : float, optional
+        Tracking error beyond which a robot counts as diverged, rad.
+    dtype : numpy dtype, optional
+        Of the recorded torques (``float32`` halves a data set's memory traffic).
+
+    Returns
+    -------
+    BatchRun
+
+    Raises
+    ------
+    ExoPinError
+        A trajectory that is not uniformly sampled.
     """
     dt = np.diff(trajectory.t)
     h = float(dt[0])

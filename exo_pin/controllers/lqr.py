@@ -25,7 +25,20 @@ __all__ = ["LQR", "linearization"]
 
 
 def linearization(robot: Robot, q0: Vector | None = None) -> tuple[Vector, Vector]:
-    """(A, B) of the leg linearised at rest at ``q0`` (state (q, qd), input tau)."""
+    """(A, B) of the leg linearised at rest at ``q0`` (state (q, qd), input tau).
+
+    Parameters
+    ----------
+    robot : Robot
+        The model.
+    q0 : ndarray, shape (nv,), optional
+        The linearisation posture, rad; default zero (standing).
+
+    Returns
+    -------
+    A : ndarray, shape (2 nv, 2 nv)
+    B : ndarray, shape (2 nv, nv)
+    """
     n = robot.nv
     q0 = np.zeros(n) if q0 is None else np.asarray(q0, dtype=float)
     data = robot.model.createData()
@@ -40,12 +53,25 @@ def linearization(robot: Robot, q0: Vector | None = None) -> tuple[Vector, Vecto
 class LQR(Controller):
     """LQR state feedback designed on :func:`linearization` with weights ``Q``, ``R``.
 
-    Args:
-        Q: 2n x 2n state weight, or a 2n vector of its diagonal; default diag(1e6, 1e2) per joint.
-        R: n x n input weight or its diagonal; default identity.
-        q0: linearisation posture.
-        feedforward: ``inertial`` (default: M0 qdd_d + G(q_d) + friction) or ``gravity``
-            (G(q_d) + friction only).
+    Parameters
+    ----------
+    robot : Robot
+        The controller's model of the plant.
+    Q : array_like, optional
+        2n x 2n state weight, or a 2n vector of its diagonal; default diag(1e6, 1e2) per joint.
+    R : array_like, optional
+        n x n input weight or its diagonal; default identity.
+    q0 : ndarray, shape (nv,), optional
+        Linearisation posture, rad; default standing.
+    compensate_friction : bool, optional
+        Add the model's friction at the desired velocity to the feedforward.
+    feedforward : {"inertial", "gravity"}, optional
+        ``inertial`` (default: M0 qdd_d + G(q_d) + friction) or ``gravity`` (G(q_d) + friction only).
+
+    Raises
+    ------
+    ExoPinError
+        An unknown feedforward, or weights of the wrong shape.
     """
 
     name = "lqr"

@@ -41,7 +41,20 @@ def _per_joint(value: float | Vector, n: int, name: str) -> Vector:
 
 
 class PD(Controller):
-    """PD alone: ``tau = Kp e + Kv de`` (torque units), no model."""
+    """PD alone: ``tau = Kp e + Kv de`` (torque units), no model.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot (its number of joints).
+    kp, kv : float or array_like, shape (nv,), optional
+        The gains, N m/rad and N m s/rad (default the paper's 3000 and 250).
+
+    Raises
+    ------
+    ExoPinError
+        A gain that is not positive and finite.
+    """
 
     name = "pd"
 
@@ -53,7 +66,24 @@ class PD(Controller):
         self._zero = np.zeros(robot.nv)
 
     def feedforward(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
-        """The model- or network-based part of the torque (zero for plain PD)."""
+        """The model- or network-based part of the torque (zero for plain PD).
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        q : ndarray, shape (nv,)
+            Measured positions, rad.
+        v : ndarray, shape (nv,)
+            Measured velocities, rad/s.
+        ref : Reference
+            The desired motion at ``t``.
+
+        Returns
+        -------
+        ndarray, shape (nv,)
+            N m; the controller's own buffer for the hybrid (copy it to keep it).
+        """
         return self._zero
 
     def feedforward_dq(self, q: Vector) -> Vector | None:
@@ -75,7 +105,20 @@ class PD(Controller):
 
 
 class PDGravity(PD):
-    """PD plus the model's gravity torque at the measured posture, ``G(q)`` (eq 40's G)."""
+    """PD plus the model's gravity torque at the measured posture, ``G(q)`` (eq 40's G).
+
+    Parameters
+    ----------
+    robot : Robot
+        The controller's model (gravity).
+    kp, kv : float or array_like, shape (nv,), optional
+        The PD's gains, N m/rad and N m s/rad (default the paper's 3000 and 250).
+
+    Raises
+    ------
+    ExoPinError
+        A gain that is not positive and finite.
+    """
 
     name = "pd_gravity"
 
@@ -148,7 +191,24 @@ class Hybrid(PD):
         return self.mlp(self._x, self._ff)
 
     def compute(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
-        """One tick of the network's kernel with the PD (:meth:`exo_pin.networks.base.TickKernel.hybrid`)."""
+        """One tick of the network's kernel with the PD (:meth:`exo_pin.networks.base.TickKernel.hybrid`).
+
+        Parameters
+        ----------
+        t : float
+            Time, s (unused: the feedforward depends on the reference only).
+        q : ndarray, shape (nv,)
+            Measured positions, rad.
+        v : ndarray, shape (nv,)
+            Measured velocities, rad/s.
+        ref : Reference
+            The desired motion at ``t``.
+
+        Returns
+        -------
+        ndarray, shape (nv,)
+            The torques, N m (a copy).
+        """
         self.mlp.hybrid(ref.q, ref.qd, ref.qdd, self._subject, q, v, self.kp, self.kv, self._x, self._ff, self._fb,
                         self._tau)
         self.last_split = (self._ff, self._fb)

@@ -42,17 +42,32 @@ __all__ = ["SlidingMode"]
 class SlidingMode(Controller):
     """Boundary-layer sliding mode on the model ``robot``.
 
-    Args:
-        lam: Lambda, 1/s (one per joint or scalar): the sliding surface's pole.
-        bandwidth: omega, 1/s: the boundary layer's linear-zone pole (per joint or scalar),
-            clipped to ``control_rate_hz / 5``.
-        model_error: delta, the relative error of the model's inertial parameters the switching
-            gain covers (default 0.5: the robustness study's +-20 % mass reaches the light distal
-            joints amplified by the inertial coupling through M^-1; with 0.2, s left the layer on
-            the ankle on gait:1 under +20 % mass (4 deg); from 0.5 on, the error is the layer's
-            linear precision and stops falling: 1.16 deg at 0.5 and at 1.0).
-        eta0: the switching gain's floor, rad/s^2 (default 1).
-        control_rate_hz: the rate the controller runs at (default 1000).
+    Parameters
+    ----------
+    robot : Robot
+        The controller's model of the plant.
+    lam : float or array_like, shape (nv,), optional
+        Lambda, 1/s (one per joint or scalar): the sliding surface's pole.
+    bandwidth : float or array_like, shape (nv,), optional
+        omega, 1/s: the boundary layer's linear-zone pole (per joint or scalar), clipped to
+        ``control_rate_hz / 5``.
+    model_error : float, optional
+        delta, the relative error of the model's inertial parameters the switching gain covers
+        (default 0.5: the robustness study's +-20 % mass reaches the light distal joints
+        amplified by the inertial coupling through M^-1; with 0.2, s left the layer on the ankle
+        on gait:1 under +20 % mass (4 deg); from 0.5 on, the error is the layer's linear
+        precision and stops falling: 1.16 deg at 0.5 and at 1.0).
+    eta0 : float or array_like, shape (nv,), optional
+        The switching gain's floor, rad/s^2 (default 1).
+    control_rate_hz : float, optional
+        The rate the controller runs at, Hz (default 1000).
+    compensate_friction : bool, optional
+        Add the model's friction at the measured velocity.
+
+    Raises
+    ------
+    ExoPinError
+        A gain, bandwidth or rate that is not positive and finite, or a negative model error.
     """
 
     name = "smc"

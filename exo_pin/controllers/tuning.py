@@ -36,13 +36,41 @@ __all__ = ["tuning_inertias", "error_poles", "paper_setting"]
 
 
 def tuning_inertias(robot: Robot, q0=None) -> np.ndarray:
-    """m_j = M(q0)_jj, kg m^2 (armature included), at ``q0`` (default standing)."""
+    """m_j = M(q0)_jj, kg m^2 (armature included), at ``q0`` (default standing).
+
+    Parameters
+    ----------
+    robot : Robot
+        The controller's model.
+    q0 : array_like, shape (nv,), optional
+        The tuning posture, rad; default zero (standing).
+
+    Returns
+    -------
+    ndarray, shape (nv,)
+        kg m^2.
+    """
     q0 = np.zeros(robot.nv) if q0 is None else np.asarray(q0, dtype=float)
     return np.diag(mass_matrix(robot.model, robot.model.createData(), q0)).copy()
 
 
 def error_poles(m: np.ndarray, kp: float = HYBRID_KP, kv: float = HYBRID_KV) -> tuple[np.ndarray, np.ndarray]:
-    """(p1, p2) > 0 with m p^2 + kv p + kp = m (p + p1)(p + p2); critically damped pair if complex."""
+    """(p1, p2) > 0 with m p^2 + kv p + kp = m (p + p1)(p + p2); critically damped pair if complex.
+
+    Parameters
+    ----------
+    m : array_like
+        Joint inertias, kg m^2 (:func:`tuning_inertias`).
+    kp : float, optional
+        Proportional gain, N m/rad (default the hybrid's).
+    kv : float, optional
+        Derivative gain, N m s/rad (default the hybrid's).
+
+    Returns
+    -------
+    p1, p2 : ndarray
+        The slow and the fast pole, 1/s, shaped as ``m``; both ``sqrt(kp/m)`` where the pair is complex.
+    """
     m = np.asarray(m, dtype=float)
     disc = kv ** 2 - 4.0 * kp * m
     root = np.sqrt(np.maximum(disc, 0.0))
@@ -53,8 +81,26 @@ def error_poles(m: np.ndarray, kp: float = HYBRID_KP, kv: float = HYBRID_KV) -> 
 
 def paper_setting(robot: Robot, kp: float = HYBRID_KP, kv: float = HYBRID_KV, q0=None,
                   control_rate_hz: float = 1000.0) -> dict[str, dict]:
-    """Keyword options of every controller under the procedure above, by controller name
-    (``control_rate_hz``: the rate the controllers run at, which bounds ``smc``'s layer)."""
+    """Keyword options of every controller under the procedure above, by controller name.
+
+    Parameters
+    ----------
+    robot : Robot
+        The controllers' model.
+    kp : float, optional
+        The hybrid's proportional gain, N m/rad, that every controller's error dynamics match.
+    kv : float, optional
+        The hybrid's derivative gain, N m s/rad.
+    q0 : array_like, shape (nv,), optional
+        The tuning posture, rad; default standing.
+    control_rate_hz : float, optional
+        The rate the controllers run at, Hz, which bounds ``smc``'s layer.
+
+    Returns
+    -------
+    dict of str to dict
+        Keyword options by controller name (:data:`~exo_pin.controllers.CONTROLLERS`).
+    """
     m = tuning_inertias(robot, q0)
     p1, p2 = error_poles(m, kp, kv)
     q_diag = np.concatenate([np.full(robot.nv, kp ** 2), np.maximum(kv ** 2 - 2 * kp * m, 1e-6 * kv ** 2)])

@@ -11,7 +11,7 @@ One module per concern, data flowing one way:
 
 * :mod:`.plan` — :class:`GenerationConfig`, the motions and subjects, every run's rows.
 * :mod:`.worker` — one task (a motion x a block of subjects) computed on a worker.
-* :mod:`.store` — the Zarr writer, and :class:`Dataset`, the one reader (rows, splits,
+* :mod:`.store` — the Zarr writer and the split; :mod:`.reader` — :class:`Dataset`, the one reader (rows, splits,
   shuffled blocks, ranges) that training uses. It imports no controller.
 * :mod:`.run` — :func:`generate`: local processes or a Dask cluster, resumable.
 * :mod:`.stats` — the paper's input-output correlation table.
@@ -23,8 +23,9 @@ the controllers.
 from __future__ import annotations
 
 from .plan import GenerationConfig, Motion, Plan, Task, config_hash, make_plan
+from .reader import Dataset, open_dataset
 from .stats import correlation_from_moments, correlation_table
-from .store import SPLITS, Dataset, is_store, open_dataset, split_of
+from .store import SPLITS, is_store, split_of
 
 __all__ = ["GenerationConfig", "Motion", "Plan", "Task", "make_plan", "config_hash", "Dataset", "open_dataset",
            "is_store", "split_of", "SPLITS", "correlation_from_moments", "correlation_table", "generate",

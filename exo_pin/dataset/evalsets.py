@@ -7,9 +7,9 @@
 * ``random`` — the random gait family, other seeds (CTC labels);
 * ``walking_slow``, ``walking_fast`` — the two real speed classes' mean curves (CTC labels);
 
-all for subjects off Table 2's grid (default 65 in / 195 lb and 72 in / 155 lb) and recorded at
-the paper's tenfold downsample. Each store is resumable like any ``generate``; a rerun skips
-finished sets.
+all for subjects off Table 2's grid (default :data:`exo_pin.subject.HELD_OUT_SUBJECTS`, 65 in /
+195 lb and 72 in / 155 lb) and recorded at the paper's tenfold downsample. Each store is
+resumable like any ``generate``; a rerun skips finished sets.
 """
 
 from __future__ import annotations
@@ -18,18 +18,34 @@ import json
 from pathlib import Path
 
 from ..errors import ExoPinError
+from ..subject import HELD_OUT_SUBJECTS  # re-exported: the subjects the sets are for
 from .plan import GenerationConfig
 
 __all__ = ["HELD_OUT_SUBJECTS", "evalset_configs", "build_evalsets", "read_index"]
 
-HELD_OUT_SUBJECTS = ((65.0, 195.0), (72.0, 155.0))
-"""Off Table 2's grid (65 in is not a printed height; 195 and 155 lb are between its weights)."""
 INDEX = "sets.json"
 
 
 def evalset_configs(subjects=HELD_OUT_SUBJECTS, seed: int = 1000, motions: int = 3,
                     downsample: int = 10) -> dict[str, GenerationConfig]:
-    """The configuration of every set, by name."""
+    """The configuration of every set, by name.
+
+    Parameters
+    ----------
+    subjects : sequence of (float, float), optional
+        The subjects, (height in, weight lb); default :data:`~exo_pin.subject.HELD_OUT_SUBJECTS`.
+    seed : int, optional
+        Seed of the seeded families (``normative``, ``random``), away from training's.
+    motions : int, optional
+        Motions per subject of the ``normative`` and ``random`` sets.
+    downsample : int, optional
+        Keep every n-th sample of each run (the paper's tenfold by default).
+
+    Returns
+    -------
+    dict of str to GenerationConfig
+        ``paper``, ``normative``, ``random``, ``walking_slow`` and ``walking_fast``.
+    """
     base = {"subject_pairs": tuple(subjects), "downsample": downsample, "seed": seed}
     none = {"modes": (), **base}
     return {
@@ -43,7 +59,28 @@ def evalset_configs(subjects=HELD_OUT_SUBJECTS, seed: int = 1000, motions: int =
 
 def build_evalsets(output: str | Path, subjects=HELD_OUT_SUBJECTS, seed: int = 1000, motions: int = 3,
                    workers: int | None = None, progress: bool = True) -> dict[str, str]:
-    """Generate (or resume) every set into ``output`` and write its index; returns name -> store path."""
+    """Generate (or resume) every set into ``output`` and write its index.
+
+    Parameters
+    ----------
+    output : str or Path
+        The folder (created): one ``<name>.zarr`` store per set and ``sets.json``.
+    subjects : sequence of (float, float), optional
+        The subjects, (height in, weight lb); default :data:`~exo_pin.subject.HELD_OUT_SUBJECTS`.
+    seed : int, optional
+        Seed of the seeded families.
+    motions : int, optional
+        Motions per subject of the ``normative`` and ``random`` sets.
+    workers : int, optional
+        Local worker processes (default: all cores).
+    progress : bool, optional
+        Show a progress bar on stderr.
+
+    Returns
+    -------
+    dict of str to str
+        Set name -> store path.
+    """
     from .run import generate
 
     out = Path(output)
@@ -60,7 +97,23 @@ def build_evalsets(output: str | Path, subjects=HELD_OUT_SUBJECTS, seed: int = 1
 
 
 def read_index(folder: str | Path) -> dict[str, str]:
-    """name -> store path of a folder written by :func:`build_evalsets`."""
+    """The sets of a folder written by :func:`build_evalsets`.
+
+    Parameters
+    ----------
+    folder : str or Path
+        The folder holding ``sets.json``.
+
+    Returns
+    -------
+    dict of str to str
+        Set name -> store path.
+
+    Raises
+    ------
+    ExoPinError
+        No ``sets.json``, or one that is not an evaluation-set index.
+    """
     folder = Path(folder)
     try:
         index = json.loads((folder / INDEX).read_text(encoding="utf-8"))

@@ -6,7 +6,7 @@ every run's row range before any work, so a store can be written in any order an
 a kill.
 
 Families (:data:`FAMILIES`, :attr:`Motion.family`): ``paper`` (Fig 10's movements at Table 2's
-speeds), ``random`` (:func:`exo_pin.motion.movements.gait_motion`), ``normative`` (the seeded normative
+speeds), ``random`` (:func:`exo_pin.motion.movements.random_motion`), ``normative`` (the seeded normative
 walking family, :func:`exo_pin.motion.walking.normative_motion`), ``walking`` (the mean real curves at
 a class or speed, :func:`exo_pin.motion.walking.walking_motion`) and ``states`` (rows at independent
 random states, each block for its own random subjects of the grid's envelope, labelled with the
@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ExoPinError
-from ..motion.movements import gait_motion, paper_motion
+from ..motion.movements import paper_motion, random_motion
 from ..motion.trajectory import Trajectory
 from ..paper import TABLE2_HEIGHTS_IN, TABLE2_MODES, TABLE2_SPEEDS_DEG_S, TABLE2_WEIGHTS_LB
 from ..resources import rom_limits
@@ -50,10 +50,23 @@ STATE_QDD_SD = 30.0
 def random_states(seed: int, n: int, rate_hz: float = 1000.0, max_speed_deg_s: float = 0.0) -> Trajectory:
     """``n`` independent states: q uniform over the range of motion, qd ~ N(0, 3 rad/s), qdd ~ N(0, 30 rad/s^2).
 
-    ``max_speed_deg_s`` > 0 truncates qd's normal at +-that speed (values beyond are drawn
-    again; 0, the default, draws exactly as before). Returned as a
-    :class:`~exo_pin.motion.trajectory.Trajectory` on a nominal time grid so the label code takes it
-    like a motion; consecutive rows are unrelated (no derivative relation holds).
+    Parameters
+    ----------
+    seed : int
+        Of the draws (its own stream of the seed).
+    n : int
+        Number of states.
+    rate_hz : float, optional
+        The nominal time grid's rate, Hz.
+    max_speed_deg_s : float, optional
+        > 0 truncates qd's normal at +-that speed, deg/s (values beyond are drawn again; 0, the
+        default, draws exactly as before).
+
+    Returns
+    -------
+    Trajectory
+        On a nominal time grid, so the label code takes it like a motion; consecutive rows are
+        unrelated (no derivative relation holds).
     """
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x57A7E5]))
     lo, hi = rom_limits()
@@ -73,8 +86,25 @@ def random_states(seed: int, n: int, rate_hz: float = 1000.0, max_speed_deg_s: f
 class Motion:
     """A reference motion of one family: a paper mode at a speed, a seeded motion, real walking, random states.
 
-    ``mode``: a Fig 10 mode, ``gait`` (the random family), ``normative``, ``walking`` (``walking``
-    holds the class or speed) or ``states`` (``rows`` states, ``subjects`` their own subjects).
+    Parameters
+    ----------
+    mode : str
+        A Fig 10 mode (``sequential``, ``simultaneous``), ``gait`` (the random family),
+        ``normative``, ``walking`` or ``states``.
+    speed_deg_s : float, optional
+        A Fig 10 mode's speed, deg/s.
+    seed : int, optional
+        Of a seeded motion (``gait``, ``normative``) or a states block.
+    duration_s : float, optional
+        Of a ``gait``, ``normative`` or ``walking`` motion, s.
+    walking : str, optional
+        A ``walking`` motion's class (``slow``, ``fast``) or speed in m/s.
+    rows : int, optional
+        A states block's number of states.
+    subjects : tuple of (float, float), optional
+        A states block's own subjects, (height in, weight lb).
+    max_speed_deg_s : float, optional
+        A states block's cap on the joint speeds, deg/s (0: none).
     """
 
     mode: str
@@ -94,7 +124,7 @@ class Motion:
         from ..motion.walking import normative_motion, parse_speed, walking_motion
 
         if self.mode == "gait":
-            return gait_motion(self.seed, self.duration_s, rate_hz)
+            return random_motion(self.seed, self.duration_s, rate_hz)
         if self.mode == "normative":
             return normative_motion(self.seed, self.duration_s, rate_hz)
         if self.mode == "walking":
@@ -114,26 +144,53 @@ class Motion:
 class GenerationConfig:
     """What to generate. The defaults are the paper's grid (Table 2, both modes) at 1 kHz.
 
-    Attributes:
-        speeds_deg_s, heights_in, weights_lb, modes: the grid (Table 2).
-        gait_motions: number of random-family gait motions added per subject (0 = the paper's set).
-        gait_duration_s: length of each gait motion.
-        seed: seed of the seeded families (random gait motion i uses ``seed + i``, normative
-            motion i ``seed + i`` in its own stream, states block i ``seed + i`` in another).
-        normative_motions, normative_duration_s: motions of the normative walking family per subject.
-        walking: real walking curves (classes ``slow``/``fast`` or speeds in m/s) per subject.
-        walking_duration_s: their length.
-        states: rows at random states (the states family; 0 = none), in blocks of
-            ``states_block`` states for ``states_subjects`` random subjects each.
-        states_max_speed_deg_s: caps the states' joint speeds (0 = no cap; a truncated normal).
-        subject_pairs: explicit (height in, weight lb) pairs instead of heights x weights.
-        rate_hz: control (and recording) rate.
-        labels: ``ctc`` (the controller's torques, the paper's) or ``ideal`` (rnea(q_d, qd_d,
-            qdd_d) + friction(qd_d), open loop).
-        downsample: keep every n-th sample of each run.
-        coefficients: anthropometric coefficient set.
-        kp, kv: the label CTC's gains (acceleration units; the paper gives none).
-        subjects_per_task: subjects stepped together in one task.
+    Parameters
+    ----------
+    speeds_deg_s, heights_in, weights_lb, modes : tuple, optional
+        The grid (Table 2): speeds in deg/s, heights in in, weights in lb, Fig 10's modes.
+    gait_motions : int, optional
+        Number of random-family gait motions added per subject (0 = the paper's set).
+    gait_duration_s : float, optional
+        Length of each gait motion, s.
+    seed : int, optional
+        Seed of the seeded families (random gait motion i uses ``seed + i``, normative motion i
+        ``seed + i`` in its own stream, states block i ``seed + i`` in another).
+    rate_hz : float, optional
+        Control (and recording) rate, Hz.
+    labels : {"ctc", "ideal"}, optional
+        ``ctc`` (the controller's torques, the paper's) or ``ideal`` (rnea(q_d, qd_d, qdd_d) +
+        friction(qd_d), open loop).
+    downsample : int, optional
+        Keep every n-th sample of each run.
+    coefficients : str, optional
+        Anthropometric coefficient set.
+    kp, kv : float, optional
+        The label CTC's gains, 1/s^2 and 1/s (acceleration units; the paper gives none).
+    subjects_per_task : int, optional
+        Subjects stepped together in one task.
+    normative_motions : int, optional
+        Motions of the normative walking family per subject.
+    normative_duration_s : float, optional
+        Their length, s.
+    walking : tuple of str, optional
+        Real walking curves (classes ``slow``/``fast`` or speeds in m/s) per subject.
+    walking_duration_s : float, optional
+        Their length, s.
+    states : int, optional
+        Rows at random states (the states family; 0 = none), in blocks of ``states_block``
+        states for ``states_subjects`` random subjects each.
+    states_block, states_subjects : int, optional
+        See ``states``.
+    subject_pairs : tuple of (float, float), optional
+        Explicit (height in, weight lb) pairs instead of heights x weights.
+    states_max_speed_deg_s : float, optional
+        Caps the states' joint speeds, deg/s (0 = no cap; a truncated normal).
+
+    Raises
+    ------
+    ExoPinError
+        A value out of range, an unknown mode, label or walking class, a subject outside the
+        model's validity range, or an empty grid.
     """
 
     speeds_deg_s: tuple[float, ...] = TABLE2_SPEEDS_DEG_S
@@ -256,14 +313,39 @@ _DEFAULTS = {f.name: (f.default if f.default is not MISSING else None) for f in 
 
 
 def config_hash(config: dict) -> str:
-    """SHA-256 of a configuration dict in canonical JSON (sorted keys, no spaces)."""
+    """SHA-256 of a configuration dict in canonical JSON (sorted keys, no spaces).
+
+    Parameters
+    ----------
+    config : dict
+        A configuration as JSON (:meth:`GenerationConfig.to_dict`).
+
+    Returns
+    -------
+    str
+        64 hexadecimal digits.
+    """
     text = json.dumps(config, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 @dataclass(frozen=True)
 class Task:
-    """One motion for a block of subjects; its runs occupy consecutive rows."""
+    """One motion for a block of subjects; its runs occupy consecutive rows.
+
+    Parameters
+    ----------
+    index : int
+        The task's number in the plan.
+    motion : Motion
+        The reference motion.
+    subjects : tuple of (float, float)
+        The block's subjects, (height in, weight lb).
+    first_run : int
+        The plan's run of the block's first subject.
+    config : GenerationConfig
+        The configuration the plan was made from.
+    """
 
     index: int
     motion: Motion
@@ -274,7 +356,21 @@ class Task:
 
 @dataclass
 class Plan:
-    """Every run's motion, subject and row range, and the tasks that compute them."""
+    """Every run's motion, subject and row range, and the tasks that compute them.
+
+    Parameters
+    ----------
+    runs_motion : list of int
+        Per run, its motion's index in :meth:`GenerationConfig.motions`.
+    runs_subject : list of int
+        Per run, its subject's index in :meth:`GenerationConfig.all_subjects`.
+    offsets : ndarray of int64
+        Per run, its first row.
+    lengths : ndarray of int64
+        Per run, its number of rows.
+    tasks : list of Task, optional
+        The tasks, in order.
+    """
 
     runs_motion: list[int]
     runs_subject: list[int]
@@ -291,7 +387,17 @@ class Plan:
 
 
 def make_plan(config: GenerationConfig) -> Plan:
-    """Fix every run's rows before any work: motion-major, subjects in Table 2 order."""
+    """Fix every run's rows before any work: motion-major, subjects in Table 2 order.
+
+    Parameters
+    ----------
+    config : GenerationConfig
+        What to generate.
+
+    Returns
+    -------
+    Plan
+    """
     motions, subjects = config.motions(), config.subjects()
     runs_motion, runs_subject, lengths, tasks = [], [], [], []
     step = config.subjects_per_task

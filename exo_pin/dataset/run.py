@@ -90,16 +90,34 @@ def generate(config: GenerationConfig, output: str | Path, *, scheduler: str | N
              on_task: Callable[[int, int], None] | None = None) -> dict:
     """Generate (or resume) the data set ``config`` into the Zarr store ``output``.
 
-    Args:
-        config: the grid and settings.
-        output: store path; an existing store of the same configuration is resumed.
-        scheduler: address of a Dask scheduler (``tcp://host:8786``); default: local processes.
-        workers: local worker processes (default: all cores).
-        progress: show a progress bar on stderr.
-        on_task: called after each written task with (tasks done, tasks total).
+    Parameters
+    ----------
+    config : GenerationConfig
+        The grid and settings.
+    output : str or Path
+        Store path; an existing store of the same configuration is resumed.
+    scheduler : str, optional
+        Address of a Dask scheduler (``tcp://host:8786``); default: local processes.
+    workers : int, optional
+        Local worker processes (default: all cores).
+    progress : bool, optional
+        Show a progress bar on stderr.
+    on_task : callable, optional
+        Called after each written task with (tasks done, tasks total).
 
-    Returns:
-        a summary: rows, runs, seconds, samples per second, worst tracking error.
+    Returns
+    -------
+    dict
+        A summary: ``rows``, ``runs``, ``runs_done``, ``complete``, ``seconds``,
+        ``rows_computed``, ``samples_per_s`` and, once complete, the worst tracking error per
+        joint (``max_tracking_error_deg``), the labels' distance from the ideal inverse dynamics
+        and the diverged runs.
+
+    Raises
+    ------
+    ExoPinError
+        ``output`` holds something else or a data set of another configuration, or the
+        scheduler cannot be reached.
     """
     path = Path(output)
     plan = make_plan(config)

@@ -21,6 +21,21 @@ def run_moments(reference: NDArray, subjects: NDArray, torques: NDArray, layout:
     The reference block ``(n, 3 nv)`` is shared by the task's ``K`` runs and the subject columns
     ``(K, 2)`` are constants, so only the torque blocks ``(n, K, nv)`` are per run: one GEMM for
     all runs instead of one per run.
+
+    Parameters
+    ----------
+    reference : ndarray, shape (n, 3 nv)
+        The task's reference block.
+    subjects : ndarray, shape (K, 2)
+        ``[height_m, mass_kg]`` per run.
+    torques : ndarray, shape (n, K, nv)
+        The labels, N m.
+    layout : Layout, optional
+        The input and output columns.
+
+    Returns
+    -------
+    ndarray of float64, shape (K, 1 + n_inputs + nv, 1 + n_inputs + nv)
     """
     n, K = reference.shape[0], subjects.shape[0]
     r, s, o = layout.n_reference, subjects.shape[1], layout.n_outputs
@@ -52,6 +67,17 @@ def correlation_from_moments(m: NDArray[np.float64], layout: Layout = LEG) -> ND
     """Pearson r of each input (rows) with each torque (columns) from summed moments of [1, x, y].
 
     A column that does not vary (one subject's height, say) has no correlation: NaN, not a number.
+
+    Parameters
+    ----------
+    m : ndarray, shape (1 + n_inputs + nv, 1 + n_inputs + nv)
+        Summed moments (:func:`run_moments`, summed over the runs).
+    layout : Layout, optional
+        The input and output columns.
+
+    Returns
+    -------
+    ndarray, shape (n_inputs, nv)
     """
     n = m[0, 0]
     mean = m[0, 1:] / n
@@ -67,7 +93,19 @@ def correlation_from_moments(m: NDArray[np.float64], layout: Layout = LEG) -> ND
 
 
 def correlation_table(corr: ArrayLike, layout: Layout = LEG) -> str:
-    """The paper's input-output correlation analysis as a Markdown table (Pearson r)."""
+    """The paper's input-output correlation analysis as a Markdown table (Pearson r).
+
+    Parameters
+    ----------
+    corr : array_like, shape (n_inputs, nv)
+        :func:`correlation_from_moments`'s result.
+    layout : Layout, optional
+        The input and output columns (the table's row and column names).
+
+    Returns
+    -------
+    str
+    """
     corr = np.asarray(corr, dtype=float)
     rows = [[name, *corr[i]] for i, name in enumerate(layout.input_names)]
     return markdown_table(["input", *layout.output_names], rows, digits=3)

@@ -29,7 +29,29 @@ __all__ = ["TaskResult", "compute_task"]
 
 @dataclass
 class TaskResult:
-    """What a task sends back: the shared reference, its subjects and their torques, and summaries."""
+    """What a task sends back: the shared reference, its subjects and their torques, and summaries.
+
+    Parameters
+    ----------
+    index : int
+        The task's number.
+    reference : ndarray of float32, shape (n, 3 nv)
+        q_d, qd_d, qdd_d, shared by the task's runs.
+    subjects : ndarray of float32, shape (K, 2)
+        height_m, mass_kg.
+    torques : ndarray of float32, shape (n, K, nv)
+        The labels, N m.
+    max_error_deg : ndarray of float32, shape (K, nv)
+        Largest tracking error, deg (zero for open-loop labels).
+    ideal_rms_nm : ndarray of float32, shape (K, nv)
+        RMS distance of the labels from the ideal inverse dynamics, N m.
+    moments : ndarray of float64, shape (K, 1 + n_inputs + nv, 1 + n_inputs + nv)
+        Per run (:func:`~exo_pin.dataset.stats.run_moments`).
+    diverged : ndarray of bool, shape (K,)
+        Per run.
+    seconds : float, optional
+        The task's computing time, s.
+    """
 
     index: int
     reference: NDArray[np.float32]    # (n, 3 nv): q_d, qd_d, qdd_d, shared by the task's runs
@@ -56,7 +78,17 @@ def _stack(subjects: tuple[tuple[float, float], ...], coefficients: str) -> Robo
 
 
 def compute_task(task: Task) -> TaskResult:
-    """Run one task: all its subjects along its motion, then summarise."""
+    """Run one task: all its subjects along its motion, then summarise.
+
+    Parameters
+    ----------
+    task : Task
+        The motion and the block of subjects.
+
+    Returns
+    -------
+    TaskResult
+    """
     t0 = time.perf_counter()
     cfg = task.config
     stack = _stack(task.subjects, cfg.coefficients)

@@ -44,12 +44,24 @@ def derive(t: NDArray, y: NDArray, progress: bool = False) -> tuple[NDArray, NDA
     Each column gets the quintic smoothing spline cross-validated over the whole record, or the
     interpolating spline where cross-validation finds the samples exact
     (:func:`exo_pin.motion.smoothing.fit_joint`); all three outputs are that curve and its derivatives at
-    the sample times, so the quintic Hermite of :meth:`Trajectory.resample` reproduces the curve
-    between the samples.
+    the sample times, so the quintic Hermite of :meth:`~exo_pin.motion.trajectory.Trajectory.resample`
+    reproduces the curve between the samples.
 
-    Returns:
-        ``(y_fit, dy, ddy, fits)``: the curve, its first and second derivatives at ``t`` (each
-        ``y.shape``) and the per-column :class:`~exo_pin.motion.smoothing.SplineFit`.
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Sample times, s, strictly increasing, at least 6.
+    y : ndarray, shape (n, m)
+        The samples, one column per joint.
+    progress : bool, optional
+        A progress bar on stderr, one step per column.
+
+    Returns
+    -------
+    y_fit, dy, ddy : ndarray, shape (n, m)
+        The curve and its first and second derivatives at ``t`` (per second, per second squared).
+    fits : list of SplineFit
+        Per column (:class:`~exo_pin.motion.smoothing.SplineFit`).
     """
     import os
     from concurrent.futures import ThreadPoolExecutor
@@ -86,12 +98,33 @@ def check_derivatives(t: NDArray, q: NDArray, qd: NDArray, where: str = "", name
     within ``factor`` of theirs either way; a joint that does not must not move faster than
     ``factor`` times its noise. Either failure means the differentiation is wrong, not the file.
 
-    Returns:
-        Per joint, keyed ``q1``..: ``derived_rms``, ``finite_difference_rms`` (noise removed),
-        ``noise_rms`` (rad/s) and ``moving``.
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Sample times, s.
+    q : ndarray, shape (n, m)
+        The samples differentiated (positions, rad; or velocities, rad/s, with ``name="qd"``).
+    qd : ndarray, shape (n, m)
+        Their derived derivative.
+    where : str, optional
+        The file, for the message.
+    name : {"q", "qd"}, optional
+        The samples' column prefix.
+    factor : float, optional
+        The ratio either way the RMS values may differ by.
+    span_s : float, optional
+        Span of the finite differences, s (at least one step).
 
-    Raises:
-        DerivativeCheckError: naming the first joint that fails, with both RMS values in deg/s.
+    Returns
+    -------
+    dict of str to dict
+        Per joint, keyed ``q1``.. (or ``qd1``..): ``derived_rms``, ``finite_difference_rms``
+        (noise removed), ``noise_rms`` (rad/s; rad/s^2 for ``qd``) and ``moving``.
+
+    Raises
+    ------
+    DerivativeCheckError
+        Naming the first joint that fails, with both RMS values in deg/s (deg/s^2).
     """
     dt = float(np.median(np.diff(t)))
     k = max(1, min(int(round(span_s / dt)), t.size - 1))
@@ -300,7 +333,22 @@ def _derived(t: NDArray, q: NDArray, qd: NDArray | None, qdd: NDArray | None, wh
 
 
 def write_csv(trajectory: Trajectory, path: str | Path, derivatives: bool = True) -> Path:
-    """Write a trajectory CSV (``t,q1..,qd1..,qdd1..``; positions only if ``derivatives`` is false)."""
+    """Write a trajectory CSV (``t,q1..,qd1..,qdd1..``; positions only if ``derivatives`` is false).
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        The trajectory.
+    path : str or Path
+        The file (its folder is created).
+    derivatives : bool, optional
+        Write the velocity and acceleration columns too.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     n = trajectory.q.shape[1]

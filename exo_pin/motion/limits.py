@@ -50,15 +50,25 @@ def _bounds(traj: Trajectory, lo: ArrayLike, hi: ArrayLike) -> tuple[NDArray, ND
 def limit_excess(traj: Trajectory, lo: ArrayLike, hi: ArrayLike) -> dict[str, dict]:
     """How far and how long each joint of ``traj`` lies outside ``[lo, hi]``.
 
-    Args:
-        traj: the trajectory.
-        lo, hi: lower and upper limits per joint, rad.
+    Parameters
+    ----------
+    traj : Trajectory
+        The trajectory.
+    lo, hi : float or array_like, shape (nv,)
+        Lower and upper limits per joint, rad.
 
-    Returns:
+    Returns
+    -------
+    dict of str to dict
         For each joint with a sample outside, keyed ``q1``, ``q2``, ...: ``max_excess_deg`` (the
         largest distance beyond a limit, deg), ``limit`` (``lower``, ``upper`` or ``both``: which
         limits it crosses), ``samples``, ``fraction`` (of all samples) and ``duration_s`` (the
         time those samples cover). Empty where the trajectory is inside.
+
+    Raises
+    ------
+    ExoPinError
+        Limits not finite or not increasing.
     """
     lo, hi = _bounds(traj, lo, hi)
     below, above = np.maximum(lo - traj.q, 0.0), np.maximum(traj.q - hi, 0.0)
@@ -99,23 +109,32 @@ def clip_to_limits(traj: Trajectory, lo: ArrayLike, hi: ArrayLike,
     even one that reaches it (Fig 10's movements end at the range of motion), is left as it is,
     and a trajectory inside the limits comes back unchanged (the same values, bit for bit).
 
-    Args:
-        traj: the reference.
-        lo, hi: lower and upper limits per joint, rad (``exo_pin.resources.rom_limits()`` for the leg).
-        margin_rad: width of the band inside each limit where the reference is bent, rad
-            (default :data:`CLIP_MARGIN_RAD`, 2 deg); under half of every joint's range.
+    Parameters
+    ----------
+    traj : Trajectory
+        The reference.
+    lo, hi : float or array_like, shape (nv,)
+        Lower and upper limits per joint, rad (``exo_pin.resources.rom_limits()`` for the leg).
+    margin_rad : float, optional
+        Width of the band inside each limit where the reference is bent, rad (default
+        :data:`CLIP_MARGIN_RAD`, 2 deg); under half of every joint's range.
 
-    Returns:
-        ``(clipped, report)``: the saturated trajectory (``traj`` itself where nothing is
-        outside), and a report ``{"margin_deg": ..., "joints": {...}}`` whose joints, keyed
-        ``q1``, ``q2``, ..., are those changed: ``max_cut_deg`` (the largest ``|q - q_clipped|``,
-        deg), ``max_excess_deg`` (how far the reference went beyond the limit, deg), ``limit``
-        (``lower``, ``upper`` or ``both``), and the changed samples' ``samples``, ``fraction`` and
-        ``duration_s``.
+    Returns
+    -------
+    clipped : Trajectory
+        The saturated trajectory (``traj`` itself where nothing is outside).
+    report : dict
+        ``{"margin_deg": ..., "joints": {...}}`` whose joints, keyed ``q1``, ``q2``, ..., are
+        those changed: ``max_cut_deg`` (the largest ``|q - q_clipped|``, deg),
+        ``max_excess_deg`` (how far the reference went beyond the limit, deg), ``limit``
+        (``lower``, ``upper`` or ``both``), and the changed samples' ``samples``, ``fraction``
+        and ``duration_s``.
 
-    Raises:
-        ExoPinError: limits not finite or not increasing, or a margin that is not positive or
-            not under half a joint's range.
+    Raises
+    ------
+    ExoPinError
+        Limits not finite or not increasing, or a margin that is not positive or not under half
+        a joint's range.
     """
     lo, hi = _bounds(traj, lo, hi)
     m = float(margin_rad)
@@ -152,21 +171,34 @@ def apply_limits(trajectory: Trajectory, mode: str = "refuse", margin_rad: float
                  ) -> tuple[Trajectory, dict]:
     """The reference ``mode`` makes of ``trajectory`` against the leg's range of motion, and a report.
 
-    Args:
-        trajectory: the leg's reference (seven joints).
-        mode: one of :data:`LIMIT_MODES`. ``refuse``: returned as it is (the refusal of a file far
-            outside happens on reading, :func:`exo_pin.motion.spec.reference_from_spec`); ``warn``: returned as it
-            is; ``clip``: saturated smoothly inside the range,
-            :func:`clip_to_limits` with ``margin_rad``.
-        margin_rad: the clip's band inside each limit, rad (default 2 deg).
+    Parameters
+    ----------
+    trajectory : Trajectory
+        The leg's reference (seven joints).
+    mode : {"refuse", "warn", "clip"}, optional
+        One of :data:`LIMIT_MODES`. ``refuse``: returned as it is (the refusal of a file far
+        outside happens on reading, :func:`exo_pin.motion.spec.reference_from_spec`); ``warn``:
+        returned as it is; ``clip``: saturated smoothly inside the range, :func:`clip_to_limits`
+        with ``margin_rad``.
+    margin_rad : float, optional
+        The clip's band inside each limit, rad (default 2 deg).
 
-    Returns:
-        ``(reference, report)``; the report, for ``metrics.json``'s ``reference_limits``, is
-        ``{"mode": mode, "joints": {...}}`` with, for each joint outside the range (``refuse``,
-        ``warn``) or changed by the clip (``clip``, which adds ``margin_deg``), keyed ``q1`` ...
-        ``q7``: its ``name``, ``lower_deg`` and ``upper_deg``, ``max_excess_deg`` (how far beyond
-        the range it goes), ``samples``, ``fraction`` and ``duration_s`` (of the samples outside,
-        or changed) and, for ``clip``, ``max_cut_deg`` (the largest change, deg).
+    Returns
+    -------
+    reference : Trajectory
+        The reference to track.
+    report : dict
+        For ``metrics.json``'s ``reference_limits``: ``{"mode": mode, "joints": {...}}`` with,
+        for each joint outside the range (``refuse``, ``warn``) or changed by the clip (``clip``,
+        which adds ``margin_deg``), keyed ``q1`` ... ``q7``: its ``name``, ``lower_deg`` and
+        ``upper_deg``, ``max_excess_deg`` (how far beyond the range it goes), ``samples``,
+        ``fraction`` and ``duration_s`` (of the samples outside, or changed) and, for ``clip``,
+        ``max_cut_deg`` (the largest change, deg).
+
+    Raises
+    ------
+    ExoPinError
+        An unknown mode, or (``clip``) a margin out of range.
     """
     if mode not in LIMIT_MODES:
         raise ExoPinError(f"limits: expected one of {', '.join(LIMIT_MODES)}, got {mode!r}")

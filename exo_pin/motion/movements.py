@@ -1,4 +1,4 @@
-"""Reference motions: the paper's range-of-motion trajectories and a gait-speed family.
+"""Reference motions: the paper's range-of-motion trajectories and the random family.
 
 * :func:`paper_motion` — Fig 10's two modes over the range-of-motion table (``urdf/leg.yaml``):
   ``sequential`` moves one joint at a time, 0 -> upper limit -> lower limit -> 0, in Table 1's
@@ -6,8 +6,9 @@
   a minimum-jerk (quintic) segment whose peak speed is the Table 2 speed, so positions,
   velocities and accelerations are continuous (no acceleration steps); in the simultaneous mode
   the joint with the largest move sets each segment's duration and reaches the nominal speed.
-* :func:`gait_motion` — beyond the paper: smooth random periodic motions inside the ranges of
-  motion at walking-to-running cadences, with knee speeds of several hundred deg/s.
+* :func:`random_motion` — the random family, beyond the paper: smooth random periodic motions
+  inside the ranges of motion at walking-to-running cadences, with knee speeds of several hundred
+  deg/s (``random:SEED`` on the command line; ``gait:SEED``, its former name, still works).
 
 All generators sample at a control rate and return a :class:`~exo_pin.motion.trajectory.Trajectory`
 with analytic derivatives.
@@ -35,7 +36,7 @@ __all__ = [
     "waypoint_motion",
     "paper_motion",
     "paper_motion_duration",
-    "gait_motion",
+    "random_motion",
 ]
 
 # MODES (Fig 10's two movements), TABLE2_SPEEDS_DEG_S (Table 2's joint speeds) and rom_limits
@@ -49,7 +50,18 @@ those tables were measured."""
 
 
 def min_jerk(tau: NDArray[np.float64]) -> tuple[NDArray, NDArray, NDArray]:
-    """The minimum-jerk blend s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5 and its first two derivatives."""
+    """The minimum-jerk blend s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5 and its first two derivatives.
+
+    Parameters
+    ----------
+    tau : ndarray
+        Normalised time, clipped to [0, 1].
+
+    Returns
+    -------
+    s, ds, dds : ndarray
+        Shaped as ``tau``; derivatives with respect to ``tau``.
+    """
     t = np.clip(tau, 0.0, 1.0)
     t2 = t * t
     return t2 * t * (10 - 15 * t + 6 * t2), 30 * t2 * (1 - t) ** 2, 60 * t * (1 - t) * (1 - 2 * t)
@@ -60,6 +72,26 @@ def waypoint_motion(waypoints: NDArray[np.float64], durations: NDArray[np.float6
     """Minimum-jerk moves between successive waypoints ``(k+1, 7)`` with ``k`` durations (s).
 
     Sampled at ``rate_hz`` from 0 to the end, the last sample on or just past the end (at rest).
+
+    Parameters
+    ----------
+    waypoints : ndarray, shape (k + 1, nv)
+        Joint positions, rad.
+    durations : ndarray, shape (k,)
+        Each move's duration, s.
+    rate_hz : float
+        Sampling rate, Hz.
+    name : str, optional
+        The trajectory's label.
+
+    Returns
+    -------
+    Trajectory
+
+    Raises
+    ------
+    ExoPinError
+        A rate that is not positive and finite.
     """
     waypoints = np.asarray(waypoints, dtype=float)
     durations = np.asarray(durations, dtype=float)
@@ -101,17 +133,54 @@ def _paper_plan(mode: str, speed_deg_s: float) -> tuple[NDArray, NDArray]:
 
 
 def paper_motion_duration(mode: str, speed_deg_s: float) -> float:
-    """Duration (s) of :func:`paper_motion`, without sampling it."""
+    """Duration (s) of :func:`paper_motion`, without sampling it.
+
+    Parameters
+    ----------
+    mode : {"sequential", "simultaneous"}
+        Fig 10's mode.
+    speed_deg_s : float
+        Peak joint speed, deg/s.
+
+    Returns
+    -------
+    float
+        s.
+
+    Raises
+    ------
+    ExoPinError
+        An unknown mode or a speed that is not positive.
+    """
     return float(_paper_plan(mode, speed_deg_s)[1].sum())
 
 
 def paper_motion(mode: str, speed_deg_s: float, rate_hz: float = 1000.0) -> Trajectory:
-    """Fig 10's range-of-motion trajectory in ``mode`` at a Table 2 joint speed (deg/s)."""
+    """Fig 10's range-of-motion trajectory in ``mode`` at a Table 2 joint speed (deg/s).
+
+    Parameters
+    ----------
+    mode : {"sequential", "simultaneous"}
+        Fig 10's mode.
+    speed_deg_s : float
+        Peak joint speed of every move, deg/s (Table 2: 10 ... 100).
+    rate_hz : float, optional
+        Sampling rate, Hz.
+
+    Returns
+    -------
+    Trajectory
+
+    Raises
+    ------
+    ExoPinError
+        An unknown mode, or a speed or rate that is not positive.
+    """
     points, durations = _paper_plan(mode, speed_deg_s)
     return waypoint_motion(points, durations, rate_hz, name=f"{mode}_{speed_deg_s:g}deg_s")
 
 
-def gait_motion(seed: int, duration_s: float = 10.0, rate_hz: float = 1000.0,
+def random_motion(seed: int, duration_s: float = 10.0, rate_hz: float = 1000.0,
                 cadence_hz: tuple[float, float] = (0.8, 1.6), harmonics: int = 4,
                 amplitude: tuple[float, float] = (0.3, 0.9), max_speed_deg_s: float = 800.0) -> Trajectory:
     """A smooth random periodic motion inside the ranges of motion, at gait cadences.
@@ -123,6 +192,32 @@ def gait_motion(seed: int, duration_s: float = 10.0, rate_hz: float = 1000.0,
     ``max_speed_deg_s`` (about the knee's peak in sprinting). Speeds reach several hundred
     deg/s and accelerations several thousand deg/s^2, as in gait; Table 2 stops at 100 deg/s.
     The same ``seed`` gives the same motion.
+
+    Parameters
+    ----------
+    seed : int
+        Of the draws.
+    duration_s : float, optional
+        s.
+    rate_hz : float, optional
+        Sampling rate, Hz.
+    cadence_hz : tuple of 2 floats, optional
+        Range of the stride frequency, Hz.
+    harmonics : int, optional
+        Harmonics of the Fourier series.
+    amplitude : tuple of 2 floats, optional
+        Range of the fraction of each joint's half range it spans.
+    max_speed_deg_s : float, optional
+        Cap on each joint's peak speed, deg/s.
+
+    Returns
+    -------
+    Trajectory
+
+    Raises
+    ------
+    ExoPinError
+        A duration or rate that is not positive.
     """
     if not (duration_s > 0 and rate_hz > 0):
         raise ExoPinError("duration_s and rate_hz: must be positive")

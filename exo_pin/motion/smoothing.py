@@ -75,13 +75,19 @@ _BAND_ORDER = 3
 class SplineFit:
     """One joint's curve and how it was chosen.
 
-    Attributes:
-        spline: a :class:`scipy.interpolate.BSpline` of degree 5: ``spline(t, k)`` is the k-th derivative.
-        method: ``"interpolation"`` (the samples are taken as exact) or ``"smoothing"``.
-        bandwidth_samples: the cross-validated smoothing bandwidth in samples, ``(lambda / h**5)**(1/6)``
-            for the median step ``h``; 0 for interpolation.
-        lam: the smoothing parameter in the data's own time unit (s^5), 0 for interpolation.
-        residual_rms: RMS of the samples minus the curve (what it took as noise), in the data's units.
+    Parameters
+    ----------
+    spline : scipy.interpolate.BSpline
+        Degree 5: ``spline(t, k)`` is the k-th derivative.
+    method : {"interpolation", "smoothing"}
+        ``"interpolation"`` (the samples are taken as exact) or ``"smoothing"``.
+    bandwidth_samples : float
+        The cross-validated smoothing bandwidth in samples, ``(lambda / h**5)**(1/6)`` for the
+        median step ``h``; 0 for interpolation.
+    lam : float
+        The smoothing parameter in the data's own time unit (s^5), 0 for interpolation.
+    residual_rms : float
+        RMS of the samples minus the curve (what it took as noise), in the data's units.
     """
 
     spline: object
@@ -188,6 +194,11 @@ class SmoothingProblem:
     knots at the samples (its minimiser is the natural quintic smoothing spline): ``B`` the basis at
     the samples, ``P`` its third derivatives at three Gauss-Legendre points per interval times the
     square roots of their weights, so ``P^T P`` is the penalty's exact Gram matrix.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Sample times, s, strictly increasing, at least 6.
     """
 
     def __init__(self, t: NDArray) -> None:
@@ -239,14 +250,40 @@ class SmoothingProblem:
 
     def gcv(self, y: NDArray, log10_bandwidth: float) -> tuple[float, float]:
         """Craven and Wahba's V(lambda) = n |y - g|^2 / (n - gamma tr A)^2 at lambda = bandwidth**6,
-        for gamma = 1 (plain) and :data:`GCV_GAMMA`."""
+        for gamma = 1 (plain) and :data:`GCV_GAMMA`.
+
+        Parameters
+        ----------
+        y : ndarray, shape (n,)
+            The samples.
+        log10_bandwidth : float
+            log10 of the smoothing bandwidth, samples.
+
+        Returns
+        -------
+        plain, weighted : float
+            The scores; ``inf`` where the fit has no degrees of freedom left.
+        """
         c, tr = self._solve(y, 10.0 ** (2 * _BAND_ORDER * log10_bandwidth), trace=True)
         r = y - self.basis @ c
         rss = self.n * float(r @ r)
         return tuple(rss / (self.n - g * tr) ** 2 if self.n > g * tr else math.inf for g in (1.0, GCV_GAMMA))
 
     def spline(self, y: NDArray, bandwidth: float):
-        """The smoothing spline at ``bandwidth`` samples, as a BSpline in the data's own time."""
+        """The smoothing spline at ``bandwidth`` samples, as a BSpline in the data's own time.
+
+        Parameters
+        ----------
+        y : ndarray, shape (n,)
+            The samples.
+        bandwidth : float
+            The smoothing bandwidth, samples.
+
+        Returns
+        -------
+        scipy.interpolate.BSpline
+            Degree 5.
+        """
         from scipy.interpolate import BSpline
 
         c, _ = self._solve(y, bandwidth ** (2 * _BAND_ORDER), trace=False)
@@ -282,10 +319,18 @@ def fit_joint(t: NDArray, y: NDArray, problem: SmoothingProblem | None = None) -
     """The curve of one joint's samples: the cross-validated quintic smoothing spline, or the
     not-a-knot quintic interpolant where cross-validation finds nothing to smooth.
 
-    Args:
-        t: sample times, s, strictly increasing (uniform or not), at least 6.
-        y: the samples.
-        problem: the grid's :class:`SmoothingProblem`, to share between the joints of one file.
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Sample times, s, strictly increasing (uniform or not), at least 6.
+    y : ndarray, shape (n,)
+        The samples.
+    problem : SmoothingProblem, optional
+        The grid's :class:`SmoothingProblem`, to share between the joints of one file.
+
+    Returns
+    -------
+    SplineFit
     """
     from scipy.interpolate import make_interp_spline
 

@@ -5,8 +5,9 @@ The forms (what ``exo-pin track --trajectory`` accepts):
 * ``paper:MODE:SPEED`` — Fig 10's range-of-motion movement ``MODE`` (``sequential`` or
   ``simultaneous``) at the joint speed ``SPEED`` deg/s (Table 2 has 10 ... 100), by
   :func:`exo_pin.motion.movements.paper_motion`;
-* ``gait:SEED[:SECONDS]`` — a gait-speed motion beyond the paper, by
-  :func:`exo_pin.motion.movements.gait_motion` (default duration that function's);
+* ``random:SEED[:SECONDS]`` — a member of the random family beyond the paper, by
+  :func:`exo_pin.motion.movements.random_motion` (default duration that function's);
+  ``gait:SEED[:SECONDS]``, the family's former name, is the same;
 * ``walking:CLASS_OR_SPEED[:SECONDS]`` — normative walking (real gait data) at a class
   (``slow``, ``fast``) or a speed in m/s, scaled to the subject's leg length, by
   :func:`exo_pin.motion.walking.walking_motion` (default 5 s);
@@ -16,7 +17,7 @@ The forms (what ``exo-pin track --trajectory`` accepts):
   :func:`exo_pin.motion.files.read_csv`, checked against the leg's range of motion.
 
 What a reference outside the range of motion gets (``exo-pin track --limits``) is
-:func:`apply_limits`'s: ``refuse`` (a file more than 10 deg out is refused on reading),
+:func:`exo_pin.motion.limits.apply_limits`'s: ``refuse`` (a file more than 10 deg out is refused on reading),
 ``warn`` (tracked as given, its excess reported) or ``clip`` (saturated smoothly inside by
 :func:`exo_pin.motion.limits.clip_to_limits`).
 """
@@ -29,7 +30,7 @@ from ..errors import ExoPinError
 from ..subject import Subject
 from .files import read_csv
 from .limits import LIMIT_MARGIN_RAD
-from .movements import MODES, gait_motion, paper_motion
+from .movements import MODES, paper_motion, random_motion
 from .trajectory import Trajectory
 from .walking import NOMINAL_LEG_M, leg_length_m, normative_motion, parse_speed, walking_motion
 
@@ -39,18 +40,35 @@ def reference_from_spec(spec: str, rate_hz: float = 1000.0, what: str = "traject
                         subject: Subject | None = None, check_limits: bool = True) -> Trajectory:
     """The trajectory ``spec`` names (forms in the module docstring), built-in motions sampled at ``rate_hz``.
 
-    ``subject`` sets the leg length that scales a ``walking:`` reference (default: a 0.9 m leg).
+    Parameters
+    ----------
+    spec : str
+        ``paper:MODE:SPEED``, ``random:SEED[:SECONDS]`` (or ``gait:``), ``walking:CLASS_OR_SPEED[:SECONDS]``,
+        ``normative:SEED[:SECONDS]`` or the path of a trajectory CSV.
+    rate_hz : float, optional
+        The built-in motions' sampling rate, Hz. A CSV is read at its own samples (``rate_hz``
+        does not resample it).
+    what : str, optional
+        Prefixes the error messages (the CLI passes its option, ``--trajectory``).
+    subject : Subject, optional
+        Sets the leg length that scales a ``walking:`` or ``normative:`` reference (default: a
+        0.9 m leg).
+    check_limits : bool, optional
+        A file with an angle more than 10 deg beyond the range of motion is refused (the
+        default); false: it is read as it is, for :func:`exo_pin.motion.limits.apply_limits` to
+        clip or report.
 
-    ``check_limits``: a file with an angle more than 10 deg beyond the range of motion is refused
-    (the default); false: it is read as it is, for :func:`apply_limits` to clip or report.
+    Returns
+    -------
+    Trajectory
 
-    ``what`` prefixes the error messages (the CLI passes its option, ``--trajectory``). A CSV is
-    read at its own samples (``rate_hz`` does not resample it).
-
-    Raises:
-        ValueError: a malformed ``paper:`` or ``gait:`` spec, an unknown mode, a non-positive
-            speed or rate; :class:`~exo_pin.errors.TrajectoryFileError` (a ``ValueError``)
-            for an unreadable or malformed file.
+    Raises
+    ------
+    ExoPinError
+        (a ``ValueError``) A malformed ``paper:``, ``gait:``, ``walking:`` or ``normative:``
+        spec, an unknown mode or class, a non-positive speed, duration or rate.
+    TrajectoryFileError
+        (an ``ExoPinError``) An unreadable or malformed file, or one far outside the range of motion.
     """
     if spec.startswith("paper:"):
         parts = spec.split(":")
@@ -66,7 +84,7 @@ def reference_from_spec(spec: str, rate_hz: float = 1000.0, what: str = "traject
             raise ExoPinError(f"{what}: the speed in {spec!r} must be a positive finite number of deg/s")
         return paper_motion(parts[1], speed, rate_hz)
     leg = NOMINAL_LEG_M if subject is None else leg_length_m(subject.height_m)  # scales walking references
-    for prefix, build in (("gait", gait_motion), ("normative", normative_motion)):
+    for prefix, build in (("random", random_motion), ("gait", random_motion), ("normative", normative_motion)):
         if not spec.startswith(prefix + ":"):
             continue
         parts = spec.split(":")
@@ -81,7 +99,7 @@ def reference_from_spec(spec: str, rate_hz: float = 1000.0, what: str = "traject
             raise ExoPinError(f"{what}: the seed in {spec!r} must be a whole number >= 0")
         if duration and not (math.isfinite(duration["duration_s"]) and duration["duration_s"] > 0):
             raise ExoPinError(f"{what}: the duration in {spec!r} must be a positive finite number of seconds")
-        return build(seed, rate_hz=rate_hz, **duration, **({} if prefix == "gait" else {"leg_m": leg}))
+        return build(seed, rate_hz=rate_hz, **duration, **({} if build is random_motion else {"leg_m": leg}))
     if spec.startswith("walking:"):
         parts = spec.split(":")
         if len(parts) not in (2, 3) or not parts[1]:

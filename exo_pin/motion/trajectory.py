@@ -26,10 +26,20 @@ N_JOINTS = 7
 class Trajectory:
     """Desired joint positions, velocities and accelerations on a time grid.
 
-    Attributes:
-        t: sample times, s, strictly increasing, shape ``(n,)``.
-        q, qd, qdd: rad, rad/s, rad/s^2, shape ``(n, 7)`` (``(n, nv)`` for another robot).
-        name: a label for reports.
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Sample times, s, strictly increasing; at least two.
+    q, qd, qdd : array_like, shape (n, 7)
+        rad, rad/s, rad/s^2 (``(n, nv)`` for another robot); finite.
+    name : str, optional
+        A label for reports.
+
+    Raises
+    ------
+    ExoPinError
+        Times not strictly increasing or fewer than two, arrays of mismatched shapes, or
+        non-finite values.
     """
 
     t: NDArray[np.float64]

@@ -55,7 +55,15 @@ def _data_dir() -> Path:
 
 @dataclass(frozen=True)
 class GaitCurves:
-    """Fourier coefficients of one speed's curves: ``mean``/``sd`` are (7, 2H+1) rad: a0, then a_k, b_k per harmonic."""
+    """Fourier coefficients of one speed's curves: ``mean``/``sd`` are (7, 2H+1) rad: a0, then a_k, b_k per harmonic.
+
+    Parameters
+    ----------
+    mean, sd : ndarray, shape (7, 2 H + 1)
+        Coefficients of the mean curve and of its SD, rad.
+    stride_star : float
+        Stride period T sqrt(g / L), dimensionless.
+    """
 
     mean: NDArray[np.float64]
     sd: NDArray[np.float64]
@@ -71,7 +79,23 @@ def _basis(phase: NDArray[np.float64], harmonics: int = HARMONICS) -> NDArray[np
 
 @functools.cache
 def gait_table(name: str) -> dict[str, NDArray[np.float64]]:
-    """The shipped table of class ``name``: ``pct`` (51,), ``mean`` and ``sd`` (51, 7) in radians."""
+    """The shipped table of class ``name``: ``pct`` (51,), ``mean`` and ``sd`` (51, 7) in radians.
+
+    Parameters
+    ----------
+    name : {"slow", "fast"}
+        A speed class of :data:`SPEED_CLASSES`.
+
+    Returns
+    -------
+    dict of str to ndarray
+        ``pct`` (% of the cycle), ``mean`` and ``sd`` (rad); cached, so not to be modified.
+
+    Raises
+    ------
+    ExoPinError
+        An unknown class.
+    """
     if name not in SPEED_CLASSES:
         raise ExoPinError(f"walking class: expected one of {', '.join(SPEED_CLASSES)}, got {name!r}")
     path = _data_dir() / f"schwartz2008_{name}.csv"
@@ -98,12 +122,41 @@ def _froude(name: str) -> float:
 
 
 def leg_length_m(height_m: float) -> float:
-    """Leg length (hip joint to floor) of a subject, m: :data:`LEG_LENGTH_PER_HEIGHT` of the height."""
+    """Leg length (hip joint to floor) of a subject, m: :data:`LEG_LENGTH_PER_HEIGHT` of the height.
+
+    Parameters
+    ----------
+    height_m : float
+        The subject's height, m.
+
+    Returns
+    -------
+    float
+        m.
+    """
     return LEG_LENGTH_PER_HEIGHT * height_m
 
 
 def speed_fraction(speed: str | float, leg_m: float = NOMINAL_LEG_M) -> float:
-    """Where a class or a speed (m/s) lies between the classes: 0 slow, 1 fast, by Froude-scaled speed."""
+    """Where a class or a speed (m/s) lies between the classes: 0 slow, 1 fast, by Froude-scaled speed.
+
+    Parameters
+    ----------
+    speed : str or float
+        A class (``slow``, ``fast``) or a walking speed, m/s.
+    leg_m : float, optional
+        The leg length a speed is scaled by, m.
+
+    Returns
+    -------
+    float
+        Below 0 or above 1 beyond the classes.
+
+    Raises
+    ------
+    ExoPinError
+        An unknown class, or a speed that is not positive and finite.
+    """
     if isinstance(speed, str):
         if speed not in SPEED_CLASSES:
             raise ExoPinError(f"walking: expected a class ({', '.join(SPEED_CLASSES)}) or a speed in m/s, got {speed!r}")
@@ -115,7 +168,17 @@ def speed_fraction(speed: str | float, leg_m: float = NOMINAL_LEG_M) -> float:
 
 
 def curves_at(alpha: float) -> GaitCurves:
-    """The curves at speed fraction ``alpha`` (linear in the Fourier coefficients, SD and stride)."""
+    """The curves at speed fraction ``alpha`` (linear in the Fourier coefficients, SD and stride).
+
+    Parameters
+    ----------
+    alpha : float
+        Speed fraction, 0 slow, 1 fast (:func:`speed_fraction`).
+
+    Returns
+    -------
+    GaitCurves
+    """
     lo, hi = _fit("slow"), _fit("fast")
     return GaitCurves((1 - alpha) * lo.mean + alpha * hi.mean, np.maximum((1 - alpha) * lo.sd + alpha * hi.sd, 0.0),
                       (1 - alpha) * lo.stride_star + alpha * hi.stride_star)
@@ -147,7 +210,22 @@ def _times(duration_s: float, rate_hz: float) -> NDArray[np.float64]:
 
 
 def parse_speed(text: str) -> str | float:
-    """A class name or a speed in m/s, from a spec's text."""
+    """A class name or a speed in m/s, from a spec's text.
+
+    Parameters
+    ----------
+    text : str
+        ``slow``, ``fast`` or a number.
+
+    Returns
+    -------
+    str or float
+
+    Raises
+    ------
+    ExoPinError
+        Neither a class nor a number.
+    """
     if text in SPEED_CLASSES:
         return text
     try:
@@ -162,9 +240,27 @@ def walking_motion(speed: str | float = "slow", duration_s: float = 5.0, rate_hz
 
     Starts at heel strike (0 % of the cycle) and repeats the cycle for ``duration_s`` seconds.
 
-    Raises:
-        ExoPinError: an unknown class, or a speed beyond half the classes' gap on either side
-            (:data:`EXTRAPOLATION`), where nothing in the data supports the curves.
+    Parameters
+    ----------
+    speed : str or float, optional
+        A class (``slow``, ``fast``) or a walking speed, m/s.
+    duration_s : float, optional
+        s.
+    rate_hz : float, optional
+        Sampling rate, Hz.
+    leg_m : float, optional
+        The subject's leg length, m (:func:`leg_length_m`), within 0.3-1.5 m.
+
+    Returns
+    -------
+    Trajectory
+
+    Raises
+    ------
+    ExoPinError
+        An unknown class, a speed beyond half the classes' gap on either side
+        (:data:`EXTRAPOLATION`), where nothing in the data supports the curves, a leg length
+        out of range, or a duration or rate that is not positive.
     """
     if not (math.isfinite(leg_m) and 0.3 < leg_m < 1.5):
         raise ExoPinError(f"walking: leg length {leg_m!r} m is outside 0.3-1.5 m")
@@ -191,6 +287,30 @@ def normative_motion(seed: int, duration_s: float = 4.0, rate_hz: float = 1000.0
     deviation of at most 0.5 SD (harmonics 1-3 of random phase), and a timing shift of up to
     :data:`TIMING_SHIFT` of the cycle. A joint that would leave the range of motion (the knee
     near full extension) is shifted back inside it by 1 deg. The same seed gives the same motion.
+
+    Parameters
+    ----------
+    seed : int
+        Of the draws.
+    duration_s : float, optional
+        s.
+    rate_hz : float, optional
+        Sampling rate, Hz.
+    leg_m : float, optional
+        The subject's leg length, m.
+    speed_range : tuple of 2 floats, optional
+        Range of the speed fraction.
+    cadence : tuple of 2 floats, optional
+        Range of the cadence factor.
+
+    Returns
+    -------
+    Trajectory
+
+    Raises
+    ------
+    ExoPinError
+        A duration or rate that is not positive and finite.
     """
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x6A17]))
     alpha = rng.uniform(*speed_range)

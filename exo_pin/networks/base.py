@@ -34,7 +34,23 @@ class TickKernel(Protocol):
 
     def hybrid(self, q_d: NDArray, qd_d: NDArray, qdd_d: NDArray, subject: NDArray, q: NDArray, v: NDArray,
                kp: NDArray, kv: NDArray, x: NDArray, ff: NDArray, fb: NDArray, tau: NDArray) -> None:
-        """Fill ``x`` (the input row), ``ff`` (the model's torque), ``fb`` (the PD's) and ``tau = ff + fb``."""
+        """Fill ``x`` (the input row), ``ff`` (the model's torque), ``fb`` (the PD's) and ``tau = ff + fb``.
+
+        Parameters
+        ----------
+        q_d, qd_d, qdd_d : ndarray, shape (nv,)
+            The desired motion: rad, rad/s, rad/s^2.
+        subject : ndarray, shape (2,)
+            ``[height_m, mass_kg]`` (:func:`exo_pin.features.subject_row`).
+        q, v : ndarray, shape (nv,)
+            The measured state: rad, rad/s.
+        kp, kv : ndarray, shape (nv,)
+            The PD's gains, N m/rad and N m s/rad.
+        x : ndarray, shape (3 nv + 2,)
+            Buffer: the input row.
+        ff, fb, tau : ndarray, shape (nv,)
+            Buffers: the model's torque, the PD's and their sum, N m.
+        """
         ...
 
 
@@ -121,11 +137,35 @@ class InverseDynamicsModel(nn.Module, metaclass=abc.ABCMeta):
 
     @abc.abstractmethod
     def normalize_inputs(self, x: torch.Tensor, dtype: torch.dtype | None = None) -> torch.Tensor:
-        """The inputs as :meth:`forward_normalized` takes them, in ``dtype`` (default :attr:`weights_dtype`)."""
+        """The inputs as :meth:`forward_normalized` takes them, in ``dtype`` (default :attr:`weights_dtype`).
+
+        Parameters
+        ----------
+        x : torch.Tensor, shape (n, n_inputs)
+            Inputs in physical units.
+        dtype : torch.dtype, optional
+            Of the result.
+
+        Returns
+        -------
+        torch.Tensor, shape (n, n_inputs)
+        """
 
     @abc.abstractmethod
     def normalize_outputs(self, y: torch.Tensor, dtype: torch.dtype | None = None) -> torch.Tensor:
-        """Torques as :meth:`forward_normalized` gives them (what training fits), in ``dtype``."""
+        """Torques as :meth:`forward_normalized` gives them (what training fits), in ``dtype``.
+
+        Parameters
+        ----------
+        y : torch.Tensor, shape (n, n_outputs)
+            Torques, N m.
+        dtype : torch.dtype, optional
+            Of the result (default :attr:`weights_dtype`).
+
+        Returns
+        -------
+        torch.Tensor, shape (n, n_outputs)
+        """
 
     @abc.abstractmethod
     def forward_normalized(self, xn: torch.Tensor) -> torch.Tensor:

@@ -43,7 +43,22 @@ def _tensors(net: InverseDynamicsModel) -> dict[str, torch.Tensor]:
 
 def save(net: InverseDynamicsModel, directory: str | Path, metadata: dict[str, Any] | None = None) -> Path:
     """Write ``model.safetensors`` and ``model.json`` into ``directory`` (an MLP or a
-    :class:`~exo_pin.networks.lagrangian.LagrangianNet`)."""
+    :class:`~exo_pin.networks.lagrangian.LagrangianNet`).
+
+    Parameters
+    ----------
+    net : InverseDynamicsModel
+        The network.
+    directory : str or Path
+        The checkpoint folder (created; files in it replaced).
+    metadata : dict, optional
+        More sidecar entries (the data set, metrics, provenance).
+
+    Returns
+    -------
+    Path
+        ``directory``.
+    """
     from safetensors.torch import save_file
 
     out = Path(directory)
@@ -66,10 +81,26 @@ def save(net: InverseDynamicsModel, directory: str | Path, metadata: dict[str, A
 def load(directory: str | Path, device: str | torch.device = "cpu") -> tuple[InverseDynamicsModel, dict]:
     """Load a checkpoint written by :func:`save`; returns (network, sidecar).
 
-    Raises:
-        CheckpointError: missing files, wrong format, architecture mismatch, tensors that do not
-            match the sidecar's hash (corrupt or tampered) or the architecture, non-finite weights
-            (even with a matching hash: a diverged training run saves its NaNs faithfully).
+    Parameters
+    ----------
+    directory : str or Path
+        The checkpoint folder.
+    device : str or torch.device, optional
+        Where the network goes.
+
+    Returns
+    -------
+    net : InverseDynamicsModel
+        In evaluation mode, on ``device``.
+    sidecar : dict
+        ``model.json``.
+
+    Raises
+    ------
+    CheckpointError
+        Missing files, wrong format, architecture mismatch, tensors that do not match the
+        sidecar's hash (corrupt or tampered) or the architecture, non-finite weights (even with
+        a matching hash: a diverged training run saves its NaNs faithfully).
     """
     from safetensors import SafetensorError
     from safetensors.torch import load_file
@@ -121,8 +152,24 @@ sprint-like gait motions)."""
 def load_pretrained(name: str = DEFAULT_NETWORK, device: str | torch.device = "cpu") -> tuple[InverseDynamicsModel, dict]:
     """A network shipped inside the package: ``paper``, ``wide`` or ``lagrangian`` (:data:`SHIPPED`).
 
-    Raises:
-        CheckpointError: an unknown name, or this installation does not ship that network.
+    Parameters
+    ----------
+    name : str, optional
+        A name of :data:`SHIPPED`; default :data:`DEFAULT_NETWORK` (``lagrangian``).
+    device : str or torch.device, optional
+        Where the network goes.
+
+    Returns
+    -------
+    net : InverseDynamicsModel
+        In evaluation mode, a fresh copy.
+    sidecar : dict
+        ``model.json``.
+
+    Raises
+    ------
+    CheckpointError
+        An unknown name, or this installation does not ship that network (or it cannot be loaded).
     """
     if name not in SHIPPED:
         raise CheckpointError(f"network: expected one of {', '.join(SHIPPED)} or a checkpoint folder, got {name!r}")
@@ -134,7 +181,27 @@ def load_pretrained(name: str = DEFAULT_NETWORK, device: str | torch.device = "c
 
 
 def load_network(network: str | Path = DEFAULT_NETWORK, device: str | torch.device = "cpu") -> tuple[InverseDynamicsModel, dict]:
-    """A shipped network by name (:data:`SHIPPED`) or a checkpoint folder written by :func:`save`."""
+    """A shipped network by name (:data:`SHIPPED`) or a checkpoint folder written by :func:`save`.
+
+    Parameters
+    ----------
+    network : str or Path, optional
+        A name of :data:`SHIPPED` or a folder; default :data:`DEFAULT_NETWORK` (``lagrangian``).
+    device : str or torch.device, optional
+        Where the network goes.
+
+    Returns
+    -------
+    net : InverseDynamicsModel
+        In evaluation mode, a fresh copy.
+    sidecar : dict
+        ``model.json``.
+
+    Raises
+    ------
+    CheckpointError
+        Neither a shipped network nor a folder, or a checkpoint that cannot be loaded.
+    """
     if isinstance(network, str) and network in SHIPPED:
         return load_pretrained(network, device)
     d = Path(network)
@@ -183,7 +250,20 @@ def _cpu_eval_copy(net: InverseDynamicsModel) -> InverseDynamicsModel:
 
 
 def export_torchscript(net: InverseDynamicsModel, path: str | Path) -> Path:
-    """TorchScript export (traced; float64 in, float64 out). ``net`` is left as it is (a CPU copy is traced)."""
+    """TorchScript export (traced; float64 in, float64 out). ``net`` is left as it is (a CPU copy is traced).
+
+    Parameters
+    ----------
+    net : InverseDynamicsModel
+        The network.
+    path : str or Path
+        The file to write.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     path = Path(path)
     traced = torch.jit.trace(_cpu_eval_copy(net), torch.zeros(1, net.n_inputs, dtype=torch.float64))
     traced.save(str(path))
@@ -191,7 +271,20 @@ def export_torchscript(net: InverseDynamicsModel, path: str | Path) -> Path:
 
 
 def export_onnx(net: InverseDynamicsModel, path: str | Path) -> Path:
-    """ONNX export with a dynamic batch dimension (float64 in, float64 out). ``net`` is left as it is."""
+    """ONNX export with a dynamic batch dimension (float64 in, float64 out). ``net`` is left as it is.
+
+    Parameters
+    ----------
+    net : InverseDynamicsModel
+        The network.
+    path : str or Path
+        The file to write; inputs ``inputs``, outputs ``torques``.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     path = Path(path)
     net = _cpu_eval_copy(net)
     torch.onnx.export(net, (torch.zeros(1, net.n_inputs, dtype=torch.float64),), str(path),

@@ -27,9 +27,28 @@ def compare_with_model(net: InverseDynamicsModel, robot, trajectory, stride: int
     ``trajectory`` (every ``stride``-th sample): M's eigenvalues, the gravity torques, and the
     friction curves over +-2 rad/s.
 
-    Returns a dict of arrays (``t``, ``eig_model``/``eig_learned`` (n_samples, n), ``gravity_*``,
-    ``v``, ``friction_*``) and a ``summary`` of scalar errors (M's relative Frobenius error, each
-    joint's gravity RMS error, the learned and the model's eqs 41-43 parameters).
+    Parameters
+    ----------
+    net : InverseDynamicsModel
+        A model whose ``separates_terms`` is true (not changed: a float64 copy is evaluated).
+    robot : Robot
+        The subject's Pinocchio model (it must carry its subject).
+    trajectory : Trajectory
+        The motion the terms are compared along.
+    stride : int, optional
+        Every n-th sample of ``trajectory``.
+
+    Returns
+    -------
+    dict
+        Arrays (``t``, ``eig_model``/``eig_learned`` (n_samples, n), ``gravity_*``, ``v``,
+        ``friction_*``) and a ``summary`` of scalar errors (M's relative Frobenius error, each
+        joint's gravity RMS error, the learned and the model's eqs 41-43 parameters).
+
+    Raises
+    ------
+    ExoPinError
+        A model without separate terms, or a robot without its subject.
     """
     import pinocchio as pin
 
@@ -71,7 +90,20 @@ def compare_with_model(net: InverseDynamicsModel, robot, trajectory, stride: int
 
 def plot_comparison(result: dict, output) -> list[str]:
     """Three figures of :func:`compare_with_model`'s result into the folder ``output``: M's
-    eigenvalues, the gravity torques, the friction curves (learned dashed, Pinocchio's solid)."""
+    eigenvalues, the gravity torques, the friction curves (learned dashed, Pinocchio's solid).
+
+    Parameters
+    ----------
+    result : dict
+        :func:`compare_with_model`'s result.
+    output : str or Path
+        The folder (created).
+
+    Returns
+    -------
+    list of str
+        The figures' file names, in ``output``.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -131,6 +163,11 @@ def inspect_network(net: InverseDynamicsModel, robot, trajectory, output: str | 
     -------
     dict
         What ``inspect.json`` holds: ``labels``, the comparison's summary and ``figures``.
+
+    Raises
+    ------
+    ExoPinError
+        A model without separate terms, or a robot without its subject.
     """
     result = compare_with_model(net, robot, trajectory)
     out = Path(output)

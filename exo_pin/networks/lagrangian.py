@@ -50,14 +50,27 @@ class LagrangianTerms(dict):
 class LagrangianNet(InverseDynamicsModel):
     """tau = M(q) qdd + C(q, qd) qd + dV/dq + friction(qd), M = L L^T + armature (kind ``lagrangian``).
 
-    Args:
-        n: number of joints.
-        hidden: widths of the softplus trunk.
-        armature: J_m per joint, kg m^2 (added to L L^T; known, not learned).
-        m_scale: scale of L's entries squared, kg m^2 (M's order of magnitude).
-        v_scale: scale of the potential, J (gravity torque's order of magnitude, N m).
-        min_diag: floor of L's diagonal (times sqrt(m_scale)): M >= min_diag^2 m_scale + armature.
-        subject_mean, subject_sd: standardisation of (height m, mass kg).
+    Parameters
+    ----------
+    n : int, optional
+        Number of joints.
+    hidden : tuple of int, optional
+        Widths of the softplus trunk.
+    armature : float or array_like, shape (n,), optional
+        J_m per joint, kg m^2 (added to L L^T; known, not learned).
+    m_scale : float, optional
+        Scale of L's entries squared, kg m^2 (M's order of magnitude).
+    v_scale : float, optional
+        Scale of the potential, J (gravity torque's order of magnitude, N m).
+    min_diag : float, optional
+        Floor of L's diagonal (times sqrt(m_scale)): M >= min_diag^2 m_scale + armature.
+    subject_mean, subject_sd : tuple of 2 floats, optional
+        Standardisation of (height m, mass kg).
+
+    Raises
+    ------
+    ExoPinError
+        ``n`` below 1 or a width that is not positive.
     """
 
     kind = "lagrangian"
@@ -104,7 +117,23 @@ class LagrangianNet(InverseDynamicsModel):
     @classmethod
     def create(cls, n_joints: int, hidden: tuple[int, ...], *, scaler: str = "standard",
                armature: float | np.ndarray = 0.0) -> LagrangianNet:
-        """A fresh model for ``n_joints`` joints with the motors' ``armature`` (it has no ``scaler`` choice)."""
+        """A fresh model for ``n_joints`` joints with the motors' ``armature`` (it has no ``scaler`` choice).
+
+        Parameters
+        ----------
+        n_joints : int
+            Joints of the robot.
+        hidden : tuple of int
+            Widths of the softplus trunk.
+        scaler : str, optional
+            Ignored.
+        armature : float or array, optional
+            J_m per joint, kg m^2.
+
+        Returns
+        -------
+        LagrangianNet
+        """
         return cls(n_joints, hidden, armature=armature)
 
     @classmethod
@@ -134,7 +163,13 @@ class LagrangianNet(InverseDynamicsModel):
     def fit_scalers(self, stats: dict[str, np.ndarray]) -> None:
         """From column statistics (``x_mean``, ``x_sd``, ``y_sd``; :meth:`Dataset.moments`): the
         subject's standardisation, the loss's output scale, and the heads' units: m_scale the median
-        of SD(tau_j) / SD(qdd_j) (an inertia, kg m^2), v_scale the largest torque SD (N m)."""
+        of SD(tau_j) / SD(qdd_j) (an inertia, kg m^2), v_scale the largest torque SD (N m).
+
+        Parameters
+        ----------
+        stats : dict
+            ``x_mean``, ``x_sd``, ``y_sd`` per column (:meth:`~exo_pin.dataset.reader.Dataset.moments`).
+        """
         cols = self.layout.slices()
         x_mean, x_sd, y_sd = (np.asarray(stats[k], dtype=np.float64) for k in ("x_mean", "x_sd", "y_sd"))
         sub_sd = x_sd[cols["subject"]]
@@ -147,11 +182,35 @@ class LagrangianNet(InverseDynamicsModel):
         self.scales[1] = float(y_sd.max()) if y_sd.size else 50.0
 
     def normalize_inputs(self, x: torch.Tensor, dtype: torch.dtype | None = None) -> torch.Tensor:
-        """The inputs as they are (the model standardises the subject itself), in ``dtype``."""
+        """The inputs as they are (the model standardises the subject itself), in ``dtype``.
+
+        Parameters
+        ----------
+        x : torch.Tensor, shape (n, n_inputs)
+            Inputs in physical units.
+        dtype : torch.dtype, optional
+            Of the result (default the weights').
+
+        Returns
+        -------
+        torch.Tensor, shape (n, n_inputs)
+        """
         return x.to(dtype or self.trunk[0].weight.dtype)
 
     def normalize_outputs(self, y: torch.Tensor, dtype: torch.dtype | None = None) -> torch.Tensor:
-        """Torques over each joint's SD, in ``dtype`` (what training fits)."""
+        """Torques over each joint's SD, in ``dtype`` (what training fits).
+
+        Parameters
+        ----------
+        y : torch.Tensor, shape (n, n_outputs)
+            Torques, N m.
+        dtype : torch.dtype, optional
+            Of the result (default the weights').
+
+        Returns
+        -------
+        torch.Tensor, shape (n, n_outputs)
+        """
         return (y.to(torch.float64) * self.y_scale).to(dtype or self.trunk[0].weight.dtype)
 
     def forward_normalized(self, xn: torch.Tensor) -> torch.Tensor:
@@ -160,7 +219,27 @@ class LagrangianNet(InverseDynamicsModel):
 
     @torch.no_grad()
     def predict(self, x: np.ndarray, device: str | torch.device = "cpu", batch_size: int = 1 << 14) -> np.ndarray:
-        """Batched prediction on numpy inputs ``(n, n_inputs)`` or ``(n_inputs,)``, float64."""
+        """Batched prediction on numpy inputs ``(n, n_inputs)`` or ``(n_inputs,)``, float64.
+
+        Parameters
+        ----------
+        x : array, shape (n, n_inputs) or (n_inputs,)
+            Inputs in physical units (:mod:`exo_pin.features`).
+        device : str or torch.device, optional
+            Where the batches go; the model must already be there.
+        batch_size : int, optional
+            Rows per forward pass.
+
+        Returns
+        -------
+        ndarray of float64, shape (n, n_outputs) or (n_outputs,)
+            Torques, N m.
+
+        Raises
+        ------
+        ExoPinError
+            ``x`` of the wrong width.
+        """
         x = np.asarray(x, dtype=np.float64)
         single = x.ndim == 1
         xs = np.atleast_2d(x)
@@ -207,7 +286,26 @@ class LagrangianNet(InverseDynamicsModel):
 
     def cholesky(self, q: torch.Tensor, subject: torch.Tensor):
         """(L, dL/dq, V, dV/dq): L (B, n, n) lower triangular with positive diagonal, dL/dq (B, n, n, n)
-        with dL[b, i, j, k] = dL_ij / dq_k, V (B,), dV/dq (B, n)."""
+        with dL[b, i, j, k] = dL_ij / dq_k, V (B,), dV/dq (B, n).
+
+        Parameters
+        ----------
+        q : torch.Tensor, shape (B, n)
+            Joint positions, rad.
+        subject : torch.Tensor, shape (B, 2)
+            Height, m, and mass, kg.
+
+        Returns
+        -------
+        L : torch.Tensor, shape (B, n, n)
+            sqrt(kg) m.
+        dL : torch.Tensor, shape (B, n, n, n)
+            Per rad.
+        V : torch.Tensor, shape (B,)
+            J.
+        dV : torch.Tensor, shape (B, n)
+            N m.
+        """
         m_scale, v_scale, min_diag = self.scales.to(q.dtype)
         root = torch.sqrt(m_scale)
         h, dh = self._trunk(q, subject)
@@ -225,7 +323,19 @@ class LagrangianNet(InverseDynamicsModel):
         return L, dL, V, dV
 
     def terms(self, q: torch.Tensor, qd: torch.Tensor, qdd: torch.Tensor, subject: torch.Tensor) -> LagrangianTerms:
-        """Every term of the model at a batch (see :class:`LagrangianTerms`)."""
+        """Every term of the model at a batch (see :class:`LagrangianTerms`).
+
+        Parameters
+        ----------
+        q, qd, qdd : torch.Tensor, shape (B, n)
+            Joint positions (rad), velocities (rad/s) and accelerations (rad/s^2).
+        subject : torch.Tensor, shape (B, 2)
+            Height, m, and mass, kg.
+
+        Returns
+        -------
+        LagrangianTerms
+        """
         L, dL, V, dV = self.cholesky(q, subject)
         M = L @ L.transpose(1, 2) + self.armature.to(q.dtype) * self.eye.to(q.dtype)
         Ld = torch.einsum("bijk,bk->bij", dL, qd)  # dL/dt

@@ -177,7 +177,13 @@ class FusedLagrangian:
     """Single-sample inference of a :class:`~exo_pin.networks.lagrangian.LagrangianNet` through
     :func:`lagrangian_forward`; ``f(x)`` writes into and returns an internal buffer, ``f(x, out)``
     into ``out``; :meth:`hybrid` adds the hybrid's PD (:class:`exo_pin.networks.base.TickKernel`).
-    The weights are copied (float64): the torch module is not kept."""
+    The weights are copied (float64): the torch module is not kept.
+
+    Parameters
+    ----------
+    net : LagrangianNet
+        The model.
+    """
 
     def __init__(self, net) -> None:
         import torch
@@ -214,7 +220,13 @@ class FusedLagrangian:
 
     def hybrid(self, q_d: NDArray, qd_d: NDArray, qdd_d: NDArray, subject: NDArray, q: NDArray, v: NDArray,
                kp: NDArray, kv: NDArray, x: NDArray, ff: NDArray, fb: NDArray, tau: NDArray) -> None:
-        """One hybrid tick: the model's kernel on the packed input row, then the PD; fills x, ff, fb, tau."""
+        """One hybrid tick: the model's kernel on the packed input row, then the PD; fills x, ff, fb, tau.
+
+        Parameters
+        ----------
+        q_d, qd_d, qdd_d, subject, q, v, kp, kv, x, ff, fb, tau : ndarray
+            As :meth:`exo_pin.networks.base.TickKernel.hybrid`.
+        """
         pack_into(x, q_d, qd_d, qdd_d, subject)
         self(x, ff)
         np.subtract(q_d, q, out=fb)

@@ -42,10 +42,19 @@ _SCALING_TEXT = {"minmax": "mapminmax [-1, 1] (inside the model)",
 class InverseDynamicsNet(InverseDynamicsModel):
     """The paper's network with its input/output scaling inside (kind ``mlp``).
 
-    Args:
-        hidden: hidden layer sizes (the paper's 21, 14, 7).
-        n_inputs, n_outputs: the input layout's sizes (:mod:`exo_pin.features`; 23 and 7 for the leg).
-        scaler: ``minmax`` or ``standard`` (:data:`SCALERS`): which ``set_*_scalers`` fits it.
+    Parameters
+    ----------
+    hidden : tuple of int, optional
+        Hidden layer sizes (the paper's 21, 14, 7).
+    n_inputs, n_outputs : int, optional
+        The input layout's sizes (:mod:`exo_pin.features`; 23 and 7 for the leg).
+    scaler : {"minmax", "standard"}, optional
+        :data:`SCALERS`: which ``set_*_scalers`` fits it (default ``minmax``, the paper's).
+
+    Raises
+    ------
+    ExoPinError
+        An unknown scaler, or sizes that are not a layout's ``3 nv + 2 -> nv``.
     """
 
     kind = "mlp"
@@ -70,7 +79,23 @@ class InverseDynamicsNet(InverseDynamicsModel):
     @classmethod
     def create(cls, n_joints: int, hidden: tuple[int, ...], *, scaler: str = "standard",
                armature: float | NDArray = 0.0) -> InverseDynamicsNet:
-        """A fresh MLP for ``n_joints`` joints (``armature`` is not an MLP's business)."""
+        """A fresh MLP for ``n_joints`` joints (``armature`` is not an MLP's business).
+
+        Parameters
+        ----------
+        n_joints : int
+            Joints of the robot (the layout's ``nv``).
+        hidden : tuple of int
+            Hidden layer widths.
+        scaler : {"standard", "minmax"}, optional
+            Input and output scaling.
+        armature : float or array, optional
+            Ignored.
+
+        Returns
+        -------
+        InverseDynamicsNet
+        """
         from ..features import Layout
 
         layout = Layout(n_joints)
@@ -99,7 +124,15 @@ class InverseDynamicsNet(InverseDynamicsModel):
         return FusedMLP(*folded_layers(self), offsets=self.layout.offsets)
 
     def set_scalers(self, x_min: NDArray, x_max: NDArray, y_min: NDArray, y_max: NDArray) -> None:
-        """mapminmax to [-1, 1] from data ranges; a constant column maps to 0."""
+        """mapminmax to [-1, 1] from data ranges; a constant column maps to 0.
+
+        Parameters
+        ----------
+        x_min, x_max : array_like, shape (n_inputs,)
+            Input ranges, physical units.
+        y_min, y_max : array_like, shape (n_outputs,)
+            Torque ranges, N m.
+        """
         def scale_offset(lo, hi):
             lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
             span = np.where(hi > lo, hi - lo, 2.0)
@@ -110,7 +143,15 @@ class InverseDynamicsNet(InverseDynamicsModel):
         self.scaler = "minmax"
 
     def set_standard_scalers(self, x_mean: NDArray, x_sd: NDArray, y_mean: NDArray, y_sd: NDArray) -> None:
-        """Standardisation x_n = (x - mean) / sd per column; a constant column (sd 0) maps to 0."""
+        """Standardisation x_n = (x - mean) / sd per column; a constant column (sd 0) maps to 0.
+
+        Parameters
+        ----------
+        x_mean, x_sd : array_like, shape (n_inputs,)
+            Input means and SDs, physical units.
+        y_mean, y_sd : array_like, shape (n_outputs,)
+            Torque means and SDs, N m.
+        """
         def scale_offset(mean, sd):
             mean, sd = np.asarray(mean, dtype=np.float64), np.asarray(sd, dtype=np.float64)
             scale = np.where(sd > 0, 1.0 / np.where(sd > 0, sd, 1.0), 1.0)
@@ -133,12 +174,36 @@ class InverseDynamicsNet(InverseDynamicsModel):
             getattr(self, f"{name}_offset").copy_(torch.as_tensor(o))
 
     def normalize_inputs(self, x: torch.Tensor, dtype: torch.dtype | None = None) -> torch.Tensor:
-        """Scaled inputs, in ``dtype`` (default: the weights' dtype); computed in float64."""
+        """Scaled inputs, in ``dtype`` (default: the weights' dtype); computed in float64.
+
+        Parameters
+        ----------
+        x : torch.Tensor, shape (n, n_inputs)
+            Inputs in physical units.
+        dtype : torch.dtype, optional
+            Of the result.
+
+        Returns
+        -------
+        torch.Tensor, shape (n, n_inputs)
+        """
         dtype = dtype or self.layers[0].weight.dtype
         return (x.to(self.x_scale.dtype) * self.x_scale + self.x_offset).to(dtype)
 
     def normalize_outputs(self, y: torch.Tensor, dtype: torch.dtype | None = None) -> torch.Tensor:
-        """Scaled targets, in ``dtype`` (default: the weights' dtype); computed in float64."""
+        """Scaled targets, in ``dtype`` (default: the weights' dtype); computed in float64.
+
+        Parameters
+        ----------
+        y : torch.Tensor, shape (n, n_outputs)
+            Torques, N m.
+        dtype : torch.dtype, optional
+            Of the result.
+
+        Returns
+        -------
+        torch.Tensor, shape (n, n_outputs)
+        """
         dtype = dtype or self.layers[0].weight.dtype
         return (y.to(self.y_scale.dtype) * self.y_scale + self.y_offset).to(dtype)
 
@@ -161,6 +226,25 @@ class InverseDynamicsNet(InverseDynamicsModel):
         """Batched prediction on numpy inputs ``(n, n_inputs)`` or ``(n_inputs,)``, on ``device`` (cpu, cuda).
 
         The network itself stays where it is: on another device a copy runs.
+
+        Parameters
+        ----------
+        x : array, shape (n, n_inputs) or (n_inputs,)
+            Inputs in physical units (:mod:`exo_pin.features`).
+        device : str or torch.device, optional
+            Where to run.
+        batch_size : int, optional
+            Rows per forward pass.
+
+        Returns
+        -------
+        ndarray of float64, shape (n, n_outputs) or (n_outputs,)
+            Torques, N m.
+
+        Raises
+        ------
+        ExoPinError
+            ``x`` of the wrong width.
         """
         x = np.asarray(x, dtype=np.float64)
         single = x.ndim == 1
@@ -178,7 +262,20 @@ class InverseDynamicsNet(InverseDynamicsModel):
 
 
 def folded_layers(net: InverseDynamicsNet) -> tuple[list[NDArray[np.float64]], list[NDArray[np.float64]]]:
-    """The network's float64 weights and biases with the scalers folded into the first and last layers."""
+    """The network's float64 weights and biases with the scalers folded into the first and last layers.
+
+    Parameters
+    ----------
+    net : InverseDynamicsNet
+        The network.
+
+    Returns
+    -------
+    W : list of ndarray
+        Per layer, (out, in), C-contiguous.
+    b : list of ndarray
+        Per layer, (out,).
+    """
     Ws = [layer.weight.detach().double().cpu().numpy() for layer in net.layers]
     bs = [layer.bias.detach().double().cpu().numpy() for layer in net.layers]
     xs, xo = net.x_scale.cpu().double().numpy(), net.x_offset.cpu().double().numpy()
@@ -198,6 +295,18 @@ class FastMLP:
     writes into ``out``. The scalers are folded into the first and last layers.
     ``backend="numba"`` (default) runs one fused compiled call (:mod:`exo_pin.networks.mlp_kernel`);
     ``"numpy"`` one ``np.dot``/add/``tanh`` per layer, into preallocated buffers.
+
+    Parameters
+    ----------
+    net : InverseDynamicsNet
+        The network; its weights are copied.
+    backend : {"numba", "numpy"}, optional
+        The inference path.
+
+    Raises
+    ------
+    ExoPinError
+        An unknown backend.
     """
 
     def __init__(self, net: InverseDynamicsNet, backend: str = "numba") -> None:

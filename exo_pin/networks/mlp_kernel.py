@@ -24,7 +24,22 @@ __all__ = ["pack", "mlp_forward", "hybrid_tick", "FusedMLP"]
 
 
 def pack(W: list[NDArray], b: list[NDArray]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-    """Flatten layers into one float64 buffer (W1 row-major, b1, W2, b2, ...) and their shapes."""
+    """Flatten layers into one float64 buffer (W1 row-major, b1, W2, b2, ...) and their shapes.
+
+    Parameters
+    ----------
+    W : list of ndarray
+        Per layer, the weights (out, in).
+    b : list of ndarray
+        Per layer, the biases (out,).
+
+    Returns
+    -------
+    flat : ndarray of float64
+        The buffer.
+    shapes : ndarray of int64, shape (layers, 2)
+        Each layer's (out, in).
+    """
     flat = np.concatenate([np.concatenate([w.ravel(), bb.ravel()]) for w, bb in zip(W, b)]).astype(np.float64)
     shapes = np.array([w.shape for w in W], dtype=np.int64)
     return flat, shapes
@@ -109,6 +124,12 @@ class FusedMLP:
 
     def hybrid(self, q_d: NDArray, qd_d: NDArray, qdd_d: NDArray, subject: NDArray, q: NDArray, v: NDArray,
                kp: NDArray, kv: NDArray, x: NDArray, ff: NDArray, fb: NDArray, tau: NDArray) -> None:
-        """One hybrid tick, network and PD in one compiled call (:func:`hybrid_tick`); fills x, ff, fb, tau."""
+        """One hybrid tick, network and PD in one compiled call (:func:`hybrid_tick`); fills x, ff, fb, tau.
+
+        Parameters
+        ----------
+        q_d, qd_d, qdd_d, subject, q, v, kp, kv, x, ff, fb, tau : ndarray
+            As :meth:`exo_pin.networks.base.TickKernel.hybrid`; needs the constructor's ``offsets``.
+        """
         hybrid_tick(self.flat, self.shapes, self.offsets, q_d, qd_d, qdd_d, subject, q, v, kp, kv, x, self.work, ff, fb,
                     tau)

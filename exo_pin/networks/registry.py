@@ -27,7 +27,15 @@ KINDS: dict[str, type[InverseDynamicsModel]] = {
 
 
 class ModelSpec(NamedTuple):
-    """A named architecture: its kind (a :data:`KINDS` key) and hidden widths."""
+    """A named architecture: its kind (a :data:`KINDS` key) and hidden widths.
+
+    Parameters
+    ----------
+    kind : str
+        A :data:`KINDS` key.
+    hidden : tuple of int
+        Hidden layer widths.
+    """
 
     kind: str
     hidden: tuple[int, ...]

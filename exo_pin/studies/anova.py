@@ -16,13 +16,14 @@ differs; the F statistic is still a fair measure of how much the subject explain
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from ..controllers import make_controller
 from ..errors import ExoPinError
-from ..model import load_subject
+from ..model import Robot, load_subject
 from ..motion.movements import DEFAULT_SPEED_DEG_S, paper_motion
 from ..paper import TABLE2_HEIGHTS_IN, TABLE2_WEIGHTS_LB
 from ..report import markdown_table
@@ -41,7 +42,23 @@ DEFAULT_FIXED_WEIGHT_LB = DEFAULT_WEIGHT_LB
 
 
 def one_way(groups: list[np.ndarray]) -> dict:
-    """One-way ANOVA table (Tables 4-5): SS, df, MS for columns, error and total; F, p."""
+    """One-way ANOVA table (Tables 4-5), sums of squares computed here, F and p by scipy's ``f_oneway``.
+
+    Parameters
+    ----------
+    groups : list of array_like
+        The observations of each group (flattened).
+
+    Returns
+    -------
+    dict
+        ``columns`` (SS, df, MS, F, p), ``error`` (SS, df, MS) and ``total`` (SS, df).
+
+    Raises
+    ------
+    ExoPinError
+        Fewer than two groups, or a group of fewer than two observations.
+    """
     from scipy.stats import f_oneway
 
     groups = [np.asarray(g, dtype=float).ravel() for g in groups]
@@ -59,7 +76,23 @@ def one_way(groups: list[np.ndarray]) -> dict:
 
 
 def two_way(values: np.ndarray, a: np.ndarray, b: np.ndarray, names: tuple[str, str] = ("height", "weight")) -> dict:
-    """Two-way ANOVA with interaction of ``values`` on factors ``a`` and ``b`` (statsmodels, type II)."""
+    """Two-way ANOVA with interaction (statsmodels' ``anova_lm`` on an OLS fit, type II sums of squares).
+
+    Parameters
+    ----------
+    values : array_like
+        The observations.
+    a, b : array_like
+        Each observation's level of the two factors.
+    names : tuple of str
+        The factors' names in the table.
+
+    Returns
+    -------
+    dict
+        Per source (``names[0]``, ``names[1]``, their interaction ``A x B``, ``error``): SS, df, MS
+        and, but for the error, F and p.
+    """
     import pandas as pd
     import statsmodels.api as sm
     from statsmodels.formula.api import ols
@@ -77,12 +110,36 @@ def two_way(values: np.ndarray, a: np.ndarray, b: np.ndarray, names: tuple[str, 
     return out
 
 
-def tracking_errors(subjects: list[Subject], controller: str = "hybrid", mode: str = "simultaneous",
+def tracking_errors(robots: Sequence[Robot], controller: str = "hybrid", mode: str = "simultaneous",
                     speed_deg_s: float = DEFAULT_SPEED_DEG_S, control_rate_hz: float = 1000.0,
-                    coefficients: str = "paper", progress: bool = True, net=None) -> list[np.ndarray]:
-    """Signed tracking errors (deg), ``(samples, 7)``, of ``controller`` for each subject.
+                    progress: bool = True, net=None) -> list[np.ndarray]:
+    """Signed tracking errors of ``controller`` on each robot's subject: the observations of Tables 4-5.
 
-    ``net``: the hybrid's network (a shipped name, a folder or a network; default ``paper``)."""
+    Parameters
+    ----------
+    robots : sequence of Robot
+        One model per subject (``robot.subject``), the controller's and the plant's.
+    controller : str
+        A name of :data:`exo_pin.controllers.CONTROLLERS`.
+    mode, speed_deg_s : str, float
+        Fig 10's movement and its joint speed (:func:`exo_pin.motion.movements.paper_motion`).
+    control_rate_hz : float
+        The control rate (the implicit scheme, :func:`exo_pin.simulate.simulate`).
+    progress : bool
+        Show a progress bar on stderr.
+    net : InverseDynamicsModel, str or Path, optional
+        The hybrid's network (:func:`exo_pin.networks.resolve`; default the shipped ``lagrangian``).
+
+    Returns
+    -------
+    list of ndarray
+        Per robot, ``(samples, 7)`` errors q_ref - q, deg.
+
+    Raises
+    ------
+    RuntimeError
+        A run diverged (the study needs every subject's run).
+    """
     from tqdm import tqdm
 
     from ..networks import resolve
@@ -90,27 +147,44 @@ def tracking_errors(subjects: list[Subject], controller: str = "hybrid", mode: s
     opts = {"net": resolve(net)} if controller == "hybrid" else {}
     traj = paper_motion(mode, speed_deg_s, control_rate_hz)
     out = []
-    for s in tqdm(subjects, desc=f"anova {controller}", unit="subject", disable=not progress, leave=False):
-        robot = load_subject(s, coefficients, geometry=False)
+    for robot in tqdm(robots, desc=f"anova {controller}", unit="subject", disable=not progress, leave=False):
         ctl = make_controller(controller, robot, control_rate_hz=control_rate_hz, **opts)
         res = simulate(ctl, Plant(robot), traj, control_rate_hz=control_rate_hz)
         if res.diverged:
-            raise RuntimeError(f"anova: {controller} diverged for {s}: {res.message}")
+            raise RuntimeError(f"anova: {controller} diverged for {robot.subject}: {res.message}")
         out.append(np.degrees(res.error))
     return out
 
 
 def anova_tables(heights_in=TABLE2_HEIGHTS_IN, weights_lb=TABLE2_WEIGHTS_LB,
                  fixed_height_in: float = DEFAULT_FIXED_HEIGHT_IN, fixed_weight_lb: float = DEFAULT_FIXED_WEIGHT_LB,
-                 **kwargs) -> dict:
-    """Tables 4 (weights at ``fixed_height_in``) and 5 (heights at ``fixed_weight_lb``) per joint, and the
-    two-way table over the full heights x weights grid, per joint.
+                 coefficients: str | Path = "paper", **kwargs) -> dict:
+    """Tables 4 and 5 per joint, and the two-way table over the full heights x weights grid.
 
-    The levels default to Table 2's heights and weights; ``kwargs`` go to :func:`tracking_errors`.
+    Parameters
+    ----------
+    heights_in, weights_lb : sequence of float
+        The levels, in and lb (default Table 2's).
+    fixed_height_in : float
+        Table 4's height (weights vary), in; the nearest level is used.
+    fixed_weight_lb : float
+        Table 5's weight (heights vary), lb; the nearest level is used.
+    coefficients : str or Path
+        The anthropometric coefficient set; each subject's model is rendered once with it.
+    **kwargs
+        Passed to :func:`tracking_errors` (``controller``, ``mode``, ``speed_deg_s``, ``net``, ...).
+
+    Returns
+    -------
+    dict
+        The levels used, ``samples_per_group``, ``table4_weight`` and ``table5_height`` (a
+        :func:`one_way` table per joint), ``two_way`` (a :func:`two_way` table per joint) and
+        each subject's maximum |error| per joint.
     """
     heights_in, weights_lb = list(heights_in), list(weights_lb)
     grid = [(h, w) for h in heights_in for w in weights_lb]
-    errs = dict(zip(grid, tracking_errors([Subject.from_imperial(h, w) for h, w in grid], **kwargs)))
+    robots = [load_subject(Subject.from_imperial(h, w), coefficients, geometry=False) for h, w in grid]
+    errs = dict(zip(grid, tracking_errors(robots, **kwargs)))
 
     def nearest(levels, x):
         return min(levels, key=lambda v: abs(v - x))
@@ -135,7 +209,20 @@ DIGITS = 6
 
 
 def format_one_way(t: dict, joint: int) -> str:
-    """One joint's one-way table in the paper's layout (Tables 4-5: Source, SS, df, MS, F, Prob>F)."""
+    """One joint's one-way table in the paper's layout (Tables 4-5: Source, SS, df, MS, F, Prob>F).
+
+    Parameters
+    ----------
+    t : dict
+        A :func:`one_way` table.
+    joint : int
+        The joint's number, 1-7.
+
+    Returns
+    -------
+    str
+        The table in Markdown, under ``Joint N:``.
+    """
     c, e, tot = t["columns"], t["error"], t["total"]
     rows = [["Columns", c["SS"], c["df"], c["MS"], c["F"], c["p"]],
             ["Error", e["SS"], e["df"], e["MS"], None, None],
@@ -144,14 +231,38 @@ def format_one_way(t: dict, joint: int) -> str:
 
 
 def format_two_way(t: dict, joint: int) -> str:
-    """One joint's two-way table (height, weight, their interaction, error), as :func:`two_way` returns it."""
+    """One joint's two-way table (height, weight, their interaction, error).
+
+    Parameters
+    ----------
+    t : dict
+        A :func:`two_way` table.
+    joint : int
+        The joint's number, 1-7.
+
+    Returns
+    -------
+    str
+        The table in Markdown, under ``Joint N:``.
+    """
     rows = [[src, r["SS"], r["df"], r["MS"], r.get("F"), r.get("p")] for src, r in t.items()]
     return "\n".join([f"Joint {joint}:", "", markdown_table(_HEAD, rows, DIGITS), ""])
 
 
 def summary_table(t: dict) -> str:
     """One row per joint: F, p and eta^2 (share of the variance the factor explains) of Tables 4 and 5,
-    and F of the two-way table's three effects with the interaction's p."""
+    and F of the two-way table's three effects with the interaction's p.
+
+    Parameters
+    ----------
+    t : dict
+        :func:`anova_tables`' result.
+
+    Returns
+    -------
+    str
+        A Markdown table.
+    """
     head = ["joint", "T4 weight F", "T4 p", "T4 eta^2", "T5 height F", "T5 p", "T5 eta^2", "2-way height F", "weight F",
             "height x weight F", "interaction p"]
     rows = []
@@ -164,11 +275,22 @@ def summary_table(t: dict) -> str:
 
 def anova_report(t: dict, controller: str = "hybrid", mode: str = "simultaneous",
                  speed_deg_s: float = DEFAULT_SPEED_DEG_S) -> str:
-    """The Markdown report of :func:`anova_tables`' result ``t``: the summary, Table 4 (one-way across
-    weights), Table 5 (one-way across heights) and the two-way table, per joint.
+    """The Markdown report of :func:`anova_tables`' result: what ``exo-pin anova`` prints and writes to ``anova.md``.
 
-    ``controller``, ``mode`` and ``speed_deg_s`` are those ``t`` was computed with (for the title).
-    This is what ``exo-pin anova`` prints and writes to ``anova.md``.
+    Parameters
+    ----------
+    t : dict
+        :func:`anova_tables`' result.
+    controller, mode : str
+        The controller and the movement ``t`` was computed with (for the title).
+    speed_deg_s : float
+        The movement's joint speed, deg/s (for the title).
+
+    Returns
+    -------
+    str
+        The summary, Table 4 (one-way across weights), Table 5 (one-way across heights) and the
+        two-way table, per joint.
     """
     weights, heights = t["weights_lb"], t["heights_in"]
     lines = [f"# ANOVA of the {controller} controller's tracking error ({mode}, {speed_deg_s:g} deg/s)", "",
@@ -187,8 +309,24 @@ def anova_report(t: dict, controller: str = "hybrid", mode: str = "simultaneous"
 
 def write_report(t: dict, output: str | Path, controller: str = "hybrid", mode: str = "simultaneous",
                  speed_deg_s: float = DEFAULT_SPEED_DEG_S) -> str:
-    """Write ``anova.json`` (``t``) and ``anova.md`` (:func:`anova_report`) into the folder ``output``;
-    returns the report's text."""
+    """Write ``anova.json`` (``t``) and ``anova.md`` (:func:`anova_report`) into a folder.
+
+    Parameters
+    ----------
+    t : dict
+        :func:`anova_tables`' result.
+    output : str or Path
+        The folder.
+    controller, mode : str
+        The controller and the movement ``t`` was computed with.
+    speed_deg_s : float
+        The movement's joint speed, deg/s.
+
+    Returns
+    -------
+    str
+        The report's text.
+    """
     out = Path(output)
     out.mkdir(parents=True, exist_ok=True)
     (out / "anova.json").write_text(json.dumps(t, indent=1), encoding="utf-8")

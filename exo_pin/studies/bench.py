@@ -32,7 +32,22 @@ BATCH_SIZES = (1, 16, 256, 1024, 4096, 16384, 65536)
 
 
 def time_us(fn: Callable[[], object], repeat: int = 5, min_s: float = 0.05) -> float:
-    """Best-of-``repeat`` microseconds per call of ``fn`` (loop length auto-ranged to ``min_s``)."""
+    """Best-of-``repeat`` microseconds per call of ``fn`` (loop length auto-ranged to ``min_s``).
+
+    Parameters
+    ----------
+    fn : callable
+        Called with no arguments (once untimed first, to warm up).
+    repeat : int, optional
+        Timed loops; the best counts.
+    min_s : float, optional
+        The shortest loop, s: the number of calls doubles until one loop takes this long.
+
+    Returns
+    -------
+    float
+        us per call.
+    """
     fn()
     timer = timeit.Timer(fn)
     number = 1
@@ -80,7 +95,24 @@ def _network_for(robot, net=None, name: str = "paper"):
 
 
 def tick_cases(robot, net=None, tmpdir: str | Path | None = None) -> dict[str, Callable[[], object]]:
-    """Zero-argument callables, one per per-tick case, on a fixed random state of ``robot``."""
+    """Zero-argument callables, one per per-tick case, on a fixed random state of ``robot``.
+
+    Parameters
+    ----------
+    robot : Robot
+        The leg or another robot (the hybrid cases need a subject).
+    net : InverseDynamicsModel, optional
+        The network timed (a float32 copy); default the shipped ``paper`` network for the leg,
+        an untrained one of its size for another robot.
+    tmpdir : str or Path, optional
+        Where the exports are written (and removed) on the way.
+
+    Returns
+    -------
+    dict of str to callable
+        By case name: ``rnea``, ``crba_nle``, ``ctc_tick``, the hybrid ticks, ``torch_eager``,
+        ``torchscript``, ``onnxruntime``, ``fast_numpy``, ``fast_numba``.
+    """
     import tempfile
 
     import onnxruntime
@@ -141,12 +173,43 @@ def tick_cases(robot, net=None, tmpdir: str | Path | None = None) -> dict[str, C
 
 
 def per_tick(robot, net=None) -> dict[str, float]:
-    """Microseconds per call of every :func:`tick_cases` case."""
+    """Microseconds per call of every :func:`tick_cases` case.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    net : InverseDynamicsModel, optional
+        As for :func:`tick_cases`.
+
+    Returns
+    -------
+    dict of str to float
+        us per call, by case.
+    """
     return {name: time_us(fn) for name, fn in tick_cases(robot, net).items()}
 
 
 def batched(robot, net=None, sizes=BATCH_SIZES, threads: int | None = None) -> dict[str, dict[int, float]]:
-    """Microseconds per sample: rneaInParallel on ``threads`` cores against batched network inference."""
+    """Microseconds per sample: rneaInParallel on ``threads`` cores against batched network inference.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    net : InverseDynamicsModel, optional
+        As for :func:`tick_cases`.
+    sizes : sequence of int, optional
+        Batch sizes.
+    threads : int, optional
+        Threads of every method (default: all cores).
+
+    Returns
+    -------
+    dict of str to dict of int to float
+        us per sample, by method (``rnea_in_parallel``, ``torch_cpu``, ``onnxruntime`` and, with
+        CUDA, ``torch_cuda``) and batch size.
+    """
     import copy
     import tempfile
 
@@ -199,7 +262,18 @@ def batched(robot, net=None, sizes=BATCH_SIZES, threads: int | None = None) -> d
 
 
 def throughput(seconds: float = 2.0) -> dict[str, float]:
-    """Samples per second of data generation (batched CTC, one process) and of training steps."""
+    """Samples per second of data generation (batched CTC, one process) and of training steps.
+
+    Parameters
+    ----------
+    seconds : float, optional
+        The simulated time of the generation run, s.
+
+    Returns
+    -------
+    dict of str to float
+        ``generate_samples_per_s``, ``adam_samples_per_s``, ``lm_rows_per_s_per_epoch``.
+    """
     import torch
 
     from ..controllers.ctc import ctc_batch
@@ -249,7 +323,21 @@ def throughput(seconds: float = 2.0) -> dict[str, float]:
 
 
 def run_bench(quick: bool = False, progress: bool = True) -> dict:
-    """The whole benchmark: leg and Panda, per tick and batched, and throughput."""
+    """The whole benchmark: leg and Panda, per tick and batched, and throughput.
+
+    Parameters
+    ----------
+    quick : bool, optional
+        Three batch sizes and a shorter throughput run.
+    progress : bool, optional
+        Show a progress bar on stderr.
+
+    Returns
+    -------
+    dict
+        ``machine``, ``robots`` (per robot: ``nv``, ``per_tick_us``, ``batched_us_per_sample``),
+        ``throughput``, the leg's ``per_tick_us`` and ``batched_us_per_sample`` again, and ``ratios``.
+    """
     from tqdm import tqdm
 
     from ..model import load_example_robot, load_subject
@@ -290,7 +378,17 @@ def run_bench(quick: bool = False, progress: bool = True) -> dict:
 
 def format_bench(res: dict) -> str:
     """Markdown tables of a :func:`run_bench` result (:func:`exo_pin.report.markdown_table`: times at
-    four significant digits, a missing case as ``n/a``)."""
+    four significant digits, a missing case as ``n/a``).
+
+    Parameters
+    ----------
+    res : dict
+        :func:`run_bench`'s result.
+
+    Returns
+    -------
+    str
+    """
     from ..report import markdown_table  # the ground-floor table builder (no package imports)
 
     m = res["machine"]

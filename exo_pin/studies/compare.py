@@ -1,12 +1,14 @@
-"""The paper's controller comparison (Tables 6-7, Figs 14-28) and robustness beyond it.
+"""The paper's controller comparison (Tables 6-7, Figs 14-28), with robustness and stability beside it.
 
 :func:`run_comparison` runs every controller on the same plant, motion, control rate and
 integrator; :func:`write_report` writes the tables (ours beside the paper's Tables 6-7, from
 :mod:`exo_pin.paper`), the figures and a Markdown report, every table through
-:func:`exo_pin.report.markdown_table`. The paper does not say at which joint speed Tables 6-7
-were measured; the default :data:`exo_pin.motion.movements.DEFAULT_SPEED_DEG_S` (Table 2's fastest,
-100 deg/s, the hardest) is our choice, and ``speed_deg_s`` changes it. So are the held-out
-subjects of the robustness scenarios (65 in / 195 lb, 72 in / 155 lb: off Table 2's grid).
+:func:`exo_pin.report.markdown_table`; :func:`comparison_study` is the whole study (what
+``exo-pin compare`` and ``exo-pin demo`` run): the comparison, the robustness tables
+(:mod:`exo_pin.studies.robustness`), the stability analysis and the report. The paper does not
+say at which joint speed Tables 6-7 were measured; the default
+:data:`exo_pin.motion.movements.DEFAULT_SPEED_DEG_S` (Table 2's fastest, 100 deg/s, the hardest)
+is our choice, and ``speed_deg_s`` changes it.
 
 Beyond the paper, the movement ``walking`` (:data:`COMPARE_MODES`) runs every controller on the
 normative mean walking curves (:func:`exo_pin.motion.walking.walking_motion`) of the slow and the fast
@@ -16,85 +18,84 @@ class, scaled to the subject's leg: Table 6-style rows, without paper values (it
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..controllers import CONTROLLERS, make_controller
-from ..errors import ExoPinError
-from ..model import load_subject
-from ..motion.movements import DEFAULT_SPEED_DEG_S, MODES, paper_motion
-from ..motion.trajectory import Trajectory
+from ..model import Robot
+from ..motion.movements import DEFAULT_SPEED_DEG_S, MODES
 from ..paper import TABLE6 as PAPER_TABLE6  # re-exported: Table 6 as printed
 from ..paper import TABLE7 as PAPER_TABLE7  # re-exported: Table 7 as printed
 from ..paper import TABLES_6_7
 from ..report import fmt, markdown_table  # markdown_table re-exported: the one table builder
-from ..simulate import Plant, SimResult, simulate
-from ..subject import DEFAULT_SUBJECT, Subject
+from ..results import SimResult
+from ..simulate import Plant, simulate
+from .robustness import (
+    COMPARE_MODES,
+    ROBUSTNESS_SCENARIOS,
+    WALKING_CLASSES,
+    WALKING_SECONDS,
+    Scenario,
+    estimate_table,
+    movement_trajectories,
+    progress_bar,
+    robustness_movements,
+    robustness_table,
+    run_robustness,
+    scenario_robots,
+)
 
-__all__ = ["COMPARE_MODES", "WALKING_CLASSES", "WALKING_SECONDS", "movement_trajectories", "robustness_movements",
-           "estimate_table",
-           "PAPER_TABLE6", "PAPER_TABLE7", "Scenario", "ROBUSTNESS_SCENARIOS", "run_comparison",
-           "run_robustness", "write_report", "max_error_table", "metric_table", "robustness_table", "markdown_table"]
-
-
-def _progress(total: int, desc: str, enabled: bool):
-    from tqdm import tqdm
-
-    return tqdm(total=total, desc=desc, unit="run", disable=not enabled, leave=False)
-
-
-COMPARE_MODES = (*MODES, "walking")
-"""Movements of the comparison: Fig 10's two, and normative walking (both classes)."""
-WALKING_CLASSES = ("slow", "fast")
-WALKING_SECONDS = 5.0
-"""Length of the comparison's walking runs: four to five strides."""
-
-
-def movement_trajectories(mode: str, subject: Subject, speed_deg_s: float = DEFAULT_SPEED_DEG_S,
-                          control_rate_hz: float = 1000.0, walking_seconds: float = WALKING_SECONDS
-                          ) -> dict[str, Trajectory]:
-    """The trajectories of one movement of :data:`COMPARE_MODES`, by result name
-    (``walking`` gives ``walking_slow`` and ``walking_fast``, ``walking_seconds`` long, scaled to
-    ``subject``'s leg; ``walking_slow`` or ``walking_fast`` alone gives that one)."""
-    if mode == "walking" or mode.removeprefix("walking_") in WALKING_CLASSES:
-        from ..motion.walking import leg_length_m, walking_motion
-
-        if not (walking_seconds > 0 and np.isfinite(walking_seconds)):
-            raise ExoPinError(f"walking_seconds: must be positive, got {walking_seconds!r}")
-        leg = leg_length_m(subject.height_m)
-        classes = WALKING_CLASSES if mode == "walking" else (mode.removeprefix("walking_"),)
-        return {f"walking_{c}": walking_motion(c, walking_seconds, control_rate_hz, leg) for c in classes}
-    return {mode: paper_motion(mode, speed_deg_s, control_rate_hz)}
+__all__ = ["COMPARE_MODES", "WALKING_CLASSES", "WALKING_SECONDS", "movement_trajectories", "PAPER_TABLE6",
+           "PAPER_TABLE7", "run_comparison", "write_report", "max_error_table", "metric_table", "markdown_table",
+           "ComparisonStudy", "comparison_study"]
 
 
-def robustness_movements(modes) -> tuple[str, ...]:
-    """The movements the robustness study runs on for a comparison of ``modes``: the simultaneous
-    movement (the paper's harder one), and both walking classes when ``walking`` is compared."""
-    return ("simultaneous", *(f"walking_{c}" for c in WALKING_CLASSES if "walking" in modes))
-
-
-def run_comparison(subject: Subject = DEFAULT_SUBJECT, controllers=tuple(CONTROLLERS), modes=MODES,
+def run_comparison(robot: Robot, controllers=tuple(CONTROLLERS), modes=MODES,
                    speed_deg_s: float = DEFAULT_SPEED_DEG_S, control_rate_hz: float = 1000.0, scheme: str = "implicit",
-                   coefficients: str = "paper", net=None, progress: bool = True,
-                   walking_seconds: float = WALKING_SECONDS) -> dict[str, dict[str, SimResult]]:
-    """Every controller on each movement for ``subject``: ``{movement: {controller: result}}``.
+                   net=None, progress: bool = True, walking_seconds: float = WALKING_SECONDS
+                   ) -> dict[str, dict[str, SimResult]]:
+    """Every controller on each movement for ``robot``'s subject (Tables 6-7, and walking).
 
-    Movements: Fig 10's (``sequential``, ``simultaneous``) and ``walking`` (two runs,
-    ``walking_slow`` and ``walking_fast``; :func:`movement_trajectories`). Same plant (the
-    subject's model with friction), rate and integrator for all; the controllers' gains come
-    from the common tuning procedure (:mod:`exo_pin.controllers.tuning`). ``net``: the hybrid's
-    network (a shipped name, a folder or a network; default the shipped ``paper``).
+    Same plant (``robot``, with its friction), rate and integrator for all; the controllers'
+    gains come from the common tuning procedure (:mod:`exo_pin.controllers.tuning`).
+
+    Parameters
+    ----------
+    robot : Robot
+        The subject's model (``robot.subject`` scales walking), the controllers' and the plant's.
+    controllers : sequence of str
+        Names of :data:`exo_pin.controllers.CONTROLLERS` (default all).
+    modes : sequence of str
+        Movements of :data:`COMPARE_MODES`: Fig 10's (``sequential``, ``simultaneous``) and
+        ``walking`` (two runs, ``walking_slow`` and ``walking_fast``; :func:`movement_trajectories`).
+    speed_deg_s : float
+        Joint speed of Fig 10's movements, deg/s.
+    control_rate_hz : float
+        The control rate, Hz.
+    scheme : str
+        The integrator (:data:`exo_pin.simulate.SCHEMES`).
+    net : InverseDynamicsModel, str or Path, optional
+        The hybrid's network (:func:`exo_pin.networks.resolve`; default the shipped ``lagrangian``).
+    progress : bool
+        Show a progress bar on stderr.
+    walking_seconds : float
+        Length of the walking runs, s.
+
+    Returns
+    -------
+    dict
+        ``{movement: {controller: SimResult}}``.
     """
     from ..networks import resolve
 
-    robot = load_subject(subject, coefficients, geometry=False)
     out: dict[str, dict[str, SimResult]] = {}
     net = resolve(net) if "hybrid" in controllers else None
     trajs = {k: v for mode in modes
-             for k, v in movement_trajectories(mode, subject, speed_deg_s, control_rate_hz, walking_seconds).items()}
-    bar = _progress(len(trajs) * len(controllers), "compare", progress)
+             for k, v in movement_trajectories(mode, robot.subject, speed_deg_s, control_rate_hz, walking_seconds).items()}
+    bar = progress_bar(len(trajs) * len(controllers), "compare", progress)
     for mode, traj in trajs.items():
         out[mode] = {}
         for name in controllers:
@@ -107,65 +108,21 @@ def run_comparison(subject: Subject = DEFAULT_SUBJECT, controllers=tuple(CONTROL
     return out
 
 
-@dataclass
-class Scenario:
-    """One robustness condition: plant options, and optionally another subject or trajectory."""
-
-    name: str
-    description: str
-    plant: dict = field(default_factory=dict)
-    subject: Subject | None = None
-    trajectory: Trajectory | None = None
-
-
-ROBUSTNESS_SCENARIOS = (
-    Scenario("nominal", "the plant is the controllers' model"),
-    Scenario("mass+20", "plant link masses and inertias +20 %", {"mass_scale": 1.2}),
-    Scenario("mass-20", "plant link masses and inertias -20 %", {"mass_scale": 0.8}),
-    Scenario("noise", "sensor noise: 1e-4 rad on q, 1e-3 rad/s on qd (std)", {"noise_q": 1e-4, "noise_v": 1e-3}),
-    Scenario("torque_limits", "torques saturated at the URDF's effort limits", {"torque_limit": True}),
-    Scenario("subject_65_195", "held-out subject 65 in / 195 lb (not a grid point)", subject=Subject.from_imperial(65, 195)),
-    Scenario("subject_72_155", "held-out subject 72 in / 155 lb (not a grid point)", subject=Subject.from_imperial(72, 155)),
-)
-
-
-def run_robustness(scenarios=ROBUSTNESS_SCENARIOS, subject: Subject = DEFAULT_SUBJECT, controllers=tuple(CONTROLLERS),
-                   mode: str = "simultaneous", speed_deg_s: float = DEFAULT_SPEED_DEG_S,
-                   control_rate_hz: float = 1000.0, scheme: str = "implicit", coefficients: str = "paper", net=None,
-                   progress: bool = True, walking_seconds: float = WALKING_SECONDS) -> dict[str, dict[str, dict]]:
-    """Metrics of every controller under each scenario: ``{scenario: {controller: metrics}}``.
-
-    ``mode``: one movement (``sequential``, ``simultaneous``, ``walking_slow``, ``walking_fast``;
-    walking is scaled to each scenario's subject). The controllers always use the nominal model
-    of the scenario's subject; the plant differs.
-    """
-    from ..networks import resolve
-
-    if mode == "walking":
-        raise ExoPinError("mode: the robustness study runs one movement; name walking_slow or walking_fast")
-    out: dict[str, dict[str, dict]] = {}
-    net = resolve(net) if "hybrid" in controllers else None
-    bar = _progress(len(scenarios) * len(controllers), f"robustness {mode}", progress)
-    for sc in scenarios:
-        who = sc.subject or subject
-        robot = load_subject(who, coefficients, geometry=False)
-        traj = sc.trajectory if sc.trajectory is not None else movement_trajectories(
-            mode, who, speed_deg_s, control_rate_hz, walking_seconds)[mode]
-        out[sc.name] = {}
-        for name in controllers:
-            bar.set_postfix_str(f"{sc.name} {name}")
-            opts = {"net": net} if (name == "hybrid" and net is not None) else {}
-            res = simulate(make_controller(name, robot, control_rate_hz=control_rate_hz, **opts),
-                           Plant(robot, **sc.plant), traj, scheme=scheme, control_rate_hz=control_rate_hz)
-            out[sc.name][name] = res.metrics()
-            bar.update()
-    bar.close()
-    return out
-
-
 def max_error_table(results: dict[str, SimResult], mode: str) -> str:
-    """Table 6 (sequential) or 7 (simultaneous): our maximum |error| per joint beside the paper's
-    (another movement, such as walking: ours only)."""
+    """Table 6 (sequential) or 7 (simultaneous): our maximum |error| per joint beside the paper's.
+
+    Parameters
+    ----------
+    results : dict
+        ``{controller: SimResult}`` of one movement.
+    mode : str
+        The movement; one without a paper table (walking) gives our rows only.
+
+    Returns
+    -------
+    str
+        A Markdown table, deg; a diverged run is marked ``(diverged)``.
+    """
     label, paper = TABLES_6_7.get(mode, ("", {}))
     rows = []
     for name, res in results.items():
@@ -178,42 +135,27 @@ def max_error_table(results: dict[str, SimResult], mode: str) -> str:
 
 
 def metric_table(results: dict[str, SimResult], key: str, extra: tuple[str, ...] = ()) -> str:
-    """One per-joint metric of every controller, plus scalar columns ``extra``."""
+    """One per-joint metric of every controller, plus scalar columns.
+
+    Parameters
+    ----------
+    results : dict
+        ``{controller: SimResult}`` of one movement.
+    key : str
+        A per-joint entry of :meth:`exo_pin.results.SimResult.metrics` (``rms_error_deg``, ...).
+    extra : tuple of str
+        Scalar entries added as columns (``mean_tick_us``).
+
+    Returns
+    -------
+    str
+        A Markdown table.
+    """
     rows = []
     for name, res in results.items():
         m = res.metrics()
         rows.append([name, *m[key], *(m[e] for e in extra)])
     return markdown_table(["controller"] + [f"joint {j}" for j in range(1, 8)] + list(extra), rows)
-
-
-def _worst(m: dict, key: str):
-    """A run's worst joint's ``key``, or where it diverged (never a number for a diverged run)."""
-    return f"diverged at {m['duration_s']:.3g} s" if m["diverged"] else max(m[key])
-
-
-def robustness_table(rob: dict[str, dict[str, dict]], key: str = "max_abs_error_deg") -> str:
-    """Worst joint's value of ``key`` per scenario (rows) and controller (columns); a diverged run
-    reads ``diverged at T s`` (T from the run's start)."""
-    controllers = list(next(iter(rob.values())))
-    rows = [[sc] + [_worst(by_ctl[c], key) for c in controllers] for sc, by_ctl in rob.items()]
-    return markdown_table(["scenario"] + controllers, rows)
-
-
-def estimate_table(rob: dict[str, dict[str, dict]], controller: str = "adaptive") -> str | None:
-    """An adaptive controller's parameter estimate per scenario: its relative distance from the
-    plant's parameters (initial, final, largest) and whether it stayed physically consistent;
-    None if no scenario ran it."""
-    rows = []
-    for sc, by_ctl in rob.items():
-        m = by_ctl.get(controller)
-        if m is None or "parameter_error" not in m:
-            continue
-        d = m["parameter_error"]
-        rows.append([sc, d["initial"], d["final"], d["max"], "yes" if m["estimate_physically_consistent"] else "NO",
-                     f"diverged at {m['duration_s']:.3g} s" if m["diverged"] else "no"])
-    if not rows:
-        return None
-    return markdown_table(["scenario", "initial", "final", "largest", "physically consistent", "diverged"], rows)
 
 
 def _plots(results: dict[str, dict[str, SimResult]], out: Path) -> list[str]:
@@ -297,10 +239,29 @@ def _plots(results: dict[str, dict[str, SimResult]], out: Path) -> list[str]:
 
 def write_report(results: dict[str, dict[str, SimResult]], output: str | Path, robustness=None,
                  settings: dict | None = None, stability: dict | None = None, plots: bool = True) -> Path:
-    """Write ``report.md``, ``results.json``, the figures and each run's metrics/time series.
+    """Write ``report.md``, ``results.json``, the figures (Figs 14-28) and each run's folder.
 
-    ``robustness``: ``{movement: run_robustness(...)}``, one table per movement. Returns the
-    report's path.
+    Parameters
+    ----------
+    results : dict
+        ``{movement: {controller: SimResult}}`` (:func:`run_comparison`); each run is written to
+        ``runs/MOVEMENT/CONTROLLER/`` (:meth:`~exo_pin.results.SimResult.write`).
+    output : str or Path
+        The report's folder.
+    robustness : dict, optional
+        ``{movement: run_robustness(...)}``: one table per movement
+        (:func:`~exo_pin.studies.robustness.robustness_table`), and the adaptive estimate's.
+    settings : dict, optional
+        What the study ran with, the report's first line.
+    stability : dict, optional
+        :func:`exo_pin.stability.stability_report` (eq 48, Table 3, the sampled loop).
+    plots : bool
+        Draw the figures.
+
+    Returns
+    -------
+    Path
+        The report.
     """
     out = Path(output)
     out.mkdir(parents=True, exist_ok=True)
@@ -331,14 +292,7 @@ def write_report(results: dict[str, dict[str, SimResult]], output: str | Path, r
                           "(length-scaled pseudo-inertias; 0 = exact):", "", est, ""]
     if stability:
         summary["stability"] = stability
-        rows = [[j["joint"], j["m_min"], j["m_max"], f"{j['min_rate_hz']:,.0f}"] for j in stability["joints"]]
-        lines += ["## Stability of the hybrid's PD", "",
-                  f"Continuous time (eq 48, Table 3): s^2 + {stability['kv']:g} s + {stability['kp']:g}, Routh first "
-                  "column " + ", ".join(f"{r[0]:g}" for r in stability["routh"]) + ": stable for any positive gains.", "",
-                  "Sampled at a rate with a zero-order hold, per joint at its lightest posture over the range of motion:", "",
-                  markdown_table(["joint", "min M_jj (kg m^2)", "max M_jj", "lowest stable rate (Hz)"], rows), "",
-                  f"Coupled leg (lambda_min(M) = {fmt(stability['coupled']['lambda_min'])} kg m^2): lowest stable rate "
-                  f"{stability['coupled']['min_rate_hz']:,.0f} Hz.", ""]
+        lines += _stability_section(stability)
     if plots:
         figs = _plots(results, out)
         summary["figures"] = figs
@@ -347,6 +301,127 @@ def write_report(results: dict[str, dict[str, SimResult]], output: str | Path, r
     report = out / "report.md"
     report.write_text("\n".join(lines), encoding="utf-8")
     return report
+
+
+@dataclass
+class ComparisonStudy:
+    """What :func:`comparison_study` ran and wrote.
+
+    Parameters
+    ----------
+    results : dict
+        ``{movement: {controller: SimResult}}``, as :func:`run_comparison` returns it.
+    robustness : dict or None
+        ``{movement: {scenario: {controller: metrics}}}``
+        (:func:`~exo_pin.studies.robustness.run_robustness`), or None where it did not run.
+    stability : dict
+        :func:`exo_pin.stability.stability_report` of the hybrid's PD at the control rate (eq 48, Table 3).
+    report : Path
+        The ``report.md`` written.
+    """
+
+    results: dict[str, dict[str, SimResult]]
+    robustness: dict[str, dict[str, dict[str, dict]]] | None
+    stability: dict
+    report: Path
+
+    @property
+    def diverged(self) -> bool:
+        """Whether a run of the comparison diverged (``exo-pin compare`` then exits with status 1)."""
+        return any(r.diverged for by in self.results.values() for r in by.values())
+
+
+def comparison_study(robot: Robot, output: str | Path, controllers: Sequence[str] = tuple(CONTROLLERS),
+                     modes: Sequence[str] = COMPARE_MODES, speed_deg_s: float = DEFAULT_SPEED_DEG_S,
+                     control_rate_hz: float = 1000.0, scheme: str = "implicit", coefficients: str | Path = "paper",
+                     network: str | Path | None = None, net=None, robustness: bool = True,
+                     extra_scenarios: Sequence[Scenario] = (), walking_seconds: float | None = None,
+                     plots: bool = True, progress: bool = True,
+                     before_robustness: Callable[[], object] | None = None) -> ComparisonStudy:
+    """The comparison study: Tables 6-7 and the walking rows, robustness, stability, the report.
+
+    Runs :func:`run_comparison`, then (``robustness``) :func:`~exo_pin.studies.robustness.run_robustness`
+    on each movement of :func:`~exo_pin.studies.robustness.robustness_movements`, then
+    :func:`exo_pin.stability.stability_report` (eq 48, Table 3, the sampled loop), and writes
+    everything with :func:`write_report`. Every subject's model is rendered once.
+
+    Parameters
+    ----------
+    robot : Robot
+        The subject's model (``robot.subject``), the controllers' and the plant's.
+    output : str or Path
+        The report's folder.
+    controllers, modes : sequence of str
+        Controllers (:data:`exo_pin.controllers.CONTROLLERS`) and movements (:data:`COMPARE_MODES`).
+    speed_deg_s, control_rate_hz, scheme
+        The movements' joint speed, the control rate and the integrator (:func:`exo_pin.simulate.simulate`).
+    coefficients : str or Path
+        ``robot``'s coefficient set: the held-out subjects' models use it, the report records it.
+    network : str or Path, optional
+        The hybrid's network as the user named it (a shipped name or a folder; default
+        :data:`exo_pin.networks.checkpoint.DEFAULT_NETWORK`), recorded in the report.
+    net : InverseDynamicsModel, optional
+        ``network`` already resolved (:func:`exo_pin.networks.resolve`); default: resolved here.
+    robustness : bool
+        Run the robustness tables.
+    extra_scenarios : sequence of Scenario
+        Joined to the first robustness movement's scenarios (``exo-pin compare --trajectory``).
+    walking_seconds : float, optional
+        Length of the walking runs (default :data:`WALKING_SECONDS`); when given, the report records it.
+    plots, progress : bool
+        Draw Figs 14-28; show progress bars on stderr.
+    before_robustness : callable, optional
+        Called once before the robustness runs (the demo announces its step).
+
+    Returns
+    -------
+    ComparisonStudy
+        The results, the robustness tables, the stability analysis and the report's path.
+
+    Raises
+    ------
+    ExoPinError
+        A bad option (an unknown movement, a non-positive ``walking_seconds``), or a ``network``
+        that cannot be loaded (:class:`~exo_pin.errors.CheckpointError`).
+    """
+    from ..networks import resolve
+    from ..networks.checkpoint import DEFAULT_NETWORK
+    from ..stability import stability_report
+
+    hybrid = "hybrid" in controllers
+    network = DEFAULT_NETWORK if network is None else network
+    net = (resolve(network) if net is None else net) if hybrid else None
+    seconds = WALKING_SECONDS if walking_seconds is None else walking_seconds
+    results = run_comparison(robot, controllers, modes, speed_deg_s, control_rate_hz, scheme, net=net, progress=progress,
+                             walking_seconds=seconds)
+    rob = None
+    if robustness:
+        if before_robustness is not None:
+            before_robustness()
+        extra = tuple(extra_scenarios)
+        robots = scenario_robots(ROBUSTNESS_SCENARIOS + extra, coefficients)  # each held-out subject once
+        rob = {mv: run_robustness(robot, ROBUSTNESS_SCENARIOS + (extra if i == 0 else ()), controllers, mv, speed_deg_s,
+                                  control_rate_hz, scheme, net=net, progress=progress, walking_seconds=seconds,
+                                  robots=robots)
+               for i, mv in enumerate(robustness_movements(modes))}
+    stability = stability_report(robot, rate_hz=control_rate_hz)  # the hybrid's gains, HYBRID_KP and HYBRID_KV
+    settings = {"subject": str(robot.subject), "speed_deg_s": speed_deg_s, "control_rate_hz": control_rate_hz,
+                "scheme": scheme, "coefficients": coefficients, "network": str(network) if hybrid else None,
+                **({"walking_seconds": walking_seconds} if walking_seconds is not None and "walking" in modes else {})}
+    report = write_report(results, output, rob, settings, stability, plots=plots)
+    return ComparisonStudy(results, rob, stability, report)
+
+
+def _stability_section(stability: dict) -> list[str]:
+    """The report's lines on the hybrid's PD: Routh (eq 48, Table 3) and the sampled loop's lowest rates."""
+    rows = [[j["joint"], j["m_min"], j["m_max"], f"{j['min_rate_hz']:,.0f}"] for j in stability["joints"]]
+    return ["## Stability of the hybrid's PD", "",
+            f"Continuous time (eq 48, Table 3): s^2 + {stability['kv']:g} s + {stability['kp']:g}, Routh first "
+            "column " + ", ".join(f"{r[0]:g}" for r in stability["routh"]) + ": stable for any positive gains.", "",
+            "Sampled at a rate with a zero-order hold, per joint at its lightest posture over the range of motion:", "",
+            markdown_table(["joint", "min M_jj (kg m^2)", "max M_jj", "lowest stable rate (Hz)"], rows), "",
+            f"Coupled leg (lambda_min(M) = {fmt(stability['coupled']['lambda_min'])} kg m^2): lowest stable rate "
+            f"{stability['coupled']['min_rate_hz']:,.0f} Hz.", ""]
 
 
 def _json_default(x):

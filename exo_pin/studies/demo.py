@@ -2,12 +2,14 @@
 
 1. the subject's model: URDF, anthropometry (eqs 15-35), mass matrix, gravity, inverse dynamics
    with and without friction, the paper's Figure 4;
-2. the controller comparison on the sequential and simultaneous movements (Tables 6-7,
-   Figs 14-28) and the robustness table, with the stability analysis (eq 48, Table 3, sampled
+2. the comparison study (:func:`exo_pin.studies.compare.comparison_study`, as ``exo-pin compare``):
+   every controller on the sequential and simultaneous movements (Tables 6-7, Figs 14-28) and on
+   normative walking, the robustness tables and the stability analysis (eq 48, Table 3, sampled
    loop), written to ``report/report.md`` with its figures;
-3. meshcat replays of the hybrid on both movements as self-contained HTML pages.
+3. meshcat replays of the hybrid on each movement as self-contained HTML pages.
 
-It prints the tables and takes about two minutes on two cores.
+The subject's model is rendered once, with its geometry, for all of them. It prints the tables
+and takes a few minutes on two cores.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ import numpy as np
 
 from .. import dynamics as dyn
 from ..friction import plot_figure4
-from ..model import load_subject
+from ..model import Robot, load_subject
 from ..motion.movements import DEFAULT_SPEED_DEG_S, MODES
 from ..resources import JOINT_NAMES
 from ..subject import Subject
@@ -37,26 +39,67 @@ def _say(msg: str) -> None:
 
 
 def run_demo(subject: Subject, coefficients: str, output: Path, robustness: bool = True,
-             progress: bool = True, network: str = "paper") -> dict:
-    """Run the demo into ``output`` and return its summary (also written as ``summary.json``).
+             progress: bool = True, network: str | Path | None = None, net=None) -> dict:
+    """Run the demo into ``output``; its summary is also written as ``summary.json``.
 
-    ``network``: the hybrid's (a shipped name or a checkpoint folder)."""
+    Parameters
+    ----------
+    subject : Subject
+        The subject (the command line's default: 70 in, 170 lb).
+    coefficients : str
+        The anthropometric coefficient set (``paper``, ``winter``, ``de_leva`` or a YAML path).
+    output : Path
+        The demo's folder.
+    robustness : bool
+        Run the robustness tables (about a minute).
+    progress : bool
+        Show progress bars on stderr.
+    network : str or Path, optional
+        The hybrid's network as named (a shipped name or a checkpoint folder; default
+        :data:`~exo_pin.networks.checkpoint.DEFAULT_NETWORK`), recorded in the report.
+    net : InverseDynamicsModel, optional
+        ``network`` already resolved (:func:`exo_pin.networks.resolve`); default: resolved here.
+
+    Returns
+    -------
+    dict
+        The summary: the model's numbers, each comparison run's metrics, the report's and the
+        replays' paths, the elapsed time.
+    """
     t0 = time.perf_counter()
     output.mkdir(parents=True, exist_ok=True)
     _say(f"[1/7] building the model of {subject} ({coefficients} coefficients)")
     robot = load_subject(subject, coefficients)
     (output / "subject.urdf").write_text(robot.urdf, encoding="utf-8")
     _say(robot.anthropometry.table())
+    summary = {"subject": {"height_m": subject.height_m, "mass_kg": subject.mass_kg}, "coefficients": coefficients,
+               **_model_summary(robot), **_swing_summary(robot)}
+    _say("[4/7] the paper's Figure 4 (friction model)")
+    plot_figure4(output / "figure4_friction.png")
+    study = _comparison(robot, coefficients, output, robustness, progress, network, net)
+    _say("[7/7] meshcat replays of the hybrid (self-contained HTML)")
+    replays = _replays(robot, study.results, output)
+    _print_tables(study)
+    summary["comparison"] = {mode: {name: res.metrics() for name, res in by.items()} for mode, by in study.results.items()}
+    summary["report"] = str(study.report)
+    summary["replays"] = replays
+    summary["elapsed_s"] = time.perf_counter() - t0
+    (output / "summary.json").write_text(json.dumps(summary, indent=2), encoding="utf-8")
+    _say(f"\nwrote {output}/: subject.urdf, figure4_friction.png, report/report.md (+ figures), "
+         f"{', '.join(replays)}, summary.json in {summary['elapsed_s']:.0f} s")
+    return summary
 
+
+def _model_summary(robot: Robot) -> dict:
+    """Step 2: the segment masses, the armature, M's smallest eigenvalue (upright and at the hip
+    gimbal singularity) and the gravity torques at a pose."""
     _say("[2/7] mass matrix, gravity")
     data = robot.create_data()
     q0 = robot.neutral()
     q_gimbal = q0.copy()
     q_gimbal[JOINT_NAMES.index("hip_flexion")] = np.pi / 2
     q_pose = np.radians([10.0, 45.0, 5.0, 60.0, 5.0, 10.0, 5.0])
-    summary: dict = {
-        "subject": {"height_m": subject.height_m, "mass_kg": subject.mass_kg},
-        "coefficients": coefficients,
+    summary = {
         "segment_mass_kg": {s.name: s.mass for s in robot.anthropometry.segments},
         "armature_kgm2": robot.armature.tolist(),
         "min_eig_M_zero_pose": dyn.min_mass_eigenvalue(robot.model, data, q0),
@@ -65,8 +108,14 @@ def run_demo(subject: Subject, coefficients: str, output: Path, robustness: bool
     }
     _say(f"  smallest eigenvalue of M: {summary['min_eig_M_zero_pose']:.4g} kg m^2 upright, "
          f"{summary['min_eig_M_hip_flexion_90deg']:.4g} at 90 deg hip flexion (armature keeps it regular)")
+    return summary
 
+
+def _swing_summary(robot: Robot) -> dict:
+    """Step 3: inverse dynamics (eq 38) of a 2 s, 0.5 Hz swing of every joint with and without
+    friction (eqs 41-43), and the forward dynamics (eq 40) round trip."""
     _say("[3/7] inverse dynamics of a 2 s, 0.5 Hz swing of every joint, with and without friction")
+    data = robot.create_data()
     t = np.linspace(0.0, 2.0, 201)
     w = np.pi
     amp = np.radians([10.0, 30.0, 10.0, 40.0, 10.0, 15.0, 10.0])
@@ -76,8 +125,8 @@ def run_demo(subject: Subject, coefficients: str, output: Path, robustness: bool
     a = -amp * w * w * np.sin(w * t)[:, None]
     tau = np.array([dyn.inverse_dynamics(robot.model, data, *s) for s in zip(q, v, a)])
     tau_f = np.array([dyn.inverse_dynamics(robot.model, data, *s, friction=robot.friction) for s in zip(q, v, a)])
-    summary["peak_torque_nm"] = dict(zip(JOINT_NAMES, np.abs(tau).max(axis=0).tolist()))
-    summary["peak_friction_nm"] = dict(zip(JOINT_NAMES, np.abs(tau_f - tau).max(axis=0).tolist()))
+    summary = {"peak_torque_nm": dict(zip(JOINT_NAMES, np.abs(tau).max(axis=0).tolist())),
+               "peak_friction_nm": dict(zip(JOINT_NAMES, np.abs(tau_f - tau).max(axis=0).tolist()))}
     a_back = np.array([dyn.forward_dynamics(robot.model, data, qi, vi, ti, friction=robot.friction)
                        for qi, vi, ti in zip(q, v, tau_f)])
     summary["forward_inverse_roundtrip_max_error"] = float(np.abs(a_back - a).max())
@@ -85,55 +134,45 @@ def run_demo(subject: Subject, coefficients: str, output: Path, robustness: bool
     for name in JOINT_NAMES:
         _say(f"  {name:20s} {summary['peak_torque_nm'][name]:13.3f} {summary['peak_friction_nm'][name]:18.3f}")
     _say(f"  ABA(RNEA) round trip, largest acceleration error: {summary['forward_inverse_roundtrip_max_error']:.2e} rad/s^2")
+    return summary
 
-    _say("[4/7] the paper's Figure 4 (friction model)")
-    plot_figure4(output / "figure4_friction.png")
 
+def _comparison(robot: Robot, coefficients: str, output: Path, robustness: bool, progress: bool, network, net):
+    """Steps 5 and 6: the comparison study (:func:`~exo_pin.studies.compare.comparison_study`) into ``output/report``."""
     from ..controllers import CONTROLLERS
-    from ..stability import stability_report
-    from ..view import replay
-    from .compare import (
-        COMPARE_MODES,
-        max_error_table,
-        robustness_movements,
-        robustness_table,
-        run_comparison,
-        run_robustness,
-        write_report,
-    )
+    from ..networks.checkpoint import DEFAULT_NETWORK
+    from .compare import COMPARE_MODES, comparison_study
 
     speed, rate = DEFAULT_SPEED_DEG_S, CONTROL_RATE_HZ
+    network = DEFAULT_NETWORK if network is None else network
     _say(f"[5/7] the controller comparison: {len(CONTROLLERS)} controllers x {len(MODES)} movements at "
          f"{speed:g} deg/s and normative walking (slow and fast), implicit at {rate / 1000:g} kHz "
          f"(the hybrid's network: {network})")
-    results = run_comparison(subject, modes=COMPARE_MODES, speed_deg_s=speed, control_rate_hz=rate,
-                             coefficients=coefficients, net=network, progress=progress)
-    rob = None
-    if robustness:
-        _say("[6/7] robustness: plant mass +-20 %, sensor noise, torque limits, held-out subjects")
-        rob = {mv: run_robustness(subject=subject, mode=mv, speed_deg_s=speed, control_rate_hz=rate,
-                                  coefficients=coefficients, net=network, progress=progress)
-               for mv in robustness_movements(COMPARE_MODES)}
-    stab = stability_report(robot, rate_hz=rate)  # the hybrid's gains, HYBRID_KP and HYBRID_KV (section 3)
-    settings = {"subject": str(subject), "speed_deg_s": speed, "control_rate_hz": rate, "scheme": "implicit",
-                "coefficients": coefficients, "network": network}
-    report = write_report(results, output / "report", rob, settings, stab)
-    _say("[7/7] meshcat replays of the hybrid (self-contained HTML)")
+    return comparison_study(robot, output / "report", modes=COMPARE_MODES, speed_deg_s=speed, control_rate_hz=rate,
+                            coefficients=coefficients, network=network, net=net, robustness=robustness,
+                            progress=progress, before_robustness=lambda: _say(
+                                "[6/7] robustness: plant mass +-20 %, sensor noise, torque limits, held-out subjects"))
+
+
+def _replays(robot: Robot, results: dict, output: Path) -> list[str]:
+    """Step 7: a self-contained meshcat page of the hybrid on each movement; their file names."""
+    from ..view import replay
+
     replays = []
     for mode, by_ctl in results.items():
         r = by_ctl["hybrid"]
         replays.append(replay(robot, r.t, r.q, r.q_ref, html=output / f"replay_hybrid_{mode}.html").name)
-    for mode, by_ctl in results.items():
+    return replays
+
+
+def _print_tables(study) -> None:
+    """Tables 6-7 and the walking rows, and each robustness table."""
+    from .compare import max_error_table
+    from .robustness import robustness_table
+
+    for mode, by_ctl in study.results.items():
         _say(f"\nMaximum |error| (deg), {mode} movement:\n")
         _say(max_error_table(by_ctl, mode))
-    for mv, table in (rob or {}).items():
+    for mv, table in (study.robustness or {}).items():
         _say(f"\nRobustness (worst joint's maximum |error|, deg, {mv.replace('_', ' ')} movement):\n")
         _say(robustness_table(table))
-    summary["comparison"] = {mode: {name: res.metrics() for name, res in by.items()} for mode, by in results.items()}
-    summary["report"] = str(report)
-    summary["replays"] = replays
-    summary["elapsed_s"] = time.perf_counter() - t0
-    (output / "summary.json").write_text(json.dumps(summary, indent=2), encoding="utf-8")
-    _say(f"\nwrote {output}/: subject.urdf, figure4_friction.png, report/report.md (+ figures), "
-         f"{', '.join(replays)}, summary.json in {summary['elapsed_s']:.0f} s")
-    return summary

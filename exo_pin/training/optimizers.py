@@ -9,7 +9,7 @@
   minibatches from the Zarr store chunk by chunk, so the full set (tens of millions of rows)
   is used, not only the paper's tenfold downsample.
 
-Data come through one reader, :class:`~exo_pin.dataset.store.Dataset` (rows, the 70/15/15 split,
+Data come through one reader, :class:`~exo_pin.dataset.reader.Dataset` (rows, the 70/15/15 split,
 shuffled blocks, column ranges). Both optimisers train the caller's network in place (that is
 their purpose) but never change its dtype or device.
 """
@@ -17,22 +17,21 @@ their purpose) but never change its dtype or device.
 from __future__ import annotations
 
 import math
-import os
 import sys
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import torch
 from numpy.typing import NDArray
 
-from ..dataset.store import Dataset
+from ..dataset.reader import Dataset
 from ..errors import ExoPinError
 from ..networks.base import InverseDynamicsModel
 from ..paper import PAPER_SPLIT
+from .history import History, _history_state, _load_state, _restore_history, _save_state
 
-__all__ = ["fit_scalers", "joint_loss_weights", "train_lm", "train_adam", "evaluate", "plot_curves", "History"]
+__all__ = ["fit_scalers", "joint_loss_weights", "train_lm", "train_adam"]
 
 
 def fit_scalers(net: InverseDynamicsModel, ds: Dataset) -> None:
@@ -58,6 +57,25 @@ def joint_loss_weights(net: InverseDynamicsModel, y_sd: NDArray, loss: str = "nm
     their ranges); ``nmse``: each joint's error divided by a torque variance, ``y_sd`` squared
     (N m; training passes the paper grid's, :func:`~exo_pin.training.run.nmse_normaliser`, so
     the loss is the reported NMSE), whatever the scaler. Normalised to mean 1.
+
+    Parameters
+    ----------
+    net : InverseDynamicsModel
+        The network (its output scaling).
+    y_sd : ndarray, shape (n_outputs,)
+        Per joint, the torque SD, N m.
+    loss : {"nmse", "mse"}, optional
+        The loss.
+
+    Returns
+    -------
+    ndarray of float64, shape (n_outputs,)
+        Mean 1 over the joints with a weight (a joint of zero variance gets 0).
+
+    Raises
+    ------
+    ExoPinError
+        An unknown loss.
     """
     if loss == "mse":
         return np.ones(net.n_outputs)
@@ -66,52 +84,6 @@ def joint_loss_weights(net: InverseDynamicsModel, y_sd: NDArray, loss: str = "nm
     var = (np.asarray(y_sd, dtype=np.float64) * net.y_scale.cpu().double().numpy()) ** 2
     w = np.where(var > 0, 1.0 / np.where(var > 0, var, 1.0), 0.0)
     return w / w[w > 0].mean()
-
-
-@dataclass
-class History:
-    """MSE (on scaled outputs) per epoch, as Fig 11 plots it."""
-
-    train: list[float] = field(default_factory=list)
-    val: list[float] = field(default_factory=list)
-    test: list[float] = field(default_factory=list)
-    seconds: list[float] = field(default_factory=list)
-    stop_reason: str = ""
-
-
-def _history_state(hist: History) -> dict:
-    return {"h_train": list(hist.train), "h_val": list(hist.val), "h_test": list(hist.test), "h_seconds": list(hist.seconds)}
-
-
-def _restore_history(hist: History, state: dict) -> None:
-    hist.train, hist.val = list(state["h_train"]), list(state["h_val"])
-    hist.test, hist.seconds = list(state["h_test"]), list(state["h_seconds"])
-
-
-def _save_state(path: str | Path | None, state: dict) -> None:
-    """Write a training state atomically (a kill mid-write leaves the previous one)."""
-    if path is None:
-        return
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".partial")
-    torch.save(state, tmp)
-    os.replace(tmp, path)
-
-
-def _load_state(path: str | Path | None, expect: dict) -> dict | None:
-    """The saved state at ``path`` if it is of the same run (``expect``'s keys equal), else None."""
-    if path is None or not Path(path).is_file():
-        return None
-    try:
-        state = torch.load(path, weights_only=True)
-    except Exception as exc:  # a truncated or foreign file: start again rather than fail
-        print(f"exo-pin: warning: cannot resume from {path} ({type(exc).__name__}); starting again", file=sys.stderr)
-        return None
-    if any(state.get(k) != v for k, v in expect.items()):
-        print(f"exo-pin: warning: {path} is from another run; starting again", file=sys.stderr)
-        return None
-    return state
 
 
 def _mse(net: InverseDynamicsModel, xn: torch.Tensor, yn: torch.Tensor, weights: torch.Tensor | None = None,
@@ -133,9 +105,45 @@ def train_lm(net: InverseDynamicsModel, train: tuple, val: tuple, test: tuple | 
 
     The network must have its scalers set. The iteration runs on a float64 copy of its weights;
     the best-validation weights are copied back in the network's own dtype.
-    ``joint_weights`` (per output) and ``sample_weights`` (per training row) weight the squared
-    errors (:func:`joint_loss_weights`; per-family weights). ``checkpoint``: a file where the
-    state is saved after every epoch and from which a rerun with the same data resumes.
+
+    Parameters
+    ----------
+    net : InverseDynamicsModel
+        A network LM applies to (``lm_applies``: a tanh layer stack), trained in place.
+    train, val : tuple of 2 ndarrays
+        (x, y) in physical units: the training rows and the validation rows (early stopping).
+    test : tuple of 2 ndarrays, optional
+        (x, y) scored every epoch (Fig 11's third curve).
+    epochs : int, optional
+        At most this many epochs.
+    mu : float, optional
+        The initial damping.
+    mu_dec, mu_inc : float, optional
+        The damping's factors after a successful and a failed step.
+    mu_max : float, optional
+        Stop when the damping passes it.
+    max_fail : int, optional
+        Stop after this many epochs without a better validation loss.
+    min_grad : float, optional
+        Stop when the gradient's norm per row falls below it.
+    chunk : int, optional
+        Training rows per Jacobian block (memory bound).
+    progress : bool, optional
+        Print each epoch's losses on stderr.
+    time_limit_s : float, optional
+        Stop after this many seconds (resumed runs' time included).
+    joint_weights : ndarray, shape (n_outputs,), optional
+        Per output, the weight of its squared error (:func:`joint_loss_weights`).
+    sample_weights : ndarray, shape (n_train,), optional
+        Per training row, the weight of its squared errors (per-family weights).
+    checkpoint : str or Path, optional
+        A file where the state is saved after every epoch and from which a rerun with the same
+        data resumes.
+
+    Returns
+    -------
+    History
+        With its ``stop_reason``.
     """
     lm = _LeastSquares(net, train, val, test, joint_weights, sample_weights)
     theta = torch.cat([p.detach().reshape(-1).to(torch.float64) for p in net.parameters()])
@@ -289,7 +297,7 @@ def train_adam(net: InverseDynamicsModel, ds: Dataset, *, epochs: int = 4, batch
     """Adam with a one-cycle cosine schedule over the training split of ``ds``, streamed from the store.
 
     Each epoch reads the store in blocks of ``rows_per_read`` rows in a random order, shuffled
-    within each block (:meth:`~exo_pin.dataset.store.Dataset.blocks`); ``stride`` keeps every n-th
+    within each block (:meth:`~exo_pin.dataset.reader.Dataset.blocks`); ``stride`` keeps every n-th
     row. ``val``/``test`` (in-memory arrays) are scored after each epoch; the best-validation
     weights are kept. Trains in the network's own dtype (float32 is about twice as fast).
     ``joint_weights`` weight each output's squared error (:func:`joint_loss_weights`);
@@ -299,6 +307,44 @@ def train_adam(net: InverseDynamicsModel, ds: Dataset, *, epochs: int = 4, batch
     random generator, history) is saved after every epoch; a rerun resumes from it.
     ``time_limit_s`` counts the time of resumed runs too, and the schedule anneals over it (or over
     the epochs, whichever ends first): two models given the same limit get the same wall time.
+
+    Parameters
+    ----------
+    net : InverseDynamicsModel
+        The network, trained in place (its scalers set).
+    ds : Dataset
+        The training store.
+    epochs : int, optional
+        Passes over the training split.
+    batch_size : int, optional
+        Rows per step.
+    lr : float, optional
+        The schedule's peak learning rate.
+    seed : int, optional
+        Of the split, the shuffling and torch.
+    val, test : tuple of 2 ndarrays, optional
+        (x, y) in physical units, scored after each epoch.
+    stride : int, optional
+        Keep every n-th store row.
+    rows_per_read : int, optional
+        Store rows per block.
+    progress : bool, optional
+        A progress bar on stderr.
+    time_limit_s : float, optional
+        Stop after this many seconds.
+    joint_weights : ndarray, shape (n_outputs,), optional
+        Per output, the weight of its squared error.
+    family_weights : ndarray, optional
+        Per family, the weight of its rows' squared errors.
+    family_stride : ndarray of int, optional
+        Per family, keep every n-th store row.
+    checkpoint : str or Path, optional
+        The state file.
+
+    Returns
+    -------
+    History
+        With its ``stop_reason``.
     """
     rng = np.random.default_rng(seed)
     torch.manual_seed(seed)
@@ -411,46 +457,3 @@ def _adam_block(net: InverseDynamicsModel, opt: torch.optim.Optimizer, xn: torch
         total += float(loss.detach()) * xb.shape[0]
         count += xb.shape[0]
     return step, total, count
-
-
-def evaluate(net: InverseDynamicsModel, x: NDArray, y: NDArray, normaliser: NDArray | None = None) -> dict:
-    """Per-joint RMSE (N m) and normalised MSE on (x, y).
-
-    NMSE divides each joint's MSE by ``normaliser`` (a torque variance per joint, N^2 m^2: the
-    paper grid's test split, :func:`~exo_pin.training.run.nmse_normaliser`), or by the
-    variance of ``y`` itself when none is given (``nmse_by`` says which).
-    """
-    names = net.layout.output_names
-    pred = net.predict(x)
-    err = pred - np.asarray(y, dtype=np.float64)
-    mse = (err ** 2).mean(axis=0)
-    var = np.asarray(y, dtype=np.float64).var(axis=0) if normaliser is None else np.asarray(normaliser, dtype=np.float64)
-    return {
-        "nmse_by": "own variance" if normaliser is None else "reference variance",
-        "n": int(x.shape[0]),
-        "rmse_nm": dict(zip(names, np.sqrt(mse).round(6).tolist())),
-        "nmse": dict(zip(names, np.where(var > 0, mse / np.where(var > 0, var, 1), np.nan).round(6).tolist())),
-    }
-
-
-def plot_curves(hist: History, path, title: str = "Training (Fig 11)") -> None:
-    """Train/validation/test MSE per epoch, log scale, as the paper's Figure 11."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6, 4), constrained_layout=True)
-    for series, label in ((hist.train, "train"), (hist.val, "validation"), (hist.test, "test")):
-        if series and not all(math.isnan(v) for v in series):
-            ax.semilogy(range(len(series)), series, marker="o", ms=3, label=label)
-    if hist.val:
-        best = int(np.nanargmin(hist.val))
-        ax.axvline(best, color="0.5", ls=":", label=f"best validation (epoch {best})")
-    ax.set_xlabel("epoch")
-    ax.set_ylabel("mean squared error (scaled outputs)")
-    ax.set_title(title)
-    ax.grid(alpha=0.3, which="both")
-    ax.legend()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)

@@ -22,7 +22,7 @@ from .run import TrainOptions
 __all__ = ["Recipe", "RECIPES", "TRAINING_SET", "reproduce"]
 
 TRAINING_SET = GenerationConfig.paper(normative_motions=40, gait_motions=20, states=2_000_000, downsample=10)
-"""Both shipped networks' training store: Table 2's grid (1,100 runs), 40 normative and 20 random
+"""The three shipped networks' training store: Table 2's grid (1,100 runs), 40 normative and 20 random
 gait motions per subject, 2,000,000 random states, at the paper's tenfold downsample:
 ``exo-pin generate --grid paper --gait normative:40 --gait random:20 --states 2000000 --downsample 10``."""
 
@@ -31,7 +31,19 @@ GENERATE_COMMAND = "exo-pin generate --grid paper --gait normative:40 --gait ran
 
 @dataclass(frozen=True)
 class Recipe:
-    """A shipped network's data and training options, and the command line equivalent."""
+    """A shipped network's data and training options, and the command line equivalent.
+
+    Parameters
+    ----------
+    name : str
+        The shipped network's name (:data:`~exo_pin.networks.checkpoint.SHIPPED`).
+    data : GenerationConfig
+        Its training store.
+    options : TrainOptions
+        Its training options.
+    train_args : str
+        The same options as ``exo-pin train`` arguments.
+    """
 
     name: str
     data: GenerationConfig
@@ -77,8 +89,31 @@ def reproduce(name: str, work: str | Path, output: str | Path | None = None, wor
               progress: bool = True) -> dict:
     """Run recipe ``name`` in ``work``: the training store, the evaluation sets, the training.
 
-    Every stage resumes: a rerun after an interruption continues where it stopped. Returns the
-    training report with the stages' wall times added.
+    Every stage resumes: a rerun after an interruption continues where it stopped.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`RECIPES` (``paper``, ``wide``, ``lagrangian``).
+    work : str or Path
+        The working folder: ``train.zarr``, ``evalsets`` and, by default, ``model-NAME``.
+    output : str or Path, optional
+        The checkpoint folder instead of ``work/model-NAME``.
+    workers : int, optional
+        Local worker processes of the data stages (default: all cores).
+    progress : bool, optional
+        Show progress bars on stderr.
+
+    Returns
+    -------
+    dict
+        The training report (:func:`~exo_pin.training.run.run_training`) with the stages' wall
+        times added (``reproduce_seconds``).
+
+    Raises
+    ------
+    ExoPinError
+        An unknown recipe, or a stage's bad input (e.g. a store of another configuration in ``work``).
     """
     from ..dataset.evalsets import build_evalsets
     from ..dataset.run import generate

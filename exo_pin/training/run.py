@@ -20,13 +20,15 @@ from pathlib import Path
 
 import torch
 
-from ..dataset.store import open_dataset
+from ..dataset.reader import open_dataset
 from ..errors import ExoPinError
 from ..networks.checkpoint import load, save
 from ..networks.registry import MODELS, build, model_class
 from ..paper import PAPER_HIDDEN
 from ..provenance import package_provenance
-from .optimizers import History, evaluate, fit_scalers, joint_loss_weights, plot_curves, train_adam, train_lm
+from .history import History
+from .metrics import evaluate, plot_curves
+from .optimizers import fit_scalers, joint_loss_weights, train_adam, train_lm
 
 __all__ = ["TrainOptions", "run_training", "nmse_normaliser", "evaluate_checkpoint", "metrics_table"]
 
@@ -42,10 +44,52 @@ LM_MAX_PARAMETERS = 3000
 class TrainOptions:
     """Options of :func:`run_training` (see ``exo-pin train --help``).
 
-    ``optimizer`` None: ``lm`` for the paper's architecture (as the paper), ``adam`` for wider
-    ones. ``adam+lm``: Adam, then LM fine-tuning from its weights (``lm_time_limit_s``).
-    ``family_weights``: loss weight per data family (:data:`~exo_pin.dataset.plan.FAMILIES`);
-    ``family_strides``: keep every n-th row of a family (per-family sampling).
+    Parameters
+    ----------
+    optimizer : {"lm", "adam", "adam+lm"}, optional
+        None: ``lm`` for the paper's architecture (as the paper), ``adam`` for wider ones and
+        the Lagrangian model. ``adam+lm``: Adam, then LM fine-tuning from its weights.
+    epochs : int, optional
+        Epochs (default: LM 1000 with early stopping, Adam 20).
+    lr : float, optional
+        Adam's peak learning rate.
+    batch_size : int, optional
+        Adam's minibatch rows.
+    stride : int, optional
+        Use every n-th row (10: the paper's downsample).
+    lm_samples : int, optional
+        Training rows for LM, drawn from the training split (at least 10).
+    seed : int, optional
+        Of the 70/15/15 split, the samples and the initialisation.
+    time_limit_s : float, optional
+        Stop training (``adam+lm``: Adam) after this many seconds.
+    progress : bool, optional
+        Show progress on stderr.
+    init : str, optional
+        A checkpoint folder to start from (e.g. LM fine-tuning after Adam).
+    model : str, optional
+        The architecture, a key of :data:`~exo_pin.networks.registry.MODELS` (``paper``: the
+        23-21-14-7-7 MLP, the default; ``wide``; ``lagrangian``).
+    hidden : tuple of int, optional
+        Hidden widths instead of the architecture's own.
+    scaler : {"standard", "minmax"}, optional
+        The MLP's input and output scaling.
+    loss : {"nmse", "mse"}, optional
+        ``nmse``: each joint's squared error over its torque variance; ``mse``: on scaled outputs
+        (the paper's).
+    family_weights : tuple of (str, float), optional
+        Loss weight per data family (:data:`~exo_pin.dataset.plan.FAMILIES`).
+    family_strides : tuple of (str, int), optional
+        Keep every n-th row of a family (per-family sampling).
+    lm_epochs : int, optional
+        LM epochs after Adam (``adam+lm``; default 1000, early stopping).
+    lm_time_limit_s : float, optional
+        Stop LM after this many seconds (``adam+lm``).
+
+    Raises
+    ------
+    ExoPinError
+        An unknown optimizer, model, scaler, loss or family, or a value out of range.
     """
 
     optimizer: str | None = None
@@ -105,7 +149,17 @@ class TrainOptions:
 
     def new_network(self, ds) -> torch.nn.Module:
         """A fresh network of these options, its scalers fitted to the data set ``ds``, with the
-        leg's armature (the motors': no subject dependence) for a kind whose M includes it."""
+        leg's armature (the motors': no subject dependence) for a kind whose M includes it.
+
+        Parameters
+        ----------
+        ds : Dataset
+            The training set.
+
+        Returns
+        -------
+        InverseDynamicsModel
+        """
         from ..model import load_subject
         from ..subject import DEFAULT_SUBJECT
 
@@ -122,6 +176,23 @@ def nmse_normaliser(ds, seed: int = 0) -> dict:
     (real walking has no ankle inversion) keeps a meaningful figure. From the rows of ``ds``'s
     ``paper`` family in its test split (seed ``seed``); a store without that family: its whole
     test split (and ``what`` says so).
+
+    Parameters
+    ----------
+    ds : Dataset
+        The training set.
+    seed : int, optional
+        Of the split.
+
+    Returns
+    -------
+    dict
+        ``what``, ``config_sha256`` (the store's) and ``torque_variance`` (per joint, N^2 m^2).
+
+    Raises
+    ------
+    ExoPinError
+        No rows in the test split.
     """
     fams = ds.families()
     sub, what = (ds.select("paper"), "paper grid, test split") if "paper" in fams else (ds, "whole store, test split")
@@ -153,6 +224,31 @@ def run_training(data: str | Path, output: str | Path, opts: TrainOptions = Trai
     Resumable: the optimiser's state is saved after every epoch in ``output/train_state_*.pt``;
     the same command after an interruption continues from there (a state of other options or
     data is ignored, with a warning). A finished run's state is kept, so rerunning it is cheap.
+
+    Parameters
+    ----------
+    data : str or Path
+        The training store.
+    output : str or Path
+        The checkpoint folder (created).
+    opts : TrainOptions, optional
+        The options.
+    evals : dict of str to str or Path, optional
+        More stores to evaluate on, by name.
+
+    Returns
+    -------
+    dict
+        The report the sidecar holds: provenance (``trained_on``, ``parent``, ``package``),
+        ``options``, ``history``, ``train_seconds`` and ``metrics``.
+
+    Raises
+    ------
+    ExoPinError
+        A store that is not a training set or holds no finished runs, or LM asked of a network
+        it cannot fit.
+    CheckpointError
+        (an ``ExoPinError``) An ``init`` checkpoint that cannot be loaded.
     """
     import numpy as np
 
@@ -237,13 +333,39 @@ def _joined(hists: list[History]) -> History:
 def evaluate_checkpoint(model: str | Path | None, stores: dict[str, str | Path], test: str | Path | None = None,
                         seed: int = 0, max_rows: int = EVAL_ROWS, normaliser: str | Path | None = None) -> dict:
     """Per-joint RMSE and NMSE of a checkpoint on data sets: a shipped network's name, a folder, or
-    ``None`` (the shipped paper network; :func:`~exo_pin.networks.checkpoint.load_network`).
+    ``None`` (the default shipped network, :data:`~exo_pin.networks.checkpoint.DEFAULT_NETWORK`:
+    ``lagrangian``; :func:`~exo_pin.networks.checkpoint.load_network`).
 
-    ``test``: a training store, scored on its test split (the split :func:`run_training` held
-    out with the same ``seed``); ``stores``: whole data sets by name (held-out subjects, speeds,
-    gait). At most ``max_rows`` rows of each, drawn at random (seeded). NMSE divides by the
-    paper grid's test-split torque variance: of ``normaliser`` (a store) if given, else the one
+    At most ``max_rows`` rows of each set, drawn at random (seeded). NMSE divides by the paper
+    grid's test-split torque variance: of ``normaliser`` (a store) if given, else the one
     recorded in the checkpoint at training, else (older checkpoints) each set's own variance.
+
+    Parameters
+    ----------
+    model : str, Path or None
+        A shipped network's name, a checkpoint folder, or None (the default network).
+    stores : dict of str to str or Path
+        Whole data sets by name (held-out subjects, speeds, gait).
+    test : str or Path, optional
+        A training store, scored on its test split (the split :func:`run_training` held out with
+        the same ``seed``).
+    seed : int, optional
+        Of the split and of the rows drawn.
+    max_rows : int, optional
+        Rows of each set at most.
+    normaliser : str or Path, optional
+        A store whose paper-grid test split gives the NMSE's variance (:func:`nmse_normaliser`).
+
+    Returns
+    -------
+    dict
+        ``model``, ``sha256`` (the checkpoint's tensors), ``nmse_normaliser`` and ``metrics``
+        (per set, :func:`~exo_pin.training.metrics.evaluate`'s result).
+
+    Raises
+    ------
+    ExoPinError
+        A checkpoint (:class:`~exo_pin.errors.CheckpointError`) or store that cannot be read.
     """
     from ..networks.checkpoint import DEFAULT_NETWORK, load_network
 
@@ -263,7 +385,19 @@ def evaluate_checkpoint(model: str | Path | None, stores: dict[str, str | Path],
 
 
 def metrics_table(metrics: dict, key: str = "nmse") -> str:
-    """A Markdown table of one metric (``nmse`` or ``rmse_nm``) per set and joint."""
+    """A Markdown table of one metric (``nmse`` or ``rmse_nm``) per set and joint.
+
+    Parameters
+    ----------
+    metrics : dict
+        Per set, as :func:`run_training` and :func:`evaluate_checkpoint` give them.
+    key : {"nmse", "rmse_nm"}, optional
+        The metric.
+
+    Returns
+    -------
+    str
+    """
     from ..report import markdown_table
 
     names = list(next(iter(metrics.values()))[key]) if metrics else []

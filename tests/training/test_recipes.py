@@ -6,7 +6,6 @@ import json
 import shlex
 from dataclasses import replace
 
-import numpy as np
 import pytest
 
 from exo_pin.cli import build_parser, generation_config, train_options
@@ -49,16 +48,3 @@ def test_shipped_network_came_from_its_recipe(name):
 @pytest.mark.parametrize("name", sorted(RECIPES))
 def test_reproduce_offers_every_recipe(name):
     assert build_parser().parse_args(["reproduce", name, "--work", "w"]).name == name
-
-
-def test_a_time_limit_anneals_the_schedule_within_it():
-    """With a time budget the cosine reaches its floor when the budget is spent, whatever the epochs say."""
-    from exo_pin.training.optimizers import _cosine_lr
-
-    total, lr = 10_000, 1e-2
-    assert _cosine_lr(10, total, lr) == _cosine_lr(10, total, lr, elapsed=0.0)  # no budget: by steps, unchanged
-    assert _cosine_lr(10, total, lr, elapsed=1.0) == pytest.approx(lr * 1e-4)
-    assert _cosine_lr(10, total, lr, elapsed=0.5) == pytest.approx(_cosine_lr(total // 2, total, lr))
-    assert _cosine_lr(total // 2, total, lr, elapsed=0.1) == _cosine_lr(total // 2, total, lr)  # steps ahead: steps
-    seq = [_cosine_lr(0, total, lr, elapsed=e) for e in np.linspace(0.06, 1, 50)]
-    assert all(a >= b for a, b in zip(seq, seq[1:]))

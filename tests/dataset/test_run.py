@@ -1,4 +1,5 @@
-"""Data generation: contents, determinism, downsampling, labels, resume after a kill, Dask."""
+"""Data generation (exo_pin.dataset.run): determinism, downsampling, labels, resume after a kill or Ctrl-C,
+what it refuses to overwrite, and a Dask cluster."""
 
 from __future__ import annotations
 
@@ -14,74 +15,11 @@ import numpy as np
 import pytest
 
 import exo_pin
-from exo_pin.controllers.ctc import ctc_batch
-from exo_pin.dataset import GenerationConfig, correlation_table, generate, make_plan, open_dataset
-from exo_pin.dataset.stats import correlation_from_moments, run_moments
+from exo_pin.dataset import GenerationConfig, generate, open_dataset
 from exo_pin.motion.movements import paper_motion
 from exo_pin.stack import RobotStack, ideal_torques_batch
 
-SMALL = dict(speeds_deg_s=(90.0, 100.0), heights_in=(60.0, 70.0), weights_lb=(150.0, 200.0, 250.0), subjects_per_task=2)
-
-
-@pytest.fixture(scope="module")
-def small_store(tmp_path_factory):
-    path = tmp_path_factory.mktemp("data") / "small.zarr"
-    summary = generate(GenerationConfig(**SMALL), path, workers=2, progress=False)
-    return path, summary
-
-
-def test_store_contents(small_store):
-    path, summary = small_store
-    ds = open_dataset(path)
-    cfg = GenerationConfig(**SMALL)
-    assert ds.complete and summary["complete"] and summary["runs"] == 2 * 2 * 6 == summary["runs_done"]
-    x, y, run = ds.arrays()
-    assert x.dtype == np.float32 and x.shape == (len(ds), 23) and y.shape == (len(ds), 7)
-    assert not np.isnan(x).any() and not np.isnan(y).any()
-    # Every run appears once, in one contiguous block, of its motion's length.
-    counts = np.bincount(run)
-    assert counts.size == summary["runs"] and np.all(np.diff(run) >= 0)
-    plan = make_plan(cfg)
-    np.testing.assert_array_equal(counts, plan.lengths)
-    # Run 0 is the first motion (sequential 90 deg/s) for the first subject (60 in, 150 lb).
-    tr = paper_motion("sequential", 90.0)
-    rows = run == 0
-    np.testing.assert_allclose(x[rows, :7], tr.q, atol=1e-6)
-    np.testing.assert_allclose(x[rows, 14:21], tr.qdd, rtol=1e-6, atol=1e-6)
-    subject = exo_pin.Subject.from_imperial(60, 150)
-    np.testing.assert_allclose(x[rows, 21:], np.broadcast_to([subject.height_m, subject.mass_kg], (rows.sum(), 2)), rtol=1e-6)
-    # ... and its torques are the CTC closed loop of that subject.
-    leg = exo_pin.load_subject(subject, geometry=False)
-    ref = ctc_batch(RobotStack([leg]), tr).tau[:, 0]
-    np.testing.assert_allclose(y[rows], ref, rtol=1e-5, atol=1e-4)
-    attrs = ds.attrs
-    assert attrs["config"]["labels"] == "ctc" and attrs["package_version"] == exo_pin._version.__version__
-    assert attrs["input_names"][21:] == ["height_m", "mass_kg"] and attrs["paper_samples"] == 43_560_880
-    assert max(summary["max_tracking_error_deg"]) < 0.05 and summary["diverged_runs"] == 0
-
-
-def test_correlation_table_matches_numpy(small_store):
-    path, _ = small_store
-    ds = open_dataset(path)
-    x, y, _ = ds.arrays()
-    corr = np.asarray(ds.attrs["correlation"])
-    expected = np.corrcoef(np.hstack([x, y]).astype(np.float64).T)[:23, 23:]
-    np.testing.assert_allclose(corr, np.nan_to_num(expected), atol=1e-6)
-    table = correlation_table(corr)
-    assert len(table.strip().splitlines()) == 25 and "| q1_d |" in table and "tau7" in table
-
-
-def test_correlation_of_a_constant_column_is_undefined():
-    """One subject: height and mass do not vary, so they have no r (not 1.8e308, not 0)."""
-    rng = np.random.default_rng(0)
-    ref, tau = rng.normal(size=(500, 21)), rng.normal(size=(500, 1, 7))
-    tau[:, 0, 0] += 2 * ref[:, 0]
-    m = run_moments(ref, np.array([[1.778, 77.1]]), tau).sum(axis=0)
-    r = correlation_from_moments(m)
-    assert np.isnan(r[21:]).all() and np.isfinite(r[:21]).all()
-    expected = np.corrcoef(np.hstack([ref, tau[:, 0]]).T)[:21, 21:]
-    np.testing.assert_allclose(r[:21], expected, atol=1e-10)
-    assert "| height_m | n/a |" in correlation_table(r)
+from .conftest import SMALL
 
 
 def test_same_seed_same_dataset(tmp_path):
@@ -120,15 +58,6 @@ def test_resume_refuses_another_configuration(small_store):
     path, _ = small_store
     with pytest.raises(ValueError, match="another configuration"):
         generate(GenerationConfig(**{**SMALL, "downsample": 2}), path, progress=False)
-
-
-def test_bad_configurations():
-    with pytest.raises(ValueError, match="modes: unknown mode"):
-        GenerationConfig(modes=("zigzag",))
-    with pytest.raises(ValueError, match="height_in"):
-        GenerationConfig(heights_in=(10.0,))
-    with pytest.raises(ValueError, match="labels"):
-        GenerationConfig(labels="best")
 
 
 GEN_ARGS = ["--speeds-deg-s", "70,80,90,100", "--heights-in", "60,70", "--weights-lb", "150,200", "--no-progress"]
@@ -287,41 +216,3 @@ def test_ctrl_c_stops_promptly_and_says_how_to_resume(tmp_path):
     assert proc.returncode == 130, err
     assert time.time() - t0 < 15
     assert "run the same command to resume" in err and "Traceback" not in err
-
-
-def test_the_reader_splits_blocks_and_samples_every_row_once(small_store):
-    """Dataset: the three splits partition the rows; shuffled blocks serve each kept row once;
-    load(max_rows) reads a bounded, strided share and draws from every run."""
-    from exo_pin.dataset import SPLITS, split_of
-
-    path, _ = small_store
-    ds = open_dataset(path)
-    x_all, y_all, run = ds.arrays()
-    codes = split_of(ds.rows, seed=3)
-    assert set(np.unique(codes)) == set(SPLITS.values())
-    sizes = {name: ds.load(name, seed=3)[0].shape[0] for name in SPLITS}
-    assert sum(sizes.values()) == len(ds)
-    assert abs(sizes["train"] / len(ds) - 0.70) < 0.02
-    # Shuffled small blocks: the same rows as the training split, each once, not in store order.
-    blocks = list(ds.blocks("train", seed=3, rows_per_read=5000, rng=np.random.default_rng(0)))
-    got = np.concatenate([b[0] for b in blocks])
-    want = x_all[codes == SPLITS["train"]]
-    assert got.shape == want.shape and not np.array_equal(got, want)
-    key = lambda a: a[np.lexsort(a.T[::-1])]  # noqa: E731
-    np.testing.assert_array_equal(key(got), key(want))
-    # A bounded sample: max_rows rows, drawn from every run (the stride spreads it over the store).
-    x, _ = ds.load("test", seed=3, max_rows=500)
-    assert x.shape == (500, 23)
-    subjects = {tuple(r) for r in np.round(x[:, 21:], 4)}
-    assert len(subjects) == 6
-    lo_x, hi_x, lo_y, hi_y = ds.ranges()
-    np.testing.assert_array_equal(lo_x, x_all.min(0))
-    np.testing.assert_array_equal(hi_y, y_all.max(0))
-
-
-def test_a_zarr_group_that_is_not_ours_is_refused(tmp_path):
-    import zarr
-
-    zarr.open_group(str(tmp_path / "other.zarr"), mode="w").attrs["format"] = "something else"
-    with pytest.raises(ValueError, match="not an exo_pin training set"):
-        open_dataset(tmp_path / "other.zarr")

@@ -10,7 +10,6 @@ import pytest
 import torch
 
 from exo_pin.networks.lagrangian import LagrangianNet
-from exo_pin.networks.lagrangian_kernel import FusedLagrangian
 
 SUBJECT = torch.tensor([[1.78, 77.0]], dtype=torch.float64)
 
@@ -150,33 +149,6 @@ def test_fitting_a_known_two_link_arm_recovers_its_mass_matrix():
                           torch.zeros(1, 2, dtype=torch.float64), x[:1, 6:8])["M"][0].detach().numpy()
         errs.append(np.linalg.norm(M_hat - M_true) / np.linalg.norm(M_true))
     assert max(errs) < 0.10, max(errs)
-
-
-def test_the_compiled_single_sample_path_matches_torch(net, rng):
-    fused = FusedLagrangian(net)
-    for _ in range(5):
-        x = np.concatenate([rng.uniform(-2, 2, 7), rng.normal(0, 2, 7), rng.normal(0, 20, 7), [1.7, 90.0]])
-        np.testing.assert_allclose(fused(x), net.predict(x), rtol=0, atol=1e-9)
-    out = np.empty(7)
-    assert fused(x, out) is out
-
-
-def test_checkpoint_round_trip_and_refusal_of_a_tampered_file(net, tmp_path):
-    from exo_pin.errors import CheckpointError
-    from exo_pin.networks.checkpoint import load, save
-
-    save(net, tmp_path / "m", {"note": "test"})
-    back, meta = load(tmp_path / "m")
-    assert meta["architecture"]["kind"] == "lagrangian" and meta["note"] == "test"
-    x = np.concatenate([np.linspace(-1, 1, 21), [1.8, 70.0]])
-    np.testing.assert_allclose(back.predict(x), net.float().predict(x), atol=1e-5)
-    net.double()
-    w = tmp_path / "m" / "model.safetensors"
-    raw = bytearray(w.read_bytes())
-    raw[-3] ^= 0xFF
-    w.write_bytes(bytes(raw))
-    with pytest.raises(CheckpointError, match="does not match the hash"):
-        load(tmp_path / "m")
 
 
 def test_exports_and_the_hybrid_match_the_module(net, robot, tmp_path, rng):

@@ -17,7 +17,7 @@ from exo_pin.controllers.adaptive import (
     pseudo_inertias,
 )
 from exo_pin.model import Robot
-from exo_pin.motion.movements import gait_motion
+from exo_pin.motion.movements import paper_motion, random_motion
 from exo_pin.motion.trajectory import Trajectory
 from exo_pin.simulate import Plant, simulate
 
@@ -133,7 +133,7 @@ def test_adaptation_identifies_a_two_link_arm_on_an_exciting_motion():
 def test_adaptive_stays_bounded_on_fast_gait(robot):
     """gait:4 (800 deg/s, 23,000 deg/s^2): the unnormalised law ran away within 0.05 s; the
     normalised, projected one tracks within 0.5 deg, its estimate consistent and recorded."""
-    traj = gait_motion(4, duration_s=1.0)
+    traj = random_motion(4, duration_s=1.0)
     res = simulate(make_controller("adaptive", robot), Plant(robot, mass_scale=1.2), traj)
     m = res.metrics()
     assert not m["diverged"], m["message"]
@@ -144,7 +144,7 @@ def test_adaptive_stays_bounded_on_fast_gait(robot):
 
 
 def test_adaptive_writes_its_estimate_into_the_time_series(robot, tmp_path):
-    traj = gait_motion(1, duration_s=0.2)
+    traj = random_motion(1, duration_s=0.2)
     res = simulate(make_controller("adaptive", robot), Plant(robot, mass_scale=0.8), traj)
     res.write(tmp_path)
     header = (tmp_path / "timeseries.csv").read_text().splitlines()[0].split(",")
@@ -159,3 +159,29 @@ def test_bad_adaptive_options_are_refused(robot):
                 {"bound": 1.0}, {"lam": 0.0}):
         with pytest.raises(ValueError):
             Adaptive(robot, **bad)
+
+
+def test_adaptive_regressor_times_true_parameters_is_rnea(robot, rng):
+    model, data = robot.model, robot.model.createData()
+    theta = link_parameters(model)
+    for _ in range(5):
+        q = rng.uniform(-1, 1, robot.nv)
+        v, a = rng.normal(size=robot.nv), rng.normal(size=robot.nv)
+        Y = pin.computeJointTorqueRegressor(model, data, q, v, a)
+        np.testing.assert_allclose(Y @ theta + np.asarray(model.armature) * a, pin.rnea(model, data, q, v, a),
+                                   rtol=1e-10, atol=1e-10)
+
+
+def test_adaptation_reduces_the_error_of_a_mismatched_model(robot):
+    """Plant +20 % mass: adaptation cuts the late error 10x without a dead zone; with the default
+    dead zone (5e-3 rad/s on s) the error settles at about dead_zone / Lambda."""
+    plant = Plant(robot, mass_scale=1.2)
+    motion = paper_motion("simultaneous", 100.0)
+    fixed = simulate(make_controller("adaptive", robot, gamma=0.0), plant, motion)
+    exact = simulate(make_controller("adaptive", robot, dead_zone=0.0), plant, motion)
+    default = simulate(make_controller("adaptive", robot), plant, motion)
+    tail = slice(2 * motion.n // 3, None)
+    late = {k: np.abs(r.error[tail]).max() for k, r in (("fixed", fixed), ("exact", exact), ("default", default))}
+    assert late["exact"] < 0.1 * late["fixed"], late
+    assert late["default"] < 0.35 * late["fixed"], late
+    assert late["default"] < 1.5 * 5e-3 / (3000.0 / 250.0), late

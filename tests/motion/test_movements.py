@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from exo_pin.motion.movements import MODES, TABLE2_SPEEDS_DEG_S, gait_motion, paper_motion, paper_motion_duration, rom_limits
+from exo_pin.motion.movements import MODES, TABLE2_SPEEDS_DEG_S, paper_motion, paper_motion_duration, random_motion, rom_limits
 
 
 def central_difference(x, t):
@@ -35,7 +35,7 @@ def test_paper_motion_shape(mode, speed):
     assert tr.duration == pytest.approx(paper_motion_duration(mode, speed), abs=1e-3)
 
 
-@pytest.mark.parametrize("tr", [paper_motion("sequential", 60.0), paper_motion("simultaneous", 100.0), gait_motion(7, 3.0)],
+@pytest.mark.parametrize("tr", [paper_motion("sequential", 60.0), paper_motion("simultaneous", 100.0), random_motion(7, 3.0)],
                          ids=["sequential", "simultaneous", "gait"])
 def test_derivatives_agree_with_finite_differences(tr):
     """Central differences err by at most dt^2/6 max|jerk| (q -> qd) and, across the kinks of
@@ -76,14 +76,14 @@ def test_gait_family():
     lo, hi = rom_limits()
     peaks = []
     for seed in range(8):
-        tr = gait_motion(seed, 4.0)
+        tr = random_motion(seed, 4.0)
         assert np.all(tr.q >= lo) and np.all(tr.q <= hi)
         peaks.append(np.degrees(tr.peak_speed()))
     peaks = np.array(peaks)
     assert peaks[:, 3].max() > 300.0  # knee speeds of several hundred deg/s
     assert peaks.max() <= 800.0 * 1.001  # the cap, checked on a 2049-point period grid
-    np.testing.assert_array_equal(gait_motion(3, 2.0).q, gait_motion(3, 2.0).q)
-    assert not np.allclose(gait_motion(3, 2.0).q, gait_motion(4, 2.0).q)
+    np.testing.assert_array_equal(random_motion(3, 2.0).q, random_motion(3, 2.0).q)
+    assert not np.allclose(random_motion(3, 2.0).q, random_motion(4, 2.0).q)
 
 
 def test_bad_arguments():

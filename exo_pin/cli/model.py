@@ -1,0 +1,103 @@
+"""``exo-pin urdf`` (the subject's URDF) and ``exo-pin inspect`` (a Lagrangian model beside Pinocchio's)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..errors import ExoPinError
+from .options import (
+    FILE,
+    FOLDER,
+    add_network_option,
+    add_subject_options,
+    declare_outputs,
+    load_reference,
+    subject_from_args,
+)
+
+
+def _armature(text: str | None) -> list[float] | None:
+    if text is None:
+        return None
+    try:
+        return [float(x) for x in text.replace(",", " ").split()]
+    except ValueError:
+        raise ExoPinError(f"--armature: expected one number or seven, got {text!r}") from None
+
+
+def cmd_urdf(args: argparse.Namespace) -> int:
+    """The subject's URDF (Table 1, eqs 15-35), to stdout or ``--output``."""
+    from ..anthropometry import compute_anthropometry, resolve_coefficients
+    from ..template import render_urdf
+
+    subject = subject_from_args(args)
+    coefficients = resolve_coefficients(args.coefficients)
+    compute_anthropometry(subject, coefficients)  # physical segments, checked before a URDF is written
+    urdf = render_urdf(subject, coefficients, _armature(args.armature))
+    if args.output in (None, "-"):
+        sys.stdout.write(urdf)
+    else:
+        out = Path(args.output)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(urdf, encoding="utf-8")
+        print(f"wrote {out} ({subject}, coefficients {args.coefficients})", file=sys.stderr)
+    return 0
+
+
+def cmd_inspect(args: argparse.Namespace) -> int:
+    """The learned M, gravity and friction of a Lagrangian model beside Pinocchio's for a subject."""
+    from ..model import load_subject
+    from ..networks import inspect_network, load_network
+
+    net, _ = load_network(args.network)
+    if not net.separates_terms:
+        raise ExoPinError(f"--network: {args.network} is not a Lagrangian model (its M, gravity and friction are not "
+                          "separate terms); train one with `exo-pin train --model lagrangian`")
+    subject = subject_from_args(args)
+    robot = load_subject(subject, args.coefficients, geometry=False)
+    trajectory = load_reference(args.trajectory, 1000.0, subject)
+    out = Path(args.output)
+    s = inspect_network(net, robot, trajectory, out, {"network": str(args.network), "subject": str(subject),
+                                                     "trajectory": args.trajectory})
+    figs = s["figures"]
+    print(f"M, relative Frobenius error along {args.trajectory}: median {s['mass_matrix_relative_error']['median']:.3g}, "
+          f"max {s['mass_matrix_relative_error']['max']:.3g}")
+    print("gravity, RMS error / RMS (N m): " + ", ".join(
+        f"q{j + 1} {e:.3g}/{r:.3g}" for j, (e, r) in enumerate(zip(s["gravity_rms_error_nm"], s["gravity_rms_nm"]))))
+    print("friction, Coulomb torque learned / model (N m): " + ", ".join(
+        f"q{j + 1} {a:.3g}/{b:.3g}" for j, (a, b) in enumerate(zip(s["friction_learned"]["coulomb_torque"],
+                                                                   (s["friction_model"] or {}).get("coulomb_torque",
+                                                                                                   [0.0] * 7)))))
+    print(f"wrote {out}/inspect.json and {', '.join(figs)}", file=sys.stderr)
+    return 0
+
+
+def register_urdf(sub) -> None:
+    p = sub.add_parser("urdf", help="write a subject's URDF",
+                       description="Render the subject's leg URDF from urdf/exo_leg.urdf.xacro.")
+    add_subject_options(p)
+    p.add_argument("--armature", metavar="KGM2",
+                   help="reflected rotor inertia, kg m^2: one value or seven (default leg.yaml: 0.01)")
+    p.add_argument("--output", "-o", metavar="FILE", help="output file (default stdout)")
+    declare_outputs(p, output=FILE)
+    p.set_defaults(func=cmd_urdf)
+
+
+def register_inspect(sub) -> None:
+    p = sub.add_parser("inspect", help="a Lagrangian model's learned M, gravity and friction beside Pinocchio's",
+                       description="Plot and print a Lagrangian model's mass matrix (eigenvalues along a motion), gravity "
+                                   "torques and friction curves beside the subject's Pinocchio model and eqs 41-43.")
+    add_network_option(p, shipped=("lagrangian",), default="lagrangian",
+                       help="the shipped Lagrangian model (default) or a checkpoint of `exo-pin train --model lagrangian`")
+    add_subject_options(p)
+    p.add_argument("--trajectory", default="walking:slow", metavar="SPEC",
+                   help="the motion along which M and gravity are compared (default walking:slow)")
+    p.add_argument("--output", "-o", required=True, metavar="DIR")
+    declare_outputs(p, output=FOLDER)
+    p.set_defaults(func=cmd_inspect)
+
+
+COMMANDS = {"urdf": register_urdf, "inspect": register_inspect}
+"""The commands of this module, by name, with the function that registers each."""

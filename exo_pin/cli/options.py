@@ -1,0 +1,275 @@
+"""What the ``exo-pin`` commands share: argparse types, the one-line parser, the shared options.
+
+Each shared option is declared here once: the subject (:func:`add_subject_options`, with
+``--coefficients``, :func:`add_coefficients_option`), ``--network`` (:func:`add_network_option`)
+and the outputs a command declares when it registers (:func:`declare_outputs`), which
+:func:`check_outputs` checks before any work starts (``docs/conventions.md``, command line).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import tempfile
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from ..controllers import CONTROLLERS
+from ..errors import ExoPinError, UsageError
+from ..resources import COEFFICIENT_SETS
+from ..subject import Subject
+
+CONTROLLER_NAMES = tuple(CONTROLLERS)
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (:class:`~exo_pin.errors.UsageError`), no usage dump."""
+
+    def error(self, message: str) -> None:
+        raise UsageError(f"{self.prog}: error: {message}")
+
+
+# ---------------------------------------------------------------- argparse types
+def number(text: str, lo: float, lo_open: bool, what: str) -> float:
+    """A finite number at or above ``lo`` (above it if ``lo_open``); ``what`` words the error."""
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+    if not math.isfinite(x) or x < lo or (lo_open and x == lo):
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
+    return x
+
+
+def positive(text: str) -> float:
+    """A finite number above zero (rates, scales, durations, speeds)."""
+    return number(text, 0.0, True, "a positive finite number")
+
+
+def non_negative(text: str) -> float:
+    """A finite number at or above zero (noise levels)."""
+    return number(text, 0.0, False, "a finite number >= 0")
+
+
+def count(text: str, lo: int) -> int:
+    """A whole number at or above ``lo``."""
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= {lo}, got {text!r}") from None
+    if n < lo:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= {lo}, got {text!r}")
+    return n
+
+
+def count0(text: str) -> int:
+    """A whole number >= 0 (seeds, optional counts)."""
+    return count(text, 0)
+
+
+def count1(text: str) -> int:
+    """A whole number >= 1 (workers, epochs, sizes)."""
+    return count(text, 1)
+
+
+def name_list(text: str) -> tuple[str, ...]:
+    """Comma- or space-separated names."""
+    return tuple(x for x in text.replace(",", " ").split() if x)
+
+
+def float_list(text: str) -> tuple[float, ...]:
+    """A comma-separated list of distinct finite numbers (a grid axis: a duplicate would run twice)."""
+    try:
+        values = tuple(float(x) for x in text.replace(",", " ").split())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
+    if not values:
+        raise argparse.ArgumentTypeError("expected at least one number")
+    if not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"expected finite numbers, got {text!r}")
+    dupes = sorted({v for v in values if values.count(v) > 1})
+    if dupes:
+        raise argparse.ArgumentTypeError(f"{', '.join(f'{v:g}' for v in dupes)} given more than once")
+    return values
+
+
+def subject_pairs(text: str) -> tuple[tuple[float, float], ...]:
+    """``HEIGHT_IN:WEIGHT_LB`` pairs, comma-separated."""
+    out = []
+    for item in name_list(text):
+        h, sep, w = item.partition(":")
+        if not sep:
+            raise argparse.ArgumentTypeError(f"expected HEIGHT_IN:WEIGHT_LB pairs, got {item!r}")
+        out.append((positive(h), positive(w)))
+    if not out:
+        raise argparse.ArgumentTypeError("empty list")
+    return tuple(out)
+
+
+def gait_family(text: str) -> tuple[str, int]:
+    """``normative:N`` or ``random:N``: a walking family and its motion count."""
+    family, sep, n = text.partition(":")
+    if family not in ("normative", "random") or not sep:
+        raise argparse.ArgumentTypeError(f"expected normative:N or random:N, got {text!r}")
+    return family, count0(n)
+
+
+def per_family(value: Callable[[str], float], what: str) -> Callable[[str], tuple[str, float]]:
+    """An argparse type for ``FAMILY=VALUE``, the value read by ``value`` (``what`` names it in errors)."""
+    def parse(text: str) -> tuple[str, float]:
+        from ..dataset.plan import FAMILIES
+
+        fam, sep, v = text.partition("=")
+        if fam not in FAMILIES or not sep:
+            raise argparse.ArgumentTypeError(f"expected FAMILY={what} with FAMILY one of {', '.join(FAMILIES)}, got {text!r}")
+        return fam, value(v)
+
+    return parse
+
+
+family_weight = per_family(non_negative, "WEIGHT")
+family_stride = per_family(count1, "N")
+
+
+def layer_sizes(text: str) -> tuple[int, ...]:
+    """Hidden layer sizes, such as ``128,128``."""
+    sizes = tuple(count1(x) for x in name_list(text))
+    if not sizes:
+        raise argparse.ArgumentTypeError("expected layer sizes such as 128,128")
+    return sizes
+
+
+def names_of(text: str, allowed: Sequence[str], option: str) -> list[str]:
+    """The comma-separated names of ``text``, each one of ``allowed`` (else bad input naming ``option``)."""
+    names = [x.strip() for x in text.split(",") if x.strip()]
+    bad = [x for x in names if x not in allowed]
+    if bad or not names:
+        raise ExoPinError(f"{option}: unknown {', '.join(bad) or 'empty list'}; choose from {', '.join(allowed)}")
+    return names
+
+
+# ---------------------------------------------------------------- the subject
+def add_coefficients_option(p, metavar: str | None = None, help: str | None = None) -> None:
+    """``--coefficients`` (default ``paper``) on ``p``, a parser or an argument group."""
+    p.add_argument("--coefficients", default="paper", help=help, **({"metavar": metavar} if metavar else {}))
+
+
+def add_subject_options(p: argparse.ArgumentParser) -> None:
+    """``--height-in/--height-m``, ``--weight-lb/--mass-kg`` (default 70 in, 170 lb) and ``--coefficients``."""
+    g = p.add_argument_group("subject (default 70 in, 170 lb)")
+    h = g.add_mutually_exclusive_group()
+    h.add_argument("--height-in", type=float, metavar="IN", help="height, inches (paper units)")
+    h.add_argument("--height-m", type=float, metavar="M", help="height, metres")
+    w = g.add_mutually_exclusive_group()
+    w.add_argument("--weight-lb", type=float, metavar="LB", help="weight, pounds (paper units)")
+    w.add_argument("--mass-kg", type=float, metavar="KG", help="body mass, kilograms")
+    add_coefficients_option(g, "SET", f"anthropometric coefficient set: {', '.join(COEFFICIENT_SETS)} or a .yaml path "
+                                      "(default paper)")
+
+
+def subject_given(args: argparse.Namespace) -> bool:
+    """Whether any of the subject's height or weight options was given."""
+    return any(getattr(args, k) is not None for k in ("height_in", "height_m", "weight_lb", "mass_kg"))
+
+
+def subject_from_args(args: argparse.Namespace) -> Subject:
+    """The subject the options describe; ``ValueError`` names the offending option."""
+    return Subject.from_options(args.height_in, args.weight_lb, args.height_m, args.mass_kg)
+
+
+# ---------------------------------------------------------------- the network
+HYBRID_NETWORK_HELP = ("the hybrid's network: a shipped one ({shipped}; default {default}) or a checkpoint folder "
+                       "written by `exo-pin train`")
+
+
+def add_network_option(p: argparse.ArgumentParser, shipped: Sequence[str] | None = None, default: str | None = None,
+                       help: str = HYBRID_NETWORK_HELP) -> None:
+    """``--network NAME|DIR``: a shipped network (default all of :data:`~exo_pin.networks.checkpoint.SHIPPED`) or a
+    checkpoint folder; ``help``'s ``{shipped}`` and ``{default}`` are filled in."""
+    from ..networks.checkpoint import DEFAULT_NETWORK, SHIPPED
+
+    shipped = tuple(SHIPPED if shipped is None else shipped)
+    default = DEFAULT_NETWORK if default is None else default
+    p.add_argument("--network", default=default, metavar="|".join(shipped) + "|DIR",
+                   help=help.format(shipped=", ".join(shipped), default=default))
+
+
+def network_from_args(args: argparse.Namespace):
+    """``--network``, resolved now (a missing folder or a damaged checkpoint is bad input, before any run)."""
+    from ..networks import resolve
+
+    return resolve(args.network)
+
+
+def load_reference(spec: str, rate_hz: float, subject: Subject | None = None, check_limits: bool = True):
+    """``--trajectory``'s trajectory: :func:`exo_pin.motion.spec.reference_from_spec` (a CSV path,
+    ``paper:MODE:SPEED`` or ``random:SEED[:SECONDS]``), its messages naming the option."""
+    from ..motion.spec import reference_from_spec
+
+    return reference_from_spec(spec, rate_hz, what="--trajectory", subject=subject, check_limits=check_limits)
+
+
+# ---------------------------------------------------------------- outputs
+def output_dir(path: str | Path, option: str = "--output") -> Path:
+    """Make sure ``path`` is (or can become) a folder we can write into, before any work starts."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise ExoPinError(f"{option}: {p} exists and is not a folder")
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=p):
+            pass
+    except OSError as exc:
+        raise ExoPinError(f"{option}: cannot write into {p}: {exc.strerror or exc}") from None
+    return p
+
+
+def output_file(path: str | Path, option: str = "--output") -> Path:
+    """Make sure ``path`` can be written as a file (its folder made if need be), before any work."""
+    p = Path(path)
+    if p.is_dir():
+        raise ExoPinError(f"{option}: {p} is a folder; give a file name")
+    output_dir(p.parent if str(p.parent) else Path("."), option)
+    return p
+
+
+def output_store(path: str | Path, option: str = "--output") -> Path:
+    """Make sure ``path`` is one of our stores or can become one: never a folder of other files."""
+    from ..dataset.store import check_new_store, is_store
+
+    p = Path(path)
+    if not is_store(p):
+        check_new_store(p)  # never overwrite a folder that is not one of our stores
+    output_dir(p.parent if str(p.parent) else Path("."), option)
+    return p
+
+
+def _unless(absent: tuple, check: Callable[[str, str], Path]) -> Callable[[str | None, str], None]:
+    def checked(value: str | None, option: str) -> None:
+        if value not in absent:
+            check(value, option)
+
+    return checked
+
+
+FOLDER = _unless((None, "-"), output_dir)
+"""An output folder (``--output DIR``)."""
+FILE = _unless((None, "-"), output_file)
+"""An output file, or ``-``: stdout."""
+STORE = _unless((None, "-"), output_store)
+"""A training store: ours, or a new one."""
+PAGE = _unless((None, ""), output_file)
+"""An HTML page (``--html``; empty: the command's default)."""
+
+
+def declare_outputs(p: argparse.ArgumentParser, **checks: Callable[[str | None, str], None]) -> None:
+    """Declare what ``p``'s options ``DEST=CHECK`` write (:data:`FOLDER`, :data:`FILE`, :data:`STORE`,
+    :data:`PAGE`), for :func:`check_outputs`, in this order."""
+    p.set_defaults(outputs=tuple(checks.items()))
+
+
+def check_outputs(args: argparse.Namespace) -> None:
+    """Check the outputs the command declared, in order: a file-system fault is bad input found before
+    any work (not after a simulation), its message naming the option (``--DEST``)."""
+    for dest, check in getattr(args, "outputs", ()):
+        check(getattr(args, dest), f"--{dest}")

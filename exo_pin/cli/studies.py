@@ -1,0 +1,191 @@
+"""``exo-pin compare``, ``anova``, ``bench`` and ``demo``: thin handlers over :mod:`exo_pin.studies`."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from ..errors import ExoPinError
+from ..paper import TABLE2_MODES
+from ..subject import Subject
+from .options import (
+    CONTROLLER_NAMES,
+    FOLDER,
+    add_coefficients_option,
+    add_network_option,
+    add_subject_options,
+    declare_outputs,
+    float_list,
+    names_of,
+    network_from_args,
+    positive,
+    subject_from_args,
+)
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    """The comparison study into ``--output``; its tables on stdout; status 1 if a run diverged."""
+    from ..model import load_subject
+    from ..motion.spec import reference_from_spec
+    from ..studies.compare import COMPARE_MODES, comparison_study, max_error_table
+    from ..studies.robustness import Scenario, robustness_table
+
+    subject = subject_from_args(args)
+    controllers = names_of(args.controllers, CONTROLLER_NAMES, "--controllers")
+    modes = names_of(args.modes, COMPARE_MODES, "--modes")
+    network = network_from_args(args) if "hybrid" in controllers else None
+    if not args.speed > 0:
+        raise ExoPinError(f"--speed: must be positive, got {args.speed:g}")
+    extra = [Scenario(f"file:{Path(f).stem}" if ":" not in f else f, f"trajectory {f}",
+                      trajectory=reference_from_spec(f, args.control_rate, what="--trajectory", subject=subject))
+             for f in args.trajectory or []]
+    print(f"compare: {len(controllers)} controllers x {len(modes)} movements at {args.speed:g} deg/s, {subject}, "
+          f"{args.scheme} at {args.control_rate:g} Hz", file=sys.stderr)
+    study = comparison_study(load_subject(subject, args.coefficients, geometry=False), args.output, controllers, modes,
+                             args.speed, args.control_rate, args.scheme, coefficients=args.coefficients,
+                             network=args.network, net=network, robustness=not args.no_robustness,
+                             extra_scenarios=extra, walking_seconds=args.walking_seconds, plots=not args.no_plots,
+                             progress=not args.no_progress)
+    for mode, by_ctl in study.results.items():
+        print(f"\nMaximum |error| (deg), {mode} movement:\n")
+        print(max_error_table(by_ctl, mode))
+    for mv, rob in (study.robustness or {}).items():
+        print(f"\nRobustness, {mv} movement (worst joint's maximum |error|, deg):\n")
+        print(robustness_table(rob))
+    print(f"\nwrote {study.report}", file=sys.stderr)
+    return 1 if study.diverged else 0
+
+
+def cmd_anova(args: argparse.Namespace) -> int:
+    """Tables 4-5 and the two-way table: ``anova.md`` (also on stdout) and ``anova.json``."""
+    from ..paper import TABLE2_HEIGHTS_IN, TABLE2_WEIGHTS_LB
+    from ..studies.anova import anova_tables, write_report
+
+    heights = args.heights_in or list(TABLE2_HEIGHTS_IN)
+    weights = args.weights_lb or list(TABLE2_WEIGHTS_LB)
+    if len(heights) < 2 or len(weights) < 2:
+        raise ExoPinError("--heights-in, --weights-lb: need at least two levels each")
+    for h in heights:
+        for w in weights:
+            Subject.from_imperial(h, w)  # refuse subjects outside the model's envelope up front
+    print(f"anova: {args.controller}, {len(heights)} heights x {len(weights)} weights, {args.mode} at {args.speed:g} deg/s",
+          file=sys.stderr)
+    t = anova_tables(heights, weights, args.fixed_height_in, args.fixed_weight_lb, controller=args.controller,
+                     mode=args.mode, speed_deg_s=args.speed, coefficients=args.coefficients,
+                     progress=not args.no_progress, net=network_from_args(args) if args.controller == "hybrid" else None)
+    print(write_report(t, args.output, args.controller, args.mode, args.speed))
+    print(f"wrote {Path(args.output)}/anova.md and anova.json", file=sys.stderr)
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    """The timings: ``bench.json`` and ``bench.md`` (also on stdout)."""
+    from ..studies.bench import format_bench, run_bench
+
+    print("bench: timing the dynamics and the network side by side (one process)", file=sys.stderr)
+    res = run_bench(quick=args.quick, progress=not args.no_progress)
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "bench.json").write_text(json.dumps(res, indent=1), encoding="utf-8")
+    text = format_bench(res)
+    (out / "bench.md").write_text(text, encoding="utf-8")
+    print(text)
+    print(f"wrote {out}/bench.json and bench.md", file=sys.stderr)
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    """The demo (:func:`exo_pin.studies.demo.run_demo`) into ``--output``."""
+    from ..studies.demo import run_demo
+
+    subject = subject_from_args(args)
+    run_demo(subject, args.coefficients, Path(args.output), robustness=not args.no_robustness,
+             progress=not args.no_progress, network=args.network, net=network_from_args(args))
+    return 0
+
+
+def register_compare(sub) -> None:
+    from ..motion.movements import DEFAULT_SPEED_DEG_S
+    from ..simulate import SCHEMES
+
+    p = sub.add_parser("compare", help="every controller on the paper's motions and on walking: Tables 6-7, Figs 14-28, "
+                                       "robustness",
+                       description="Run every controller on the sequential and simultaneous movements and on normative "
+                                   "walking (slow and fast classes) under one plant, rate and integrator; write Tables 6-7 "
+                                   "beside the paper's, the walking rows, figures and report.md.")
+    add_subject_options(p)
+    p.add_argument("--output", "-o", required=True, metavar="DIR")
+    p.add_argument("--controllers", default=",".join(CONTROLLER_NAMES), metavar="LIST")
+    p.add_argument("--modes", default="sequential,simultaneous,walking", metavar="LIST",
+                   help="movements: sequential, simultaneous (Fig 10, Tables 6-7), walking (normative slow and fast "
+                        "classes); default all three")
+    p.add_argument("--speed", type=positive, default=DEFAULT_SPEED_DEG_S, metavar="DEG_S",
+                   help="joint speed of the movements (default 100, Table 2's fastest; the paper does not say)")
+    p.add_argument("--control-rate", type=positive, default=1000.0, metavar="HZ")
+    p.add_argument("--scheme", default="implicit", choices=SCHEMES)
+    p.add_argument("--walking-seconds", type=positive, default=5.0, metavar="S",
+                   help="length of the walking runs, in the comparison and its robustness tables (default 5)")
+    p.add_argument("--trajectory", action="append", metavar="SPEC",
+                   help="add a trajectory (a CSV, paper:MODE:SPEED or random:SEED[:S]) to the robustness table; repeatable")
+    p.add_argument("--no-robustness", action="store_true",
+                   help="skip the robustness tables (mass +-20 %%, sensor noise, torque limits, held-out subjects, on "
+                        "the simultaneous movement and, when walking is compared, on both walking classes)")
+    p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--no-progress", action="store_true")
+    add_network_option(p)
+    declare_outputs(p, output=FOLDER)
+    p.set_defaults(func=cmd_compare)
+
+
+def register_anova(sub) -> None:
+    from ..motion.movements import DEFAULT_SPEED_DEG_S
+    from ..subject import DEFAULT_HEIGHT_IN, DEFAULT_WEIGHT_LB
+
+    p = sub.add_parser("anova", help="ANOVA of tracking error across subjects: Tables 4-5 and a two-way table",
+                       description="One-way ANOVA across weights (height fixed) and heights (weight fixed), "
+                                   "and a two-way ANOVA with interaction, of a controller's tracking error.")
+    p.add_argument("--output", "-o", required=True, metavar="DIR")
+    p.add_argument("--controller", default="hybrid", choices=CONTROLLER_NAMES)
+    p.add_argument("--heights-in", type=float_list, metavar="LIST", help="default Table 2's heights")
+    p.add_argument("--weights-lb", type=float_list, metavar="LIST", help="default Table 2's weights")
+    p.add_argument("--fixed-height-in", type=positive, default=DEFAULT_HEIGHT_IN, metavar="IN",
+                   help="height of Table 4 (nearest level)")
+    p.add_argument("--fixed-weight-lb", type=positive, default=DEFAULT_WEIGHT_LB, metavar="LB",
+                   help="weight of Table 5 (nearest level)")
+    p.add_argument("--mode", default="simultaneous", choices=TABLE2_MODES)
+    p.add_argument("--speed", type=positive, default=DEFAULT_SPEED_DEG_S, metavar="DEG_S")
+    add_coefficients_option(p)
+    p.add_argument("--no-progress", action="store_true")
+    add_network_option(p)
+    declare_outputs(p, output=FOLDER)
+    p.set_defaults(func=cmd_anova)
+
+
+def register_bench(sub) -> None:
+    p = sub.add_parser("bench", help="time RNEA, CTC and hybrid ticks and the network's inference paths",
+                       description="Per-tick and batched costs of the dynamics and of the network, on the leg and the "
+                                   "Panda, measured side by side in one process; writes bench.json and bench.md.")
+    p.add_argument("--output", "-o", required=True, metavar="DIR")
+    p.add_argument("--quick", action="store_true", help="fewer batch sizes (1, 256, 4096) and shorter throughput runs")
+    p.add_argument("--no-progress", action="store_true")
+    declare_outputs(p, output=FOLDER)
+    p.set_defaults(func=cmd_bench)
+
+
+def register_demo(sub) -> None:
+    p = sub.add_parser("demo", help="the model, the comparison and replays on one subject",
+                       description="On the default subject with the shipped network: the model, the controller comparison "
+                                   "(Tables 6-7, Figs 14-28), robustness, stability, and meshcat replays, in one folder.")
+    add_subject_options(p)
+    p.add_argument("--output", "-o", default="exo-pin-demo", metavar="DIR", help="output folder (default exo-pin-demo)")
+    p.add_argument("--no-robustness", action="store_true", help="skip the robustness table (about a minute)")
+    p.add_argument("--no-progress", action="store_true")
+    add_network_option(p)
+    declare_outputs(p, output=FOLDER)
+    p.set_defaults(func=cmd_demo)
+
+
+COMMANDS = {"compare": register_compare, "anova": register_anova, "bench": register_bench, "demo": register_demo}
+"""The commands of this module, by name, with the function that registers each."""

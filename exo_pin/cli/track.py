@@ -1,0 +1,124 @@
+"""``exo-pin track``: one closed-loop run of a controller on a trajectory."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from .options import (
+    CONTROLLER_NAMES,
+    FOLDER,
+    add_network_option,
+    add_subject_options,
+    count0,
+    declare_outputs,
+    load_reference,
+    network_from_args,
+    non_negative,
+    positive,
+    subject_from_args,
+)
+
+
+def limit_messages(report: dict) -> list[str]:
+    """The stderr lines of ``track --limits warn|clip``: one per joint outside the range (warn) or changed (clip)."""
+    lines = []
+    for key, j in report["joints"].items():
+        which = {"upper": "its upper limit", "lower": "its lower limit", "both": "its limits"}[j["limit"]]
+        joint = f"{key} ({j['name']}, range of motion {j['lower_deg']:g} .. {j['upper_deg']:g} deg)"
+        share = f"{j['samples']} samples ({100 * j['fraction']:.1f} % of the reference, {j['duration_s']:.3g} s)"
+        if report["mode"] == "warn":
+            lines.append(f"exo-pin: warning: {joint}: the reference goes up to {j['max_excess_deg']:.2f} deg beyond "
+                         f"{which} for {share}; tracked as given (--limits warn)")
+        elif report["mode"] == "clip":
+            lines.append(f"exo-pin: {joint}: the reference, up to {j['max_excess_deg']:.2f} deg beyond {which}, was "
+                         f"saturated smoothly inside the range: cut by up to {j['max_cut_deg']:.2f} deg, {share} "
+                         f"changed (--limits clip)")
+    return lines
+
+
+def _print_warnings(category, check) -> None:
+    """Run ``check()`` and print each ``category`` warning it raises as an ``exo-pin: warning:`` line."""
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", category)
+        check()
+    for w in caught:
+        print(f"exo-pin: warning: {w.message}", file=sys.stderr)
+
+
+def cmd_track(args: argparse.Namespace) -> int:
+    """One run: ``metrics.json`` and ``timeseries.csv``; status 1 if it diverged."""
+    from ..controllers import make_controller
+    from ..errors import SingularityWarning
+    from ..model import load_subject, warn_near_singularity
+    from ..motion.limits import apply_limits
+    from ..simulate import Plant, simulate
+
+    subject = subject_from_args(args)
+    robot = load_subject(subject, args.coefficients, geometry=False)
+    opts = {"net": network_from_args(args)} if args.controller == "hybrid" else {}
+    controller = make_controller(args.controller, robot, control_rate_hz=args.control_rate, **opts)
+    trajectory = load_reference(args.trajectory, args.control_rate, subject, check_limits=args.limits == "refuse")
+    trajectory, limits_report = apply_limits(trajectory, args.limits)
+    for line in limit_messages(limits_report):
+        print(line, file=sys.stderr)
+    _print_warnings(SingularityWarning,
+                    lambda: warn_near_singularity(trajectory.q, what=f"trajectory {trajectory.name or args.trajectory}"))
+    if args.scheme == "zoh" and args.controller in ("hybrid", "pd", "pd_gravity"):
+        from ..errors import SampledStabilityWarning
+        from ..paper import HYBRID_KP, HYBRID_KV
+        from ..stability import check_control_rate
+
+        _print_warnings(SampledStabilityWarning, lambda: check_control_rate(robot, args.control_rate, HYBRID_KP, HYBRID_KV))
+    plant = Plant(robot, mass_scale=args.mass_scale, torque_limit=args.torque_limits or None,
+                  noise_q=args.noise_q, noise_v=args.noise_v, seed=args.seed)
+    print(f"track: {args.controller} on {trajectory.name or args.trajectory} ({trajectory.duration:.2f} s), "
+          f"{subject}, {args.scheme} at {args.control_rate:g} Hz", file=sys.stderr)
+    result = simulate(controller, plant, trajectory, scheme=args.scheme, control_rate_hz=args.control_rate)
+    out = result.write(args.output, extra={"reference_limits": limits_report})  # what --limits did to the reference
+    metrics = result.metrics()
+    print(json.dumps({k: metrics[k] for k in ("max_abs_error_deg", "rms_error_deg", "peak_abs_torque_nm",
+                                               "reference_ideal_peak_nm", "mean_tick_us", "diverged")}, indent=1))
+    if result.diverged:
+        print(f"exo-pin: {result.message}", file=sys.stderr)
+    print(f"wrote {out}/metrics.json and timeseries.csv", file=sys.stderr)
+    return 1 if result.diverged else 0
+
+
+def register_track(sub) -> None:
+    from ..motion.limits import LIMIT_MODES
+    from ..simulate import SCHEMES
+
+    p = sub.add_parser("track", help="run one controller on one trajectory",
+                       description="Closed-loop simulation of a controller on a trajectory; "
+                                   "writes metrics.json and timeseries.csv.")
+    p.add_argument("--controller", required=True, choices=CONTROLLER_NAMES,
+                   help="controller (gains: the comparison's common tuning, exo_pin.controllers.tuning)")
+    p.add_argument("--trajectory", required=True, metavar="FILE.csv|paper:MODE:SPEED|random:SEED[:S]|walking:CLASS_OR_SPEED[:S]",
+                   help="a trajectory CSV (docs/conventions.md) or a built-in motion: a paper movement, a random gait "
+                        "motion, or normative walking at a class (slow, fast) or a speed in m/s")
+    add_subject_options(p)
+    p.add_argument("--output", "-o", required=True, metavar="DIR")
+    p.add_argument("--control-rate", type=positive, default=1000.0, metavar="HZ", help="control rate (default 1000)")
+    p.add_argument("--scheme", default="implicit", choices=SCHEMES,
+                   help="integration scheme (default implicit: the continuous-time loop; zoh: sampled control)")
+    p.add_argument("--mass-scale", type=positive, default=1.0, help="plant masses and inertias relative to the model")
+    p.add_argument("--noise-q", type=non_negative, default=0.0, metavar="RAD", help="position sensor noise, std")
+    p.add_argument("--noise-v", type=non_negative, default=0.0, metavar="RAD_S", help="velocity sensor noise, std")
+    p.add_argument("--torque-limits", action="store_true", help="saturate at the URDF's effort limits")
+    p.add_argument("--limits", default="refuse", choices=LIMIT_MODES,
+                   help="a reference outside the range of motion: refuse (default) a file more than 10 deg beyond it; "
+                        "warn: track it as given, one warning per joint outside (how far, how long); clip: saturate it "
+                        "smoothly inside the range (velocities and accelerations by the chain rule) and report the cut "
+                        "on stderr and in metrics.json")
+    p.add_argument("--seed", type=count0, default=0, help="seed of the sensor noise")
+    add_network_option(p)
+    declare_outputs(p, output=FOLDER)
+    p.set_defaults(func=cmd_track)
+
+
+COMMANDS = {"track": register_track}
+"""The commands of this module, by name, with the function that registers each."""

@@ -1,0 +1,220 @@
+"""A closed-loop run's result, and its run folder: ``metrics.json`` and ``timeseries.csv``.
+
+:class:`SimResult` is what :func:`exo_pin.simulate.simulate` returns: the sampled motion, the
+reference, the torques (with the feedforward/feedback split where the controller has one), the
+ideal inverse-dynamics torques of the reference, and the metrics of ``docs/conventions.md``.
+:meth:`SimResult.write` writes a run folder and :meth:`SimResult.read` reads one back (``exo-pin view``).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import ExoPinError
+
+__all__ = ["SimResult"]
+
+Vector = NDArray[np.float64]
+
+
+def _share(part: NDArray, total: NDArray) -> list[float]:
+    """RMS of ``part`` over RMS of ``total`` per joint (how much of the torque the feedback supplies)."""
+    num = np.sqrt((np.asarray(part) ** 2).mean(axis=0))
+    den = np.sqrt((np.asarray(total) ** 2).mean(axis=0))
+    return np.where(den > 0, num / np.where(den > 0, den, 1.0), np.nan).tolist()
+
+
+@dataclass(eq=False)
+class SimResult:
+    """A simulated run; arrays are sampled at the control rate.
+
+    Parameters
+    ----------
+    controller : str
+        The controller's name (``ctc``, ``hybrid`` ...).
+    scheme : str
+        The integration scheme (:data:`exo_pin.simulate.SCHEMES`).
+    control_rate_hz : float
+        The control (and sampling) rate, Hz.
+    t : ndarray, shape (n,)
+        Sample times, s.
+    q_ref, qd_ref, qdd_ref : ndarray, shape (n, nv)
+        The reference, rad, rad/s and rad/s^2.
+    q, v : ndarray, shape (n, nv)
+        The plant's true positions and velocities, rad and rad/s.
+    tau : ndarray, shape (n, nv)
+        The applied torque (after the limits), N m.
+    tau_ff, tau_fb : ndarray, shape (n, nv), or None
+        Its feedforward and feedback parts, N m, for controllers that have the split.
+    tau_ideal : ndarray, shape (n, nv)
+        rnea(q_d, qd_d, qdd_d) + friction(qd_d) on the plant (eq 40), N m: the ideal labels.
+    tick_us : ndarray, shape (n,)
+        Wall time of each controller call, microseconds.
+    diverged : bool
+        Whether the run stopped (or the solver failed) on divergence.
+    message : str
+        ``completed``, or why and when it diverged.
+    subject : dict, optional
+        The plant's subject (``height_m``, ``mass_kg``), None for a robot without one.
+    estimate : ndarray, shape (n, 10 * links), optional
+        Adaptive controllers: the parameter estimate at each sample, else None.
+    estimate_true : ndarray, shape (10 * links,), optional
+        The plant's own parameters (what the estimate is compared with), with ``estimate``.
+    reference_ideal_peak : ndarray, shape (nv,), optional
+        Peak |rnea + friction| of the whole reference on the plant per joint, N m (``tau_ideal``'s, if None).
+    """
+
+    controller: str
+    scheme: str
+    control_rate_hz: float
+    t: Vector
+    q_ref: Vector
+    qd_ref: Vector
+    qdd_ref: Vector
+    q: Vector
+    v: Vector
+    tau: Vector
+    tau_ff: Vector | None
+    tau_fb: Vector | None
+    tau_ideal: Vector
+    tick_us: Vector
+    diverged: bool
+    message: str
+    subject: dict | None = None
+    estimate: Vector | None = None
+    """Adaptive controllers: the parameter estimate at each sample (n, 10 per link), else None."""
+    estimate_true: Vector | None = None
+    """The plant's own parameters (what the estimate is compared with), with ``estimate``."""
+    reference_ideal_peak: Vector | None = None
+    """Peak |rnea + friction| of the whole reference on the plant, per joint (``tau_ideal``'s, if None)."""
+
+    @property
+    def error(self) -> Vector:
+        """q_ref - q, rad."""
+        return self.q_ref - self.q
+
+    def metrics(self) -> dict:
+        """The conventions' ``metrics.json`` content (degrees and N m, as the paper reports)."""
+        err = np.degrees(self.error)
+        dtau = self.tau - self.tau_ideal
+        return {
+            "controller": self.controller,
+            "subject": self.subject,
+            "duration_s": float(self.t[-1] - self.t[0]) if self.t.size else 0.0,
+            "control_rate_hz": self.control_rate_hz,
+            "scheme": self.scheme,
+            "n_samples": int(self.t.size),
+            "max_abs_error_deg": np.abs(err).max(axis=0).tolist(),
+            "rms_error_deg": np.sqrt((err ** 2).mean(axis=0)).tolist(),
+            "peak_abs_torque_nm": np.abs(self.tau).max(axis=0).tolist(),
+            "reference_ideal_peak_nm": (np.abs(self.tau_ideal).max(axis=0) if self.reference_ideal_peak is None
+                                        else self.reference_ideal_peak).tolist(),
+            "torque_minus_ideal_rms_nm": np.sqrt((dtau ** 2).mean(axis=0)).tolist(),
+            "torque_minus_ideal_max_nm": np.abs(dtau).max(axis=0).tolist(),
+            "mean_tick_us": float(self.tick_us.mean()) if self.tick_us.size else 0.0,
+            "diverged": bool(self.diverged),
+            "message": self.message,
+            **({"feedback_rms_share": _share(self.tau_fb, self.tau)} if self.tau_fb is not None else {}),
+            **(self._estimate_metrics() if self.estimate is not None else {}),
+        }
+
+    def parameter_error(self) -> Vector | None:
+        """Relative distance of the estimate from the plant's parameters at each sample
+        (:func:`~exo_pin.controllers.adaptive.parameter_distance`), None without an estimate."""
+        if self.estimate is None:
+            return None
+        if getattr(self, "_param_error", None) is None:
+            from .controllers.adaptive import parameter_distance
+
+            self._param_error = np.array([parameter_distance(e, self.estimate_true) for e in self.estimate])
+        return self._param_error
+
+    def _estimate_metrics(self) -> dict:
+        from .controllers.adaptive import physically_consistent
+
+        d = self.parameter_error()
+        return {"parameter_error": {"initial": float(d[0]), "final": float(d[-1]), "max": float(d.max())},
+                "estimate_physically_consistent": bool(all(physically_consistent(e) for e in self.estimate[::10])),
+                "estimate_final": self.estimate[-1].tolist()}
+
+    def feedback_share(self) -> NDArray[np.float64] | None:
+        """RMS of the feedback torque over RMS of the total, per joint (None without a split)."""
+        return None if self.tau_fb is None else np.asarray(_share(self.tau_fb, self.tau))
+
+    def write(self, output: str | Path, extra: dict | None = None) -> Path:
+        """Write ``metrics.json`` (with ``extra``'s keys added) and ``timeseries.csv`` into the folder ``output``.
+
+        Parameters
+        ----------
+        output : str or Path
+            The run folder (created).
+        extra : dict, optional
+            Keys added to (or replacing) :meth:`metrics`' in ``metrics.json``.
+
+        Returns
+        -------
+        Path
+            The folder.
+        """
+
+        out = Path(output)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "metrics.json").write_text(json.dumps({**self.metrics(), **(extra or {})}, indent=2), encoding="utf-8")
+        n = self.q.shape[1]
+        cols = ["t"] + [f"{p}{j}" for p in ("q_ref", "q", "tau") for j in range(1, n + 1)]
+        blocks = [self.t[:, None], self.q_ref, self.q, self.tau]
+        if self.tau_ff is not None:
+            cols += [f"{p}{j}" for p in ("tau_ff", "tau_fb") for j in range(1, n + 1)]
+            blocks += [self.tau_ff, self.tau_fb]
+        if self.estimate is not None:  # the estimated mass of each link that has one, and the distance
+            links = [i for i in range(self.estimate.shape[1] // 10) if self.estimate_true[10 * i] > 0]
+            cols += ["param_error"] + [f"mass_hat{i + 1}" for i in links]
+            blocks += [self.parameter_error()[:, None], self.estimate[:, [10 * i for i in links]]]
+        np.savetxt(out / "timeseries.csv", np.hstack(blocks), delimiter=",", header=",".join(cols),
+                   comments="", fmt="%.10g")
+        return out
+
+    @staticmethod
+    def read(folder: str | Path) -> tuple[Vector, Vector, Vector, dict | None]:
+        """What :meth:`write` wrote into ``folder`` (an ``exo-pin track`` run) that a replay needs.
+
+        Parameters
+        ----------
+        folder : str or Path
+            The run's folder: ``timeseries.csv`` and, if there, ``metrics.json``.
+
+        Returns
+        -------
+        t, q, q_ref, subject
+            Times (s), joint angles and reference angles (n x 7, rad), and ``metrics.json``'s
+            ``subject`` (``height_m``, ``mass_kg``; None without the file).
+
+        Raises
+        ------
+        ExoPinError
+            No ``timeseries.csv``, no samples, a value that is not a number, or a missing column.
+        """
+
+        folder = Path(folder)
+        ts, metrics = folder / "timeseries.csv", folder / "metrics.json"
+        if not ts.is_file():
+            raise ExoPinError(f"view: {folder}: no timeseries.csv (expected an `exo-pin track` output folder)")
+        header, *rows = ts.read_text(encoding="utf-8-sig").splitlines() or [""]
+        if not rows:
+            raise ExoPinError(f"view: {ts}: holds no samples (a header only)")
+        try:
+            data = np.loadtxt(ts, delimiter=",", skiprows=1, ndmin=2)
+        except ValueError as exc:
+            raise ExoPinError(f"view: {ts}: not a table of numbers: {str(exc).splitlines()[0]}") from None
+        col = {name: i for i, name in enumerate(header.split(","))}
+        try:
+            q, q_ref = (data[:, [col[f"{p}{j}"] for j in range(1, 8)]] for p in ("q", "q_ref"))
+        except KeyError as exc:
+            raise ExoPinError(f"view: {ts}: missing column {exc.args[0]}") from None
+        subject = json.loads(metrics.read_text(encoding="utf-8")).get("subject") if metrics.is_file() else None
+        return data[:, col["t"]], q, q_ref, subject

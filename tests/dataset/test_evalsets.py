@@ -1,0 +1,53 @@
+"""The held-out evaluation sets (exo_pin.dataset.evalsets): their configurations, the folder's index, and
+reading it back."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from exo_pin.dataset import evalsets
+from exo_pin.dataset.evalsets import HELD_OUT_SUBJECTS, build_evalsets, evalset_configs, read_index
+from exo_pin.errors import ExoPinError
+
+
+def test_every_set_is_for_the_held_out_subjects_at_the_papers_downsample():
+    configs = evalset_configs()
+    assert list(configs) == ["paper", "normative", "random", "walking_slow", "walking_fast"]
+    for name, cfg in configs.items():
+        assert cfg.subjects() == list(HELD_OUT_SUBJECTS) and cfg.downsample == 10 and cfg.seed == 1000, name
+    assert len(configs["paper"].motions()) == 20 and configs["normative"].normative_motions == 3
+    assert configs["random"].gait_motions == 3 and configs["random"].modes == ()
+    assert configs["walking_slow"].walking == ("slow",) and configs["walking_fast"].walking == ("fast",)
+    assert len({cfg.hash() for cfg in configs.values()}) == 5
+    other = evalset_configs(subjects=((60.0, 180.0),), seed=7, motions=1, downsample=1)
+    assert other["random"].subjects() == [(60.0, 180.0)] and other["random"].seed == 7
+    assert other["normative"].normative_motions == 1 and other["paper"].downsample == 1
+
+
+def test_build_writes_an_index_that_read_index_reads_back(tmp_path, monkeypatch):
+    made = []
+
+    def fake_generate(config, path, workers=None, progress=True):  # the stores themselves: tests/dataset/test_run.py
+        made.append((config, path))
+        path.mkdir()
+
+    monkeypatch.setattr("exo_pin.dataset.run.generate", fake_generate)
+    paths = build_evalsets(tmp_path / "sets", subjects=((65.0, 195.0),), seed=3, motions=2, progress=False)
+    assert list(paths) == list(evalset_configs())
+    assert [c for c, _ in made] == list(evalset_configs(((65.0, 195.0),), 3, 2).values())
+    assert paths["paper"] == str(tmp_path / "sets" / "paper.zarr")
+    index = json.loads((tmp_path / "sets" / evalsets.INDEX).read_text())
+    assert index == {"format": "exo_pin evaluation sets v1", "subjects_in_lb": [[65.0, 195.0]], "seed": 3,
+                     "sets": {name: f"{name}.zarr" for name in paths}}
+    assert read_index(tmp_path / "sets") == paths
+
+
+def test_read_index_names_the_file_it_cannot_read(tmp_path):
+    with pytest.raises(ExoPinError, match=r"^--eval: .*sets.json is not an `exo-pin evalsets` index") as info:
+        read_index(tmp_path)
+    assert info.value.option == "--eval"
+    (tmp_path / "sets.json").write_text(json.dumps({"format": "x"}))
+    with pytest.raises(ExoPinError, match="is not an `exo-pin evalsets` index"):
+        read_index(tmp_path)

@@ -1,0 +1,119 @@
+"""Trajectory files per the conventions (exo_pin.motion.files): reading, writing, derived derivatives,
+malformed files refused by row and column, and the range-of-motion check on reading."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from exo_pin.errors import TrajectoryFileError
+from exo_pin.motion.files import read_csv, write_csv
+from exo_pin.motion.limits import LIMIT_MARGIN_RAD
+from exo_pin.motion.movements import paper_motion, random_motion
+from exo_pin.motion.spec import reference_from_spec
+from exo_pin.motion.trajectory import Trajectory
+
+from .test_limits import swing
+
+
+def test_round_trip_with_derivatives(tmp_path):
+    tr = paper_motion("simultaneous", 80.0, 200.0)
+    back = read_csv(write_csv(tr, tmp_path / "m.csv"))
+    for key in ("t", "q", "qd", "qdd"):
+        np.testing.assert_array_equal(getattr(back, key), getattr(tr, key))
+
+
+def test_positions_only_derivatives_from_smoothing_spline(tmp_path):
+    """A gait motion recorded at 100 Hz, positions only: derived qd, qdd near the analytic ones."""
+    tr = random_motion(2, 4.0, rate_hz=100.0)
+    back = read_csv(write_csv(tr, tmp_path / "p.csv", derivatives=False))
+    inner = slice(10, -10)  # away from the ends, where any spline loses support
+    assert np.abs(back.qd[inner] - tr.qd[inner]).max() < 0.01 * np.abs(tr.qd).max()
+    assert np.abs(back.qdd[inner] - tr.qdd[inner]).max() < 0.05 * np.abs(tr.qdd).max()
+
+
+def test_noisy_recording_is_smoothed(tmp_path):
+    tr = random_motion(5, 4.0, rate_hz=200.0)
+    rng = np.random.default_rng(0)
+    noisy = Trajectory(tr.t, tr.q + rng.normal(0, math.radians(0.2), tr.q.shape), tr.qd, tr.qdd)
+    back = read_csv(write_csv(noisy, tmp_path / "n.csv", derivatives=False))
+    fd = np.gradient(noisy.q, noisy.t, axis=0)
+    inner = slice(20, -20)
+    err_spline = np.sqrt(np.mean((back.qd[inner] - tr.qd[inner]) ** 2))
+    err_fd = np.sqrt(np.mean((fd[inner] - tr.qd[inner]) ** 2))
+    assert err_spline < err_fd / 3
+
+
+def test_extra_columns_are_ignored_and_nonuniform_time_is_fine(tmp_path):
+    t = np.sort(np.random.default_rng(1).uniform(0, 2, 60))
+    q = 0.1 * np.sin(np.outer(t, np.arange(1, 8)))
+    path = tmp_path / "x.csv"
+    header = "note,t," + ",".join(f"q{j}" for j in range(1, 8))
+    np.savetxt(path, np.column_stack([np.zeros_like(t), t, q]), delimiter=",", header=header, comments="")
+    tr = read_csv(path)
+    np.testing.assert_array_equal(tr.t, t)
+    np.testing.assert_allclose(tr.qd[20:40, 0], 0.1 * np.cos(t[20:40]), atol=0.01)
+
+
+def write_rows(path, header, rows):
+    path.write_text(header + "\n" + "\n".join(",".join(str(x) for x in r) for r in rows) + "\n")
+    return path
+
+
+HEADER = "t," + ",".join(f"q{j}" for j in range(1, 8))
+GOOD = [[0.1 * i] + [0.0] * 7 for i in range(6)]
+
+
+@pytest.mark.parametrize(
+    ("header", "rows", "pattern"),
+    [
+        ("t,q1,q2,q3,q4,q5,q6", GOOD, r"row 1 \(header\): missing column\(s\) q7"),
+        (HEADER, GOOD[:3] + [[0.3, 0, "nan", 0, 0, 0, 0, 0]] + GOOD[4:], r"row 5, column q2: nan is not finite"),
+        (HEADER, GOOD[:3] + [[0.2] + [0.0] * 7] + GOOD[4:], r"row 5, column t: time 0.2 does not increase"),
+        (HEADER, GOOD[:2] + [[0.2, 0, 0, 0, 3.5, 0, 0, 0]] + GOOD[3:],
+         r"row 4, column q4: 3.5 rad is far outside the joint limits"),
+        (HEADER, GOOD[:1] + [[0.1, 0, 0, "abc", 0, 0, 0, 0]] + GOOD[2:], r"row 3, column q3: not a number: 'abc'"),
+        (HEADER, GOOD[:2], r"needs at least 6 samples \(velocities or accelerations are derived"),
+    ],
+)
+def test_malformed_files_are_refused(tmp_path, header, rows, pattern):
+    path = write_rows(tmp_path / "bad.csv", header, rows)
+    with pytest.raises(TrajectoryFileError, match=pattern) as info:
+        read_csv(path)
+    assert str(path) in str(info.value)
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(TrajectoryFileError, match="cannot read"):
+        read_csv(tmp_path / "none.csv")
+
+
+def test_trajectory_does_not_import_motions(tmp_path):
+    """trajectory sits below motions (motions builds Trajectory objects): no import back, lazy or not."""
+    code = ("import sys, exo_pin.motion.files as t; t.read_csv(sys.argv[1]); "
+            "assert 'exo_pin.motion.movements' not in sys.modules, 'exo_pin.motion.movements imported'")
+    path = write_rows(tmp_path / "ok.csv", HEADER, GOOD)
+    res = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+
+
+def test_reading_a_file_far_outside_only_where_asked(tmp_path):
+    tr = swing(14.0, rate_hz=100.0)
+    path = write_csv(tr, tmp_path / "far.csv")
+    assert math.radians(14.0) > LIMIT_MARGIN_RAD
+    with pytest.raises(TrajectoryFileError, match=r"far.csv: row \d+, column q\d: .* far outside the joint limits"):
+        read_csv(path)
+    with pytest.raises(TrajectoryFileError, match="far outside"):
+        reference_from_spec(str(path))
+    np.testing.assert_array_equal(read_csv(path, limits_margin_rad=None).q, tr.q)
+    np.testing.assert_array_equal(reference_from_spec(str(path), check_limits=False).q, tr.q)
+    read_csv(path, limits_margin_rad=math.radians(15.0))  # a wider margin: accepted
+    near = write_csv(swing(5.0, rate_hz=100.0), tmp_path / "near.csv")
+    read_csv(near)  # within 10 deg: accepted, as before
+    bad = write_rows(tmp_path / "nan.csv", HEADER, GOOD[:3] + [[0.3, 0, "nan", 0, 0, 0, 0, 0]] + GOOD[4:])
+    with pytest.raises(TrajectoryFileError, match="nan is not finite"):
+        read_csv(bad, limits_margin_rad=None)  # non-finite data is refused whatever the limits

@@ -1,0 +1,67 @@
+"""The one interface of the learned models (exo_pin.networks.base): abstract, implemented by both kinds,
+its shared properties, and the tick kernel every kind hands the hybrid."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from exo_pin.features import Layout
+from exo_pin.networks.base import InverseDynamicsModel, TickKernel
+from exo_pin.networks.lagrangian import LagrangianNet
+from exo_pin.networks.mlp import InverseDynamicsNet
+
+
+def test_the_interface_is_abstract():
+    with pytest.raises(TypeError, match="abstract"):
+        InverseDynamicsModel()
+
+    class Partial(InverseDynamicsModel):  # a kind that forgot most of the interface
+        kind = "partial"
+
+        def predict(self, x, device="cpu", batch_size=1 << 14):
+            return np.zeros(7)
+
+    with pytest.raises(TypeError, match="abstract"):
+        Partial()
+    assert {"create", "from_architecture", "architecture", "fit_scalers", "fused", "forward_normalized"} <= \
+        InverseDynamicsModel.__abstractmethods__
+
+
+@pytest.mark.parametrize(("cls", "kind", "lm", "terms"), [(InverseDynamicsNet, "mlp", True, False),
+                                                          (LagrangianNet, "lagrangian", False, True)])
+def test_each_kind_declares_what_it_is(cls, kind, lm, terms):
+    assert issubclass(cls, InverseDynamicsModel) and issubclass(cls, torch.nn.Module)
+    assert (cls.kind, cls.lm_applies, cls.separates_terms) == (kind, lm, terms)
+
+
+@pytest.mark.parametrize("cls", [InverseDynamicsNet, LagrangianNet])
+def test_sizes_and_parameters_come_from_the_layout_and_the_weights(cls):
+    torch.manual_seed(0)
+    net = cls.create(3, (5, 4))
+    assert net.layout == Layout(3) and (net.n_inputs, net.n_outputs) == (11, 3) and net.hidden == (5, 4)
+    assert net.n_parameters() == sum(p.numel() for p in net.parameters()) > 0
+    assert net.weights_dtype == next(net.parameters()).dtype
+    assert net.double().weights_dtype == torch.float64
+    x = np.random.default_rng(0).normal(size=(4, 11))
+    y = net.predict(x)
+    assert y.shape == (4, 3) and y.dtype == np.float64
+    assert net.predict(x[0]).shape == (3,)
+
+
+def test_the_mlp_parameter_count_is_its_layers():
+    net = InverseDynamicsNet.create(3, (5, 4))
+    assert net.n_parameters() == (11 * 5 + 5) + (5 * 4 + 4) + (4 * 3 + 3)
+
+
+@pytest.mark.parametrize("cls", [InverseDynamicsNet, LagrangianNet])
+def test_fused_is_a_tick_kernel_with_the_models_numbers(cls):
+    torch.manual_seed(1)
+    net = cls.create(7, (6,)).double()
+    kernel: TickKernel = net.fused()
+    assert callable(kernel) and callable(kernel.hybrid)
+    x = np.random.default_rng(2).normal(size=23) * 0.5
+    out = np.empty(7)
+    assert kernel(x, out) is out
+    np.testing.assert_allclose(out, net.predict(x), rtol=1e-6, atol=1e-9)

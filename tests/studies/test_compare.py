@@ -1,0 +1,65 @@
+"""The controller comparison (exo_pin.studies.compare): every controller on the same plant and motion, the
+tables beside the paper's, the study's report and its divergence flag."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from exo_pin.controllers import ComputedTorque, make_controller
+from exo_pin.paper import TABLE6
+from exo_pin.report import fmt
+from exo_pin.simulate import Plant, simulate
+from exo_pin.studies.compare import ComparisonStudy, comparison_study, max_error_table, metric_table
+from exo_pin.studies.robustness import movement_trajectories
+
+
+@pytest.fixture(scope="module")
+def study(robot, tmp_path_factory):
+    """The whole study on two controllers and 0.2 s of each walking class (no robustness, no figures)."""
+    return comparison_study(robot, tmp_path_factory.mktemp("compare"), controllers=("ctc", "pd"), modes=("walking",),
+                            walking_seconds=0.2, robustness=False, plots=False, progress=False)
+
+
+def test_every_controller_runs_on_the_same_plant_and_motion(study, robot):
+    assert isinstance(study, ComparisonStudy) and study.robustness is None and not study.diverged
+    assert list(study.results) == ["walking_slow", "walking_fast"]
+    assert all(list(by) == ["ctc", "pd"] for by in study.results.values())
+    traj = movement_trajectories("walking_fast", robot.subject, walking_seconds=0.2)["walking_fast"]
+    alone = simulate(make_controller("pd", robot), Plant(robot), traj)  # the same run outside the study
+    np.testing.assert_array_equal(study.results["walking_fast"]["pd"].q, alone.q)
+    assert study.results["walking_fast"]["ctc"].controller == "ctc" and study.results["walking_fast"]["pd"].t[-1] == 0.2
+    assert study.stability["kp"] == 3000.0 and len(study.stability["joints"]) == 7
+
+
+def test_the_report_holds_the_settings_tables_and_stability(study):
+    report = study.report.read_text()
+    assert study.report.name == "report.md"
+    assert "walking_seconds = 0.2" in report and "network = None" in report  # no hybrid: no network
+    assert "## Walking slow movement (normative walking, not in the paper)" in report
+    assert "## Walking fast movement" in report and "## Stability of the hybrid's PD" in report
+    assert max_error_table(study.results["walking_slow"], "walking_slow") in report
+
+
+def test_max_error_table_puts_ours_beside_the_papers(study):
+    results = study.results["walking_slow"]
+    lines = max_error_table(results, "sequential").splitlines()  # as if it were Table 6's movement
+    assert lines[0] == "| controller | source | joint 1 | joint 2 | joint 3 | joint 4 | joint 5 | joint 6 | joint 7 |"
+    ours = results["ctc"].metrics()["max_abs_error_deg"]
+    assert lines[2] == "| ctc | ours | " + " | ".join(fmt(x) for x in ours) + " |"
+    assert lines[3] == "| | paper (Table 6) | " + " | ".join(fmt(x) for x in TABLE6["ctc"]) + " |"
+    assert lines[4].startswith("| pd | ours | ") and len(lines) == 5  # pd is not in the paper's tables
+    assert "paper" not in max_error_table(results, "walking_slow")  # walking: ours only
+
+
+def test_metric_table_and_a_diverged_run(study, robot):
+    results = study.results["walking_fast"]
+    table = metric_table(results, "rms_error_deg", extra=("mean_tick_us",)).splitlines()
+    assert table[0].endswith("| joint 7 | mean_tick_us |") and len(table) == 4
+    assert table[3] == "| pd | " + " | ".join(fmt(x) for x in results["pd"].metrics()["rms_error_deg"]) + \
+        f" | {fmt(results['pd'].metrics()['mean_tick_us'])} |"
+    traj = movement_trajectories("walking_fast", robot.subject, walking_seconds=0.02)["walking_fast"]
+    far = simulate(ComputedTorque(robot), Plant(robot), traj, q0=traj.q[0] - 0.1, runaway_error_rad=0.05)
+    assert far.diverged
+    assert "| ctc (diverged) | ours |" in max_error_table({"ctc": far}, "walking_fast")
+    assert ComparisonStudy({"walking_fast": {"ctc": far}}, None, {}, study.report).diverged
