@@ -41,6 +41,21 @@ def controller_options():
 
 
 @pytest.fixture()
+def net():
+    """An untrained paper MLP (seeded) with min-max scalers set: joint j's torque range is [-j, 2j] N m."""
+    import torch
+
+    from exo_pin.networks.mlp import InverseDynamicsNet
+
+    torch.manual_seed(0)
+    n = InverseDynamicsNet()
+    rng = np.random.default_rng(1)
+    x = rng.normal(size=(100, 23)) * np.linspace(0.1, 50, 23)
+    n.set_scalers(x.min(0), x.max(0), -np.arange(1, 8), np.arange(1, 8) * 2.0)
+    return n
+
+
+@pytest.fixture()
 def rng() -> np.random.Generator:
     return np.random.default_rng(20261213)
 

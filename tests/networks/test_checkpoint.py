@@ -12,17 +12,6 @@ import torch
 from exo_pin.errors import CheckpointError
 from exo_pin.networks.checkpoint import DEFAULT_NETWORK, load, resolve, save
 from exo_pin.networks.lagrangian import LagrangianNet
-from exo_pin.networks.mlp import InverseDynamicsNet
-
-
-@pytest.fixture()
-def net():
-    torch.manual_seed(0)
-    n = InverseDynamicsNet()
-    rng = np.random.default_rng(1)
-    x = rng.normal(size=(100, 23)) * np.linspace(0.1, 50, 23)
-    n.set_scalers(x.min(0), x.max(0), -np.arange(1, 8), np.arange(1, 8) * 2.0)
-    return n
 
 
 @pytest.fixture(scope="module")

@@ -13,16 +13,6 @@ from exo_pin.networks.checkpoint import export_onnx, export_torchscript
 from exo_pin.networks.mlp import FastMLP, InverseDynamicsNet
 
 
-@pytest.fixture()
-def net():
-    torch.manual_seed(0)
-    n = InverseDynamicsNet()
-    rng = np.random.default_rng(1)
-    x = rng.normal(size=(100, 23)) * np.linspace(0.1, 50, 23)
-    n.set_scalers(x.min(0), x.max(0), -np.arange(1, 8), np.arange(1, 8) * 2.0)
-    return n
-
-
 def test_architecture_is_the_papers():
     n = InverseDynamicsNet()
     assert [(l.in_features, l.out_features) for l in n.layers] == [(23, 21), (21, 14), (14, 7), (7, 7)]

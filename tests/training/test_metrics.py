@@ -3,22 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
-import torch
 
-from exo_pin.networks.mlp import InverseDynamicsNet
 from exo_pin.training.history import History
 from exo_pin.training.metrics import evaluate, plot_curves
-
-
-@pytest.fixture()
-def net():
-    torch.manual_seed(0)
-    n = InverseDynamicsNet()
-    rng = np.random.default_rng(1)
-    x = rng.normal(size=(100, 23)) * np.linspace(0.1, 50, 23)
-    n.set_scalers(x.min(0), x.max(0), -np.arange(1, 8), np.arange(1, 8) * 2.0)
-    return n
 
 
 def test_evaluate_and_curves(net, tmp_path):

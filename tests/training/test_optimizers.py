@@ -15,16 +15,6 @@ from exo_pin.networks.mlp import InverseDynamicsNet
 from exo_pin.training.optimizers import joint_loss_weights, train_lm
 
 
-@pytest.fixture()
-def net():
-    torch.manual_seed(0)
-    n = InverseDynamicsNet()
-    rng = np.random.default_rng(1)
-    x = rng.normal(size=(100, 23)) * np.linspace(0.1, 50, 23)
-    n.set_scalers(x.min(0), x.max(0), -np.arange(1, 8), np.arange(1, 8) * 2.0)
-    return n
-
-
 def test_levenberg_marquardt_fits_a_realizable_target():
     """A small network learns a teacher of its own architecture: MSE (scaled) below 1e-5."""
     torch.manual_seed(3)
