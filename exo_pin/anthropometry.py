@@ -30,6 +30,7 @@ from .errors import ExoPinError
 from .resources import URDF_DIR, coefficient_file, load_coefficients
 from .subject import DEFAULT_SUBJECT, Subject
 from .template import run_xacro, subject_mappings
+from .writing import write_text
 
 __all__ = [
     "Coefficient",
@@ -332,7 +333,7 @@ def _for_xacro(cset: CoefficientSet, given: str | Path) -> str | Path:
     text = yaml.safe_dump(clean, sort_keys=False)
     out = _private_dir() / f"{cset.path.stem}-{hashlib.sha256(text.encode()).hexdigest()[:16]}.yaml"
     if not out.is_file():
-        out.write_text(text, encoding="utf-8")
+        write_text(out, text)
     return out
 
 

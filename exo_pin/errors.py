@@ -8,11 +8,16 @@ Ground floor (imports nothing from the package). Two roots:
   catches ``ValueError`` keeps working. Below it: :class:`UsageError` (the command line),
   :class:`TrajectoryFileError` and :class:`DerivativeCheckError` (trajectory files),
   :class:`CheckpointError` (network checkpoints) and :class:`ConfigurationError` (a model or an
-  option set that cannot work, such as :class:`SingularConfigurationError`).
+  option set that cannot work, such as :class:`SingularConfigurationError`), :class:`StoreError`
+  (a damaged training store), :class:`WriteError` (the file system refused a write: full disk,
+  file-size limit, permissions) and :class:`ResourceError` (a run estimated not to fit the machine).
+* :class:`RunFailed` — a run that started right but could not finish (:class:`TrainingDiverged`):
+  one line on stderr and exit status 1, what was finished kept.
 * :class:`ExoPinWarning` — a run that goes on but deserves a look: :class:`SingularityWarning`,
   :class:`SampledStabilityWarning`. ``warnings.simplefilter("error", ExoPinWarning)`` makes them all fatal.
 
-The command line turns an :class:`ExoPinError` into one line on stderr and exit status 2; any
+The command line turns an :class:`ExoPinError` into one line on stderr and exit status 2, a
+:class:`RunFailed` into one line and exit status 1; any
 other exception is a bug of ours (or of a library) and shows its traceback (exit status 1).
 """
 
@@ -29,6 +34,11 @@ __all__ = [
     "TrajectoryFileError",
     "DerivativeCheckError",
     "CheckpointError",
+    "StoreError",
+    "WriteError",
+    "ResourceError",
+    "RunFailed",
+    "TrainingDiverged",
     "ExoPinWarning",
     "SingularityWarning",
     "SampledStabilityWarning",
@@ -96,6 +106,40 @@ class DerivativeCheckError(TrajectoryFileError):
 
 class CheckpointError(ExoPinError):
     """A checkpoint that cannot be loaded: missing, corrupt, tampered with or mismatched (``file``: the folder)."""
+
+
+class StoreError(ExoPinError):
+    """A training store that is damaged (a chunk missing, truncated or unreadable; metadata unreadable):
+    ``file`` is the store, ``column`` the array and ``row`` the chunk's first row where known."""
+
+
+class WriteError(ExoPinError):
+    """The file system refused a write (no space, a file-size limit, no permission, read-only):
+    ``file`` is the path. Nothing half-written is left (:mod:`exo_pin.writing`).
+
+    Parameters
+    ----------
+    message : str
+        What failed.
+    path : str or Path, optional
+        The file being written.
+    """
+
+    def __init__(self, message: str, path: str | Path | None = None) -> None:
+        super().__init__(message, option=None, file=path)
+
+
+class ResourceError(ConfigurationError):
+    """A run whose memory or time, estimated before it starts, cannot fit the machine (the message gives the estimate)."""
+
+
+class RunFailed(RuntimeError):
+    """A run that started from valid input but could not finish (exit status 1, one line): what
+    it finished is kept, and the message says where."""
+
+
+class TrainingDiverged(RunFailed):
+    """The training loss became non-finite; the last finite checkpoint is kept."""
 
 
 class ExoPinWarning(UserWarning):

@@ -26,6 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 from .errors import ExoPinError
 from .paper import FIG4_FRICTION
 from .resources import leg_table
+from .writing import save_figure
 
 __all__ = ["StribeckFriction", "leg_friction", "paper_demo_friction", "plot_figure4"]
 
@@ -215,6 +216,6 @@ def plot_figure4(path: str | Path, friction: StribeckFriction | None = None,
     )
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
     plt.close(fig)
     return path

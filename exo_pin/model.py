@@ -30,6 +30,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from .anthropometry import Anthropometry, compute_anthropometry, resolve_coefficients
+from .arguments import of_type
 from .errors import ExoPinError, SingularityWarning
 from .friction import StribeckFriction, leg_friction
 from .resources import JOINT_NAMES
@@ -258,8 +259,10 @@ def load_subject(
     Raises
     ------
     ExoPinError
-        (a ``ValueError``) A malformed coefficient set, armature or friction.
+        (a ``ValueError``) ``subject`` not a :class:`~exo_pin.subject.Subject`; a malformed
+        coefficient set, armature or friction.
     """
+    of_type("subject", subject, Subject, "a Subject (exo_pin.Subject(height_m=..., mass_kg=...))")
     coefficients = resolve_coefficients(coefficients)  # validated; numbers where YAML had strings
     anthropometry = compute_anthropometry(subject, coefficients)  # segments checked before the URDF
     urdf = render_urdf(subject, coefficients, armature)

@@ -77,8 +77,17 @@ def coefficient_file(coefficients: str | Path) -> Path:
 
 @functools.lru_cache(maxsize=64)
 def _load_yaml_cached(path: Path, _mtime_ns: int, _size: int) -> Any:
-    with open(path, encoding="utf-8") as f:
-        return yaml.safe_load(f)
+    try:
+        with open(path, encoding="utf-8") as f:
+            return yaml.safe_load(f)
+    except yaml.YAMLError as exc:  # a syntax error or a tag safe_load refuses (nothing is executed)
+        mark = getattr(exc, "problem_mark", None)
+        where = f", line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ExoPinError(f"coefficients: {path}{where}: not valid YAML: {problem}", file=path,
+                          row=None if mark is None else mark.line + 1) from None
+    except UnicodeDecodeError as exc:
+        raise ExoPinError(f"coefficients: {path}: not UTF-8 text ({exc.reason} at byte {exc.start})", file=path) from None
 
 
 def _load_yaml(path: Path) -> Any:

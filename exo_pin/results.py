@@ -16,8 +16,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .errors import ExoPinError
+from .features import SUBJECT_NAMES
+from .motion.trajectory import check_movement
+from .writing import replacing, write_text
 
-__all__ = ["SimResult"]
+__all__ = ["SimResult", "bytes_per_tick", "check_run"]
 
 Vector = NDArray[np.float64]
 
@@ -164,7 +167,6 @@ class SimResult:
 
         out = Path(output)
         out.mkdir(parents=True, exist_ok=True)
-        (out / "metrics.json").write_text(json.dumps({**self.metrics(), **(extra or {})}, indent=2), encoding="utf-8")
         n = self.q.shape[1]
         cols = ["t"] + [f"{p}{j}" for p in ("q_ref", "q", "tau") for j in range(1, n + 1)]
         blocks = [self.t[:, None], self.q_ref, self.q, self.tau]
@@ -175,8 +177,10 @@ class SimResult:
             links = [i for i in range(self.estimate.shape[1] // 10) if self.estimate_true[10 * i] > 0]
             cols += ["param_error"] + [f"mass_hat{i + 1}" for i in links]
             blocks += [self.parameter_error()[:, None], self.estimate[:, [10 * i for i in links]]]
-        np.savetxt(out / "timeseries.csv", np.hstack(blocks), delimiter=",", header=",".join(cols),
-                   comments="", fmt="%.10g")
+        with replacing(out / "timeseries.csv") as tmp:
+            np.savetxt(tmp, np.hstack(blocks), delimiter=",", header=",".join(cols),
+                       comments="", fmt="%.10g")
+        write_text(out / "metrics.json", json.dumps({**self.metrics(), **(extra or {})}, indent=2))  # last: the run is whole
         return out
 
     @staticmethod
@@ -216,5 +220,75 @@ class SimResult:
             q, q_ref = (data[:, [col[f"{p}{j}"] for j in range(1, 8)]] for p in ("q", "q_ref"))
         except KeyError as exc:
             raise ExoPinError(f"view: {ts}: missing column {exc.args[0]}") from None
-        subject = json.loads(metrics.read_text(encoding="utf-8")).get("subject") if metrics.is_file() else None
-        return data[:, col["t"]], q, q_ref, subject
+        t = data[:, col["t"]]
+        bad = np.flatnonzero(~np.isfinite(np.column_stack([t, q, q_ref])).all(axis=1))
+        if bad.size:
+            more = f" (and {bad.size - 1} more)" if bad.size > 1 else ""
+            raise ExoPinError(f"view: {ts}: row {bad[0] + 2}{more} holds values that are not finite")
+        if t.size < 2 or not np.all(np.diff(t) > 0):
+            raise ExoPinError(f"view: {ts}: t must hold at least two strictly increasing times")
+        return t, q, q_ref, _run_subject(metrics)
+
+
+def _run_subject(metrics: Path) -> dict | None:
+    """``metrics.json``'s subject (None without the file); a malformed file is bad input, not a traceback."""
+    if not metrics.is_file():
+        return None
+    try:
+        doc = json.loads(metrics.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ExoPinError(f"view: {metrics}: not valid JSON ({exc})", file=metrics) from None
+    subject = doc.get("subject") if isinstance(doc, dict) else None
+    if subject is None:
+        return None
+    ok = isinstance(subject, dict) and all(
+        isinstance(subject.get(k), (int, float)) and not isinstance(subject.get(k), bool) and subject[k] > 0
+        for k in SUBJECT_NAMES)
+    if not ok:
+        raise ExoPinError(f"view: {metrics}: 'subject' must hold positive numbers height_m and mass_kg, got {subject!r}",
+                          file=metrics)
+    return subject
+
+
+def bytes_per_tick(nv: int) -> int:
+    """An upper bound of what :func:`exo_pin.simulate.simulate` keeps per control tick for ``nv`` joints: the resampled
+    reference, the record (states, torques, their split, a parameter estimate), the ideal torques and
+    the run folder's table.
+
+    Parameters
+    ----------
+    nv : int
+        The joints.
+
+    Returns
+    -------
+    int
+        Bytes.
+    """
+    return 8 * (40 * nv + 8)
+
+
+def check_run(duration_s: float, control_rate_hz: float, nv: int, motion: str = "trajectory",
+              rate: str = "control_rate_hz", min_duration_s: float = 0.0) -> None:
+    """Refuse, before it starts, a run too short to be a movement or too long for the machine's memory.
+
+    Parameters
+    ----------
+    duration_s, control_rate_hz : float
+        The reference's length, s, and the control rate, Hz.
+    nv : int
+        The joints.
+    motion, rate : str, optional
+        How the messages name them (the command line: ``--trajectory SPEC``, ``--control-rate``).
+    min_duration_s : float, optional
+        The shortest reference taken (the command line: :data:`~exo_pin.motion.trajectory.MIN_MOVEMENT_S`;
+        the library simulates brief segments too, but never fewer than
+        :data:`~exo_pin.motion.trajectory.MIN_SAMPLES` ticks).
+
+    Raises
+    ------
+    ExoPinError, ResourceError
+        As :func:`exo_pin.motion.trajectory.check_movement`.
+    """
+    check_movement(duration_s, control_rate_hz, motion=motion, rate=rate, bytes_per_sample=bytes_per_tick(nv),
+                   min_duration_s=min_duration_s)

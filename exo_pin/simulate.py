@@ -40,6 +40,7 @@ builds its :class:`SimResult` with the same assembler.
 from __future__ import annotations
 
 import math
+import sys
 import time
 from dataclasses import dataclass, field
 
@@ -48,14 +49,15 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from . import dynamics as dyn
+from .arguments import of_type, real
 from .controllers.base import Controller, Reference
 from .errors import ExoPinError
 from .friction import StribeckFriction
 from .model import Robot
 from .motion.trajectory import Trajectory
-from .results import SimResult
+from .results import SimResult, check_run
 
-__all__ = ["Plant", "simulate", "SCHEMES", "mismatched_model"]
+__all__ = ["Plant", "simulate", "SCHEMES", "mismatched_model", "PROGRESS_TICKS"]
 
 Vector = NDArray[np.float64]
 
@@ -121,7 +123,8 @@ class Plant:
     Raises
     ------
     ExoPinError
-        A torque limit that is not positive, or negative noise.
+        A torque limit that is not positive; a scale, a noise level or a seed that is not a
+        finite number in range (noise >= 0, scales > 0); ``robot`` not a :class:`~exo_pin.model.Robot`.
     """
 
     robot: Robot
@@ -135,6 +138,13 @@ class Plant:
     model: pin.Model = field(init=False)
 
     def __post_init__(self) -> None:
+        of_type("robot", self.robot, Robot)
+        self.mass_scale = real("mass_scale", self.mass_scale, 0.0, lo_open=True)
+        if self.inertia_scale is not None:
+            self.inertia_scale = real("inertia_scale", self.inertia_scale, 0.0, lo_open=True)
+        self.noise_q, self.noise_v = real("noise_q", self.noise_q, 0.0), real("noise_v", self.noise_v, 0.0)
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
+            raise ExoPinError(f"seed: expected a whole number >= 0, got {self.seed!r}")
         if isinstance(self.friction, str):
             self.friction = self.robot.friction
         self.model = (self.robot.model if self.mass_scale == 1.0 and self.inertia_scale in (None, 1.0)
@@ -145,10 +155,8 @@ class Plant:
             self.torque_limit = None
         if self.torque_limit is not None:
             self.torque_limit = np.broadcast_to(np.asarray(self.torque_limit, dtype=float), (self.model.nv,)).copy()
-            if np.any(self.torque_limit <= 0):
+            if not np.all(self.torque_limit > 0):  # nan too
                 raise ExoPinError("torque_limit: must be positive")
-        if self.noise_q < 0 or self.noise_v < 0:
-            raise ExoPinError("noise_q, noise_v: must be >= 0")
 
 
 def _explicit_stable(plant: Plant, data: pin.Data, kq: Vector, kv: Vector, q: Vector, h: float) -> tuple[bool, float]:
@@ -309,6 +317,7 @@ def simulate(
     runaway_error_rad: float = 1.0,
     q0: Vector | None = None,
     v0: Vector | None = None,
+    progress: bool = False,
 ) -> SimResult:
     """Run ``controller`` on ``plant`` along ``trajectory`` (resampled to the control rate).
 
@@ -333,6 +342,8 @@ def simulate(
         A tracking error above this on any joint, rad, ends the run as diverged.
     q0, v0 : array_like, shape (nv,), optional
         Initial positions and velocities, rad and rad/s (default the reference's).
+    progress : bool, optional
+        A progress bar on stderr for a run of more than :data:`PROGRESS_TICKS` ticks.
 
     Returns
     -------
@@ -343,13 +354,18 @@ def simulate(
     ------
     ExoPinError
         An unknown scheme, a rate that is not positive and finite, a trajectory of another
-        number of joints, ``radau`` with sensor noise, or ``explicit`` on a loop it cannot
-        integrate stably at this rate.
+        number of joints or too short to be a movement, ``radau`` with sensor noise, or
+        ``explicit`` on a loop it cannot integrate stably at this rate.
+    ResourceError
+        A run whose record would not fit the machine's memory (:func:`exo_pin.results.check_run`).
     """
     if scheme not in SCHEMES:
         raise ExoPinError(f"scheme: expected one of {', '.join(SCHEMES)}, got {scheme!r}")
-    if not (control_rate_hz > 0 and math.isfinite(control_rate_hz)):
+    if not (isinstance(control_rate_hz, (int, float)) and control_rate_hz > 0 and math.isfinite(control_rate_hz)):
         raise ExoPinError(f"control_rate_hz: must be positive, got {control_rate_hz!r}")
+    if not isinstance(trajectory, Trajectory):
+        raise ExoPinError(f"trajectory: expected a Trajectory, got {type(trajectory).__name__}")
+    check_run(trajectory.duration, control_rate_hz, plant.model.nv)
     if trajectory.q.shape[1] != plant.model.nv:
         raise ExoPinError(f"trajectory: has {trajectory.q.shape[1]} joints, the plant has {plant.model.nv}")
     if scheme == "radau" and (plant.noise_q or plant.noise_v):
@@ -368,8 +384,11 @@ def simulate(
     noise_q, noise_v, rng = plant.noise_q, plant.noise_v, np.random.default_rng(plant.seed)
     log = _Log(n, nv)
     diverged, message, last = False, "completed", n
+    bar = _progress_bar(n, controller) if progress else None
     for k in range(n):
         t = traj.t[k]
+        if bar is not None and not k % 4096:
+            bar.update(min(4096, n - k))
         log.q[k], log.v[k] = q, v
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
             diverged, message, last = True, f"diverged at t = {t:.4f} s: non-finite state", k
@@ -394,7 +413,22 @@ def simulate(
             break
         q, v = step(s, k, q, v, qm, vm, ref, tau)
         controller.advance(h, t, qm, vm, ref)
+    if bar is not None:
+        bar.close()
     return log.result(controller, plant, scheme, control_rate_hz, traj, last, diverged, message)
+
+
+PROGRESS_TICKS = 200_000
+"""Runs longer than this (a few seconds of ticks) show a progress bar when asked to."""
+
+
+def _progress_bar(n: int, controller: Controller):
+    if n < PROGRESS_TICKS:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=n, desc=type(controller).__name__, unit="tick", unit_scale=True, file=sys.stderr,
+                mininterval=1.0, leave=False)
 
 
 def _link_parameters(model: pin.Model) -> Vector:

@@ -9,6 +9,7 @@ template computes, so both routes give bit-identical models.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 from .errors import ExoPinError
@@ -44,10 +45,9 @@ def validity_range() -> dict[str, tuple[float, float]]:
 
 
 def _check(name: str, value: float, unit: str, lo: float, hi: float) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ExoPinError(f"{name}: expected a number, got {value!r}") from None
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):  # "1.8" and True are not heights
+        raise ExoPinError(f"{name}: expected a number, got {type(value).__name__} {value!r}")
+    value = float(value)
     if not math.isfinite(value) or value <= 0.0:
         raise ExoPinError(f"{name}: must be a positive finite number, got {value!r}")
     if not lo <= value <= hi:

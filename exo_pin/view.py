@@ -20,16 +20,19 @@ axes triad are moved by the same translation, and the camera orbits about the le
 
 from __future__ import annotations
 
+import math
 import time
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
+from .budget import check_memory
 from .errors import ExoPinError
 from .model import Robot
+from .writing import write_text
 
-__all__ = ["replay", "load_run", "GHOST_RGBA"]
+__all__ = ["replay", "load_run", "frame_rate", "GHOST_RGBA", "BYTES_PER_FRAME_GEOMETRY"]
 
 GHOST_RGBA = (0.35, 0.65, 1.0, 0.35)
 """Colour of the reference ghost: translucent blue."""
@@ -123,6 +126,36 @@ def _frame(viewer, points: np.ndarray) -> np.ndarray:
     return shift
 
 
+BYTES_PER_FRAME_GEOMETRY = 2048
+"""What building the page keeps per animation frame and geometry (meshcat's transform objects and their text)."""
+
+
+def frame_rate(t: np.ndarray, fps: float) -> float:
+    """The replay's frame rate: ``fps``, at most the run's sampling rate (more frames would repeat samples).
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        The run's sample times, s.
+    fps : float
+        The frame rate asked for.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ExoPinError
+        ``fps`` not positive and finite.
+    """
+    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and fps > 0):
+        raise ExoPinError(f"fps: must be a positive finite number, got {fps!r}")
+    if t.size < 2 or not t[-1] > t[0]:
+        return float(fps)
+    return float(min(fps, (t.size - 1) / (t[-1] - t[0])))
+
+
 def replay(robot: Robot, t: np.ndarray, q: np.ndarray, q_ref: np.ndarray | None = None, *,
            html: str | Path | None = None, fps: float = 30.0, ghost_offset: float = 0.45,
            zmq_url: str | None = None, open_browser: bool = False, wait: bool = False) -> Path | None:
@@ -159,7 +192,10 @@ def replay(robot: Robot, t: np.ndarray, q: np.ndarray, q_ref: np.ndarray | None 
     Raises
     ------
     ExoPinError
-        A robot without geometry, or ``q`` / ``q_ref`` not of shape (len(t), nq).
+        A robot without geometry, ``q`` / ``q_ref`` not of shape (len(t), nq), or not finite.
+    ResourceError
+        A page too large to build (:func:`exo_pin.budget.check_memory`); ``fps`` above the run's
+        sampling rate is lowered to it (:func:`frame_rate`).
     """
     import meshcat
     import meshcat.transformations as tf
@@ -171,6 +207,15 @@ def replay(robot: Robot, t: np.ndarray, q: np.ndarray, q_ref: np.ndarray | None 
     q = np.asarray(q, dtype=float)
     if q.ndim != 2 or q.shape != (t.size, robot.nq) or (q_ref is not None and np.shape(q_ref) != q.shape):
         raise ExoPinError(f"view: expected q of shape ({t.size}, {robot.nq}), got {q.shape}")
+    fps = frame_rate(t, fps)
+    for name, arr in (("t", t), ("q", q), ("q_ref", q_ref)):
+        bad = None if arr is None else np.flatnonzero(~np.isfinite(np.asarray(arr, float).reshape(t.size, -1)).all(axis=1))
+        if bad is not None and bad.size:
+            more = f" and {bad.size - 1} more" if bad.size > 1 else ""
+            raise ExoPinError(f"view: {name}: sample {bad[0]} (t = {t[bad[0]]:g} s){more} not finite")
+    check_memory(((t[-1] - t[0]) * fps + 1) * len(robot.visual_model.geometryObjects) * (2 if q_ref is not None else 1)
+                 * BYTES_PER_FRAME_GEOMETRY, f"view: a {t[-1] - t[0]:.3g} s replay at {fps:g} frames/s",
+                 fix="lower --fps")
     viewer = meshcat.Visualizer(zmq_url=zmq_url)
     try:
         viewer.delete()
@@ -205,7 +250,7 @@ def replay(robot: Robot, t: np.ndarray, q: np.ndarray, q_ref: np.ndarray | None 
         if html is not None:
             out = Path(html)
             out.parent.mkdir(parents=True, exist_ok=True)
-            out.write_text(viewer.static_html(), encoding="utf-8")
+            write_text(out, viewer.static_html())
         if open_browser:
             viewer.open()
             if wait:

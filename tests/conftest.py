@@ -2,6 +2,14 @@
 
 from __future__ import annotations
 
+import os
+
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    # One thread per xdist worker (and in the commands the tests start): two workers each running
+    # torch or numba on every core oversubscribe a 2-core machine many times over.
+    for _var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+        os.environ[_var] = "1"
+
 import numpy as np
 import pytest
 
@@ -67,3 +75,21 @@ def random_state(robot, rng, margin_deg: float = 10.0):
         if not robot.is_exo_leg or exo_pin.model.hip_singularity_margin(q) > np.radians(margin_deg):
             break
     return q, rng.normal(0.0, 2.0, robot.nv), rng.normal(0.0, 10.0, robot.nv)
+
+
+def tree_sha256(path) -> dict:
+    """Every file under ``path`` (or ``path`` itself, a file) as relative path -> SHA-256 of its bytes."""
+    import hashlib
+    from pathlib import Path
+
+    path = Path(path)
+    if path.is_file():
+        return {".": hashlib.sha256(path.read_bytes()).hexdigest()}
+    return {str(p.relative_to(path)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(path.rglob("*")) if p.is_file()}
+
+
+@pytest.fixture()
+def snapshot():
+    """``snapshot(path)``: a tree's bytes (relative path -> SHA-256), to show that a refusal changed nothing."""
+    return tree_sha256

@@ -103,7 +103,8 @@ def test_the_cycle_finder_finds_a_planted_cycle():
 
 WINGS = [  # (rank, wing, module prefixes): a module imports its own wing or lower ranks only
     (0, "ground", ("exo_pin.errors", "exo_pin._version", "exo_pin.numba_cache", "exo_pin.paper", "exo_pin.resources",
-                   "exo_pin.report", "exo_pin.provenance", "exo_pin.features", "exo_pin.subject")),
+                   "exo_pin.report", "exo_pin.provenance", "exo_pin.features", "exo_pin.subject", "exo_pin.writing",
+                   "exo_pin.budget", "exo_pin.arguments")),
     (1, "model", ("exo_pin.anthropometry", "exo_pin.template", "exo_pin.friction", "exo_pin.model", "exo_pin.dynamics")),
     (1, "motion", ("exo_pin.motion",)),
     (2, "networks", ("exo_pin.networks",)),

@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import numpy as np
 import pytest
 
 from exo_pin.paper import TABLE2_HEIGHTS_IN, TABLE2_WEIGHTS_LB
@@ -66,7 +67,7 @@ def test_from_options_si_wins_and_missing_values_take_the_default():
     assert s.height_m == 70.0 * INCH and s.mass_kg == 80.0
     with pytest.raises(ValueError, match=r"^weight_lb: 600 lb is outside the validity .*\(55.1156 to 551.156 lb\)$"):
         Subject.from_options(weight_lb=600.0)
-    with pytest.raises(ValueError, match=r"^height_in: expected a number, got 'tall'$"):
+    with pytest.raises(ValueError, match=r"^height_in: expected a number, got str 'tall'$"):
         Subject.from_options(height_in="tall")
 
 
@@ -76,7 +77,10 @@ def test_a_subject_is_a_frozen_value_with_a_readable_name():
     with pytest.raises(dataclasses.FrozenInstanceError):
         s.height_m = 2.0
     assert str(s) == "1.778 m / 77.11 kg (70 in / 170 lb)"
-    assert isinstance(Subject("1.7", 70).height_m, float)  # numbers given as text are numbers
+    assert type(Subject(np.float32(1.7), np.int64(70)).height_m) is float  # numpy numbers are numbers
+    for text, flag in (("1.7", True), (True, 70)):  # text and bools are not (True would be a 1 m subject)
+        with pytest.raises(ValueError, match="expected a number, got (str|bool)"):
+            Subject(text, flag if flag is not True else 70)
 
 
 def test_the_held_out_subjects_are_valid_and_off_table2s_grid():

@@ -15,7 +15,7 @@ import sys
 from collections.abc import Sequence
 
 from .._version import __version__
-from ..errors import ExoPinError, UsageError
+from ..errors import ExoPinError, ExoPinWarning, RunFailed, UsageError
 from . import data, model, studies, track, training, view
 from .data import generation_config
 from .options import Parser, check_outputs, load_reference
@@ -58,11 +58,52 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        The exit status: 0 done; 1 a run diverged (its files written), or a bug (with its
-        traceback); 2 bad input (:class:`~exo_pin.errors.UsageError` printed as it is, any other
+        The exit status: 0 done; 1 a run diverged (its files written), a run that could not
+        finish (:class:`~exo_pin.errors.RunFailed`, one line) or a bug (with its traceback); 2 bad
+        input or a write the file system refused (:class:`~exo_pin.errors.UsageError` printed as it is, any other
         :class:`~exo_pin.errors.ExoPinError` as ``exo-pin: error: ...``: one line on stderr);
         130 interrupted.
     """
+    with _LibraryWarnings() as library:
+        status = _run(argv)
+        library.flush(status)
+    return status
+
+
+class _LibraryWarnings:
+    """Warnings of the libraries (numpy, scipy, torch) wait until the command ends: shown after a run, dropped
+    when the input was refused, so a refusal is the one line on stderr. exo_pin's own warnings show at once."""
+
+    def __enter__(self):
+        import warnings
+
+        self._show, self.held = warnings.showwarning, []
+
+        def show(message, category, filename, lineno, file=None, line=None):
+            if issubclass(category, ExoPinWarning):
+                self._show(message, category, filename, lineno, file, line)
+            else:
+                self.held.append((message, category, filename, lineno))
+
+        warnings.showwarning = show
+        return self
+
+    def flush(self, status: int) -> None:
+        import warnings
+
+        if status != 2:
+            for message, category, filename, lineno in self.held:
+                print(warnings.formatwarning(message, category, filename, lineno).rstrip(), file=sys.stderr)
+        self.held = []
+
+    def __exit__(self, *exc) -> None:
+        import warnings
+
+        warnings.showwarning = self._show
+
+
+def _run(argv: Sequence[str] | None) -> int:
+    """Parse and run one command; its exit status (:func:`main`)."""
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -74,13 +115,29 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ExoPinError as exc:  # bad input: one line, no traceback
         print(f"exo-pin: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
+    except RunFailed as exc:  # valid input, a run that could not finish: one line, what finished is kept
+        print(f"exo-pin: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 1
+    except OSError as exc:  # the machine's state (a full disk, a file-size limit, permissions) is not a bug
+        from ..writing import write_error
+
+        err = write_error(exc)
+        if err is None:
+            return _bug(exc)
+        print(f"exo-pin: error: {err}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("exo-pin: interrupted", file=sys.stderr)
         return 130
-    except Exception:  # not the user's mistake: ours, or a library's; show where
-        import traceback
+    except Exception as exc:  # not the user's mistake: ours, or a library's; show where
+        return _bug(exc)
 
-        traceback.print_exc()
-        print(f"exo-pin: this is a bug (exo_pin {__version__}); please report it with the traceback above",
-              file=sys.stderr)
-        return 1
+
+def _bug(exc: BaseException) -> int:
+    """Print ``exc``'s traceback and the request to report it; exit status 1."""
+    import traceback
+
+    traceback.print_exception(exc)
+    print(f"exo-pin: this is a bug (exo_pin {__version__}); please report it with the traceback above",
+          file=sys.stderr)
+    return 1

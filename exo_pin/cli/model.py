@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from ..errors import ExoPinError
+from ..writing import write_text
 from .options import (
     FILE,
     FOLDER,
@@ -41,7 +42,7 @@ def cmd_urdf(args: argparse.Namespace) -> int:
     else:
         out = Path(args.output)
         out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(urdf, encoding="utf-8")
+        write_text(out, urdf)
         print(f"wrote {out} ({subject}, coefficients {args.coefficients})", file=sys.stderr)
     return 0
 

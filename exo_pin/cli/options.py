@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -206,7 +207,8 @@ def load_reference(spec: str, rate_hz: float, subject: Subject | None = None, ch
     ``paper:MODE:SPEED`` or ``random:SEED[:SECONDS]``), its messages naming the option."""
     from ..motion.spec import reference_from_spec
 
-    return reference_from_spec(spec, rate_hz, what="--trajectory", subject=subject, check_limits=check_limits)
+    return reference_from_spec(spec, rate_hz, what="--trajectory", subject=subject, check_limits=check_limits,
+                               rate_what="--control-rate")
 
 
 # ---------------------------------------------------------------- outputs
@@ -268,8 +270,130 @@ def declare_outputs(p: argparse.ArgumentParser, **checks: Callable[[str | None, 
     p.set_defaults(outputs=tuple(checks.items()))
 
 
+# ---------------------------------------------------------------- inputs
+Footprint = list[tuple[Path, bool]]
+"""The paths an option reads or writes: (path, whether everything under it counts)."""
+
+
+def _given(value: str | None) -> bool:
+    return value not in (None, "", "-")
+
+
+def _file_input(value: str | None) -> Footprint:
+    """A trajectory: a file unless it is a generated motion's spec (``paper:...``, ``walking:...``)."""
+    if not _given(value) or (":" in value and not Path(value).exists()):
+        return []
+    return [(Path(value), False)]
+
+
+def _coefficients_input(value: str | None) -> Footprint:
+    return [] if not _given(value) or value in COEFFICIENT_SETS else [(Path(value), False)]
+
+
+def _network_input(value: str | None) -> Footprint:
+    """A checkpoint folder: the two files it is read from (a shipped name reads the package's own)."""
+    from ..networks.checkpoint import SHIPPED
+
+    if not _given(value) or value in SHIPPED:
+        return []
+    return [(Path(value) / "model.json", False), (Path(value) / "model.safetensors", False)]
+
+
+def _tree_input(value: str | None) -> Footprint:
+    """A store or a folder of them: all of it."""
+    return [(Path(value), True)] if _given(value) else []
+
+
+def _named_tree_input(value: str | None) -> Footprint:
+    """``NAME=STORE.zarr|DIR``."""
+    return _tree_input(value.partition("=")[2]) if _given(value) else []
+
+
+def _run_input(value: str | None) -> Footprint:
+    """``view``'s source: a run folder (the two files it reads) or a trajectory file."""
+    if not _given(value):
+        return []
+    p = Path(value)
+    return [(p / "timeseries.csv", False), (p / "metrics.json", False)] if p.is_dir() else [(p, False)]
+
+
+INPUTS: dict[str, Callable[[str | None], Footprint]] = {
+    "trajectory": _file_input, "coefficients": _coefficients_input, "network": _network_input, "init": _network_input,
+    "data": _tree_input, "test": _tree_input, "normaliser": _tree_input, "eval": _named_tree_input, "source": _run_input,
+}
+"""Every option (by ``dest``) that names something a command reads, and what of it is read: an output
+may never be one of these (:func:`check_outputs`). ``tests/test_cli.py`` checks that every option taking a
+path is here or among the command's declared outputs."""
+
+_TREE_OUTPUTS = ("FOLDER", "STORE")
+
+
+def _real(p: Path) -> str:
+    return os.path.realpath(os.path.abspath(p))
+
+
+def _inside(inner: str, outer: str) -> bool:
+    return inner == outer or inner.startswith(outer.rstrip(os.sep) + os.sep)
+
+
+def _overlap(out: Path, out_tree: bool, inp: Path, in_tree: bool) -> str | None:
+    """How writing ``out`` can change ``inp``: ``"is"`` (the same file, links followed), ``"holds"`` (the
+    input inside the output's tree), ``"lies inside"`` (the output inside the input's tree); else None."""
+    ro, ri = _real(out), _real(inp)
+    try:
+        same = ro == ri or (out.exists() and inp.exists() and os.path.samefile(out, inp))
+    except OSError:
+        same = ro == ri
+    if same:
+        return "is"
+    if out_tree and _inside(ri, ro):
+        return "holds"
+    if in_tree and _inside(ro, ri):
+        return "lies inside"
+    return None
+
+
+def _footprints(args: argparse.Namespace, table: dict) -> list[tuple[str, Path, bool]]:
+    out = []
+    for dest, read in table.items():
+        values = getattr(args, dest, None)
+        for value in values if isinstance(values, (list, tuple)) else [values]:
+            named = f"--{dest} {value}" if dest != "source" else str(value)
+            out += [(named, p, tree) for p, tree in read(value)]
+    return out
+
+
+def check_inputs_untouched(args: argparse.Namespace) -> None:
+    """Refuse, before any work, a command whose output is also one of its inputs (:data:`INPUTS`): the
+    same file, links followed, an input inside an output folder, or an output inside an input store.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line, with its declared ``outputs``.
+
+    Raises
+    ------
+    ExoPinError
+        Naming the output option, the input option and both paths.
+    """
+    outputs = [(f"--{dest}", getattr(args, dest), check) for dest, check in getattr(args, "outputs", ())]
+    inputs = _footprints(args, INPUTS)
+    for option, value, check in outputs:
+        if not _given(value):
+            continue
+        tree = any(check is globals()[k] for k in _TREE_OUTPUTS)
+        for named, path, in_tree in inputs:
+            how = _overlap(Path(value), tree, path, in_tree)
+            if how:
+                raise ExoPinError(f"{option}: {value} {how} the input {named}; writing there would overwrite it: "
+                                  f"choose another {option} path", option=option, file=value)
+
+
 def check_outputs(args: argparse.Namespace) -> None:
-    """Check the outputs the command declared, in order: a file-system fault is bad input found before
-    any work (not after a simulation), its message naming the option (``--DEST``)."""
+    """Check the outputs the command declared, in order: an output that is also an input
+    (:func:`check_inputs_untouched`), then a file-system fault: bad input found before any work (not
+    after a simulation), its message naming the option (``--DEST``)."""
+    check_inputs_untouched(args)
     for dest, check in getattr(args, "outputs", ()):
         check(getattr(args, dest), f"--{dest}")

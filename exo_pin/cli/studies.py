@@ -10,6 +10,7 @@ from pathlib import Path
 from ..errors import ExoPinError
 from ..paper import TABLE2_MODES
 from ..subject import Subject
+from ..writing import write_text
 from .options import (
     CONTROLLER_NAMES,
     FOLDER,
@@ -29,7 +30,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     """The comparison study into ``--output``; its tables on stdout; status 1 if a run diverged."""
     from ..model import load_subject
     from ..motion.spec import reference_from_spec
-    from ..studies.compare import COMPARE_MODES, comparison_study, max_error_table
+    from ..studies.compare import COMPARE_MODES, check_comparison, comparison_study, max_error_table
     from ..studies.robustness import Scenario, robustness_table
 
     subject = subject_from_args(args)
@@ -38,6 +39,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     network = network_from_args(args) if "hybrid" in controllers else None
     if not args.speed > 0:
         raise ExoPinError(f"--speed: must be positive, got {args.speed:g}")
+    check_comparison(7, controllers, modes, args.speed, args.control_rate, args.walking_seconds,
+                     names={"speed": "--speed", "rate": "--control-rate", "walking": "--walking-seconds"})
     extra = [Scenario(f"file:{Path(f).stem}" if ":" not in f else f, f"trajectory {f}",
                       trajectory=reference_from_spec(f, args.control_rate, what="--trajectory", subject=subject))
              for f in args.trajectory or []]
@@ -88,9 +91,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
     res = run_bench(quick=args.quick, progress=not args.no_progress)
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "bench.json").write_text(json.dumps(res, indent=1), encoding="utf-8")
+    write_text(out / "bench.json", json.dumps(res, indent=1))
     text = format_bench(res)
-    (out / "bench.md").write_text(text, encoding="utf-8")
+    write_text(out / "bench.md", text)
     print(text)
     print(f"wrote {out}/bench.json and bench.md", file=sys.stderr)
     return 0

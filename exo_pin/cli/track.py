@@ -55,6 +55,8 @@ def cmd_track(args: argparse.Namespace) -> int:
     from ..errors import SingularityWarning
     from ..model import load_subject, warn_near_singularity
     from ..motion.limits import apply_limits
+    from ..motion.trajectory import MIN_MOVEMENT_S
+    from ..results import check_run
     from ..simulate import Plant, simulate
 
     subject = subject_from_args(args)
@@ -62,6 +64,8 @@ def cmd_track(args: argparse.Namespace) -> int:
     opts = {"net": network_from_args(args)} if args.controller == "hybrid" else {}
     controller = make_controller(args.controller, robot, control_rate_hz=args.control_rate, **opts)
     trajectory = load_reference(args.trajectory, args.control_rate, subject, check_limits=args.limits == "refuse")
+    check_run(trajectory.duration, args.control_rate, robot.model.nv, motion=f"--trajectory {args.trajectory}",
+              rate="--control-rate", min_duration_s=MIN_MOVEMENT_S)
     trajectory, limits_report = apply_limits(trajectory, args.limits)
     for line in limit_messages(limits_report):
         print(line, file=sys.stderr)
@@ -77,7 +81,7 @@ def cmd_track(args: argparse.Namespace) -> int:
                   noise_q=args.noise_q, noise_v=args.noise_v, seed=args.seed)
     print(f"track: {args.controller} on {trajectory.name or args.trajectory} ({trajectory.duration:.2f} s), "
           f"{subject}, {args.scheme} at {args.control_rate:g} Hz", file=sys.stderr)
-    result = simulate(controller, plant, trajectory, scheme=args.scheme, control_rate_hz=args.control_rate)
+    result = simulate(controller, plant, trajectory, scheme=args.scheme, control_rate_hz=args.control_rate, progress=True)
     out = result.write(args.output, extra={"reference_limits": limits_report})  # what --limits did to the reference
     metrics = result.metrics()
     print(json.dumps({k: metrics[k] for k in ("max_abs_error_deg", "rms_error_deg", "peak_abs_torque_nm",

@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from ..errors import ExoPinError
 from ..subject import Subject
 from .options import PAGE, add_subject_options, declare_outputs, positive, subject_from_args, subject_given
@@ -16,7 +18,7 @@ def cmd_view(args: argparse.Namespace) -> int:
     from ..model import load_subject
     from ..motion.files import read_csv
     from ..results import SimResult
-    from ..view import replay
+    from ..view import frame_rate, replay
 
     src = Path(args.source)
     if src.is_dir():
@@ -33,7 +35,10 @@ def cmd_view(args: argparse.Namespace) -> int:
         raise ExoPinError(f"view: {src}: not a run folder or a trajectory file")
     robot = load_subject(subject, args.coefficients)
     html = None if (args.open and args.html is None) else Path(args.html or default_html)
-    out = replay(robot, t, q, q_ref, html=html, fps=args.fps, open_browser=args.open, wait=args.open)
+    fps = frame_rate(np.asarray(t, dtype=float), args.fps)
+    if fps < args.fps:
+        print(f"view: --fps {args.fps:g} is above the run's sampling rate: {fps:g} frames/s", file=sys.stderr)
+    out = replay(robot, t, q, q_ref, html=html, fps=fps, open_browser=args.open, wait=args.open)
     if out is not None:
         print(f"wrote {out} (self-contained; opens offline)", file=sys.stderr)
     return 0

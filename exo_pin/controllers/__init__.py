@@ -6,6 +6,7 @@ procedure (:mod:`exo_pin.controllers.tuning`) unless options override them.
 
 from __future__ import annotations
 
+from ..arguments import of_type, real
 from ..errors import ExoPinError
 from ..model import Robot
 from .adaptive import Adaptive
@@ -58,12 +59,15 @@ def make_controller(name: str, robot: Robot, tuned: bool = True, control_rate_hz
     Raises
     ------
     ExoPinError
-        An unknown name, or options the controller refuses (e.g. the hybrid without a network).
+        An unknown name, ``robot`` not a :class:`~exo_pin.model.Robot`, a control rate that is not
+        a positive finite number, or options the controller refuses (e.g. the hybrid without a network).
     """
     try:
         cls = CONTROLLERS[name]
-    except KeyError:
+    except (KeyError, TypeError):
         raise ExoPinError(f"controller: unknown controller {name!r}; available: {', '.join(CONTROLLERS)}") from None
+    of_type("robot", robot, Robot, "a Robot (exo_pin.load_subject, exo_pin.load_urdf)")
+    real("control_rate_hz", control_rate_hz, 0.0, lo_open=True)
     kwargs = dict(paper_setting(robot, control_rate_hz=control_rate_hz)[name]) if tuned else {}
     kwargs.update(options)
     return cls(robot, **kwargs)

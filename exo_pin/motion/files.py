@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import DerivativeCheckError, TrajectoryFileError
 from ..resources import rom_limits
+from ..writing import replacing
 from .limits import LIMIT_MARGIN_RAD
 from .trajectory import N_JOINTS, Trajectory
 
@@ -357,5 +358,6 @@ def write_csv(trajectory: Trajectory, path: str | Path, derivatives: bool = True
     if derivatives:
         cols += [f"qd{j}" for j in range(1, n + 1)] + [f"qdd{j}" for j in range(1, n + 1)]
         blocks += [trajectory.qd, trajectory.qdd]
-    np.savetxt(path, np.hstack(blocks), delimiter=",", header=",".join(cols), comments="", fmt="%.17g")
+    with replacing(path) as tmp:
+        np.savetxt(tmp, np.hstack(blocks), delimiter=",", header=",".join(cols), comments="", fmt="%.17g")
     return path

@@ -24,20 +24,25 @@ What a reference outside the range of motion gets (``exo-pin track --limits``) i
 
 from __future__ import annotations
 
+import inspect
 import math
+import os
 
 from ..errors import ExoPinError
 from ..subject import Subject
 from .files import read_csv
 from .limits import LIMIT_MARGIN_RAD
-from .movements import MODES, paper_motion, random_motion
-from .trajectory import Trajectory
+from .movements import MODES, paper_motion, paper_motion_duration, random_motion
+from .trajectory import Trajectory, check_movement
 from .walking import NOMINAL_LEG_M, leg_length_m, normative_motion, parse_speed, walking_motion
 
 __all__ = ["reference_from_spec"]
 
+_DEFAULT_SECONDS = {name: inspect.signature(build).parameters["duration_s"].default
+                    for name, build in (("random", random_motion), ("gait", random_motion), ("normative", normative_motion))}
+
 def reference_from_spec(spec: str, rate_hz: float = 1000.0, what: str = "trajectory",
-                        subject: Subject | None = None, check_limits: bool = True) -> Trajectory:
+                        subject: Subject | None = None, check_limits: bool = True, rate_what: str = "rate_hz") -> Trajectory:
     """The trajectory ``spec`` names (forms in the module docstring), built-in motions sampled at ``rate_hz``.
 
     Parameters
@@ -57,6 +62,8 @@ def reference_from_spec(spec: str, rate_hz: float = 1000.0, what: str = "traject
         A file with an angle more than 10 deg beyond the range of motion is refused (the
         default); false: it is read as it is, for :func:`exo_pin.motion.limits.apply_limits` to
         clip or report.
+    rate_what : str, optional
+        How the messages name the rate (the CLI: ``--control-rate``).
 
     Returns
     -------
@@ -65,11 +72,23 @@ def reference_from_spec(spec: str, rate_hz: float = 1000.0, what: str = "traject
     Raises
     ------
     ExoPinError
-        (a ``ValueError``) A malformed ``paper:``, ``gait:``, ``walking:`` or ``normative:``
-        spec, an unknown mode or class, a non-positive speed, duration or rate.
+        (a ``ValueError``) Not a string, a malformed ``paper:``, ``gait:``, ``walking:`` or
+        ``normative:`` spec, an unknown mode or class, a non-positive speed, duration or rate, or
+        a motion too short to be one movement (:func:`~exo_pin.motion.trajectory.check_movement`).
+    ResourceError
+        A built-in motion too long for the machine's memory at ``rate_hz``.
     TrajectoryFileError
         (an ``ExoPinError``) An unreadable or malformed file, or one far outside the range of motion.
     """
+    if not isinstance(spec, (str, os.PathLike)):
+        raise ExoPinError(f"{what}: expected a motion spec or a file path, got {type(spec).__name__} {spec!r}")
+    if not (isinstance(rate_hz, (int, float)) and not isinstance(rate_hz, bool) and math.isfinite(rate_hz) and rate_hz > 0):
+        raise ExoPinError(f"{rate_what}: must be a positive finite number of Hz, got {rate_hz!r}")
+    spec = os.fspath(spec)
+
+    def checked(duration_s: float) -> None:
+        check_movement(duration_s, rate_hz, motion=f"{what} {spec}", rate=rate_what)
+
     if spec.startswith("paper:"):
         parts = spec.split(":")
         if len(parts) != 3:
@@ -82,6 +101,7 @@ def reference_from_spec(spec: str, rate_hz: float = 1000.0, what: str = "traject
             raise ExoPinError(f"{what}: unknown mode {parts[1]!r} in {spec!r}; expected {' or '.join(MODES)}")
         if not (math.isfinite(speed) and speed > 0):
             raise ExoPinError(f"{what}: the speed in {spec!r} must be a positive finite number of deg/s")
+        checked(paper_motion_duration(parts[1], speed))
         return paper_motion(parts[1], speed, rate_hz)
     leg = NOMINAL_LEG_M if subject is None else leg_length_m(subject.height_m)  # scales walking references
     for prefix, build in (("random", random_motion), ("gait", random_motion), ("normative", normative_motion)):
@@ -99,6 +119,7 @@ def reference_from_spec(spec: str, rate_hz: float = 1000.0, what: str = "traject
             raise ExoPinError(f"{what}: the seed in {spec!r} must be a whole number >= 0")
         if duration and not (math.isfinite(duration["duration_s"]) and duration["duration_s"] > 0):
             raise ExoPinError(f"{what}: the duration in {spec!r} must be a positive finite number of seconds")
+        checked(duration.get("duration_s", _DEFAULT_SECONDS[prefix]))
         return build(seed, rate_hz=rate_hz, **duration, **({} if build is random_motion else {"leg_m": leg}))
     if spec.startswith("walking:"):
         parts = spec.split(":")
@@ -112,8 +133,11 @@ def reference_from_spec(spec: str, rate_hz: float = 1000.0, what: str = "traject
                               f"a speed in m/s, got {spec!r}") from None
         if not (math.isfinite(seconds) and seconds > 0):
             raise ExoPinError(f"{what}: the duration in {spec!r} must be a positive finite number of seconds")
+        checked(seconds)
         try:
             return walking_motion(speed, seconds, rate_hz, leg)
         except ExoPinError as exc:
             raise ExoPinError(f"{what}: {exc}") from None
-    return read_csv(spec, limits_margin_rad=LIMIT_MARGIN_RAD if check_limits else None)
+    traj = read_csv(spec, limits_margin_rad=LIMIT_MARGIN_RAD if check_limits else None)
+    checked(traj.duration)  # a file is read at its own samples: its length, and the run's rate
+    return traj

@@ -16,10 +16,60 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ExoPinError
 
-__all__ = ["Trajectory", "N_JOINTS"]
+__all__ = ["Trajectory", "N_JOINTS", "MIN_MOVEMENT_S", "MIN_SAMPLES", "BYTES_PER_SAMPLE", "check_movement"]
 
 N_JOINTS = 7
 """The leg's joints (Table 1)."""
+
+MIN_MOVEMENT_S = 0.1
+"""The shortest motion a run takes, s: a human joint movement takes longer (a 0.1 s step of the paper's
+speed grid would be 10,000 deg/s), and a shorter run has too few samples for its metrics to mean anything."""
+
+MIN_SAMPLES = 10
+"""The fewest samples a run takes at its rate."""
+
+BYTES_PER_SAMPLE = 1024
+"""An upper bound of what building a motion keeps per sample (t, q, qd, qdd and the generators' temporaries)."""
+
+
+def check_movement(duration_s: float, rate_hz: float, motion: str = "trajectory", rate: str = "rate_hz",
+                   bytes_per_sample: float = BYTES_PER_SAMPLE, min_duration_s: float = MIN_MOVEMENT_S) -> None:
+    """Refuse, before it is built or run, a motion too short to be one movement, too coarse to sample
+    it, or too long for the machine's memory at ``rate_hz``.
+
+    Parameters
+    ----------
+    duration_s : float
+        The motion's length, s.
+    rate_hz : float
+        Its sampling (or control) rate, Hz.
+    motion, rate : str, optional
+        How the messages name the motion and the rate (the command line: ``--trajectory SPEC``,
+        ``--control-rate``).
+    bytes_per_sample : float, optional
+        What the run keeps per sample (:data:`BYTES_PER_SAMPLE` for building the motion; a
+        simulation passes its own).
+    min_duration_s : float, optional
+        The shortest motion taken (default :data:`MIN_MOVEMENT_S`; the library's
+        :func:`~exo_pin.simulate.simulate` takes a brief segment of a motion, 0).
+
+    Raises
+    ------
+    ExoPinError
+        Shorter than ``min_duration_s``, or fewer than :data:`MIN_SAMPLES` samples.
+    ResourceError
+        More memory than the machine has (:func:`exo_pin.budget.check_memory`).
+    """
+    from ..budget import check_memory
+
+    if not (math.isfinite(duration_s) and duration_s >= min_duration_s):
+        raise ExoPinError(f"{motion}: lasts {duration_s:.3g} s; a movement takes at least {min_duration_s:g} s")
+    n = duration_s * rate_hz + 1
+    if n < MIN_SAMPLES:
+        raise ExoPinError(f"{rate}: {rate_hz:g} Hz gives {motion} ({duration_s:.3g} s) {int(n)} samples; "
+                          f"a run needs at least {MIN_SAMPLES}")
+    check_memory(n * bytes_per_sample, f"{motion} at {rate} {rate_hz:g} Hz ({duration_s:.3g} s, {n:.3g} samples)",
+                 fix=f"lower {rate} or shorten the motion")
 
 
 @dataclass(frozen=True, eq=False)

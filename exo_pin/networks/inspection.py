@@ -17,6 +17,7 @@ import torch
 
 from ..errors import ExoPinError
 from ..features import subject_row
+from ..writing import save_figure, write_text
 from .base import InverseDynamicsModel
 
 __all__ = ["compare_with_model", "plot_comparison", "inspect_network"]
@@ -123,7 +124,7 @@ def plot_comparison(result: dict, output) -> list[str]:
     ax.set_ylabel("eigenvalues of M (kg m^2)")
     ax.set_title("M along the motion: Pinocchio (solid), learned (dashed)")
     fig.tight_layout()
-    fig.savefig(out / "mass_matrix_eigenvalues.png", dpi=110)
+    save_figure(fig, out / "mass_matrix_eigenvalues.png", dpi=110)
     plt.close(fig)
     written.append("mass_matrix_eigenvalues.png")
     for key, ylabel, name, x, xlabel in (
@@ -137,7 +138,7 @@ def plot_comparison(result: dict, output) -> list[str]:
         axes[0].legend(fontsize=8)
         axes[-1].set_xlabel(xlabel)
         fig.tight_layout()
-        fig.savefig(out / name, dpi=110)
+        save_figure(fig, out / name, dpi=110)
         plt.close(fig)
         written.append(name)
     return written
@@ -174,5 +175,5 @@ def inspect_network(net: InverseDynamicsModel, robot, trajectory, output: str | 
     out.mkdir(parents=True, exist_ok=True)
     figs = plot_comparison(result, out)
     summary = {**(labels or {}), **result["summary"], "figures": figs}
-    (out / "inspect.json").write_text(json.dumps(summary, indent=2), encoding="utf-8")
+    write_text(out / "inspect.json", json.dumps(summary, indent=2))
     return summary

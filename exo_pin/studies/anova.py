@@ -29,6 +29,7 @@ from ..paper import TABLE2_HEIGHTS_IN, TABLE2_WEIGHTS_LB
 from ..report import markdown_table
 from ..simulate import Plant, simulate
 from ..subject import DEFAULT_HEIGHT_IN, DEFAULT_WEIGHT_LB, Subject
+from ..writing import write_text
 
 __all__ = ["one_way", "two_way", "tracking_errors", "anova_tables", "format_one_way", "format_two_way", "summary_table",
            "anova_report", "write_report", "DEFAULT_FIXED_HEIGHT_IN", "DEFAULT_FIXED_WEIGHT_LB"]
@@ -329,7 +330,7 @@ def write_report(t: dict, output: str | Path, controller: str = "hybrid", mode: 
     """
     out = Path(output)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "anova.json").write_text(json.dumps(t, indent=1), encoding="utf-8")
+    write_text(out / "anova.json", json.dumps(t, indent=1))
     text = anova_report(t, controller, mode, speed_deg_s)
-    (out / "anova.md").write_text(text, encoding="utf-8")
+    write_text(out / "anova.md", text)
     return text

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..budget import check_memory
 from ..controllers import CONTROLLERS, make_controller
 from ..model import Robot
 from ..motion.movements import DEFAULT_SPEED_DEG_S, MODES
@@ -33,6 +34,7 @@ from ..paper import TABLES_6_7
 from ..report import fmt, markdown_table  # markdown_table re-exported: the one table builder
 from ..results import SimResult
 from ..simulate import Plant, simulate
+from ..writing import save_figure, write_text
 from .robustness import (
     COMPARE_MODES,
     ROBUSTNESS_SCENARIOS,
@@ -50,7 +52,7 @@ from .robustness import (
 
 __all__ = ["COMPARE_MODES", "WALKING_CLASSES", "WALKING_SECONDS", "movement_trajectories", "PAPER_TABLE6",
            "PAPER_TABLE7", "run_comparison", "write_report", "max_error_table", "metric_table", "markdown_table",
-           "ComparisonStudy", "comparison_study"]
+           "ComparisonStudy", "comparison_study", "check_comparison"]
 
 
 def run_comparison(robot: Robot, controllers=tuple(CONTROLLERS), modes=MODES,
@@ -106,6 +108,46 @@ def run_comparison(robot: Robot, controllers=tuple(CONTROLLERS), modes=MODES,
             bar.update()
     bar.close()
     return out
+
+
+def check_comparison(nv: int, controllers: Sequence[str], modes: Sequence[str], speed_deg_s: float, control_rate_hz: float,
+                     walking_seconds: float, names: dict[str, str] | None = None) -> None:
+    """Refuse, before any run, a comparison whose movements are too short or whose results (every
+    controller's run on every movement, all kept for the report) cannot fit the machine's memory.
+
+    Parameters
+    ----------
+    nv : int
+        The leg's joints.
+    controllers, modes : sequence of str
+        As :func:`run_comparison` takes them.
+    speed_deg_s, control_rate_hz, walking_seconds : float
+        Fig 10's joint speed, the control rate and the walking runs' length.
+    names : dict, optional
+        How the messages name ``speed``, ``rate`` and ``walking`` (default the parameters'; the
+        command line passes its options).
+
+    Raises
+    ------
+    ExoPinError, ResourceError
+        As :func:`exo_pin.motion.trajectory.check_movement`, naming the option at fault.
+    """
+    from ..motion.movements import paper_motion_duration
+    from ..motion.trajectory import check_movement
+    from ..results import bytes_per_tick
+
+    names = {"speed": "speed_deg_s", "rate": "control_rate_hz", "walking": "walking_seconds", **(names or {})}
+    per_tick, total = bytes_per_tick(nv) * max(1, len(controllers)), 0.0
+    for mode in modes:
+        walking = mode == "walking" or mode.startswith("walking_")
+        runs = len(WALKING_CLASSES) if mode == "walking" else 1
+        duration = walking_seconds if walking else paper_motion_duration(mode, speed_deg_s)
+        what = (f"{names['walking']} {walking_seconds:g}" if walking
+                else f"the {mode} movement at {names['speed']} {speed_deg_s:g}")
+        check_movement(duration, control_rate_hz, motion=what, rate=names["rate"], bytes_per_sample=per_tick * runs)
+        total += runs * (duration * control_rate_hz + 1) * per_tick
+    check_memory(total, f"the comparison ({len(controllers)} controllers x {', '.join(modes)} at {names['rate']} "
+                        f"{control_rate_hz:g} Hz)", fix=f"lower {names['rate']} or compare fewer movements")
 
 
 def max_error_table(results: dict[str, SimResult], mode: str) -> str:
@@ -169,7 +211,7 @@ def _plots(results: dict[str, dict[str, SimResult]], out: Path) -> list[str]:
 
     def save(fig, name):
         fig.tight_layout()
-        fig.savefig(out / name, dpi=110)
+        save_figure(fig, out / name, dpi=110)
         plt.close(fig)
         written.append(name)
 
@@ -297,9 +339,9 @@ def write_report(results: dict[str, dict[str, SimResult]], output: str | Path, r
         figs = _plots(results, out)
         summary["figures"] = figs
         lines += ["## Figures", ""] + [f"![{f}]({f})" for f in figs] + [""]
-    (out / "results.json").write_text(json.dumps(summary, indent=1, default=_json_default), encoding="utf-8")
+    write_text(out / "results.json", json.dumps(summary, indent=1, default=_json_default))
     report = out / "report.md"
-    report.write_text("\n".join(lines), encoding="utf-8")
+    write_text(report, "\n".join(lines))
     return report
 
 
@@ -381,7 +423,8 @@ def comparison_study(robot: Robot, output: str | Path, controllers: Sequence[str
     Raises
     ------
     ExoPinError
-        A bad option (an unknown movement, a non-positive ``walking_seconds``), or a ``network``
+        A bad option (an unknown movement, a non-positive ``walking_seconds``, a run too short
+        or too large: :func:`check_comparison`), or a ``network``
         that cannot be loaded (:class:`~exo_pin.errors.CheckpointError`).
     """
     from ..networks import resolve
@@ -392,6 +435,7 @@ def comparison_study(robot: Robot, output: str | Path, controllers: Sequence[str
     network = DEFAULT_NETWORK if network is None else network
     net = (resolve(network) if net is None else net) if hybrid else None
     seconds = WALKING_SECONDS if walking_seconds is None else walking_seconds
+    check_comparison(robot.model.nv, controllers, modes, speed_deg_s, control_rate_hz, seconds)
     results = run_comparison(robot, controllers, modes, speed_deg_s, control_rate_hz, scheme, net=net, progress=progress,
                              walking_seconds=seconds)
     rob = None

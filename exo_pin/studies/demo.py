@@ -26,6 +26,7 @@ from ..model import Robot, load_subject
 from ..motion.movements import DEFAULT_SPEED_DEG_S, MODES
 from ..resources import JOINT_NAMES
 from ..subject import Subject
+from ..writing import write_text
 
 __all__ = ["run_demo", "CONTROL_RATE_HZ"]
 
@@ -70,7 +71,7 @@ def run_demo(subject: Subject, coefficients: str, output: Path, robustness: bool
     output.mkdir(parents=True, exist_ok=True)
     _say(f"[1/7] building the model of {subject} ({coefficients} coefficients)")
     robot = load_subject(subject, coefficients)
-    (output / "subject.urdf").write_text(robot.urdf, encoding="utf-8")
+    write_text(output / "subject.urdf", robot.urdf)
     _say(robot.anthropometry.table())
     summary = {"subject": {"height_m": subject.height_m, "mass_kg": subject.mass_kg}, "coefficients": coefficients,
                **_model_summary(robot), **_swing_summary(robot)}
@@ -84,7 +85,7 @@ def run_demo(subject: Subject, coefficients: str, output: Path, robustness: bool
     summary["report"] = str(study.report)
     summary["replays"] = replays
     summary["elapsed_s"] = time.perf_counter() - t0
-    (output / "summary.json").write_text(json.dumps(summary, indent=2), encoding="utf-8")
+    write_text(output / "summary.json", json.dumps(summary, indent=2))
     _say(f"\nwrote {output}/: subject.urdf, figure4_friction.png, report/report.md (+ figures), "
          f"{', '.join(replays)}, summary.json in {summary['elapsed_s']:.0f} s")
     return summary

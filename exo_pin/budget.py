@@ -1,0 +1,85 @@
+"""What a run will take, estimated before it starts: a run that cannot fit the machine is refused.
+
+Every run that allocates in proportion to a user's number (a control rate, a motion's length, a
+state count, a frame rate) estimates its memory from that number and calls :func:`check_memory`
+first, so ``--control-rate 1e9`` is one line and exit status 2, not a ``MemoryError`` traceback
+minutes later. The estimates are upper bounds of the arrays the run keeps, not of Python's overhead.
+"""
+
+from __future__ import annotations
+
+import os
+
+from .errors import ResourceError
+
+__all__ = ["available_memory", "check_memory", "human_bytes", "MEMORY_FRACTION"]
+
+MEMORY_FRACTION = 0.5
+"""A run may plan to use at most this share of the memory available when it starts (the rest is
+Python, the libraries and the other processes of the machine)."""
+
+
+def available_memory() -> int:
+    """The memory available to a new allocation now, in bytes (``MemAvailable`` on Linux, else the
+    physical memory).
+
+    Returns
+    -------
+    int
+    """
+    try:
+        with open("/proc/meminfo", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (OSError, ValueError, AttributeError):
+        return 8 * 2**30
+
+
+def human_bytes(n: float) -> str:
+    """``n`` bytes in words (``1.5 GiB``).
+
+    Parameters
+    ----------
+    n : float
+        A byte count.
+
+    Returns
+    -------
+    str
+    """
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if abs(n) < 1024 or unit == "PiB":
+            return f"{n:.3g} {unit}" if unit != "B" else f"{int(n)} B"
+        n /= 1024
+    return f"{n:.3g} PiB"  # pragma: no cover - the loop returns
+
+
+def check_memory(nbytes: float, what: str, fix: str = "") -> None:
+    """Refuse a run estimated to need more than :data:`MEMORY_FRACTION` of the available memory.
+
+    Parameters
+    ----------
+    nbytes : float
+        The estimate, in bytes (may be ``inf``).
+    what : str
+        What needs it, starting with the option or parameter that sets it
+        (``"--control-rate 1e+09 over a 12 s motion (1.2e+10 samples)"``).
+    fix : str, optional
+        What to change, appended to the message.
+
+    Raises
+    ------
+    ResourceError
+        The estimate does not fit; the message gives it and the memory available.
+    """
+    avail = available_memory()
+    if not nbytes <= MEMORY_FRACTION * avail:  # also refuses nan and inf
+        need = f"about {human_bytes(nbytes)} of memory" if nbytes < 2.0**80 else "more memory than any machine has"
+        option = what.split()[0] if what.startswith("-") else None
+        raise ResourceError(f"{what} needs {need}; this machine has {human_bytes(avail)} available"
+                            + (f"; {fix}" if fix else ""), option=option)

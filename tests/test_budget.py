@@ -1,0 +1,39 @@
+"""exo_pin.budget: runs that cannot fit the machine are refused before they start, with the estimate."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from exo_pin import budget
+from exo_pin.errors import ExoPinError, ResourceError
+
+
+def test_available_memory_is_a_plausible_byte_count():
+    assert 2**26 < budget.available_memory() < 2**50
+
+
+def test_a_run_within_the_budget_passes():
+    budget.check_memory(2**20, "a small run")
+
+
+@pytest.mark.parametrize("nbytes", [2.0**62, math.inf, math.nan])
+def test_a_run_over_the_budget_is_refused_with_its_estimate(nbytes):
+    with pytest.raises(ResourceError) as info:
+        budget.check_memory(nbytes, "--control-rate 1e9 over 10 s", fix="lower --control-rate")
+    msg = str(info.value)
+    assert msg.startswith("--control-rate 1e9 over 10 s needs ") and "available" in msg and "lower --control-rate" in msg
+    assert isinstance(info.value, ExoPinError) and info.value.option == "--control-rate"
+
+
+def test_the_budget_is_a_share_of_what_is_available(monkeypatch):
+    monkeypatch.setattr(budget, "available_memory", lambda: 1000)
+    budget.check_memory(500, "x")
+    with pytest.raises(ResourceError, match="needs about 501 B of memory; this machine has 1000 B available"):
+        budget.check_memory(501, "x")
+
+
+@pytest.mark.parametrize("n, text", [(0, "0 B"), (1023, "1023 B"), (1536, "1.5 KiB"), (3 * 2**30, "3 GiB")])
+def test_human_bytes(n, text):
+    assert budget.human_bytes(n) == text
