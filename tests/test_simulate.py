@@ -161,3 +161,22 @@ def test_every_scheme_assembles_the_same_result(leg, motion):
         assert far.message == "diverged at t = 0.0000 s: tracking error 5.7 deg exceeds 2.9 deg"
         bad = simulate(ComputedTorque(leg), Plant(leg), brief, scheme=scheme, v0=np.full(7, np.nan))
         assert bad.diverged and bad.t.size == 0 and "non-finite state" in bad.message, scheme  # dropped
+
+
+def test_a_long_run_shows_its_progress_and_a_short_one_does_not(leg, motion, monkeypatch, capsys):
+    import exo_pin.simulate as sim
+
+    brief = Trajectory(motion.t[:400], motion.q[:400], motion.qd[:400], motion.qdd[:400])
+    quiet = simulate(ComputedTorque(leg), Plant(leg), brief, progress=True)
+    assert capsys.readouterr().err == ""
+    monkeypatch.setattr(sim, "PROGRESS_TICKS", 100)
+    shown = simulate(ComputedTorque(leg), Plant(leg), brief, progress=True)
+    assert "ComputedTorque" in capsys.readouterr().err  # the bar, on stderr
+    assert np.array_equal(shown.q, quiet.q)  # and it changes nothing
+
+
+@pytest.mark.parametrize("rate, needle", [(1e12, "needs about"), (5.0, "gives trajectory")])
+def test_a_run_that_cannot_fit_or_has_too_few_ticks_is_refused_before_it_starts(leg, motion, rate, needle):
+    with pytest.raises(exo_pin.ExoPinError, match=needle):
+        simulate(ComputedTorque(leg), Plant(leg), Trajectory(motion.t[:1000], motion.q[:1000], motion.qd[:1000],
+                                                             motion.qdd[:1000]), control_rate_hz=rate)
