@@ -26,9 +26,12 @@ from exo_pin.errors import (
 
 def test_every_exception_is_an_exo_pin_error_and_every_warning_an_exo_pin_warning():
     classes = [getattr(errors, name) for name in errors.__all__]
-    assert all(inspect.isclass(c) for c in classes) and len(classes) == 10
-    exceptions = [c for c in classes if not issubclass(c, Warning)]
+    assert all(inspect.isclass(c) for c in classes) and len(classes) == 15
+    failures = [c for c in classes if issubclass(c, errors.RunFailed)]  # valid input, a run that could not finish
+    exceptions = [c for c in classes if not issubclass(c, Warning) and c not in failures]
     warns = [c for c in classes if issubclass(c, Warning)]
+    assert set(failures) == {errors.RunFailed, errors.TrainingDiverged}
+    assert all(issubclass(c, RuntimeError) and not issubclass(c, ExoPinError) for c in failures)
     assert all(issubclass(c, ExoPinError) and issubclass(c, ValueError) for c in exceptions)
     assert all(issubclass(c, ExoPinWarning) and issubclass(c, UserWarning) for c in warns)
     assert set(warns) == {ExoPinWarning, SingularityWarning, SampledStabilityWarning}
@@ -42,8 +45,10 @@ def test_the_hierarchy():
     assert issubclass(SingularConfigurationError, ConfigurationError)
     assert issubclass(SingularConfigurationError, RuntimeError)  # as it was before it joined ExoPinError
     assert issubclass(DerivativeCheckError, TrajectoryFileError)
-    for cls in (UsageError, ConfigurationError, TrajectoryFileError, CheckpointError):
+    for cls in (UsageError, ConfigurationError, TrajectoryFileError, CheckpointError, errors.StoreError, errors.WriteError):
         assert cls.__bases__ == (ExoPinError,)
+    assert errors.ResourceError.__bases__ == (ConfigurationError,)
+    assert errors.WriteError("x", path="/a/b").file == "/a/b"
     assert not issubclass(ConfigurationError, RuntimeError) and not issubclass(TrajectoryFileError, RuntimeError)
     with pytest.raises(RuntimeError, match="singular"):  # caught as a RuntimeError ...
         raise SingularConfigurationError("forward dynamics: M(q) is singular")

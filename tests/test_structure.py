@@ -324,3 +324,50 @@ def test_each_library_module_has_its_own_test_file():
     assert not missing, "modules without their test file: " + "; ".join(missing)
     assert own_tests_path("exo_pin.networks.checkpoint").parts[-2:] == ("networks", "test_checkpoint.py")
     assert own_tests_path("exo_pin.controllers").parts[-2:] == ("controllers", "test_init.py")
+
+
+# ---------------------------------------------------------------- every write is whole (issue 22)
+def _is_tmp(arg: ast.AST) -> bool:
+    """``tmp`` or ``str(tmp)``: the temporary path :func:`exo_pin.writing.replacing` yields."""
+    if isinstance(arg, ast.Call) and isinstance(arg.func, ast.Name) and arg.func.id == "str" and arg.args:
+        arg = arg.args[0]
+    return isinstance(arg, ast.Name) and arg.id.startswith("tmp")
+
+
+def direct_writes(source: str, name: str = "<src>") -> list[str]:
+    """Calls that write a file in place rather than through :mod:`exo_pin.writing`: ``X.write_text(...)``,
+    ``fig.savefig(...)``, ``np.savetxt(...)``, ``torch.save(...)``, ``save_file(...)``, ``json.dump(...)``
+    and ``open(..., "w")``; a call given the temporary path of ``replacing`` (``tmp``) is whole."""
+    methods = {"write_text", "write_bytes", "savefig", "savetxt", "to_csv", "to_json"}
+    modules = {"save": ("torch", "np", "numpy"), "dump": ("json", "yaml", "pickle")}
+    bad = []
+    for node in ast.walk(ast.parse(source)):
+        if not isinstance(node, ast.Call) or any(_is_tmp(a) for a in node.args):
+            continue
+        f = node.func
+        owner = f.value.id if isinstance(f, ast.Attribute) and isinstance(f.value, ast.Name) else None
+        if isinstance(f, ast.Name) and f.id == "open":
+            mode = node.args[1] if len(node.args) > 1 else next((k.value for k in node.keywords if k.arg == "mode"), None)
+            if isinstance(mode, ast.Constant) and isinstance(mode.value, str) and set(mode.value) & set("wax+"):
+                bad.append(f"{name}:{node.lineno} open(..., {mode.value!r})")
+        elif (isinstance(f, ast.Attribute) and (f.attr in methods or owner in modules.get(f.attr, ()))) or (
+                isinstance(f, ast.Name) and f.id == "save_file"):
+            bad.append(f"{name}:{node.lineno} {ast.unparse(f)}(...)")
+    return bad
+
+
+def test_every_file_the_package_writes_goes_through_writing():
+    """A write in place leaves half a file behind on a full disk or a kill; exo_pin.writing renames whole files into place."""
+    bad = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        if path.name == "writing.py":
+            continue
+        bad += direct_writes(path.read_text(encoding="utf-8"), str(path.relative_to(PACKAGE)))
+    assert bad == []
+
+
+def test_the_write_check_finds_planted_writes():
+    src = ("p.write_text('x')\nfig.savefig(out / 'a.png')\nnp.savetxt(path, a)\ntorch.save(s, p)\nopen(p, 'w')\n"
+           "json.dump(d, f)\nnp.savetxt(tmp, a)\nopen(p)\nsave_file(t, str(tmp))\nckpt.save(net, d)\n")
+    assert [b.split(" ", 1)[1] for b in direct_writes(src)] == [
+        "p.write_text(...)", "fig.savefig(...)", "np.savetxt(...)", "torch.save(...)", "open(..., 'w')", "json.dump(...)"]

@@ -54,20 +54,24 @@ def generation_config(args: argparse.Namespace):
 def cmd_generate(args: argparse.Namespace) -> int:
     """The store, resumed if interrupted; its summary and, once complete, the correlation table."""
     from ..dataset import correlation_table, generate, open_dataset
+    from ..dataset.estimate import CLI_NAMES, check_fits
+    from ..dataset.run import cores
+    from ..dataset.store import check_target
 
     config = generation_config(args)
-    motions = config.motions()
-    n_states = sum(m.family == "states" for m in motions)
-    n_runs = (len(motions) - n_states) * len(config.subjects()) + n_states * config.states_subjects
-    print(f"generate: {n_runs} runs ({len(motions) - n_states} motions x {len(config.subjects())} subjects"
+    # Everything that refuses comes before the first line and any work: the size, then the store.
+    size = check_fits(config, args.workers or cores(), args.output, CLI_NAMES)
+    check_target(Path(args.output), config)
+    n_states = -(-config.states // (config.states_block * config.states_subjects))
+    n_subjects = len(config.subjects())
+    print(f"generate: {size.runs} runs ({size.motions - n_states} motions x {n_subjects} subjects"
           f"{f', {config.states} random states' if config.states else ''}), labels {config.labels}, into {args.output}",
           file=sys.stderr)
     try:
         summary = generate(config, args.output, scheduler=args.scheduler, workers=args.workers,
                            progress=not args.no_progress)
     except KeyboardInterrupt:
-        print(f"exo-pin: interrupted; finished runs are stored in {args.output}: run the same command to resume",
-              file=sys.stderr)
+        print(f"exo-pin: {interrupted(Path(args.output))}", file=sys.stderr)
         return 130
     ds = open_dataset(args.output)
     print(json.dumps(summary, indent=1))
@@ -77,10 +81,29 @@ def cmd_generate(args: argparse.Namespace) -> int:
     return 0
 
 
+def interrupted(path: Path) -> str:
+    """What an interrupted ``generate`` left in ``path``, in words (the truth, read back from the folder)."""
+    from ..dataset.store import is_store
+
+    if is_store(path):
+        try:
+            import zarr
+
+            done = zarr.open_group(str(path), mode="r")["run_done"][:]
+            n, runs = int(done.sum()), int(done.size)
+        except Exception:  # unreadable: say what is sure
+            return f"interrupted; {path} holds the runs finished so far: run the same command to resume"
+        if n:
+            return f"interrupted; {n} of {runs} runs are stored in {path}: run the same command to resume"
+        return f"interrupted before any run finished; {path} holds none yet: run the same command to resume"
+    return f"interrupted before any run finished; nothing was kept in {path}: run the same command to start again"
+
+
 def cmd_evalsets(args: argparse.Namespace) -> int:
     """Every held-out set into ``--output``, and its index ``sets.json``."""
-    from ..dataset.evalsets import build_evalsets
+    from ..dataset.evalsets import build_evalsets, check_evalsets, evalset_configs
 
+    check_evalsets(args.output, evalset_configs(args.subjects, args.seed, args.motions), args.workers)
     sets = build_evalsets(args.output, subjects=args.subjects, seed=args.seed, motions=args.motions,
                           workers=args.workers, progress=not args.no_progress)
     for name, path in sets.items():

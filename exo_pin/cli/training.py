@@ -12,6 +12,7 @@ from .options import (
     FILE,
     FOLDER,
     add_network_option,
+    count,
     count0,
     count1,
     declare_outputs,
@@ -20,6 +21,11 @@ from .options import (
     layer_sizes,
     positive,
 )
+
+
+def lm_samples(text: str) -> int:
+    """``--lm-samples``: a whole number >= 10 (LM's fewest rows), refused by argparse naming the option."""
+    return count(text, 10)
 
 
 def train_options(args: argparse.Namespace):
@@ -75,9 +81,11 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     print("\nRMSE per joint, N m\n")
     print(metrics_table(result["metrics"], "rmse_nm"))
     if args.output:
+        from ..writing import write_json
+
         out = Path(args.output)
         out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(json.dumps(result, indent=2), encoding="utf-8")
+        write_json(out, result)  # to a temporary name, renamed into place
     return 0
 
 
@@ -124,7 +132,7 @@ def register_train(sub) -> None:
     p.add_argument("--lr", type=positive, default=1e-2, help="Adam's peak learning rate")
     p.add_argument("--batch-size", type=count1, default=4096)
     p.add_argument("--stride", type=count1, default=1, metavar="N", help="use every N-th row (10: the paper's downsample)")
-    p.add_argument("--lm-samples", type=count1, default=20000, metavar="N",
+    p.add_argument("--lm-samples", type=lm_samples, default=20000, metavar="N",
                    help="training rows for LM, drawn from the training split (its J'J costs 973^2 per row)")
     p.add_argument("--seed", type=count0, default=0, help="seed of the 70/15/15 split and the initialisation")
     p.add_argument("--time-limit", type=positive, metavar="S", help="stop training (adam+lm: Adam) after S seconds")

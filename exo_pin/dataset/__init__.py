@@ -9,11 +9,13 @@ here every sample is kept unless ``downsample`` says otherwise.
 
 One module per concern, data flowing one way:
 
-* :mod:`.plan` — :class:`GenerationConfig`, the motions and subjects, every run's rows.
-* :mod:`.worker` — one task (a motion x a block of subjects) computed on a worker.
+* :mod:`.plan` — :class:`GenerationConfig`, the motions and subjects, every run's rows, the pieces of work.
+* :mod:`.estimate` — a data set's size counted from its configuration; what cannot fit the machine is refused.
+* :mod:`.worker` — one task (a motion x a block of subjects), or a piece of one, computed on a worker.
 * :mod:`.store` — the Zarr writer and the split; :mod:`.reader` — :class:`Dataset`, the one reader (rows, splits,
   shuffled blocks, ranges) that training uses. It imports no controller.
-* :mod:`.run` — :func:`generate`: local processes or a Dask cluster, resumable.
+* :mod:`.integrity` and :mod:`.chunks` — whether a store is whole (on open, on read, on resume) and its files.
+* :mod:`.run` — :func:`generate`: local processes or a Dask cluster, resumable piece by piece.
 * :mod:`.stats` — the paper's input-output correlation table.
 
 ``generate`` and ``compute_task`` are loaded on first use, so reading a store does not import

@@ -9,7 +9,9 @@
 
 all for subjects off Table 2's grid (default :data:`exo_pin.subject.HELD_OUT_SUBJECTS`, 65 in /
 195 lb and 72 in / 155 lb) and recorded at the paper's tenfold downsample. Each store is
-resumable like any ``generate``; a rerun skips finished sets.
+resumable like any ``generate``; a rerun skips finished sets. Every set's store (and the index)
+is checked before the first is generated (:func:`check_evalsets`), so a folder that cannot hold
+the last set is refused at once, not after the others ran.
 """
 
 from __future__ import annotations
@@ -19,9 +21,10 @@ from pathlib import Path
 
 from ..errors import ExoPinError
 from ..subject import HELD_OUT_SUBJECTS  # re-exported: the subjects the sets are for
+from ..writing import write_json
 from .plan import GenerationConfig
 
-__all__ = ["HELD_OUT_SUBJECTS", "evalset_configs", "build_evalsets", "read_index"]
+__all__ = ["HELD_OUT_SUBJECTS", "evalset_configs", "build_evalsets", "check_evalsets", "read_index"]
 
 INDEX = "sets.json"
 
@@ -84,16 +87,56 @@ def build_evalsets(output: str | Path, subjects=HELD_OUT_SUBJECTS, seed: int = 1
     from .run import generate
 
     out = Path(output)
+    configs = evalset_configs(subjects, seed, motions)
+    check_evalsets(out, configs, workers)
     out.mkdir(parents=True, exist_ok=True)
     paths = {}
-    for name, config in evalset_configs(subjects, seed, motions).items():
+    for name, config in configs.items():
         path = out / f"{name}.zarr"
         generate(config, path, workers=workers, progress=progress)
         paths[name] = path.name
     index = {"format": "exo_pin evaluation sets v1", "subjects_in_lb": [list(s) for s in subjects], "seed": seed,
              "sets": paths}
-    (out / INDEX).write_text(json.dumps(index, indent=2), encoding="utf-8")
+    write_json(out / INDEX, index)
     return {k: str(out / v) for k, v in paths.items()}
+
+
+def check_evalsets(output: str | Path, configs: dict[str, GenerationConfig], workers: int | None = None) -> None:
+    """Refuse, before any set is generated, a folder where some set's store or the index cannot go.
+
+    Reads only: each ``<name>.zarr`` must be a store of that set's configuration whose tables
+    are whole (:func:`~exo_pin.dataset.store.check_target`) or a place for a new one, each set
+    must fit the machine (:func:`~exo_pin.dataset.estimate.check_fits`), and ``sets.json`` must
+    not be a folder.
+
+    Parameters
+    ----------
+    output : str or Path
+        The folder.
+    configs : dict of str to GenerationConfig
+        The sets (:func:`evalset_configs`).
+    workers : int, optional
+        Local worker processes.
+
+    Raises
+    ------
+    ExoPinError
+        The first set (or the index) that cannot be written, naming its path.
+    """
+    from .estimate import check_fits
+    from .run import cores
+    from .store import check_target
+
+    out = Path(output)
+    if out.exists() and not out.is_dir():
+        raise ExoPinError(f"output: {out} exists and is not a folder")
+    for name, config in configs.items():
+        path = out / f"{name}.zarr"
+        check_fits(config, workers or cores(), path)
+        check_target(path, config)
+    index = out / INDEX
+    if index.is_dir() or (index.exists() and not index.is_file()):
+        raise ExoPinError(f"output: {index} exists and is not a file; move it away to write the index there")
 
 
 def read_index(folder: str | Path) -> dict[str, str]:

@@ -31,7 +31,8 @@ from ..resources import rom_limits
 from ..subject import Subject
 
 __all__ = ["FAMILIES", "STATE_QD_SD", "STATE_QDD_SD", "random_states",
-           "LABELS", "LABEL_KP", "LABEL_KV", "Motion", "GenerationConfig", "Task", "Plan", "make_plan", "config_hash"]
+           "LABELS", "LABEL_KP", "LABEL_KV", "Motion", "GenerationConfig", "Task", "Plan", "make_plan", "config_hash",
+           "PIECE_SAMPLES"]
 
 LABELS = ("ctc", "ideal")
 LABEL_KP = 400.0
@@ -66,7 +67,8 @@ def random_states(seed: int, n: int, rate_hz: float = 1000.0, max_speed_deg_s: f
     -------
     Trajectory
         On a nominal time grid, so the label code takes it like a motion; consecutive rows are
-        unrelated (no derivative relation holds).
+        unrelated (no derivative relation holds). A single state is followed by a copy of itself
+        (a trajectory has at least two samples): its first ``n`` rows are the states.
     """
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x57A7E5]))
     lo, hi = rom_limits()
@@ -79,7 +81,9 @@ def random_states(seed: int, n: int, rate_hz: float = 1000.0, max_speed_deg_s: f
         while out.any():  # rejection: a truncated normal, from the same seeded stream
             qd[out] = rng.normal(0.0, STATE_QD_SD, int(out.sum()))
             out = np.abs(qd) > cap
-    return Trajectory(np.arange(n) / rate_hz, q, qd, qdd, name=f"states_seed{seed}")
+    if n < 2:
+        q, qd, qdd = (np.repeat(a, 2, axis=0) for a in (q, qd, qdd))
+    return Trajectory(np.arange(max(n, 2)) / rate_hz, q, qd, qdd, name=f"states_seed{seed}")
 
 
 @dataclass(frozen=True)
@@ -248,7 +252,10 @@ class GenerationConfig:
             raise ExoPinError(f"downsample: must be a whole number >= 1, got {self.downsample!r}")
         if self.gait_motions < 0 or self.subjects_per_task < 1 or not self.rate_hz > 0:
             raise ExoPinError("gait_motions, subjects_per_task, rate_hz: out of range")
-        if not self.motions() or (not self.subjects() and any(m.family != "states" for m in self.motions())):
+        # Counted, not listed: motions() of ``states=10**12`` would be 5e7 blocks (the size check comes later).
+        trajectories = (len(self.modes) * len(self.speeds_deg_s) + self.gait_motions + self.normative_motions
+                        + len(self.walking))
+        if not (trajectories or self.states) or (trajectories and not self.subjects()):
             raise ExoPinError("the grid is empty: give at least one speed and mode (or gait motions), height and weight")
 
     @classmethod
@@ -310,6 +317,13 @@ class GenerationConfig:
 _LATER_FIELDS = ("normative_motions", "normative_duration_s", "walking", "walking_duration_s", "states",
                  "states_block", "states_subjects", "subject_pairs", "states_max_speed_deg_s")
 _DEFAULTS = {f.name: (f.default if f.default is not MISSING else None) for f in fields(GenerationConfig)}
+
+
+PIECE_SAMPLES = 4_000_000
+"""Control steps per piece of work (:meth:`Plan.pieces`): under a minute of one core (about 70,000
+steps/s for a piece of 14 legs), so an interruption costs at most that. Reproduce's longest task,
+13 million steps for 55 legs, becomes four pieces of 13-14 legs; smaller pieces would be slower per
+step (8 legs: 48,000 steps/s; the 55 together: 90,000, measured on this project's 2-core machine)."""
 
 
 def config_hash(config: dict) -> str:
@@ -384,6 +398,40 @@ class Plan:
 
     def task_rows(self, task: Task) -> int:
         return int(self.lengths[task.first_run]) * len(task.subjects)
+
+    def task_samples(self, task: Task) -> int:
+        """The control steps ``task`` computes: its rows before the downsample (a states block is never thinned)."""
+        step = 1 if task.motion.family == "states" else task.config.downsample
+        return self.task_rows(task) * step
+
+    def pieces(self, max_samples: int | None = None) -> list[Task]:
+        """The tasks split into pieces of at most ``max_samples`` control steps (a piece keeps at least one run).
+
+        A piece is a :class:`Task` for some of its task's subjects (same ``index`` and motion, its own
+        ``first_run``): rows and results do not depend on the split, so pieces are the unit of work
+        that :func:`~exo_pin.dataset.run.generate` computes and commits, and an interruption loses at
+        most one piece per worker. The split depends on the plan only, never on what is done.
+
+        Parameters
+        ----------
+        max_samples : int, optional
+            Control steps per piece (default :data:`PIECE_SAMPLES`, read when called).
+
+        Returns
+        -------
+        list of Task
+            In plan order.
+        """
+        limit = max(int(PIECE_SAMPLES if max_samples is None else max_samples), 1)
+        out = []
+        for task in self.tasks:
+            K = len(task.subjects)
+            per_run = self.task_samples(task) // max(K, 1)
+            n = min(K, max(1, -(-per_run * K // limit)))
+            bounds = np.linspace(0, K, n + 1).round().astype(int)
+            out += [Task(task.index, task.motion, task.subjects[a:b], task.first_run + int(a), task.config)
+                    for a, b in zip(bounds[:-1], bounds[1:])]
+        return out
 
 
 def make_plan(config: GenerationConfig) -> Plan:

@@ -17,7 +17,8 @@ from numpy.typing import NDArray
 from ..errors import ExoPinError
 from ..features import LEG, Layout
 from ..paper import PAPER_SPLIT
-from .store import FORMAT, ROWS_PER_READ, SPLITS, _readable, is_store, split_of
+from . import chunks, integrity
+from .store import FORMAT, ROWS_PER_READ, SPLITS, _open_group, is_store, split_of
 
 __all__ = ["Dataset", "open_dataset"]
 
@@ -34,11 +35,15 @@ class Dataset:
         Store row indices of the finished runs, ascending.
     path : Path, optional
         Where the store is.
+    tables : integrity.Tables, optional
+        Its per-run tables, read on open: with them every block read is checked
+        (:func:`~exo_pin.dataset.integrity.read_block`).
     """
 
     root: object
     rows: NDArray[np.int64]
     path: Path | None = None
+    tables: integrity.Tables | None = None
 
     @property
     def attrs(self) -> dict:
@@ -101,7 +106,7 @@ class Dataset:
         if bad:
             raise ExoPinError(f"families: unknown {', '.join(bad)}; expected some of {', '.join(FAMILIES)}")
         runs = self._runs() & np.isin(self.run_families(), [FAMILIES.index(f) for f in wanted])
-        return Dataset(self.root, _run_rows(self.root, runs), self.path)
+        return Dataset(self.root, _run_rows(self.root, runs), self.path, self.tables)
 
     def arrays(self, start: int = 0, stop: int | None = None) -> tuple[NDArray, NDArray, NDArray]:
         """(inputs, torques, run) of the finished rows ``start:stop`` (positions in :attr:`rows`).
@@ -128,7 +133,10 @@ class Dataset:
                     np.empty(0, np.int32))
         lo, hi = int(sel[0]), int(sel[-1]) + 1
         idx = sel - lo
-        return (self.root["inputs"][lo:hi][idx], self.root["torques"][lo:hi][idx], self.root["run"][lo:hi][idx])
+        if self.tables is None:
+            return (self.root["inputs"][lo:hi][idx], self.root["torques"][lo:hi][idx], self.root["run"][lo:hi][idx])
+        x, y, run = integrity.read_block(self.root, self.path, lo, hi, self.tables)
+        return x[idx], y[idx], run[idx]
 
     def _keep(self, rows: NDArray[np.int64], split: str | None, seed: int, stride: int) -> NDArray[np.bool_]:
         if split is not None and split not in SPLITS:
@@ -318,6 +326,10 @@ def _run_rows(root, runs: NDArray[np.bool_]) -> NDArray[np.int64]:
 def open_dataset(path: str | Path) -> Dataset:
     """Open a training set; rows of runs that are not done (an interrupted generate) are left out.
 
+    The store is checked first (:func:`~exo_pin.dataset.integrity.check`: metadata, per-run tables,
+    every chunk of a finished run present and of its recorded size, the ``run`` chunks decoded), and
+    every block read later is checked as it is decoded.
+
     Parameters
     ----------
     path : str or Path
@@ -330,15 +342,19 @@ def open_dataset(path: str | Path) -> Dataset:
     Raises
     ------
     ExoPinError
-        Not a Zarr store, not an exo_pin training set, or damaged.
+        Not a path, not a Zarr store, not an exo_pin training set, or damaged
+        (:class:`~exo_pin.errors.StoreError`, naming the array and the chunk).
     """
-    import zarr
+    import os
 
+    if not isinstance(path, (str, os.PathLike)):
+        raise ExoPinError(f"data: expected the path of a store, got {type(path).__name__}")
     path = Path(path)
     if not (path / "zarr.json").exists():
         raise ExoPinError(f"data: {path} is not an exo_pin Zarr store")
-    if not is_store(path):
+    reason = chunks.root_metadata_reason(path)
+    if reason is None and not is_store(path):
         raise ExoPinError(f"data: {path} is a Zarr group but not an exo_pin training set (its format is not {FORMAT!r})")
-    root = zarr.open_group(str(path), mode="r")
-    _readable(root, path, "data")
-    return Dataset(root, _run_rows(root, root["run_done"][:]), path)
+    root = _open_group(path, "data", "r")
+    tables = integrity.check(root, path, "data")
+    return Dataset(root, _run_rows(root, tables.done), path, tables)

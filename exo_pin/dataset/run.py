@@ -1,8 +1,13 @@
-"""``generate``: plan the data set, run its tasks on local processes or a Dask cluster, write the store.
+"""``generate``: plan the data set, run its pieces on local processes or a Dask cluster, write the store.
 
-Only the calling process writes the store; workers compute (:func:`.worker.compute_task`).
-Longest tasks go first for balance; a rerun after an interruption computes exactly the tasks
-not marked done (deterministically, so the result is bit-identical to an uninterrupted run).
+Only the calling process writes the store; workers compute (:func:`.worker.compute_task`). The
+work is cut into pieces of at most :data:`~exo_pin.dataset.plan.PIECE_SAMPLES` control steps
+(:meth:`~exo_pin.dataset.plan.Plan.pieces`), each committed as it arrives, so an interruption
+costs at most one piece per worker. Longest pieces go first for balance; a rerun after an
+interruption checks the store (:mod:`.integrity`), computes again the runs of any damaged chunk,
+and computes exactly the pieces not marked done (deterministically, so the result is
+bit-identical to an uninterrupted run). A store this call created and that holds no finished run
+when it fails is removed, entry by entry (never a folder the user made, nor what it holds).
 """
 
 from __future__ import annotations
@@ -13,18 +18,21 @@ import sys
 import time
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import ExoPinError
+from ..errors import ExoPinError, RunFailed
 from ..paper import PAPER_SAMPLES
+from ..writing import write_error
+from .estimate import check_fits
 from .plan import GenerationConfig, Plan, Task, make_plan
 from .stats import correlation_from_moments
-from .store import check_new_store, create_store, is_store, open_for_resume, write_task
+from .store import OWN_ENTRIES, check_target, create_store, is_store, open_for_resume, write_task
 from .worker import compute_task
 
-__all__ = ["generate"]
+__all__ = ["generate", "cores", "worker_count"]
 
 
 def _exit_with_parent(parent: int) -> None:
@@ -57,7 +65,43 @@ def _exit_with_parent(parent: int) -> None:
     threading.Thread(target=watch, name="exo_pin-parent-watch", daemon=True).start()
 
 
-def _executor(scheduler: str | None, workers: int | None):
+def cores() -> int:
+    """The cores this process may run on (its CPU affinity where the system tells it).
+
+    Returns
+    -------
+    int
+    """
+    try:
+        return max(len(os.sched_getaffinity(0)), 1)
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
+def worker_count(workers: int | None, pieces: int) -> int:
+    """Local worker processes for ``pieces`` pieces of work: ``workers`` (default all cores), at most
+    one per core and one per piece; a request beyond that is said once on stderr.
+
+    Parameters
+    ----------
+    workers : int, optional
+        Asked for.
+    pieces : int
+        Pieces of work left.
+
+    Returns
+    -------
+    int
+        At least 1.
+    """
+    n = max(1, min(workers or cores(), cores(), pieces))
+    if workers is not None and workers > n:
+        print(f"exo-pin: warning: --workers {workers}: using {n} worker process{'es' if n > 1 else ''} (one per core "
+              f"at most, {cores()} here, and per piece of work left, {pieces})", file=sys.stderr)
+    return n
+
+
+def _executor(scheduler: str | None, workers: int):
     if scheduler:
         try:
             from distributed import Client
@@ -73,7 +117,7 @@ def _executor(scheduler: str | None, workers: int | None):
     # fork: workers need no re-import of the caller's script (spawn would demand a __main__
     # guard of every user script); they never touch the store, only compute.
     method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
-    pool = ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1, mp_context=mp.get_context(method),
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context(method),
                                initializer=_exit_with_parent, initargs=(os.getpid(),))
     return pool, pool.submit
 
@@ -95,15 +139,16 @@ def generate(config: GenerationConfig, output: str | Path, *, scheduler: str | N
     config : GenerationConfig
         The grid and settings.
     output : str or Path
-        Store path; an existing store of the same configuration is resumed.
+        Store path; an existing store of the same configuration is checked, repaired where a
+        chunk is damaged (its runs computed again) and resumed.
     scheduler : str, optional
         Address of a Dask scheduler (``tcp://host:8786``); default: local processes.
     workers : int, optional
-        Local worker processes (default: all cores).
+        Local worker processes (default: all cores; never more than the cores or the pieces left).
     progress : bool, optional
         Show a progress bar on stderr.
     on_task : callable, optional
-        Called after each written task with (tasks done, tasks total).
+        Called after each written piece with (pieces done, pieces in all).
 
     Returns
     -------
@@ -116,32 +161,123 @@ def generate(config: GenerationConfig, output: str | Path, *, scheduler: str | N
     Raises
     ------
     ExoPinError
-        ``output`` holds something else or a data set of another configuration, or the
-        scheduler cannot be reached.
+        ``output`` holds something else, a data set of another configuration or a damaged one
+        whose runs cannot be told apart; the scheduler cannot be reached; the data set cannot fit
+        the machine (:class:`~exo_pin.errors.ResourceError`, before any work); the file system
+        refused a write (:class:`~exo_pin.errors.WriteError`: the finished runs are kept).
+    RunFailed
+        A worker process died (killed, or out of memory): the finished runs are kept.
     """
     path = Path(output)
+    check_fits(config, workers or cores(), path)
+    existed = path.exists()
+    resumed = check_target(path, config)  # reads only: a refusal changes nothing
     plan = make_plan(config)
-    created = False
-    if is_store(path):
-        root = open_for_resume(path, config)
-    else:
-        check_new_store(path)
-        root, created = create_store(path, config, plan), True
+    try:
+        root = open_for_resume(path, config, plan) if resumed else create_store(path, config, plan)
+    except BaseException as exc:
+        if not resumed:
+            _remove_own(path, made_folder=not existed)
+        err = _as_write_error(exc, path, _store_runs_done(path) if resumed else 0, len(plan.lengths))
+        if err is not None:
+            raise err from None
+        raise
     try:
         return _generate(root, path, plan, scheduler, workers, progress, on_task)
-    except BaseException:
-        # A store we made and never wrote to is removed (an unreachable scheduler, a Ctrl-C
-        # before the first task): nothing of the user's is in it, and nothing to resume.
-        if created and not root["run_done"][:].any():
-            shutil.rmtree(path, ignore_errors=True)
+    except BaseException as exc:
+        done = _runs_done(root)
+        # A store made by this call that holds no finished run has nothing to resume: removed,
+        # entry by entry (a folder the user made stays, with whatever else it holds).
+        if not resumed and done == 0:
+            _remove_own(path, made_folder=not existed)
+        err = _as_write_error(exc, path, done, len(plan.lengths))
+        if err is not None:
+            raise err from None
         raise
 
 
-def _generate(root, path: Path, plan: Plan, scheduler, workers, progress, on_task) -> dict:
+def _runs_done(root) -> int:
+    try:
+        return int(root["run_done"][:].sum())
+    except Exception:  # the store cannot be read back: nothing to count on
+        return 0
+
+
+def _store_runs_done(path: Path) -> int:
+    try:
+        import zarr
+
+        return _runs_done(zarr.open_group(str(path), mode="r"))
+    except Exception:  # unreadable: nothing to count on
+        return 0
+
+
+def _as_write_error(exc: BaseException, path: Path, done: int, runs: int):
+    """A file-system refusal as one line naming the store and what is kept (read back from the folder);
+    None for anything else."""
+    if not isinstance(exc, OSError):
+        return None
+    err = write_error(exc, path)
+    if err is None:
+        return None
+    if done:
+        kept = f"{done} of {runs} runs are kept in {path}: run the same command to resume once it can be written"
+    elif is_store(path):
+        kept = f"{path} holds no finished run yet: run the same command once it can be written"
+    else:
+        kept = "nothing was kept"
+    return type(err)(f"output: cannot write {path}: {exc.strerror or exc}; {kept}", path=path)
+
+
+def _remove_own(path: Path, made_folder: bool) -> None:
+    """Remove what :func:`~exo_pin.dataset.store.create_store` put in ``path``, and ``path`` if this call made it."""
+    for name in OWN_ENTRIES:
+        entry = path / name
+        if entry.is_dir() and not entry.is_symlink():
+            shutil.rmtree(entry, ignore_errors=True)
+        else:
+            try:
+                entry.unlink()
+            except OSError:
+                pass
+    if made_folder:
+        try:
+            path.rmdir()  # only if empty: what someone else put there stays
+        except OSError:
+            pass
+
+
+def _todo(root, plan: Plan) -> list[Task]:
+    """The pieces with a run not done, longest first (better balance across workers)."""
     done = root["run_done"][:]
-    todo = [t for t in plan.tasks if not done[t.first_run:t.first_run + len(t.subjects)].all()]
+    todo = [t for t in plan.pieces() if not done[t.first_run:t.first_run + len(t.subjects)].all()]
+    todo.sort(key=lambda t: -plan.task_samples(t))
+    return todo
+
+
+def _result(fut, task: Task, path: Path, done: int, runs: int):
+    """A piece's result; a worker's death or failure as one line that says what is kept."""
+    kept = f"{done} of {runs} runs are kept in {path}: run the same command to resume"
+    try:
+        return fut.result()
+    except BrokenProcessPool:
+        raise RunFailed(f"generate: a worker process died computing {task.motion.label} (killed, or out of "
+                        f"memory); {kept}") from None
+    except MemoryError:
+        raise RunFailed(f"generate: a worker ran out of memory computing {task.motion.label}; {kept}") from None
+    except OSError as exc:
+        err = write_error(exc)
+        if err is None:
+            raise
+        raise type(err)(f"generate: a worker could not write {exc.filename or 'a file'} ({exc.strerror or exc}) "
+                        f"computing {task.motion.label}; {kept}", path=exc.filename) from None
+
+
+def _generate(root, path: Path, plan: Plan, scheduler, workers, progress, on_task) -> dict:
+    todo = _todo(root, plan)
+    n_pieces = len(plan.pieces())
     rows_todo = sum(plan.task_rows(t) for t in todo)
-    todo.sort(key=lambda t: -plan.task_rows(t))  # longest first: better balance across workers
+    runs_done = _runs_done(root)
     t0 = time.perf_counter()
     bar = None
     if progress:
@@ -149,13 +285,14 @@ def _generate(root, path: Path, plan: Plan, scheduler, workers, progress, on_tas
 
         bar = tqdm(total=plan.n_rows, initial=plan.n_rows - rows_todo, unit="sample", unit_scale=True,
                    desc="generate", file=sys.stderr, smoothing=0.05)
-    n_done = len(plan.tasks) - len(todo)
+    n_done = n_pieces - len(todo)
     if todo:
-        executor, submit = _executor(scheduler, workers)
+        n_workers = worker_count(workers, len(todo)) if scheduler is None else len(todo)
+        executor, submit = _executor(scheduler, n_workers)
         try:
             pending: dict[Future, Task] = {}
             queue = list(todo)
-            limit = 2 * (workers or os.cpu_count() or 1) if scheduler is None else len(queue)
+            limit = 2 * n_workers if scheduler is None else len(queue)
             while queue or pending:
                 while queue and len(pending) < limit:
                     task = queue.pop(0)
@@ -163,15 +300,16 @@ def _generate(root, path: Path, plan: Plan, scheduler, workers, progress, on_tas
                 finished, _ = wait(list(pending), return_when=FIRST_COMPLETED) if scheduler is None else _dask_wait(pending)
                 for fut in finished:
                     task = pending.pop(fut)
-                    res = fut.result()
+                    res = _result(fut, task, path, runs_done, len(plan.lengths))
                     write_task(root, plan, task, res)
                     n_done += 1
+                    runs_done += len(task.subjects)
                     if bar is not None:
                         bar.update(plan.task_rows(task))
                     if on_task is not None:
-                        on_task(n_done, len(plan.tasks))
+                        on_task(n_done, n_pieces)
         except BaseException:
-            # Ctrl-C or an error: stop the workers now rather than wait for their tasks; what is
+            # Ctrl-C or an error: stop the workers now rather than wait for their pieces; what is
             # written stays written, and a rerun resumes from it.
             if scheduler is None:
                 for proc in list(getattr(executor, "_processes", {}).values()):
@@ -211,5 +349,5 @@ def _finish(root, plan: Plan) -> dict:
         corr = correlation_from_moments(root["run_moments"][:].sum(axis=0))
         # JSON has no NaN: an undefined r (a constant column) is stored as null.
         corr_json = [[None if not np.isfinite(v) else float(v) for v in row] for row in corr]
-        root.attrs.update({"complete": True, "correlation": corr_json, "summary": summary})
+        root.update_attributes({"complete": True, "correlation": corr_json, "summary": summary})  # one write
     return summary

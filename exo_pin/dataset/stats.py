@@ -19,8 +19,9 @@ def run_moments(reference: NDArray, subjects: NDArray, torques: NDArray, layout:
     """Per run, the moments Z'Z of the rows z = [1, inputs, torques], as stored (float32 inputs).
 
     The reference block ``(n, 3 nv)`` is shared by the task's ``K`` runs and the subject columns
-    ``(K, 2)`` are constants, so only the torque blocks ``(n, K, nv)`` are per run: one GEMM for
-    all runs instead of one per run.
+    ``(K, 2)`` are constants, so only the torque blocks ``(n, K, nv)`` are per run. Each run's
+    products are taken on its own contiguous block, so its moments do not depend on which other
+    runs shared its task (a store's bytes do not depend on how its tasks were split).
 
     Parameters
     ----------
@@ -43,22 +44,23 @@ def run_moments(reference: NDArray, subjects: NDArray, torques: NDArray, layout:
     X = np.empty((n, 1 + r))
     X[:, 0] = 1.0
     X[:, 1:] = reference
-    Y = torques.astype(np.float64)                        # (n, K, o)
     XtX = X.T @ X                                         # (1+r, 1+r)
-    XtY = (X.T @ Y.reshape(n, K * o)).reshape(1 + r, K, o)
-    sy = XtY[0]                                           # (K, o): column sums of each run's torques
     out = np.empty((K, size, size))
     iu = np.triu_indices(size, 1)
     a, b = 1 + r, 1 + r + s                               # subject columns a:b, torques b:
     for k in range(K):
+        # One run's torques as their own contiguous (n, o) block: the same products, in the same
+        # order, whichever runs share the task (a store's bytes do not depend on how it was split).
+        Y = np.ascontiguousarray(torques[:, k], dtype=np.float64)
+        XtY = X.T @ Y                                     # (1+r, o); row 0: the torques' column sums
         sub = subjects[k].astype(np.float64)
         M = out[k]
         M[:a, :a] = XtX
         M[:a, a:b] = np.outer(XtX[0], sub)
         M[a:b, a:b] = np.outer(sub, sub) * n
-        M[:a, b:] = XtY[:, k]
-        M[a:b, b:] = np.outer(sub, sy[k])
-        M[b:, b:] = Y[:, k].T @ Y[:, k]
+        M[:a, b:] = XtY
+        M[a:b, b:] = np.outer(sub, XtY[0])
+        M[b:, b:] = Y.T @ Y
         M[iu[1], iu[0]] = M[iu]
     return out
 

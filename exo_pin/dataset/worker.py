@@ -65,15 +65,28 @@ class TaskResult:
 
 
 _STACKS: dict = {}
+_ROBOTS: dict = {}
+
+
+def _robot(height_in: float, weight_lb: float, coefficients: str):
+    """A subject's leg, kept for the pieces that follow (a task's pieces share its subjects)."""
+    key = (height_in, weight_lb, coefficients)
+    if key not in _ROBOTS:
+        if len(_ROBOTS) >= 64:
+            _ROBOTS.pop(next(iter(_ROBOTS)))
+        _ROBOTS[key] = load_subject(Subject.from_imperial(height_in, weight_lb), coefficients, geometry=False)
+    return _ROBOTS[key]
 
 
 def _stack(subjects: tuple[tuple[float, float], ...], coefficients: str) -> RobotStack:
+    """The subjects' stack, kept (the last 8 used: a task's pieces and the grid's whole block; 55 legs take 10 s)."""
     key = (subjects, coefficients)
-    if key not in _STACKS:
-        if len(_STACKS) >= 4:
+    if key in _STACKS:
+        _STACKS[key] = _STACKS.pop(key)  # most recently used last
+    else:
+        if len(_STACKS) >= 8:
             _STACKS.pop(next(iter(_STACKS)))
-        _STACKS[key] = RobotStack([load_subject(Subject.from_imperial(h, w), coefficients, geometry=False)
-                                   for h, w in subjects])
+        _STACKS[key] = RobotStack([_robot(h, w, coefficients) for h, w in subjects])
     return _STACKS[key]
 
 
@@ -104,9 +117,10 @@ def compute_task(task: Task) -> TaskResult:
     else:
         tau = ideal_torques_batch(stack, traj)
         max_err, diverged, ideal_rms = np.zeros((K, stack.nv)), np.zeros(K, bool), np.zeros((K, stack.nv))
-    reference = LEG.reference_block(traj.q[::ds], traj.qd[::ds], traj.qdd[::ds])
+    stop = task.motion.rows if task.motion.family == "states" else None  # one state comes back as two samples
+    reference = LEG.reference_block(traj.q[:stop:ds], traj.qd[:stop:ds], traj.qdd[:stop:ds])
     subjects = np.array([subject_row(r.subject) for r in stack.robots], dtype=np.float32)
-    torques = np.ascontiguousarray(tau[::ds], dtype=np.float32)
+    torques = np.ascontiguousarray(tau[:stop:ds], dtype=np.float32)
     moments = run_moments(reference, subjects, torques)
     return TaskResult(task.index, reference, subjects, torques, np.degrees(max_err).astype(np.float32),
                       ideal_rms.astype(np.float32), moments, diverged, time.perf_counter() - t0)

@@ -17,6 +17,7 @@ from __future__ import annotations
 import copy
 import hashlib
 import json
+import os
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -26,6 +27,7 @@ import torch
 from .._version import __version__
 from ..errors import CheckpointError
 from ..features import layout_for
+from ..writing import replacing, write_text
 from .base import InverseDynamicsModel
 from .registry import from_architecture
 
@@ -58,23 +60,35 @@ def save(net: InverseDynamicsModel, directory: str | Path, metadata: dict[str, A
     -------
     Path
         ``directory``.
+
+    Raises
+    ------
+    WriteError
+        The file system refused a write (:mod:`exo_pin.writing`); the folder keeps its previous files.
     """
-    from safetensors.torch import save_file
+    from safetensors.torch import save as serialise
 
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
-    weights = out / "model.safetensors"
-    save_file(_tensors(net), str(weights))
+    blob = serialise(_tensors(net))  # the bytes save_file writes, hashed before they reach the disk
     sidecar = {
         "format": FORMAT,
         "architecture": net.architecture(),
         "input_names": list(net.layout.input_names),
         "output_names": list(net.layout.output_names),
         "package_version": __version__,
-        "sha256": hashlib.sha256(weights.read_bytes()).hexdigest(),
+        "sha256": hashlib.sha256(blob).hexdigest(),
         **(metadata or {}),
     }
-    (out / "model.json").write_text(json.dumps(sidecar, indent=2), encoding="utf-8")
+    text = json.dumps(sidecar, indent=2)
+    # Both files are written in full under temporary names before either is renamed into place: a
+    # full disk or a file-size limit leaves the previous checkpoint (or none), never half of one.
+    with replacing(out / "model.safetensors") as tmp:
+        with open(tmp, "wb") as f:
+            f.write(blob)
+            f.flush()
+            os.fsync(f.fileno())
+        write_text(out / "model.json", text)
     return out
 
 

@@ -1,20 +1,30 @@
 """A training run's history and its resumable state file (``train_state_*.pt``).
 
 :class:`History` holds the losses per epoch; :func:`_save_state` writes an optimiser's whole
-state after every epoch (atomically) and :func:`_load_state` reads it back when it matches the run
-(other options or data: ignored, with a warning), so an interrupted ``exo-pin train`` resumes.
+state after every epoch (atomically, :mod:`exo_pin.writing`) and :func:`_load_state` reads it back when
+it is of the same run, so an interrupted ``exo-pin train`` resumes; a state of another run is refused, never
+overwritten (:mod:`exo_pin.training.checks` names the option that differs, before any work).
 """
 
 from __future__ import annotations
 
-import os
-import sys
+import io
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import torch
 
-__all__ = ["History"]
+from ..errors import ExoPinError, TrainingDiverged
+from ..writing import write_bytes
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from ..networks.base import InverseDynamicsModel
+
+__all__ = ["History", "read_state"]
 
 
 @dataclass
@@ -48,26 +58,78 @@ def _restore_history(hist: History, state: dict) -> None:
 
 
 def _save_state(path: str | Path | None, state: dict) -> None:
-    """Write a training state atomically (a kill mid-write leaves the previous one)."""
+    """Write a training state atomically: a kill or a full disk mid-write leaves the previous one
+    (:func:`~exo_pin.writing.write_bytes`; a refused write is a :class:`~exo_pin.errors.WriteError`)."""
     if path is None:
         return
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".partial")
-    torch.save(state, tmp)
-    os.replace(tmp, path)
+    # Serialised in memory, then written whole: torch reports a failed file write as a RuntimeError, not the
+    # OSError (ENOSPC, EFBIG) that exo_pin.writing turns into one line naming the file.
+    tmp_bytes = io.BytesIO()
+    torch.save(state, tmp_bytes)
+    write_bytes(path, tmp_bytes.getvalue())
+
+
+def read_state(path: str | Path) -> dict:
+    """A training state file, read safely (tensors and plain values only, no pickle).
+
+    Parameters
+    ----------
+    path : str or Path
+        A ``train_state_*.pt`` file.
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    ExoPinError
+        A file that is not a training state exo_pin can read (``file``: the path).
+    """
+    try:
+        state = torch.load(path, weights_only=True, map_location="cpu")
+    except Exception as exc:  # torch raises its own kinds for a foreign or damaged file
+        raise ExoPinError(f"--output: {path} is not a training state exo_pin can read ({type(exc).__name__}); "
+                          "remove it to start again, or choose another --output", option="--output", file=path) from None
+    if not isinstance(state, dict):
+        raise ExoPinError(f"--output: {path} is not a training state; remove it to start again, or choose another --output",
+                          option="--output", file=path)
+    return state
 
 
 def _load_state(path: str | Path | None, expect: dict) -> dict | None:
-    """The saved state at ``path`` if it is of the same run (``expect``'s keys equal), else None."""
+    """The saved state at ``path`` (None if there is none); one of another run (``expect``'s keys differ)
+    is refused, never started over: it is someone's work."""
     if path is None or not Path(path).is_file():
         return None
-    try:
-        state = torch.load(path, weights_only=True)
-    except Exception as exc:  # a truncated or foreign file: start again rather than fail
-        print(f"exo-pin: warning: cannot resume from {path} ({type(exc).__name__}); starting again", file=sys.stderr)
-        return None
-    if any(state.get(k) != v for k, v in expect.items()):
-        print(f"exo-pin: warning: {path} is from another run; starting again", file=sys.stderr)
-        return None
+    state = read_state(path)
+    for key, value in expect.items():
+        if state.get(key) != value:
+            raise ExoPinError(f"checkpoint: {path} is the state of another run ({key} {state.get(key)!r}, this run "
+                              f"{value!r}); remove it to start again, or give another file", option="checkpoint", file=path)
     return state
+
+
+def _check_finite(losses: dict[str, float], epoch: int, checkpoint: str | Path | None, hint: str) -> None:
+    """Raise :class:`~exo_pin.errors.TrainingDiverged` if a loss of the epoch (by split name) is not finite:
+    the state of the last finite epoch stays in ``checkpoint`` (a state is written only after a finite epoch)."""
+    bad = [(name, v) for name, v in losses.items() if not math.isfinite(v)]
+    if not bad:
+        return
+    kept = (f"the state of epoch {epoch - 1}, the last finite one, is kept in {checkpoint}" if checkpoint is not None
+            else "nothing was saved")
+    raise TrainingDiverged(f"training diverged: the {bad[0][0]} loss is {bad[0][1]} after epoch {epoch}; {kept}; {hint}")
+
+
+def _adam_resume(state: dict, net: InverseDynamicsModel, opt: torch.optim.Optimizer, rng: np.random.Generator,
+                 hist: History) -> tuple[int, int, tuple[float, dict]]:
+    """Restore a saved Adam run into ``net``, ``opt``, ``rng``, torch's generator and ``hist``;
+    returns (steps done, epochs done, (best validation loss, its weights))."""
+    net.load_state_dict(state["net"])
+    opt.load_state_dict(state["opt"])
+    rng.bit_generator.state = state["rng"]
+    torch.set_rng_state(state["torch_rng"])
+    _restore_history(hist, state)
+    return int(state["step"]), int(state["epoch"]), (float(state["best_val"]), state["best"])

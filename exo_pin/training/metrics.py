@@ -8,6 +8,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..networks.base import InverseDynamicsModel
+from ..writing import save_figure
 from .history import History
 
 __all__ = ["evaluate", "plot_curves"]
@@ -60,6 +61,11 @@ def plot_curves(hist: History, path, title: str = "Training (Fig 11)") -> None:
         The PNG to write.
     title : str, optional
         The figure's title.
+
+    Raises
+    ------
+    WriteError
+        The file system refused the write (:func:`~exo_pin.writing.save_figure`).
     """
     import matplotlib
 
@@ -70,7 +76,7 @@ def plot_curves(hist: History, path, title: str = "Training (Fig 11)") -> None:
     for series, label in ((hist.train, "train"), (hist.val, "validation"), (hist.test, "test")):
         if series and not all(math.isnan(v) for v in series):
             ax.semilogy(range(len(series)), series, marker="o", ms=3, label=label)
-    if hist.val:
+    if hist.val and not all(math.isnan(v) for v in hist.val):
         best = int(np.nanargmin(hist.val))
         ax.axvline(best, color="0.5", ls=":", label=f"best validation (epoch {best})")
     ax.set_xlabel("epoch")
@@ -78,5 +84,7 @@ def plot_curves(hist: History, path, title: str = "Training (Fig 11)") -> None:
     ax.set_title(title)
     ax.grid(alpha=0.3, which="both")
     ax.legend()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    try:
+        save_figure(fig, path, dpi=120)  # to a temporary name, renamed into place: never half a PNG
+    finally:
+        plt.close(fig)

@@ -29,7 +29,7 @@ from ..dataset.reader import Dataset
 from ..errors import ExoPinError
 from ..networks.base import InverseDynamicsModel
 from ..paper import PAPER_SPLIT
-from .history import History, _history_state, _load_state, _restore_history, _save_state
+from .history import History, _adam_resume, _check_finite, _history_state, _load_state, _restore_history, _save_state
 
 __all__ = ["fit_scalers", "joint_loss_weights", "train_lm", "train_adam"]
 
@@ -100,7 +100,8 @@ def train_lm(net: InverseDynamicsModel, train: tuple, val: tuple, test: tuple | 
              mu: float = 1e-3, mu_dec: float = 0.1, mu_inc: float = 10.0, mu_max: float = 1e10,
              max_fail: int = 6, min_grad: float = 1e-7, chunk: int = 2048, progress: bool = True,
              time_limit_s: float | None = None, joint_weights: NDArray | None = None,
-             sample_weights: NDArray | None = None, checkpoint: str | Path | None = None) -> History:
+             sample_weights: NDArray | None = None, checkpoint: str | Path | None = None,
+             identity: dict | None = None) -> History:
     """Levenberg-Marquardt (MATLAB trainlm's defaults) on in-memory (x, y) arrays, physical units.
 
     The network must have its scalers set. The iteration runs on a float64 copy of its weights;
@@ -138,32 +139,45 @@ def train_lm(net: InverseDynamicsModel, train: tuple, val: tuple, test: tuple | 
         Per training row, the weight of its squared errors (per-family weights).
     checkpoint : str or Path, optional
         A file where the state is saved after every epoch and from which a rerun with the same
-        data resumes.
+        data resumes (a run that had ended is not continued: it ends as it did).
+    identity : dict, optional
+        What names the run (:func:`~exo_pin.training.checks.run_identity`), saved in the state; a
+        state of another run is refused.
 
     Returns
     -------
     History
         With its ``stop_reason``.
+
+    Raises
+    ------
+    TrainingDiverged
+        A loss that is not finite; the last finite epoch's state is kept in ``checkpoint``.
+    ExoPinError
+        ``checkpoint`` holds the state of another run.
     """
     lm = _LeastSquares(net, train, val, test, joint_weights, sample_weights)
     theta = torch.cat([p.detach().reshape(-1).to(torch.float64) for p in net.parameters()])
     P = theta.numel()
     hist = History()
     t0 = time.perf_counter()
-    expect = {"kind": "lm", "rows": int(lm.xs["train"].shape[0]), "P": P}
+    expect = {"kind": "lm", "rows": int(lm.xs["train"].shape[0]), "P": P, **({} if identity is None else {"identity": identity})}
     state = _load_state(checkpoint, expect)
+    stopped = None
     if state is not None:
         theta, mu, fails, start = state["theta"], float(state["mu"]), int(state["fails"]), int(state["epoch"]) + 1
-        best = (float(state["best_val"]), state["best"])
+        best, stopped = (float(state["best_val"]), state["best"]), state.get("stop_reason")
         _restore_history(hist, state)
         t0 -= hist.seconds[-1]
         # always said, progress or not: the user should know that a run continues rather than starts
         print(f"  LM: resumed from {checkpoint} after epoch {start - 1}", file=sys.stderr, flush=True)
     else:
         lm.record(hist, theta, t0)
+        _check_finite({"training": hist.train[-1], "validation": hist.val[-1]}, 0, None,
+                      "the data or the starting network give a non-finite loss before LM's first step")
         best, fails, start = (hist.val[-1], theta.clone()), 0, 1
     eye = torch.eye(P, dtype=torch.float64, device=theta.device)
-    for epoch in range(start, epochs + 1):
+    for epoch in range(epochs + 1 if stopped else start, epochs + 1):  # a run that had ended: as it ended
         JtJ, Jte = lm.normal_equations(theta, chunk)
         grad = float(Jte.norm()) / lm.xs["train"].shape[0]
         if grad < min_grad:
@@ -174,6 +188,8 @@ def train_lm(net: InverseDynamicsModel, train: tuple, val: tuple, test: tuple | 
             hist.stop_reason = f"mu reached {mu_max:g}"
             break
         lm.record(hist, theta, t0)
+        _check_finite({"training": hist.train[-1], "validation": hist.val[-1]}, epoch, checkpoint if epoch > 1 else None,
+                      "LM's rows overflow the network")
         if progress:
             print(f"  LM epoch {epoch}: train {hist.train[-1]:.3e} val {hist.val[-1]:.3e} mu {mu:.1e} "
                   f"({hist.seconds[-1]:.0f} s)", file=sys.stderr, flush=True)
@@ -181,16 +197,15 @@ def train_lm(net: InverseDynamicsModel, train: tuple, val: tuple, test: tuple | 
             best, fails = (hist.val[-1], theta.clone()), 0
         else:
             fails += 1
-        _save_state(checkpoint, {**expect, "theta": theta, "mu": mu, "fails": fails, "epoch": epoch,
+        reason = (f"validation failed to improve {max_fail} times" if fails >= max_fail else
+                  f"time limit {time_limit_s:g} s" if time_limit_s is not None and hist.seconds[-1] > time_limit_s else None)
+        _save_state(checkpoint, {**expect, "theta": theta, "mu": mu, "fails": fails, "epoch": epoch, "stop_reason": reason,
                                  "best_val": best[0], "best": best[1], **_history_state(hist)})
-        if fails >= max_fail:
-            hist.stop_reason = f"validation failed to improve {max_fail} times"
-            break
-        if time_limit_s is not None and hist.seconds[-1] > time_limit_s:
-            hist.stop_reason = f"time limit {time_limit_s:g} s"
+        if reason:
+            hist.stop_reason = reason
             break
     else:
-        hist.stop_reason = f"reached {epochs} epochs"
+        hist.stop_reason = stopped or f"reached {epochs} epochs"
     with torch.no_grad():
         for p, v in zip(net.parameters(), torch.split(best[1], lm.sizes)):
             p.copy_(v.view(p.shape))  # copy_ casts to the parameter's own dtype
@@ -293,7 +308,8 @@ def train_adam(net: InverseDynamicsModel, ds: Dataset, *, epochs: int = 4, batch
                seed: int = 0, val: tuple | None = None, test: tuple | None = None, stride: int = 1,
                rows_per_read: int = 1 << 18, progress: bool = True, time_limit_s: float | None = None,
                joint_weights: NDArray | None = None, family_weights: NDArray | None = None,
-               family_stride: NDArray | None = None, checkpoint: str | Path | None = None) -> History:
+               family_stride: NDArray | None = None, checkpoint: str | Path | None = None,
+               identity: dict | None = None) -> History:
     """Adam with a one-cycle cosine schedule over the training split of ``ds``, streamed from the store.
 
     Each epoch reads the store in blocks of ``rows_per_read`` rows in a random order, shuffled
@@ -339,12 +355,22 @@ def train_adam(net: InverseDynamicsModel, ds: Dataset, *, epochs: int = 4, batch
     family_stride : ndarray of int, optional
         Per family, keep every n-th store row.
     checkpoint : str or Path, optional
-        The state file.
+        The state file (a run that had ended is not continued: it ends as it did).
+    identity : dict, optional
+        What names the run (:func:`~exo_pin.training.checks.run_identity`), saved in the state.
 
     Returns
     -------
     History
         With its ``stop_reason``.
+
+    Raises
+    ------
+    TrainingDiverged
+        A loss that is not finite; the last finite epoch's state is kept in ``checkpoint``.
+    ExoPinError
+        A time limit that passes before the first epoch ends (the schedule would have annealed
+        within it; nothing is saved), or a ``checkpoint`` holding the state of another run.
     """
     rng = np.random.default_rng(seed)
     torch.manual_seed(seed)
@@ -359,12 +385,14 @@ def train_adam(net: InverseDynamicsModel, ds: Dataset, *, epochs: int = 4, batch
     fw = None if family_weights is None else torch.as_tensor(np.asarray(family_weights), dtype=dtype)
     hist = History()
     best = (math.inf, None)
-    step, start = 0, 0
+    step, start, stopped = 0, 0, None
     expect = {"kind": "adam", "rows": len(ds), "epochs": epochs, "batch_size": batch_size, "lr": lr, "seed": seed,
-              "stride": stride, "family_stride": None if family_stride is None else [int(v) for v in family_stride]}
+              "stride": stride, "family_stride": None if family_stride is None else [int(v) for v in family_stride],
+              **({} if identity is None else {"identity": identity})}
     state = _load_state(checkpoint, expect)
     if state is not None:
         step, start, best = _adam_resume(state, net, opt, rng, hist)
+        stopped = state.get("stop_reason")
         # always said, progress or not: the user should know that a run continues rather than starts
         print(f"adam: resumed from {checkpoint} after epoch {start}", file=sys.stderr, flush=True)
     t0 = time.perf_counter() - (hist.seconds[-1] if hist.seconds else 0.0)
@@ -373,51 +401,63 @@ def train_adam(net: InverseDynamicsModel, ds: Dataset, *, epochs: int = 4, batch
         from tqdm import tqdm
 
         bar = tqdm(total=epochs * n_blocks, initial=start * n_blocks, desc="adam", unit="block", file=sys.stderr)
-    timed_out = False
-    for epoch in range(start, epochs):
-        total, count = 0.0, 0
-        for x, y, fam in ds.blocks("train", seed=seed, stride=stride, rows_per_read=rows_per_read, rng=rng,
-                                   with_family=True, family_stride=family_stride):
-            rw = None if fw is None else fw[torch.as_tensor(fam.astype(np.int64))]
-            step, total, count = _adam_block(net, opt, net.normalize_inputs(to(x)), net.normalize_outputs(to(y)), jw, rw,
-                                             batch_size, (step, total, count), total_steps, lr, t0, time_limit_s)
-            if bar is not None:
-                bar.update(1)
-                bar.set_postfix(loss=f"{total / max(count, 1):.2e}")
-            if time_limit_s is not None and time.perf_counter() - t0 > time_limit_s:
-                timed_out = True
+    reading = {"seed": seed, "stride": stride, "rows_per_read": rows_per_read, "rng": rng, "family_stride": family_stride}
+    try:
+        for epoch in range(epochs if stopped else start, epochs):  # a run that had ended: as it ended
+            step, total, count, blocks, timed_out = _adam_epoch(net, opt, ds, reading, (jw, fw), batch_size,
+                                                                (step, total_steps, lr, t0, time_limit_s), bar)
+            hist.train.append(total / max(count, 1))
+            hist.val.append(_mse(net, *evals["val"], jw) if "val" in evals else float("nan"))
+            hist.test.append(_mse(net, *evals["test"], jw) if "test" in evals else float("nan"))
+            hist.seconds.append(time.perf_counter() - t0)
+            _check_finite({"training": hist.train[-1], **({"validation": hist.val[-1]} if "val" in evals else {})},
+                          epoch + 1, checkpoint if epoch > 0 else None, f"a lower --lr than {lr:g} may help")
+            if timed_out and epoch == 0:  # the schedule, annealed over the limit, would have ended in the first epoch
+                raise ExoPinError(f"--time-limit: {time_limit_s:g} s passed before Adam's first epoch ended ({blocks} of "
+                                  f"{n_blocks} blocks, {count} rows); nothing was saved; give a longer --time-limit, or "
+                                  "fewer rows (--stride)", option="--time-limit")
+            if hist.val[-1] < best[0]:
+                best = (hist.val[-1], {k: v.clone() for k, v in net.state_dict().items()})
+            reason = f"time limit {time_limit_s:g} s" if timed_out else None
+            _save_state(checkpoint, {**expect, "net": net.state_dict(), "opt": opt.state_dict(), "rng": rng.bit_generator.state,
+                                     "torch_rng": torch.get_rng_state(), "step": step, "epoch": epoch + 1, "stop_reason": reason,
+                                     "best_val": best[0], "best": best[1], **_history_state(hist)})
+            if reason:
+                hist.stop_reason = reason
                 break
-        hist.train.append(total / max(count, 1))
-        hist.val.append(_mse(net, *evals["val"], jw) if "val" in evals else float("nan"))
-        hist.test.append(_mse(net, *evals["test"], jw) if "test" in evals else float("nan"))
-        hist.seconds.append(time.perf_counter() - t0)
-        if hist.val[-1] < best[0]:
-            best = (hist.val[-1], {k: v.clone() for k, v in net.state_dict().items()})
-        _save_state(checkpoint, {**expect, "net": net.state_dict(), "opt": opt.state_dict(), "rng": rng.bit_generator.state,
-                                 "torch_rng": torch.get_rng_state(), "step": step, "epoch": epoch + 1,
-                                 "best_val": best[0], "best": best[1], **_history_state(hist)})
-        if timed_out:
-            hist.stop_reason = f"time limit {time_limit_s:g} s"
-            break
-    else:
-        hist.stop_reason = f"{epochs} epochs"
-    if bar is not None:
-        bar.close()
+        else:
+            hist.stop_reason = stopped or f"{epochs} epochs"
+    finally:
+        if bar is not None:
+            bar.close()
     if best[1] is not None:
         net.load_state_dict(best[1])
     return hist
 
 
-def _adam_resume(state: dict, net: InverseDynamicsModel, opt: torch.optim.Optimizer, rng: np.random.Generator,
-                 hist: History) -> tuple[int, int, tuple[float, dict]]:
-    """Restore a saved Adam run into ``net``, ``opt``, ``rng``, torch's generator and ``hist``;
-    returns (steps done, epochs done, (best validation loss, its weights))."""
-    net.load_state_dict(state["net"])
-    opt.load_state_dict(state["opt"])
-    rng.bit_generator.state = state["rng"]
-    torch.set_rng_state(state["torch_rng"])
-    _restore_history(hist, state)
-    return int(state["step"]), int(state["epoch"]), (float(state["best_val"]), state["best"])
+def _adam_epoch(net: InverseDynamicsModel, opt: torch.optim.Optimizer, ds: Dataset, reading: dict, weights: tuple,
+                batch_size: int, schedule: tuple, bar) -> tuple[int, float, int, int, bool]:
+    """One pass of Adam over the training split's blocks (``reading``: :meth:`Dataset.blocks`'s options; ``weights``:
+    the joints' and the families'; ``schedule``: steps so far, their total, the peak rate, the start time and the
+    time limit). Returns (steps, summed loss times rows, rows, blocks done, timed out); it stops at the time limit,
+    or as soon as the loss is not finite (the caller reports it)."""
+    jw, fw = weights
+    step, total_steps, lr, t0, time_limit_s = schedule
+    to = lambda a: torch.as_tensor(np.asarray(a))  # noqa: E731
+    total, count, blocks = 0.0, 0, 0
+    for x, y, fam in ds.blocks("train", with_family=True, **reading):
+        rw = None if fw is None else fw[torch.as_tensor(fam.astype(np.int64))]
+        step, total, count = _adam_block(net, opt, net.normalize_inputs(to(x)), net.normalize_outputs(to(y)), jw, rw,
+                                         batch_size, (step, total, count), total_steps, lr, t0, time_limit_s)
+        blocks += 1
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(loss=f"{total / max(count, 1):.2e}")
+        if not math.isfinite(total):
+            break
+        if time_limit_s is not None and time.perf_counter() - t0 > time_limit_s:
+            return step, total, count, blocks, True
+    return step, total, count, blocks, False
 
 
 def _adam_steps(ds: Dataset, epochs: int, batch_size: int, stride: int, family_stride: NDArray | None,

@@ -11,15 +11,19 @@ floating-point order of the machine's BLAS.
 from __future__ import annotations
 
 import json
+import os
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 from ..dataset.plan import GenerationConfig
+from ..errors import ExoPinError
 from ..provenance import machine_info
+from ..writing import write_json
+from .checks import STATE_FILES, check_states
 from .run import TrainOptions
 
-__all__ = ["Recipe", "RECIPES", "TRAINING_SET", "reproduce"]
+__all__ = ["Recipe", "RECIPES", "TRAINING_SET", "reproduce", "check_stages"]
 
 TRAINING_SET = GenerationConfig.paper(normative_motions=40, gait_motions=20, states=2_000_000, downsample=10)
 """The three shipped networks' training store: Table 2's grid (1,100 runs), 40 normative and 20 random
@@ -89,7 +93,10 @@ def reproduce(name: str, work: str | Path, output: str | Path | None = None, wor
               progress: bool = True) -> dict:
     """Run recipe ``name`` in ``work``: the training store, the evaluation sets, the training.
 
-    Every stage resumes: a rerun after an interruption continues where it stopped.
+    Every stage's outputs are checked before the first stage starts (:func:`check_stages`), so a bad
+    folder for the training is refused in a second, not after hours of generation. Every stage
+    resumes: a rerun after an interruption continues where it stopped, and nothing is ever deleted
+    (the stores are made before their stage runs, so an interrupted generation keeps them).
 
     Parameters
     ----------
@@ -115,24 +122,22 @@ def reproduce(name: str, work: str | Path, output: str | Path | None = None, wor
     ExoPinError
         An unknown recipe, or a stage's bad input (e.g. a store of another configuration in ``work``).
     """
-    from ..dataset.evalsets import build_evalsets
+    from ..dataset.evalsets import build_evalsets, evalset_configs
     from ..dataset.run import generate
-    from ..errors import ExoPinError
     from .run import run_training
 
-    if name not in RECIPES:
-        raise ExoPinError(f"reproduce: expected one of {', '.join(RECIPES)}, got {name!r}")
-    recipe = RECIPES[name]
-    work = Path(work)
+    recipe, work, out = check_stages(name, work, output, workers)
     work.mkdir(parents=True, exist_ok=True)
-    out = Path(output) if output is not None else work / f"model-{name}"
     times = {}
     t0 = time.perf_counter()
     print(f"reproduce {name} [1/3]: {GENERATE_COMMAND} --output {work / 'train.zarr'}", flush=True)
+    _made_before(work / "train.zarr", recipe.data)
     generate(recipe.data, work / "train.zarr", workers=workers, progress=progress)
     times["generate_s"] = time.perf_counter() - t0
     t1 = time.perf_counter()
     print(f"reproduce {name} [2/3]: exo-pin evalsets --output {work / 'evalsets'}", flush=True)
+    for set_name, config in evalset_configs().items():
+        _made_before(work / "evalsets" / f"{set_name}.zarr", config)
     sets = build_evalsets(work / "evalsets", workers=workers, progress=progress)
     times["evalsets_s"] = time.perf_counter() - t1
     t2 = time.perf_counter()
@@ -147,5 +152,85 @@ def reproduce(name: str, work: str | Path, output: str | Path | None = None, wor
     meta = json.loads(sidecar.read_text(encoding="utf-8"))
     meta["reproduce"] = {"command": recipe.command(), "stages": [GENERATE_COMMAND, "exo-pin evalsets",
                          f"exo-pin train {recipe.train_args}"], "seconds": times, "machine": machine_info()}
-    sidecar.write_text(json.dumps(meta, indent=2), encoding="utf-8")
+    write_json(sidecar, meta)
     return report
+
+
+def check_stages(name: str, work: str | Path, output: str | Path | None = None,
+                 workers: int | None = None) -> tuple[Recipe, Path, Path]:
+    """Check the outputs of every stage of recipe ``name`` before any work, and change nothing.
+
+    The training store and each evaluation set must be a store of the recipe's configuration (it is
+    resumed) or a place for a new one, and fit the machine (the data stages' own checks:
+    :func:`~exo_pin.dataset.store.check_target`, :func:`~exo_pin.dataset.evalsets.check_evalsets`,
+    :func:`~exo_pin.dataset.estimate.check_fits`); the checkpoint folder must be a folder that can be
+    written, holding no state of another training run (:func:`~exo_pin.training.checks.check_states`).
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`RECIPES`.
+    work : str or Path
+        The working folder.
+    output : str or Path, optional
+        The checkpoint folder (default ``work/model-NAME``).
+    workers : int, optional
+        The data stages' worker processes (their memory is part of the check).
+
+    Returns
+    -------
+    tuple
+        (the recipe, ``work`` and the checkpoint folder as paths).
+
+    Raises
+    ------
+    ExoPinError
+        An unknown recipe (``reproduce``), a stage's folder that cannot be used (``--work`` or
+        ``--output``), or a data set that cannot fit the machine (:class:`~exo_pin.errors.ResourceError`).
+    """
+    from ..dataset.estimate import check_fits
+    from ..dataset.evalsets import check_evalsets, evalset_configs
+    from ..dataset.run import cores
+    from ..dataset.store import check_target
+    from .checks import data_identity, run_identity
+
+    if name not in RECIPES:
+        raise ExoPinError(f"reproduce: expected one of {', '.join(RECIPES)}, got {name!r}")
+    recipe, work = RECIPES[name], Path(work)
+    out = Path(output) if output is not None else work / f"model-{name}"
+    where = "--output" if output is not None else f"--output (default {work}/model-{name})"
+    if work.exists() and not work.is_dir():
+        raise ExoPinError(f"--work: {work} exists and is not a folder", option="--work")
+    check_fits(recipe.data, workers or cores(), work / "train.zarr")  # each stage's own checks, all before any work
+    check_target(work / "train.zarr", recipe.data, "--work")
+    check_evalsets(work / "evalsets", evalset_configs(), workers)
+    _check_writable(out, where)
+    if any((out / f).is_file() for f in STATE_FILES.values()):  # a training that resumes: of this recipe?
+        from ..dataset.plan import make_plan
+
+        data = data_identity(recipe.data.hash(), make_plan(recipe.data).n_rows)
+        check_states(out, run_identity(recipe.options, recipe.options.resolved_optimizer, data, None), work / "train.zarr")
+    return recipe, work, out
+
+
+def _check_writable(folder: Path, option: str) -> None:
+    """``folder`` is one, or can become one: its nearest existing ancestor is a folder we may write in."""
+    if folder.exists() and not folder.is_dir():
+        raise ExoPinError(f"{option}: {folder} exists and is not a folder", option="--output")
+    here = folder
+    while not here.exists() and here != here.parent:
+        here = here.parent
+    if not here.is_dir() or not os.access(here, os.W_OK | os.X_OK):
+        raise ExoPinError(f"{option}: cannot write into {folder} ({here} is not a folder this user may write in)",
+                          option="--output")
+
+
+def _made_before(path: Path, config: GenerationConfig) -> None:
+    """Create a stage's store before its stage runs, so that the stage resumes it: a generation that
+    is interrupted before its first task finished then keeps the store (reproduce never deletes work)."""
+    from ..dataset.plan import make_plan
+    from ..dataset.store import create_store, is_store
+
+    if not is_store(path):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        create_store(path, config, make_plan(config))

@@ -13,7 +13,6 @@ and git commit.
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -26,6 +25,8 @@ from ..networks.checkpoint import load, save
 from ..networks.registry import MODELS, build, model_class
 from ..paper import PAPER_HIDDEN
 from ..provenance import package_provenance
+from ..writing import write_json
+from .checks import ADAM_EPOCHS, LM_EPOCHS, STATE_FILES, check_init, check_rows, check_states, data_identity, run_identity
 from .history import History
 from .metrics import evaluate, plot_curves
 from .optimizers import fit_scalers, joint_loss_weights, train_adam, train_lm
@@ -133,8 +134,13 @@ class TrainOptions:
             if fam not in FAMILIES or int(n) != n or n < 1:
                 raise ExoPinError(f"family stride: expected FAMILY=N with FAMILY one of {', '.join(FAMILIES)} and N a "
                                   f"whole number >= 1, got {fam}={n}")
-        if (self.epochs is not None and self.epochs < 1) or self.stride < 1 or self.lm_samples < 10 or self.batch_size < 1:
-            raise ExoPinError("epochs, stride, lm_samples, batch_size: out of range")
+        for name, value, least in (("epochs", self.epochs, 1), ("lm_epochs", self.lm_epochs, 1), ("stride", self.stride, 1),
+                                   ("lm_samples", self.lm_samples, 10), ("batch_size", self.batch_size, 1)):
+            if value is not None and (int(value) != value or value < least):
+                raise ExoPinError(f"{name}: expected a whole number >= {least}, got {value!r}", option=name)
+        for name, value in (("lr", self.lr), ("time_limit_s", self.time_limit_s), ("lm_time_limit_s", self.lm_time_limit_s)):
+            if value is not None and not 0 < value < float("inf"):
+                raise ExoPinError(f"{name}: expected a positive finite number, got {value!r}", option=name)
 
     @property
     def architecture(self) -> tuple[int, ...]:
@@ -147,7 +153,7 @@ class TrainOptions:
         lm = model_class(self.model).lm_applies and self.architecture == PAPER_HIDDEN
         return self.optimizer or ("lm" if lm else "adam")
 
-    def new_network(self, ds) -> torch.nn.Module:
+    def new_network(self, ds, fit: bool = True) -> torch.nn.Module:
         """A fresh network of these options, its scalers fitted to the data set ``ds``, with the
         leg's armature (the motors': no subject dependence) for a kind whose M includes it.
 
@@ -155,6 +161,8 @@ class TrainOptions:
         ----------
         ds : Dataset
             The training set.
+        fit : bool, optional
+            Fit the scalers (a pass over the store); False: leave that to :func:`fit_scalers`.
 
         Returns
         -------
@@ -165,7 +173,8 @@ class TrainOptions:
 
         armature = load_subject(DEFAULT_SUBJECT, geometry=False).armature
         net = build(self.model, ds.layout.nv, self.architecture, scaler=self.scaler, armature=armature)
-        fit_scalers(net, ds)
+        if fit:
+            fit_scalers(net, ds)
         return net
 
 
@@ -221,9 +230,12 @@ def run_training(data: str | Path, output: str | Path, opts: TrainOptions = Trai
     Metrics: per-joint RMSE (N m) and NMSE (divided by :func:`nmse_normaliser`) on the test
     split and on every ``evals`` store.
 
-    Resumable: the optimiser's state is saved after every epoch in ``output/train_state_*.pt``;
-    the same command after an interruption continues from there (a state of other options or
-    data is ignored, with a warning). A finished run's state is kept, so rerunning it is cheap.
+    Before any work it refuses what cannot train (:mod:`exo_pin.training.checks`): a state in ``output`` of
+    another run (another store, or an option that shapes the weights changed), an ``init`` network the
+    architecture options do not describe, options that leave no training row or no step. Resumable: the
+    optimiser's state is saved after every epoch in ``output/train_state_*.pt``; the same command after an
+    interruption (a kill, a full disk) continues from there. A finished run's state is kept, so rerunning
+    it is cheap. Every file is written to a temporary name and renamed into place (:mod:`exo_pin.writing`).
 
     Parameters
     ----------
@@ -245,56 +257,39 @@ def run_training(data: str | Path, output: str | Path, opts: TrainOptions = Trai
     Raises
     ------
     ExoPinError
-        A store that is not a training set or holds no finished runs, or LM asked of a network
-        it cannot fit.
+        A store that is not a training set, holds no finished runs or too few for the options, a
+        state of another run in ``output``, an ``init`` of another architecture, LM asked of a
+        network it cannot fit, or a write the file system refused (:class:`~exo_pin.errors.WriteError`).
     CheckpointError
         (an ``ExoPinError``) An ``init`` checkpoint that cannot be loaded.
+    TrainingDiverged
+        The loss became non-finite (exit status 1); the last finite epoch's state is kept.
     """
-    import numpy as np
-
     ds = open_dataset(data)
     if len(ds) == 0:
-        raise ExoPinError(f"data: {data} holds no finished runs")
-    extra = {name: open_dataset(path) for name, path in (evals or {}).items()}
+        raise ExoPinError(f"--data: {data} holds no finished runs", option="--data")
+    extra = {name: _eval_set(name, path) for name, path in (evals or {}).items()}
     out = Path(output)
-    out.mkdir(parents=True, exist_ok=True)
     optimizer = opts.resolved_optimizer
     torch.manual_seed(opts.seed)
-    parent = None
-    if opts.init:  # continue from a checkpoint (e.g. LM fine-tuning after Adam): its scalers too
-        net, parent_meta = load(opts.init)
-        parent = {"sha256": parent_meta.get("sha256"), "trained_on": (parent_meta.get("trained_on") or {}).get("config_sha256"),
-                  "options": parent_meta.get("options")}
-    else:
-        net = opts.new_network(ds)
+    net, parent = _starting_network(ds, opts)
+    identity = run_identity(opts, optimizer, data_identity(ds.config_sha256, len(ds)), parent and parent["sha256"])
+    check_states(out, identity, data)
     if "lm" in optimizer.split("+") and not net.lm_applies:
         raise ExoPinError(f"optimizer: LM fits the MLPs; train the {net.kind} model with --optimizer adam")
     if "lm" in optimizer.split("+") and net.n_parameters() > LM_MAX_PARAMETERS:
         raise ExoPinError(f"optimizer: LM needs a {net.n_parameters()}^2 matrix for this network's {net.n_parameters()} "
                           f"weights; use --optimizer adam (LM is for networks up to {LM_MAX_PARAMETERS} weights)")
+    check_rows(ds, opts, optimizer, data)
+    out.mkdir(parents=True, exist_ok=True)
+    if not opts.init:
+        fit_scalers(net, ds)
     normaliser = nmse_normaliser(ds, opts.seed)
-    # nmse: the loss is the metric, each joint's squared error over the paper grid's torque variance
-    jw = joint_loss_weights(net, np.sqrt(normaliser["torque_variance"]), opts.loss) if opts.loss == "nmse" else None
-    fw = _per_family(opts.family_weights)
-    fs = _per_family(opts.family_strides, int)
-    val = ds.load("val", seed=opts.seed, max_rows=EVAL_ROWS)
-    test = ds.load("test", seed=opts.seed, max_rows=EVAL_ROWS)
+    if opts.loss == "nmse" and not any(v > 0 for v in normaliser["torque_variance"]):
+        raise ExoPinError(f"--loss: no joint's torque varies in the test split of {data}, so NMSE is undefined; "
+                          "use --loss mse", option="--loss")
     t0 = time.perf_counter()
-    hists: list[History] = []
-    if optimizer in ("adam", "adam+lm"):
-        hists.append(train_adam(net, ds, epochs=opts.epochs or 20, batch_size=opts.batch_size, lr=opts.lr, seed=opts.seed,
-                                val=val, test=test, stride=opts.stride, progress=opts.progress,
-                                time_limit_s=opts.time_limit_s, joint_weights=jw, family_weights=fw,
-                                family_stride=fs, checkpoint=out / "train_state_adam.pt"))
-    if optimizer in ("lm", "adam+lm"):
-        # LM's in-memory rows and their families: a seeded sample of the training split
-        x, y, fam = ds.load("train", opts.seed, opts.stride, opts.lm_samples, with_family=True, family_stride=fs)
-        limit = opts.lm_time_limit_s if optimizer == "adam+lm" else opts.time_limit_s
-        epochs = opts.lm_epochs or (opts.epochs if optimizer == "lm" else None) or 1000
-        hists.append(train_lm(net, (x, y), val, test, epochs=epochs, progress=opts.progress, time_limit_s=limit,
-                              joint_weights=jw, sample_weights=None if fw is None else fw[fam],
-                              checkpoint=out / "train_state_lm.pt"))
-    hist = hists[0] if len(hists) == 1 else _joined(hists)
+    hist, jw, test = _train(net, ds, opts, optimizer, normaliser, out, identity)
     seconds = time.perf_counter() - t0
     metrics = {"test": evaluate(net, *test, normaliser["torque_variance"])}
     for name, eds in extra.items():
@@ -313,8 +308,58 @@ def run_training(data: str | Path, output: str | Path, opts: TrainOptions = Trai
         "metrics": metrics,
     }
     save(net, out, report)
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2), encoding="utf-8")
+    write_json(out / "metrics.json", metrics)
     return report
+
+
+def _eval_set(name: str, path: str | Path):
+    """An ``--eval`` store, opened now: one with no finished rows is refused before any work."""
+    eds = open_dataset(path)
+    if len(eds) == 0:
+        raise ExoPinError(f"--eval: {name}={path} holds no finished runs to evaluate on", option="--eval")
+    return eds
+
+
+def _starting_network(ds, opts: TrainOptions) -> tuple[torch.nn.Module, dict | None]:
+    """The network training starts from, its scalers not yet fitted (a fresh one), or ``--init``'s with its
+    own (checked against the architecture options); and the ``parent`` record."""
+    if not opts.init:
+        return opts.new_network(ds, fit=False), None
+    net, parent_meta = load(opts.init)  # continue from a checkpoint (e.g. LM fine-tuning after Adam): its scalers too
+    check_init(net, opts, opts.init)
+    parent = {"sha256": parent_meta.get("sha256"), "trained_on": (parent_meta.get("trained_on") or {}).get("config_sha256"),
+              "options": parent_meta.get("options")}
+    return net, parent
+
+
+def _train(net, ds, opts: TrainOptions, optimizer: str, normaliser: dict, out: Path, identity: dict):
+    """Run the optimiser(s) on ``net`` in place: (the history, the joints' loss weights or None, the test rows)."""
+    import numpy as np
+
+    # nmse: the loss is the metric, each joint's squared error over the paper grid's torque variance
+    jw = joint_loss_weights(net, np.sqrt(normaliser["torque_variance"]), opts.loss) if opts.loss == "nmse" else None
+    fw = _per_family(opts.family_weights)
+    fs = _per_family(opts.family_strides, int)
+    val = ds.load("val", seed=opts.seed, max_rows=EVAL_ROWS)
+    test = ds.load("test", seed=opts.seed, max_rows=EVAL_ROWS)
+    hists: list[History] = []
+    if optimizer in ("adam", "adam+lm"):
+        hists.append(train_adam(net, ds, epochs=opts.epochs or ADAM_EPOCHS, batch_size=opts.batch_size, lr=opts.lr,
+                                seed=opts.seed, val=val, test=test, stride=opts.stride, progress=opts.progress,
+                                time_limit_s=opts.time_limit_s, joint_weights=jw, family_weights=fw, family_stride=fs,
+                                checkpoint=out / STATE_FILES["adam"], identity=identity))
+    if optimizer in ("lm", "adam+lm"):
+        # LM's in-memory rows and their families: a seeded sample of the training split
+        x, y, fam = ds.load("train", opts.seed, opts.stride, opts.lm_samples, with_family=True, family_stride=fs)
+        if x.shape[0] == 0 or (fw is not None and not (fw[fam] > 0).any()):
+            raise ExoPinError(f"--lm-samples: none of the {x.shape[0]} training rows LM drew has a weight above 0 "
+                              "(--family-weight, --family-stride); give more --lm-samples", option="--lm-samples")
+        limit = opts.lm_time_limit_s if optimizer == "adam+lm" else opts.time_limit_s
+        epochs = opts.lm_epochs or (opts.epochs if optimizer == "lm" else None) or LM_EPOCHS
+        hists.append(train_lm(net, (x, y), val, test, epochs=epochs, progress=opts.progress, time_limit_s=limit,
+                              joint_weights=jw, sample_weights=None if fw is None else fw[fam],
+                              checkpoint=out / STATE_FILES["lm"], identity=identity))
+    return (hists[0] if len(hists) == 1 else _joined(hists)), jw, test
 
 
 def _joined(hists: list[History]) -> History:
@@ -365,7 +410,8 @@ def evaluate_checkpoint(model: str | Path | None, stores: dict[str, str | Path],
     Raises
     ------
     ExoPinError
-        A checkpoint (:class:`~exo_pin.errors.CheckpointError`) or store that cannot be read.
+        A checkpoint (:class:`~exo_pin.errors.CheckpointError`) or store that cannot be read, or a set
+        with no rows to score.
     """
     from ..networks.checkpoint import DEFAULT_NETWORK, load_network
 
@@ -375,11 +421,15 @@ def evaluate_checkpoint(model: str | Path | None, stores: dict[str, str | Path],
     else:
         norm = meta.get("nmse_normaliser")
     var = None if norm is None else norm["torque_variance"]
+    sets = {} if test is None else {"test": (open_dataset(test), "test", f"--test: {test} has no rows in its test split")}
+    for name, path in stores.items():  # every store opened (and an empty one refused) before any is scored
+        sets[name] = (_eval_set(name, path), None, f"--eval: {name}={path} holds no rows to evaluate on")
     metrics: dict = {}
-    if test is not None:
-        metrics["test"] = evaluate(net, *open_dataset(test).load("test", seed=seed, max_rows=max_rows), var)
-    for name, path in stores.items():
-        metrics[name] = evaluate(net, *open_dataset(path).load(seed=seed, max_rows=max_rows), var)
+    for name, (eds, split, empty) in sets.items():
+        x, y = eds.load(split, seed=seed, max_rows=max_rows)
+        if x.shape[0] == 0:
+            raise ExoPinError(empty)
+        metrics[name] = evaluate(net, x, y, var)
     return {"model": str(model) if model is not None else DEFAULT_NETWORK, "sha256": meta.get("sha256"),
             "nmse_normaliser": norm, "metrics": metrics}
 

@@ -51,3 +51,23 @@ def test_read_index_names_the_file_it_cannot_read(tmp_path):
     (tmp_path / "sets.json").write_text(json.dumps({"format": "x"}))
     with pytest.raises(ExoPinError, match="is not an `exo-pin evalsets` index"):
         read_index(tmp_path)
+
+
+def test_every_sets_store_is_checked_before_any_is_generated(tmp_path, monkeypatch):
+    """A later set's folder that cannot be its store is refused before the first set runs, and nothing changes."""
+    from exo_pin.dataset.evalsets import check_evalsets
+
+    made = []
+    monkeypatch.setattr("exo_pin.dataset.run.generate", lambda config, path, **kw: made.append(path))
+    out = tmp_path / "sets"
+    (out / "walking_slow.zarr").mkdir(parents=True)
+    (out / "walking_slow.zarr" / "x.txt").write_text("mine", encoding="utf-8")
+    with pytest.raises(ExoPinError, match=r"walking_slow.zarr is a folder with files in it"):
+        build_evalsets(out, progress=False)
+    assert made == [] and sorted(p.name for p in out.rglob("*")) == ["walking_slow.zarr", "x.txt"]
+    (out / "walking_slow.zarr" / "x.txt").unlink()
+    check_evalsets(out, evalset_configs())  # an empty folder is fine
+    file = tmp_path / "file"
+    file.write_text("x", encoding="utf-8")
+    with pytest.raises(ExoPinError, match="exists and is not a folder"):
+        check_evalsets(file, evalset_configs())

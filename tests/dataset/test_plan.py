@@ -107,3 +107,31 @@ def test_random_states_are_seeded_inside_the_range_of_motion():
     assert not np.array_equal(random_states(5, 3000).q, a.q)
     capped = random_states(4, 3000, max_speed_deg_s=90.0)
     assert np.abs(capped.qd).max() <= math.radians(90.0)
+
+
+def test_pieces_cut_every_task_to_at_most_a_minute_of_work():
+    """Reproduce's longest task (sequential at 10 deg/s for 55 subjects, 13 million control steps) is one of many
+    pieces of at most PIECE_SAMPLES steps; every run is in exactly one piece; the split ignores what is done."""
+    from exo_pin.dataset.plan import PIECE_SAMPLES
+    from exo_pin.training.recipes import TRAINING_SET
+
+    plan = make_plan(TRAINING_SET)
+    pieces = plan.pieces()
+    runs = np.concatenate([np.arange(p.first_run, p.first_run + len(p.subjects)) for p in pieces])
+    np.testing.assert_array_equal(runs, np.arange(len(plan.lengths)))
+    longest = max(plan.tasks, key=plan.task_samples)
+    assert plan.task_samples(longest) > 12_900_000 and longest.motion.label == "sequential 10 deg/s"
+    own = [p for p in pieces if p.index == longest.index]
+    assert len(own) == 4 and max(plan.task_samples(p) for p in pieces) <= PIECE_SAMPLES
+    assert sum(len(p.subjects) for p in own) == 55 and {len(p.subjects) for p in own} == {13, 14}
+    assert all(p.motion == longest.motion and p.config is TRAINING_SET for p in own)
+    # A piece keeps at least one run, however long; a limit above the task keeps it whole.
+    assert [len(p.subjects) for p in plan.pieces(max_samples=1) if p.index == longest.index] == [1] * 55
+    assert len(plan.pieces(max_samples=10**9)) == len(plan.tasks)
+
+
+def test_one_state_is_a_store_row():
+    a = random_states(2, 1)
+    assert a.n == 2 and np.array_equal(a.q[0], a.q[1])  # a trajectory has two samples at least
+    np.testing.assert_array_equal(a.q[:1], random_states(2, 1).q[:1])
+    assert GenerationConfig(modes=(), states=1).motions()[0].rows == 1

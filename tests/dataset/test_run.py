@@ -13,9 +13,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import exo_pin
-from exo_pin.dataset import GenerationConfig, generate, open_dataset
+from exo_pin.dataset import GenerationConfig, generate, is_store, open_dataset
 from exo_pin.motion.movements import paper_motion
 from exo_pin.stack import RobotStack, ideal_torques_batch
 
@@ -215,4 +217,220 @@ def test_ctrl_c_stops_promptly_and_says_how_to_resume(tmp_path):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     assert time.time() - t0 < 15
-    assert "run the same command to resume" in err and "Traceback" not in err
+    assert "Traceback" not in err
+    # The message tells the truth about what is left: finished runs, a store with none yet, or nothing.
+    if is_store(out) and runs_done(out):
+        assert f"runs are stored in {out}: run the same command to resume" in err
+    elif is_store(out):
+        assert f"interrupted before any run finished; {out} holds none yet" in err
+    else:
+        assert f"interrupted before any run finished; nothing was kept in {out}" in err and not out.exists()
+
+
+# ---------------------------------------------------------------- reliability (issue 22)
+class Planted(Exception):
+    """An interruption planted at a chosen point of generate."""
+
+
+def planted_at(monkeypatch, stage: str, k: int) -> dict:
+    """Make generate fail at its ``k``-th piece (0-based): before writing it, after its rows, after its summaries
+    (not yet marked done), or just after it is marked done."""
+    import exo_pin.dataset.chunks as chunks
+    import exo_pin.dataset.run as run
+    import exo_pin.dataset.store as store
+
+    calls = {"n": 0}
+    targets = {"before": (run, "write_task"), "rows": (chunks, "record_checksums"), "summaries": (store, "_mark_done")}
+    if stage in targets:
+        module, name = targets[stage]
+        real = getattr(module, name)
+
+        def wrapped(*args, **kwargs):
+            calls["n"] += 1
+            if calls["n"] == k + 1:
+                raise Planted(f"{stage} {k}")
+            return real(*args, **kwargs)
+
+        monkeypatch.setattr(module, name, wrapped)
+        return {}
+
+    def after(done, total):
+        if done == k + 1:
+            raise Planted(f"after {k}")
+
+    return {"on_task": after}
+
+
+def test_generate_into_an_empty_folder_never_removes_it(tmp_path, monkeypatch, capsys):
+    """Interrupted before its first piece: what generate made goes, the folder the user made stays, with what the
+    user put into it meanwhile; and the message says that nothing was kept."""
+    import exo_pin.dataset.run as run
+    from exo_pin.cli import main
+
+    folder = tmp_path / "mine"
+    folder.mkdir()
+
+    def interrupt(*args, **kwargs):
+        (folder / "notes.txt").write_text("the user's", encoding="utf-8")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(run, "write_task", interrupt)
+    code = main(["generate", "--speeds-deg-s", "100", "--modes", "simultaneous", "--heights-in", "70", "--weights-lb",
+                 "170", "--labels", "ideal", "--no-progress", "--output", str(folder)])
+    err = capsys.readouterr().err
+    assert code == 130 and err.strip().splitlines()[-1] == (
+        f"exo-pin: interrupted before any run finished; nothing was kept in {folder}: run the same command to start again")
+    assert folder.is_dir() and sorted(p.name for p in folder.iterdir()) == ["notes.txt"]
+    assert (folder / "notes.txt").read_text(encoding="utf-8") == "the user's"
+    # A folder generate made itself goes when it is left empty, and stays when someone put a file there.
+    for name, stays in (("new.zarr", False), ("shared.zarr", True)):
+        new = tmp_path / name
+        monkeypatch.setattr(run, "write_task", interrupt if stays else _raise_interrupt)
+        folder = new
+        with pytest.raises(KeyboardInterrupt):
+            generate(GenerationConfig(speeds_deg_s=(100.0,), modes=("simultaneous",), heights_in=(70.0,),
+                                      weights_lb=(170.0,), labels="ideal"), new, workers=1, progress=False)
+        assert new.exists() == stays and (not stays or sorted(p.name for p in new.iterdir()) == ["notes.txt"])
+
+
+def _raise_interrupt(*args, **kwargs):
+    raise KeyboardInterrupt
+
+
+def test_workers_are_capped_at_the_cores_and_the_pieces_said_once(tmp_path, capsys, monkeypatch):
+    import exo_pin.dataset.run as run
+
+    monkeypatch.setattr(run, "cores", lambda: 2)
+    assert run.worker_count(None, 5) == 2 and run.worker_count(None, 1) == 1 and run.worker_count(1, 5) == 1
+    assert capsys.readouterr().err == ""
+    assert run.worker_count(1000, 5) == 2
+    assert capsys.readouterr().err == ("exo-pin: warning: --workers 1000: using 2 worker processes (one per core at most, "
+                                       "2 here, and per piece of work left, 5)\n")
+    started = []
+    real = run._executor
+    monkeypatch.setattr(run, "_executor", lambda scheduler, workers: started.append(workers) or real(scheduler, workers))
+    generate(GenerationConfig(speeds_deg_s=(100.0,), modes=("simultaneous",), heights_in=(70.0,), weights_lb=(170.0,),
+                              labels="ideal"), tmp_path / "s.zarr", workers=1000, progress=False)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert started == [1] and err == ["exo-pin: warning: --workers 1000: using 1 worker process (one per core at most, "
+                                      "2 here, and per piece of work left, 1)"]
+
+
+def test_a_worker_that_dies_is_one_line_and_the_finished_runs_are_kept(tmp_path, monkeypatch, capsys):
+    import exo_pin.dataset.run as run
+    from exo_pin.cli import main
+
+    monkeypatch.setattr(run, "compute_task", _die_on_the_second_subject)
+    out = tmp_path / "s.zarr"
+    args = ["generate", "--speeds-deg-s", "100", "--modes", "simultaneous", "--heights-in", "60,70", "--weights-lb", "170",
+            "--labels", "ideal", "--workers", "1", "--no-progress", "--output", str(out)]
+    monkeypatch.setattr("exo_pin.dataset.plan.PIECE_SAMPLES", 1)  # one piece per subject
+    code = main(args)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 1 and "Traceback" not in "\n".join(err) and len([ln for ln in err if "exo-pin:" in ln]) == 1
+    assert err[-1] == (f"exo-pin: generate: a worker process died computing simultaneous 100 deg/s (killed, or out of "
+                       f"memory); 1 of 2 runs are kept in {out}: run the same command to resume")
+    assert open_dataset(out).root["run_done"][:].tolist() == [True, False]
+    monkeypatch.setattr(run, "compute_task", _efbig_in_the_worker)
+    code = main(args)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and err[-1].startswith("exo-pin: error: generate: a worker could not write /tmp/numba-cache/x "
+                                            "(File too large) computing simultaneous 100 deg/s; 1 of 2 runs are kept")
+
+
+def _die_on_the_second_subject(task):
+    from exo_pin.dataset.worker import compute_task
+
+    if task.first_run == 1:
+        os._exit(9)  # as the out-of-memory killer would
+    return compute_task(task)
+
+
+def _efbig_in_the_worker(task):
+    import errno
+
+    raise OSError(errno.EFBIG, "File too large", "/tmp/numba-cache/x")
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(stage=st.sampled_from(["before", "rows", "summaries", "after"]), k=st.integers(0, 7),
+       damage=st.sampled_from([None, ("inputs", "delete"), ("torques", "truncate"), ("run", "truncate")]),
+       at=st.integers(0, 5))
+def test_any_interruption_then_resume_gives_the_bytes_of_an_uninterrupted_run(tiny_store, tmp_path_factory, stage, k,
+                                                                             damage, at):
+    """Stop the tiny store's generate at any of its 8 pieces and any point of writing one (and maybe damage a chunk
+    while it is stopped): the same call then ends with exactly the arrays and attributes of a run never stopped."""
+    from .conftest import assert_same_store, tiny_generate
+
+    store = tmp_path_factory.mktemp("resume") / "s.zarr"
+    with pytest.MonkeyPatch.context() as mp:
+        extra = planted_at(mp, stage, k)
+        with pytest.raises(Planted):
+            tiny_generate(store, **extra)
+    if damage is not None and store.exists():
+        name, how = damage
+        file = store / name / "c" / str(at) if name == "run" else store / name / "c" / str(at) / "0"
+        if file.exists():
+            file.unlink() if how == "delete" else file.write_bytes(file.read_bytes()[:40])
+    assert not list(store.rglob("*.partial"))
+    summary = tiny_generate(store)
+    assert summary["complete"]
+    assert_same_store(store, tiny_store)
+
+
+FULL_DISK = ["--grid", "none", "--gait", "random:4", "--gait-duration", "2", "--heights-in", "60,70", "--weights-lb", "150",
+             "--labels", "ideal", "--workers", "1", "--no-progress"]
+
+
+def test_a_file_size_limit_ends_in_one_line_leaves_nothing_half_written_and_the_rerun_resumes(tmp_path):
+    """A real limit (``ulimit -f``): the store's one chunk outgrows it after some pieces. Exit 2 and one line naming
+    the store; no temporary file left; every finished run whole; the same command without the limit completes the
+    store, equal to one never stopped."""
+    import resource
+
+    from .conftest import assert_same_store
+
+    out = tmp_path / "s.zarr"
+    limit = 400_000  # bytes per file: the inputs chunk passes it at the third of four pieces
+
+    def limited():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    cmd = [sys.executable, "-m", "exo_pin.cli", "generate", *FULL_DISK, "--output", str(out)]
+    res = subprocess.run(cmd, capture_output=True, text=True, preexec_fn=limited, timeout=300)
+    lines = res.stderr.strip().splitlines()
+    assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
+    assert [ln for ln in lines if ln.startswith("exo-pin:")] == [lines[-1]]
+    done = open_dataset(out).root["run_done"][:]
+    assert 0 < done.sum() < done.size
+    assert lines[-1] == (f"exo-pin: error: output: cannot write {out}: File too large; {done.sum()} of {done.size} runs "
+                         f"are kept in {out}: run the same command to resume once it can be written")
+    assert not [p for p in out.rglob("*") if p.name.endswith(".partial") or ".tmp" in p.name]
+    assert max(p.stat().st_size for p in out.rglob("*") if p.is_file()) <= limit
+    ds = open_dataset(out)  # what is kept is whole: checked, and read back
+    assert len(ds) == done.sum() * 2001 and np.isfinite(ds.load()[0]).all()
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    clean = tmp_path / "clean.zarr"
+    generate(GenerationConfig(modes=(), gait_motions=4, gait_duration_s=2.0, heights_in=(60.0, 70.0), weights_lb=(150.0,),
+                              labels="ideal"), clean, workers=1, progress=False)
+    assert_same_store(out, clean)
+
+
+def test_a_limit_hit_while_the_store_is_made_removes_only_what_generate_made(tmp_path, snapshot):
+    """The limit refuses the store's own metadata: exit 2 and one line; the user's empty folder stays, empty."""
+    import resource
+
+    out = tmp_path / "mine"
+    out.mkdir()
+
+    def limited():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096))  # the root zarr.json needs more
+
+    res = subprocess.run([sys.executable, "-m", "exo_pin.cli", "generate", *FULL_DISK, "--output", str(out)],
+                         capture_output=True, text=True, preexec_fn=limited, timeout=300)
+    lines = res.stderr.strip().splitlines()
+    assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
+    assert [ln for ln in lines if ln.startswith("exo-pin:")] == [lines[-1]]
+    assert lines[-1] == f"exo-pin: error: output: cannot write {out}: File too large; nothing was kept"
+    assert out.is_dir() and snapshot(out) == {} and list(out.iterdir()) == []

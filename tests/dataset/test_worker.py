@@ -57,3 +57,25 @@ def test_a_states_block_is_labelled_open_loop_for_its_own_subjects():
     assert res.reference.shape == (3, 21)  # never downsampled
     np.testing.assert_allclose(res.torques, ideal_torques_batch(stack_of(task), traj), rtol=1e-6, atol=1e-5)
     assert not res.max_error_deg.any()
+
+
+def test_a_states_block_of_one_state_gives_one_row():
+    cfg = GenerationConfig(modes=(), heights_in=(60.0,), weights_lb=(150.0,), states=2, states_subjects=2)
+    task = make_plan(cfg).tasks[0]
+    res = compute_task(task)
+    assert task.motion.rows == 1 and res.reference.shape == (1, 21) and res.torques.shape == (1, 2, 7)
+    assert res.moments[:, 0, 0].tolist() == [1.0, 1.0]
+
+
+def test_a_runs_results_do_not_depend_on_the_other_runs_of_its_piece():
+    """Pieces regroup a task's subjects: each run's labels and summaries are the same bits in any group."""
+    cfg = GenerationConfig(**{**GRID, "heights_in": (60.0, 70.0, 75.0)}, labels="ctc")
+    task = make_plan(cfg).tasks[0]
+    whole = compute_task(task)
+    from dataclasses import replace
+
+    for k in range(3):
+        one = compute_task(replace(task, subjects=task.subjects[k:k + 1], first_run=task.first_run + k))
+        np.testing.assert_array_equal(one.torques[:, 0], whole.torques[:, k])
+        for field in ("max_error_deg", "ideal_rms_nm", "moments", "diverged"):
+            np.testing.assert_array_equal(getattr(one, field)[0], getattr(whole, field)[k], err_msg=field)
