@@ -20,13 +20,13 @@ axes triad are moved by the same translation, and the camera orbits about the le
 
 from __future__ import annotations
 
-import math
 import time
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
+from .arguments import real
 from .budget import check_memory
 from .errors import ExoPinError
 from .model import Robot
@@ -149,8 +149,7 @@ def frame_rate(t: np.ndarray, fps: float) -> float:
     ExoPinError
         ``fps`` not positive and finite.
     """
-    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and fps > 0):
-        raise ExoPinError(f"fps: must be a positive finite number, got {fps!r}")
+    fps = real("fps", fps, 0.0, lo_open=True)
     if t.size < 2 or not t[-1] > t[0]:
         return float(fps)
     return float(min(fps, (t.size - 1) / (t[-1] - t[0])))

@@ -103,8 +103,9 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 def register_train(sub) -> None:
     p = sub.add_parser("train", help="train the inverse-dynamics network on a data set",
-                       description="Train the paper's 23-21-14-7-7 network or a wider MLP (Levenberg-Marquardt or Adam) "
-                                   "on a Zarr data set; resumes an interrupted run from its state in --output.")
+                       description="Train the paper's 23-21-14-7-7 network, a wider MLP (Levenberg-Marquardt or Adam) "
+                                   "or the Lagrangian-structured model (Adam) on a Zarr data set; resumes an interrupted "
+                                   "run from its state in --output.")
     p.add_argument("--data", required=True, metavar="STORE.zarr")
     p.add_argument("--output", "-o", required=True, metavar="DIR")
     p.add_argument("--model", default="paper", choices=("paper", "wide", "lagrangian"),
