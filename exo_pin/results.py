@@ -265,7 +265,9 @@ def bytes_per_tick(nv: int) -> int:
     int
         Bytes.
     """
-    return 8 * (40 * nv + 8)
+    # t and the reference (1 + 3 nv), the record (3 nv + 1), the split (2 nv), an adaptive estimate (10 nv),
+    # the ideal torques (nv) and the table written (about 6 nv + 3): float64 each.
+    return 8 * (25 * nv + 5)
 
 
 def check_run(duration_s: float, control_rate_hz: float, nv: int, motion: str = "trajectory",
