@@ -85,7 +85,7 @@ def test_evaluate_refuses_a_store_with_a_missing_chunk_and_generate_repairs_it(t
     (store / "inputs" / "c" / "0" / "0").unlink()
     before = snapshot(store)
     err = refused(capsys, "evaluate", "--network", "paper", "--test", store)
-    assert f"data: {store} is damaged (inputs chunk 0 (rows 0-12565): missing)" in err
+    assert f"--test: {store} is damaged (inputs chunk 0 (rows 0-12565): missing)" in err
     assert snapshot(store) == before
     assert main([*["generate"], *STORE_ARGS, "--output", str(store)]) == 0
     err = capsys.readouterr().err

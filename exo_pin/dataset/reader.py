@@ -323,7 +323,7 @@ def _run_rows(root, runs: NDArray[np.bool_]) -> NDArray[np.int64]:
                           or [np.empty(0, np.int64)]).astype(np.int64)
 
 
-def open_dataset(path: str | Path) -> Dataset:
+def open_dataset(path: str | Path, option: str = "data") -> Dataset:
     """Open a training set; rows of runs that are not done (an interrupted generate) are left out.
 
     The store is checked first (:func:`~exo_pin.dataset.integrity.check`: metadata, per-run tables,
@@ -334,6 +334,8 @@ def open_dataset(path: str | Path) -> Dataset:
     ----------
     path : str or Path
         The store.
+    option : str, optional
+        How the messages name it (the command line passes its option: ``--data``, ``--test``, ``--eval``).
 
     Returns
     -------
@@ -348,13 +350,13 @@ def open_dataset(path: str | Path) -> Dataset:
     import os
 
     if not isinstance(path, (str, os.PathLike)):
-        raise ExoPinError(f"data: expected the path of a store, got {type(path).__name__}")
+        raise ExoPinError(f"{option}: expected the path of a store, got {type(path).__name__}")
     path = Path(path)
     if not (path / "zarr.json").exists():
-        raise ExoPinError(f"data: {path} is not an exo_pin Zarr store")
+        raise ExoPinError(f"{option}: {path} is not an exo_pin Zarr store")
     reason = chunks.root_metadata_reason(path)
     if reason is None and not is_store(path):
-        raise ExoPinError(f"data: {path} is a Zarr group but not an exo_pin training set (its format is not {FORMAT!r})")
-    root = _open_group(path, "data", "r")
-    tables = integrity.check(root, path, "data")
+        raise ExoPinError(f"{option}: {path} is a Zarr group but not an exo_pin training set (its format is not {FORMAT!r})")
+    root = _open_group(path, option, "r")
+    tables = integrity.check(root, path, option)
     return Dataset(root, _run_rows(root, tables.done), path, tables)

@@ -265,7 +265,7 @@ def run_training(data: str | Path, output: str | Path, opts: TrainOptions = Trai
     TrainingDiverged
         The loss became non-finite (exit status 1); the last finite epoch's state is kept.
     """
-    ds = open_dataset(data)
+    ds = open_dataset(data, option="--data")
     if len(ds) == 0:
         raise ExoPinError(f"--data: {data} holds no finished runs", option="--data")
     extra = {name: _eval_set(name, path) for name, path in (evals or {}).items()}
@@ -314,7 +314,7 @@ def run_training(data: str | Path, output: str | Path, opts: TrainOptions = Trai
 
 def _eval_set(name: str, path: str | Path):
     """An ``--eval`` store, opened now: one with no finished rows is refused before any work."""
-    eds = open_dataset(path)
+    eds = open_dataset(path, option="--eval")
     if len(eds) == 0:
         raise ExoPinError(f"--eval: {name}={path} holds no finished runs to evaluate on", option="--eval")
     return eds
@@ -417,11 +417,12 @@ def evaluate_checkpoint(model: str | Path | None, stores: dict[str, str | Path],
 
     net, meta = load_network(DEFAULT_NETWORK if model is None else model)
     if normaliser is not None:
-        norm = nmse_normaliser(open_dataset(normaliser), seed)
+        norm = nmse_normaliser(open_dataset(normaliser, option="--normaliser"), seed)
     else:
         norm = meta.get("nmse_normaliser")
     var = None if norm is None else norm["torque_variance"]
-    sets = {} if test is None else {"test": (open_dataset(test), "test", f"--test: {test} has no rows in its test split")}
+    sets = {} if test is None else {
+        "test": (open_dataset(test, option="--test"), "test", f"--test: {test} has no rows in its test split")}
     for name, path in stores.items():  # every store opened (and an empty one refused) before any is scored
         sets[name] = (_eval_set(name, path), None, f"--eval: {name}={path} holds no rows to evaluate on")
     metrics: dict = {}
