@@ -17,7 +17,7 @@ explicit integrator, which :meth:`StribeckFriction.dtorque_dv` exposes to implic
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -75,6 +75,13 @@ class StribeckFriction:
             object.__setattr__(self, key, arr)
         if np.any(self.breakaway_velocity <= 0):
             raise ExoPinError(f"breakaway_velocity: must be > 0, got {self.breakaway_velocity!r}")
+        packed = np.stack([self.breakaway_torque, self.coulomb_torque, self.viscous, self.breakaway_velocity])
+        packed.setflags(write=False)
+        object.__setattr__(self, "packed", packed)
+
+    packed: NDArray[np.float64] = field(init=False, repr=False)
+    """The four parameters as one (4, n) array, T_brk, T_C, f, omega_brk: what the compiled ticks read
+    (:mod:`exo_pin.controllers.kernels`)."""
 
     @property
     def n(self) -> int:

@@ -63,3 +63,35 @@ def numba_cache_dir() -> Path:
     if "numba" in sys.modules:  # imported before us: make it read the variable again
         sys.modules["numba"].core.config.reload_config()
     return path
+
+
+def entry_point(dispatcher, *example):
+    """``dispatcher``'s compiled code for the types of ``example``, callable without numba's dispatch.
+
+    numba's dispatcher resolves the argument types on every call (about 0.15 us an array here),
+    as long as a 7-joint control tick's arithmetic for a kernel of ten arguments. The entry point
+    of one compiled signature skips that: it still refuses an array of another dtype
+    (``TypeError``), but reads the arrays with the layout and number of dimensions it was
+    compiled for, so a caller must pass those (the controllers check the shapes first). Arrays
+    are compiled with layout ``A`` (any strides), so a strided view is read correctly.
+
+    Parameters
+    ----------
+    dispatcher : numba dispatcher
+        An ``@njit`` function.
+    *example
+        Arguments of the types it will be called with (it is called once with them).
+
+    Returns
+    -------
+    callable
+        The entry point, or ``dispatcher`` itself where this numba does not expose one.
+    """
+    from numba import typeof, types
+
+    sig = tuple(t.copy(layout="A") if isinstance(t, types.Array) else t for t in map(typeof, example))
+    try:
+        dispatcher.compile(sig)
+        return dispatcher.overloads[sig].entry_point
+    except (AttributeError, KeyError, TypeError):  # another numba's internals: the dispatcher still works
+        return dispatcher

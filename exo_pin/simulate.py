@@ -56,6 +56,7 @@ from numpy.typing import NDArray
 from . import dynamics as dyn
 from .controllers.base import Controller, Reference
 from .digital import DigitalLoop, Firmware
+from . import plant_kernels as pk
 from .errors import ExoPinError
 from .friction import StribeckFriction
 from .motion.trajectory import Trajectory
@@ -101,17 +102,23 @@ class _Loop:
     def __post_init__(self) -> None:
         self.model, self.data = self.plant.model, self.plant.model.createData()
         self.friction, self.limit = self.plant.friction, self.plant.torque_limit
+        n = self.model.nv
+        self.fric = self.friction.packed if self.friction is not None else np.zeros((4, 0))
+        self.work = np.zeros((n + 2, n))  # the compiled steps' scratch
+        self.drive = np.zeros(n)
 
 
 # A step advances the plant from sample k to sample k + 1:
-#     step(loop, k, q, v, qm, vm, ref, tau) -> (q, v)
+#     step(loop, k, q, v, qm, vm, ref, tau, q_out, v_out)
 # from the true state (q, v) at sample k, its measurement (qm, vm), the sample's reference and
-# the controller's torque at the sample (already limited). Measuring, limiting, recording, the
-# divergence check and the controller's own update belong to the shared loop in simulate().
+# the controller's torque at the sample (already limited), writing the state at k + 1 into
+# q_out, v_out (the record's next row). Measuring, limiting, recording, the divergence check and
+# the controller's own update belong to the shared loop in simulate(); the arithmetic of a step
+# is compiled (exo_pin.plant_kernels), between Pinocchio's calls.
 
 
 def _explicit_step(s: _Loop, k: int, q: Vector, v: Vector, qm: Vector, vm: Vector, ref: Reference,
-                   tau: Vector) -> tuple[Vector, Vector]:
+                   tau: Vector, q_out: Vector, v_out: Vector) -> None:
     """ABA at the sample, then q += h v + h^2 a / 2, v += h a; refused at the first sample if unstable."""
     model, data, fr, h = s.model, s.data, s.friction, s.h
     if k == 0:
@@ -120,19 +127,18 @@ def _explicit_step(s: _Loop, k: int, q: Vector, v: Vector, qm: Vector, vm: Vecto
         if not ok:
             raise ExoPinError(f"scheme: 'explicit' is unstable for this loop at {s.control_rate_hz:g} Hz "
                              f"(step spectral radius {rho:.3g} > 1); use scheme='implicit'")
-    drive = tau - fr.torque(v) if fr is not None else tau
-    a = pin.aba(model, data, q, v, drive)
-    return q + h * v + 0.5 * h * h * a, v + h * a
+    pk.friction_drive(tau, v, s.fric, s.drive)
+    pk.explicit_step(pin.aba(model, data, q, v, s.drive), q, v, h, q_out, v_out)
 
 
 def _implicit_step(s: _Loop, k: int, q: Vector, v: Vector, qm: Vector, vm: Vector, ref: Reference,
-                   tau: Vector) -> tuple[Vector, Vector]:
+                   tau: Vector, q_out: Vector, v_out: Vector) -> None:
     """Newmark (gamma = 1, beta = 1/2), linearised in the feedback and the friction slope."""
-    model, data, fr, limit, h, traj = s.model, s.data, s.friction, s.limit, s.h, s.traj
+    model, data, limit, traj = s.model, s.data, s.limit, s.traj
     # Linearise the loop about the end of the step: the controller's output with the next
     # reference at the current measurement, corrected by its Jacobian.
-    t1 = traj.t[k + 1]
     ref1 = Reference(traj.q[k + 1], traj.qd[k + 1], traj.qdd[k + 1])
+    t1 = traj.t[k + 1]
     tau1 = s.controller.compute(t1, qm, vm, ref1)
     kq, kv = s.controller.feedback_jacobian(t1, qm, vm, ref1)
     if s.plant.actuators is not None:  # the drives' envelope at this speed, within any torque limit
@@ -143,34 +149,24 @@ def _implicit_step(s: _Loop, k: int, q: Vector, v: Vector, qm: Vector, vm: Vecto
         tau1 = _saturate(tau1, limit)
         kq, kv = kq.copy(), kv.copy()
         kq[sat], kv[sat] = 0.0, 0.0
-    M = dyn.mass_matrix(model, data, q)
-    rhs = tau1 - pin.nonLinearEffects(model, data, q, v) + h * (kq @ v)
-    lhs = M - h * kv - 0.5 * h * h * kq
-    if fr is not None:
-        rhs -= fr.torque(v)
-        # The slope at the measured velocity, where the controllers linearise their friction
-        # compensation: the two steep slopes (Coulomb tanh, up to 2,000 N m s/rad) cancel as the
-        # torques do. At the true velocity, sensor noise of the tanh's width left them apart by
-        # up to h * 2,000 on joints of 0.02 kg m^2 and threw the velocity at reversals.
-        lhs += h * np.diag(fr.dtorque_dv(vm))
-    dv = h * np.linalg.solve(lhs, rhs)
-    return q + h * v + 0.5 * h * dv, v + dv
+    # The friction's slope is taken at the measured velocity, where the controllers linearise
+    # their friction compensation: the two steep slopes (Coulomb tanh, up to 2,000 N m s/rad)
+    # cancel as the torques do. At the true velocity, sensor noise of the tanh's width left them
+    # apart by up to h * 2,000 on joints of 0.02 kg m^2 and threw the velocity at reversals.
+    pk.implicit_step(pin.crba(model, data, q), pin.nonLinearEffects(model, data, q, v), tau1, kq, kv, q, v, vm, s.h,
+                     s.fric, s.work, q_out, v_out)
 
 
 def _zoh_step(s: _Loop, k: int, q: Vector, v: Vector, qm: Vector, vm: Vector, ref: Reference,
-              tau: Vector) -> tuple[Vector, Vector]:
+              tau: Vector, q_out: Vector, v_out: Vector) -> None:
     """``tau`` held over the sample; ``substeps`` semi-implicit Euler steps, implicit in friction."""
-    model, data, fr = s.model, s.data, s.friction
+    model, data, fric, work = s.model, s.data, s.fric, s.work
     hs = s.h / s.substeps
+    q_out[:] = q
+    v_out[:] = v
     for _ in range(s.substeps):
-        M = dyn.mass_matrix(model, data, q)
-        rhs = tau - pin.nonLinearEffects(model, data, q, v)
-        if fr is not None:
-            rhs -= fr.torque(v)
-            M += hs * np.diag(fr.dtorque_dv(v))
-        v = v + hs * np.linalg.solve(M, rhs)
-        q = q + hs * v
-    return q, v
+        pk.zoh_substep(pin.crba(model, data, q_out), pin.nonLinearEffects(model, data, q_out, v_out), tau, q_out,
+                       v_out, hs, fric, work)
 
 
 class _Log:
@@ -297,40 +293,47 @@ def simulate(
         log.v_est = np.zeros((n, nv))
     diverged, message, last = False, "completed", n
     bar = _progress_bar(n, controller) if progress else None
+    tq, tqd, tqdd, tt = traj.q, traj.qd, traj.qdd, traj.t.tolist()
+    log.q[0], log.v[0] = q, v
+    q, v = log.q[0], log.v[0]  # the state is the record's row: each step writes the next one
+    compute, advance, perf = controller.compute, controller.advance, time.perf_counter
+    noisy = bool(noise_q or noise_v)
     for k in range(n):
-        t = traj.t[k]
+        t = tt[k]
         if bar is not None and not k % 4096:
             bar.update(min(4096, n - k))
-        log.q[k], log.v[k] = q, v
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+        err = pk.state_error(q, v, tq[k])
+        if err < 0.0:
             diverged, message, last = True, f"diverged at t = {t:.4f} s: non-finite state", k
             break
-        err = np.abs(traj.q[k] - q).max()
         if err > runaway_error_rad:
             diverged, last = True, k + 1
             message = (f"diverged at t = {t:.4f} s: tracking error {math.degrees(err):.1f} deg exceeds "
                        f"{math.degrees(runaway_error_rad):.1f} deg")
             break
-        if noise_q or noise_v:
+        if noisy:
             qm, vm = q + noise_q * rng.standard_normal(nv), v + noise_v * rng.standard_normal(nv)
         else:
             qm, vm = q, v
         if firmware is not None:
             qm, vm = firmware.measure(qm, vm)
             log.v_est[k] = vm
-        ref = Reference(traj.q[k], traj.qd[k], traj.qdd[k])
-        t0 = time.perf_counter()
-        tau = controller.compute(t, qm, vm, ref)
-        log.ticks[k] = (time.perf_counter() - t0) * 1e6
-        tau = _saturate(tau, limit)
+        ref = Reference(tq[k], tqd[k], tqdd[k])
+        t0 = perf()
+        tau = compute(t, qm, vm, ref)
+        log.ticks[k] = (perf() - t0) * 1e6
+        if limit is not None:
+            tau = _saturate(tau, limit)
         if firmware is not None:
             tau = firmware.hold(tau)
         tau = plant.deliver(tau, v)
         log.record(k, tau, controller.last_split, controller.estimate)
         if k == n - 1:
             break
-        q, v = step(s, k, q, v, qm, vm, ref, tau)
-        controller.advance(h, t, qm, vm, ref)
+        q1, v1 = log.q[k + 1], log.v[k + 1]
+        step(s, k, q, v, qm, vm, ref, tau, q1, v1)
+        advance(h, t, qm, vm, ref)
+        q, v = q1, v1
     if bar is not None:
         bar.close()
     return log.result(controller, plant, scheme, control_rate_hz, traj, last, diverged, message, digital)
@@ -381,9 +384,9 @@ def _subject(plant: Plant) -> dict | None:
 
 def _ideal_torques(plant: Plant, q: Vector, qd: Vector, qdd: Vector) -> Vector:
     """rnea(q_d, qd_d, qdd_d) + friction(qd_d) on the plant: the open-loop, ideal labels."""
-    data = plant.model.createData()
-    return np.array([dyn.inverse_dynamics(plant.model, data, a, b, c, plant.friction)
-                     for a, b, c in zip(q, qd, qdd)]).reshape(q.shape)
+    model, data = plant.model, plant.model.createData()
+    tau = np.array([pin.rnea(model, data, a, b, c) for a, b, c in zip(q, qd, qdd)]).reshape(q.shape)
+    return tau if plant.friction is None else tau + plant.friction.torque(qd)
 
 
 def _simulate_radau(controller: Controller, plant: Plant, traj: Trajectory, control_rate_hz: float, runaway: float,

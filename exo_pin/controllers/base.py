@@ -27,7 +27,9 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Reference", "Controller"]
+from ..errors import ExoPinError
+
+__all__ = ["Reference", "Controller", "tick_vectors"]
 
 Vector = NDArray[np.float64]
 
@@ -141,3 +143,36 @@ class Controller(abc.ABC):
             dv[:, j] = (self.compute(t, q, v + e, ref) - self.compute(t, q, v - e, ref)) / (2 * h)
         self.last_split = split
         return dq, dv
+
+
+def tick_vectors(shape: tuple[int], q: Vector, v: Vector, ref: Reference) -> tuple[Vector, Vector, Reference]:
+    """The tick's arrays as the compiled kernels read them: float64 vectors of ``shape``.
+
+    The kernels' entry points (:func:`exo_pin.numba_cache.entry_point`) check sizes and strides
+    themselves and return False for anything else; the tick then comes here, where the arrays
+    are converted to contiguous float64, or refused with the shapes they have.
+
+    Parameters
+    ----------
+    shape : tuple of int
+        ``(nv,)``.
+    q, v : array_like
+        The measured state.
+    ref : Reference
+        The desired motion.
+
+    Returns
+    -------
+    q, v : ndarray
+    ref : Reference
+
+    Raises
+    ------
+    ExoPinError
+        An array of another shape.
+    """
+    arrays = [np.ascontiguousarray(x, dtype=float) for x in (q, v, *ref)]
+    bad = [f"{k} {a.shape}" for k, a in zip(("q", "v", "ref.q", "ref.qd", "ref.qdd"), arrays) if a.shape != shape]
+    if bad:
+        raise ExoPinError(f"controller: expected vectors of shape {shape}, got {', '.join(bad)}")
+    return arrays[0], arrays[1], Reference(*arrays[2:])

@@ -20,11 +20,12 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from ..dynamics import mass_matrix
 from ..errors import ExoPinError
 from ..friction import StribeckFriction
 from ..model import Robot
-from .base import Controller, Reference, Vector
+from ..numba_cache import entry_point
+from . import kernels
+from .base import Controller, Reference, Vector, tick_vectors
 
 if TYPE_CHECKING:  # for annotations only: importing the controllers stays light
     from ..motion.trajectory import Trajectory
@@ -68,6 +69,7 @@ class ComputedTorque(Controller):
         if np.any(self.kp <= 0) or np.any(self.kv <= 0):
             raise ExoPinError("kp, kv: gains must be positive")
         self.friction: StribeckFriction | None = robot.friction if compensate_friction else None
+        self._setup_tick()
 
     def command(self, q: Vector, v: Vector, ref: Reference) -> Vector:
         """The commanded acceleration a_cmd of eq (44).
@@ -88,18 +90,59 @@ class ComputedTorque(Controller):
         """
         return ref.qdd + self.kv * (ref.qd - v) + self.kp * (ref.q - q)
 
+    def _setup_tick(self) -> None:
+        """The compiled tick's buffers and entry points (:mod:`exo_pin.controllers.kernels`)."""
+        n = self.kp.size
+        self._shape = (n,)
+        self._fric = self.friction.packed if self.friction is not None else np.zeros((4, 0))
+        self._P = np.vstack([self.kp, self.kv, *([self._fric] if self.friction is not None else [])])
+        self._af = np.zeros((2, n))
+        self._a, self._f = self._af  # views: a_cmd, the friction at the measured velocity
+        z = np.zeros(n)
+        self._cmd = entry_point(kernels.ctc_command, z, z, z, z, z, self._P, self._af)
+        self._jac = entry_point(kernels.ctc_jacobian, np.zeros((n, n)), self.kp, self.kv, self._fric, z,
+                                np.zeros((2, n, n)))
+
+    def _bracket(self, q: Vector, v: Vector, ref: Reference) -> bool:
+        """a_cmd (eq 44's bracket) into ``self._a`` and the friction at ``v`` into ``self._f``; False
+        (nothing computed) for arrays the kernel does not take as they are."""
+        try:
+            return self._cmd(q, v, ref.q, ref.qd, ref.qdd, self._P, self._af)
+        except TypeError:  # another dtype, or not an array
+            return False
+
     def compute(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
-        tau = pin.rnea(self.model, self.data, q, v, self.command(q, v, ref)).copy()
+        """Eq (44) with friction: the bracket and the friction in one compiled call, then Pinocchio's RNEA.
+
+        Parameters
+        ----------
+        t : float
+            Time, s (unused).
+        q : ndarray, shape (nv,)
+            Measured positions, rad.
+        v : ndarray, shape (nv,)
+            Measured velocities, rad/s.
+        ref : Reference
+            The desired motion.
+
+        Returns
+        -------
+        ndarray, shape (nv,)
+            The torques, N m (a new array).
+        """
+        if not self._bracket(q, v, ref):
+            q, v, ref = tick_vectors(self._shape, q, v, ref)
+            self._bracket(q, v, ref)
+        tau = pin.rnea(self.model, self.data, q, v, self._a)  # a new array, not data.tau
         if self.friction is not None:
-            tau += self.friction.torque(v)
+            tau += self._f
         return tau
 
     def feedback_jacobian(self, t: float, q: Vector, v: Vector, ref: Reference) -> tuple[Vector, Vector]:
-        M = mass_matrix(self.model, self.data, q)
-        dv = -M * self.kv
-        if self.friction is not None:
-            dv += np.diag(self.friction.dtorque_dv(v))
-        return -M * self.kp, dv
+        q, v, ref = tick_vectors(self._shape, q, v, ref)
+        out = np.empty((2, *self._shape, *self._shape))
+        self._jac(pin.crba(self.model, self.data, q), self.kp, self.kv, self._fric, v, out)
+        return out[0], out[1]
 
 
 class ModelReferenceCTC(ComputedTorque):
@@ -142,8 +185,21 @@ class ModelReferenceCTC(ComputedTorque):
 
     def reset(self) -> None:
         super().reset()
-        self.e_m: Vector | None = None  # (e_m, de_m) stacked, or None before the first tick
+        n = self.kp.size
+        self._em = np.zeros((2, n))  # the model's error (e_m, de_m), rows
+        self._started = np.zeros(1, dtype=np.bool_)  # False before the first tick: e_m from the measurement
         self._dt = None
+
+    @property
+    def e_m(self) -> tuple[Vector, Vector] | None:
+        """The reference model's error (e_m, de_m) = (q_d - q_m, qd_d - qd_m), or None before the first tick."""
+        return (self._em[0].copy(), self._em[1].copy()) if self._started[0] else None
+
+    def _setup_tick(self) -> None:
+        super()._setup_tick()
+        z = np.zeros(self.kp.size)
+        self._mr_cmd = entry_point(kernels.mr_command, z, z, z, z, z, np.zeros((2, z.size)), np.zeros(1, np.bool_),
+                                   1.0, self._P, self._af)
 
     def model_reference(self, q: Vector, v: Vector, ref: Reference) -> Reference:
         """The reference model's output (q_m, qd_m, qdd_m).
@@ -168,17 +224,23 @@ class ModelReferenceCTC(ComputedTorque):
     def command(self, q: Vector, v: Vector, ref: Reference) -> Vector:
         return super().command(q, v, self.model_reference(q, v, ref))
 
+    def _bracket(self, q: Vector, v: Vector, ref: Reference) -> bool:
+        try:
+            return self._mr_cmd(q, v, ref.q, ref.qd, ref.qdd, self._em, self._started, self.w, self._P, self._af)
+        except TypeError:
+            return False
+
     def advance(self, dt: float, t: float, q: Vector, v: Vector, ref: Reference) -> None:
-        if self.e_m is None:
-            self.e_m = (ref.q - q, ref.qd - v)
+        if not self._started[0]:
+            np.subtract(ref.q, q, out=self._em[0])
+            np.subtract(ref.qd, v, out=self._em[1])
+            self._started[0] = True
         if self._dt != dt:
             from scipy.linalg import expm
 
             self._phi = expm(np.array([[0.0, 1.0], [-self.w ** 2, -2.0 * self.w]]) * dt)
             self._dt = dt
-        e, de = self.e_m
-        p = self._phi
-        self.e_m = (p[0, 0] * e + p[0, 1] * de, p[1, 0] * e + p[1, 1] * de)
+        kernels.propagate_2x2(self._phi, self._em)
 
 
 @dataclass(frozen=True, eq=False)

@@ -23,7 +23,9 @@ import pinocchio as pin
 from ..errors import ExoPinError
 from ..model import Robot
 from ..paper import HYBRID_KP, HYBRID_KV
-from .base import Controller, Reference, Vector
+from ..numba_cache import entry_point
+from . import kernels
+from .base import Controller, Reference, Vector, tick_vectors
 
 __all__ = ["PD", "PDGravity", "Hybrid", "PAPER_KP", "PAPER_KV"]
 
@@ -64,6 +66,9 @@ class PD(Controller):
         self.kp = _per_joint(kp, robot.nv, "kp")
         self.kv = _per_joint(kv, robot.nv, "kv")
         self._zero = np.zeros(robot.nv)
+        self._shape = (robot.nv,)
+        z = self._zero
+        self._pd = entry_point(kernels.pd_tick, z, z, z, z, z, self.kp, self.kv, z, np.zeros((3, robot.nv)))
 
     def feedforward(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
         """The model- or network-based part of the torque (zero for plain PD).
@@ -91,10 +96,34 @@ class PD(Controller):
         return None
 
     def compute(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
-        ff = self.feedforward(t, q, v, ref)
-        fb = self.kp * (ref.q - q) + self.kv * (ref.qd - v)
-        self.last_split = (ff.copy(), fb)
-        return ff + fb
+        """The feedforward, then the PD in one compiled call (:func:`~exo_pin.controllers.kernels.pd_tick`).
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        q : ndarray, shape (nv,)
+            Measured positions, rad.
+        v : ndarray, shape (nv,)
+            Measured velocities, rad/s.
+        ref : Reference
+            The desired motion at ``t``.
+
+        Returns
+        -------
+        ndarray, shape (nv,)
+            The torques, N m (a new array; :attr:`last_split` holds its feedforward and feedback).
+        """
+        out = np.empty((3, self._shape[0]))
+        try:
+            ok = self._pd(q, v, ref.q, ref.qd, ref.qdd, self.kp, self.kv, self.feedforward(t, q, v, ref), out)
+        except TypeError:  # another dtype, or not an array
+            ok = False
+        if not ok:
+            q, v, ref = tick_vectors(self._shape, q, v, ref)
+            self._pd(q, v, ref.q, ref.qd, ref.qdd, self.kp, self.kv, self.feedforward(t, q, v, ref), out)
+        self.last_split = (out[0], out[1])
+        return out[2]
 
     def feedback_jacobian(self, t: float, q: Vector, v: Vector, ref: Reference) -> tuple[Vector, Vector]:
         kq = -np.diag(self.kp)
@@ -127,7 +156,7 @@ class PDGravity(PD):
         self.model, self.data = robot.model, robot.model.createData()
 
     def feedforward(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
-        return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
+        return pin.computeGeneralizedGravity(self.model, self.data, q)  # a new array, not data.g
 
     def feedforward_dq(self, q: Vector) -> Vector:
         return pin.computeGeneralizedGravityDerivatives(self.model, self.data, q).copy()
@@ -216,8 +245,12 @@ class Hybrid(PD):
         ndarray, shape (nv,)
             The torques, N m (a copy).
         """
-        self.mlp.hybrid(ref.q, ref.qd, ref.qdd, self._subject, q, v, self.kp, self.kv, self._x, self._ff, self._fb,
-                        self._tau)
+        # A kernel that checks its vectors returns False for arrays it cannot read as they are.
+        if self.mlp.hybrid(ref.q, ref.qd, ref.qdd, self._subject, q, v, self.kp, self.kv, self._x, self._ff, self._fb,
+                           self._tau) is False:
+            q, v, ref = tick_vectors(self._shape, q, v, ref)
+            self.mlp.hybrid(ref.q, ref.qd, ref.qdd, self._subject, q, v, self.kp, self.kv, self._x, self._ff,
+                            self._fb, self._tau)
         if self._drives is not None:
             known = self._drives.known_terms(ref.qd, ref.qdd)
             self._ff += known

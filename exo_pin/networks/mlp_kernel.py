@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from ..numba_cache import numba_cache_dir
+from ..numba_cache import entry_point, numba_cache_dir
 
 numba_cache_dir()  # before the kernels below are decorated
 # numba is imported after its cache directory is set:
@@ -78,10 +78,16 @@ def mlp_forward(flat, shapes, x, work, out):  # pragma: no cover - compiled
 def hybrid_tick(flat, shapes, offsets, q_d, qd_d, qdd_d, subject, q, v, kp, kv, x, work, ff, fb, tau):  # pragma: no cover
     """The hybrid controller's torque in one call: network feedforward + PD; fills x, ff, fb, tau.
 
+    Returns False, computing nothing, when a vector is not a contiguous vector of the joints'
+    number (the entry point the tick calls does not check).
+
     ``offsets`` are the first columns of the q, qd, qdd and subject blocks of the network's
     input row (:attr:`exo_pin.features.Layout.offsets`); this kernel does not know the layout.
     """
-    n = q.shape[0]
+    n = kp.shape[0]
+    for a in (q_d, qd_d, qdd_d, q, v):
+        if a.shape[0] != n or a.strides[0] != 8:  # not a contiguous vector of n: the caller converts it
+            return False
     for j in range(n):
         x[offsets[0] + j] = q_d[j]
         x[offsets[1] + j] = qd_d[j]
@@ -92,7 +98,7 @@ def hybrid_tick(flat, shapes, offsets, q_d, qd_d, qdd_d, subject, q, v, kp, kv, 
     for j in range(n):
         fb[j] = kp[j] * (q_d[j] - q[j]) + kv[j] * (qd_d[j] - v[j])
         tau[j] = ff[j] + fb[j]
-    return tau
+    return True
 
 
 class FusedMLP:
@@ -118,18 +124,28 @@ class FusedMLP:
         self.out = np.empty(int(self.shapes[-1, 0]))
         self.n_inputs = int(self.shapes[0, 1])
         self.offsets = offsets
+        self._tick = None  # hybrid_tick's entry point, made on the first tick (numba_cache.entry_point)
 
     def __call__(self, x: NDArray[np.float64], out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
         return mlp_forward(self.flat, self.shapes, x, self.work, self.out if out is None else out)
 
     def hybrid(self, q_d: NDArray, qd_d: NDArray, qdd_d: NDArray, subject: NDArray, q: NDArray, v: NDArray,
-               kp: NDArray, kv: NDArray, x: NDArray, ff: NDArray, fb: NDArray, tau: NDArray) -> None:
+               kp: NDArray, kv: NDArray, x: NDArray, ff: NDArray, fb: NDArray, tau: NDArray) -> bool:
         """One hybrid tick, network and PD in one compiled call (:func:`hybrid_tick`); fills x, ff, fb, tau.
+
+        Returns False, computing nothing, for arrays the kernel does not read as they are (another
+        dtype, not contiguous, another size): convert them and call again.
 
         Parameters
         ----------
         q_d, qd_d, qdd_d, subject, q, v, kp, kv, x, ff, fb, tau : ndarray
             As :meth:`exo_pin.networks.base.TickKernel.hybrid`; needs the constructor's ``offsets``.
         """
-        hybrid_tick(self.flat, self.shapes, self.offsets, q_d, qd_d, qdd_d, subject, q, v, kp, kv, x, self.work, ff, fb,
-                    tau)
+        if self._tick is None:
+            self._tick = entry_point(hybrid_tick, self.flat, self.shapes, self.offsets, q_d, qd_d, qdd_d, subject, q, v,
+                                     kp, kv, x, self.work, ff, fb, tau)
+        try:
+            return self._tick(self.flat, self.shapes, self.offsets, q_d, qd_d, qdd_d, subject, q, v, kp, kv, x,
+                              self.work, ff, fb, tau)
+        except TypeError:  # another dtype, or not an array
+            return False
