@@ -6,8 +6,9 @@ import os
 
 if os.environ.get("PYTEST_XDIST_WORKER"):
     # One thread per xdist worker (and in the commands the tests start): two workers each running
-    # torch or numba on every core oversubscribe a 2-core machine many times over.
-    for _var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+    # torch or numba on every core oversubscribe a 2-core machine many times over. The studies'
+    # runs stay in the worker too (exo_pin.studies.parallel): xdist already uses every core.
+    for _var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS", "EXO_PIN_WORKERS"):
         os.environ[_var] = "1"
 
 import numpy as np

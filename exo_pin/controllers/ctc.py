@@ -139,9 +139,14 @@ class ComputedTorque(Controller):
         return tau
 
     def feedback_jacobian(self, t: float, q: Vector, v: Vector, ref: Reference) -> tuple[Vector, Vector]:
-        q, v, ref = tick_vectors(self._shape, q, v, ref)
         out = np.empty((2, *self._shape, *self._shape))
-        self._jac(pin.crba(self.model, self.data, q), self.kp, self.kv, self._fric, v, out)
+        try:
+            ok = self._jac(pin.crba(self.model, self.data, q), self.kp, self.kv, self._fric, v, out)
+        except TypeError:  # another dtype, or not an array
+            ok = False
+        if not ok:
+            q, v, ref = tick_vectors(self._shape, q, v, ref)
+            self._jac(pin.crba(self.model, self.data, q), self.kp, self.kv, self._fric, v, out)
         return out[0], out[1]
 
 

@@ -186,8 +186,11 @@ def ctc_jacobian(M, kp, kv, fric, v, out):  # pragma: no cover - compiled
     """(d tau/dq, d tau/dv) of eq (44) with friction into ``out`` (2, n, n): -M Kp, -M Kv + F'(v).
 
     ``M`` is CRBA's output, of which only the upper triangle is set (Pinocchio's contract).
+    Returns False, computing nothing, where ``v`` is not a contiguous vector of n.
     """
     n = kp.shape[0]
+    if not vector_ok(v, n):
+        return False
     for i in range(n):
         for j in range(n):
             m = M[i, j] if i <= j else M[j, i]
@@ -196,6 +199,7 @@ def ctc_jacobian(M, kp, kv, fric, v, out):  # pragma: no cover - compiled
     if fric.shape[1]:
         for i in range(n):
             out[1, i, i] += _friction_slope(fric, i, v[i])
+    return True
 
 
 @njit(cache=True, nogil=True)

@@ -67,6 +67,7 @@ class PD(Controller):
         self.kv = _per_joint(kv, robot.nv, "kv")
         self._zero = np.zeros(robot.nv)
         self._shape = (robot.nv,)
+        self._jacobian: tuple[Vector, Vector] | None = None
         z = self._zero
         self._pd = entry_point(kernels.pd_tick, z, z, z, z, z, self.kp, self.kv, z, np.zeros((3, robot.nv)))
 
@@ -126,11 +127,15 @@ class PD(Controller):
         return out[2]
 
     def feedback_jacobian(self, t: float, q: Vector, v: Vector, ref: Reference) -> tuple[Vector, Vector]:
-        kq = -np.diag(self.kp)
+        if self._jacobian is None:  # the PD's, constant (read-only: the simulator copies before it edits)
+            self._jacobian = (-np.diag(self.kp), -np.diag(self.kv))
+            for m in self._jacobian:
+                m.setflags(write=False)
+        kq, kv = self._jacobian
         dff = self.feedforward_dq(q)
         if dff is not None:
             kq = kq + dff
-        return kq, -np.diag(self.kv)
+        return kq, kv
 
 
 class PDGravity(PD):

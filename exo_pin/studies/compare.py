@@ -20,6 +20,7 @@ from __future__ import annotations
 import json
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -50,6 +51,7 @@ from .robustness import (
     run_robustness,
     scenario_robots,
 )
+from .parallel import run_jobs
 from .sections import stability_section
 
 __all__ = ["COMPARE_MODES", "WALKING_CLASSES", "WALKING_SECONDS", "movement_trajectories", "PAPER_TABLE6",
@@ -59,8 +61,8 @@ __all__ = ["COMPARE_MODES", "WALKING_CLASSES", "WALKING_SECONDS", "movement_traj
 
 def run_comparison(robot: Robot, controllers=tuple(CONTROLLERS), modes=MODES,
                    speed_deg_s: float = DEFAULT_SPEED_DEG_S, control_rate_hz: float = 1000.0, scheme: str = "implicit",
-                   net=None, progress: bool = True, walking_seconds: float = WALKING_SECONDS, digital=None
-                   ) -> dict[str, dict[str, SimResult]]:
+                   net=None, progress: bool = True, walking_seconds: float = WALKING_SECONDS, digital=None,
+                   workers: int | None = None) -> dict[str, dict[str, SimResult]]:
     """Every controller on each movement for ``robot``'s subject (Tables 6-7, and walking).
 
     Same plant (``robot``, with its friction), rate and integrator for all; the controllers'
@@ -90,6 +92,9 @@ def run_comparison(robot: Robot, controllers=tuple(CONTROLLERS), modes=MODES,
         Length of the walking runs, s.
     digital : DigitalLoop, optional
         The digital loop (:mod:`exo_pin.digital`; ``scheme`` then ``zoh``), every controller designed for it.
+    workers : int, optional
+        Processes the runs spread over (:func:`exo_pin.studies.parallel.run_jobs`; default every core;
+        the numbers do not depend on it).
 
     Returns
     -------
@@ -103,16 +108,18 @@ def run_comparison(robot: Robot, controllers=tuple(CONTROLLERS), modes=MODES,
     trajs = {k: v for mode in modes
              for k, v in movement_trajectories(mode, robot.subject, speed_deg_s, control_rate_hz, walking_seconds).items()}
     bar = progress_bar(len(trajs) * len(controllers), "compare", progress)
+    keys, jobs = [], []
     for mode, traj in trajs.items():
-        out[mode] = {}
         for name in controllers:
-            bar.set_postfix_str(f"{mode} {name}")
             opts = {"net": net} if (name == "hybrid" and net is not None) else {}
             ctl = make_controller(name, robot, control_rate_hz=control_rate_hz, digital=digital, **opts)
-            out[mode][name] = simulate(ctl, Plant(robot), traj, scheme=scheme, control_rate_hz=control_rate_hz,
-                                       digital=digital)
-            bar.update()
+            keys.append((mode, name))
+            jobs.append(partial(simulate, ctl, Plant(robot), traj, scheme=scheme, control_rate_hz=control_rate_hz,
+                                digital=digital))
+    results = run_jobs(jobs, workers, on_result=lambda i: bar.update())
     bar.close()
+    for (mode, name), res in zip(keys, results):
+        out.setdefault(mode, {})[name] = res
     return out
 
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +30,7 @@ from ..motion.trajectory import Trajectory
 from ..report import markdown_table
 from ..simulate import Plant, simulate
 from ..subject import HELD_OUT_SUBJECTS, Subject
+from .parallel import run_jobs
 
 __all__ = ["COMPARE_MODES", "WALKING_CLASSES", "WALKING_SECONDS", "movement_trajectories", "robustness_movements",
            "Scenario", "ROBUSTNESS_SCENARIOS", "scenario_robots", "run_robustness", "robustness_table", "estimate_table"]
@@ -173,7 +175,8 @@ def run_robustness(robot: Robot, scenarios=ROBUSTNESS_SCENARIOS, controllers=tup
                    mode: str = "simultaneous", speed_deg_s: float = DEFAULT_SPEED_DEG_S,
                    control_rate_hz: float = 1000.0, scheme: str = "implicit", net=None, progress: bool = True,
                    walking_seconds: float = WALKING_SECONDS, coefficients: str | Path = "paper",
-                   robots: Mapping[Subject, Robot] | None = None, digital=None) -> dict[str, dict[str, dict]]:
+                   robots: Mapping[Subject, Robot] | None = None, digital=None,
+                   workers: int | None = None) -> dict[str, dict[str, dict]]:
     """Metrics of every controller under each scenario (robustness beyond the paper's Tables 6-7).
 
     Parameters
@@ -201,6 +204,9 @@ def run_robustness(robot: Robot, scenarios=ROBUSTNESS_SCENARIOS, controllers=tup
         over several movements renders each subject once.
     digital : DigitalLoop, optional
         The digital loop (``scheme`` then ``zoh``), every controller designed for it on each subject's model.
+    workers : int, optional
+        Processes the runs spread over (:func:`exo_pin.studies.parallel.run_jobs`; default every core;
+        the numbers do not depend on it).
 
     Returns
     -------
@@ -222,21 +228,26 @@ def run_robustness(robot: Robot, scenarios=ROBUSTNESS_SCENARIOS, controllers=tup
     robots = {**scenario_robots([sc for sc in scenarios if sc.subject not in given], coefficients, robot.actuators),
               **given}
     bar = progress_bar(len(scenarios) * len(controllers), f"robustness {mode}", progress)
+    keys, jobs = [], []
     for sc in scenarios:
         model = robot if sc.subject is None else robots[sc.subject]
         traj = sc.trajectory if sc.trajectory is not None else movement_trajectories(
             mode, model.subject, speed_deg_s, control_rate_hz, walking_seconds)[mode]
-        out[sc.name] = {}
         for name in controllers:
-            bar.set_postfix_str(f"{sc.name} {name}")
             opts = {"net": net} if (name == "hybrid" and net is not None) else {}
-            res = simulate(make_controller(name, model, control_rate_hz=control_rate_hz, digital=digital, **opts),
-                           Plant(model, **sc.plant), traj, scheme=scheme, control_rate_hz=control_rate_hz,
-                           digital=digital)
-            out[sc.name][name] = res.metrics()
-            bar.update()
+            ctl = make_controller(name, model, control_rate_hz=control_rate_hz, digital=digital, **opts)
+            keys.append((sc.name, name))
+            jobs.append(partial(_metrics_of_run, ctl, Plant(model, **sc.plant), traj, scheme, control_rate_hz, digital))
+    metrics = run_jobs(jobs, workers, on_result=lambda i: bar.update())
     bar.close()
+    for (scenario, name), m in zip(keys, metrics):
+        out.setdefault(scenario, {})[name] = m
     return out
+
+
+def _metrics_of_run(controller, plant, traj, scheme, control_rate_hz, digital) -> dict:
+    """One robustness run's metrics (what comes back from a worker: not the run's samples)."""
+    return simulate(controller, plant, traj, scheme=scheme, control_rate_hz=control_rate_hz, digital=digital).metrics()
 
 
 def _worst(m: dict, key: str):
