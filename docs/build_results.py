@@ -569,14 +569,20 @@ def section_lagrangian(r: Runner, extrap_seconds: int = 480, scores: dict | None
     if alone:
         r.exo("bench --output bench", creates="bench")
     res = json.loads((r.work / "bench" / "bench.json").read_text())
-    t, ra = res["per_tick_us"], res["ratios"]
-    out["tick_ratio"] = ra["hybrid_lagrangian_tick_over_ctc_tick"]
-    text += ("### The control tick\n\n" + fence("exo-pin bench --output bench") + "\n"
-             f"In that one run (*Benchmarks*), the hybrid's tick with the Lagrangian network cost "
-             f"{t['hybrid_lagrangian_tick']:.3g} us against the CTC tick's {t['ctc_tick']:.3g} us: "
-             f"{ra['hybrid_lagrangian_tick_over_ctc_tick']:.2f} times (with the paper network "
-             f"{ra['hybrid_tick_over_ctc_tick']:.2f}).\n")
+    out["tick_ratio"] = res["ratios"]["hybrid_lagrangian_tick_over_ctc_tick"]
+    text += lagrangian_tick_text(res)
     return text, out
+
+
+def lagrangian_tick_text(res: dict) -> str:
+    """The Lagrangian section's *The control tick*, from one bench run."""
+    t, ra = res["per_tick_us"], res["ratios"]
+    return ("### The control tick\n\n" + fence("exo-pin bench --output bench") + "\n"
+            f"In that one run (*Benchmarks*), the hybrid's tick with the Lagrangian network cost "
+            f"{t['hybrid_lagrangian_tick']:.3g} us, {ra['hybrid_lagrangian_tick_over_rnea']:.1f} RNEAs (one forward "
+            "directional derivative along qd and one reverse pass for the Euler-Lagrange torque), against the CTC "
+            f"tick's {t['ctc_tick']:.3g} us: {ra['hybrid_lagrangian_tick_over_ctc_tick']:.2f} times (with the paper "
+            f"network {ra['hybrid_tick_over_ctc_tick']:.2f}).\n")
 
 
 RECORDING_CONTROLLERS = ("ctc", "hybrid", "mrctc", "smc", "adaptive", "lqr", "pd", "pd_gravity")
@@ -733,25 +739,59 @@ def section_anova(r: Runner) -> str:
             "not to be taken literally (the paper's design, kept for comparison).\n")
 
 
-def section_bench(r: Runner) -> str:
+TICK_LIMITS = {"ctc_tick": 2.0, "hybrid_tick": 2.0, "hybrid_lagrangian_tick": 10.0}
+"""Issue 25's bounds on a controller's tick, in RNEAs of the same run; every other controller's: 4."""
+
+
+def tick_claim(res: dict) -> tuple[str, str]:
+    """The paper's timing question answered from one bench run: (the results page's text, the README's line)."""
+    from exo_pin.report import markdown_table
+
+    t, ra = res["per_tick_us"], res["ratios"]
+    ticks = [k for k in t if k.endswith("_tick")]
+    rows = [[k, t[k], ra[f"{k}_over_rnea"], TICK_LIMITS.get(k, 4.0),
+             "yes" if ra[f"{k}_over_rnea"] <= TICK_LIMITS.get(k, 4.0) else "**no**"] for k in ticks]
+    crossover = [int(b) for b, x in ra["rnea_in_parallel_over_best_network"].items() if x > 1]
+    big = max(ra["rnea_in_parallel_over_best_network"], key=lambda b: int(b))
+    cheaper = "cheaper" if t["hybrid_tick"] < t["ctc_tick"] else "dearer"
+    th = res.get("throughput", {})
+    gen = (f"- Data generation (`generate`, every core) ran at {th['datagen_samples_per_s']:,.0f} samples/s, "
+           f"{th['datagen_over_floor']:.2f} of its floor ({th['floor_samples_per_s']:,.0f} samples/s: one "
+           "`rneaInParallel` and one `abaInParallel` a sample on the same cores), in the same run.\n"
+           if "datagen_over_floor" in th else "")
+    text = (
+        "Every controller's tick, compiled (its arithmetic in one numba call, the dynamics in Pinocchio's C++), "
+        "against `pin.rnea` in the same process:\n\n"
+        + markdown_table(["tick", "us", "RNEAs", "bound", "within"], rows) + "\n\n"
+        f"- **Per tick, the paper's question.** The hybrid with the paper's network costs {ra['hybrid_tick_over_rnea']:.2f} "
+        f"RNEAs, the computed torque tick {ra['ctc_tick_over_rnea']:.2f}: the hybrid is {cheaper}, "
+        f"{t['ctc_tick'] / t['hybrid_tick']:.2f} times, against a CTC tick that now costs what its RNEA does plus the "
+        "friction of eqs 41-43. The network alone (fused) costs "
+        f"{ra['fast_numba_over_rnea']:.2f} RNEAs: on a CPU a 23-21-14-7-7 network is about as dear as the Newton-Euler "
+        "recursion it replaces, so the paper's saving is not there to have per tick. The wide network's hybrid costs "
+        f"{ra['hybrid_wide_tick_over_rnea']:.1f} RNEAs and the Lagrangian model's (the default) "
+        f"{ra['hybrid_lagrangian_tick_over_rnea']:.1f}: dearer than CTC, "
+        f"{t['hybrid_lagrangian_tick'] / t['ctc_tick']:.1f} times, and still {t['hybrid_lagrangian_tick']:.3g} us, "
+        "a few per cent of a 1 kHz period.\n"
+        f"- **Batched, where the network wins.** Per sample the best batched network beats `rneaInParallel` from "
+        f"B = {min(crossover) if crossover else 'never'} up; at B = {big} it is "
+        f"{ra['rnea_in_parallel_over_best_network'][big]:.1f} times faster. That serves data generation and Monte "
+        "Carlo studies, not one robot's control loop, which needs one sample per tick.\n" + gen)
+    line = (f"- `exo-pin bench`: per tick, the hybrid with the paper network costs {ra['hybrid_tick_over_rnea']:.2f} "
+            f"RNEAs and CTC {ra['ctc_tick_over_rnea']:.2f} (the hybrid {t['ctc_tick'] / t['hybrid_tick']:.2f} times "
+            f"cheaper); the default Lagrangian hybrid {ra['hybrid_lagrangian_tick_over_rnea']:.1f}; every controller "
+            f"within {max(ra[f'{k}_over_rnea'] for k in ticks):.1f} RNEAs. Batched, the network wins per sample from "
+            f"B = {min(crossover) if crossover else 'never'} (at B = {big}, {ra['rnea_in_parallel_over_best_network'][big]:.1f} "
+            "times)." + (f" Data generation runs at {th['datagen_over_floor']:.2f} of its floor." if gen else ""))
+    return text, line
+
+
+def section_bench(r: Runner) -> tuple[str, str]:
     r.exo("bench --output bench", creates="bench")
     md = (r.work / "bench" / "bench.md").read_text()
     res = json.loads((r.work / "bench" / "bench.json").read_text())
-    t = res["per_tick_us"]
-    ra = res["ratios"]
-    big = max(ra["rnea_in_parallel_over_best_network"], key=lambda b: int(b))
-    crossover = [int(b) for b, x in ra["rnea_in_parallel_over_best_network"].items() if x > 1]
-    text = (
-        f"- Per control tick the network does not reduce the computation on a CPU: the fused compiled network costs "
-        f"{ra['fast_numba_over_rnea']:.2f} times a full `pin.rnea` ({t['fast_numba']:.3g} against {t['rnea']:.3g} us), "
-        f"torch eager {ra['torch_eager_over_rnea']:.0f} times. The hybrid tick is {ra['hybrid_tick_over_ctc_tick']:.2f} "
-        f"of our CTC tick (the wide network's {ra['hybrid_wide_tick_over_ctc_tick']:.2f}), because the CTC tick also "
-        "evaluates the Stribeck friction through numpy.\n"
-        f"- Batched, the best network path beats `rneaInParallel` per sample from B = {min(crossover) if crossover else 'never'}"
-        f" up; at B = {big} it is {ra['rnea_in_parallel_over_best_network'][big]:.1f} times faster. That serves data "
-        "generation and Monte Carlo studies, not one robot's control loop, which needs one sample per tick.\n"
-    )
-    return "## Benchmarks\n\n" + fence("exo-pin bench --output bench") + "\n" + md.strip() + "\n\n" + text
+    text, line = tick_claim(res)
+    return "## Benchmarks\n\n" + fence("exo-pin bench --output bench") + "\n" + md.strip() + "\n\n" + text, line
 
 
 def write_readme_summary(r: Runner, comparison: dict, scores: dict, walk: list[dict], base: dict) -> None:
@@ -763,7 +803,6 @@ def write_readme_summary(r: Runner, comparison: dict, scores: dict, walk: list[d
 
     s = dict(zarr.open_group(str(r.work / "paper.zarr"), mode="r").attrs)["summary"]
     secs = r.seconds.get("exo-pin generate --grid paper --output paper.zarr")
-    bench = json.loads((r.work / "bench" / "bench.json").read_text())["ratios"]
 
     def span(name, sets):
         vals = [v for k in sets for v in scores[name][k]["nmse"].values()]
@@ -779,8 +818,6 @@ def write_readme_summary(r: Runner, comparison: dict, scores: dict, walk: list[d
         factor = min(p / o for o, p in zip(ours, pdg) if o > 0)
         rows.append(f"{label}: at or below the paper's hybrid row on {n_ok} of 7 joints, at least "
                     f"{factor:.1f} times below `pd_gravity` on every joint")
-    b = bench["rnea_in_parallel_over_best_network"]
-    big = max(b, key=lambda k: int(k))
     demo_s = r.seconds.get("exo-pin demo --output demo")
     minutes = {n: json.loads((PRETRAINED_DIR / n / "model.json").read_text())["reproduce"]["seconds"]["total_s"] / 60
                for n in ("paper", "wide")}
@@ -803,9 +840,6 @@ def write_readme_summary(r: Runner, comparison: dict, scores: dict, walk: list[d
         "- Every controller on the two real walking classes and `gait:1`, subjects 66 in / 185 lb and 73 in / 225 lb: "
         + ("no run diverged" if not base["diverged"] else f"{len(base['diverged'])} runs diverged")
         + "; worst joint's maximum error " + ", ".join(f"`{c}` {v:.2g} deg" for c, v in base["max"].items()) + ".",
-        f"- `exo-pin bench`: the hybrid's tick costs {bench['hybrid_tick_over_ctc_tick']:.2f} of a CTC tick with the "
-        f"paper network and {bench['hybrid_wide_tick_over_ctc_tick']:.2f} with the wide one; batched at "
-        f"B = {big}, the network is {b[big]:.1f} times faster per sample than `rneaInParallel`.",
         f"- `exo-pin demo`: {demo_s / 60:.1f} minutes here." if demo_s else "",
     ]).strip()
     readme = (ROOT / "README.md").read_text()
@@ -823,7 +857,7 @@ def lagrangian_summary(out: dict) -> str:
             f"NMSE on hip and knee flexion is {out['extrapolation_ratio_min']:.2g}-{out['extrapolation_ratio_max']:.2g} of "
             f"the wide MLP's; the hybrid with it on walking: PD share at most {out['share_max']['lagrangian']:.2f}, "
             f"maximum error at most {out['ratio_max']['lagrangian']:.2f} of `pd_gravity`'s, lowest of the three networks "
-            f"in {n['lagrangian']} of {sum(n.values())} runs; its tick costs {out['tick_ratio']:.2f} CTC ticks.")
+            f"in {n['lagrangian']} of {sum(n.values())} runs (its tick: the bench line below).")
 
 
 DIGITAL = "python benchmarks/digital_walking.py --output digital_walking"
@@ -990,7 +1024,7 @@ def main() -> None:
     ap.add_argument("--work", type=Path, required=True, help="scratch folder for stores and outputs")
     ap.add_argument("--reuse", action="store_true", help="keep stores that exist (not for publishing)")
     ap.add_argument("--no-lm-adam", action="store_true", help="skip the 10-minute LM against Adam comparison")
-    ap.add_argument("--only", choices=("lagrangian", "recordings", "digital", "unseen"),
+    ap.add_argument("--only", choices=("lagrangian", "recordings", "digital", "unseen", "bench"),
                     help="rebuild one section and splice it into the page (and its README line)")
     ap.add_argument("--extrapolation-seconds", type=int, default=480, help="training budget of each extrapolation model")
     args = ap.parse_args()
@@ -999,13 +1033,19 @@ def main() -> None:
     t0 = time.perf_counter()
     commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True).stdout.strip()
-    if args.only in ("digital", "recordings", "unseen"):
-        text, summary = {"digital": section_digital, "recordings": section_recordings, "unseen": section_unseen}[args.only](r)
+    if args.only in ("digital", "recordings", "unseen", "bench"):
+        text, summary = {"digital": section_digital, "recordings": section_recordings, "unseen": section_unseen,
+                         "bench": section_bench}[args.only](r)
         write_readme_marked(f"{args.only}-summary", summary)
         argv = " ".join(a if a != str(args.work) else "DIR" for a in sys.argv[1:])
         text = text.replace("\n\n", f"\n\nThis section was rebuilt alone by `python docs/build_results.py {argv}` at "
                             f"commit `{commit}` ({(time.perf_counter() - t0) / 60:.0f} minutes).\n\n", 1)
-        (DOCS / "results.md").write_text(splice_section((DOCS / "results.md").read_text(), text), encoding="utf-8")
+        md = splice_section((DOCS / "results.md").read_text(), text)
+        if args.only == "bench":  # the Lagrangian section's tick paragraph reads the same run
+            res = json.loads((r.work / "bench" / "bench.json").read_text())
+            md = re.sub(r"### The control tick\n.*?(?=\n## )", lambda _: lagrangian_tick_text(res), md, count=1,
+                        flags=re.S)
+        (DOCS / "results.md").write_text(md, encoding="utf-8")
         print(f"build_results: spliced the {text.splitlines()[0][3:]} section into {DOCS / 'results.md'}", file=sys.stderr)
         return
     if args.only == "lagrangian":
@@ -1038,7 +1078,7 @@ def main() -> None:
                      "`diverged at T s`:\n\n" + "".join(f"### {h}\n\n{sections[h]}\n" for h in robs))
     if stab:
         parts.append("## Stability\n\nFrom the same command:\n\n" + sections[stab])
-    bench = section_bench(r)
+    bench, bench_summary = section_bench(r)
     lagrangian, lag_out = section_lagrangian(r, args.extrapolation_seconds, scores, network_runs)
     recordings, recordings_summary = section_recordings(r)
     digital, digital_summary = section_digital(r)
@@ -1055,6 +1095,7 @@ def main() -> None:
     write_readme_marked("recordings-summary", recordings_summary)
     write_readme_marked("digital-summary", digital_summary)
     write_readme_marked("unseen-summary", unseen_summary)
+    write_readme_marked("bench-summary", bench_summary)
     print(f"build_results: wrote {DOCS / 'results.md'}", file=sys.stderr)
 
 

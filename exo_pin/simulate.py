@@ -54,9 +54,9 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from . import dynamics as dyn
+from . import plant_kernels as pk
 from .controllers.base import Controller, Reference
 from .digital import DigitalLoop, Firmware
-from . import plant_kernels as pk
 from .errors import ExoPinError
 from .friction import StribeckFriction
 from .motion.trajectory import Trajectory

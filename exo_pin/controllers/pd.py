@@ -22,8 +22,8 @@ import pinocchio as pin
 
 from ..errors import ExoPinError
 from ..model import Robot
-from ..paper import HYBRID_KP, HYBRID_KV
 from ..numba_cache import entry_point
+from ..paper import HYBRID_KP, HYBRID_KV
 from . import kernels
 from .base import Controller, Reference, Vector, tick_vectors
 

@@ -37,6 +37,7 @@ from ..report import markdown_table  # markdown_table re-exported: the one table
 from ..results import SimResult
 from ..simulate import Plant, simulate
 from ..writing import save_figure, write_text
+from .parallel import run_jobs
 from .robustness import (
     COMPARE_MODES,
     ROBUSTNESS_SCENARIOS,
@@ -51,7 +52,6 @@ from .robustness import (
     run_robustness,
     scenario_robots,
 )
-from .parallel import run_jobs
 from .sections import stability_section
 
 __all__ = ["COMPARE_MODES", "WALKING_CLASSES", "WALKING_SECONDS", "movement_trajectories", "PAPER_TABLE6",
@@ -214,34 +214,39 @@ def metric_table(results: dict[str, SimResult], key: str, extra: tuple[str, ...]
 
 
 def _plots(results: dict[str, dict[str, SimResult]], out: Path) -> list[str]:
+    """Figs 14-28 and the walking runs' figures; each figure is drawn as one job
+    (:func:`exo_pin.studies.parallel.run_jobs`: over every core, a second or so each)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    written = []
+    jobs: list[Callable[[], str]] = []
     fig_numbers = {"sequential": (17, 18, 19), "simultaneous": (14, 15, 16)}
 
     def save(fig, name):
         fig.tight_layout()
         save_figure(fig, out / name, dpi=110)
         plt.close(fig)
-        written.append(name)
+        return name
 
     def joints_figure(series, ylabel, title, name, log=False, legend=None):
         """Seven stacked joint panels; ``series`` is (label, t, values (n, 7), plot kwargs)."""
-        fig, axes = plt.subplots(7, 1, figsize=(9, 12), sharex=True)
-        for j, ax in enumerate(axes):
-            for label, t, y, style in series:
-                ax.plot(t, y[:, j], label=label, **style)
-            ax.set_ylabel(ylabel.format(j + 1))
-            if log:
-                ax.set_yscale("log")
-        if legend:
-            axes[0].legend(loc="upper right", **legend)
-        axes[-1].set_xlabel("t (s)")
-        fig.suptitle(title)
-        save(fig, name)
+        def draw():
+            fig, axes = plt.subplots(7, 1, figsize=(9, 12), sharex=True)
+            for j, ax in enumerate(axes):
+                for label, t, y, style in series:
+                    ax.plot(t, y[:, j], label=label, **style)
+                ax.set_ylabel(ylabel.format(j + 1))
+                if log:
+                    ax.set_yscale("log")
+            if legend:
+                axes[0].legend(loc="upper right", **legend)
+            axes[-1].set_xlabel("t (s)")
+            fig.suptitle(title)
+            return save(fig, name)
+
+        jobs.append(draw)
 
     def numbered(num, title, stem):
         """A figure's title and file name, with the paper's figure number where it has one."""
@@ -278,19 +283,25 @@ def _plots(results: dict[str, dict[str, SimResult]], out: Path) -> list[str]:
     # Figs 23-28: each controller's torques, one column per movement (sequential, simultaneous, walking).
     names = list(next(iter(results.values())))
     fig_of = {"hybrid": 23, "ctc": 24, "mrctc": 25, "smc": 26, "adaptive": 27, "lqr": 28}
+    def torques_figure(name):
+        def draw():
+            fig, axes = plt.subplots(7, len(results), figsize=(5 * len(results), 12), sharex="col", squeeze=False)
+            for c, (mode, by_ctl) in enumerate(results.items()):
+                r = by_ctl[name]
+                for j in range(7):
+                    axes[j, c].plot(r.t, r.tau[:, j], lw=0.8)
+                    axes[j, c].set_ylabel(f"tau{j + 1} (N m)")
+                axes[0, c].set_title(mode)
+                axes[-1, c].set_xlabel("t (s)")
+            title, file_name = numbered(fig_of.get(name), f"joint torques, {name}", f"torques_{name}")
+            fig.suptitle(title)
+            return save(fig, file_name)
+
+        jobs.append(draw)
+
     for name in names:
-        fig, axes = plt.subplots(7, len(results), figsize=(5 * len(results), 12), sharex="col", squeeze=False)
-        for c, (mode, by_ctl) in enumerate(results.items()):
-            r = by_ctl[name]
-            for j in range(7):
-                axes[j, c].plot(r.t, r.tau[:, j], lw=0.8)
-                axes[j, c].set_ylabel(f"tau{j + 1} (N m)")
-            axes[0, c].set_title(mode)
-            axes[-1, c].set_xlabel("t (s)")
-        title, file_name = numbered(fig_of.get(name), f"joint torques, {name}", f"torques_{name}")
-        fig.suptitle(title)
-        save(fig, file_name)
-    return written
+        torques_figure(name)
+    return run_jobs(jobs)
 
 
 def _velocity_figure(joints_figure, r: SimResult, mode: str) -> None:

@@ -12,8 +12,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from exo_pin.controllers import ComputedTorque, ModelReferenceCTC, PD, PDGravity, Reference, make_controller
-from exo_pin.controllers import kernels
+from exo_pin.controllers import PD, ComputedTorque, ModelReferenceCTC, PDGravity, Reference, kernels, make_controller
 from exo_pin.dynamics import mass_matrix
 from exo_pin.errors import ExoPinError
 
