@@ -13,21 +13,23 @@ it batches; :func:`ideal_torques_batch` (open-loop inverse dynamics) is model-le
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
 from .errors import ExoPinError
-from .friction import StribeckFriction
+from .friction import _SQRT_2E, StribeckFriction
 
 if TYPE_CHECKING:  # annotations only
     from .model import Robot
     from .motion.trajectory import Trajectory
 
-__all__ = ["RobotStack", "ideal_torques_batch"]
+__all__ = ["RobotStack", "StackPart", "PART_ROBOTS", "ideal_torques_batch", "IDEAL_BLOCK", "LockstepRun", "ctc_lockstep",
+           "control_step", "CHECK_EVERY"]
 
 
 def _prefixed(model: pin.Model, prefix: str) -> pin.Model:
@@ -61,7 +63,8 @@ class RobotStack:
     friction : StribeckFriction or None
         Per-joint friction tiled over the robots (``None`` if any robot has none).
     data : pin.Data
-        A ``pin.Data`` of ``model``, reused by every call (one stack per thread).
+        A ``pin.Data`` of ``model``, reused by every call (one stack per thread); made on first
+        use (seconds for 55 legs: the batched loops run on :meth:`parts` instead).
 
     Raises
     ------
@@ -82,8 +85,10 @@ class RobotStack:
             model = pin.appendModel(model, _prefixed(r.model, f"r{i}_"), 0, pin.SE3.Identity())
         model.armature = np.concatenate([r.model.armature for r in robots])  # appendModel drops it
         self.model = model
-        # Data of a large multi-robot model is slow to allocate (seconds for 55 legs): make it once.
-        self.data = model.createData()
+        # Data of a large multi-robot model is slow to allocate (seconds for 55 legs): made on first use.
+        self._data: pin.Data | None = None
+        self._parts: list[StackPart] | None = None
+        self._pools: dict[int, pin.ModelPool] = {}
         if all(r.friction is not None for r in robots):
             fr = [r.friction for r in robots]
             self.friction: StribeckFriction | None = StribeckFriction(
@@ -98,9 +103,87 @@ class RobotStack:
         """Number of robots."""
         return len(self.robots)
 
+    @property
+    def data(self) -> pin.Data:
+        if self._data is None:
+            self._data = self.model.createData()
+        return self._data
+
+    def parts(self) -> list[StackPart]:
+        """The stack as consecutive models of at most :data:`PART_ROBOTS` robots each, made once.
+
+        Each part holds its robots with the stack's own parameters, copied joint by joint
+        (``pin.appendModel`` rounds a robot's inertias by the appends that follow it, so a
+        robot's parameters in a stack depend on the stack): ``pin.rnea`` and ``pin.aba`` of a
+        part give, bit for bit, the stack's own results for its robots (tested), and a part's
+        ``pin.Data`` is made in milliseconds where the whole stack's takes seconds.
+
+        Returns
+        -------
+        list of StackPart
+        """
+        if self._parts is None:
+            self._parts = []
+            big = self.model
+            for a in range(0, self.k, PART_ROBOTS):
+                b = min(a + PART_ROBOTS, self.k)
+                if a == 0 and b == self.k:
+                    model = big
+                else:
+                    model = _prefixed(self.robots[a].model, f"r{a}_")
+                    for i in range(a + 1, b):
+                        model = pin.appendModel(model, _prefixed(self.robots[i].model, f"r{i}_"), 0, pin.SE3.Identity())
+                    first = 1 + sum(r.model.njoints - 1 for r in self.robots[:a])  # robot a's first joint in the stack
+                    for j in range(1, model.njoints):
+                        model.jointPlacements[j] = big.jointPlacements[first + j - 1]
+                        model.inertias[j] = big.inertias[first + j - 1]
+                    v = slice(a * self.nv, b * self.nv)
+                    for key in ("armature", "rotorInertia", "rotorGearRatio", "friction", "damping"):
+                        setattr(model, key, getattr(big, key)[v].copy())
+                    model.gravity = big.gravity
+                self._parts.append(StackPart(model, model.createData(), a, b, slice(a * self.nv, b * self.nv)))
+        return self._parts
+
+
+    def pool(self, part: int) -> pin.ModelPool:
+        """A one-thread ``pin.ModelPool`` of part ``part`` (:meth:`parts`), for Pinocchio's batched calls; made once."""
+        if part not in self._pools:
+            self._pools[part] = pin.ModelPool(self.parts()[part].model, 1)
+        return self._pools[part]
+
+
+class StackPart(NamedTuple):
+    """Robots ``first:stop`` of a :class:`RobotStack` as a model of their own (:meth:`RobotStack.parts`).
+
+    Parameters
+    ----------
+    model : pin.Model
+        The part's robots with the stack's parameters.
+    data : pin.Data
+        Its data.
+    first, stop : int
+        The robots it holds.
+    coords : slice
+        Its velocity coordinates in the stack's.
+    """
+
+    model: pin.Model
+    data: pin.Data
+    first: int
+    stop: int
+    coords: slice
+
+
+PART_ROBOTS = 14
+"""Robots per model of :meth:`RobotStack.parts` (a 14-leg model's data is made in milliseconds)."""
+
 
 def ideal_torques_batch(stack: RobotStack, trajectory: Trajectory) -> NDArray[np.float64]:
     """rnea(q_d, qd_d, qdd_d) + f(qd_d) for every robot and sample, ``(n, K, nv)``: open-loop labels.
+
+    The samples go through ``pin.rneaInParallel`` (one thread) by blocks of
+    :data:`IDEAL_BLOCK` on each of the stack's :meth:`~RobotStack.parts`: the bits of
+    ``pin.rnea`` on the whole stack, sample by sample (tested).
 
     Parameters
     ----------
@@ -114,13 +197,257 @@ def ideal_torques_batch(stack: RobotStack, trajectory: Trajectory) -> NDArray[np
     ndarray, shape (n, K, nv)
         N m.
     """
-    K, nv = stack.k, stack.nv
-    data = stack.data
-    out = np.empty((trajectory.n, K, nv))
-    for k in range(trajectory.n):
-        qd = np.tile(trajectory.qd[k], K)
-        tau = pin.rnea(stack.model, data, np.tile(trajectory.q[k], K), qd, np.tile(trajectory.qdd[k], K))
+    K, nv, n = stack.k, stack.nv, trajectory.n
+    out = np.empty((n, K, nv))
+    for b0 in range(0, n, IDEAL_BLOCK):
+        s = slice(b0, min(b0 + IDEAL_BLOCK, n))
+        m = s.stop - s.start
+        for i, part in enumerate(stack.parts()):
+            k = part.stop - part.first
+            # (k nv, m) in Fortran order: one column per sample, as rneaInParallel takes them.
+            q, v, a = (np.tile(x[s], (1, k)).T for x in (trajectory.q, trajectory.qd, trajectory.qdd))
+            tau = np.empty((k * nv, m), order="F")
+            pin.rneaInParallel(1, stack.pool(i), q, v, a, tau)
+            out[s, part.first:part.stop] = tau.T.reshape(m, k, nv)
         if stack.friction is not None:
-            tau = tau + stack.friction.torque(qd)
-        out[k] = tau.reshape(K, nv)
+            out[s] += stack.friction.torque(np.tile(trajectory.qd[s], (1, K))).reshape(m, K, nv)
     return out
+
+
+IDEAL_BLOCK = 4096
+"""Samples per ``rneaInParallel`` call of :func:`ideal_torques_batch`."""
+
+
+# ---------------------------------------------------------------- the closed loop of many stacks in lockstep
+class LockstepRun(NamedTuple):
+    """One job's closed-loop results (:func:`ctc_lockstep`): torques ``(n, K, nv)`` (N m, NaN after the point
+    where the job diverged), the largest ``|q_d - q|`` per robot and joint ``(K, nv)`` (rad), diverged ``(K,)``."""
+
+    tau: NDArray
+    max_abs_error: NDArray[np.float64]
+    diverged: NDArray[np.bool_]
+
+
+CHECK_EVERY = 1024
+"""Steps between a job's divergence checks, counted from its own first step (and one at its last)."""
+_BLOCK_ELEMENTS = 1 << 18
+"""The reference block's size, steps x coordinates running: 2 MB of each of q_d, qd_d, qdd_d."""
+
+
+def control_step(trajectory: Trajectory) -> float:
+    """The uniform sampling step of ``trajectory``, s; :class:`~exo_pin.errors.ExoPinError` where it is not uniform."""
+    dt = np.diff(trajectory.t)
+    h = float(dt[0])
+    if not np.allclose(dt, h, rtol=1e-9, atol=0):
+        raise ExoPinError("trajectory: must be uniformly sampled (resample it to the control rate)")
+    return h
+
+
+class _Job:
+    """A job's data and, between blocks, its state (:func:`ctc_lockstep`)."""
+
+    def __init__(self, index: int, stack: RobotStack, traj: Trajectory, dtype) -> None:
+        if traj.q.shape[1] != stack.nv:
+            raise ExoPinError(f"trajectory: {traj.q.shape[1]} joints for a stack of {stack.nv}")
+        self.index, self.stack, self.traj, self.h = index, stack, traj, control_step(traj)
+        self.n, self.K, self.size, self.k = traj.n, stack.k, stack.k * stack.nv, 0  # k: the job's next step
+        self.q, self.v = np.tile(traj.q[0], stack.k), np.tile(traj.qd[0], stack.k)  # robots start on the reference
+        self.max_err = np.zeros(self.size)
+        self.tau = np.empty((traj.n, stack.k, stack.nv), dtype=dtype)
+        self.diverged = np.zeros(stack.k, dtype=bool)
+
+    def check(self, q: NDArray[np.float64], max_err: NDArray[np.float64], limit: float) -> bool:
+        """ctc_batch's divergence check on the job's state and errors so far: True where a robot diverged."""
+        if not np.all(np.isfinite(q)) or max_err.max() > limit:
+            per_robot = max_err.reshape(self.K, -1).max(axis=1)
+            self.diverged = ~np.isfinite(q).reshape(self.K, -1).all(axis=1) | ~(per_robot <= limit)
+            return bool(self.diverged.any())
+        return False
+
+
+def ctc_lockstep(jobs: Sequence[tuple[RobotStack, Trajectory]], kp: float, kv: float, compensate_friction: bool = True,
+                 runaway_error_rad: float = 1.0, dtype: type = np.float64,
+                 max_robots: int | None = None) -> list[LockstepRun]:
+    """Computed torque control (eq 44) of many stacks, each along its own trajectory, stepped together.
+
+    Every job (a stack and a trajectory sampled at the control rate) runs as
+    :func:`exo_pin.controllers.ctc.ctc_batch` documents: ``tau = rnea(q, v, a_cmd) + f(v)``,
+    ``a = aba(q, v, tau - f(v))``, ``q += h v + h^2 a / 2``, ``v += h a``, robots starting on the
+    reference, divergence checked every :data:`CHECK_EVERY` of the job's steps and at its last (a
+    diverged job's torques after that point are NaN, its diverged robots flagged; it stops).
+    Together: one state vector holds the robots of every running job; the command, the friction
+    and the integrator are numpy operations on all of it (a Python loop over time, none over
+    robots); each step calls ``pin.rnea`` and ``pin.aba`` once per part of each running stack
+    (:meth:`RobotStack.parts`). All of it is element-wise IEEE arithmetic or the stack's own
+    Pinocchio arithmetic, so each job's results are the bits of its run alone, whatever runs
+    beside it (tested). Not one ``abaInParallel`` call for all: it runs ABA in the world
+    convention, whose accelerations differ from ``pin.aba``'s (local) in the last bits.
+
+    Parameters
+    ----------
+    jobs : sequence of (RobotStack, Trajectory)
+        The stacks (plants and controllers' models) and their references, uniformly sampled.
+    kp, kv : float
+        Eq (44)'s gains in acceleration units, 1/s^2 and 1/s.
+    compensate_friction : bool, optional
+        Add each stack's friction at the measured velocity to the command.
+    runaway_error_rad : float, optional
+        Tracking error beyond which a robot counts as diverged, rad.
+    dtype : numpy dtype, optional
+        Of the recorded torques.
+    max_robots : int, optional
+        Robots stepped at a time: jobs start in the order given while the running ones hold fewer
+        (one always runs), the next as soon as one ends. Default: all at once.
+
+    Returns
+    -------
+    list of LockstepRun
+        In the order of ``jobs``.
+
+    Raises
+    ------
+    ExoPinError
+        A trajectory not uniformly sampled, or with another number of joints than its stack.
+    """
+    todo = [_Job(i, stack, traj, dtype) for i, (stack, traj) in enumerate(jobs)]
+    for friction in (True, False):  # a stack without friction has none in its plant: stepped apart
+        pending = [j for j in todo if (j.stack.friction is not None) == friction]
+        running: list[_Job] = []
+        while pending or running:
+            robots = sum(j.K for j in running)
+            while pending and (not running or max_robots is None or robots + pending[0].K <= max_robots):
+                running.append(pending.pop(0))
+                robots += running[-1].K
+            _Block(running, float(kp), float(kv), compensate_friction and friction, friction).run(float(runaway_error_rad))
+            running = [j for j in running if j.k < j.n]
+    return [LockstepRun(j.tau, j.max_err.reshape(j.K, -1).copy(), j.diverged) for j in todo]
+
+
+class _Block:
+    """The running jobs stepped together until the first of them ends (or a reference block is done).
+
+    The state is laid out part-major: for each stack, for each of its parts (:meth:`RobotStack.parts`), the
+    part's coordinates of each of its running jobs, one after the other, so that one ``rneaInParallel``
+    call takes a part for all its jobs (columns of a Fortran-ordered view); ``pin.aba`` runs job by job.
+    """
+
+    def __init__(self, running: list[_Job], kp: float, kv: float, compensate: bool, friction: bool) -> None:
+        self.jobs, self.kp, self.kv, self.compensate, self.friction = running, kp, kv, compensate, friction
+        groups: dict[int, list[_Job]] = {}
+        for j in running:
+            groups.setdefault(id(j.stack), []).append(j)
+        self.segs: dict[int, list[tuple[StackPart, slice]]] = {j.index: [] for j in running}  # each job's pieces
+        spans, o = [], 0  # (stack, part index, its jobs, the part's span for all of them)
+        for jobs in groups.values():
+            for p, part in enumerate(jobs[0].stack.parts()):
+                size = (part.stop - part.first) * jobs[0].stack.nv
+                for j in jobs:
+                    self.segs[j.index].append((part, slice(o, o + size)))
+                    o += size
+                spans.append((jobs[0].stack, p, jobs, slice(o - size * len(jobs), o)))
+        N = o
+
+        def gather(values) -> NDArray[np.float64]:  # per-job vectors (robot order) into the layout
+            out = np.empty(N)
+            for j in running:
+                for part, sl in self.segs[j.index]:
+                    out[sl] = values(j)[part.coords]
+            return out
+
+        self.q, self.v, self.max_err = gather(lambda j: j.q), gather(lambda j: j.v), gather(lambda j: j.max_err)
+        if len({j.h for j in running}) == 1:
+            self.h = running[0].h
+            self.half_h2 = 0.5 * self.h * self.h
+        else:  # per coordinate: the same products as with the scalar
+            self.h = gather(lambda j: np.full(j.size, j.h))
+            self.half_h2 = gather(lambda j: np.full(j.size, 0.5 * j.h * j.h))
+        if friction:  # StribeckFriction.torque's constants, element by element as it forms them
+            bv, tb, tc, self.visc = (gather(lambda j, key=key: getattr(j.stack.friction, key)) for key in
+                                     ("breakaway_velocity", "breakaway_torque", "coulomb_torque", "viscous"))
+            self.sv, self.cv, self.amp, self.tc = math.sqrt(2.0) * bv, bv / 10.0, _SQRT_2E * (tb - tc), tc
+        self.L = L = min(min(j.n - j.k for j in running), max(16, min(CHECK_EVERY, _BLOCK_ELEMENTS // max(N, 1))))
+        self.refs = [np.empty((L, N)) for _ in range(3)]
+        for j in running:
+            for part, sl in self.segs[j.index]:
+                for out, ref in zip(self.refs, (j.traj.q, j.traj.qd, j.traj.qdd)):
+                    out[:, sl].reshape(L, part.stop - part.first, -1)[:] = ref[j.k:j.k + L, None, :]
+        self.log = np.empty((L, N), dtype=running[0].tau.dtype)
+        self.err, self.a_cmd, self.tau, self.drive, self.acc, self.f, self.t1, self.t2 = (np.empty(N) for _ in range(8))
+        drive = self.drive if friction else self.tau
+        cols = lambda x, sl, m: x[sl].reshape(m, -1).T  # noqa: E731 - a part's span as (coordinates, jobs)
+        self.rnea = [(stack.pool(p), *(cols(x, sl, len(jobs)) for x in (self.q, self.v, self.a_cmd, self.tau)))
+                     for stack, p, jobs, sl in spans]
+        self.aba = [(part.model, part.data, self.q[sl], self.v[sl], drive[sl], self.acc[sl], j)
+                    for stack, p, jobs, _ in spans for j in jobs for part, sl in self.segs[j.index][p:p + 1]]
+        self.checks: dict[int, list[_Job]] = {}  # the block's steps after which a job is checked
+        for j in running:
+            for i in range((-(j.k + 1)) % CHECK_EVERY, L, CHECK_EVERY):
+                if j.k + i < j.n - 1:
+                    self.checks.setdefault(i, []).append(j)
+
+    def of(self, j: _Job, x: NDArray) -> NDArray:
+        """Job ``j``'s coordinates of the layout's vector ``x``, in its robots' order."""
+        return np.concatenate([x[sl] for _, sl in self.segs[j.index]])
+
+    def run(self, limit: float) -> None:
+        """Step the block, check the jobs where due, record the torques and save the states."""
+        stop = self.L
+        for i in range(self.L):
+            self.step(i, limit)
+            dead = [j for j in self.checks.get(i, ()) if j.check(self.of(j, self.q), self.of(j, self.max_err), limit)]
+            for j in dead:
+                j.tau[j.k + i + 1:] = np.nan
+                j.n = j.k + i + 1  # ends here
+            if dead:
+                stop = i + 1
+                break
+        for j in self.jobs:
+            for part, sl in self.segs[j.index]:
+                j.tau[j.k:j.k + stop, part.first:part.stop] = self.log[:stop, sl].reshape(stop, part.stop - part.first, -1)
+            j.q, j.v, j.max_err = self.of(j, self.q), self.of(j, self.v), self.of(j, self.max_err)
+            j.k += stop
+
+    def step(self, i: int, limit: float) -> None:
+        """Step ``i``: ctc_batch's operations, in its order, on every running robot at once."""
+        q, v, err, a_cmd, tau, f, t1, t2 = self.q, self.v, self.err, self.a_cmd, self.tau, self.f, self.t1, self.t2
+        qr, vr, ar = (r[i] for r in self.refs)
+        np.subtract(qr, q, out=err)
+        np.abs(err, out=t1)
+        np.maximum(self.max_err, t1, out=self.max_err)
+        np.subtract(vr, v, out=a_cmd)
+        a_cmd *= self.kv
+        a_cmd += ar
+        np.multiply(err, self.kp, out=t1)
+        a_cmd += t1
+        if self.friction:  # StribeckFriction.torque(v), the same operations in the same order
+            np.divide(v, self.sv, out=t1)
+            np.negative(t1, out=f)
+            f *= t1
+            np.exp(f, out=f)
+            f *= self.amp
+            f *= t1
+            np.divide(v, self.cv, out=t2)
+            np.tanh(t2, out=t2)
+            t2 *= self.tc
+            f += t2
+            np.multiply(v, self.visc, out=t2)
+            f += t2
+        for pool, qs, vs, acs, taus in self.rnea:  # pin.rnea's bits, a part's jobs in one call
+            pin.rneaInParallel(1, pool, qs, vs, acs, taus)
+        if self.compensate:
+            tau += f
+        self.log[i] = tau
+        for j in self.jobs:  # a job's last step: checked before integrating, never integrated
+            if j.k + i == j.n - 1:
+                j.check(self.of(j, q), self.of(j, self.max_err), limit)
+        if self.friction:
+            np.subtract(tau, f, out=self.drive)
+        for model, data, qs, vs, drs, accs, j in self.aba:
+            if j.k + i < j.n - 1:
+                accs[:] = pin.aba(model, data, qs, vs, drs)
+        np.multiply(v, self.h, out=t1)
+        t1 += q
+        np.multiply(self.acc, self.half_h2, out=t2)
+        np.add(t1, t2, out=q)
+        np.multiply(self.acc, self.h, out=t2)
+        v += t2

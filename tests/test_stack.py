@@ -61,3 +61,71 @@ def test_bad_stacks_are_refused(two_legs, panda):
         RobotStack([])
     with pytest.raises(ExoPinError, match="^robots: all must have the same number of joints and nq == nv$"):
         RobotStack([two_legs[0], panda])
+
+
+@pytest.fixture(scope="module")
+def thirty_legs():
+    from exo_pin.paper import TABLE2_HEIGHTS_IN, TABLE2_WEIGHTS_LB
+
+    return [exo_pin.load_subject(exo_pin.Subject.from_imperial(h, w), geometry=False)
+            for h in TABLE2_HEIGHTS_IN for w in TABLE2_WEIGHTS_LB][:30]
+
+
+def test_the_parts_of_a_stack_give_its_own_bits(thirty_legs, rng=np.random.default_rng(7)):
+    """A robot's stacked parameters depend on its stack (appendModel rounds them): the parts copy the stack's."""
+    from exo_pin.stack import PART_ROBOTS
+
+    stack = RobotStack(thirty_legs)
+    assert stack._data is None  # the whole stack's data is made on first use only
+    parts = stack.parts()
+    assert [(p.first, p.stop) for p in parts] == [(0, PART_ROBOTS), (PART_ROBOTS, 2 * PART_ROBOTS), (2 * PART_ROBOTS, 30)]
+    assert stack.parts() is parts and stack.pool(1) is stack.pool(1)
+    for _ in range(5):
+        q, v, a = rng.uniform(-2, 2, 210), 3 * rng.normal(size=210), 30 * rng.normal(size=210)
+        tau = pin.rnea(stack.model, stack.data, q, v, a).copy()
+        acc = pin.aba(stack.model, stack.data, q, v, tau).copy()
+        for p in parts:
+            s = p.coords
+            np.testing.assert_array_equal(pin.rnea(p.model, p.data, q[s], v[s], a[s]), tau[s])
+            np.testing.assert_array_equal(pin.aba(p.model, p.data, q[s], v[s], tau[s]), acc[s])
+    # Why they copy: the same robots stacked anew are not the same bits.
+    fresh = RobotStack(thirty_legs[PART_ROBOTS:2 * PART_ROBOTS])
+    s = parts[1].coords
+    assert not np.array_equal(pin.rnea(fresh.model, fresh.data, q[s], v[s], a[s]), tau[s])
+
+
+def test_ideal_torques_are_the_sample_by_sample_bits(thirty_legs):
+    from exo_pin.stack import IDEAL_BLOCK
+    from tests.dataset.ctc_batch_reference import ideal_torques_reference
+
+    stack = RobotStack(thirty_legs)
+    traj = random_motion(5, duration_s=(IDEAL_BLOCK + 300) / 1000.0)  # two blocks
+    np.testing.assert_array_equal(ideal_torques_batch(stack, traj), ideal_torques_reference(stack, traj))
+    bare = RobotStack([exo_pin.load_subject(friction=None, geometry=False)])
+    np.testing.assert_array_equal(ideal_torques_batch(bare, traj), ideal_torques_reference(bare, traj))
+
+
+def test_the_lockstep_runs_each_job_as_ctc_batch_did(thirty_legs):
+    """ctc_lockstep (the engine of ctc_batch and of the data set's batches): tests/dataset/test_lockstep.py holds the
+    rest; here a 30-leg stack (three parts) beside a 2-leg one, against the loop it replaced."""
+    from exo_pin.motion.movements import paper_motion
+    from exo_pin.motion.trajectory import Trajectory
+    from exo_pin.stack import LockstepRun, control_step, ctc_lockstep
+    from tests.dataset.ctc_batch_reference import ctc_batch_reference
+
+    big, small = RobotStack(thirty_legs), RobotStack(thirty_legs[:2])
+    full = paper_motion("simultaneous", 100.0)
+    traj = Trajectory(full.t[:1500], full.q[:1500], full.qd[:1500], full.qdd[:1500])
+    runs = ctc_lockstep([(big, traj), (small, random_motion(1, 0.8))], 400.0, 40.0, dtype=np.float32)
+    assert all(isinstance(r, LockstepRun) for r in runs) and runs[0].tau.shape == (1500, 30, 7)
+    for (stack, tr), run in zip([(big, traj), (small, random_motion(1, 0.8))], runs):
+        ref = ctc_batch_reference(stack, tr, dtype=np.float32)
+        np.testing.assert_array_equal(run.tau, ref.tau)
+        np.testing.assert_array_equal(run.max_abs_error, ref.max_abs_error)
+        np.testing.assert_array_equal(run.diverged, ref.diverged)
+    assert control_step(traj) == pytest.approx(1e-3)
+    bent = Trajectory(np.r_[traj.t[:10], traj.t[10:20] + 1e-4], traj.q[:20], traj.qd[:20], traj.qdd[:20])
+    with pytest.raises(ExoPinError, match=r"^trajectory: must be uniformly sampled"):
+        ctc_lockstep([(small, bent)], 400.0, 40.0)
+    with pytest.raises(ExoPinError, match=r"^trajectory: 7 joints for a stack of 9$"):
+        ctc_lockstep([(RobotStack([exo_pin.load_example_robot("panda", geometry=False)]), traj)], 400.0, 40.0)

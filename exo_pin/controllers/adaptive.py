@@ -43,11 +43,12 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from ..dynamics import mass_matrix
 from ..errors import ExoPinError
 from ..friction import StribeckFriction
 from ..model import Robot
+from ..numba_cache import entry_point
 from ..paper import HYBRID_KP, HYBRID_KV
+from . import kernels
 from .base import Controller, Reference, Vector
 
 __all__ = ["Adaptive", "link_parameters", "pseudo_inertias", "physically_consistent", "parameter_distance",
@@ -291,12 +292,59 @@ class Adaptive(Controller):
         self.adapt_bandwidth, self.sigma = float(adapt_bandwidth), float(sigma)
         self.armature = np.array(self.model.armature, dtype=float)
         self.friction: StribeckFriction | None = robot.friction if compensate_friction else None
+        self._setup_ticks(n)
         self.reset()
+
+    def _setup_ticks(self, n: int) -> None:
+        """The compiled ticks' models, constants and buffers (the gains are read here, once).
+
+        Y theta + J_m a_r is RNEA on a model whose inertias are the estimate: with p = (v + w) / 2,
+        m = (v - w) / 2, M a_r + C(q, v) w + g + J_m a_r = rnea_hat(q, p, a_r) - rnea_hat,0(q, m, 0)
+        (c(p) - c(m) is the symmetric bilinear form c(v, w); the second model has no gravity).
+        """
+        self._shape = (n,)
+        self._zero = np.zeros(n)
+        self._hat, self._hat0 = pin.Model(self.model), pin.Model(self.model)
+        self._hat0.gravity = pin.Motion.Zero()
+        self._hat_data, self._hat0_data = self._hat.createData(), self._hat0.createData()
+        self._synced: Vector | None = None  # the estimate the two models carry
+        # The kernels' one array: rows Lambda, K_D, a_r, p, m, s, the friction at v, ff, fb, the
+        # friction's parameters (kernels.adaptive_reference).
+        rows = [self.lam, self.kd, np.zeros((7, n))] + ([self.friction.packed] if self.friction is not None else [])
+        self._K = K = np.vstack(rows)
+        self.lam, self.kd = K[0], K[1]
+        for x in (self.lam, self.kd):
+            x.flags.writeable = False  # views of the kernels' constants
+        self._a_r, self._p, self._m, self._ff, self._fb = K[2], K[3], K[4], K[7], K[8]
+        c = self.coords
+        self._links = np.array(c.links, dtype=np.int64)
+        self._Pm = np.array(c.P).reshape(len(c.links), 10, 10)
+        self._bounds = np.array([c.lo, c.hi], dtype=float).reshape(2, len(c.links))
+        self._G = np.vstack([self.gain, c.phi0])
+        self._normc = float(self.kd.min()) * self.adapt_bandwidth
+        z = self._zero
+        Y = np.zeros((n, 10 * (self.model.njoints - 1)))
+        self._ref = entry_point(kernels.adaptive_reference, z, z, z, z, z, K)
+        self._torque = entry_point(kernels.adaptive_torque, z, z, K)
+        self._jac = entry_point(kernels.adaptive_jacobian, np.zeros((n, n)), z, K, np.zeros((2, n, n)))
+        self._update = entry_point(kernels.adaptive_update, Y, Y, K, self.dead_zone, self._links, self._Pm, _BASIS,
+                                   self._bounds, self._G, c.theta0, 1e-3, self.sigma, self._normc, c.phi0,
+                                   c.phi0.copy(), c.theta0.copy())
+
+    def _sync(self) -> None:
+        """The estimate's models carry :attr:`estimate` (its massive links; the others stay the model's)."""
+        theta = self.estimate
+        for i in self.coords.links:
+            inertia = pin.Inertia.FromDynamicParameters(theta[10 * i:10 * i + 10])
+            self._hat.inertias[i + 1] = inertia
+            self._hat0.inertias[i + 1] = inertia
+        self._synced = theta
 
     def reset(self) -> None:
         super().reset()
         self.phi = self.coords.phi0.copy()
         self.estimate = self.coords.to_theta(self.phi)
+        self._sync()
 
     @property
     def theta0(self) -> Vector:
@@ -319,13 +367,35 @@ class Adaptive(Controller):
         return self._regressor(q, v, ref.qd + self.lam * e, a_r), a_r, s
 
     def compute(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
-        Y, a_r, s = self._terms(q, v, ref)
-        ff = Y @ self.estimate + self.armature * a_r
-        if self.friction is not None:
-            ff += self.friction.torque(v)
-        fb = self.kd * s
-        self.last_split = (ff, fb)
-        return ff + fb
+        """Y theta + J_m a_r + friction + K_D s as two RNEAs on the estimate's models around two
+        compiled calls (:func:`~exo_pin.controllers.kernels.adaptive_reference`, ``adaptive_torque``).
+
+        Parameters
+        ----------
+        t : float
+            Time, s (unused).
+        q : ndarray, shape (nv,)
+            Measured positions, rad.
+        v : ndarray, shape (nv,)
+            Measured velocities, rad/s.
+        ref : Reference
+            The desired motion.
+
+        Returns
+        -------
+        ndarray, shape (nv,)
+            The torques, N m (a new array). :attr:`last_split` holds its feedforward and feedback
+            in the controller's own buffers, which the next call overwrites (copy them to keep them).
+        """
+        q, v, ref = kernels.tick_arrays(self._shape, q, v, ref)
+        if not self._ref(q, v, ref[0], ref[1], ref[2], self._K):
+            raise ExoPinError("adaptive: the compiled tick refused its vectors")  # tick_arrays checked them
+        if self.estimate is not self._synced:  # replaced since the last advance or reset
+            self._sync()
+        tau = pin.rnea(self._hat, self._hat_data, q, self._p, self._a_r)  # a new array: tau is written into it
+        self._torque(tau, pin.rnea(self._hat0, self._hat0_data, q, self._m, self._zero), self._K)
+        self.last_split = (self._ff, self._fb)
+        return tau
 
     def phi_rate(self, Y: np.ndarray, s: Vector) -> Vector:
         """d phi/dt before projection: normalised gradient on the dead-zoned s, with leakage.
@@ -351,15 +421,23 @@ class Adaptive(Controller):
         return rate
 
     def advance(self, dt: float, t: float, q: Vector, v: Vector, ref: Reference) -> None:
-        Y, _, s = self._terms(q, v, ref)
-        self.phi = self.coords.project(self.phi + dt * self.phi_rate(Y, s))
-        self.estimate = self.coords.to_theta(self.phi)
+        # The regressor as two calls, Y(q, p, a_r) - Y_0(q, m, 0) (the second without gravity), then
+        # phi_rate, the projection and the parameters in one compiled call.
+        q, v, ref = kernels.tick_arrays(self._shape, q, v, ref)
+        if not self._ref(q, v, ref[0], ref[1], ref[2], self._K):
+            raise ExoPinError("adaptive: the compiled tick refused its vectors")
+        Y1 = pin.computeJointTorqueRegressor(self.model, self.data, q, self._p, self._a_r)
+        Y2 = pin.computeJointTorqueRegressor(self._hat0, self._hat0_data, q, self._m, self._zero)
+        phi, theta = np.empty_like(self.phi), np.empty_like(self.estimate)
+        c = self.coords
+        self._update(Y1, Y2, self._K, self.dead_zone, self._links, self._Pm, _BASIS, self._bounds, self._G, c.theta0,
+                     float(dt), self.sigma, self._normc, self.phi, phi, theta)
+        self.phi, self.estimate = phi, theta
+        self._sync()
 
     def feedback_jacobian(self, t: float, q: Vector, v: Vector, ref: Reference) -> tuple[Vector, Vector]:
         # The stiff part: K_D s and the model's M(q) Lambda on de (through qdd_r).
-        M = mass_matrix(self.model, self.data, q)
-        kq = -np.diag(self.kd * self.lam)
-        kv = -np.diag(self.kd) - M * self.lam
-        if self.friction is not None:
-            kv += np.diag(self.friction.dtorque_dv(v))
-        return kq, kv
+        q, v, ref = kernels.tick_arrays(self._shape, q, v, ref)
+        out = np.empty((2, *self._shape, *self._shape))
+        self._jac(pin.crba(self.model, self.data, q), v, self._K, out)  # CRBA: the upper triangle
+        return out[0], out[1]

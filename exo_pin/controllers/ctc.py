@@ -277,7 +277,9 @@ def ctc_batch(stack: RobotStack, trajectory: Trajectory, kp: float = DEFAULT_KP,
     ``q += h v + h^2 a / 2``, ``v += h a`` (the ``explicit`` scheme; CTC's error poles at
     -sqrt(kp) are far from stiff at control rates). Robots start on the reference. Divergence
     (non-finite state, error above ``runaway_error_rad``) is checked every 1,024 steps; the
-    torques of a diverged batch after that point are NaN and the robots flagged.
+    torques of a diverged batch after that point are NaN and the robots flagged. The loop is
+    :func:`exo_pin.stack.ctc_lockstep`'s (which also steps many stacks along many trajectories
+    together, each bit for bit as here).
 
     Parameters
     ----------
@@ -303,52 +305,7 @@ def ctc_batch(stack: RobotStack, trajectory: Trajectory, kp: float = DEFAULT_KP,
     ExoPinError
         A trajectory that is not uniformly sampled.
     """
-    dt = np.diff(trajectory.t)
-    h = float(dt[0])
-    if not np.allclose(dt, h, rtol=1e-9, atol=0):
-        raise ExoPinError("trajectory: must be uniformly sampled (resample it to the control rate)")
-    K, nv, n = stack.k, stack.nv, trajectory.n
-    model, data = stack.model, stack.data
-    fr = stack.friction if compensate_friction else None
-    plant_fr = stack.friction
-    kp, kv = float(kp), float(kv)
-    q = np.tile(trajectory.q[0], K)
-    v = np.tile(trajectory.qd[0], K)
-    tau_log = np.empty((n, K, nv), dtype=dtype)  # float32 halves a data set's memory traffic
-    max_err = np.zeros(K * nv)
-    diverged = np.zeros(K, dtype=bool)
-    err, a_cmd = np.empty(K * nv), np.empty(K * nv)
-    half_h2 = 0.5 * h * h
-    block = 1024
-    for b0 in range(0, n, block):
-        # The reference of the next steps, tiled over the robots once per block.
-        qr = np.tile(trajectory.q[b0:b0 + block], (1, K))
-        vr = np.tile(trajectory.qd[b0:b0 + block], (1, K))
-        ar = np.tile(trajectory.qdd[b0:b0 + block], (1, K))
-        for i in range(qr.shape[0]):
-            k = b0 + i
-            np.subtract(qr[i], q, out=err)
-            np.maximum(max_err, np.abs(err), out=max_err)
-            np.subtract(vr[i], v, out=a_cmd)
-            a_cmd *= kv
-            a_cmd += ar[i]
-            a_cmd += kp * err
-            f_plant = plant_fr.torque(v) if plant_fr is not None else None
-            tau = pin.rnea(model, data, q, v, a_cmd)
-            if fr is not None:
-                tau = tau + f_plant
-            tau_log[k] = tau.reshape(K, nv)
-            if k == n - 1:
-                break
-            drive = tau - f_plant if plant_fr is not None else tau
-            a = pin.aba(model, data, q, v, drive)
-            q = q + h * v + half_h2 * a
-            v = v + h * a
-        if not np.all(np.isfinite(q)) or max_err.max() > runaway_error_rad:
-            per_robot = max_err.reshape(K, nv).max(axis=1)
-            diverged = ~np.isfinite(q).reshape(K, nv).all(axis=1) | ~(per_robot <= runaway_error_rad)
-            if diverged.any():
-                tau_log[k + 1:] = np.nan
-                break
-    max_err = max_err.reshape(K, nv)
-    return BatchRun(tau_log, max_err, diverged)
+    from ..stack import ctc_lockstep  # the loop, shared with the data set's lockstep of many stacks
+
+    run = ctc_lockstep([(stack, trajectory)], kp, kv, compensate_friction, runaway_error_rad, dtype)[0]
+    return BatchRun(run.tau, run.max_abs_error, run.diverged)

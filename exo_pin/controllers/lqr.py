@@ -17,8 +17,6 @@ one-tick delay needs (the torques in flight are the controller's own, so it know
 
 from __future__ import annotations
 
-from collections import deque
-
 import numpy as np
 import pinocchio as pin
 
@@ -26,6 +24,8 @@ from ..dynamics import mass_matrix
 from ..errors import ExoPinError
 from ..friction import StribeckFriction
 from ..model import Robot
+from ..numba_cache import entry_point
+from . import kernels
 from .base import Controller, Reference, Vector
 
 __all__ = ["LQR", "linearization"]
@@ -109,41 +109,67 @@ class LQR(Controller):
         else:
             K = _delayed_dlqr(self.A, self.B, Q, R, 1.0 / float(rate_hz), self.delay_ticks)
         self.K = np.asarray(K)
-        self.Kq, self.Kv = self.K[:, :n].copy(), self.K[:, n:2 * n].copy()
-        self.Ku = [self.K[:, 2 * n + i * n:2 * n + (i + 1) * n].copy() for i in range(self.delay_ticks)]
+        d = self.delay_ticks
         self.model, self.data = robot.model, robot.model.createData()
         self.friction: StribeckFriction | None = robot.friction if compensate_friction else None
-        self.reset()
         q_lin = np.zeros(n) if q0 is None else np.asarray(q0, dtype=float)
         self.M0 = mass_matrix(self.model, self.data, q_lin) if feedforward == "inertial" else None
+        # The compiled tick's gains, one (2 + d [+ 1], n, n) stack: Kq, Kv, the Ku (oldest torque
+        # in flight first), M0 for the inertial feedforward; read here, once.
+        gains = [self.K[:, i * n:(i + 1) * n] for i in range(2 + d)] + ([self.M0] if self.M0 is not None else [])
+        self._gains = np.ascontiguousarray(np.stack(gains))
+        self._gains.setflags(write=False)
+        self.Kq, self.Kv, self.Ku = self._gains[0], self._gains[1], self._gains[2:2 + d]
+        self._jacobian = -self._gains[:2]
+        self._fric = self.friction.packed if self.friction is not None else np.zeros((4, 0))
+        self._shape = (n,)
+        self._in_flight = np.zeros((d + 1, n))  # the feedback torques in flight, oldest first; the kernel's scratch
+        z = np.zeros(n)
+        self._tick = entry_point(kernels.lqr_tick, z, z, z, z, z, z, self._gains, self._in_flight, self._fric,
+                                 np.zeros((3, n)))
+        self._advance = entry_point(kernels.lqr_advance, z, z, z, z, self._gains, self._in_flight)
+        self.reset()
 
     def compute(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
-        ff = pin.computeGeneralizedGravity(self.model, self.data, ref.q).copy()
-        if self.M0 is not None:
-            ff += self.M0 @ ref.qdd
-        if self.friction is not None:
-            ff += self.friction.torque(ref.qd)
-        fb = self._feedback(q, v, ref)
-        self.last_split = (ff, fb)
-        return ff + fb
+        """G(q_d) from Pinocchio, then the feedforward's rest and the feedback in one compiled call
+        (:func:`~exo_pin.controllers.kernels.lqr_tick`).
 
-    def _feedback(self, q: Vector, v: Vector, ref: Reference) -> Vector:
-        fb = self.Kq @ (ref.q - q) + self.Kv @ (ref.qd - v)
-        for Ku, u in zip(self.Ku, self._in_flight):  # oldest first, as the design's state
-            fb = fb - Ku @ u
-        return fb
+        Parameters
+        ----------
+        t : float
+            Time, s (unused).
+        q : ndarray, shape (nv,)
+            Measured positions, rad.
+        v : ndarray, shape (nv,)
+            Measured velocities, rad/s.
+        ref : Reference
+            The desired motion.
+
+        Returns
+        -------
+        ndarray, shape (nv,)
+            The torques, N m (a new array; :attr:`last_split` holds its feedforward and feedback).
+        """
+        q, v, ref = kernels.tick_arrays(self._shape, q, v, ref)
+        out = np.empty((3, self._shape[0]))
+        g = pin.computeGeneralizedGravity(self.model, self.data, ref[0])  # a new array, not data.g
+        if not self._tick(q, v, ref[0], ref[1], ref[2], g, self._gains, self._in_flight, self._fric, out):
+            raise ExoPinError("lqr: the compiled tick refused its vectors")  # tick_arrays checked them
+        self.last_split = (out[0], out[1])
+        return out[2]
 
     def reset(self) -> None:
         super().reset()
-        self._in_flight: deque = deque(np.zeros(self.Kq.shape[0]) for _ in range(self.delay_ticks))
+        self._in_flight[:] = 0.0
 
     def advance(self, dt: float, t: float, q: Vector, v: Vector, ref: Reference) -> None:
         if self.delay_ticks:
-            self._in_flight.append(self._feedback(q, v, ref))
-            self._in_flight.popleft()
+            q, v, ref = kernels.tick_arrays(self._shape, q, v, ref)
+            self._advance(q, v, ref[0], ref[1], self._gains, self._in_flight)
 
     def feedback_jacobian(self, t: float, q: Vector, v: Vector, ref: Reference) -> tuple[Vector, Vector]:
-        return -self.Kq, -self.Kv
+        jac = self._jacobian.copy()
+        return jac[0], jac[1]
 
 
 def _delayed_dlqr(A: Vector, B: Vector, Q: Vector, R: Vector, T: float, d: int) -> Vector:

@@ -30,10 +30,11 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from ..dynamics import mass_matrix
 from ..errors import ExoPinError
 from ..friction import StribeckFriction
 from ..model import Robot
+from ..numba_cache import entry_point
+from . import kernels
 from .base import Controller, Reference, Vector
 
 __all__ = ["SlidingMode"]
@@ -91,11 +92,35 @@ class SlidingMode(Controller):
         self.model_error = float(model_error)
         self.friction: StribeckFriction | None = robot.friction if compensate_friction else None
         self._zero = np.zeros(n)
+        self._shape = (n,)
+        # The kernels' one array (kernels.smc_command): rows Lambda, omega, eta_0, delta, a, the
+        # friction at v, the held peak, the friction's parameters. The gains are read here, once.
+        rows = [self.lam, self.omega, self.eta0, np.full(n, self.model_error), np.zeros((3, n))]
+        self._K = np.vstack(rows + ([self.friction.packed] if self.friction is not None else []))
+        self.lam, self.omega, self.eta0 = self._K[0], self._K[1], self._K[2]
+        for x in (self.lam, self.omega, self.eta0):
+            x.flags.writeable = False  # views of the kernels' constants
+        self._a, self._peak_row = self._K[4], self._K[6]
+        self._f = self._K[5] if self.friction is not None else None
+        z, K = self._zero, self._K
+        self._cmd = entry_point(kernels.smc_command, z, z, z, z, z, z, K)
+        self._peak = entry_point(kernels.smc_peak, z, z, K)
+        self._jac = entry_point(kernels.smc_jacobian, z, z, z, z, z, z, np.zeros((n, n)), K, np.zeros((2, n, n)))
+        self._add = entry_point(kernels.add_to, z, z)
         self.reset()
+
+    @property
+    def peak(self) -> Vector:
+        """The largest |qdd_d + M^-1 h| seen so far, rad/s^2 (a copy; assigning sets it)."""
+        return self._peak_row.copy()
+
+    @peak.setter
+    def peak(self, value: Vector) -> None:
+        self._peak_row[:] = value
 
     def reset(self) -> None:
         super().reset()
-        self.peak = np.zeros_like(self.lam)  # the largest |qdd_d + M^-1 h| seen so far, rad/s^2
+        self._peak_row[:] = 0.0
 
     def demand(self, ref: Reference) -> Vector:
         """|qdd_d + M^-1 h(q_d, qd_d)|, rad/s^2: the rigid-body acceleration the reference asks for."""
@@ -106,28 +131,59 @@ class SlidingMode(Controller):
         return self.eta0 + self.model_error * np.maximum(self.peak, self.demand(ref))
 
     def advance(self, dt: float, t: float, q: Vector, v: Vector, ref: Reference) -> None:
-        self.peak = np.maximum(self.peak, self.demand(ref))
-
-    def _terms(self, q: Vector, v: Vector, ref: Reference) -> tuple[Vector, Vector, Vector]:
-        e, de = ref.q - q, ref.qd - v
-        s = de + self.lam * e
-        eta = self.switching_gain(ref)
-        phi = eta / self.omega
-        return ref.qdd + self.lam * de + eta * np.clip(s / phi, -1.0, 1.0), s, phi
+        # the peak demand held, max(peak, |qdd_d + M^-1 h(q_d, qd_d)|): one ABA, one compiled call
+        q, v, ref = kernels.tick_arrays(self._shape, q, v, ref)
+        if not self._peak(ref[2], pin.aba(self.model, self.data, ref[0], ref[1], self._zero), self._K):
+            raise ExoPinError("smc: the compiled tick refused its vectors")  # tick_arrays checked them
 
     def compute(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
-        a, _, _ = self._terms(q, v, ref)
-        tau = pin.rnea(self.model, self.data, q, v, a).copy()
-        if self.friction is not None:
-            tau += self.friction.torque(v)
+        """One ABA on the reference (the demand), the command and the friction in one compiled call
+        (:func:`~exo_pin.controllers.kernels.smc_command`), then Pinocchio's RNEA.
+
+        Parameters
+        ----------
+        t : float
+            Time, s (unused).
+        q : ndarray, shape (nv,)
+            Measured positions, rad.
+        v : ndarray, shape (nv,)
+            Measured velocities, rad/s.
+        ref : Reference
+            The desired motion.
+
+        Returns
+        -------
+        ndarray, shape (nv,)
+            The torques, N m (a new array).
+        """
+        rq, rqd, rqdd = ref
+        try:  # what the entry points may read (kernels.tick_arrays; the lengths are checked below)
+            fast = (q.ndim == v.ndim == rq.ndim == rqd.ndim == rqdd.ndim == 1
+                    and q.dtype is v.dtype is rq.dtype is rqd.dtype is rqdd.dtype is kernels.F8)
+        except AttributeError:  # not arrays
+            fast = False
+        if not fast:
+            q, v, ref = kernels.tick_arrays(self._shape, q, v, ref)
+            rq, rqd, rqdd = ref
+        model, data = self.model, self.data
+        try:
+            x = pin.aba(model, data, rq, rqd, self._zero)  # a new array, not data.ddq
+        except ValueError:  # another length: refused with the shapes
+            x = None
+        if x is None or not self._cmd(q, v, rq, rqd, rqdd, x, self._K):
+            kernels.tick_arrays(self._shape, q, v, ref)  # raises: vectors of another length
+            raise ExoPinError("smc: the compiled tick refused its vectors")
+        tau = pin.rnea(model, data, q, v, self._a)  # a new array, not data.tau
+        if self._f is not None:
+            self._add(tau, self._f)
         return tau
 
     def feedback_jacobian(self, t: float, q: Vector, v: Vector, ref: Reference) -> tuple[Vector, Vector]:
-        _, s, phi = self._terms(q, v, ref)
-        g = np.where(np.abs(s) < phi, self.omega, 0.0)  # slope of eta sat(s / phi) in s
-        M = mass_matrix(self.model, self.data, q)
-        kq = -M * (g * self.lam)
-        kv = -M * (self.lam + g)
-        if self.friction is not None:
-            kv += np.diag(self.friction.dtorque_dv(v))
-        return kq, kv
+        # -M g Lambda and -M (Lambda + g) + F'(v), g = omega inside the layer (the slope of eta sat(s / phi))
+        q, v, ref = kernels.tick_arrays(self._shape, q, v, ref)
+        out = np.empty((2, *self._shape, *self._shape))
+        x = pin.aba(self.model, self.data, ref[0], ref[1], self._zero)
+        M = pin.crba(self.model, self.data, q)  # the upper triangle
+        if not self._jac(q, v, ref[0], ref[1], ref[2], x, M, self._K, out):
+            raise ExoPinError("smc: the compiled tick refused its vectors")
+        return out[0], out[1]

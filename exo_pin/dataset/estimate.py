@@ -31,8 +31,14 @@ STEP_BYTES = 8 * 3 * LEG.n_outputs * 3 + 8
 """Memory per control step of a trajectory while it is built (q, qd, qdd in float64, with the builders' temporaries)."""
 ROW_BYTES = 4 * (LEG.n_inputs + LEG.n_outputs + 1)
 """Bytes per stored row, uncompressed (inputs, torques, run)."""
-SAMPLE_BYTES = 4 * LEG.n_outputs * 3 + 8 * LEG.n_outputs + 4 * (LEG.n_inputs + 1) * 2
+LABEL_BYTES = 4 * LEG.n_outputs * 3 + 8 * LEG.n_outputs
+"""Memory per control step and subject of a batch (the labels and their checks)."""
+WRITE_BYTES = 4 * (LEG.n_inputs + 1) * 2
+"""Memory per control step and subject of the piece being written (its rows)."""
+SAMPLE_BYTES = LABEL_BYTES + WRITE_BYTES
 """Memory per control step and subject of a piece (the labels, their checks and the rows as written)."""
+MOTION_BYTES = 8 * 3 * LEG.n_outputs + 4 * 3 * LEG.n_outputs
+"""Memory per control step of a motion a worker keeps for its batch (q, qd, qdd and the reference block)."""
 
 
 @dataclass(frozen=True)
@@ -145,6 +151,7 @@ def check_fits(config, workers: int = 1, path: str | Path | None = None, names: 
     ResourceError
         Memory or disk estimated beyond the machine's.
     """
+    from .lockstep import BATCH_SAMPLES
     from .plan import PIECE_SAMPLES
 
     names = names or {}
@@ -153,11 +160,14 @@ def check_fits(config, workers: int = 1, path: str | Path | None = None, names: 
                  "ask for fewer rows or runs")
     longest, w = size.longest_steps, max(int(workers), 1)
     piece = max(longest, min(PIECE_SAMPLES, longest * max(size.runs, 1)))  # a piece holds at least one run
+    batch = max(piece, min(BATCH_SAMPLES, longest * max(size.runs, 1)))  # a batch holds at least one piece
     key = "rate_hz" if config.rate_hz > 1000.0 and size.longest != "states" else size.longest
-    # Each worker builds its piece's motion and labels it; the caller builds every motion to plan
-    # it, and holds the pieces it writes.
-    check_memory(longest * STEP_BYTES * (1 + w) + piece * SAMPLE_BYTES * (2 + w), _what(config, size, key, names),
-                 "make the motions shorter or the rate lower")
+    # Each worker builds its batch's motions (one at a time; it keeps them, at most as many steps
+    # as the batch's samples) and labels them; the caller builds every motion to plan it, holds
+    # the batches that come back and writes them piece by piece.
+    motions = min(batch, longest * max(size.motions, 1)) * MOTION_BYTES
+    check_memory(longest * STEP_BYTES * (1 + w) + w * motions + batch * LABEL_BYTES * (2 + w) + piece * WRITE_BYTES * 2,
+                 _what(config, size, key, names), "make the motions shorter or the rate lower")
     if path is not None:
         where = Path(path).resolve()
         while not where.exists() and where != where.parent:

@@ -1,12 +1,15 @@
 """``generate``: plan the data set, run its pieces on local processes or a Dask cluster, write the store.
 
-Only the calling process writes the store; workers compute (:func:`.worker.compute_task`). The
+Only the calling process writes the store; workers compute (:func:`.worker.compute_tasks`). The
 work is cut into pieces of at most :data:`~exo_pin.dataset.plan.PIECE_SAMPLES` control steps
-(:meth:`~exo_pin.dataset.plan.Plan.pieces`), each committed as it arrives, so an interruption
-costs at most one piece per worker. Longest pieces go first for balance; a rerun after an
-interruption checks the store (:mod:`.integrity`), computes again the runs of any damaged chunk,
-and computes exactly the pieces not marked done (deterministically, so the result is
-bit-identical to an uninterrupted run). A store this call created and that holds no finished run
+(:meth:`~exo_pin.dataset.plan.Plan.pieces`), the pieces grouped into batches of at most
+:data:`~exo_pin.dataset.lockstep.BATCH_SAMPLES` (:func:`~exo_pin.dataset.lockstep.batches`), each
+batch's closed loops stepped together on a worker and each of its pieces committed as the batch
+arrives, so an interruption costs at most one batch per worker. Longest batches go first for
+balance; a rerun after an interruption checks the store (:mod:`.integrity`), computes again the
+runs of any damaged chunk, and computes exactly the pieces not marked done (deterministically,
+and a piece's labels do not depend on its batch, so the result is bit-identical to an
+uninterrupted run). A store this call created and that holds no finished run
 when it fails is removed, entry by entry (never a folder the user made, nor what it holds).
 """
 
@@ -27,10 +30,11 @@ from ..errors import ExoPinError, RunFailed
 from ..paper import PAPER_SAMPLES
 from ..writing import write_error
 from .estimate import check_fits
+from .lockstep import batch_label, batches
 from .plan import GenerationConfig, Plan, Task, make_plan
 from .stats import correlation_from_moments
 from .store import OWN_ENTRIES, check_target, create_store, is_store, open_for_resume, write_task
-from .worker import compute_task
+from .worker import compute_tasks
 
 __all__ = ["generate", "cores", "worker_count"]
 
@@ -120,6 +124,14 @@ def _executor(scheduler: str | None, workers: int):
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context(method),
                                initializer=_exit_with_parent, initargs=(os.getpid(),))
     return pool, pool.submit
+
+
+def _dask_workers(client, default: int) -> int:
+    """The threads of a Dask cluster (``default`` where it does not say)."""
+    try:
+        return max(sum(client.nthreads().values()), 1)
+    except Exception:  # an older or a mocked client: one batch per piece
+        return default
 
 
 def _dask_wait(pending: dict) -> tuple[list, list]:
@@ -255,22 +267,23 @@ def _todo(root, plan: Plan) -> list[Task]:
     return todo
 
 
-def _result(fut, task: Task, path: Path, done: int, runs: int):
-    """A piece's result; a worker's death or failure as one line that says what is kept."""
+def _result(fut, batch: list[Task], path: Path, done: int, runs: int):
+    """A batch's results; a worker's death or failure as one line that says what is kept."""
     kept = f"{done} of {runs} runs are kept in {path}: run the same command to resume"
+    label = batch_label(batch)
     try:
         return fut.result()
     except BrokenProcessPool:
-        raise RunFailed(f"generate: a worker process died computing {task.motion.label} (killed, or out of "
+        raise RunFailed(f"generate: a worker process died computing {label} (killed, or out of "
                         f"memory); {kept}") from None
     except MemoryError:
-        raise RunFailed(f"generate: a worker ran out of memory computing {task.motion.label}; {kept}") from None
+        raise RunFailed(f"generate: a worker ran out of memory computing {label}; {kept}") from None
     except OSError as exc:
         err = write_error(exc)
         if err is None:
             raise
         raise type(err)(f"generate: a worker could not write {exc.filename or 'a file'} ({exc.strerror or exc}) "
-                        f"computing {task.motion.label}; {kept}", path=exc.filename) from None
+                        f"computing {label}; {kept}", path=exc.filename) from None
 
 
 def _generate(root, path: Path, plan: Plan, scheduler, workers, progress, on_task) -> dict:
@@ -290,24 +303,25 @@ def _generate(root, path: Path, plan: Plan, scheduler, workers, progress, on_tas
         n_workers = worker_count(workers, len(todo)) if scheduler is None else len(todo)
         executor, submit = _executor(scheduler, n_workers)
         try:
-            pending: dict[Future, Task] = {}
-            queue = list(todo)
+            pending: dict[Future, list[Task]] = {}
+            queue = batches(todo, plan, n_workers if scheduler is None else _dask_workers(executor, len(todo)))
             limit = 2 * n_workers if scheduler is None else len(queue)
             while queue or pending:
                 while queue and len(pending) < limit:
-                    task = queue.pop(0)
-                    pending[submit(compute_task, task)] = task
+                    batch = queue.pop(0)
+                    pending[submit(compute_tasks, batch)] = batch
                 finished, _ = wait(list(pending), return_when=FIRST_COMPLETED) if scheduler is None else _dask_wait(pending)
                 for fut in finished:
-                    task = pending.pop(fut)
-                    res = _result(fut, task, path, runs_done, len(plan.lengths))
-                    write_task(root, plan, task, res)
-                    n_done += 1
-                    runs_done += len(task.subjects)
-                    if bar is not None:
-                        bar.update(plan.task_rows(task))
-                    if on_task is not None:
-                        on_task(n_done, n_pieces)
+                    batch = pending.pop(fut)
+                    results = _result(fut, batch, path, runs_done, len(plan.lengths))
+                    for task, res in zip(batch, results):
+                        write_task(root, plan, task, res)
+                        n_done += 1
+                        runs_done += len(task.subjects)
+                        if bar is not None:
+                            bar.update(plan.task_rows(task))
+                        if on_task is not None:
+                            on_task(n_done, n_pieces)
         except BaseException:
             # Ctrl-C or an error: stop the workers now rather than wait for their pieces; what is
             # written stays written, and a rerun resumes from it.

@@ -1,30 +1,34 @@
-"""One task of the data set (a worker's job): a motion for a block of subjects, closed loop.
+"""Tasks of the data set (a worker's job): a motion for a block of subjects, closed loop.
 
-A computed torque controller (eq 44 with friction compensation,
+A computed torque controller (eq 44 with friction compensation, as
 :func:`exo_pin.controllers.ctc.ctc_batch`) drives all the task's subjects at once through one
 Pinocchio model (:class:`~exo_pin.stack.RobotStack`); the desired motion and the controller's
 torques are recorded at the control rate. A states block (no trajectory) is labelled open loop
-with the ideal inverse dynamics plus friction. Workers only compute; the caller writes the store.
+with the ideal inverse dynamics plus friction. :func:`compute_tasks` computes a batch of tasks
+(pieces, :mod:`.lockstep`) with their closed loops stepped together
+(:func:`~exo_pin.stack.ctc_lockstep`); each task's result is the same bits as
+:func:`compute_task` gives it alone. Workers only compute; the caller writes the store.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..controllers.ctc import ctc_batch
+from ..controllers.ctc import BatchRun
 from ..features import LEG, subject_row
 from ..model import load_subject
 from ..motion.trajectory import Trajectory
-from ..stack import RobotStack, ideal_torques_batch
+from ..stack import RobotStack, ctc_lockstep, ideal_torques_batch
 from ..subject import Subject
 from .plan import Task
 from .stats import run_moments
 
-__all__ = ["TaskResult", "compute_task"]
+__all__ = ["TaskResult", "compute_task", "compute_tasks"]
 
 
 @dataclass
@@ -103,13 +107,59 @@ def compute_task(task: Task) -> TaskResult:
     -------
     TaskResult
     """
+    return compute_tasks([task])[0]
+
+
+def _closed_loop(task: Task) -> bool:
+    return task.config.labels == "ctc" and task.motion.family != "states"  # states have no trajectory to track
+
+
+def compute_tasks(tasks: Sequence[Task]) -> list[TaskResult]:
+    """Run several tasks (a batch of pieces), their closed loops stepped together, then summarise each.
+
+    Each result is the same bits as :func:`compute_task` of its task alone; ``seconds`` shares
+    the batch's closed-loop time between its tasks by their control steps.
+
+    Parameters
+    ----------
+    tasks : sequence of Task
+        The batch (any tasks; those of one configuration share the lockstep).
+
+    Returns
+    -------
+    list of TaskResult
+        In the order of ``tasks``.
+    """
+    built = []
+    for task in tasks:
+        t0 = time.perf_counter()
+        cfg = task.config
+        stack = _stack(task.subjects, cfg.coefficients, cfg.actuators)
+        built.append((stack, task.motion.build(cfg.rate_hz), time.perf_counter() - t0))
+    runs: dict[int, BatchRun] = {}
+    groups: dict[tuple[float, float], list[int]] = {}
+    for i, task in enumerate(tasks):
+        if _closed_loop(task):
+            groups.setdefault((float(task.config.kp), float(task.config.kv)), []).append(i)
+    shared = [0.0] * len(tasks)
+    for (kp, kv), members in groups.items():
+        t0 = time.perf_counter()
+        out = ctc_lockstep([built[i][:2] for i in members], kp, kv, dtype=np.float32)
+        elapsed = time.perf_counter() - t0
+        steps = [built[i][1].n * built[i][0].k for i in members]
+        for i, run, n in zip(members, out, steps):
+            runs[i] = BatchRun(*run)  # what ctc_batch gives the task alone, bit for bit
+            shared[i] = elapsed * n / max(sum(steps), 1)
+    return [_summarise(task, stack, traj, runs.get(i), seconds + shared[i])
+            for i, (task, (stack, traj, seconds)) in enumerate(zip(tasks, built))]
+
+
+def _summarise(task: Task, stack: RobotStack, traj: Trajectory, run: BatchRun | None, seconds: float) -> TaskResult:
+    """A task's result from its closed-loop run (None: labelled open loop, here)."""
     t0 = time.perf_counter()
     cfg = task.config
-    stack = _stack(task.subjects, cfg.coefficients, cfg.actuators)
-    traj = task.motion.build(cfg.rate_hz)
     K, ds = stack.k, (1 if task.motion.family == "states" else cfg.downsample)
-    if cfg.labels == "ctc" and task.motion.family != "states":  # states have no trajectory to track
-        run = ctc_batch(stack, traj, cfg.kp, cfg.kv, dtype=np.float32)
+    if run is not None:
         tau, max_err, diverged = run.tau, run.max_abs_error, run.diverged
         # Distance of the labels from the ideal inverse dynamics, on every 10th sample.
         check = Trajectory(traj.t[::10], traj.q[::10], traj.qd[::10], traj.qdd[::10])
@@ -124,4 +174,4 @@ def compute_task(task: Task) -> TaskResult:
     torques = np.ascontiguousarray(tau[:stop:ds], dtype=np.float32)
     moments = run_moments(reference, subjects, torques)
     return TaskResult(task.index, reference, subjects, torques, np.degrees(max_err).astype(np.float32),
-                      ideal_rms.astype(np.float32), moments, diverged, time.perf_counter() - t0)
+                      ideal_rms.astype(np.float32), moments, diverged, seconds + time.perf_counter() - t0)

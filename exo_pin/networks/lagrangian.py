@@ -12,9 +12,13 @@ per-joint friction curve of eqs 41-43's form:
             + \\tau_f(\\dot q)
 
 so torque is linear in qdd and quadratic in qd by construction, and M is symmetric positive
-definite for every input. dL/dq and dV/dq come from the network's own Jacobian, propagated layer
-by layer in closed form (forward mode through the trunk), as the reference code does: one
-forward pass gives the torque, with no nested autograd.
+definite for every input. The torque needs no full Jacobian dL/dq: dM/dt qd = dL/dt (L^T qd) +
+L (dL/dt^T qd) takes one directional derivative along qd, propagated with the forward pass
+(dL/dt = sum_k dL/dq_k qd_k), and d(qd^T M qd / 2)/dq - dV/dq one reverse pass, the gradient of
+|L^T qd|^2 / 2 - V (:meth:`LagrangianNet.terms` takes one for each), all in closed form, layer by
+layer: no nested autograd, and the model exports to TorchScript and ONNX. A training step takes
+about a third of the time the n-direction Jacobian took (batch 2048, float32 or float64).
+:meth:`LagrangianNet.cholesky` still gives the whole Jacobian dL/dq (n directions).
 
 Inputs: sin q and cos q (the joint angles enter periodically) and the standardised subject
 (height, mass). Trunk: softplus layers; heads: L's diagonal (softplus + ``min_diag``), L's strictly
@@ -322,8 +326,73 @@ class LagrangianNet(InverseDynamicsModel):
         dV = v_scale * torch.einsum("j,bjk->bk", self.head_v.weight[0], dh)
         return L, dL, V, dV
 
+    def _trunk_along(self, q: torch.Tensor, qd: torch.Tensor, subject: torch.Tensor):
+        """Last hidden layer h (B, H), its derivative along qd, dh/dt = dh/dq qd (B, H), each layer's
+        softplus' slope (for :meth:`_trunk_gradient`), sin q and cos q."""
+        n = self.n
+        s, c = torch.sin(q), torch.cos(q)
+        sub = (subject - self.subject_mean.to(q.dtype)) / self.subject_sd.to(q.dtype)
+        first = self.trunk[0]
+        z = first(torch.cat([s, c, sub], dim=-1))
+        # d(sin q, cos q)/dt = (cos q qd, -sin q qd); the subject does not move
+        dz = torch.cat([c * qd, -s * qd], dim=-1) @ first.weight[:, :2 * n].T
+        slope = torch.sigmoid(z)
+        h, dh, slopes = _softplus(z), slope * dz, [slope]
+        for layer in self.trunk[1:]:
+            z = layer(h)
+            dz = dh @ layer.weight.T
+            slope = torch.sigmoid(z)
+            h, dh = _softplus(z), slope * dz
+            slopes.append(slope)
+        return h, dh, slopes, s, c
+
+    def _trunk_gradient(self, g: torch.Tensor, slopes: list, s: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
+        """The reverse pass: from the gradient of a scalar per row w.r.t. the last hidden layer
+        (..., B, H) to its gradient w.r.t. q (..., B, n)."""
+        n = self.n
+        for layer, slope in zip(reversed(self.trunk[1:]), reversed(slopes[1:])):
+            g = (g * slope) @ layer.weight
+        gx = (g * slopes[0]) @ self.trunk[0].weight[:, :2 * n]
+        return gx[..., :n] * c - gx[..., n:] * s
+
+    def _euler_lagrange(self, q: torch.Tensor, qd: torch.Tensor, qdd: torch.Tensor, subject: torch.Tensor,
+                        terms: bool):
+        """The torque (``terms`` False) or every term (True: d(qd^T M qd / 2)/dq and dV/dq each
+        from its reverse pass), from one forward pass with its derivative along qd."""
+        m_scale, v_scale, min_diag = self.scales.to(q.dtype)
+        root = torch.sqrt(m_scale)
+        h, dh, slopes, s, c = self._trunk_along(q, qd, subject)
+        zd = self.head_diag(h)
+        sd = torch.sigmoid(zd)
+        diag = root * (_softplus(zd) + min_diag)
+        ddiag = root * sd * (dh @ self.head_diag.weight.T)
+        low = root * self.head_low(h)
+        dlow = root * (dh @ self.head_low.weight.T)
+        # L and dL/dt from their entries through constant one-hot maps (traceable and ONNX-exportable)
+        eye, E = self.eye.to(q.dtype), self.low_map.to(q.dtype)
+        L = diag.unsqueeze(-1) * eye + torch.einsum("bm,mij->bij", low, E)
+        Ld = ddiag.unsqueeze(-1) * eye + torch.einsum("bm,mij->bij", dlow, E)
+        y = torch.einsum("bji,bj->bi", L, qd)  # L^T qd
+        Mdot_qd = torch.einsum("bij,bj->bi", Ld, y) + torch.einsum("bij,bj->bi", L, torch.einsum("bji,bj->bi", Ld, qd))
+        # the gradient of T = |L^T qd|^2 / 2 at the heads: dT/dL_ab = qd_a y_b; of V: v_scale w_v
+        g_diag = root * sd * qd * y
+        g_low = root * qd[:, self.low_rows] * y[:, self.low_cols]
+        g_T = g_diag @ self.head_diag.weight + g_low @ self.head_low.weight
+        g_V = v_scale * self.head_v.weight
+        fr = self.friction(qd)
+        arm = self.armature.to(q.dtype)
+        if not terms:  # one reverse pass, for T - V
+            Mqdd = torch.einsum("bij,bj->bi", L, torch.einsum("bji,bj->bi", L, qdd)) + arm * qdd
+            return Mqdd + Mdot_qd - self._trunk_gradient(g_T - g_V, slopes, s, c) + fr
+        dT, dV = self._trunk_gradient(torch.stack([g_T, g_V.expand_as(g_T)]), slopes, s, c).unbind(0)
+        M = L @ L.transpose(1, 2) + arm * eye
+        V = v_scale * self.head_v(h).squeeze(-1)
+        tau = torch.einsum("bij,bj->bi", M, qdd) + Mdot_qd - dT + dV + fr
+        return LagrangianTerms(tau=tau, M=M, Mdot_qd=Mdot_qd, dT_dq=dT, dV_dq=dV, friction=fr, V=V)
+
     def terms(self, q: torch.Tensor, qd: torch.Tensor, qdd: torch.Tensor, subject: torch.Tensor) -> LagrangianTerms:
-        """Every term of the model at a batch (see :class:`LagrangianTerms`).
+        """Every term of the model at a batch (see :class:`LagrangianTerms`): dM/dt qd from the
+        derivative along qd, d(qd^T M qd / 2)/dq and dV/dq from one reverse pass each.
 
         Parameters
         ----------
@@ -336,20 +405,13 @@ class LagrangianNet(InverseDynamicsModel):
         -------
         LagrangianTerms
         """
-        L, dL, V, dV = self.cholesky(q, subject)
-        M = L @ L.transpose(1, 2) + self.armature.to(q.dtype) * self.eye.to(q.dtype)
-        Ld = torch.einsum("bijk,bk->bij", dL, qd)  # dL/dt
-        y = torch.einsum("bji,bj->bi", L, qd)  # L^T qd
-        Mdot_qd = torch.einsum("bij,bj->bi", Ld, y) + torch.einsum("bij,bj->bi", L, torch.einsum("bji,bj->bi", Ld, qd))
-        dT = torch.einsum("bi,bijk,bj->bk", qd, dL, y)  # d(qd^T M qd / 2)/dq_k = (dL_k^T qd) . (L^T qd)
-        fr = self.friction(qd)
-        tau = torch.einsum("bij,bj->bi", M, qdd) + Mdot_qd - dT + dV + fr
-        return LagrangianTerms(tau=tau, M=M, Mdot_qd=Mdot_qd, dT_dq=dT, dV_dq=dV, friction=fr, V=V)
+        return self._euler_lagrange(q, qd, qdd, subject, terms=True)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """Torques (B, n), N m, from the layout's inputs (q, qd, qdd, height, mass); computed in the
-        weights' dtype, returned in the input's."""
+        weights' dtype, returned in the input's: one forward pass with its derivative along qd, and
+        one reverse pass for d(qd^T M qd / 2 - V)/dq."""
         cols = self.layout.slices()
         xw = x.to(self.trunk[0].weight.dtype)
-        tau = self.terms(*(xw[:, cols[k]] for k in ("q", "qd", "qdd", "subject")))["tau"]
+        tau = self._euler_lagrange(*(xw[:, cols[k]] for k in ("q", "qd", "qdd", "subject")), terms=False)
         return tau.to(x.dtype)

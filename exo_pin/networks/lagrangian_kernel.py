@@ -1,9 +1,15 @@
 """The Lagrangian model's allocation-free single-sample path, compiled with numba.
 
 :func:`lagrangian_forward` evaluates :class:`~exo_pin.networks.lagrangian.LagrangianNet` for one input
-row in one call (trunk with its forward-mode Jacobian, the heads, L and dL/dq, the
-Euler-Lagrange torque and the friction), into preallocated buffers: what the hybrid calls once
-per control tick. Same numbers as the torch module to 1e-9 in float64 (tested).
+row in one call, into preallocated buffers; :func:`hybrid_tick` adds the hybrid's PD, one compiled
+call per control tick. Same numbers as the torch module to 1e-9 in float64 (tested).
+
+The torque takes one forward directional derivative along qd (dL/dt = sum_k dL/dq_k qd_k, hence
+dM/dt qd) and one reverse pass (the gradient of |L^T qd|^2 / 2 - V w.r.t. q, which is
+d(qd^T M qd / 2)/dq - dV/dq; the armature does not depend on q): two passes of about one network
+evaluation each, where the full Jacobian dL/dq takes n directions and an (n, n, n) tensor. The
+matrix products are axpy loops over contiguous weights (stored transposed for the forward pass
+and as they are for the reverse one), which vectorise without reordering a sum (no ``fastmath``).
 """
 
 from __future__ import annotations
@@ -13,223 +19,345 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from ..features import pack_into
 from ..numba_cache import numba_cache_dir
 
 numba_cache_dir()  # before numba compiles anything
 from numba import njit  # noqa: E402
 
-__all__ = ["FusedLagrangian", "lagrangian_forward"]
+__all__ = ["FusedLagrangian", "lagrangian_forward", "hybrid_tick"]
 
 _SQRT_2E = math.sqrt(2.0 * math.e)
 
 
-@njit(cache=True, nogil=True)
-def _softplus(z):  # pragma: no cover - compiled
-    return z + math.log1p(math.exp(-z)) if z > 0 else math.log1p(math.exp(z))
-
-
-@njit(cache=True, nogil=True)
-def _sigmoid(z):  # pragma: no cover - compiled
-    return 1.0 / (1.0 + math.exp(-z)) if z >= 0 else math.exp(z) / (1.0 + math.exp(z))
-
-
-@njit(cache=True, nogil=True)
-def _weighted_jacobian(w, pos, count, dh, src, acc):  # pragma: no cover - compiled
-    """acc[k] = sum_j w[pos + j] dh[src, j, k] over j < count: one output's row of the Jacobian."""
-    for k in range(acc.shape[0]):
-        acc[k] = 0.0
-    for j in range(count):
-        wj = w[pos + j]
-        for k in range(acc.shape[0]):
-            acc[k] += wj * dh[src, j, k]
-
-
-@njit(cache=True, nogil=True)
-def _transpose_times(A, v, out):  # pragma: no cover - compiled
-    """out[j] = sum_i A[i, j] v[i] (A^T v)."""
-    for j in range(out.shape[0]):
-        acc = 0.0
-        for i in range(v.shape[0]):
-            acc += A[i, j] * v[i]
-        out[j] = acc
+# index: the sizes, the input row's blocks, where each part of params starts, then the trunk's
+# shapes (out, in per layer) and L's strictly lower entries (rows, then columns)
+_N, _M, _LAYERS = 0, 1, 2
+_OFFSETS = 3  # 4 entries: the first columns of q, qd, qdd and the subject in x
+_FWD, _REV, _HEADS_T, _HEADS, _SCAL, _ARM, _SUB_MEAN, _SUB_SD = 7, 8, 9, 10, 11, 12, 13, 14
+_T_BRK, _T_C, _VISCOUS, _W_BRK = 15, 16, 17, 18  # the friction's parameters, n each
+_SHAPES = 19
+# rows of work: (h, dh/dt) of two layers in turn, the gradient w.r.t. a layer's output and input,
+# the heads' values, derivatives along qd and cotangents, the trunk's input (sin q, cos q,
+# subject) and its derivative along qd, y = L^T qd, yd = (dL/dt)^T qd, r = L^T qdd, L and dL/dt
+# (row-major), then each layer's softplus' slope
+_G0, _HZ, _HT, _HG, _U, _DU, _Y, _YD, _R, _L, _LD, _SLOPE = 4, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16
 
 
 @njit(cache=True, nogil=True, fastmath=False)
-def lagrangian_forward(flat, shapes, heads, scal, arm, sub_mean, sub_sd, fric, low_rows, low_cols, offsets, x,
-                       h, dh, L, dL, Ld, tmp, out):  # pragma: no cover - compiled
-    """Torque for one row ``x`` = (q, qd, qdd, height, mass) into ``out``.
+def lagrangian_forward(params, index, x, work, out):  # pragma: no cover - compiled
+    """Torque for one row ``x`` = (q, qd, qdd, height, mass) into ``out``: one forward pass with its
+    directional derivative along qd (L and dL/dt, hence M qdd and dM/dt qd), one reverse pass for
+    the gradient of |L^T qd|^2 / 2 - V w.r.t. q (the rest of the Euler-Lagrange torque), the friction.
 
-    ``offsets``: the first columns of the q, qd, qdd and subject blocks of ``x``
-    (:attr:`exo_pin.features.Layout.offsets`); ``flat``/``shapes``: the trunk's layers packed
-    (W row-major, then b), :func:`exo_pin.networks.mlp_kernel.pack`;
-    ``heads``: Wd (n x H), bd, Wl (m x H), bl, Wv (H), bv, packed in that order; ``scal``: m_scale,
-    v_scale, min_diag; ``fric``: (4, n) T_brk, T_C, f, omega_brk. Scratch: ``h`` (2, H), ``dh``
-    (2, H, n), ``L`` and ``Ld`` (n, n), ``dL`` (n, n, n), ``tmp`` (6, n).
+    ``params`` and ``index``: the weights and sizes as :meth:`FusedLagrangian.pack` lays them out
+    (the trunk's and the heads' weights both transposed, for the forward pass, and as they are,
+    for the reverse one); ``work``: scratch, (16 + layers, max(H, n + m + 1, 2 n + 2, n^2)).
     """
-    n = arm.shape[0]
-    q = x[offsets[0]:offsets[0] + n]
-    qd = x[offsets[1]:offsets[1] + n]
-    qdd = x[offsets[2]:offsets[2] + n]
+    n = index[_N]
+    m = index[_M]
+    n_layers = index[_LAYERS]
+    P = n + m + 1
+    H = index[_SHAPES + 2 * (n_layers - 1)]
+    rows = index[_SHAPES + 2 * n_layers:_SHAPES + 2 * n_layers + m]
+    cols = index[_SHAPES + 2 * n_layers + m:_SHAPES + 2 * n_layers + 2 * m]
+    scal = params[index[_SCAL]:index[_SCAL] + 3]
+    arm = params[index[_ARM]:index[_ARM] + n]
+    sub_mean = params[index[_SUB_MEAN]:index[_SUB_MEAN] + 2]
+    sub_sd = params[index[_SUB_SD]:index[_SUB_SD] + 2]
+    t_brk = params[index[_T_BRK]:index[_T_BRK] + n]
+    t_c = params[index[_T_C]:index[_T_C] + n]
+    viscous = params[index[_VISCOUS]:index[_VISCOUS] + n]
+    w_brk = params[index[_W_BRK]:index[_W_BRK] + n]
+    q = x[index[_OFFSETS]:index[_OFFSETS] + n]
+    qd = x[index[_OFFSETS + 1]:index[_OFFSETS + 1] + n]
+    qdd = x[index[_OFFSETS + 2]:index[_OFFSETS + 2] + n]
+    sub = x[index[_OFFSETS + 3]:index[_OFFSETS + 3] + 2]
+    u = work[_U]
+    du = work[_DU]
     for k in range(n):
-        tmp[3, k] = math.sin(q[k])
-        tmp[4, k] = math.cos(q[k])
-    n_layers = shapes.shape[0]
-    off = 0
+        s = math.sin(q[k])
+        c = math.cos(q[k])
+        u[k] = s
+        u[n + k] = c
+        du[k] = c * qd[k]
+        du[n + k] = -s * qd[k]
+    for k in range(2):
+        u[2 * n + k] = (sub[k] - sub_mean[k]) / sub_sd[k]
+        du[2 * n + k] = 0.0
+    # forward through the trunk, with the derivative along qd; the weights as W^T, then b
+    off = index[_FWD]
     src = 0
     for layer in range(n_layers):
-        n_out = shapes[layer, 0]
-        n_in = shapes[layer, 1]
-        bias = off + n_out * n_in
+        n_out = index[_SHAPES + 2 * layer]
+        n_in = index[_SHAPES + 2 * layer + 1]
+        bias = off + n_in * n_out
+        z = work[2 * (1 - src)]
+        t = work[2 * (1 - src) + 1]
         for i in range(n_out):
-            row = off + i * n_in
-            z = flat[bias + i]
+            z[i] = params[bias + i]
+            t[i] = 0.0
+        for c in range(n_in):
             if layer == 0:
-                for k in range(n):
-                    z += flat[row + k] * tmp[3, k] + flat[row + n + k] * tmp[4, k]
-                for k in range(2):
-                    z += flat[row + n + n + k] * (x[offsets[3] + k] - sub_mean[k]) / sub_sd[k]
+                uc = u[c]
+                tc = du[c]
             else:
-                for j in range(n_in):
-                    z += flat[row + j] * h[src, j]
-            s = _sigmoid(z)
-            h[1 - src, i] = _softplus(z)
-            if layer == 0:
-                for k in range(n):
-                    dh[1 - src, i, k] = s * (flat[row + k] * tmp[4, k] - flat[row + n + k] * tmp[3, k])
-            else:
-                _weighted_jacobian(flat, row, n_in, dh, src, tmp[5])
-                for k in range(n):
-                    dh[1 - src, i, k] = s * tmp[5, k]
+                uc = work[2 * src, c]
+                tc = work[2 * src + 1, c]
+            w = params[off + c * n_out:off + (c + 1) * n_out]  # a view: plain indices vectorise
+            for i in range(n_out):
+                z[i] += w[i] * uc
+                t[i] += w[i] * tc
+        slope = work[_SLOPE + layer]
+        for i in range(n_out):
+            zi = z[i]
+            e = math.exp(-abs(zi))
+            s = 1.0 / (1.0 + e) if zi >= 0 else e / (1.0 + e)
+            slope[i] = s
+            z[i] = max(zi, 0.0) + math.log1p(e)
+            t[i] *= s
         off = bias + n_out
         src = 1 - src
-    H = shapes[n_layers - 1, 0]
-    m = low_rows.shape[0]
+    # the heads (L's diagonal, L's strictly lower part, V), stacked: H x P transposed, then biases
+    h = work[2 * src]
+    dh = work[2 * src + 1]
+    hz = work[_HZ]
+    ht = work[_HT]
+    hg = work[_HG]
+    off = index[_HEADS_T]
+    for p in range(P):
+        hz[p] = params[off + H * P + p]
+        ht[p] = 0.0
+    for j in range(H):
+        hj = h[j]
+        tj = dh[j]
+        w = params[off + j * P:off + (j + 1) * P]
+        for p in range(P):
+            hz[p] += w[p] * hj
+            ht[p] += w[p] * tj
+    # L, dL/dt; y = L^T qd, yd = (dL/dt)^T qd, r = L^T qdd; the heads' cotangents of |y|^2 / 2 - V
     root = math.sqrt(scal[0])
-    # heads: diagonal, strictly lower part, potential
-    for a in range(n):
-        for b in range(n):
-            L[a, b] = 0.0
-            for k in range(n):
-                dL[a, b, k] = 0.0
-    pos = 0
-    bd = n * H
+    L = work[_L]
+    Ld = work[_LD]
+    for a in range(n * n):
+        L[a] = 0.0
+        Ld[a] = 0.0
     for i in range(n):
-        z = heads[bd + i]
-        for j in range(H):
-            z += heads[pos + i * H + j] * h[src, j]
-        s = _sigmoid(z)
-        L[i, i] = root * (_softplus(z) + scal[2])
-        _weighted_jacobian(heads, pos + i * H, H, dh, src, tmp[5])
-        for k in range(n):
-            dL[i, i, k] = root * s * tmp[5, k]
-    pos = bd + n
-    bl = pos + m * H
+        zi = hz[i]
+        e = math.exp(-abs(zi))
+        s = 1.0 / (1.0 + e) if zi >= 0 else e / (1.0 + e)
+        L[i * n + i] = root * (max(zi, 0.0) + math.log1p(e) + scal[2])
+        Ld[i * n + i] = root * s * ht[i]
+        hg[i] = root * s  # times qd_i y_i below
     for r in range(m):
-        z = heads[bl + r]
-        for j in range(H):
-            z += heads[pos + r * H + j] * h[src, j]
-        a, b = low_rows[r], low_cols[r]
-        L[a, b] = root * z
-        _weighted_jacobian(heads, pos + r * H, H, dh, src, tmp[5])
-        for k in range(n):
-            dL[a, b, k] = root * tmp[5, k]
-    pos = bl + m
-    # tmp[0] = y = L^T qd; tmp[1] = Ld^T qd; tmp[2] = dV/dq
-    _weighted_jacobian(heads, pos, H, dh, src, tmp[2])
-    for k in range(n):
-        tmp[2, k] *= scal[1]
-    _transpose_times(L, qd, tmp[0])
+        L[rows[r] * n + cols[r]] = root * hz[n + r]
+        Ld[rows[r] * n + cols[r]] = root * ht[n + r]
+    y = work[_Y]
+    yd = work[_YD]
+    rq = work[_R]
+    for b in range(n):
+        acc = 0.0
+        accd = 0.0
+        accq = 0.0
+        for a in range(b, n):
+            acc += L[a * n + b] * qd[a]
+            accd += Ld[a * n + b] * qd[a]
+            accq += L[a * n + b] * qdd[a]
+        y[b] = acc
+        yd[b] = accd
+        rq[b] = accq
     for i in range(n):
-        for j in range(n):
-            ld = 0.0
-            for k in range(n):
-                ld += dL[i, j, k] * qd[k]
-            Ld[i, j] = ld
-    _transpose_times(Ld, qd, tmp[1])
-    for i in range(n):
-        # (L L^T + J_m) qdd
+        # (L L^T + J_m) qdd + dM/dt qd, dM/dt qd = dL/dt y + L (dL/dt)^T qd
         acc = arm[i] * qdd[i]
-        for j in range(n):
-            lq = 0.0
-            for c in range(n):
-                lq += L[j, c] * L[i, c]
-            acc += lq * qdd[j]
-        # dM/dt qd = Ld y + L (Ld^T qd)
-        for j in range(n):
-            acc += Ld[i, j] * tmp[0, j] + L[i, j] * tmp[1, j]
-        # - d(qd^T M qd / 2)/dq_i = - sum_ab qd_a dL[a, b, i] y_b
-        dt = 0.0
-        for a in range(n):
-            for b in range(n):
-                dt += qd[a] * dL[a, b, i] * tmp[0, b]
-        acc += tmp[2, i] - dt
-        # friction, eq (41)
-        w_st = math.sqrt(2.0) * fric[3, i]
-        xs = qd[i] / w_st
-        acc += (_SQRT_2E * (fric[0, i] - fric[1, i]) * math.exp(-xs * xs) * xs
-                + fric[1, i] * math.tanh(qd[i] / (fric[3, i] / 10.0)) + fric[2, i] * qd[i])
+        for j in range(i + 1):
+            acc += L[i * n + j] * (rq[j] + yd[j]) + Ld[i * n + j] * y[j]
         out[i] = acc
+        hg[i] *= qd[i] * y[i]
+    for r in range(m):
+        hg[n + r] = root * qd[rows[r]] * y[cols[r]]
+    hg[n + m] = -scal[1]
+    # reverse: the cotangent through the heads (P x H), then down the trunk (W, out x in, per layer)
+    g = work[_G0]
+    for j in range(H):
+        g[j] = 0.0
+    off = index[_HEADS]
+    for p in range(P):
+        gp = hg[p]
+        w = params[off + p * H:off + (p + 1) * H]
+        for j in range(H):
+            g[j] += w[j] * gp
+    off = index[_REV]
+    for layer in range(n_layers):
+        off += index[_SHAPES + 2 * layer] * index[_SHAPES + 2 * layer + 1]
+    gs = _G0
+    for layer in range(n_layers - 1, -1, -1):
+        n_out = index[_SHAPES + 2 * layer]
+        width = index[_SHAPES + 2 * layer + 1]
+        n_in = width if layer > 0 else 2 * n  # no gradient w.r.t. the subject
+        off -= n_out * width
+        g = work[gs]
+        gi = work[2 * _G0 + 1 - gs]  # the two gradient rows in turn
+        slope = work[_SLOPE + layer]
+        for j in range(n_in):
+            gi[j] = 0.0
+        for i in range(n_out):
+            gz = g[i] * slope[i]
+            w = params[off + i * width:off + i * width + n_in]
+            for j in range(n_in):
+                gi[j] += w[j] * gz
+        gs = 2 * _G0 + 1 - gs
+    gu = work[gs]
+    for i in range(n):
+        # - d(|L^T qd|^2 / 2 - V)/dq_i through (sin q_i, cos q_i), and the friction, eq (41)
+        xs = qd[i] / (math.sqrt(2.0) * w_brk[i])
+        out[i] += (-(gu[i] * u[n + i] - gu[n + i] * u[i])
+                   + _SQRT_2E * (t_brk[i] - t_c[i]) * math.exp(-xs * xs) * xs
+                   + t_c[i] * math.tanh(qd[i] / (w_brk[i] / 10.0)) + viscous[i] * qd[i])
     return out
+
+
+@njit(cache=True, nogil=True, fastmath=False)
+def hybrid_tick(params, index, q_d, qd_d, qdd_d, subject, q, v, kp, kv, x, work, ff, fb, tau):  # pragma: no cover
+    """The hybrid controller's torque in one call: :func:`lagrangian_forward` on the packed input
+    row, then the PD; fills x, ff, fb, tau (``params``, ``index``, ``work`` as :func:`lagrangian_forward`).
+
+    Returns False, computing nothing, when a vector is not a contiguous vector of the joints'
+    number (the entry point the tick calls does not check).
+    """
+    n = index[_N]
+    for a in (q_d, qd_d, qdd_d, q, v, kp, kv, ff, fb, tau):
+        if a.shape[0] != n or a.strides[0] != 8:  # not a contiguous vector of n: the caller converts it
+            return False
+    for j in range(n):
+        x[index[_OFFSETS] + j] = q_d[j]
+        x[index[_OFFSETS + 1] + j] = qd_d[j]
+        x[index[_OFFSETS + 2] + j] = qdd_d[j]
+    for j in range(subject.shape[0]):
+        x[index[_OFFSETS + 3] + j] = subject[j]
+    lagrangian_forward(params, index, x, work, ff)
+    for j in range(n):
+        fb[j] = kp[j] * (q_d[j] - q[j]) + kv[j] * (qd_d[j] - v[j])
+        tau[j] = ff[j] + fb[j]
+    return True
+
+
+def _entry_point(dispatcher, own, *example):
+    """``dispatcher``'s compiled code for the types of ``example``, callable without numba's dispatch,
+    as :func:`exo_pin.numba_cache.entry_point` makes it, except that the arrays at the positions
+    ``own`` (the kernel's weights and scratch, made contiguous here) keep their contiguous layout:
+    the weights' loops vectorise only over arrays numba knows are contiguous (about 1.8x the time
+    otherwise). The caller's arrays are compiled with any strides (the kernel checks them)."""
+    from numba import typeof, types
+
+    sig = tuple(t.copy(layout="A") if isinstance(t, types.Array) and i not in own else t
+                for i, t in enumerate(map(typeof, example)))
+    try:
+        dispatcher.compile(sig)
+        return dispatcher.overloads[sig].entry_point
+    except (AttributeError, KeyError, TypeError):  # another numba's internals: the dispatcher still works
+        return dispatcher
 
 
 class FusedLagrangian:
     """Single-sample inference of a :class:`~exo_pin.networks.lagrangian.LagrangianNet` through
     :func:`lagrangian_forward`; ``f(x)`` writes into and returns an internal buffer, ``f(x, out)``
-    into ``out``; :meth:`hybrid` adds the hybrid's PD (:class:`exo_pin.networks.base.TickKernel`).
-    The weights are copied (float64): the torch module is not kept.
+    into ``out``; :meth:`hybrid` is the hybrid's whole tick in one compiled call, :func:`hybrid_tick`
+    (:class:`exo_pin.networks.base.TickKernel`). The weights are copied (float64): the torch
+    module is not kept.
 
     Parameters
     ----------
     net : LagrangianNet
         The model.
+
+    Attributes
+    ----------
+    params, index : ndarray
+        The weights (float64) and the sizes (int64), as :meth:`pack` lays them out.
+    offsets : ndarray of int64
+        The first columns of the q, qd, qdd and subject blocks of the input row.
+    n_inputs : int
+        The input row's width.
     """
 
     def __init__(self, net) -> None:
+        self.params, self.index = self.pack(net)
+        n, n_layers = int(self.index[_N]), int(self.index[_LAYERS])
+        self.offsets = self.index[_OFFSETS:_OFFSETS + 4].copy()
+        self.n_inputs = net.layout.n_inputs
+        widths = self.index[_SHAPES:_SHAPES + 2 * n_layers:2]
+        width = max(int(widths.max()), n + int(self.index[_M]) + 1, 2 * n + 2, n * n)
+        self.work = np.zeros((_SLOPE + n_layers, width))
+        self.out = np.empty(n)
+        self._tick = None  # hybrid_tick's entry point, made on the first tick (numba_cache.entry_point)
+
+    @staticmethod
+    def pack(net) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+        """The model's weights in one float64 buffer and its sizes in one int64 array (few arguments
+        to pass: each costs a compiled call's dispatch time).
+
+        ``params``: per trunk layer W^T (in x out, row-major) then b; per layer W (out x in); the heads'
+        stacked weights (P = n + m + 1 rows: L's diagonal, L's m strictly lower entries, V) transposed
+        (H x P) then their biases; the same weights as they are (P x H); m_scale, v_scale, min_diag;
+        the armature; the subject's mean and SD; the friction's T_brk, T_C, f and omega_brk (n each).
+        ``index``: n, m, the layers; the input row's block offsets; where each part of ``params``
+        starts; each layer's (out, in); the rows, then the columns, of L's strictly lower entries.
+
+        Parameters
+        ----------
+        net : LagrangianNet
+            The model.
+
+        Returns
+        -------
+        params : ndarray of float64
+        index : ndarray of int64
+        """
         import torch
 
-        from .mlp_kernel import pack
+        def f64(t):
+            return t.detach().double().cpu().numpy()
 
         with torch.no_grad():
-            W = [layer.weight.double().numpy().copy() for layer in net.trunk]
-            b = [layer.bias.double().numpy().copy() for layer in net.trunk]
-            self.flat, self.shapes = pack(W, b)
-            self.heads = np.concatenate([t.double().numpy().ravel() for t in (
-                net.head_diag.weight, net.head_diag.bias, net.head_low.weight, net.head_low.bias,
-                net.head_v.weight, net.head_v.bias)])
-            p = net.friction_parameters()
-            self.fric = np.stack([p[k].double().numpy() for k in ("breakaway_torque", "coulomb_torque", "viscous",
-                                                                  "breakaway_velocity")])
-            self.scal = net.scales.double().numpy().copy()
-            self.arm = net.armature.double().numpy().copy()
-            self.sub_mean = net.subject_mean.double().numpy().copy()
-            self.sub_sd = net.subject_sd.double().numpy().copy()
-            self.low_rows = net.low_rows.numpy().astype(np.int64)
-            self.low_cols = net.low_cols.numpy().astype(np.int64)
-        n, H = net.n, int(self.shapes[:, 0].max())
-        self.offsets = net.layout.offsets
-        self.n_inputs = net.layout.n_inputs
-        self.h, self.dh = np.zeros((2, H)), np.zeros((2, H, n))
-        self.L, self.Ld, self.dL, self.tmp = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n, n)), np.zeros((6, n))
-        self.out = np.empty(n)
+            W = [f64(layer.weight) for layer in net.trunk]
+            b = [f64(layer.bias) for layer in net.trunk]
+            Wh = np.concatenate([f64(net.head_diag.weight), f64(net.head_low.weight), f64(net.head_v.weight)])
+            bh = np.concatenate([f64(net.head_diag.bias), f64(net.head_low.bias), f64(net.head_v.bias)])
+            fr = net.friction_parameters()
+            parts = [np.concatenate([np.concatenate([w.T.ravel(), bb]) for w, bb in zip(W, b)]),
+                     np.concatenate([w.ravel() for w in W]),
+                     np.concatenate([Wh.T.ravel(), bh]), Wh.ravel(), f64(net.scales), f64(net.armature),
+                     f64(net.subject_mean), f64(net.subject_sd),
+                     *(f64(fr[k]) for k in ("breakaway_torque", "coulomb_torque", "viscous", "breakaway_velocity"))]
+            rows, cols = net.low_rows.cpu().numpy(), net.low_cols.cpu().numpy()
+        starts = np.cumsum([0] + [p.size for p in parts[:-1]])  # _FWD ... _W_BRK
+        head = [net.n, rows.size, len(W), *net.layout.offsets, *starts]
+        index = np.concatenate([head, np.ravel([w.shape for w in W]), rows, cols]).astype(np.int64)
+        return np.concatenate(parts).astype(np.float64), index
 
     def __call__(self, x: NDArray[np.float64], out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
-        return lagrangian_forward(self.flat, self.shapes, self.heads, self.scal, self.arm, self.sub_mean, self.sub_sd,
-                                  self.fric, self.low_rows, self.low_cols, self.offsets, x, self.h, self.dh, self.L, self.dL,
-                                  self.Ld, self.tmp, self.out if out is None else out)
+        return lagrangian_forward(self.params, self.index, x, self.work, self.out if out is None else out)
 
     def hybrid(self, q_d: NDArray, qd_d: NDArray, qdd_d: NDArray, subject: NDArray, q: NDArray, v: NDArray,
-               kp: NDArray, kv: NDArray, x: NDArray, ff: NDArray, fb: NDArray, tau: NDArray) -> None:
-        """One hybrid tick: the model's kernel on the packed input row, then the PD; fills x, ff, fb, tau.
+               kp: NDArray, kv: NDArray, x: NDArray, ff: NDArray, fb: NDArray, tau: NDArray) -> bool:
+        """One hybrid tick, the kernel and the PD in one compiled call (:func:`hybrid_tick`); fills x, ff, fb, tau.
+
+        Returns False, computing nothing, for arrays the kernel does not read as they are (another
+        dtype, not contiguous, another size): convert them and call again.
 
         Parameters
         ----------
         q_d, qd_d, qdd_d, subject, q, v, kp, kv, x, ff, fb, tau : ndarray
             As :meth:`exo_pin.networks.base.TickKernel.hybrid`.
+
+        Returns
+        -------
+        bool
+            Whether the tick was computed.
         """
-        pack_into(x, q_d, qd_d, qdd_d, subject)
-        self(x, ff)
-        np.subtract(q_d, q, out=fb)
-        fb *= kp
-        fb += kv * (qd_d - v)
-        np.add(ff, fb, out=tau)
+        if self._tick is None:
+            self._tick = _entry_point(hybrid_tick, (0, 1, 11), self.params, self.index, q_d, qd_d, qdd_d, subject, q, v,
+                                      kp, kv, x, self.work, ff, fb, tau)
+        try:
+            return self._tick(self.params, self.index, q_d, qd_d, qdd_d, subject, q, v, kp, kv, x, self.work, ff, fb, tau)
+        except TypeError:  # another dtype, or not an array
+            return False

@@ -110,7 +110,10 @@ def tick_cases(robot, net=None, tmpdir: str | Path | None = None) -> dict[str, C
     Returns
     -------
     dict of str to callable
-        By case name: ``rnea``, ``crba_nle``, ``ctc_tick``, the hybrid ticks, ``torch_eager``,
+        By case name: ``rnea``, ``crba_nle``, every controller's tick (``ctc_tick``, ``mrctc_tick``,
+        ``smc_tick``, ``adaptive_tick``, ``lqr_tick``, ``pd_tick``, ``pd_gravity_tick``), the three
+        hybrids' (``hybrid_tick`` with the paper network, ``hybrid_wide_tick``,
+        ``hybrid_lagrangian_tick``), ``torch_eager``,
         ``torchscript``, ``onnxruntime``, ``fast_numpy``, ``fast_numba``.
     """
     import tempfile
@@ -118,7 +121,7 @@ def tick_cases(robot, net=None, tmpdir: str | Path | None = None) -> dict[str, C
     import onnxruntime
     import torch
 
-    from ..controllers import ComputedTorque, Reference
+    from ..controllers import Reference
     from ..controllers.pd import Hybrid
     from ..features import Layout
     from ..networks.checkpoint import export_onnx, export_torchscript
@@ -129,12 +132,12 @@ def tick_cases(robot, net=None, tmpdir: str | Path | None = None) -> dict[str, C
     net = _network_for(robot, net)
     x = Layout(robot.nv).pack(q, v, a, 1.75, 77.0)
     ref = Reference(q + 0.01, v + 0.01, a)
-    ctc = ComputedTorque(robot)
     cases: dict[str, Callable[[], object]] = {
         "rnea": lambda: pin.rnea(model, data, q, v, a),
         "crba_nle": lambda: (pin.crba(model, data, q), pin.nonLinearEffects(model, data, q, v)),
-        "ctc_tick": lambda: ctc.compute(0.0, q, v, ref),
     }
+    for name, ctl in _tick_controllers(robot).items():
+        cases[f"{name}_tick"] = (lambda c: lambda: c.compute(0.0, q, v, ref))(ctl)
     if robot.subject is not None:
         hybrid = Hybrid(robot, net=net)
         cases["hybrid_tick"] = lambda: hybrid.compute(0.0, q, v, ref)
@@ -170,6 +173,24 @@ def tick_cases(robot, net=None, tmpdir: str | Path | None = None) -> dict[str, C
         "fast_numba": lambda: fast_nb(x, out),
     })
     return cases
+
+
+def _tick_controllers(robot) -> dict:
+    """Every model-based controller of the comparison on ``robot``, as the comparison builds them
+    (:func:`exo_pin.controllers.make_controller`; the leg's tuned gains, another robot's class
+    defaults), each ticked once so that a controller with state has some. The hybrids are timed
+    separately, one per network."""
+    from ..controllers import CONTROLLERS, Reference, make_controller
+
+    out = {}
+    z = np.zeros(robot.nv)
+    for name in CONTROLLERS:
+        if name == "hybrid":
+            continue
+        ctl = make_controller(name, robot, tuned=robot.subject is not None)
+        ctl.advance(1e-3, 0.0, z, z, Reference(z, z, z))
+        out[name] = ctl
+    return out
 
 
 def per_tick(robot, net=None) -> dict[str, float]:
@@ -262,26 +283,45 @@ def batched(robot, net=None, sizes=BATCH_SIZES, threads: int | None = None) -> d
 
 
 def throughput(seconds: float = 2.0) -> dict[str, float]:
-    """Samples per second of data generation (batched CTC, one process) and of training steps.
+    """Samples per second of data generation, of its floor, and of training steps.
+
+    Data generation is measured twice. ``generate_samples_per_s``: the batched closed loop
+    (:func:`~exo_pin.controllers.ctc.ctc_batch`, 4 legs along ``seconds`` of a paper motion) in
+    this process alone. ``datagen_samples_per_s``: :func:`~exo_pin.dataset.run.generate` itself,
+    on all cores (one worker process each), writing a store in a temporary folder: Table 2's 55
+    subjects along the fastest simultaneous-mode motions of the paper's grid, as many as make
+    ``20 * seconds`` s of motion per core; rows written per second of ``generate``, the legs'
+    stacks built beforehand (forked workers inherit them: building 55 legs' takes seconds, once
+    per data set). Its floor, ``floor_samples_per_s``: what Pinocchio's parallel APIs do for
+    the same work per sample, one RNEA and one ABA of a leg (``pin.rneaInParallel`` then
+    ``pin.abaInParallel`` on all cores, 16,384 states); ``datagen_over_floor`` is their ratio.
 
     Parameters
     ----------
     seconds : float, optional
-        The simulated time of the generation run, s.
+        The simulated time of the one-process generation run, s (and the size of the ``generate`` run).
 
     Returns
     -------
     dict of str to float
-        ``generate_samples_per_s``, ``adam_samples_per_s``, ``lm_rows_per_s_per_epoch``.
+        ``generate_samples_per_s``, ``datagen_samples_per_s``, ``floor_samples_per_s``,
+        ``datagen_over_floor``, ``datagen_workers``, ``datagen_rows``, ``adam_samples_per_s``,
+        ``lm_rows_per_s_per_epoch``.
     """
+    import tempfile
+
     import torch
 
     from ..controllers.ctc import ctc_batch
+    from ..dataset import GenerationConfig, generate, make_plan
+    from ..dataset.run import cores
+    from ..dataset.worker import _stack as stack_of  # the workers' cache of stacks
     from ..features import LEG
     from ..model import load_subject
     from ..motion.movements import paper_motion
     from ..motion.trajectory import Trajectory
     from ..networks.mlp import InverseDynamicsNet
+    from ..paper import TABLE2_SPEEDS_DEG_S
     from ..stack import RobotStack
     from ..subject import Subject
     from ..training.optimizers import train_lm
@@ -294,6 +334,23 @@ def throughput(seconds: float = 2.0) -> dict[str, float]:
     t0 = time.perf_counter()
     ctc_batch(stack, traj, dtype=np.float32)
     gen = len(robots) * n / (time.perf_counter() - t0)
+    # The generation on every core against its floor, one after the other in this process.
+    workers, speeds = cores(), []
+    for speed in sorted(TABLE2_SPEEDS_DEG_S, reverse=True):  # the shortest motions first
+        if sum(paper_motion("simultaneous", s).t[-1] for s in speeds) < 20.0 * seconds * workers:
+            speeds.append(float(speed))
+    config = GenerationConfig(modes=("simultaneous",), speeds_deg_s=tuple(speeds))
+    for task in make_plan(config).pieces():  # built once here, inherited by the forked workers
+        stack_of(task.subjects, config.coefficients, config.actuators).parts()
+    with tempfile.TemporaryDirectory(prefix="exo_pin_bench_") as tmp:
+        summary = generate(config, Path(tmp) / "bench.zarr", workers=workers, progress=False)
+    datagen = summary["rows_computed"] / summary["seconds"]
+    leg, rng, B = load_subject(geometry=False), np.random.default_rng(2), 16384
+    pool = pin.ModelPool(leg.model, workers)
+    Q = np.asfortranarray(np.stack([leg.random_configuration(rng) for _ in range(B)], axis=1))
+    V, A, tau, acc = (np.asfortranarray(rng.normal(size=(leg.nv, B))) for _ in range(4))
+    floor = B / time_us(lambda: (pin.rneaInParallel(workers, pool, Q, V, A, tau),
+                                 pin.abaInParallel(workers, pool, Q, V, tau, acc))) * 1e6
     torch.manual_seed(0)
     net = InverseDynamicsNet()
     ni, no = LEG.n_inputs, LEG.n_outputs
@@ -319,7 +376,9 @@ def throughput(seconds: float = 2.0) -> dict[str, float]:
     t0 = time.perf_counter()
     train_lm(net, (xn, yn), (xn[:512], yn[:512]), epochs=1, progress=False)
     lm = rows / (time.perf_counter() - t0)
-    return {"generate_samples_per_s": gen, "adam_samples_per_s": adam, "lm_rows_per_s_per_epoch": lm}
+    return {"generate_samples_per_s": gen, "datagen_samples_per_s": datagen, "floor_samples_per_s": floor,
+            "datagen_over_floor": datagen / floor, "datagen_workers": workers, "datagen_rows": summary["rows_computed"],
+            "adam_samples_per_s": adam, "lm_rows_per_s_per_epoch": lm}
 
 
 def run_bench(quick: bool = False, progress: bool = True) -> dict:
@@ -369,6 +428,7 @@ def run_bench(quick: bool = False, progress: bool = True) -> dict:
         "hybrid_tick_over_ctc_tick": t["hybrid_tick"] / t["ctc_tick"],
         "hybrid_wide_tick_over_ctc_tick": t["hybrid_wide_tick"] / t["ctc_tick"],
         "hybrid_lagrangian_tick_over_ctc_tick": t["hybrid_lagrangian_tick"] / t["ctc_tick"],
+        **{f"{k}_over_rnea": t[k] / t["rnea"] for k in t if k.endswith("_tick")},
         "fast_numba_over_rnea": t["fast_numba"] / t["rnea"],
         "torch_eager_over_rnea": t["torch_eager"] / t["rnea"],
         "rnea_in_parallel_over_best_network": {B: b["rnea_in_parallel"][B] / best_net[B] for B in best_net},
@@ -406,7 +466,9 @@ def format_bench(res: dict) -> str:
         table = markdown_table(["method"] + [f"B = {B}" for B in sizes], rows)
         lines += [f"Batched, microseconds per sample, {r}:", "", table, ""]
     ra = res["ratios"]
+    ticks = [k.removesuffix("_over_rnea") for k in ra if k.endswith("_tick_over_rnea")]
     lines += ["Ratios (leg, same process):", "",
+              "- each controller's tick / pin.rnea: " + ", ".join(f"{k} {ra[k + '_over_rnea']:.2f}" for k in ticks),
               f"- hybrid tick / CTC tick: {ra['hybrid_tick_over_ctc_tick']:.3f} (paper network), "
               f"{ra['hybrid_wide_tick_over_ctc_tick']:.3f} (wide network), "
               f"{ra['hybrid_lagrangian_tick_over_ctc_tick']:.3f} (Lagrangian model)",

@@ -320,7 +320,7 @@ def test_a_worker_that_dies_is_one_line_and_the_finished_runs_are_kept(tmp_path,
     import exo_pin.dataset.run as run
     from exo_pin.cli import main
 
-    monkeypatch.setattr(run, "compute_task", _die_on_the_second_subject)
+    monkeypatch.setattr(run, "compute_tasks", _die_on_the_second_subject)
     out = tmp_path / "s.zarr"
     args = ["generate", "--speeds-deg-s", "100", "--modes", "simultaneous", "--heights-in", "60,70", "--weights-lb", "170",
             "--labels", "ideal", "--workers", "1", "--no-progress", "--output", str(out)]
@@ -331,22 +331,22 @@ def test_a_worker_that_dies_is_one_line_and_the_finished_runs_are_kept(tmp_path,
     assert err[-1] == (f"exo-pin: generate: a worker process died computing simultaneous 100 deg/s (killed, or out of "
                        f"memory); 1 of 2 runs are kept in {out}: run the same command to resume")
     assert open_dataset(out).root["run_done"][:].tolist() == [True, False]
-    monkeypatch.setattr(run, "compute_task", _efbig_in_the_worker)
+    monkeypatch.setattr(run, "compute_tasks", _efbig_in_the_worker)
     code = main(args)
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and err[-1].startswith("exo-pin: error: generate: a worker could not write /tmp/numba-cache/x "
                                             "(File too large) computing simultaneous 100 deg/s; 1 of 2 runs are kept")
 
 
-def _die_on_the_second_subject(task):
-    from exo_pin.dataset.worker import compute_task
+def _die_on_the_second_subject(batch):
+    from exo_pin.dataset.worker import compute_tasks
 
-    if task.first_run == 1:
+    if any(task.first_run == 1 for task in batch):  # the two pieces are two batches: guided, for one worker
         os._exit(9)  # as the out-of-memory killer would
-    return compute_task(task)
+    return compute_tasks(batch)
 
 
-def _efbig_in_the_worker(task):
+def _efbig_in_the_worker(batch):
     import errno
 
     raise OSError(errno.EFBIG, "File too large", "/tmp/numba-cache/x")

@@ -62,6 +62,51 @@ def test_torque_is_M_qdd_plus_christoffel_coriolis_plus_gravity(net, rng):
     np.testing.assert_allclose(got, expect, rtol=1e-6, atol=1e-6 * np.abs(expect).max())
 
 
+def _terms_from_the_full_jacobian(net, q, qd, qdd, sub):
+    """The terms as the model computed them before one derivative along qd and one reverse pass per
+    gradient replaced the n-direction Jacobian: from :meth:`LagrangianNet.cholesky`'s dL/dq (B, n, n, n)."""
+    L, dL, V, dV = net.cholesky(q, sub)
+    M = L @ L.transpose(1, 2) + net.armature * net.eye
+    Ld = torch.einsum("bijk,bk->bij", dL, qd)
+    y = torch.einsum("bji,bj->bi", L, qd)
+    Mdot_qd = torch.einsum("bij,bj->bi", Ld, y) + torch.einsum("bij,bj->bi", L, torch.einsum("bji,bj->bi", Ld, qd))
+    dT = torch.einsum("bi,bijk,bj->bk", qd, dL, y)
+    fr = net.friction(qd)
+    tau = torch.einsum("bij,bj->bi", M, qdd) + Mdot_qd - dT + dV + fr
+    return {"tau": tau, "M": M, "Mdot_qd": Mdot_qd, "dT_dq": dT, "dV_dq": dV, "friction": fr, "V": V}
+
+
+@pytest.mark.parametrize("which", ["test", "shipped"])
+def test_the_terms_and_their_parameter_gradients_match_the_full_jacobian(net, which, rng):
+    """terms and forward (one derivative along qd, one reverse pass) against the full dL/dq, to 1e-9 in
+    float64; and so do the gradients of a training loss w.r.t. every parameter."""
+    if which == "shipped":
+        from exo_pin.networks.checkpoint import load_network
+
+        net = load_network("lagrangian")[0].double().requires_grad_(True)
+    B = 256
+    x = torch.as_tensor(np.column_stack([rng.uniform(-3, 3, (B, 7)), rng.normal(0, 3, (B, 7)), rng.normal(0, 30, (B, 7)),
+                                         rng.uniform(1.5, 2.0, B), rng.uniform(45, 120, B)]))
+    cols = net.layout.slices()
+    args = [x[:, cols[k]] for k in ("q", "qd", "qdd", "subject")]
+    got, want = net.terms(*args), _terms_from_the_full_jacobian(net, *args)
+    assert set(got) == set(want)
+    for k in want:
+        np.testing.assert_allclose(got[k].detach().numpy(), want[k].detach().numpy(), rtol=0, atol=1e-9, err_msg=k)
+    assert float(want["dT_dq"].abs().max()) > 0.1 and float(want["dV_dq"].abs().max()) > 0.1  # not vacuous
+    y = want["tau"].detach() * (1.0 + 0.1 * torch.as_tensor(rng.normal(size=(B, 7))))
+    params = [p for p in net.parameters()]
+    grads = []
+    for tau in (net(x), _terms_from_the_full_jacobian(net, *args)["tau"]):
+        loss = ((tau - y) ** 2).mean()
+        grads.append(torch.autograd.grad(loss, params, allow_unused=True))
+        np.testing.assert_allclose(tau.detach().numpy(), want["tau"].detach().numpy(), rtol=0, atol=1e-9)
+    for p, a, b in zip(params, *grads):
+        a = torch.zeros_like(p) if a is None else a  # V's bias: no gradient (only dV/dq enters the torque)
+        b = torch.zeros_like(p) if b is None else b
+        np.testing.assert_allclose(a.numpy(), b.numpy(), rtol=0, atol=1e-9 * max(1.0, float(b.abs().max())))
+
+
 def test_energy_balance_along_a_simulated_motion_of_the_learned_model(net):
     """Forward dynamics of the learned model under an applied torque (RK4, 0.2 ms): the energy
     E = qd^T M qd / 2 + V changes by the work of (tau - friction): dE/dt = qd^T (tau - friction)."""
