@@ -65,7 +65,7 @@ def numba_cache_dir() -> Path:
     return path
 
 
-def entry_point(dispatcher, *example):
+def entry_point(dispatcher, *example, contiguous: tuple[int, ...] = ()):
     """``dispatcher``'s compiled code for the types of ``example``, callable without numba's dispatch.
 
     numba's dispatcher resolves the argument types on every call (about 0.15 us an array here),
@@ -73,7 +73,9 @@ def entry_point(dispatcher, *example):
     of one compiled signature skips that: it still refuses an array of another dtype
     (``TypeError``), but reads the arrays with the layout and number of dimensions it was
     compiled for, so a caller must pass those (the controllers check the shapes first). Arrays
-    are compiled with layout ``A`` (any strides), so a strided view is read correctly.
+    are compiled with layout ``A`` (any strides), so a strided view is read correctly, except those
+    at the positions ``contiguous``: a kernel's own weights and scratch, which keep their C layout
+    (a loop over them vectorises only where numba knows them contiguous; about 1.8x the time otherwise).
 
     Parameters
     ----------
@@ -81,6 +83,8 @@ def entry_point(dispatcher, *example):
         An ``@njit`` function.
     *example
         Arguments of the types it will be called with (it is called once with them).
+    contiguous : tuple of int, optional
+        Positions of arrays that are always C-contiguous (the caller's own, never a user's).
 
     Returns
     -------
@@ -89,7 +93,8 @@ def entry_point(dispatcher, *example):
     """
     from numba import typeof, types
 
-    sig = tuple(t.copy(layout="A") if isinstance(t, types.Array) else t for t in map(typeof, example))
+    sig = tuple(t.copy(layout="A") if isinstance(t, types.Array) and i not in contiguous else t
+                for i, t in enumerate(map(typeof, example)))
     try:
         dispatcher.compile(sig)
         return dispatcher.overloads[sig].entry_point

@@ -220,8 +220,17 @@ IDEAL_BLOCK = 4096
 
 # ---------------------------------------------------------------- the closed loop of many stacks in lockstep
 class LockstepRun(NamedTuple):
-    """One job's closed-loop results (:func:`ctc_lockstep`): torques ``(n, K, nv)`` (N m, NaN after the point
-    where the job diverged), the largest ``|q_d - q|`` per robot and joint ``(K, nv)`` (rad), diverged ``(K,)``."""
+    """One job's closed-loop results (:func:`ctc_lockstep`).
+
+    Parameters
+    ----------
+    tau : ndarray, shape (n, K, nv)
+        The torques, N m; NaN after the point where a robot diverged.
+    max_abs_error : ndarray, shape (K, nv)
+        The largest ``|q_d - q|`` per robot and joint, rad.
+    diverged : ndarray of bool, shape (K,)
+        Per robot, whether it diverged.
+    """
 
     tau: NDArray
     max_abs_error: NDArray[np.float64]
@@ -235,7 +244,23 @@ _BLOCK_ELEMENTS = 1 << 18
 
 
 def control_step(trajectory: Trajectory) -> float:
-    """The uniform sampling step of ``trajectory``, s; :class:`~exo_pin.errors.ExoPinError` where it is not uniform."""
+    """The uniform sampling step of ``trajectory``.
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        A reference motion.
+
+    Returns
+    -------
+    float
+        Its step, s.
+
+    Raises
+    ------
+    ExoPinError
+        The motion is not uniformly sampled.
+    """
     dt = np.diff(trajectory.t)
     h = float(dt[0])
     if not np.allclose(dt, h, rtol=1e-9, atol=0):

@@ -215,13 +215,16 @@ class Hybrid(PD):
                              f"this robot of {robot.nv} joints needs a layout of {robot.nv} torques")
         self.mlp = net.fused()  # the network's weights, copied: net is not kept
         self._pack_into = pack_into
-        n = robot.nv
         self._subject = subject_row(robot.subject)
         self._x = np.empty(layout.n_inputs)
-        self._ff, self._fb, self._tau = np.empty(n), np.empty(n), np.empty(n)
+        self._ff = np.empty(robot.nv)
+        # the tick of this subject with these gains, one compiled call (TickKernel.bind; compiled, or
+        # loaded from numba's cache, now, not in the first control tick); the gains are read here, once
+        self._tick, out = self.mlp.bind(self._subject, self.kp, self.kv)
+        self._split, self._tau = (out[0], out[1]), out[2]  # views of the rows the tick fills
+        for x in (self.kp, self.kv):
+            x.flags.writeable = False
         self._drives = robot.actuators
-        z = np.zeros(n)  # compile (or load from numba's cache) now, not in the first control tick
-        self.compute(0.0, z, z, Reference(z, z, z))
         self.last_split = None
 
     def feedforward(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
@@ -232,7 +235,7 @@ class Hybrid(PD):
         return ff
 
     def compute(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
-        """One tick of the network's kernel with the PD (:meth:`exo_pin.networks.base.TickKernel.hybrid`).
+        """One tick of the network's kernel with the PD (:meth:`exo_pin.networks.base.TickKernel.bind`).
 
         Parameters
         ----------
@@ -248,17 +251,19 @@ class Hybrid(PD):
         Returns
         -------
         ndarray, shape (nv,)
-            The torques, N m (a copy).
+            The torques, N m (a copy; ``last_split`` holds the controller's buffers, overwritten by the next tick).
         """
-        # A kernel that checks its vectors returns False for arrays it cannot read as they are.
-        if self.mlp.hybrid(ref.q, ref.qd, ref.qdd, self._subject, q, v, self.kp, self.kv, self._x, self._ff, self._fb,
-                           self._tau) is False:
+        try:
+            ok = self._tick(ref.q, ref.qd, ref.qdd, q, v)
+        except TypeError:  # another dtype, or not arrays
+            ok = False
+        if not ok:  # vectors it cannot read as they are: converted, or refused with their shapes
             q, v, ref = tick_vectors(self._shape, q, v, ref)
-            self.mlp.hybrid(ref.q, ref.qd, ref.qdd, self._subject, q, v, self.kp, self.kv, self._x, self._ff,
-                            self._fb, self._tau)
+            self._tick(ref.q, ref.qd, ref.qdd, q, v)
         if self._drives is not None:
             known = self._drives.known_terms(ref.qd, ref.qdd)
-            self._ff += known
+            ff = self._split[0]
+            ff += known
             self._tau += known
-        self.last_split = (self._ff, self._fb)
+        self.last_split = self._split
         return self._tau.copy()

@@ -74,7 +74,18 @@ def batches(pieces: Sequence[Task], plan: Plan, workers: int, max_samples: int |
 
 
 def batch_label(batch: Sequence[Task]) -> str:
-    """How messages name a batch: its first piece's motion, and how many more pieces it holds."""
+    """How messages name a batch.
+
+    Parameters
+    ----------
+    batch : sequence of Task
+        A batch (:func:`batches`).
+
+    Returns
+    -------
+    str
+        Its first piece's motion, and how many more motions it holds.
+    """
     motions = list(dict.fromkeys(t.motion.label for t in batch))
     more = len(motions) - 1
     return motions[0] + (f" (and {more} more motion{'s' if more > 1 else ''} beside it)" if more else "")

@@ -18,6 +18,8 @@ import torch
 from numpy.typing import NDArray
 from torch import nn
 
+from .tick import HybridTick
+
 __all__ = ["InverseDynamicsModel", "TickKernel"]
 
 
@@ -25,31 +27,27 @@ class TickKernel(Protocol):
     """A model's allocation-free single-sample path, with the hybrid controller's PD fused to it.
 
     ``kernel(x, out)`` writes the torques for one input row ``x`` into ``out`` and returns it;
-    :meth:`hybrid` computes one hybrid control tick (eq 44's feedforward from the model, then the
-    PD of Figs 12-13) into preallocated buffers.
+    :meth:`bind` gives the hybrid control tick of one subject and one set of gains (eq 44's
+    feedforward from the model, then the PD of Figs 12-13), one compiled call each.
     """
 
     def __call__(self, x: NDArray[np.float64], out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
         ...
 
-    def hybrid(self, q_d: NDArray, qd_d: NDArray, qdd_d: NDArray, subject: NDArray, q: NDArray, v: NDArray,
-               kp: NDArray, kv: NDArray, x: NDArray, ff: NDArray, fb: NDArray, tau: NDArray) -> None:
-        """Fill ``x`` (the input row), ``ff`` (the model's torque), ``fb`` (the PD's) and ``tau = ff + fb``.
+    def bind(self, subject: NDArray, kp: NDArray, kv: NDArray) -> HybridTick:
+        """The hybrid tick for ``subject`` with the PD's gains (all three copied).
 
         Parameters
         ----------
-        q_d, qd_d, qdd_d : ndarray, shape (nv,)
-            The desired motion: rad, rad/s, rad/s^2.
         subject : ndarray, shape (2,)
             ``[height_m, mass_kg]`` (:func:`exo_pin.features.subject_row`).
-        q, v : ndarray, shape (nv,)
-            The measured state: rad, rad/s.
         kp, kv : ndarray, shape (nv,)
             The PD's gains, N m/rad and N m s/rad.
-        x : ndarray, shape (3 nv + 2,)
-            Buffer: the input row.
-        ff, fb, tau : ndarray, shape (nv,)
-            Buffers: the model's torque, the PD's and their sum, N m.
+
+        Returns
+        -------
+        HybridTick
+            ``tick(q_d, qd_d, qdd_d, q, v)`` and the rows it fills (feedforward, feedback, torque).
         """
         ...
 

@@ -15,11 +15,13 @@ and as they are for the reverse one), which vectorise without reordering a sum (
 from __future__ import annotations
 
 import math
+from functools import partial
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..numba_cache import numba_cache_dir
+from ..numba_cache import entry_point, numba_cache_dir
+from .tick import HybridTick
 
 numba_cache_dir()  # before numba compiles anything
 from numba import njit  # noqa: E402
@@ -216,51 +218,40 @@ def lagrangian_forward(params, index, x, work, out):  # pragma: no cover - compi
 
 
 @njit(cache=True, nogil=True, fastmath=False)
-def hybrid_tick(params, index, q_d, qd_d, qdd_d, subject, q, v, kp, kv, x, work, ff, fb, tau):  # pragma: no cover
-    """The hybrid controller's torque in one call: :func:`lagrangian_forward` on the packed input
-    row, then the PD; fills x, ff, fb, tau (``params``, ``index``, ``work`` as :func:`lagrangian_forward`).
+def hybrid_tick(params, index, K, work, buf, q_d, qd_d, qdd_d, q, v):  # pragma: no cover - compiled
+    """The hybrid controller's torque in one call: :func:`lagrangian_forward` on the input row, then
+    the PD (``params``, ``index``, ``work`` as :func:`lagrangian_forward`; ``K``: (2, n), Kp and Kd;
+    ``buf``: rows ff, fb, tau, then the input row, its subject block already written). Fills ff,
+    fb and tau = ff + fb.
 
     Returns False, computing nothing, when a vector is not a contiguous vector of the joints'
     number (the entry point the tick calls does not check).
     """
     n = index[_N]
-    for a in (q_d, qd_d, qdd_d, q, v, kp, kv, ff, fb, tau):
+    for a in (q_d, qd_d, qdd_d, q, v):
         if a.shape[0] != n or a.strides[0] != 8:  # not a contiguous vector of n: the caller converts it
             return False
+    x = buf[3]
     for j in range(n):
         x[index[_OFFSETS] + j] = q_d[j]
         x[index[_OFFSETS + 1] + j] = qd_d[j]
         x[index[_OFFSETS + 2] + j] = qdd_d[j]
-    for j in range(subject.shape[0]):
-        x[index[_OFFSETS + 3] + j] = subject[j]
+    ff = buf[0]
     lagrangian_forward(params, index, x, work, ff)
+    kp = K[0]
+    kv = K[1]
+    fb = buf[1]
+    tau = buf[2]
     for j in range(n):
         fb[j] = kp[j] * (q_d[j] - q[j]) + kv[j] * (qd_d[j] - v[j])
         tau[j] = ff[j] + fb[j]
     return True
 
 
-def _entry_point(dispatcher, own, *example):
-    """``dispatcher``'s compiled code for the types of ``example``, callable without numba's dispatch,
-    as :func:`exo_pin.numba_cache.entry_point` makes it, except that the arrays at the positions
-    ``own`` (the kernel's weights and scratch, made contiguous here) keep their contiguous layout:
-    the weights' loops vectorise only over arrays numba knows are contiguous (about 1.8x the time
-    otherwise). The caller's arrays are compiled with any strides (the kernel checks them)."""
-    from numba import typeof, types
-
-    sig = tuple(t.copy(layout="A") if isinstance(t, types.Array) and i not in own else t
-                for i, t in enumerate(map(typeof, example)))
-    try:
-        dispatcher.compile(sig)
-        return dispatcher.overloads[sig].entry_point
-    except (AttributeError, KeyError, TypeError):  # another numba's internals: the dispatcher still works
-        return dispatcher
-
-
 class FusedLagrangian:
     """Single-sample inference of a :class:`~exo_pin.networks.lagrangian.LagrangianNet` through
     :func:`lagrangian_forward`; ``f(x)`` writes into and returns an internal buffer, ``f(x, out)``
-    into ``out``; :meth:`hybrid` is the hybrid's whole tick in one compiled call, :func:`hybrid_tick`
+    into ``out``; :meth:`bind` gives the hybrid's whole tick in one compiled call, :func:`hybrid_tick`
     (:class:`exo_pin.networks.base.TickKernel`). The weights are copied (float64): the torch
     module is not kept.
 
@@ -288,7 +279,6 @@ class FusedLagrangian:
         width = max(int(widths.max()), n + int(self.index[_M]) + 1, 2 * n + 2, n * n)
         self.work = np.zeros((_SLOPE + n_layers, width))
         self.out = np.empty(n)
-        self._tick = None  # hybrid_tick's entry point, made on the first tick (numba_cache.entry_point)
 
     @staticmethod
     def pack(net) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
@@ -337,27 +327,27 @@ class FusedLagrangian:
     def __call__(self, x: NDArray[np.float64], out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
         return lagrangian_forward(self.params, self.index, x, self.work, self.out if out is None else out)
 
-    def hybrid(self, q_d: NDArray, qd_d: NDArray, qdd_d: NDArray, subject: NDArray, q: NDArray, v: NDArray,
-               kp: NDArray, kv: NDArray, x: NDArray, ff: NDArray, fb: NDArray, tau: NDArray) -> bool:
-        """One hybrid tick, the kernel and the PD in one compiled call (:func:`hybrid_tick`); fills x, ff, fb, tau.
-
-        Returns False, computing nothing, for arrays the kernel does not read as they are (another
-        dtype, not contiguous, another size): convert them and call again.
+    def bind(self, subject: NDArray, kp: NDArray, kv: NDArray) -> HybridTick:
+        """The hybrid's tick for one subject and one set of gains (copied), one compiled call
+        (:func:`hybrid_tick`; :meth:`exo_pin.networks.base.TickKernel.bind`).
 
         Parameters
         ----------
-        q_d, qd_d, qdd_d, subject, q, v, kp, kv, x, ff, fb, tau : ndarray
-            As :meth:`exo_pin.networks.base.TickKernel.hybrid`.
+        subject : ndarray, shape (2,)
+            ``[height_m, mass_kg]``.
+        kp, kv : ndarray, shape (nv,)
+            The PD's gains, N m/rad and N m s/rad.
 
         Returns
         -------
-        bool
-            Whether the tick was computed.
+        HybridTick
         """
-        if self._tick is None:
-            self._tick = _entry_point(hybrid_tick, (0, 1, 11), self.params, self.index, q_d, qd_d, qdd_d, subject, q, v,
-                                      kp, kv, x, self.work, ff, fb, tau)
-        try:
-            return self._tick(self.params, self.index, q_d, qd_d, qdd_d, subject, q, v, kp, kv, x, self.work, ff, fb, tau)
-        except TypeError:  # another dtype, or not an array
-            return False
+        n = int(self.index[_N])
+        K = np.array([np.broadcast_to(kp, (n,)), np.broadcast_to(kv, (n,))], dtype=np.float64)
+        buf = np.zeros((4, max(self.n_inputs, n)))
+        subject = np.asarray(subject, dtype=np.float64)
+        buf[3, self.offsets[3]:self.offsets[3] + subject.size] = subject
+        work = np.zeros_like(self.work)  # a tick's own scratch: two bound ticks may interleave
+        z = np.zeros(n)
+        fn = entry_point(hybrid_tick, self.params, self.index, K, work, buf, z, z, z, z, z, contiguous=(0, 1, 2, 3, 4))
+        return HybridTick(partial(fn, self.params, self.index, K, work, buf), buf[:3, :n])

@@ -11,16 +11,19 @@ Compiled on first use and cached on disk (``cache=True``) in the user's cache di
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 from numpy.typing import NDArray
 
 from ..numba_cache import entry_point, numba_cache_dir
+from .tick import HybridTick
 
 numba_cache_dir()  # before the kernels below are decorated
 # numba is imported after its cache directory is set:
 from numba import njit  # noqa: E402
 
-__all__ = ["pack", "mlp_forward", "hybrid_tick", "FusedMLP"]
+__all__ = ["pack", "pack_transposed", "mlp_forward", "forward_t", "hybrid_tick", "FusedMLP"]
 
 
 def pack(W: list[NDArray], b: list[NDArray]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
@@ -75,38 +78,99 @@ def mlp_forward(flat, shapes, x, work, out):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True, fastmath=False)
-def hybrid_tick(flat, shapes, offsets, q_d, qd_d, qdd_d, subject, q, v, kp, kv, x, work, ff, fb, tau):  # pragma: no cover
-    """The hybrid controller's torque in one call: network feedforward + PD; fills x, ff, fb, tau.
+def _forward_t(flat_t, index, x, work, out):  # pragma: no cover - compiled
+    """:func:`mlp_forward` on the transposed layout :func:`pack_transposed` makes; ``index`` holds the
+    layers' (out, in) from position 4 on. Each output is summed in the same order (bias, then
+    input 0, 1, ...), so the bits are :func:`mlp_forward`'s (tested), but the inner loop runs over a
+    contiguous row of W^T and the outputs, which vectorises without reordering a sum."""
+    n_layers = (index.shape[0] - 4) // 2
+    off = 0
+    src = 0
+    acc = work[2]
+    for layer in range(n_layers):
+        n_out = index[4 + 2 * layer]
+        n_in = index[5 + 2 * layer]
+        bias = off + n_out * n_in
+        for i in range(n_out):
+            acc[i] = flat_t[bias + i]
+        for k in range(n_in):
+            xk = x[k] if layer == 0 else work[src, k]
+            w = flat_t[off + k * n_out:off + (k + 1) * n_out]
+            for i in range(n_out):
+                acc[i] += w[i] * xk
+        if layer == n_layers - 1:
+            for i in range(n_out):
+                out[i] = acc[i]
+        else:
+            for i in range(n_out):
+                work[1 - src, i] = np.tanh(acc[i])
+        off = bias + n_out
+        src = 1 - src
+
+
+@njit(cache=True, nogil=True, fastmath=False)
+def forward_t(flat_t, index, x, work, out):  # pragma: no cover - compiled
+    """The network's torque for one input row into ``out`` (:func:`_forward_t`); returns ``out``."""
+    _forward_t(flat_t, index, x, work, out)
+    return out
+
+
+@njit(cache=True, nogil=True, fastmath=False)
+def hybrid_tick(flat_t, index, K, buf, q_d, qd_d, qdd_d, q, v):  # pragma: no cover - compiled
+    """The hybrid controller's torque in one call: network feedforward + PD.
+
+    ``flat_t``, ``index``: the network (:func:`pack_transposed`; ``index[:4]`` the first columns of
+    the q, qd, qdd and subject blocks of its input row, :attr:`exo_pin.features.Layout.offsets`);
+    ``K``: (2, n), Kp and Kd; ``buf``: rows ff, fb, tau, the input row (its subject block already
+    written), then three rows of scratch. Fills ff, fb and tau = ff + fb.
 
     Returns False, computing nothing, when a vector is not a contiguous vector of the joints'
     number (the entry point the tick calls does not check).
-
-    ``offsets`` are the first columns of the q, qd, qdd and subject blocks of the network's
-    input row (:attr:`exo_pin.features.Layout.offsets`); this kernel does not know the layout.
     """
-    n = kp.shape[0]
+    n = K.shape[1]
     for a in (q_d, qd_d, qdd_d, q, v):
         if a.shape[0] != n or a.strides[0] != 8:  # not a contiguous vector of n: the caller converts it
             return False
+    x = buf[3]
     for j in range(n):
-        x[offsets[0] + j] = q_d[j]
-        x[offsets[1] + j] = qd_d[j]
-        x[offsets[2] + j] = qdd_d[j]
-    for j in range(subject.shape[0]):
-        x[offsets[3] + j] = subject[j]
-    mlp_forward(flat, shapes, x, work, ff)
+        x[index[0] + j] = q_d[j]
+        x[index[1] + j] = qd_d[j]
+        x[index[2] + j] = qdd_d[j]
+    ff = buf[0]
+    _forward_t(flat_t, index, x, buf[4:], ff)
+    kp = K[0]
+    kv = K[1]
+    fb = buf[1]
+    tau = buf[2]
     for j in range(n):
         fb[j] = kp[j] * (q_d[j] - q[j]) + kv[j] * (qd_d[j] - v[j])
         tau[j] = ff[j] + fb[j]
     return True
 
 
+def pack_transposed(W: list[NDArray], b: list[NDArray]) -> NDArray[np.float64]:
+    """:func:`pack` with each layer's weights transposed (W1^T row-major, b1, W2^T, b2, ...), the
+    layout of :func:`forward_t` and :func:`hybrid_tick`.
+
+    Parameters
+    ----------
+    W, b : list of ndarray
+        Per layer, the weights (out, in) and the biases (out,).
+
+    Returns
+    -------
+    ndarray of float64
+    """
+    return np.concatenate([np.concatenate([np.asarray(w).T.ravel(), np.ravel(bb)]) for w, bb in zip(W, b)]).astype(np.float64)
+
+
 class FusedMLP:
-    """Single-sample inference through :func:`mlp_forward` (same numbers as the torch module to 1e-6).
+    """Single-sample inference through :func:`forward_t` (same numbers as the torch module to 1e-6,
+    the same bits as :func:`mlp_forward`).
 
     ``f(x)`` writes into and returns an internal buffer; ``f(x, out)`` writes into ``out``.
     With the input layout's block ``offsets`` (:attr:`exo_pin.features.Layout.offsets`),
-    :meth:`hybrid` is the hybrid controller's whole tick, :func:`hybrid_tick`
+    :meth:`bind` gives the hybrid controller's whole tick, :func:`hybrid_tick`
     (:class:`exo_pin.networks.base.TickKernel`).
 
     Parameters
@@ -115,37 +179,45 @@ class FusedMLP:
         The layers' weights (out x in) and biases, scalers folded in
         (:func:`exo_pin.networks.mlp.folded_layers`).
     offsets : array of int, optional
-        First columns of the q, qd, qdd and subject blocks of the input row; needed by :meth:`hybrid`.
+        First columns of the q, qd, qdd and subject blocks of the input row; needed by :meth:`bind`.
     """
 
     def __init__(self, W: list[NDArray], b: list[NDArray], offsets: NDArray | None = None) -> None:
         self.flat, self.shapes = pack(W, b)
-        self.work = np.zeros((2, int(self.shapes[:, 0].max())))
+        self.flat_t = pack_transposed(W, b)
+        self.width = int(self.shapes[:, 0].max())
+        self.work = np.zeros((3, self.width))
         self.out = np.empty(int(self.shapes[-1, 0]))
         self.n_inputs = int(self.shapes[0, 1])
         self.offsets = offsets
-        self._tick = None  # hybrid_tick's entry point, made on the first tick (numba_cache.entry_point)
+        head = np.zeros(4) if offsets is None else np.asarray(offsets)
+        self.index = np.concatenate([head, self.shapes.ravel()]).astype(np.int64)
 
     def __call__(self, x: NDArray[np.float64], out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
-        return mlp_forward(self.flat, self.shapes, x, self.work, self.out if out is None else out)
+        return forward_t(self.flat_t, self.index, x, self.work, self.out if out is None else out)
 
-    def hybrid(self, q_d: NDArray, qd_d: NDArray, qdd_d: NDArray, subject: NDArray, q: NDArray, v: NDArray,
-               kp: NDArray, kv: NDArray, x: NDArray, ff: NDArray, fb: NDArray, tau: NDArray) -> bool:
-        """One hybrid tick, network and PD in one compiled call (:func:`hybrid_tick`); fills x, ff, fb, tau.
-
-        Returns False, computing nothing, for arrays the kernel does not read as they are (another
-        dtype, not contiguous, another size): convert them and call again.
+    def bind(self, subject: NDArray, kp: NDArray, kv: NDArray) -> HybridTick:
+        """The hybrid's tick for one subject and one set of gains (copied), one compiled call
+        (:func:`hybrid_tick`; :meth:`exo_pin.networks.base.TickKernel.bind`); needs the constructor's ``offsets``.
 
         Parameters
         ----------
-        q_d, qd_d, qdd_d, subject, q, v, kp, kv, x, ff, fb, tau : ndarray
-            As :meth:`exo_pin.networks.base.TickKernel.hybrid`; needs the constructor's ``offsets``.
+        subject : ndarray, shape (2,)
+            ``[height_m, mass_kg]``.
+        kp, kv : ndarray, shape (nv,)
+            The PD's gains, N m/rad and N m s/rad.
+
+        Returns
+        -------
+        HybridTick
         """
-        if self._tick is None:
-            self._tick = entry_point(hybrid_tick, self.flat, self.shapes, self.offsets, q_d, qd_d, qdd_d, subject, q, v,
-                                     kp, kv, x, self.work, ff, fb, tau)
-        try:
-            return self._tick(self.flat, self.shapes, self.offsets, q_d, qd_d, qdd_d, subject, q, v, kp, kv, x,
-                              self.work, ff, fb, tau)
-        except TypeError:  # another dtype, or not an array
-            return False
+        if self.offsets is None:
+            raise ValueError("FusedMLP.bind: made without the input layout's offsets")
+        n = int(self.shapes[-1, 0])
+        K = np.array([np.broadcast_to(kp, (n,)), np.broadcast_to(kv, (n,))], dtype=np.float64)
+        buf = np.zeros((7, max(self.width, self.n_inputs, n)))
+        subject = np.asarray(subject, dtype=np.float64)
+        buf[3, self.offsets[3]:self.offsets[3] + subject.size] = subject
+        z = np.zeros(n)
+        fn = entry_point(hybrid_tick, self.flat_t, self.index, K, buf, z, z, z, z, z, contiguous=(0, 1, 2, 3))
+        return HybridTick(partial(fn, self.flat_t, self.index, K, buf), buf[:3, :n])

@@ -60,7 +60,7 @@ def test_fused_is_a_tick_kernel_with_the_models_numbers(cls):
     torch.manual_seed(1)
     net = cls.create(7, (6,)).double()
     kernel: TickKernel = net.fused()
-    assert callable(kernel) and callable(kernel.hybrid)
+    assert callable(kernel) and callable(kernel.bind)
     x = np.random.default_rng(2).normal(size=23) * 0.5
     out = np.empty(7)
     assert kernel(x, out) is out

@@ -90,18 +90,20 @@ def test_the_fused_hybrid_tick_is_the_kernel_plus_pd(net, rng):
     subject = np.array([1.7, 90.0])
     q, v = q_d + rng.normal(0, 0.01, 7), qd_d + rng.normal(0, 0.1, 7)
     kp, kv = np.full(7, 3000.0), np.linspace(50.0, 250.0, 7)
-    x, ff, fb, tau = np.empty(23), np.empty(7), np.empty(7), np.empty(7)
-    assert fused.hybrid(q_d, qd_d, qdd_d, subject, q, v, kp, kv, x, ff, fb, tau) is True
-    np.testing.assert_array_equal(x, np.concatenate([q_d, qd_d, qdd_d, subject]))
+    tick, (ff, fb, tau) = fused.bind(subject, kp, kv)
+    assert tick(q_d, qd_d, qdd_d, q, v) is True
+    x = np.concatenate([q_d, qd_d, qdd_d, subject])
     np.testing.assert_allclose(ff, net.predict(x), rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(ff, fused(x))
     np.testing.assert_allclose(fb, kp * (q_d - q) + kv * (qd_d - v), rtol=1e-15)
     np.testing.assert_array_equal(tau, ff + fb)
     # vectors it does not read as they are: nothing computed, False (the controller converts them)
     before = tau.copy()
     strided = np.stack([q, q], axis=1)[:, 0]
-    assert fused.hybrid(q_d, qd_d, qdd_d, subject, strided, v, kp, kv, x, ff, fb, tau) is False
-    assert fused.hybrid(q_d, qd_d, qdd_d, subject, q, v[:6], kp, kv, x, ff, fb, tau) is False
-    assert fused.hybrid(q_d.astype(np.float32), qd_d, qdd_d, subject, q, v, kp, kv, x, ff, fb, tau) is False
+    assert tick(q_d, qd_d, qdd_d, strided, v) is False
+    assert tick(q_d, qd_d, qdd_d, q, v[:6]) is False
+    with pytest.raises(TypeError):
+        tick(q_d.astype(np.float32), qd_d, qdd_d, q, v)
     np.testing.assert_array_equal(tau, before)
     # the kernel holds a copy of the weights: changing the module afterwards does not reach it
     before = fused(x).copy()

@@ -1,0 +1,33 @@
+"""The hybrid controller's compiled tick as a network's kernel hands it over (:meth:`exo_pin.networks.base.TickKernel.bind`).
+
+A module of its own, with no torch and no numba, so that the kernels' modules and the protocol
+can both import it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["HybridTick"]
+
+
+class HybridTick(NamedTuple):
+    """One subject's hybrid tick, its gains bound (Figs 12-13: the model's feedforward + PD).
+
+    Parameters
+    ----------
+    tick : callable
+        ``tick(q_d, qd_d, qdd_d, q, v) -> bool``: one compiled call that fills ``out``. For vectors
+        it does not read as they are it computes nothing: False for another length or a strided
+        view, ``TypeError`` for another dtype or not arrays (convert them to contiguous float64
+        vectors of nv and call again).
+    out : ndarray, shape (3, nv)
+        Rows: the model's torque (feedforward), the PD's, their sum; N m. Overwritten by each tick.
+    """
+
+    tick: Callable[[NDArray, NDArray, NDArray, NDArray, NDArray], bool]
+    out: NDArray[np.float64]
