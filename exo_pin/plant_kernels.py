@@ -5,7 +5,7 @@ one of these kernels for the rest of a step: the friction of eqs 41-43 and its s
 linearised implicit system and its solve, the state update, written straight into the run's
 record. The linear system is solved by Gaussian elimination with partial pivoting (7 x 7: no
 LAPACK call, no allocation); the numbers agree with the numpy step they replace to rounding
-(tests/test_simulate_kernels.py).
+(tests/test_plant_kernels.py).
 """
 
 from __future__ import annotations

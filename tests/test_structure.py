@@ -111,7 +111,7 @@ WINGS = [  # (rank, wing, module prefixes): a module imports its own wing or low
     (2, "networks", ("exo_pin.networks",)),
     (2, "model tools", ("exo_pin.stack", "exo_pin.stability")),
     (3, "controllers", ("exo_pin.controllers",)),
-    (4, "simulation", ("exo_pin.simulate", "exo_pin.plant", "exo_pin.results", "exo_pin.view")),
+    (4, "simulation", ("exo_pin.simulate", "exo_pin.plant", "exo_pin.plant_kernels", "exo_pin.results", "exo_pin.view")),
     (5, "dataset", ("exo_pin.dataset",)),
     (6, "training", ("exo_pin.training",)),
     (7, "studies", ("exo_pin.studies",)),

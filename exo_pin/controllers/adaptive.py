@@ -48,7 +48,7 @@ from ..friction import StribeckFriction
 from ..model import Robot
 from ..numba_cache import entry_point
 from ..paper import HYBRID_KP, HYBRID_KV
-from . import kernels
+from . import baseline_kernels as kernels
 from .base import Controller, Reference, Vector
 
 __all__ = ["Adaptive", "link_parameters", "pseudo_inertias", "physically_consistent", "parameter_distance",
@@ -368,7 +368,7 @@ class Adaptive(Controller):
 
     def compute(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
         """Y theta + J_m a_r + friction + K_D s as two RNEAs on the estimate's models around two
-        compiled calls (:func:`~exo_pin.controllers.kernels.adaptive_reference`, ``adaptive_torque``).
+        compiled calls (:func:`~exo_pin.controllers.baseline_kernels.adaptive_reference`, ``adaptive_torque``).
 
         Parameters
         ----------

@@ -25,7 +25,7 @@ from ..errors import ExoPinError
 from ..friction import StribeckFriction
 from ..model import Robot
 from ..numba_cache import entry_point
-from . import kernels
+from . import baseline_kernels as kernels
 from .base import Controller, Reference, Vector
 
 __all__ = ["LQR", "linearization"]
@@ -132,7 +132,7 @@ class LQR(Controller):
 
     def compute(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
         """G(q_d) from Pinocchio, then the feedforward's rest and the feedback in one compiled call
-        (:func:`~exo_pin.controllers.kernels.lqr_tick`).
+        (:func:`~exo_pin.controllers.baseline_kernels.lqr_tick`).
 
         Parameters
         ----------

@@ -34,7 +34,7 @@ from ..errors import ExoPinError
 from ..friction import StribeckFriction
 from ..model import Robot
 from ..numba_cache import entry_point
-from . import kernels
+from . import baseline_kernels as kernels
 from .base import Controller, Reference, Vector
 
 __all__ = ["SlidingMode"]
@@ -138,7 +138,7 @@ class SlidingMode(Controller):
 
     def compute(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
         """One ABA on the reference (the demand), the command and the friction in one compiled call
-        (:func:`~exo_pin.controllers.kernels.smc_command`), then Pinocchio's RNEA.
+        (:func:`~exo_pin.controllers.baseline_kernels.smc_command`), then Pinocchio's RNEA.
 
         Parameters
         ----------

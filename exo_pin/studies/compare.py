@@ -36,7 +36,8 @@ from ..paper import TABLES_6_7
 from ..report import markdown_table  # markdown_table re-exported: the one table builder
 from ..results import SimResult
 from ..simulate import Plant, simulate
-from ..writing import save_figure, write_text
+from ..writing import write_text
+from .figures import comparison_figures
 from .parallel import run_jobs
 from .robustness import (
     COMPARE_MODES,
@@ -213,106 +214,6 @@ def metric_table(results: dict[str, SimResult], key: str, extra: tuple[str, ...]
     return markdown_table(["controller"] + [f"joint {j}" for j in range(1, 8)] + list(extra), rows)
 
 
-def _plots(results: dict[str, dict[str, SimResult]], out: Path) -> list[str]:
-    """Figs 14-28 and the walking runs' figures; each figure is drawn as one job
-    (:func:`exo_pin.studies.parallel.run_jobs`: over every core, a second or so each)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    jobs: list[Callable[[], str]] = []
-    fig_numbers = {"sequential": (17, 18, 19), "simultaneous": (14, 15, 16)}
-
-    def save(fig, name):
-        fig.tight_layout()
-        save_figure(fig, out / name, dpi=110)
-        plt.close(fig)
-        return name
-
-    def joints_figure(series, ylabel, title, name, log=False, legend=None):
-        """Seven stacked joint panels; ``series`` is (label, t, values (n, 7), plot kwargs)."""
-        def draw():
-            fig, axes = plt.subplots(7, 1, figsize=(9, 12), sharex=True)
-            for j, ax in enumerate(axes):
-                for label, t, y, style in series:
-                    ax.plot(t, y[:, j], label=label, **style)
-                ax.set_ylabel(ylabel.format(j + 1))
-                if log:
-                    ax.set_yscale("log")
-            if legend:
-                axes[0].legend(loc="upper right", **legend)
-            axes[-1].set_xlabel("t (s)")
-            fig.suptitle(title)
-            return save(fig, name)
-
-        jobs.append(draw)
-
-    def numbered(num, title, stem):
-        """A figure's title and file name, with the paper's figure number where it has one."""
-        return (f"Fig {num}: " if num else "") + title, f"fig{num}_{stem}.png" if num else f"{stem}.png"
-
-    ref_style = {"color": "k", "linestyle": "--"}
-    for mode, by_ctl in results.items():
-        ft, fe, fs = fig_numbers.get(mode, (None, None, None))  # walking: the same figures, no paper numbers
-        if "hybrid" in by_ctl:
-            r = by_ctl["hybrid"]
-            joints_figure([("reference", r.t, np.degrees(r.q_ref), {**ref_style, "lw": 1.2}),
-                           ("actual", r.t, np.degrees(r.q), {"lw": 0.9})], "q{} (deg)",
-                          *numbered(ft, f"hybrid, {mode} movement, reference and actual", f"hybrid_tracking_{mode}"),
-                          legend={"fontsize": 8})
-            joints_figure([(None, r.t, np.degrees(r.error), {"lw": 0.9})], "e{} (deg)",
-                          *numbered(fe, f"hybrid, {mode} movement, tracking error", f"hybrid_error_{mode}"))
-            if r.tau_ff is not None:
-                joints_figure([("network (feedforward)", r.t, r.tau_ff, {"lw": 0.9}),
-                               ("PD (feedback)", r.t, r.tau_fb, {"lw": 0.9})], "tau{} (N m)",
-                              *numbered(fs, f"hybrid, {mode} movement, torque split", f"hybrid_torque_split_{mode}"),
-                              legend={"fontsize": 8})
-        # Fig 22: every controller's tracking; and every controller's error on one page.
-        # The reference from the longest run (a diverged run stops early).
-        r = max(by_ctl.values(), key=lambda x: x.t.size)
-        many = {"fontsize": 7, "ncol": 3}
-        joints_figure([(n, x.t, np.degrees(x.q), {"lw": 0.8}) for n, x in by_ctl.items()]
-                      + [("reference", r.t, np.degrees(r.q_ref), {**ref_style, "lw": 1.0})],
-                      "q{} (deg)", *numbered(22 if ft else None, f"tracking, every controller, {mode} movement",
-                                        f"tracking_{mode}"), legend=many)
-        joints_figure([(n, x.t, np.degrees(np.abs(x.error)) + 1e-7, {"lw": 0.8}) for n, x in by_ctl.items()],
-                      "|e{}| (deg)", f"|error| of every controller, {mode} movement", f"errors_all_{mode}.png",
-                      log=True, legend=many)
-        _velocity_figure(joints_figure, by_ctl.get("hybrid", r), mode)
-    # Figs 23-28: each controller's torques, one column per movement (sequential, simultaneous, walking).
-    names = list(next(iter(results.values())))
-    fig_of = {"hybrid": 23, "ctc": 24, "mrctc": 25, "smc": 26, "adaptive": 27, "lqr": 28}
-    def torques_figure(name):
-        def draw():
-            fig, axes = plt.subplots(7, len(results), figsize=(5 * len(results), 12), sharex="col", squeeze=False)
-            for c, (mode, by_ctl) in enumerate(results.items()):
-                r = by_ctl[name]
-                for j in range(7):
-                    axes[j, c].plot(r.t, r.tau[:, j], lw=0.8)
-                    axes[j, c].set_ylabel(f"tau{j + 1} (N m)")
-                axes[0, c].set_title(mode)
-                axes[-1, c].set_xlabel("t (s)")
-            title, file_name = numbered(fig_of.get(name), f"joint torques, {name}", f"torques_{name}")
-            fig.suptitle(title)
-            return save(fig, file_name)
-
-        jobs.append(draw)
-
-    for name in names:
-        torques_figure(name)
-    return run_jobs(jobs)
-
-
-def _velocity_figure(joints_figure, r: SimResult, mode: str) -> None:
-    """The digital loop's true and estimated joint velocities of one run (none without an estimate)."""
-    if r.v_est is not None:
-        joints_figure([("true", r.t, r.v, {"color": "k", "lw": 1.0}),
-                       ("estimated (encoder, filtered difference)", r.t, r.v_est, {"lw": 0.7})],
-                      "qd{} (rad/s)", f"{r.controller}, {mode} movement: true and estimated joint velocity",
-                      f"velocity_estimate_{mode}.png", legend={"fontsize": 8})
-
-
 def write_report(results: dict[str, dict[str, SimResult]], output: str | Path, robustness=None,
                  settings: dict | None = None, stability: dict | None = None, plots: bool = True) -> Path:
     """Write ``report.md``, ``results.json``, the figures (Figs 14-28) and each run's folder.
@@ -372,7 +273,7 @@ def write_report(results: dict[str, dict[str, SimResult]], output: str | Path, r
         summary["stability"] = stability
         lines += stability_section(stability)
     if plots:
-        figs = _plots(results, out)
+        figs = comparison_figures(results, out)
         summary["figures"] = figs
         lines += ["## Figures", ""] + [f"![{f}]({f})" for f in figs] + [""]
     write_text(out / "results.json", json.dumps(summary, indent=1, default=_json_default))
