@@ -23,6 +23,8 @@ from numpy.typing import NDArray
 
 from .errors import ExoPinError
 from .friction import _SQRT_2E, StribeckFriction
+from .stack_kernels import command as _command
+from .stack_kernels import integrate as _integrate
 
 if TYPE_CHECKING:  # annotations only
     from .model import Robot
@@ -380,12 +382,9 @@ class _Block:
             return out
 
         self.q, self.v, self.max_err = gather(lambda j: j.q), gather(lambda j: j.v), gather(lambda j: j.max_err)
-        if len({j.h for j in running}) == 1:
-            self.h = running[0].h
-            self.half_h2 = 0.5 * self.h * self.h
-        else:  # per coordinate: the same products as with the scalar
-            self.h = gather(lambda j: np.full(j.size, j.h))
-            self.half_h2 = gather(lambda j: np.full(j.size, 0.5 * j.h * j.h))
+        # per coordinate (the same products as with one scalar step)
+        self.h = gather(lambda j: np.full(j.size, j.h))
+        self.half_h2 = gather(lambda j: np.full(j.size, 0.5 * j.h * j.h))
         if friction:  # StribeckFriction.torque's constants, element by element as it forms them
             bv, tb, tc, self.visc = (gather(lambda j, key=key: getattr(j.stack.friction, key)) for key in
                                      ("breakaway_velocity", "breakaway_torque", "coulomb_torque", "viscous"))
@@ -397,7 +396,7 @@ class _Block:
                 for out, ref in zip(self.refs, (j.traj.q, j.traj.qd, j.traj.qdd)):
                     out[:, sl].reshape(L, part.stop - part.first, -1)[:] = ref[j.k:j.k + L, None, :]
         self.log = np.empty((L, N), dtype=running[0].tau.dtype)
-        self.err, self.a_cmd, self.tau, self.drive, self.acc, self.f, self.t1, self.t2 = (np.empty(N) for _ in range(8))
+        self.a_cmd, self.tau, self.drive, self.acc, self.f, self.t1, self.t2 = (np.empty(N) for _ in range(7))
         drive = self.drive if friction else self.tau
         cols = lambda x, sl, m: x[sl].reshape(m, -1).T  # noqa: E731 - a part's span as (coordinates, jobs)
         self.rnea = [(stack.pool(p), *(cols(x, sl, len(jobs)) for x in (self.q, self.v, self.a_cmd, self.tau)))
@@ -434,16 +433,8 @@ class _Block:
 
     def step(self, i: int, limit: float) -> None:
         """Step ``i``: ctc_batch's operations, in its order, on every running robot at once."""
-        q, v, err, a_cmd, tau, f, t1, t2 = self.q, self.v, self.err, self.a_cmd, self.tau, self.f, self.t1, self.t2
-        qr, vr, ar = (r[i] for r in self.refs)
-        np.subtract(qr, q, out=err)
-        np.abs(err, out=t1)
-        np.maximum(self.max_err, t1, out=self.max_err)
-        np.subtract(vr, v, out=a_cmd)
-        a_cmd *= self.kv
-        a_cmd += ar
-        np.multiply(err, self.kp, out=t1)
-        a_cmd += t1
+        q, v, a_cmd, tau, f, t1, t2 = self.q, self.v, self.a_cmd, self.tau, self.f, self.t1, self.t2
+        _command(self.refs[0][i], self.refs[1][i], self.refs[2][i], q, v, self.kp, self.kv, self.max_err, a_cmd)
         if self.friction:  # StribeckFriction.torque(v), the same operations in the same order
             np.divide(v, self.sv, out=t1)
             np.negative(t1, out=f)
@@ -470,9 +461,4 @@ class _Block:
         for model, data, qs, vs, drs, accs, j in self.aba:
             if j.k + i < j.n - 1:
                 accs[:] = pin.aba(model, data, qs, vs, drs)
-        np.multiply(v, self.h, out=t1)
-        t1 += q
-        np.multiply(self.acc, self.half_h2, out=t2)
-        np.add(t1, t2, out=q)
-        np.multiply(self.acc, self.h, out=t2)
-        v += t2
+        _integrate(q, v, self.acc, self.h, self.half_h2)

@@ -109,7 +109,7 @@ WINGS = [  # (rank, wing, module prefixes): a module imports its own wing or low
                   "exo_pin.actuators", "exo_pin.mjcf")),
     (1, "motion", ("exo_pin.motion",)),
     (2, "networks", ("exo_pin.networks",)),
-    (2, "model tools", ("exo_pin.stack", "exo_pin.stability")),
+    (2, "model tools", ("exo_pin.stack", "exo_pin.stack_kernels", "exo_pin.stability")),
     (3, "controllers", ("exo_pin.controllers",)),
     (4, "simulation", ("exo_pin.simulate", "exo_pin.plant", "exo_pin.plant_kernels", "exo_pin.results", "exo_pin.view")),
     (5, "dataset", ("exo_pin.dataset",)),
