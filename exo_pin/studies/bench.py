@@ -479,4 +479,9 @@ def format_bench(res: dict) -> str:
     th = res["throughput"]
     lines += [f"Throughput: data generation {th['generate_samples_per_s']:,.0f} samples/s (batched CTC, one process); "
               f"Adam {th['adam_samples_per_s']:,.0f} samples/s; LM {th['lm_rows_per_s_per_epoch']:,.0f} rows/s per epoch.", ""]
+    if "datagen_over_floor" in th:
+        lines += [f"Data generation (`generate`, {th['datagen_workers']} workers, {th['datagen_rows']:,} rows): "
+                  f"{th['datagen_samples_per_s']:,.0f} samples/s, {th['datagen_over_floor']:.2f} of its floor "
+                  f"({th['floor_samples_per_s']:,.0f} samples/s: one rneaInParallel and one abaInParallel a sample, "
+                  "the same cores).", ""]
     return "\n".join(lines)
