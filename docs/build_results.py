@@ -743,8 +743,9 @@ TICK_LIMITS = {"ctc_tick": 2.0, "hybrid_tick": 2.0, "hybrid_lagrangian_tick": 10
 """Issue 25's bounds on a controller's tick, in RNEAs of the same run; every other controller's: 4."""
 
 
-def tick_claim(res: dict) -> tuple[str, str]:
-    """The paper's timing question answered from one bench run: (the results page's text, the README's line)."""
+def tick_claim(res: dict, grid: tuple[float, int] | None = None) -> tuple[str, str]:
+    """The paper's timing question answered from one bench run: (the results page's text, the README's line).
+    ``grid``: the wall time (s) and rows of ``generate --grid paper`` run beside it."""
     from exo_pin.report import markdown_table
 
     t, ra = res["per_tick_us"], res["ratios"]
@@ -759,6 +760,12 @@ def tick_claim(res: dict) -> tuple[str, str]:
            f"{th['datagen_over_floor']:.2f} of its floor ({th['floor_samples_per_s']:,.0f} samples/s: one "
            "`rneaInParallel` and one `abaInParallel` a sample on the same cores), in the same run.\n"
            if "datagen_over_floor" in th else "")
+    if grid and "floor_samples_per_s" in th:
+        secs, rows = grid
+        gen += (f"- The whole grid of Table 2, `exo-pin generate --grid paper`: {secs:.0f} s for {rows:,} rows "
+                f"({rows / secs:,.0f} samples/s, {rows / secs / th['floor_samples_per_s']:.2f} of the floor above; "
+                "writing its 2.4 GB store included).\n")
+    model_based = [k for k in ticks if not k.startswith("hybrid")]
     text = (
         "Every controller's tick, compiled (its arithmetic in one numba call, the dynamics in Pinocchio's C++), "
         "against `pin.rnea` in the same process:\n\n"
@@ -779,10 +786,12 @@ def tick_claim(res: dict) -> tuple[str, str]:
         "Carlo studies, not one robot's control loop, which needs one sample per tick.\n" + gen)
     line = (f"- `exo-pin bench`: per tick, the hybrid with the paper network costs {ra['hybrid_tick_over_rnea']:.2f} "
             f"RNEAs and CTC {ra['ctc_tick_over_rnea']:.2f} (the hybrid {t['ctc_tick'] / t['hybrid_tick']:.2f} times "
-            f"cheaper); the default Lagrangian hybrid {ra['hybrid_lagrangian_tick_over_rnea']:.1f}; every controller "
-            f"within {max(ra[f'{k}_over_rnea'] for k in ticks):.1f} RNEAs. Batched, the network wins per sample from "
+            f"cheaper); the default Lagrangian hybrid {ra['hybrid_lagrangian_tick_over_rnea']:.1f}, the wide network's "
+            f"{ra['hybrid_wide_tick_over_rnea']:.1f}; every model-based controller within "
+            f"{max(ra[f'{k}_over_rnea'] for k in model_based):.1f} RNEAs. Batched, the network wins per sample from "
             f"B = {min(crossover) if crossover else 'never'} (at B = {big}, {ra['rnea_in_parallel_over_best_network'][big]:.1f} "
-            "times)." + (f" Data generation runs at {th['datagen_over_floor']:.2f} of its floor." if gen else ""))
+            "times)." + (f" Data generation runs at {th['datagen_over_floor']:.2f} of its floor" if gen else "")
+            + (f" (the paper grid, {grid[1]:,} rows, in {grid[0]:.0f} s)." if gen and grid else "." if gen else ""))
     return text, line
 
 
@@ -790,8 +799,15 @@ def section_bench(r: Runner) -> tuple[str, str]:
     r.exo("bench --output bench", creates="bench")
     md = (r.work / "bench" / "bench.md").read_text()
     res = json.loads((r.work / "bench" / "bench.json").read_text())
-    text, line = tick_claim(res)
-    return "## Benchmarks\n\n" + fence("exo-pin bench --output bench") + "\n" + md.strip() + "\n\n" + text, line
+    cmd = "generate --grid paper --output paper.zarr"  # the Training set's store, its time (with --reuse, its log's)
+    if "exo-pin " + cmd not in r.seconds:  # not yet run by this build
+        r.exo(cmd, creates="paper.zarr")
+    import zarr
+
+    rows = dict(zarr.open_group(str(r.work / "paper.zarr"), mode="r").attrs)["summary"]["rows"]
+    text, line = tick_claim(res, (r.seconds["exo-pin " + cmd], rows))
+    return ("## Benchmarks\n\n" + fence("exo-pin bench --output bench", "exo-pin " + cmd) + "\n" + md.strip() + "\n\n"
+            + text, line)
 
 
 def write_readme_summary(r: Runner, comparison: dict, scores: dict, walk: list[dict], base: dict) -> None:
