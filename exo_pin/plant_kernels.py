@@ -21,7 +21,7 @@ from numba import njit  # noqa: E402
 __all__ = ["implicit_step", "explicit_step", "zoh_substep", "state_error"]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)  # allocates nothing: no reference counting
 def _solve_into(A, b, x):  # pragma: no cover - compiled
     """x = A^-1 b by Gaussian elimination with partial pivoting; A and b are overwritten."""
     n = b.shape[0]
@@ -49,7 +49,7 @@ def _solve_into(A, b, x):  # pragma: no cover - compiled
         x[r] = acc / A[r, r]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)  # allocates nothing: no reference counting
 def implicit_step(M, nle, tau1, kq, kv, q, v, vm, h, fric, work, q_out, v_out):  # pragma: no cover - compiled
     """The ``implicit`` scheme's step (Newmark gamma = 1, beta = 1/2, linearised in the feedback):
     ``(M - h K_v - h^2/2 K_q + h F'(v_m)) dv = h (tau_1 - nle + h K_q v - f(v))``,
@@ -80,7 +80,7 @@ def implicit_step(M, nle, tau1, kq, kv, q, v, vm, h, fric, work, q_out, v_out): 
         v_out[i] = v[i] + d
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)  # allocates nothing: no reference counting
 def explicit_step(a, q, v, h, q_out, v_out):  # pragma: no cover - compiled
     """The ``explicit`` scheme's update from ABA's acceleration: q += h v + h^2 a / 2, v += h a."""
     for i in range(q.shape[0]):
@@ -88,14 +88,14 @@ def explicit_step(a, q, v, h, q_out, v_out):  # pragma: no cover - compiled
         v_out[i] = v[i] + h * a[i]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)  # allocates nothing: no reference counting
 def friction_drive(tau, v, fric, out):  # pragma: no cover - compiled
     """out = tau - f(v): the torque that moves the links (eq 40)."""
     for i in range(tau.shape[0]):
         out[i] = tau[i] - (_friction(fric, i, v[i]) if fric.shape[1] else 0.0)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)  # allocates nothing: no reference counting
 def zoh_substep(M, nle, tau, q, v, hs, fric, work):  # pragma: no cover - compiled
     """One of the ``zoh`` scheme's substeps, in place: semi-implicit Euler, implicit in friction,
     ``(M + hs F'(v)) dv/dt = tau - nle - f(v)``, v += hs dv/dt, q += hs v."""
@@ -117,7 +117,7 @@ def zoh_substep(M, nle, tau, q, v, hs, fric, work):  # pragma: no cover - compil
         q[i] = q[i] + hs * v[i]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)  # allocates nothing: no reference counting
 def state_error(q, v, q_ref):  # pragma: no cover - compiled
     """max |q_ref - q| over the joints, or -1.0 where the state is not finite (the loop's divergence check)."""
     err = 0.0

@@ -18,7 +18,7 @@ from numba import njit  # noqa: E402
 __all__ = ["command", "integrate"]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)  # allocates nothing: no reference counting
 def command(qr, vr, ar, q, v, kp, kv, max_err, a_cmd):  # pragma: no cover - compiled
     """a_cmd = qdd_d + kv (qd_d - qd) + kp (q_d - q) (eq 44, summed as the numpy code sums it) and
     max_err = np.maximum(max_err, |q_d - q|) (NaN wins, as in numpy)."""
@@ -30,7 +30,7 @@ def command(qr, vr, ar, q, v, kp, kv, max_err, a_cmd):  # pragma: no cover - com
         a_cmd[i] = ((vr[i] - v[i]) * kv + ar[i]) + e * kp
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)  # allocates nothing: no reference counting
 def integrate(q, v, acc, h, half_h2):  # pragma: no cover - compiled
     """q += h v + h^2 a / 2 (as (v h + q) + a h^2 / 2), v += h a; ``h`` and ``half_h2`` per coordinate."""
     for i in range(q.shape[0]):

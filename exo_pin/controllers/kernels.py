@@ -6,7 +6,9 @@ no numpy temporaries in between. Each kernel writes into buffers the controller 
 same order of operations as the numpy code it replaces (:class:`exo_pin.friction.StribeckFriction`),
 so the torques agree to rounding (tests/controllers/test_kernels.py).
 
-``fric`` is always the (4, n) array of :attr:`exo_pin.friction.StribeckFriction.packed`: T_brk,
+The kernels that allocate nothing are compiled without numba's reference-counted runtime
+(``_nrt=False``): an array argument is then read without registering it there, about 0.06 us an
+array a call. ``fric`` is always the (4, n) array of :attr:`exo_pin.friction.StribeckFriction.packed`: T_brk,
 T_C, f, omega_brk per joint.
 """
 
@@ -85,7 +87,7 @@ def state_ok(q, v, rq, rqd, rqdd, n):  # pragma: no cover - compiled
     return vector_ok(q, n) and vector_ok(v, n) and vector_ok(rq, n) and vector_ok(rqd, n) and vector_ok(rqdd, n)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def ctc_command(q, v, rq, rqd, rqdd, P, af):  # pragma: no cover - compiled
     """Eq (44)'s bracket into ``af[0]`` (qdd_d + Kv (qd_d - qd) + Kp (q_d - q)) and, where ``P``
     has friction rows, the friction at the measured velocity into ``af[1]``.
@@ -106,7 +108,7 @@ def ctc_command(q, v, rq, rqd, rqdd, P, af):  # pragma: no cover - compiled
     return True
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def mr_command(q, v, rq, rqd, rqdd, em, started, w, P, af):  # pragma: no cover - compiled
     """Model-reference CTC's bracket: eq (44) on the reference model's output, as :func:`ctc_command`.
 
@@ -137,7 +139,7 @@ def mr_command(q, v, rq, rqd, rqdd, em, started, w, P, af):  # pragma: no cover 
     return True
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def propagate_2x2(phi, x):  # pragma: no cover - compiled
     """x <- phi x per column: (x0, x1) = (phi00 x0 + phi01 x1, phi10 x0 + phi11 x1), in place."""
     for i in range(x.shape[1]):
@@ -147,7 +149,7 @@ def propagate_2x2(phi, x):  # pragma: no cover - compiled
         x[1, i] = phi[1, 0] * a + phi[1, 1] * b
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def ctc_jacobian(M, kp, kv, fric, v, out):  # pragma: no cover - compiled
     """(d tau/dq, d tau/dv) of eq (44) with friction into ``out`` (2, n, n): -M Kp, -M Kv + F'(v).
 
@@ -168,7 +170,7 @@ def ctc_jacobian(M, kp, kv, fric, v, out):  # pragma: no cover - compiled
     return True
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def pd_tick(q, v, rq, rqd, rqdd, kp, kv, ff, out):  # pragma: no cover - compiled
     """The PD of Figs 12-13 on a feedforward: out rows ff, fb = Kp (q_d - q) + Kv (qd_d - qd), tau = ff + fb.
 

@@ -217,7 +217,7 @@ def lagrangian_forward(params, index, x, work, out):  # pragma: no cover - compi
     return out
 
 
-@njit(cache=True, nogil=True, fastmath=False)
+@njit(cache=True, nogil=True, fastmath=False, _nrt=False)  # allocates nothing: no reference counting of its arrays
 def hybrid_tick(params, index, K, work, buf, q_d, qd_d, qdd_d, q, v):  # pragma: no cover - compiled
     """The hybrid controller's torque in one call: :func:`lagrangian_forward` on the input row, then
     the PD (``params``, ``index``, ``work`` as :func:`lagrangian_forward`; ``K``: (2, n), Kp and Kd;

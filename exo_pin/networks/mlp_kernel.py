@@ -115,7 +115,7 @@ def forward_t(flat_t, index, x, work, out):  # pragma: no cover - compiled
     return out
 
 
-@njit(cache=True, nogil=True, fastmath=False)
+@njit(cache=True, nogil=True, fastmath=False, _nrt=False)  # allocates nothing: no reference counting of its arrays
 def hybrid_tick(flat_t, index, K, buf, q_d, qd_d, qdd_d, q, v):  # pragma: no cover - compiled
     """The hybrid controller's torque in one call: network feedforward + PD.
 
