@@ -755,6 +755,7 @@ def tick_claim(res: dict, grid: tuple[float, int] | None = None) -> tuple[str, s
     crossover = [int(b) for b, x in ra["rnea_in_parallel_over_best_network"].items() if x > 1]
     big = max(ra["rnea_in_parallel_over_best_network"], key=lambda b: int(b))
     cheaper = "cheaper" if t["hybrid_tick"] < t["ctc_tick"] else "dearer"
+    by = max(t["ctc_tick"], t["hybrid_tick"]) / min(t["ctc_tick"], t["hybrid_tick"])
     th = res.get("throughput", {})
     gen = (f"- Data generation (`generate`, every core) ran at {th['datagen_samples_per_s']:,.0f} samples/s, "
            f"{th['datagen_over_floor']:.2f} of its floor ({th['floor_samples_per_s']:,.0f} samples/s: one "
@@ -772,7 +773,7 @@ def tick_claim(res: dict, grid: tuple[float, int] | None = None) -> tuple[str, s
         + markdown_table(["tick", "us", "RNEAs", "bound", "within"], rows) + "\n\n"
         f"- **Per tick, the paper's question.** The hybrid with the paper's network costs {ra['hybrid_tick_over_rnea']:.2f} "
         f"RNEAs, the computed torque tick {ra['ctc_tick_over_rnea']:.2f}: the hybrid is {cheaper}, "
-        f"{max(t['ctc_tick'], t['hybrid_tick']) / min(t['ctc_tick'], t['hybrid_tick']):.2f} times, against a CTC tick that now costs what its RNEA does plus the "
+        f"{by:.2f} times, against a CTC tick that now costs what its RNEA does plus the "
         "friction of eqs 41-43. The network alone (fused) costs "
         f"{ra['fast_numba_over_rnea']:.2f} RNEAs: on a CPU a 23-21-14-7-7 network is about as dear as the Newton-Euler "
         "recursion it replaces, so the paper's saving is not there to have per tick. The wide network's hybrid costs "
@@ -784,9 +785,9 @@ def tick_claim(res: dict, grid: tuple[float, int] | None = None) -> tuple[str, s
         f"B = {min(crossover) if crossover else 'never'} up; at B = {big} it is "
         f"{ra['rnea_in_parallel_over_best_network'][big]:.1f} times faster. That serves data generation and Monte "
         "Carlo studies, not one robot's control loop, which needs one sample per tick.\n" + gen)
-    by = max(t["ctc_tick"], t["hybrid_tick"]) / min(t["ctc_tick"], t["hybrid_tick"])
     line = (f"- `exo-pin bench`: per tick, the hybrid with the paper network costs {ra['hybrid_tick_over_rnea']:.2f} "
-            f"RNEAs and CTC {ra['ctc_tick_over_rnea']:.2f} (the hybrid {by:.2f} times {cheaper}); the default Lagrangian hybrid {ra['hybrid_lagrangian_tick_over_rnea']:.1f}, the wide network's "
+            f"RNEAs and CTC {ra['ctc_tick_over_rnea']:.2f} (the hybrid {by:.2f} times {cheaper}); "
+            f"the default Lagrangian hybrid {ra['hybrid_lagrangian_tick_over_rnea']:.1f}, the wide network's "
             f"{ra['hybrid_wide_tick_over_rnea']:.1f}; every model-based controller within "
             f"{max(ra[f'{k}_over_rnea'] for k in model_based):.1f} RNEAs. Batched, the network wins per sample from "
             f"B = {min(crossover) if crossover else 'never'} (at B = {big}, {ra['rnea_in_parallel_over_best_network'][big]:.1f} "
