@@ -145,6 +145,37 @@ class Controller(abc.ABC):
         return dq, dv
 
 
+F8 = np.dtype(np.float64)
+"""float64, the dtype the kernels' entry points read (numpy's own instance: ``a.dtype is F8`` for a native float64 array)."""
+
+
+def readable(q: Vector, v: Vector, ref: Reference) -> bool:
+    """Whether the kernels' entry points may be handed these arrays as they are: numpy arrays of one
+    dimension, float64.
+
+    An entry point (:func:`exo_pin.numba_cache.entry_point`) does not check what it unboxes: an
+    int64 array would be read as float64 and an array of more dimensions overrun the argument's
+    record. The kernels check lengths and strides themselves. About 0.2 us.
+
+    Parameters
+    ----------
+    q, v : array_like
+        The measured state.
+    ref : Reference
+        The desired motion.
+
+    Returns
+    -------
+    bool
+    """
+    rq, rqd, rqdd = ref
+    try:
+        return (q.ndim == v.ndim == rq.ndim == rqd.ndim == rqdd.ndim == 1
+                and q.dtype is v.dtype is rq.dtype is rqd.dtype is rqdd.dtype is F8)
+    except AttributeError:  # not arrays
+        return False
+
+
 def tick_vectors(shape: tuple[int], q: Vector, v: Vector, ref: Reference) -> tuple[Vector, Vector, Reference]:
     """The tick's arrays as the compiled kernels read them: float64 vectors of ``shape``.
 

@@ -14,18 +14,15 @@ from __future__ import annotations
 import numpy as np
 
 from ..numba_cache import numba_cache_dir
-from .base import tick_vectors
+from .base import F8, tick_vectors
 
 numba_cache_dir()  # before numba compiles anything
 from numba import njit  # noqa: E402
 
-from .kernels import _friction, _friction_slope  # noqa: E402
+from .kernels import _friction, _friction_slope, add_to  # noqa: E402
 
 __all__ = ["tick_arrays", "add_to", "smc_command", "smc_peak", "smc_jacobian", "adaptive_reference",
            "adaptive_torque", "adaptive_jacobian", "adaptive_update", "lqr_tick", "lqr_advance"]
-
-F8 = np.dtype(np.float64)
-"""float64, the dtype the entry points read (numpy's own instance: ``a.dtype is F8`` for a native float64 array)."""
 
 _tick = njit(cache=True, nogil=True, _nrt=False)
 """The decorator of the kernels below that allocate nothing: compiled without numba's reference-counted
@@ -89,14 +86,6 @@ def _held(peak, d):  # pragma: no cover - compiled
 def _clip(x, lo, hi):  # pragma: no cover - compiled
     """np.clip(x, lo, hi) (NaN stays NaN)."""
     return lo if x < lo else (hi if x > hi else x)
-
-
-@_tick
-def add_to(a, b):  # pragma: no cover - compiled
-    """a += b in place (no array returned: boxing one costs as much as the addition)."""
-    for i in range(a.shape[0]):
-        a[i] += b[i]
-    return True
 
 
 # ``K`` of the sliding mode: rows Lambda, omega, eta_0, delta (constants), a, the friction at v

@@ -25,7 +25,7 @@ from ..friction import StribeckFriction
 from ..model import Robot
 from ..numba_cache import entry_point
 from . import kernels
-from .base import Controller, Reference, Vector, tick_vectors
+from .base import Controller, Reference, Vector, readable, tick_vectors
 
 if TYPE_CHECKING:  # for annotations only: importing the controllers stays light
     from ..motion.trajectory import Trajectory
@@ -100,16 +100,14 @@ class ComputedTorque(Controller):
         self._a, self._f = self._af  # views: a_cmd, the friction at the measured velocity
         z = np.zeros(n)
         self._cmd = entry_point(kernels.ctc_command, z, z, z, z, z, self._P, self._af)
+        self._add = entry_point(kernels.add_to, z, z)
         self._jac = entry_point(kernels.ctc_jacobian, np.zeros((n, n)), self.kp, self.kv, self._fric, z,
                                 np.zeros((2, n, n)))
 
     def _bracket(self, q: Vector, v: Vector, ref: Reference) -> bool:
         """a_cmd (eq 44's bracket) into ``self._a`` and the friction at ``v`` into ``self._f``; False
         (nothing computed) for arrays the kernel does not take as they are."""
-        try:
-            return self._cmd(q, v, ref.q, ref.qd, ref.qdd, self._P, self._af)
-        except TypeError:  # another dtype, or not an array
-            return False
+        return readable(q, v, ref) and self._cmd(q, v, ref.q, ref.qd, ref.qdd, self._P, self._af)
 
     def compute(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
         """Eq (44) with friction: the bracket and the friction in one compiled call, then Pinocchio's RNEA.
@@ -135,16 +133,13 @@ class ComputedTorque(Controller):
             self._bracket(q, v, ref)
         tau = pin.rnea(self.model, self.data, q, v, self._a)  # a new array, not data.tau
         if self.friction is not None:
-            tau += self._f
+            self._add(tau, self._f)
         return tau
 
     def feedback_jacobian(self, t: float, q: Vector, v: Vector, ref: Reference) -> tuple[Vector, Vector]:
         out = np.empty((2, *self._shape, *self._shape))
-        try:
-            ok = self._jac(pin.crba(self.model, self.data, q), self.kp, self.kv, self._fric, v, out)
-        except TypeError:  # another dtype, or not an array
-            ok = False
-        if not ok:
+        if not (readable(q, v, ref) and self._jac(pin.crba(self.model, self.data, q), self.kp, self.kv, self._fric, v,
+                                                  out)):
             q, v, ref = tick_vectors(self._shape, q, v, ref)
             self._jac(pin.crba(self.model, self.data, q), self.kp, self.kv, self._fric, v, out)
         return out[0], out[1]
@@ -230,10 +225,8 @@ class ModelReferenceCTC(ComputedTorque):
         return super().command(q, v, self.model_reference(q, v, ref))
 
     def _bracket(self, q: Vector, v: Vector, ref: Reference) -> bool:
-        try:
-            return self._mr_cmd(q, v, ref.q, ref.qd, ref.qdd, self._em, self._started, self.w, self._P, self._af)
-        except TypeError:
-            return False
+        return readable(q, v, ref) and self._mr_cmd(q, v, ref.q, ref.qd, ref.qdd, self._em, self._started, self.w, self._P,
+                                                    self._af)
 
     def advance(self, dt: float, t: float, q: Vector, v: Vector, ref: Reference) -> None:
         if not self._started[0]:

@@ -21,7 +21,7 @@ from ..numba_cache import numba_cache_dir
 numba_cache_dir()  # before numba compiles anything
 from numba import njit  # noqa: E402
 
-__all__ = ["friction_into", "friction_slope_into", "ctc_command", "mr_command", "propagate_2x2", "ctc_jacobian",
+__all__ = ["friction_into", "friction_slope_into", "add_to", "ctc_command", "mr_command", "propagate_2x2", "ctc_jacobian",
            "pd_tick"]
 
 _SQRT_2E = math.sqrt(2.0 * math.e)
@@ -85,6 +85,14 @@ def vector_ok(a, n):  # pragma: no cover - compiled
 def state_ok(q, v, rq, rqd, rqdd, n):  # pragma: no cover - compiled
     """The five vectors of a tick (measured state, reference) are contiguous vectors of n."""
     return vector_ok(q, n) and vector_ok(v, n) and vector_ok(rq, n) and vector_ok(rqd, n) and vector_ok(rqdd, n)
+
+
+@njit(cache=True, nogil=True, _nrt=False)
+def add_to(a, b):  # pragma: no cover - compiled
+    """a += b in place (no array returned: boxing one costs as much as the addition)."""
+    for i in range(a.shape[0]):
+        a[i] += b[i]
+    return True
 
 
 @njit(cache=True, nogil=True, _nrt=False)

@@ -25,7 +25,7 @@ from ..model import Robot
 from ..numba_cache import entry_point
 from ..paper import HYBRID_KP, HYBRID_KV
 from . import kernels
-from .base import Controller, Reference, Vector, tick_vectors
+from .base import Controller, Reference, Vector, readable, tick_vectors
 
 __all__ = ["PD", "PDGravity", "Hybrid", "PAPER_KP", "PAPER_KV"]
 
@@ -116,11 +116,8 @@ class PD(Controller):
             The torques, N m (a new array; :attr:`last_split` holds its feedforward and feedback).
         """
         out = np.empty((3, self._shape[0]))
-        try:
-            ok = self._pd(q, v, ref.q, ref.qd, ref.qdd, self.kp, self.kv, self.feedforward(t, q, v, ref), out)
-        except TypeError:  # another dtype, or not an array
-            ok = False
-        if not ok:
+        if not (readable(q, v, ref)  # then False only for another length or a strided view
+                and self._pd(q, v, ref.q, ref.qd, ref.qdd, self.kp, self.kv, self.feedforward(t, q, v, ref), out)):
             q, v, ref = tick_vectors(self._shape, q, v, ref)
             self._pd(q, v, ref.q, ref.qd, ref.qdd, self.kp, self.kv, self.feedforward(t, q, v, ref), out)
         self.last_split = (out[0], out[1])
@@ -253,11 +250,7 @@ class Hybrid(PD):
         ndarray, shape (nv,)
             The torques, N m (a copy; ``last_split`` holds the controller's buffers, overwritten by the next tick).
         """
-        try:
-            ok = self._tick(ref.q, ref.qd, ref.qdd, q, v)
-        except TypeError:  # another dtype, or not arrays
-            ok = False
-        if not ok:  # vectors it cannot read as they are: converted, or refused with their shapes
+        if not (readable(q, v, ref) and self._tick(ref.q, ref.qd, ref.qdd, q, v)):  # converted, or refused
             q, v, ref = tick_vectors(self._shape, q, v, ref)
             self._tick(ref.q, ref.qd, ref.qdd, q, v)
         if self._drives is not None:

@@ -21,9 +21,11 @@ class HybridTick(NamedTuple):
     Parameters
     ----------
     tick : callable
-        ``tick(q_d, qd_d, qdd_d, q, v) -> bool``: one compiled call that fills ``out``. For vectors
-        it does not read as they are it computes nothing: False for another length or a strided
-        view, ``TypeError`` for another dtype or not arrays (convert them to contiguous float64
+        ``tick(q_d, qd_d, qdd_d, q, v) -> bool``: one compiled call that fills ``out``, from float64
+        vectors only: it does not check what it is handed (an int64 array is read as float64 bits,
+        an array of two dimensions overruns the record of a vector; other objects raise
+        ``TypeError``), as :func:`exo_pin.controllers.base.readable` tells. For another length or
+        a strided view it computes nothing and returns False (convert them to contiguous float64
         vectors of nv and call again).
     out : ndarray, shape (3, nv)
         Rows: the model's torque (feedforward), the PD's, their sum; N m. Overwritten by each tick.

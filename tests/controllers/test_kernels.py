@@ -12,6 +12,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+import exo_pin.networks
 from exo_pin.controllers import PD, ComputedTorque, ModelReferenceCTC, PDGravity, Reference, kernels, make_controller
 from exo_pin.dynamics import mass_matrix
 from exo_pin.errors import ExoPinError
@@ -114,6 +115,25 @@ def test_ticks_take_lists_views_and_refuse_bad_shapes(robot, name):
         ctl.compute(0.0, q[:5], v, ref)
     with pytest.raises((ExoPinError, ValueError, TypeError)):
         ctl.compute(0.0, np.tile(q, (2, 1)), v, ref)
+
+
+@pytest.mark.parametrize("name", ["ctc", "mrctc", "pd", "pd_gravity", "hybrid"])
+def test_integer_arrays_are_read_as_their_values_and_columns_refused(robot, name):
+    """An entry point does not check what it unboxes (an int64 array would be read as float64 bits, an
+    (n, 1) array overrun the record of a vector): the controllers hand it only float64 vectors, convert
+    integer ones (the float64 vectors' torques) and refuse columns with their shapes."""
+    kw = {"net": exo_pin.networks.resolve("paper")} if name == "hybrid" else {}
+    ctl = make_controller(name, robot, **kw)
+    q = np.array([0, 1, 0, -1, 0, 0, 1])
+    v = np.array([1, 0, 2, 0, -1, 0, 0])
+    ref = Reference(np.zeros(7, dtype=np.int64), np.ones(7, dtype=np.int64), np.full(7, 3, dtype=np.int64))
+    as_float = Reference(*(x.astype(float) for x in ref))
+    expected = ctl.compute(0.0, q.astype(float), v.astype(float), as_float)
+    ctl.reset()
+    assert close(ctl.compute(0.0, q, v, ref), expected)
+    ctl.reset()
+    with pytest.raises(ExoPinError, match=r"\(7, 1\)"):
+        ctl.compute(0.0, q.astype(float)[:, None], v.astype(float), as_float)
 
 
 def test_ticks_return_new_arrays(robot):
