@@ -19,8 +19,9 @@ from exo_pin.studies.bench import tick_cases
 
 ROBOTS = {"leg": lambda: exo_pin.load_subject(geometry=False),
           "panda": lambda: exo_pin.load_example_robot("panda", geometry=False)}
-CASES = ("rnea", "crba_nle", "ctc_tick", "hybrid_tick", "hybrid_wide_tick", "torch_eager", "torchscript", "onnxruntime",
-         "fast_numpy", "fast_numba")
+CASES = ("rnea", "crba_nle", "ctc_tick", "mrctc_tick", "smc_tick", "adaptive_tick", "lqr_tick", "pd_tick",
+         "pd_gravity_tick", "hybrid_tick", "hybrid_wide_tick", "hybrid_lagrangian_tick", "torch_eager", "torchscript",
+         "onnxruntime", "fast_numpy", "fast_numba")
 
 
 @pytest.fixture(scope="module", params=sorted(ROBOTS))

@@ -23,9 +23,11 @@ from .plan import PIECE_SAMPLES, Plan, Task
 
 __all__ = ["BATCH_SAMPLES", "batches", "batch_label"]
 
-BATCH_SAMPLES = 2 * PIECE_SAMPLES
-"""Control steps (robots x steps) per batch at most, unless one piece holds more: about a minute of one core
-at the lockstep's rate (140,000 steps/s for 55 legs on this project's 2-core machine)."""
+BATCH_SAMPLES = PIECE_SAMPLES
+"""Control steps (robots x steps) per batch at most, unless one piece holds more: under a minute of one
+core at the lockstep's rate (about 200,000 steps/s for 55 legs on this project's 2-core machine). Short
+pieces share a batch; twice this held the throughput within noise and nearly doubled the memory a
+worker holds (``reproduce paper``'s evaluation sets: 9.7 GiB estimated against 5.3)."""
 
 
 def batches(pieces: Sequence[Task], plan: Plan, workers: int, max_samples: int | None = None) -> list[list[Task]]:

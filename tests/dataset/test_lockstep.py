@@ -133,7 +133,9 @@ def test_batches_hold_every_piece_once_longest_first_bounded_and_shrinking():
     steps = [plan.task_samples(t) // len(t.subjects) for t in flat]
     assert steps == sorted(steps, reverse=True)  # similar lengths together
     sizes = [sum(plan.task_samples(t) for t in b) for b in out]
-    assert max(sizes) <= BATCH_SAMPLES and len(out) < len(pieces)
+    assert max(sizes) <= BATCH_SAMPLES
+    short = make_plan(GenerationConfig(modes=("simultaneous",), speeds_deg_s=tuple(range(150, 70, -10))))
+    assert len(batches(short.pieces(), short, workers=1)) < len(short.pieces())  # short pieces share a batch
     left = sum(sizes)
     for b, size in zip(out, sizes):  # each at most the work left over twice the workers, or one piece
         assert len(b) == 1 or size <= -(-left // 4)
