@@ -56,7 +56,7 @@ def tick_arrays(shape, q, v, ref):
         An array of another shape.
     """
     rq, rqd, rqdd = ref
-    try:
+    try:  # readable's check with the shapes', inlined: the hot path of every tick of these controllers
         if (q.shape == v.shape == rq.shape == rqd.shape == rqdd.shape == shape
                 and q.dtype is v.dtype is rq.dtype is rqd.dtype is rqdd.dtype is F8):
             return q, v, ref

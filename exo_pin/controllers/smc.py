@@ -35,7 +35,7 @@ from ..friction import StribeckFriction
 from ..model import Robot
 from ..numba_cache import entry_point
 from . import baseline_kernels as kernels
-from .base import Controller, Reference, Vector
+from .base import Controller, Reference, Vector, readable
 
 __all__ = ["SlidingMode"]
 
@@ -156,15 +156,9 @@ class SlidingMode(Controller):
         ndarray, shape (nv,)
             The torques, N m (a new array).
         """
-        rq, rqd, rqdd = ref
-        try:  # what the entry points may read (kernels.tick_arrays; the lengths are checked below)
-            fast = (q.ndim == v.ndim == rq.ndim == rqd.ndim == rqdd.ndim == 1
-                    and q.dtype is v.dtype is rq.dtype is rqd.dtype is rqdd.dtype is kernels.F8)
-        except AttributeError:  # not arrays
-            fast = False
-        if not fast:
+        if not readable(q, v, ref):  # what the entry points may read (the lengths are checked below)
             q, v, ref = kernels.tick_arrays(self._shape, q, v, ref)
-            rq, rqd, rqdd = ref
+        rq, rqd, rqdd = ref
         model, data = self.model, self.data
         try:
             x = pin.aba(model, data, rq, rqd, self._zero)  # a new array, not data.ddq
