@@ -13,7 +13,6 @@ it batches; :func:`ideal_torques_batch` (open-loop inverse dynamics) is model-le
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, NamedTuple
 
@@ -22,7 +21,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from .errors import ExoPinError
-from .friction import _SQRT_2E, StribeckFriction
+from .friction import StribeckFriction
 from .stack_kernels import command as _command
 from .stack_kernels import integrate as _integrate
 
@@ -145,7 +144,6 @@ class RobotStack:
                     model.gravity = big.gravity
                 self._parts.append(StackPart(model, model.createData(), a, b, slice(a * self.nv, b * self.nv)))
         return self._parts
-
 
     def pool(self, part: int) -> pin.ModelPool:
         """A one-thread ``pin.ModelPool`` of part ``part`` (:meth:`parts`), for Pinocchio's batched calls; made once."""
@@ -385,10 +383,9 @@ class _Block:
         # per coordinate (the same products as with one scalar step)
         self.h = gather(lambda j: np.full(j.size, j.h))
         self.half_h2 = gather(lambda j: np.full(j.size, 0.5 * j.h * j.h))
-        if friction:  # StribeckFriction.torque's constants, element by element as it forms them
-            bv, tb, tc, self.visc = (gather(lambda j, key=key: getattr(j.stack.friction, key)) for key in
-                                     ("breakaway_velocity", "breakaway_torque", "coulomb_torque", "viscous"))
-            self.sv, self.cv, self.amp, self.tc = math.sqrt(2.0) * bv, bv / 10.0, _SQRT_2E * (tb - tc), tc
+        if friction:  # every running robot's plant friction as one model, coordinate by coordinate
+            self.plant_friction = StribeckFriction(*(gather(lambda j, key=key: getattr(j.stack.friction, key)) for key in
+                                                     ("breakaway_torque", "coulomb_torque", "viscous", "breakaway_velocity")))
         self.L = L = min(min(j.n - j.k for j in running), max(16, min(CHECK_EVERY, _BLOCK_ELEMENTS // max(N, 1))))
         self.refs = [np.empty((L, N)) for _ in range(3)]
         for j in running:
@@ -396,7 +393,7 @@ class _Block:
                 for out, ref in zip(self.refs, (j.traj.q, j.traj.qd, j.traj.qdd)):
                     out[:, sl].reshape(L, part.stop - part.first, -1)[:] = ref[j.k:j.k + L, None, :]
         self.log = np.empty((L, N), dtype=running[0].tau.dtype)
-        self.a_cmd, self.tau, self.drive, self.acc, self.f, self.t1, self.t2 = (np.empty(N) for _ in range(7))
+        self.a_cmd, self.tau, self.drive, self.acc = (np.empty(N) for _ in range(4))
         drive = self.drive if friction else self.tau
         cols = lambda x, sl, m: x[sl].reshape(m, -1).T  # noqa: E731 - a part's span as (coordinates, jobs)
         self.rnea = [(stack.pool(p), *(cols(x, sl, len(jobs)) for x in (self.q, self.v, self.a_cmd, self.tau)))
@@ -433,21 +430,9 @@ class _Block:
 
     def step(self, i: int, limit: float) -> None:
         """Step ``i``: ctc_batch's operations, in its order, on every running robot at once."""
-        q, v, a_cmd, tau, f, t1, t2 = self.q, self.v, self.a_cmd, self.tau, self.f, self.t1, self.t2
+        q, v, a_cmd, tau = self.q, self.v, self.a_cmd, self.tau
         _command(self.refs[0][i], self.refs[1][i], self.refs[2][i], q, v, self.kp, self.kv, self.max_err, a_cmd)
-        if self.friction:  # StribeckFriction.torque(v), the same operations in the same order
-            np.divide(v, self.sv, out=t1)
-            np.negative(t1, out=f)
-            f *= t1
-            np.exp(f, out=f)
-            f *= self.amp
-            f *= t1
-            np.divide(v, self.cv, out=t2)
-            np.tanh(t2, out=t2)
-            t2 *= self.tc
-            f += t2
-            np.multiply(v, self.visc, out=t2)
-            f += t2
+        f = self.plant_friction.torque(v) if self.friction else None  # numpy's exp and tanh, as ctc_batch's
         for pool, qs, vs, acs, taus in self.rnea:  # pin.rnea's bits, a part's jobs in one call
             pin.rneaInParallel(1, pool, qs, vs, acs, taus)
         if self.compensate:
