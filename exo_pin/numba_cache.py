@@ -70,9 +70,11 @@ def entry_point(dispatcher, *example, contiguous: tuple[int, ...] = ()):
 
     numba's dispatcher resolves the argument types on every call (about 0.15 us an array here),
     as long as a 7-joint control tick's arithmetic for a kernel of ten arguments. The entry point
-    of one compiled signature skips that: it still refuses an array of another dtype
-    (``TypeError``), but reads the arrays with the layout and number of dimensions it was
-    compiled for, so a caller must pass those (the controllers check the shapes first). Arrays
+    of one compiled signature skips that, and with it the type check: it refuses what it cannot
+    unbox at all (not an array, float32: ``TypeError``), but reads an int64 array as float64 bits
+    and an array of more dimensions past the record of the one it was compiled for, so a caller
+    must pass the dtype and dimensions compiled (the controllers check them first,
+    :func:`exo_pin.controllers.base.readable`). Arrays
     are compiled with layout ``A`` (any strides), so a strided view is read correctly, except those
     at the positions ``contiguous``: a kernel's own weights and scratch, which keep their C layout
     (a loop over them vectorises only where numba knows them contiguous; about 1.8x the time otherwise).

@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..numba_cache import entry_point, numba_cache_dir
-from .tick import HybridTick
+from .tick import HybridTick, hybrid_buffers
 
 numba_cache_dir()  # before numba compiles anything
 from numba import njit  # noqa: E402
@@ -343,10 +343,7 @@ class FusedLagrangian:
         HybridTick
         """
         n = int(self.index[_N])
-        K = np.array([np.broadcast_to(kp, (n,)), np.broadcast_to(kv, (n,))], dtype=np.float64)
-        buf = np.zeros((4, max(self.n_inputs, n)))
-        subject = np.asarray(subject, dtype=np.float64)
-        buf[3, self.offsets[3]:self.offsets[3] + subject.size] = subject
+        K, buf = hybrid_buffers(n, 4, max(self.n_inputs, n), int(self.offsets[3]), subject, kp, kv)
         work = np.zeros_like(self.work)  # a tick's own scratch: two bound ticks may interleave
         z = np.zeros(n)
         fn = entry_point(hybrid_tick, self.params, self.index, K, work, buf, z, z, z, z, z, contiguous=(0, 1, 2, 3, 4))

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..numba_cache import entry_point, numba_cache_dir
-from .tick import HybridTick
+from .tick import HybridTick, hybrid_buffers
 
 numba_cache_dir()  # before the kernels below are decorated
 # numba is imported after its cache directory is set:
@@ -214,10 +214,7 @@ class FusedMLP:
         if self.offsets is None:
             raise ValueError("FusedMLP.bind: made without the input layout's offsets")
         n = int(self.shapes[-1, 0])
-        K = np.array([np.broadcast_to(kp, (n,)), np.broadcast_to(kv, (n,))], dtype=np.float64)
-        buf = np.zeros((7, max(self.width, self.n_inputs, n)))
-        subject = np.asarray(subject, dtype=np.float64)
-        buf[3, self.offsets[3]:self.offsets[3] + subject.size] = subject
+        K, buf = hybrid_buffers(n, 7, max(self.width, self.n_inputs, n), int(self.offsets[3]), subject, kp, kv)
         z = np.zeros(n)
         fn = entry_point(hybrid_tick, self.flat_t, self.index, K, buf, z, z, z, z, z, contiguous=(0, 1, 2, 3))
         return HybridTick(partial(fn, self.flat_t, self.index, K, buf), buf[:3, :n])

@@ -12,7 +12,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["HybridTick"]
+__all__ = ["HybridTick", "hybrid_buffers"]
 
 
 class HybridTick(NamedTuple):
@@ -33,3 +33,33 @@ class HybridTick(NamedTuple):
 
     tick: Callable[[NDArray, NDArray, NDArray, NDArray, NDArray], bool]
     out: NDArray[np.float64]
+
+
+def hybrid_buffers(n: int, rows: int, width: int, subject_at: int, subject: NDArray, kp: NDArray,
+                   kv: NDArray) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """What a kernel's ``bind`` hands its compiled tick: the gains, copied, and the tick's buffer.
+
+    Parameters
+    ----------
+    n : int
+        Joints.
+    rows, width : int
+        The buffer's shape: rows ff, fb, tau, the input row, then the kernel's own.
+    subject_at : int
+        The first column of the subject block in the input row.
+    subject : ndarray, shape (2,)
+        ``[height_m, mass_kg]``, written into the input row once.
+    kp, kv : float or ndarray, shape (nv,)
+        The PD's gains.
+
+    Returns
+    -------
+    K : ndarray, shape (2, n)
+        Kp and Kd.
+    buf : ndarray, shape (rows, width)
+    """
+    K = np.array([np.broadcast_to(kp, (n,)), np.broadcast_to(kv, (n,))], dtype=np.float64)
+    buf = np.zeros((rows, width))
+    subject = np.asarray(subject, dtype=np.float64)
+    buf[3, subject_at:subject_at + subject.size] = subject
+    return K, buf
