@@ -360,12 +360,6 @@ class Adaptive(Controller):
         Y += 0.25 * (Yp - Ym)
         return Y
 
-    def _terms(self, q: Vector, v: Vector, ref: Reference) -> tuple[np.ndarray, Vector, Vector]:
-        e, de = ref.q - q, ref.qd - v
-        a_r = ref.qdd + self.lam * de
-        s = de + self.lam * e
-        return self._regressor(q, v, ref.qd + self.lam * e, a_r), a_r, s
-
     def compute(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
         """Y theta + J_m a_r + friction + K_D s as two RNEAs on the estimate's models around two
         compiled calls (:func:`~exo_pin.controllers.baseline_kernels.adaptive_reference`, ``adaptive_torque``).
