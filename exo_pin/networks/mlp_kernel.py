@@ -183,7 +183,7 @@ class FusedMLP:
     """
 
     def __init__(self, W: list[NDArray], b: list[NDArray], offsets: NDArray | None = None) -> None:
-        self.flat, self.shapes = pack(W, b)
+        self.shapes = np.array([np.shape(w) for w in W], dtype=np.int64)  # each layer's (out, in), as pack's
         self.flat_t = pack_transposed(W, b)
         self.width = int(self.shapes[:, 0].max())
         self.work = np.zeros((3, self.width))
