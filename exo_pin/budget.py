@@ -9,14 +9,65 @@ minutes later. The estimates are upper bounds of the arrays the run keeps, not o
 from __future__ import annotations
 
 import os
+import sys
+import time
 
 from .errors import ResourceError
 
-__all__ = ["available_memory", "check_memory", "human_bytes", "MEMORY_FRACTION"]
+__all__ = ["available_memory", "check_memory", "cores", "exit_with_parent", "human_bytes", "MEMORY_FRACTION"]
 
 MEMORY_FRACTION = 0.5
 """A run may plan to use at most this share of the memory available when it starts (the rest is
 Python, the libraries and the other processes of the machine)."""
+
+
+def cores() -> int:
+    """The cores this process may run on (its CPU affinity where the system tells it).
+
+    Returns
+    -------
+    int
+    """
+    try:
+        return max(len(os.sched_getaffinity(0)), 1)
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
+def exit_with_parent(parent: int) -> None:  # pragma: no cover - runs in the workers
+    """Worker initializer: end this worker when the process that started it is gone (``generate``'s
+    and the studies' process pools).
+
+    A SIGKILLed ``generate`` cannot shut its pool down, and a forked worker waiting for its next
+    task would wait forever (it holds its own copy of the queue's pipe, so it never reads EOF).
+    On Linux the kernel sends SIGTERM at the parent's death (``PR_SET_PDEATHSIG``); everywhere a
+    daemon thread also checks the parent once a second.
+
+    Parameters
+    ----------
+    parent : int
+        The starting process's id (``os.getpid()`` there).
+    """
+    import signal
+    import threading
+
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent:  # died before we got here
+        os._exit(1)
+
+    def watch() -> None:
+        while True:
+            time.sleep(1.0)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="exo_pin-parent-watch", daemon=True).start()
 
 
 def available_memory() -> int:

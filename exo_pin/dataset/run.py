@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..budget import cores, exit_with_parent
 from ..errors import ExoPinError, RunFailed
 from ..paper import PAPER_SAMPLES
 from ..writing import write_error
@@ -37,49 +38,6 @@ from .store import OWN_ENTRIES, check_target, create_store, is_store, open_for_r
 from .worker import compute_tasks
 
 __all__ = ["generate", "cores", "worker_count"]
-
-
-def _exit_with_parent(parent: int) -> None:
-    """Worker initializer: end this worker when the process that started it is gone.
-
-    A SIGKILLed ``generate`` cannot shut its pool down, and a forked worker waiting for its next
-    task would wait forever (it holds its own copy of the queue's pipe, so it never reads EOF).
-    On Linux the kernel sends SIGTERM at the parent's death (``PR_SET_PDEATHSIG``); everywhere a
-    daemon thread also checks the parent once a second.
-    """
-    import signal
-    import threading
-
-    if sys.platform.startswith("linux"):
-        try:
-            import ctypes
-
-            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-        except (OSError, AttributeError):
-            pass
-    if os.getppid() != parent:  # died before we got here
-        os._exit(1)
-
-    def watch() -> None:
-        while True:
-            time.sleep(1.0)
-            if os.getppid() != parent:
-                os._exit(1)
-
-    threading.Thread(target=watch, name="exo_pin-parent-watch", daemon=True).start()
-
-
-def cores() -> int:
-    """The cores this process may run on (its CPU affinity where the system tells it).
-
-    Returns
-    -------
-    int
-    """
-    try:
-        return max(len(os.sched_getaffinity(0)), 1)
-    except (AttributeError, OSError):
-        return os.cpu_count() or 1
 
 
 def worker_count(workers: int | None, pieces: int) -> int:
@@ -122,7 +80,7 @@ def _executor(scheduler: str | None, workers: int):
     # guard of every user script); they never touch the store, only compute.
     method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context(method),
-                               initializer=_exit_with_parent, initargs=(os.getpid(),))
+                               initializer=exit_with_parent, initargs=(os.getpid(),))
     return pool, pool.submit
 
 

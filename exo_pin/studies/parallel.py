@@ -12,9 +12,10 @@ from __future__ import annotations
 
 import os
 import signal
-import sys
 from collections.abc import Callable, Sequence
 from typing import Any
+
+from ..budget import cores, exit_with_parent
 
 __all__ = ["run_jobs", "study_workers"]
 
@@ -38,15 +39,8 @@ def study_workers(workers: int | None, jobs: int) -> int:
     """
     if workers is None:
         env = os.environ.get("EXO_PIN_WORKERS", "")
-        workers = int(env) if env.isdigit() and int(env) > 0 else _cores()
+        workers = int(env) if env.isdigit() and int(env) > 0 else cores()
     return max(1, min(int(workers), jobs))
-
-
-def _cores() -> int:
-    try:
-        return max(len(os.sched_getaffinity(0)), 1)
-    except (AttributeError, OSError):
-        return os.cpu_count() or 1
 
 
 def _run(i: int):
@@ -56,15 +50,7 @@ def _run(i: int):
 def _orphan_guard(parent: int) -> None:  # pragma: no cover - runs in the workers
     """A worker ends when its parent does (an interrupted study leaves no processes behind)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the parent, which stops the pool
-    if sys.platform.startswith("linux"):
-        try:
-            import ctypes
-
-            ctypes.CDLL("libc.so.6").prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-        except OSError:
-            pass
-    if os.getppid() != parent:
-        os._exit(1)
+    exit_with_parent(parent)
 
 
 def run_jobs(jobs: Sequence[Callable[[], Any]], workers: int | None = None,
