@@ -104,7 +104,7 @@ def test_the_cycle_finder_finds_a_planted_cycle():
 WINGS = [  # (rank, wing, module prefixes): a module imports its own wing or lower ranks only
     (0, "ground", ("exo_pin.errors", "exo_pin._version", "exo_pin.numba_cache", "exo_pin.paper", "exo_pin.resources",
                    "exo_pin.report", "exo_pin.provenance", "exo_pin.features", "exo_pin.subject", "exo_pin.writing",
-                   "exo_pin.budget", "exo_pin.arguments", "exo_pin.digital")),
+                   "exo_pin.budget", "exo_pin.arguments", "exo_pin.digital", "exo_pin.reading")),
     (1, "model", ("exo_pin.anthropometry", "exo_pin.template", "exo_pin.friction", "exo_pin.model", "exo_pin.dynamics",
                   "exo_pin.actuators", "exo_pin.mjcf")),
     (1, "motion", ("exo_pin.motion",)),
