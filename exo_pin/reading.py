@@ -147,7 +147,7 @@ def read_text(path: str | Path, option: str, max_bytes: int, encoding: str = "ut
     try:
         return data.decode(encoding)
     except UnicodeDecodeError as exc:
-        raise ExoPinError(f"{option}: {path}: not {encoding.upper()} text ({exc.reason} at byte {exc.start})",
+        raise ExoPinError(f"{option}: {path}: not {encoding.upper()} text ({exc.reason} at byte offset {exc.start})",
                           option=option, file=path) from None
 
 
