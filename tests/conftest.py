@@ -94,3 +94,16 @@ def tree_sha256(path) -> dict:
 def snapshot():
     """``snapshot(path)``: a tree's bytes (relative path -> SHA-256), to show that a refusal changed nothing."""
     return tree_sha256
+
+
+if os.environ.get("EXO_PIN_TOL_AUDIT"):  # the tolerance audit of issue 33 (tests/_tolerance_audit.py); off by default
+    from tests import _tolerance_audit
+
+    _tolerance_audit.install()
+
+    def pytest_collection_modifyitems(items):
+        for mod in {item.module for item in items if getattr(item, "module", None) is not None}:
+            _tolerance_audit.wrap_module(mod)
+
+    def pytest_sessionfinish(session):
+        _tolerance_audit.dump(os.environ["EXO_PIN_TOL_AUDIT"])

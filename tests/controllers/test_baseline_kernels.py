@@ -1,7 +1,7 @@
 """The compiled ticks of ``smc``, ``adaptive`` and ``lqr`` against the numpy implementations they
 replaced: the same torques, splits, Jacobians and controller states to rounding (1e-12 of the
-torque's scale), on random states and over whole closed-loop runs (implicit; and zoh with the
-digital loop and the digital designs).
+torque's scale), on random states, and over whole closed-loop runs (implicit; and zoh with the
+digital loop and the digital designs) to RUN_TOL, which is measured from the loop's growth of rounding.
 
 The ``Reference*`` classes below are the numpy implementations as they were before the compiled
 ticks (exo_pin/controllers/smc.py, adaptive.py, lqr.py at commit 6d5aef3), kept here verbatim but
@@ -31,7 +31,16 @@ from exo_pin.studies.robustness import movement_trajectories
 from exo_pin.subject import Subject
 
 TOL = 1e-12
-"""Largest difference allowed, relative to the compared quantity's scale max(1, max |x|)."""
+"""Largest difference of one tick, relative to the compared quantity's scale max(1, max |x|) (a torque's
+split: the torque's). Measured worst, 2-core Xeon, numba for the host and for ``generic``: 7.9e-15."""
+RUN_TOL = 1e-11
+"""Largest difference over a closed-loop run, on the same scales. The compiled and the numpy ticks are not
+the same operations (their last bits differ), and a loop carries a last-bit difference forward and grows
+it. Measured (issue 33, benchmarks/ulp_growth.py: the numpy run against itself with q and v perturbed by one
+ulp, +-2^-52 at random, at every tick, three seeds) the loop turns such rounding into at most 1.6e-13
+(lqr_digital v; adaptive tau_fb 4.0e-14); the compiled runs differ from the numpy ones by at most 2.3e-14
+(adaptive tau_fb; the split measured on its own scale, 1, it was 1.03e-12 and failed the old 1e-12).
+RUN_TOL is 60 times the growth, for CPUs whose libm and BLAS round otherwise."""
 
 
 # --- The numpy implementations before the compiled ticks ---------------------------------------
@@ -274,13 +283,15 @@ def pair(case: str, leg):
     return new, REFERENCE[name](robot, **options)
 
 
-def assert_close(new, old, what: str) -> float:
-    """|new - old| <= TOL max(1, max |old|); returns the largest difference over that scale."""
+def assert_close(new, old, what: str, tol: float = TOL, scale_of=None) -> float:
+    """|new - old| <= tol max(1, max |scale_of|) (default: ``old``'s own scale); returns the largest
+    difference over that scale. A torque's split is compared on the torque's scale: its parts can be
+    small differences of large terms."""
     new, old = np.asarray(new), np.asarray(old)
     assert new.shape == old.shape, (what, new.shape, old.shape)
-    scale = max(1.0, float(np.abs(old).max()))
+    scale = max(1.0, float(np.abs(old if scale_of is None else scale_of).max()))
     err = float(np.abs(new - old).max()) / scale
-    assert err <= TOL, f"{what}: difference {err:.3g} of the scale {scale:.3g}"
+    assert err <= tol, f"{what}: difference {err:.3g} of the scale {scale:.3g}"
     return err
 
 
@@ -291,10 +302,11 @@ def random_tick(rng, robot):
 
 
 def compare_tick(new, old, q, v, ref, where: str) -> None:
-    assert_close(new.compute(0.0, q, v, ref), old.compute(0.0, q, v, ref), f"{where} tau")
+    tau = old.compute(0.0, q, v, ref)
+    assert_close(new.compute(0.0, q, v, ref), tau, f"{where} tau")
     if old.last_split is not None:
         for k, (a, b) in enumerate(zip(new.last_split, old.last_split)):
-            assert_close(a, b, f"{where} split[{k}]")
+            assert_close(a, b, f"{where} split[{k}]", scale_of=tau)
     else:
         assert new.last_split is None
     for k, (a, b) in enumerate(zip(new.feedback_jacobian(0.0, q, v, ref), old.feedback_jacobian(0.0, q, v, ref))):
@@ -335,7 +347,7 @@ def walking():
 @pytest.mark.parametrize("setting", ["implicit", "digital"])
 def test_the_compiled_tick_is_the_numpy_tick_over_a_closed_loop_run(name, setting, leg, walking):
     """1 s of slow walking, implicit (the paper's setting) and zoh with the digital loop and the
-    digital designs on the leg with actuators: the recorded run is the same to rounding."""
+    digital designs on the leg with actuators: the recorded run is the same to rounding (RUN_TOL)."""
     case = name if setting == "implicit" else f"{name}_digital"
     new, old = pair(case, leg)
     robot = leg[1] if setting == "digital" else leg[0]
@@ -347,7 +359,7 @@ def test_the_compiled_tick_is_the_numpy_tick_over_a_closed_loop_run(name, settin
         if y is None:
             assert x is None, key
             continue
-        assert_close(x, y, f"{case} run {key}")
+        assert_close(x, y, f"{case} run {key}", RUN_TOL, b.tau if key.startswith("tau") else None)
 
 
 # --- The fast paths' guards --------------------------------------------------------------------

@@ -3,7 +3,9 @@
 The reference implementations below are the controllers' previous ``compute`` and
 ``feedback_jacobian``, written with numpy and Pinocchio from eq (44), the PD of Figs 12-13
 and eqs (41)-(43); the compiled paths must give the same torques at random states, with bad
-inputs refused or converted as before, and along a closed-loop run.
+inputs refused or converted as before. Measured worst against TOL (2-core Xeon, numba for the host):
+8.4e-16 of the scale (the CTC tick, eq 44), a margin of 1,000. (The closed-loop parity of compiled
+and numpy ticks, to a tolerance measured from the loop's growth, is test_baseline_kernels.py's.)
 """
 
 from __future__ import annotations
