@@ -61,7 +61,9 @@ def test_evaluate_is_the_samples_at_the_samples_and_clamps_outside():
     q, qd, qdd = rng.normal(size=(3, 8, 7))
     tr = Trajectory(t, q, qd, qdd)
     for got, want in zip(tr.evaluate(t), (q, qd, qdd)):
-        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+        # At s = 1 the quintic sums coefficients that cancel: measured 3.6e-13 (a third of the old 1e-12);
+        # elementwise IEEE operations, the same bits on any CPU, but a margin of 30 costs nothing here.
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-11)
     before, after = tr.evaluate([t[0] - 5.0, t[-1] + 5.0])[0]
     np.testing.assert_array_equal(before, q[0])
     np.testing.assert_allclose(after, q[-1], atol=1e-12)
