@@ -27,24 +27,28 @@ network + known terms = the inverse dynamics of the leg with the set's armature 
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import ExoPinError
 from .friction import StribeckFriction
+from .reading import MiB, read_yaml, shown
 from .resources import JOINT_NAMES, URDF_DIR, leg_table
 
-__all__ = ["Drive", "ActuatorSet", "load_actuators", "ACTUATOR_SETS", "paper_armature", "DRIVE_FIELDS"]
+__all__ = ["Drive", "ActuatorSet", "load_actuators", "ACTUATOR_SETS", "paper_armature", "DRIVE_FIELDS", "FIELD_LIMITS",
+           "MAX_REFLECTED_INERTIA", "ACTUATOR_MAX_BYTES"]
 
 Vector = NDArray[np.float64]
 
 ACTUATOR_DIR = URDF_DIR / "actuators"
 ACTUATOR_SETS: tuple[str, ...] = ("default", "none")
 """The names ``--actuators`` takes besides a YAML file."""
+ACTUATOR_MAX_BYTES = 1 * MiB
+"""The largest actuator set read (the shipped one is 5 kB): a larger file is refused before it is read."""
 
 DRIVE_FIELDS: dict[str, tuple[str, bool]] = {
     "rotor_inertia": ("kg m^2, at the motor: rotor plus the reducer's input stage", True),
@@ -102,8 +106,8 @@ class Drive:
 
     @property
     def reflected_inertia(self) -> float:
-        """J_rotor N^2, kg m^2."""
-        return self.rotor_inertia * self.gear_ratio ** 2
+        """J_rotor N^2, kg m^2 (inf, never an OverflowError, for a ratio too large to square)."""
+        return self.rotor_inertia * self.gear_ratio * self.gear_ratio
 
 
 @dataclass(frozen=True, eq=False)
@@ -253,35 +257,55 @@ class ActuatorSet:
                 "peak_torque_nm": self.peak_torque.tolist(), "max_speed_rad_s": self.max_speed.tolist()}
 
 
+FIELD_LIMITS: dict[str, tuple[float, float]] = {
+    "rotor_inertia": (0.0, 1.0), "gear_ratio": (0.0, 1e4), "peak_torque": (0.0, 1e5), "continuous_torque": (0.0, 1e5),
+    "stall_torque": (0.0, 1e5), "max_speed": (1e-3, 1e4), "coulomb": (0.0, 1e4), "viscous": (0.0, 1e4),
+}
+"""(lowest, highest) of each numeric field, orders of magnitude beyond any drive (an exoskeleton's: a rotor of 1e-5
+kg m^2, N = 30-160, 50-300 N m, 5-20 rad/s); beyond them the arithmetic, not the drive, decides (an N of 1e200
+overflows N^2). Zero is allowed only for the friction terms."""
+MAX_REFLECTED_INERTIA = 100.0
+"""The largest reflected inertia J_rotor N^2 a joint takes, kg m^2: thirty times the leg's heaviest joint (the hip,
+3 kg m^2), where no drive of the envelope moves the joint any more (100 kg m^2 behind 110 N m: 1 rad/s^2, and the
+digital design's tracking error on the paper's movement rises from 0.2 to 23 deg). The field bounds alone let
+1 kg m^2 x 1e4^2 through, which leaves M(q) singular to working precision."""
+
+
 def _number(where: str, key: str, value, lo: float, lo_open: bool, hi: float | None = None) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ExoPinError(f"{where}: {key}: expected a finite number, got {value!r}")
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
+        raise ExoPinError(f"{where}: {key}: expected a finite number, got {shown(value)}", option="--actuators")
     if value < lo or (lo_open and value == lo) or (hi is not None and value > hi):
         bound = f"{'>' if lo_open else '>='} {lo:g}" + (f" and <= {hi:g}" if hi is not None else "")
-        raise ExoPinError(f"{where}: {key}: must be {bound}, got {value!r}")
+        raise ExoPinError(f"{where}: {key}: must be {bound}, got {shown(value)}", option="--actuators")
     return float(value)
 
 
 def _drive(where: str, joint: str, entry) -> Drive:
     if not isinstance(entry, dict):
-        raise ExoPinError(f"{where}: joints: {joint}: expected a mapping of {', '.join(DRIVE_FIELDS)}")
-    unknown = sorted(set(entry) - set(DRIVE_FIELDS) - {"motor", "reducer", "note"})
+        raise ExoPinError(f"{where}: joints: {joint}: expected a mapping of {', '.join(DRIVE_FIELDS)}", option="--actuators")
+    unknown = sorted(set(entry) - set(DRIVE_FIELDS) - {"motor", "reducer", "note"}, key=str)
     if unknown:
-        raise ExoPinError(f"{where}: joints: {joint}: unknown field {unknown[0]!r}; fields: {', '.join(DRIVE_FIELDS)}")
+        raise ExoPinError(f"{where}: joints: {joint}: unknown field {shown(unknown[0])}; fields: {', '.join(DRIVE_FIELDS)}",
+                          option="--actuators")
     missing = [k for k, (_, required) in DRIVE_FIELDS.items() if required and k not in entry]
     if missing:
-        raise ExoPinError(f"{where}: joints: {joint}: missing {', '.join(missing)}")
+        raise ExoPinError(f"{where}: joints: {joint}: missing {', '.join(missing)}", option="--actuators")
     at = f"{where}: joints: {joint}"
-    values = {k: _number(at, k, entry[k], 0.0, k not in ("coulomb", "viscous")) for k in DRIVE_FIELDS
-              if k in entry and k != "efficiency"}
+    values = {k: _number(at, k, entry[k], FIELD_LIMITS[k][0], k not in ("coulomb", "viscous"), FIELD_LIMITS[k][1])
+              for k in DRIVE_FIELDS if k in entry and k != "efficiency"}
     values.setdefault("stall_torque", values["peak_torque"])
     if values["continuous_torque"] > values["peak_torque"]:
         raise ExoPinError(f"{at}: continuous_torque {values['continuous_torque']:g} exceeds peak_torque "
-                          f"{values['peak_torque']:g}")
+                          f"{values['peak_torque']:g}", option="--actuators")
+    reflected = values["rotor_inertia"] * values["gear_ratio"] * values["gear_ratio"]
+    if not 0.0 < reflected <= MAX_REFLECTED_INERTIA:
+        raise ExoPinError(f"{at}: rotor_inertia x gear_ratio^2 = {reflected:.3g} kg m^2 of reflected inertia; the model "
+                          f"takes (0, {MAX_REFLECTED_INERTIA:g}] (a drive of this set moves no joint beyond it)",
+                          option="--actuators")
     eff = entry.get("efficiency")
     eff = None if eff is None else _number(at, "efficiency", eff, 0.0, True, 1.0)
-    return Drive(joint=joint, efficiency=eff, motor=str(entry.get("motor", "")), reducer=str(entry.get("reducer", "")),
-                 **values)
+    return Drive(joint=joint, efficiency=eff, motor=str(entry.get("motor", ""))[:200],
+                 reducer=str(entry.get("reducer", ""))[:200], **values)
 
 
 def read_actuator_file(path: str | Path) -> ActuatorSet:
@@ -299,31 +323,32 @@ def read_actuator_file(path: str | Path) -> ActuatorSet:
     Raises
     ------
     ExoPinError
-        A missing or unreadable file, YAML that is not valid, a joint missing or unknown, or a
-        field missing, unknown or out of range (each message names the file, joint and field).
+        A missing or unreadable file, one that is not a regular file or is larger than
+        :data:`ACTUATOR_MAX_BYTES`, YAML that is not valid or has an alias of a list or mapping, a joint
+        missing or unknown, a field missing, unknown or outside :data:`FIELD_LIMITS`, or a reflected
+        inertia above :data:`MAX_REFLECTED_INERTIA` (each message names the file, joint and field).
     """
     path = Path(path)
     where = f"--actuators: {path}"
-    if not path.is_file():
-        raise ExoPinError(f"{where}: no such file (give default, none or a YAML actuator set)", file=path)
-    try:
-        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise ExoPinError(f"{where}: not valid YAML: {first}", file=path) from None
+    if not path.exists() and not path.is_symlink():
+        raise ExoPinError(f"{where}: no such file (give default, none or a YAML actuator set)", option="--actuators",
+                          file=path)
+    doc = read_yaml(path, "--actuators", max_bytes=ACTUATOR_MAX_BYTES)  # a regular file, bounded; no expanding aliases
     if not isinstance(doc, dict) or not isinstance(doc.get("joints"), dict):
         raise ExoPinError(f"{where}: expected a mapping with 'joints' (one entry per joint: {', '.join(JOINT_NAMES)})",
-                          file=path)
+                          option="--actuators", file=path)
     joints = doc["joints"]
-    unknown = sorted(set(joints) - set(JOINT_NAMES))
+    unknown = sorted(set(joints) - set(JOINT_NAMES), key=str)
     if unknown:
-        raise ExoPinError(f"{where}: unknown joint {unknown[0]!r}; joints: {', '.join(JOINT_NAMES)}", file=path)
+        raise ExoPinError(f"{where}: unknown joint {shown(unknown[0])}; joints: {', '.join(JOINT_NAMES)}",
+                          option="--actuators", file=path)
     missing = [j for j in JOINT_NAMES if j not in joints]
     if missing:
-        raise ExoPinError(f"{where}: no drive for {', '.join(missing)} (every joint needs one)", file=path)
+        raise ExoPinError(f"{where}: no drive for {', '.join(missing)} (every joint needs one)", option="--actuators",
+                          file=path)
     drives = tuple(_drive(where, j, joints[j]) for j in JOINT_NAMES)
-    return ActuatorSet(name=str(doc.get("name", path.stem)), source=str(doc.get("source", "")), drives=drives,
-                       path=path.resolve())
+    return ActuatorSet(name=str(doc.get("name", path.stem))[:200], source=str(doc.get("source", ""))[:2000],
+                       drives=drives, path=path.resolve())
 
 
 def load_actuators(spec: str | Path | ActuatorSet | None) -> ActuatorSet | None:

@@ -8,6 +8,7 @@ import numbers
 from typing import Any
 
 from .errors import ExoPinError
+from .reading import shown
 
 __all__ = ["real", "of_type"]
 
@@ -36,14 +37,14 @@ def real(name: str, value: Any, lo: float | None = None, lo_open: bool = False, 
         Not a real number (``"1.8"``, ``True``, None), not finite, or out of bounds.
     """
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ExoPinError(f"{name}: expected a number, got {type(value).__name__} {value!r}", option=name)
+        raise ExoPinError(f"{name}: expected a number, got {type(value).__name__} {shown(value)}", option=name)
     x = float(value)
     if not math.isfinite(x):
-        raise ExoPinError(f"{name}: must be finite, got {value!r}", option=name)
+        raise ExoPinError(f"{name}: must be finite, got {shown(value)}", option=name)
     if lo is not None and (x < lo or (lo_open and x == lo)):
-        raise ExoPinError(f"{name}: must be {'>' if lo_open else '>='} {lo:g}, got {value!r}", option=name)
+        raise ExoPinError(f"{name}: must be {'>' if lo_open else '>='} {lo:g}, got {shown(value)}", option=name)
     if hi is not None and x > hi:
-        raise ExoPinError(f"{name}: must be <= {hi:g}, got {value!r}", option=name)
+        raise ExoPinError(f"{name}: must be <= {hi:g}, got {shown(value)}", option=name)
     return x
 
 
@@ -73,5 +74,5 @@ def of_type(name: str, value: Any, cls: type | tuple[type, ...], what: str | Non
     """
     if not isinstance(value, cls):
         names = what or " or ".join(c.__name__ for c in (cls if isinstance(cls, tuple) else (cls,)))
-        raise ExoPinError(f"{name}: expected {names}, got {type(value).__name__} {value!r}", option=name)
+        raise ExoPinError(f"{name}: expected {names}, got {type(value).__name__} {shown(value)}", option=name)
     return value

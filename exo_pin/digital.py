@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import functools
 import math
+import numbers
 from collections import deque
 from dataclasses import dataclass
 
@@ -32,10 +33,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .errors import ExoPinError
+from .reading import shown
 
 __all__ = ["DigitalLoop", "Firmware", "DEFAULT_DELAY_TICKS", "DEFAULT_ENCODER_BITS", "DEFAULT_VELOCITY_FILTER_HZ",
-           "quantise", "velocity_filter_coefficient", "digital_joint_loop", "digital_poles", "digital_margins",
-           "digital_min_stable_rate"]
+           "MIN_ENCODER_BITS", "MAX_DELAY_TICKS", "MAX_DELAY_S", "quantise",
+           "velocity_filter_coefficient", "digital_joint_loop", "digital_poles", "digital_margins", "digital_min_stable_rate"]
 
 Vector = NDArray[np.float64]
 
@@ -49,6 +51,24 @@ steps by 0.048 rad/s; a 200 Hz corner cuts that noise by a quarter for 0.8 ms of
 computation's own tick. Measured on fast walking with the default actuators (docs/guide.md): 100 Hz
 doubled CTC's error (its lag, 1.6 ms, feeds V(q, v) and the friction compensation), 300 Hz and above
 gained a fifth more and raised the peak torque over the motion's own by another fifth (the noise)."""
+
+
+MIN_ENCODER_BITS = 10
+"""The coarsest encoder the loop takes, bits per revolution (6.1 mrad). Measured with every controller's digital
+design and the default actuators: at 8 bits ``smc`` diverges on slow walking, at 9 on the simultaneous movement
+(100 deg/s); at 10 every controller holds (smc at 35-43 deg of error); from 12 every one tracks within 2 deg."""
+MAX_DELAY_S = 0.01
+"""The longest delay the loop takes, s (ten ticks at 1 kHz). The digital design's bandwidth falls as 1 / delay:
+with the default actuators at 1 kHz, 5 ticks leave the hip 6 rad/s, 20 ticks 1.8 rad/s, under a stride's own
+frequency; exoskeleton firmware has 1-3 ticks."""
+MAX_DELAY_TICKS = 64
+"""The most ticks of delay at any rate: the design finds the roots of a polynomial of degree d + 4 for every
+margin it checks (64 ticks: seconds at 20 kHz; 200 ticks took three minutes)."""
+
+
+def _whole(x) -> bool:
+    """A whole number (a Python or numpy integer), not a bool."""
+    return isinstance(x, numbers.Integral) and not isinstance(x, bool)
 
 
 def quantise(q: Vector, bits: int | None) -> Vector:
@@ -96,9 +116,10 @@ class DigitalLoop:
     Parameters
     ----------
     delay_ticks : int, optional
-        Ticks between computing a torque and applying it (>= 0; default 1).
+        Ticks between computing a torque and applying it (0-:data:`MAX_DELAY_TICKS`, and at most
+        :data:`MAX_DELAY_S` at the control rate, :meth:`check_rate`; default 1).
     encoder_bits : int or None, optional
-        Encoder resolution, counts per joint revolution as a power of two (1-32; None: exact).
+        Encoder resolution, counts per joint revolution as a power of two (:data:`MIN_ENCODER_BITS`-32; None: exact).
     velocity_filter_hz : float or None, optional
         The velocity estimate's low-pass corner, Hz (``math.inf``: the raw difference; None: the
         true velocity).
@@ -106,7 +127,8 @@ class DigitalLoop:
     Raises
     ------
     ExoPinError
-        A delay that is not a whole number >= 0, encoder bits outside 1-32, or a corner that is not positive.
+        A delay that is not a whole number 0-:data:`MAX_DELAY_TICKS`, encoder bits outside
+        :data:`MIN_ENCODER_BITS`-32, or a corner that is not positive.
     """
 
     delay_ticks: int = DEFAULT_DELAY_TICKS
@@ -115,16 +137,41 @@ class DigitalLoop:
 
     def __post_init__(self) -> None:
         d = self.delay_ticks
-        if isinstance(d, bool) or not isinstance(d, (int, np.integer)) or not 0 <= d <= 1000:
-            raise ExoPinError(f"--delay-ticks: expected a whole number 0-1000, got {d!r}", option="--delay-ticks")
+        if not _whole(d) or not 0 <= d <= MAX_DELAY_TICKS:
+            raise ExoPinError(f"--delay-ticks: expected a whole number 0-{MAX_DELAY_TICKS} (at most "
+                              f"{MAX_DELAY_S * 1e3:g} ms at the control rate), got {shown(d)}", option="--delay-ticks")
         b = self.encoder_bits
-        if b is not None and (isinstance(b, bool) or not isinstance(b, (int, np.integer)) or not 1 <= b <= 32):
-            raise ExoPinError(f"--encoder-bits: expected a whole number 1-32 (or none), got {b!r}",
-                              option="--encoder-bits")
+        if b is not None and (not _whole(b) or not MIN_ENCODER_BITS <= b <= 32):
+            raise ExoPinError(f"--encoder-bits: expected a whole number {MIN_ENCODER_BITS}-32 (or none; below "
+                              f"{MIN_ENCODER_BITS} bits the loop diverges), got {shown(b)}", option="--encoder-bits")
         f = self.velocity_filter_hz
-        if f is not None and (isinstance(f, bool) or not isinstance(f, (int, float)) or not f > 0 or math.isnan(f)):
-            raise ExoPinError(f"--velocity-filter-hz: expected a corner > 0 Hz, inf or none, got {f!r}",
+        if f is not None and (isinstance(f, bool) or not isinstance(f, numbers.Real) or not f > 0 or math.isnan(f)):
+            raise ExoPinError(f"--velocity-filter-hz: expected a corner > 0 Hz, inf or none, got {shown(f)}",
                               option="--velocity-filter-hz")
+        object.__setattr__(self, "delay_ticks", int(d))  # numpy numbers as Python's: one cache key, one summary
+        object.__setattr__(self, "encoder_bits", None if b is None else int(b))
+        object.__setattr__(self, "velocity_filter_hz", None if f is None else float(f))
+
+    def check_rate(self, rate_hz: float, option: str = "--delay-ticks") -> None:
+        """Refuse a delay longer than :data:`MAX_DELAY_S` at ``rate_hz`` (one tick is always allowed).
+
+        Parameters
+        ----------
+        rate_hz : float
+            The control rate, Hz.
+        option : str, optional
+            The name the message gives the delay.
+
+        Raises
+        ------
+        ExoPinError
+            More ticks than :data:`MAX_DELAY_S` or :data:`MAX_DELAY_TICKS`.
+        """
+        top = int(max(1, min(MAX_DELAY_TICKS, math.floor(MAX_DELAY_S * rate_hz + 1e-9))))
+        if self.delay_ticks > top:
+            raise ExoPinError(f"{option}: {self.delay_ticks} ticks are {1e3 * self.delay_ticks / rate_hz:.3g} ms at "
+                              f"{rate_hz:g} Hz; give 0-{top} (at most {MAX_DELAY_S * 1e3:g} ms, beyond which no PD "
+                              "tracks a gait)", option=option)
 
     def summary(self, rate_hz: float) -> dict:
         """The setting as ``metrics.json`` records it.
@@ -298,41 +345,109 @@ def digital_poles(kp: float, kv: float, inertia: float, rate_hz: float, loop: Di
     return np.roots(np.polyadd(den, num))
 
 
+@functools.lru_cache(maxsize=512)
+def _zoh_state(inertia: float, damping: float, T: float) -> tuple[np.ndarray, np.ndarray]:
+    """(I - Ad, Bd) of the ZOH-sampled joint 1 / (m s^2 + b s), state (q, qd) (python-control ``c2d``),
+    with 1 - Ad[1, 1] = 1 - exp(-b T / m) taken by ``expm1`` (it is of order b T / m, near 0 at high rates)."""
+    import control as ct
+
+    sampled = ct.c2d(ct.ss([[0.0, 1.0], [0.0, -damping / inertia]], [[0.0], [1.0 / inertia]], np.eye(2),
+                           np.zeros((2, 1))), T, method="zoh")
+    i_a = np.eye(2) - np.asarray(sampled.A, dtype=float)
+    i_a[1, 1] = -math.expm1(-damping * T / inertia)
+    return i_a, np.asarray(sampled.B, dtype=float)[:, 0]
+
+
+def _response(kp: float, kv: float, inertia: float, rate_hz: float, loop: DigitalLoop, damping: float,
+              w: np.ndarray) -> np.ndarray:
+    """L(e^{jwT}) z^d (the open loop without its delay) at the frequencies ``w``, rad/s, without cancellation.
+
+    The plant is C (zI - Ad)^-1 Bd with zI - Ad = (z - 1) I + (I - Ad) and z - 1 = expm1(jwT): near z = 1
+    (low frequencies, high rates) the expanded polynomials' values are differences of terms of order 1 whose
+    result is of order (wT)^2, and lose every digit (a 20 kHz loop's margins read 1e-16 so).
+    """
+    T = 1.0 / rate_hz
+    ((d11, d12), (d21, d22)), b = _zoh_state(float(inertia), float(damping), T)
+    dz = np.expm1(1j * np.asarray(w) * T)
+    d11, d22 = dz + d11, dz + d22
+    det = d11 * d22 - d12 * d21
+    pq = (d22 * b[0] - d12 * b[1]) / det
+    f = loop.velocity_filter_hz
+    if f is None:
+        return kp * pq + kv * (d11 * b[1] - d21 * b[0]) / det
+    c = 1.0 if math.isinf(f) else -math.expm1(-2.0 * math.pi * f * T)  # 1 - a
+    return (kp + kv * c * dz / (T * (dz + c))) * pq
+
+
+def _refine(g, lo: np.ndarray, hi: np.ndarray, steps: int = 12) -> np.ndarray:
+    """Roots of ``g`` (vectorised, sign change across [lo, hi]) by bisection in log w, then one secant."""
+    lo, hi = np.log(lo), np.log(hi)
+    g_lo = g(np.exp(lo))
+    for _ in range(steps):
+        mid = 0.5 * (lo + hi)
+        g_mid = g(np.exp(mid))
+        left = np.sign(g_mid) == np.sign(g_lo)
+        lo, g_lo, hi = np.where(left, mid, lo), np.where(left, g_mid, g_lo), np.where(left, hi, mid)
+    g_hi = g(np.exp(hi))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        x = np.where(g_hi != g_lo, lo - g_lo * (hi - lo) / (g_hi - g_lo), lo)
+    return np.exp(np.clip(x, lo, hi))
+
+
 def digital_margins(kp: float, kv: float, inertia: float, rate_hz: float, loop: DigitalLoop | None = None,
                     damping: float = 0.0, points: int = 4096) -> dict:
     """Stability of one joint in the digital loop: spectral radius, gain margin and phase margin.
 
-    The margins are read off L's frequency response on a log grid up to the Nyquist frequency
-    (python-control's ``stability_margins`` gives the same, about a hundred times slower).
+    L(e^{jwT}) is evaluated in factored form (:func:`_response`; accurate at any rate) on a log grid from
+    1e-3 rad/s to the Nyquist frequency, refined near it to follow the delay's phase, -d w T; each crossing
+    of the phase through -180 deg (mod 360) and of |L| through 1 is then located to machine precision
+    (bisection). python-control's ``stability_margins`` gives the same, some twenty times slower, and at
+    high rates only through its frequency-response fallback.
 
     Parameters
     ----------
     kp, kv, inertia, rate_hz, loop, damping
         As for :func:`digital_joint_loop`.
     points : int, optional
-        Frequencies of the grid.
+        Frequencies of the log grid that brackets the crossings.
 
     Returns
     -------
     dict
-        ``spectral_radius`` (stable below 1), ``gain_margin`` (factor; inf where the phase never
-        crosses -180 deg), ``phase_margin_deg`` (inf where |L| never crosses 1).
+        ``spectral_radius`` (stable below 1); ``gain_margin``, 1 / |L| at the phase crossing where |L| is
+        largest (the smallest factor that destabilises; inf where the phase never crosses -180 deg);
+        ``phase_margin_deg``, 180 deg plus the continuous phase at the gain crossing where it is least (inf
+        where |L| never crosses 1).
     """
     loop = DigitalLoop() if loop is None else loop
     num, den = _loop_polynomials(kp, kv, inertia, rate_hz, loop, damping)
     rho = float(np.abs(np.roots(np.polyadd(den, num))).max())
-    w = np.geomspace(1e-3, math.pi * rate_hz * (1 - 1e-9), points)
-    z = np.exp(1j * w / rate_hz)
-    L = np.polyval(num, z) / np.polyval(den, z)
-    mag, phase = np.abs(L), np.unwrap(np.angle(L))
-    phase -= 2 * math.pi * np.round((phase[0] + math.pi / 2) / (2 * math.pi))  # a double integrator starts near -180
-    gm = pm = math.inf
-    cross = np.flatnonzero(np.diff(np.sign(phase + math.pi)) != 0)
-    if cross.size:
-        gm = float(1.0 / mag[cross].max())
-    unity = np.flatnonzero(np.diff(np.sign(mag - 1.0)) != 0)
-    if unity.size:
-        pm = float(np.degrees(phase[unity].min() + math.pi))
+    nyquist, d, T = math.pi * rate_hz * (1 - 1e-9), int(loop.delay_ticks), 1.0 / rate_hz
+    w = np.geomspace(1e-3, nyquist, points)
+    if d:  # the delay turns the phase by d pi up to Nyquist: a linear grid keeps each step under pi / 4
+        w = np.union1d(w, np.linspace(0.0, nyquist, 4 * d + 2)[1:])
+
+    def response(x):
+        return _response(kp, kv, inertia, rate_hz, loop, damping, x)
+
+    L = response(w)
+    phase0 = np.unwrap(np.angle(L))
+    phase0 -= 2 * math.pi * np.round((phase0[0] + math.pi / 2) / (2 * math.pi))  # a double integrator starts near -180
+    level = np.floor((phase0 - d * w * T + math.pi) / (2 * math.pi))
+    i = np.flatnonzero(np.diff(level) != 0)  # phase crossings of -180 deg (mod 360)
+    j = np.flatnonzero(np.diff(np.sign(np.abs(L) - 1.0)) != 0)  # gain crossings
+    k = np.concatenate([i, j])
+    line = 2 * math.pi * np.maximum(level[i], level[i + 1]) - math.pi
+    ref_l, ref_p = L[k], phase0[k]
+
+    def crossing(x):  # per bracket: the continuous phase above its line, then log |L|; and |L|, the phase
+        r = response(x)
+        ph = ref_p + np.angle(r / ref_l) - d * x * T
+        return np.concatenate([ph[: i.size] - line, np.log(np.abs(r[i.size:]))]), np.abs(r), ph
+
+    _, mag, ph = crossing(_refine(lambda x: crossing(x)[0], w[k], w[k + 1]))
+    gm = float(1.0 / mag[: i.size].max()) if i.size else math.inf
+    pm = float(np.degrees(ph[i.size:].min() + math.pi)) if j.size else math.inf
     return {"spectral_radius": rho, "gain_margin": gm, "phase_margin_deg": pm}
 
 

@@ -18,6 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .errors import ExoPinError, SingularConfigurationError
 from .friction import StribeckFriction
+from .reading import shown
 
 __all__ = [
     "mass_matrix",
@@ -35,10 +36,47 @@ Vector = NDArray[np.float64]
 
 
 def _vec(x: ArrayLike, n: int, name: str) -> Vector:
-    arr = np.asarray(x, dtype=float)
+    if x is None:
+        raise ExoPinError(f"{name}: expected an array of shape ({n},), got None", option=name)
+    try:
+        arr = np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        raise ExoPinError(f"{name}: expected an array of {n} numbers, got {type(x).__name__} {shown(x)}",
+                          option=name) from None
     if arr.shape != (n,):
-        raise ExoPinError(f"{name}: expected shape ({n},), got {arr.shape}")
+        raise ExoPinError(f"{name}: expected shape ({n},), got {arr.shape}", option=name)
     return arr
+
+
+_OWNER = "_exo_pin_model"
+"""The attribute a checked ``pin.Data`` keeps its model under (:func:`_check_pair`)."""
+
+
+def _check_pair(model: pin.Model, data: pin.Data) -> None:
+    """Refuse a ``data`` not made for ``model`` before Pinocchio sees it: Pinocchio reads a foreign
+    workspace's joints as its own (``boost::bad_get``, then memory corruption and a segmentation fault).
+
+    The full check (``model.check(data)``: every size, joints, frames; and each joint's type) runs once
+    per pair; the data then keeps a reference to its model, so a later call costs one attribute read
+    (0.1 us, against 2 us for ``nonlinear_effects`` and 12 us for ``mass_matrix`` on the leg).
+    """
+    if getattr(data, _OWNER, _OWNER) is model:  # _OWNER: no model can be it
+        return
+    try:
+        ok = model.check(data) and all(data.joints[i].shortname()[9:] == model.joints[i].shortname()[10:]
+                                       for i in range(1, model.njoints))
+    except (AttributeError, TypeError):  # TypeError: Boost.Python's ArgumentError (not a Model, not a Data)
+        if not isinstance(model, pin.Model):
+            raise ExoPinError(f"model: expected a pin.Model, got {type(model).__name__}", option="model") from None
+        ok = False
+    if not ok:
+        if not isinstance(data, pin.Data):
+            raise ExoPinError(f"data: expected a pin.Data of this model (model.createData()), got "
+                              f"{type(data).__name__}", option="data")
+        raise ExoPinError(f"data: a pin.Data made for another model ({len(data.joints)} joints, M "
+                          f"{data.M.shape[0]}x{data.M.shape[1]}; this model has {model.njoints} joints, nv = "
+                          f"{model.nv}); create it with model.createData()", option="data")
+    setattr(data, _OWNER, model)
 
 
 def mass_matrix(model: pin.Model, data: pin.Data, q: ArrayLike) -> Vector:
@@ -63,6 +101,7 @@ def mass_matrix(model: pin.Model, data: pin.Data, q: ArrayLike) -> Vector:
     ExoPinError
         ``q`` of the wrong shape (every function here checks its arrays' shapes so).
     """
+    _check_pair(model, data)
     M = pin.crba(model, data, _vec(q, model.nq, "q"))
     return np.triu(M) + np.triu(M, 1).T  # CRBA's contract is the upper triangle
 
@@ -86,6 +125,7 @@ def nonlinear_effects(model: pin.Model, data: pin.Data, q: ArrayLike, v: ArrayLi
     ndarray, shape (nv,)
         N m.
     """
+    _check_pair(model, data)
     return np.array(pin.nonLinearEffects(model, data, _vec(q, model.nq, "q"), _vec(v, model.nv, "v")))
 
 
@@ -106,6 +146,7 @@ def gravity(model: pin.Model, data: pin.Data, q: ArrayLike) -> Vector:
     ndarray, shape (nv,)
         N m.
     """
+    _check_pair(model, data)
     return np.array(pin.computeGeneralizedGravity(model, data, _vec(q, model.nq, "q")))
 
 
@@ -161,6 +202,7 @@ def inverse_dynamics(
     ndarray, shape (nv,)
         The torques, N m.
     """
+    _check_pair(model, data)
     tau = np.array(pin.rnea(model, data, _vec(q, model.nq, "q"), _vec(v, model.nv, "v"), _vec(a, model.nv, "a")))
     if friction is not None:
         tau += friction.torque(v)
@@ -207,6 +249,7 @@ def forward_dynamics(
         M(q) is singular: ABA returned a non-finite result or divided by an articulated
         inertia below 1e-12 kg m^2 (the bare hip gimbal).
     """
+    _check_pair(model, data)
     v = _vec(v, model.nv, "v")
     drive = _vec(tau, model.nv, "tau")
     if friction is not None:
@@ -248,6 +291,7 @@ def min_mass_eigenvalue(model: pin.Model, data: pin.Data, q: ArrayLike) -> float
     float
         kg m^2.
     """
+    _check_pair(model, data)
     return float(np.linalg.eigvalsh(mass_matrix(model, data, q))[0])
 
 
@@ -274,6 +318,7 @@ def kinetic_energy(model: pin.Model, data: pin.Data, q: ArrayLike, v: ArrayLike)
     float
         J.
     """
+    _check_pair(model, data)
     q = _vec(q, model.nq, "q")
     v = _vec(v, model.nv, "v")
     pin.forwardKinematics(model, data, q, v)
@@ -298,4 +343,5 @@ def potential_energy(model: pin.Model, data: pin.Data, q: ArrayLike) -> float:
     float
         J.
     """
+    _check_pair(model, data)
     return float(pin.computePotentialEnergy(model, data, _vec(q, model.nq, "q")))

@@ -4,8 +4,9 @@ A FIFO, a device or a folder named as an input would block or never end (``/dev/
 memory runs out); a file far larger than any real one of its kind would exhaust the memory when parsed.
 Both are refused before a byte is read, as :class:`~exo_pin.errors.ExoPinError` naming the option and the
 path. JSON is refused when it is not the shape a reader expects or is nested deeper than any of ours
-(``RecursionError`` is not a user's message); YAML aliases of lists and mappings, which expand a 339-byte
-file into gigabytes when walked or shown (the "billion laughs"), are refused where they appear.
+(``RecursionError`` is not a user's message); YAML aliases that stand for more than 10,000 values, which
+expand a 339-byte file into gigabytes when walked or shown (the "billion laughs"), are refused where they
+cross that bound.
 :func:`shown` formats a value of any size into a bounded message.
 """
 
@@ -21,7 +22,7 @@ from typing import Any
 from .errors import ExoPinError
 
 __all__ = ["regular_file", "read_bytes", "read_text", "read_json", "read_yaml", "yaml_loader", "shown",
-           "MiB", "CONFIG_MAX_BYTES", "JSON_MAX_DEPTH"]
+           "MiB", "CONFIG_MAX_BYTES", "JSON_MAX_DEPTH", "YAML_MAX_ALIASED_NODES"]
 
 MiB = 1 << 20
 CONFIG_MAX_BYTES = 4 * MiB
@@ -213,10 +214,30 @@ def read_json(path: str | Path, option: str, expect: type | tuple[type, ...] = d
 
 
 _LOADER = None
+YAML_MAX_ALIASED_NODES = 10_000
+"""The most values YAML aliases may stand for in one document: a drive reused by an alias (``knee: *hip``) is
+a few; the "billion laughs" is 9^9."""
+
+
+def _node_count(node) -> int:
+    """How many values a composed YAML node stands for once its aliases are expanded (iteratively; each
+    node counted once per reference, so a nested alias counts its whole expansion)."""
+    count, stack = 0, [node]
+    while stack:
+        n = stack.pop()
+        count += 1
+        if count > YAML_MAX_ALIASED_NODES:
+            return count
+        value = n.value
+        if isinstance(value, list):
+            for item in value:
+                stack.extend(item if isinstance(item, tuple) else (item,))
+    return count
 
 
 def yaml_loader():
-    """PyYAML's ``SafeLoader``, with aliases of lists and mappings refused (they expand exponentially) and
+    """PyYAML's ``SafeLoader``, with aliases that stand for more than :data:`YAML_MAX_ALIASED_NODES` values
+    refused (they can expand exponentially: the "billion laughs") and
     numbers written as YAML 1.2 writes them (``1e300``, ``-2E5``: floats, where YAML 1.1 reads strings).
 
     Returns
@@ -231,17 +252,18 @@ def yaml_loader():
         import yaml
         from yaml.composer import ComposerError
         from yaml.events import AliasEvent
-        from yaml.nodes import ScalarNode
 
         class Loader(yaml.SafeLoader):
             def compose_node(self, parent, index):
                 if self.check_event(AliasEvent):
                     event = self.peek_event()
                     node = self.anchors.get(event.anchor)
-                    if node is not None and not isinstance(node, ScalarNode):
-                        raise ComposerError(None, None, f"an alias (*{event.anchor}) of a list or mapping; exo_pin reads "
-                                            "aliases of single values only (they can expand without bound)",
-                                            event.start_mark)
+                    if node is not None:
+                        self._expanded = getattr(self, "_expanded", 0) + _node_count(node)
+                        if self._expanded > YAML_MAX_ALIASED_NODES:
+                            raise ComposerError(None, None, f"aliases (*{event.anchor} and before) expand to more than "
+                                                f"{YAML_MAX_ALIASED_NODES:,} values; exo_pin refuses aliases that expand "
+                                                "without bound", event.start_mark)
                 return super().compose_node(parent, index)
 
         float12 = re.compile(r"^[-+]?(?:\d[\d_]*)?(?:\.\d*)?[eE][-+]?\d+$")

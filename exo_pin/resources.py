@@ -13,10 +13,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from numpy.typing import NDArray
 
 from .errors import ExoPinError
+from .reading import read_yaml, shown
 
 __all__ = [
     "URDF_DIR",
@@ -70,28 +70,22 @@ def coefficient_file(coefficients: str | Path) -> Path:
     if path.suffix == ".yaml" and path.is_file():
         return path.resolve()
     raise ExoPinError(
-        f"coefficients: unknown coefficient set {text!r}; choose one of "
+        f"coefficients: unknown coefficient set {repr(text) if len(text) <= 300 else shown(text)}; choose one of "
         f"{', '.join(COEFFICIENT_SETS)} or give the path of a .yaml set"
     )
 
 
 @functools.lru_cache(maxsize=64)
 def _load_yaml_cached(path: Path, _mtime_ns: int, _size: int) -> Any:
-    try:
-        with open(path, encoding="utf-8") as f:
-            return yaml.safe_load(f)
-    except yaml.YAMLError as exc:  # a syntax error or a tag safe_load refuses (nothing is executed)
-        mark = getattr(exc, "problem_mark", None)
-        where = f", line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise ExoPinError(f"coefficients: {path}{where}: not valid YAML: {problem}", file=path,
-                          row=None if mark is None else mark.line + 1) from None
-    except UnicodeDecodeError as exc:
-        raise ExoPinError(f"coefficients: {path}: not UTF-8 text ({exc.reason} at byte {exc.start})", file=path) from None
+    return read_yaml(path, "coefficients")  # a regular file, bounded, no expanding aliases; errors by line and column
 
 
 def _load_yaml(path: Path) -> Any:
-    st = path.stat()  # the key includes the file's state, so an edited file is read again
+    try:
+        st = path.stat()  # the key includes the file's state, so an edited file is read again
+    except OSError as exc:
+        raise ExoPinError(f"coefficients: cannot read {path}: {exc.strerror or exc}", option="coefficients",
+                          file=path) from None
     return _load_yaml_cached(path, st.st_mtime_ns, st.st_size)
 
 

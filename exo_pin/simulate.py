@@ -45,6 +45,7 @@ builds its :class:`SimResult` with the same assembler.
 from __future__ import annotations
 
 import math
+import numbers
 import sys
 import time
 from dataclasses import dataclass, field
@@ -55,15 +56,18 @@ from numpy.typing import NDArray
 
 from . import dynamics as dyn
 from . import plant_kernels as pk
+from .arguments import of_type, real
 from .controllers.base import Controller, Reference
 from .digital import DigitalLoop, Firmware
 from .errors import ExoPinError
 from .friction import StribeckFriction
 from .motion.trajectory import Trajectory
 from .plant import Plant, mismatched_model
+from .reading import shown
 from .results import SimResult, check_run
 
-__all__ = ["Plant", "simulate", "SCHEMES", "mismatched_model", "PROGRESS_TICKS"]  # Plant: from exo_pin.plant
+__all__ = ["Plant", "simulate", "SCHEMES", "mismatched_model", "PROGRESS_TICKS",  # Plant: from exo_pin.plant
+           "MAX_SUBSTEPS", "MAX_PLANT_STEPS"]
 
 Vector = NDArray[np.float64]
 
@@ -249,7 +253,7 @@ def simulate(
     control_rate_hz : float, optional
         Control and sampling rate, Hz; the fixed step is its inverse.
     substeps : int, optional
-        Plant steps per sample of ``zoh``.
+        Plant steps per sample of ``zoh``: 1-:data:`MAX_SUBSTEPS`, and at most :data:`MAX_PLANT_STEPS` in the run.
     runaway_error_rad : float, optional
         A tracking error above this on any joint, rad, ends the run as diverged.
     q0, v0 : array_like, shape (nv,), optional
@@ -268,23 +272,24 @@ def simulate(
     ------
     ExoPinError
         An unknown scheme, a rate that is not positive and finite, a trajectory of another
-        number of joints or too short to be a movement, ``radau`` with sensor noise, or
+        number of joints or too short to be a movement, ``substeps`` not a whole number in range,
+        ``q0`` or ``v0`` not ``nv`` numbers, ``radau`` with sensor noise, or
         ``explicit`` on a loop it cannot integrate stably at this rate, or ``digital`` with another
-        scheme than ``zoh``.
+        scheme than ``zoh`` or a delay longer than it takes at this rate.
     ResourceError
         A run whose record would not fit the machine's memory (:func:`exo_pin.results.check_run`).
     """
-    _check_arguments(plant, trajectory, scheme, control_rate_hz, digital)
+    control_rate_hz, q0, v0 = _check_arguments(plant, trajectory, scheme, control_rate_hz, digital, substeps, q0, v0)
     traj = trajectory.resample(control_rate_hz)
     n, nv = traj.n, plant.model.nv
     controller.reset()
-    q = traj.q[0].copy() if q0 is None else np.array(q0, dtype=float).reshape(nv)
-    v = traj.qd[0].copy() if v0 is None else np.array(v0, dtype=float).reshape(nv)
+    q = traj.q[0].copy() if q0 is None else q0
+    v = traj.qd[0].copy() if v0 is None else v0
     if scheme == "radau":
         return _simulate_radau(controller, plant, traj, control_rate_hz, runaway_error_rad, q, v)
 
     step = _STEPS[scheme]
-    s = _Loop(controller, plant, traj, 1.0 / control_rate_hz, substeps, control_rate_hz)
+    s = _Loop(controller, plant, traj, 1.0 / control_rate_hz, int(substeps), control_rate_hz)
     h, limit = s.h, s.limit
     noise_q, noise_v, rng = plant.noise_q, plant.noise_v, np.random.default_rng(plant.seed)
     log = _Log(n, nv)
@@ -339,23 +344,56 @@ def simulate(
     return log.result(controller, plant, scheme, control_rate_hz, traj, last, diverged, message, digital)
 
 
+MAX_SUBSTEPS = 10_000
+"""The most plant steps per sample of ``zoh`` (a 0.1 us step at 1 kHz; the default 10 is within 1e-4 of 400 on the
+digital loop's runs)."""
+MAX_PLANT_STEPS = 200_000_000
+"""The most plant steps of one ``zoh`` run, samples times ``substeps``: about ten minutes at the 2.6 us a
+substep takes on the leg (measured); the default 10 substeps at 1 kHz reach it after 5.5 hours of motion."""
+
+
 def _check_arguments(plant: Plant, trajectory: Trajectory, scheme: str, control_rate_hz: float,
-                     digital: DigitalLoop | None) -> None:
-    """:func:`simulate`'s refusals (its Raises section)."""
+                     digital: DigitalLoop | None, substeps: int, q0, v0) -> tuple[float, Vector | None, Vector | None]:
+    """:func:`simulate`'s refusals (its Raises section); the rate as a float and ``q0``, ``v0`` as arrays."""
     if scheme not in SCHEMES:
-        raise ExoPinError(f"scheme: expected one of {', '.join(SCHEMES)}, got {scheme!r}")
-    if not (isinstance(control_rate_hz, (int, float)) and control_rate_hz > 0 and math.isfinite(control_rate_hz)):
-        raise ExoPinError(f"control_rate_hz: must be positive, got {control_rate_hz!r}")
+        raise ExoPinError(f"scheme: expected one of {', '.join(SCHEMES)}, got {shown(scheme)}", option="scheme")
+    of_type("plant", plant, Plant, "a Plant (exo_pin.simulate.Plant)")
+    rate = real("control_rate_hz", control_rate_hz, 0.0, lo_open=True)
     if not isinstance(trajectory, Trajectory):
-        raise ExoPinError(f"trajectory: expected a Trajectory, got {type(trajectory).__name__}")
-    check_run(trajectory.duration, control_rate_hz, plant.model.nv)
-    if trajectory.q.shape[1] != plant.model.nv:
-        raise ExoPinError(f"trajectory: has {trajectory.q.shape[1]} joints, the plant has {plant.model.nv}")
-    if digital is not None and (not isinstance(digital, DigitalLoop) or scheme != "zoh"):
-        raise ExoPinError(f"digital: a DigitalLoop, run with scheme='zoh' (got {type(digital).__name__}, "
-                          f"scheme {scheme!r})", option="digital")
+        raise ExoPinError(f"trajectory: expected a Trajectory, got {type(trajectory).__name__}", option="trajectory")
+    check_run(trajectory.duration, rate, plant.model.nv)
+    nv = plant.model.nv
+    if trajectory.q.shape[1] != nv:
+        raise ExoPinError(f"trajectory: has {trajectory.q.shape[1]} joints, the plant has {nv}", option="trajectory")
+    if isinstance(substeps, bool) or not isinstance(substeps, numbers.Integral) or not 1 <= substeps <= MAX_SUBSTEPS:
+        raise ExoPinError(f"substeps: expected a whole number 1-{MAX_SUBSTEPS:,}, got {shown(substeps)}",
+                          option="substeps")
+    ticks = math.floor(trajectory.duration * rate + 1e-9) + 1
+    if scheme == "zoh" and ticks * substeps > MAX_PLANT_STEPS:
+        raise ExoPinError(f"substeps: {int(substeps):,} per sample over {ticks:,} samples are {ticks * substeps:.3g} plant "
+                          f"steps, more than the {MAX_PLANT_STEPS:.0e} (about ten minutes) a run may take; give "
+                          f"{max(1, MAX_PLANT_STEPS // ticks):,} or fewer", option="substeps")
+    if digital is not None:
+        if not isinstance(digital, DigitalLoop) or scheme != "zoh":
+            raise ExoPinError(f"digital: a DigitalLoop, run with scheme='zoh' (got {type(digital).__name__}, "
+                              f"scheme {scheme!r})", option="digital")
+        digital.check_rate(rate, option="digital.delay_ticks")
     if scheme == "radau" and (plant.noise_q or plant.noise_v):
-        raise ExoPinError("scheme: 'radau' integrates the continuous loop and takes no sensor noise")
+        raise ExoPinError("scheme: 'radau' integrates the continuous loop and takes no sensor noise", option="scheme")
+    return rate, _state("q0", q0, nv), _state("v0", v0, nv)
+
+
+def _state(name: str, x, nv: int) -> Vector | None:
+    """An initial state vector of ``nv`` numbers (None: the reference's)."""
+    if x is None:
+        return None
+    try:
+        arr = np.array(x, dtype=float)
+    except (TypeError, ValueError):
+        raise ExoPinError(f"{name}: expected {nv} numbers, got {type(x).__name__} {shown(x)}", option=name) from None
+    if arr.size != nv:  # a non-finite one is the run's first sample, reported as a divergence
+        raise ExoPinError(f"{name}: expected {nv} numbers, got shape {arr.shape}", option=name)
+    return arr.reshape(nv)
 
 
 PROGRESS_TICKS = 200_000

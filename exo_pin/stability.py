@@ -249,6 +249,11 @@ def _postures(robot: Robot, samples: int, seed: int) -> np.ndarray:
     return np.vstack([corners, rng.uniform(lo, hi, size=(samples, robot.nv))])
 
 
+_MAX_CONDITION_INVERSE = 1e-12
+"""The smallest ratio of M's least to its largest eigenvalue taken (the leg: about 1e-3); below it M^-1 and the
+apparent inertias 1 / (M^-1)_jj are rounding noise."""
+
+
 def inertia_range(robot: Robot, samples: int = 256, seed: int = 0) -> dict:
     """Per joint min and max of M_jj, and the min of lambda_min(M) and its posture, over postures
     spanning the robot's position limits (the leg's range of motion).
@@ -268,12 +273,25 @@ def inertia_range(robot: Robot, samples: int = 256, seed: int = 0) -> dict:
         ``m_min``, ``m_max`` (per joint, kg m^2), ``apparent_min`` (per joint, the smallest
         1 / (M^-1)_jj, kg m^2), ``lambda_min`` (kg m^2), ``q_lambda_min`` (its posture) and
         ``M_lambda_min`` (M there).
+
+    Raises
+    ------
+    ExoPinError
+        M(q) not finite, or singular to working precision, at a posture sampled.
     """
     data = robot.model.createData()
     Q = _postures(robot, samples, seed)
     Ms = np.array([mass_matrix(robot.model, data, q) for q in Q])
+    if not np.all(np.isfinite(Ms)):
+        raise ExoPinError("robot: M(q) is not finite within the joint limits (inertias or armature out of range)",
+                          option="robot")
+    eig = np.linalg.eigvalsh(Ms)
+    if not eig[:, 0].min() > _MAX_CONDITION_INVERSE * eig[:, -1].max():
+        raise ExoPinError(f"robot: M(q) is singular to working precision within the joint limits (eigenvalues "
+                          f"{eig[:, 0].min():.3g} to {eig[:, -1].max():.3g} kg m^2); give the joints armature of "
+                          "comparable size", option="robot")
     diag = np.einsum("kii->ki", Ms)
-    lam = np.linalg.eigvalsh(Ms)[:, 0]
+    lam = eig[:, 0]
     k = int(lam.argmin())
     apparent = 1.0 / np.einsum("kii->ki", np.linalg.inv(Ms))
     return {"m_min": diag.min(axis=0), "m_max": diag.max(axis=0), "apparent_min": apparent.min(axis=0),

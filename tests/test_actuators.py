@@ -93,7 +93,7 @@ def base_doc():
 
 @pytest.mark.parametrize("edit, message", [
     (lambda d: d["joints"].pop("knee_flexion"), "no drive for knee_flexion"),
-    (lambda d: d["joints"].update(elbow=d["joints"]["knee_flexion"]), "unknown joint 'elbow'"),
+    (lambda d: d["joints"].update(elbow=dict(d["joints"]["knee_flexion"])), "unknown joint 'elbow'"),  # a copy: no alias
     (lambda d: d["joints"]["hip_flexion"].update(gear_ratio=-3), "hip_flexion: gear_ratio: must be > 0"),
     (lambda d: d["joints"]["hip_flexion"].update(torque=3), "unknown field 'torque'"),
     (lambda d: d["joints"]["hip_flexion"].pop("max_speed"), "missing max_speed"),
@@ -127,3 +127,64 @@ def test_a_users_set_round_trips(tmp_path):
 def test_armature_and_actuators_together_are_refused():
     with pytest.raises(ExoPinError, match="not both"):
         load_subject(geometry=False, armature=0.1, actuators="default")
+
+
+# ---- Issue 33: hostile sets: derived quantities, size, aliases, non-regular files ----
+
+@pytest.mark.parametrize("field, value, message", [
+    ("rotor_inertia", 1e300, r"knee_flexion: rotor_inertia: must be > 0 and <= 1, got 1e\+300"),
+    ("gear_ratio", 1e10, r"knee_flexion: gear_ratio: must be > 0 and <= 10000, got 10000000000.0"),
+    ("gear_ratio", 1e200, r"knee_flexion: gear_ratio: must be > 0 and <= 10000, got 1e\+200"),  # was errno 34
+    ("max_speed", 1e-300, r"knee_flexion: max_speed: must be > 0.001"),
+    ("viscous", 1e300, r"knee_flexion: viscous: must be >= 0 and <= 10000"),
+])
+def test_out_of_range_fields_are_one_error_naming_the_field(tmp_path, field, value, message):
+    doc = base_doc()
+    doc["joints"]["knee_flexion"][field] = value
+    with pytest.raises(ExoPinError, match=message) as err:
+        read_actuator_file(write(tmp_path, doc))
+    assert err.value.option == "--actuators"
+
+
+def test_the_reflected_inertia_is_checked_not_only_the_fields(tmp_path):
+    """Each field within its bounds, the product J N^2 = 1e8 kg m^2 is not (M(q) singular to working precision:
+    the digital design's LinAlgError)."""
+    from exo_pin.actuators import MAX_REFLECTED_INERTIA
+
+    doc = base_doc()
+    doc["joints"]["hip_flexion"].update(rotor_inertia=1.0, gear_ratio=1e4)
+    with pytest.raises(ExoPinError, match=r"hip_flexion: rotor_inertia x gear_ratio\^2 = 1e\+08 kg m\^2 .* \(0, 100\]"):
+        read_actuator_file(write(tmp_path, doc))
+    doc["joints"]["hip_flexion"].update(rotor_inertia=MAX_REFLECTED_INERTIA / 1e4, gear_ratio=100)  # at the bound
+    assert read_actuator_file(write(tmp_path, doc)).reflected_inertia[1] == pytest.approx(MAX_REFLECTED_INERTIA)
+
+
+def test_yaml_1_1_strings_of_numbers_are_numbers(tmp_path):
+    p = tmp_path / "set.yaml"
+    text = yaml.safe_dump(base_doc())
+    assert "rotor_inertia: 1.35e-05" in text
+    p.write_text(text.replace("rotor_inertia: 1.35e-05", "rotor_inertia: 1e-5"))
+    assert all(d.rotor_inertia == 1e-5 for d in read_actuator_file(p).drives)  # YAML 1.1 reads 1e-5 as a string
+
+
+def test_an_anchor_bomb_a_huge_file_and_a_fifo_are_refused_at_once(tmp_path):
+    """A 339-byte anchor bomb took 50-60 s and 3 GB; a 100 MB set ran past 90 s; a FIFO would block."""
+    import os
+    import time
+
+    laughs = ["a: &a [lol, lol, lol, lol, lol, lol, lol, lol, lol]"]
+    laughs += [f"{c}: &{c} [{', '.join([f'*{p}'] * 9)}]" for p, c in zip("abcdefgh", "bcdefghi")]
+    bomb = tmp_path / "bomb.yaml"
+    bomb.write_text("\n".join(laughs) + "\njoints: *i\n")
+    huge = tmp_path / "huge.yaml"
+    with open(huge, "wb") as f:
+        f.write(b"joints:\n")
+        f.truncate(100 * 2 ** 20)  # sparse: 100 MB on paper, nothing on disk
+    fifo = tmp_path / "fifo.yaml"
+    os.mkfifo(fifo)
+    for path, message in ((bomb, "aliases .* expand to more than 10,000 values"), (huge, "is 100.0 MiB, larger than the 1 MiB"),
+                          (fifo, "is a FIFO")):
+        t0 = time.perf_counter()
+        with pytest.raises(ExoPinError, match=message) as err:
+            load_actuators(path)
+        assert time.perf_counter() - t0 < 1.0 and len(str(err.value)) < 400

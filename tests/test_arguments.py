@@ -63,3 +63,46 @@ def test_the_public_entry_points_refuse_by_name(robot):
         with pytest.raises(ExoPinError) as info:
             build()
         assert info.value.option == name, str(info.value)
+
+
+def test_messages_never_show_an_unbounded_value():
+    for value in ("x" * 10 ** 6, list(range(10 ** 5))):
+        with pytest.raises(ExoPinError) as info:
+            real("x", value)
+        assert len(str(info.value)) < 200
+        with pytest.raises(ExoPinError) as info:
+            of_type("robot", value, int)
+        assert len(str(info.value)) < 200
+
+
+def test_numpy_integers_are_taken_wherever_a_rate_or_count_is(robot):
+    """Issue 33: the API refused np.int64(1000) as "must be positive" (simulate's isinstance(int, float))."""
+    from exo_pin.controllers import make_controller
+    from exo_pin.digital import DigitalLoop
+    from exo_pin.motion.movements import paper_motion
+    from exo_pin.motion.trajectory import Trajectory
+    from exo_pin.simulate import Plant, simulate
+
+    full = paper_motion("simultaneous", 100.0, np.int64(1000))
+    brief = Trajectory(full.t[:21], full.q[:21], full.qd[:21], full.qdd[:21])
+    ctc = make_controller("ctc", robot, control_rate_hz=np.int64(1000))
+    res = simulate(ctc, Plant(robot, seed=np.int64(3)), brief, control_rate_hz=np.int64(1000))
+    assert res.control_rate_hz == 1000.0 and type(res.control_rate_hz) is float and not res.diverged
+    loop = DigitalLoop(np.int64(1), np.int64(17), np.int64(200))
+    res = simulate(ctc, Plant(robot), brief, scheme="zoh", control_rate_hz=np.int32(1000), substeps=np.int16(5),
+                   digital=loop)
+    assert res.digital["delay_ticks"] == 1 and res.digital["velocity_filter_hz"] == 200.0
+
+
+def test_none_is_reported_as_none(robot):
+    """Issue 33: q=None was reported as "got q (1,)" (np.asarray(None) is a nan of one element)."""
+    from exo_pin.controllers import Reference, make_controller
+
+    ctc = make_controller("ctc", robot)
+    z = np.zeros(7)
+    with pytest.raises(ExoPinError, match=r"controller: expected vectors of shape \(7,\), got q None$"):
+        ctc.compute(0.0, None, z, Reference(z, z, z))
+    with pytest.raises(ExoPinError, match=r"got v None, ref.qdd None$"):
+        ctc.compute(0.0, z, None, Reference(z, z, None))
+    with pytest.raises(ExoPinError, match="ref: expected a Reference"):
+        ctc.compute(0.0, z, z, None)

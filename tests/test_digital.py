@@ -13,6 +13,7 @@ from exo_pin.digital import (
     digital_joint_loop,
     digital_margins,
     digital_min_stable_rate,
+    digital_poles,
     quantise,
     velocity_filter_coefficient,
 )
@@ -149,3 +150,102 @@ def test_the_stability_bound_holds_in_simulation():
         res = simulate(PD(robot, kp, kv), Plant(robot, friction=None), still(0.05, 1.5, rate), scheme="zoh",
                        control_rate_hz=rate, digital=loop, q0=[0.0], v0=[0.0])
         assert res.diverged is diverges, (factor, rate, res.message)
+
+
+# ---- Issue 33: margins sound at high rates, the firmware's ranges ----
+
+def _ct_min_margins(L, rate):
+    """python-control's margins of L over all crossings, by its own search (``stability_margins`` of L's
+    frequency response from 1 rad/s to Nyquist): the smallest gain margin and the least phase margin.
+
+    From 1 rad/s: below it python-control's values of L near z = 1 are rounding noise at high rates (given L
+    itself it reports dozens of "crossings" at 5e-4 to 1.4e-3 rad/s with margins of 1e-10 at 20 kHz, or its
+    spline fit fails); every loop here crosses far above.
+    """
+    import control as ct
+
+    w = np.geomspace(1.0, math.pi * rate * (1 - 1e-4), 2000)
+    gm, pm, *_ = ct.stability_margins(ct.frd(L, w, smooth=True), returnall=True)
+    return float(np.min(gm)), float(np.min(pm))
+
+
+@pytest.mark.parametrize("rate", [1000.0, 10000.0, 20000.0, 50000.0])
+def test_margins_at_high_rates_match_python_control_and_the_closed_loop(rate):
+    """At 20 kHz the expanded polynomials' values near z = 1 lost every digit (gain margin 1e-16 for a loop of
+    spectral radius 0.999, so no PD was 'stable'); the factored response matches python-control to 1e-6 (measured:
+    1e-7 at worst) and the gain margin is the factor at which the closed loop's poles (numpy roots) leave the unit
+    circle."""
+    for loop in (DigitalLoop(), DigitalLoop(delay_ticks=3, encoder_bits=None, velocity_filter_hz=math.inf)):
+        for kp, kv, m in ((100.0, 5.0, 0.05), (3000.0, 250.0, 0.5), (3000.0, 250.0, 0.02)):
+            ours = digital_margins(kp, kv, m, rate, loop)
+            L = digital_joint_loop(kp, kv, m, rate, loop)
+            gm, pm = _ct_min_margins(L, rate)
+            assert ours["gain_margin"] == pytest.approx(gm, rel=1e-6), (rate, kp, m)
+            assert (ours["phase_margin_deg"] - pm) % 360.0 == pytest.approx(0.0, abs=1e-4) or \
+                (ours["phase_margin_deg"] - pm) % 360.0 == pytest.approx(360.0, abs=1e-4), (rate, kp, m)
+            if ours["spectral_radius"] < 1.0:  # stable: the continuous phase is python-control's wrapped one
+                assert ours["phase_margin_deg"] == pytest.approx(pm, abs=1e-4)
+                assert ours["gain_margin"] > 1.0
+                g = ours["gain_margin"]
+                for factor, stable in ((1 - 1e-4, True), (1 + 1e-4, False)):
+                    k = factor * g
+                    poles = digital_poles(k * kp, k * kv, m, rate, loop)
+                    assert bool(np.abs(poles).max() < 1.0) is stable, (rate, kp, m, factor)
+
+
+def test_the_digital_design_at_20_khz_meets_its_margins():
+    """--control-rate 20000 was refused as "no stable PD" while 10 kHz worked."""
+    loop = DigitalLoop()
+    last = 0.0
+    for rate in (1000.0, 10000.0, 20000.0, 50000.0):
+        w, zeta = digital_bandwidth(0.17, 3.15, rate, loop)  # the hip's range with the default actuators
+        assert w > last  # a faster loop stands a stiffer PD
+        last = w
+        for m in (0.17, 3.15):
+            r = digital_margins(3.15 * w * w, 2 * zeta * 3.15 * w, m, rate, loop)
+            assert r["spectral_radius"] < 1.0 and r["gain_margin"] >= DIGITAL_GAIN_MARGIN * (1 - 1e-6)
+            assert r["phase_margin_deg"] >= DIGITAL_PHASE_MARGIN_DEG - 1e-3
+
+
+def test_a_designed_pd_at_20_khz_settles_in_simulation():
+    robot = one_joint(0.1)
+    m = 0.111
+    loop = DigitalLoop(delay_ticks=1, encoder_bits=None, velocity_filter_hz=None)
+    w, zeta = digital_bandwidth(m, m, 20000.0, loop)
+    res = simulate(PD(robot, m * w * w, 2 * zeta * m * w), Plant(robot, friction=None), still(0.05, 0.3, 20000.0),
+                   scheme="zoh", control_rate_hz=20000.0, substeps=2, digital=loop, q0=[0.0], v0=[0.0])
+    assert not res.diverged and abs(res.q[-1, 0] - 0.05) < 1e-3
+
+
+def test_firmware_settings_take_numpy_integers_and_refuse_the_unsensible():
+    from exo_pin.digital import MAX_DELAY_TICKS, MIN_ENCODER_BITS
+
+    loop = DigitalLoop(np.int64(2), np.int32(17), np.int64(200))
+    assert (loop.delay_ticks, loop.encoder_bits, loop.velocity_filter_hz) == (2, 17, 200.0)
+    assert type(loop.delay_ticks) is int and loop == DigitalLoop(2, 17, 200.0)
+    for kwargs, option in (({"delay_ticks": MAX_DELAY_TICKS + 1}, "--delay-ticks"), ({"delay_ticks": True}, "--delay-ticks"),
+                           ({"encoder_bits": MIN_ENCODER_BITS - 1}, "--encoder-bits"), ({"encoder_bits": 1}, "--encoder-bits"),
+                           ({"encoder_bits": 17.0}, "--encoder-bits"),
+                           ({"velocity_filter_hz": "x" * 10 ** 6}, "--velocity-filter-hz")):
+        with pytest.raises(ExoPinError, match=option) as err:
+            DigitalLoop(**kwargs)
+        assert err.value.option == option and len(str(err.value)) < 200  # never the unbounded value
+    DigitalLoop(delay_ticks=10).check_rate(1000.0)  # 10 ms
+    with pytest.raises(ExoPinError, match=r"--delay-ticks: 11 ticks are 11 ms at 1000 Hz; give 0-10"):
+        DigitalLoop(delay_ticks=11).check_rate(1000.0)
+    DigitalLoop(delay_ticks=1).check_rate(50.0)  # one tick at any rate
+    DigitalLoop(delay_ticks=64).check_rate(1e5)  # at most 64 ticks at any rate (1000 would be 10 ms here)
+
+
+def test_the_encoder_floor_is_where_the_loop_holds():
+    """MIN_ENCODER_BITS: a light joint under the digital design, quantised at the floor, tracks; the measured
+    floor for the leg (smc, the most sensitive) is in the constant's docstring."""
+    from exo_pin.digital import MIN_ENCODER_BITS
+
+    robot = one_joint(0.01)
+    m = 0.021
+    loop = DigitalLoop(encoder_bits=MIN_ENCODER_BITS)
+    w, zeta = digital_bandwidth(m, m, 1000.0, loop)
+    res = simulate(PD(robot, m * w * w, 2 * zeta * m * w), Plant(robot, friction=None), still(0.05, 0.5),
+                   scheme="zoh", digital=loop, q0=[0.0], v0=[0.0])
+    assert not res.diverged and abs(res.q[-1, 0] - 0.05) < 2 * math.pi / 2 ** MIN_ENCODER_BITS

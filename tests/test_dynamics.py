@@ -149,3 +149,86 @@ def test_shape_errors_name_the_argument(robot):
         dyn.mass_matrix(robot.model, data, np.zeros(6))
     with pytest.raises(ValueError, match="tau: expected shape"):
         dyn.forward_dynamics(robot.model, data, np.zeros(7), np.zeros(7), np.zeros(3))
+
+
+# ---- Issue 33: a pin.Data of another model is refused before Pinocchio sees it ----
+
+_FOREIGN_DATA = r'''
+import sys
+import numpy as np
+import pinocchio as pin
+import exo_pin
+from exo_pin import dynamics as dyn
+from exo_pin.errors import ExoPinError
+
+robot = exo_pin.load_urdf(sys.argv[1], geometry=False)
+model, q = robot.model, robot.neutral()
+same_sizes = pin.Model()  # the leg's sizes (7 joints, 7 dof), other joint types: a prismatic first
+parent = 0
+for i in range(1, model.njoints):
+    joint = pin.JointModelPX() if i == 1 else pin.JointModelRY()
+    parent = same_sizes.addJoint(parent, joint, pin.SE3.Identity(), f"j{i}")
+    same_sizes.appendBodyToJoint(parent, pin.Inertia.Random(), pin.SE3.Identity())
+calls = {
+    "mass_matrix": lambda d: dyn.mass_matrix(model, d, q),
+    "nonlinear_effects": lambda d: dyn.nonlinear_effects(model, d, q, q),
+    "coriolis_centrifugal": lambda d: dyn.coriolis_centrifugal(model, d, q, q),
+    "gravity": lambda d: dyn.gravity(model, d, q),
+    "inverse_dynamics": lambda d: dyn.inverse_dynamics(model, d, q, q, q),
+    "forward_dynamics": lambda d: dyn.forward_dynamics(model, d, q, q, q),
+    "kinetic_energy": lambda d: dyn.kinetic_energy(model, d, q, q),
+    "potential_energy": lambda d: dyn.potential_energy(model, d, q),
+    "min_mass_eigenvalue": lambda d: dyn.min_mass_eigenvalue(model, d, q),
+}
+assert set(calls) == set(dyn.__all__), sorted(set(dyn.__all__) ^ set(calls))
+for name, call in calls.items():
+    for foreign in (pin.Data(pin.Model()), pin.buildSampleModelManipulator().createData(), same_sizes.createData(),
+                    None, "data"):
+        for _ in range(20):  # the crash came a few calls after the first bad_get
+            try:
+                call(foreign)
+            except ExoPinError as exc:
+                assert exc.option == "data" and "data:" in str(exc), (name, str(exc))
+            else:
+                raise AssertionError(f"{name} took a foreign pin.Data")
+    call(model.createData())  # its own is taken
+print("refused", len(calls))
+'''
+
+
+def test_a_foreign_pin_data_is_refused_not_a_crash(tmp_path):
+    """dyn.mass_matrix(model, pin.Data(pin.Model()), q) raised boost::bad_get and a few calls later the
+    interpreter died (exit 139): in a subprocess, every public wrapper refuses foreign workspaces and it exits 0."""
+    import subprocess
+    import sys
+
+    from exo_pin import render_urdf
+
+    urdf = tmp_path / "leg.urdf"
+    urdf.write_text(render_urdf())
+    res = subprocess.run([sys.executable, "-c", _FOREIGN_DATA, str(urdf)], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, (res.returncode, res.stderr[-2000:])
+    assert res.stdout.strip() == "refused 9"
+
+
+def test_the_data_check_runs_once_per_pair(robot):
+    """The full check (model.check and every joint's type, ~11 us) runs on the first call; then the data
+    remembers its model and a call costs one attribute read (measured 0.1 us against 2 us for
+    nonlinear_effects, 10 us for mass_matrix)."""
+    data = robot.model.createData()
+    q = robot.neutral()
+    dyn.gravity(robot.model, data, q)
+    assert data._exo_pin_model is robot.model
+    other = exo_pin.load_subject(geometry=False).model  # the same leg, another model object: checked again
+    assert other is not robot.model
+    dyn.gravity(other, data, q)
+    assert data._exo_pin_model is other
+
+
+def test_none_is_said_to_be_none(robot):
+    from exo_pin.errors import ExoPinError
+
+    with pytest.raises(ExoPinError, match=r"q: expected an array of shape \(7,\), got None"):
+        dyn.mass_matrix(robot.model, robot.create_data(), None)
+    with pytest.raises(ExoPinError, match="model: expected a pin.Model, got NoneType"):
+        dyn.gravity(None, robot.create_data(), robot.neutral())

@@ -70,17 +70,19 @@ def test_a_yaml_bomb_is_refused_at_its_first_expanding_alias_quickly(tmp_path):
     p = tmp_path / "bomb.yaml"
     p.write_text(BOMB)
     t0 = time.perf_counter()
-    with pytest.raises(ExoPinError, match=r"line 2, column 8: .*alias \(\*a\) of a list or mapping") as err:
+    with pytest.raises(ExoPinError, match=r"line 5, column \d+: .*aliases \(\*d and before\) expand to more than 10,000") as err:
         read_yaml(p, "--mapping")
     assert time.perf_counter() - t0 < 1.0 and len(str(err.value)) < 300
 
 
-def test_yaml_keeps_scalar_aliases_and_reads_exponents_as_numbers(tmp_path):
+def test_yaml_keeps_aliases_that_do_not_expand_and_reads_exponents_as_numbers(tmp_path):
     p = tmp_path / "ok.yaml"
-    p.write_text("big: 1e300\nsmall: -2E-3\nplain: 1.5\nint: 1_000\nword: 1e\nname: &n hip\nsame: *n\nlist: [1e3, 2]\n")
+    p.write_text("big: 1e300\nsmall: -2E-3\nplain: 1.5\nint: 1_000\nword: 1e\nname: &n hip\nsame: *n\nlist: [1e3, 2]\n"
+                 "hip: &drive {gear_ratio: 100, rotor_inertia: 1e-5}\nknee: *drive\n")
     doc = read_yaml(p, "--actuators")
+    drive = {"gear_ratio": 100, "rotor_inertia": 1e-5}
     assert doc == {"big": 1e300, "small": -2e-3, "plain": 1.5, "int": 1000, "word": "1e", "name": "hip",
-                   "same": "hip", "list": [1000.0, 2]}
+                   "same": "hip", "list": [1000.0, 2], "hip": drive, "knee": drive}
     assert isinstance(doc["big"], float)
 
 

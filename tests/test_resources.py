@@ -74,3 +74,28 @@ def test_the_leg_table_its_limits_and_joint_names():
     assert hi[JOINT_NAMES.index("hip_flexion")] > math.pi / 2  # the gimbal is reachable
     rom_limits()[0][0] = 99.0  # a fresh array each call
     assert rom_limits()[0][0] == lo[0]
+
+
+def test_coefficient_sets_are_read_bounded_and_without_expanding_aliases(tmp_path):
+    """Issue 33: coefficient sets go through exo_pin.reading (as actuator sets and mappings do): an anchor bomb
+    and a FIFO are refused at once, naming line and column for YAML; 1e300 is a float, as YAML 1.2 reads it."""
+    import time
+
+    bomb = tmp_path / "bomb.yaml"
+    lines = ["a: &a [x, x, x, x, x, x, x, x, x]"] + [f"{c}: &{c} [{', '.join([f'*{p}'] * 9)}]"
+                                                      for p, c in zip("abcdefgh", "bcdefghi")]
+    bomb.write_text("\n".join(lines) + "\n")
+    fifo = tmp_path / "fifo.yaml"
+    os.mkfifo(fifo)
+    t0 = time.perf_counter()
+    with pytest.raises(ExoPinError, match=r"^coefficients: .*bomb.yaml, line \d+, column \d+: not valid YAML: aliases .* expand"):
+        load_coefficients(bomb)
+    with pytest.raises(ExoPinError, match="coefficients: unknown coefficient set"):  # not a regular .yaml file
+        load_coefficients(fifo)
+    assert time.perf_counter() - t0 < 1.0
+    big = tmp_path / "big.yaml"
+    big.write_text("value: 1e300\n")
+    assert load_coefficients(big) == {"value": 1e300}
+    with pytest.raises(ExoPinError, match=r"unknown coefficient set 'xxxx.*\.\.\.") as info:
+        load_coefficients("x" * 100_000)
+    assert len(str(info.value)) < 300

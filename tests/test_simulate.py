@@ -180,3 +180,54 @@ def test_a_run_that_cannot_fit_or_has_too_few_ticks_is_refused_before_it_starts(
     with pytest.raises(exo_pin.ExoPinError, match=needle):
         simulate(ComputedTorque(leg), Plant(leg), Trajectory(motion.t[:1000], motion.q[:1000], motion.qd[:1000],
                                                              motion.qdd[:1000]), control_rate_hz=rate)
+
+
+# ---- Issue 33: substeps, numpy rates and initial states are checked before the run ----
+
+@pytest.mark.parametrize("substeps", [-3, 0, 1.5, True, "3", None, 10 ** 9, 10_001])
+def test_bad_substeps_are_refused_at_once(leg, motion, substeps):
+    """-3 ran to a 0.83 rad error unflagged, 0 divided by zero, 10**9 hung: each is one ExoPinError, at once."""
+    import time
+
+    from exo_pin.errors import ExoPinError
+
+    t0 = time.perf_counter()
+    with pytest.raises(ExoPinError, match="substeps: expected a whole number 1-10,000") as err:
+        simulate(ComputedTorque(leg), Plant(leg), short(motion, 0.05), scheme="zoh", substeps=substeps)
+    assert err.value.option == "substeps" and time.perf_counter() - t0 < 1.0
+
+
+def test_substeps_within_range_but_over_the_runs_budget_are_refused(leg, motion):
+    import time
+
+    from exo_pin.errors import ExoPinError
+    from exo_pin.simulate import MAX_PLANT_STEPS
+
+    t0 = time.perf_counter()
+    with pytest.raises(ExoPinError, match=r"substeps: 10,000 per sample over 40,001 samples .* give 4,999 or fewer"):
+        simulate(ComputedTorque(leg), Plant(leg), motion, scheme="zoh", control_rate_hz=20_000, substeps=10_000)
+    assert time.perf_counter() - t0 < 1.0 and MAX_PLANT_STEPS // 40_001 == 4_999
+    # the other schemes take no substeps: a valid count is accepted and ignored
+    assert not simulate(ComputedTorque(leg), Plant(leg), short(motion, 0.02), substeps=10_000).diverged
+
+
+def test_numpy_numbers_are_numbers(leg, motion):
+    """np.int64(1000) was refused as "must be positive"; np.int64 substeps run as ints."""
+    brief = short(motion, 0.02)
+    a = simulate(ComputedTorque(leg), Plant(leg), brief, scheme="zoh", control_rate_hz=np.int64(1000),
+                 substeps=np.int64(4))
+    b = simulate(ComputedTorque(leg), Plant(leg), brief, scheme="zoh", control_rate_hz=1000.0, substeps=4)
+    assert type(a.control_rate_hz) is float and np.array_equal(a.q, b.q)
+
+
+@pytest.mark.parametrize("name, value, message", [
+    ("q0", [0.0] * 3, "q0: expected 7 numbers, got shape (3,)"),
+    ("v0", "fast", "v0: expected 7 numbers, got str 'fast'"),
+    ("q0", np.zeros((7, 7)), "q0: expected 7 numbers, got shape (7, 7)"),
+])
+def test_initial_states_of_the_wrong_size_name_the_parameter(leg, motion, name, value, message):
+    from exo_pin.errors import ExoPinError
+
+    with pytest.raises(ExoPinError, match=message.replace("(", r"\(").replace(")", r"\)")) as err:
+        simulate(ComputedTorque(leg), Plant(leg), short(motion, 0.02), **{name: value})
+    assert err.value.option == name

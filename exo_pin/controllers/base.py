@@ -168,11 +168,11 @@ def readable(q: Vector, v: Vector, ref: Reference) -> bool:
     -------
     bool
     """
-    rq, rqd, rqdd = ref
     try:
+        rq, rqd, rqdd = ref
         return (q.ndim == v.ndim == rq.ndim == rqd.ndim == rqdd.ndim == 1
                 and q.dtype is v.dtype is rq.dtype is rqd.dtype is rqdd.dtype is F8)
-    except AttributeError:  # not arrays
+    except (AttributeError, TypeError, ValueError):  # not arrays, or ref not three of them
         return False
 
 
@@ -202,8 +202,19 @@ def tick_vectors(shape: tuple[int], q: Vector, v: Vector, ref: Reference) -> tup
     ExoPinError
         An array of another shape.
     """
-    arrays = [np.ascontiguousarray(x, dtype=float) for x in (q, v, *ref)]
-    bad = [f"{k} {a.shape}" for k, a in zip(("q", "v", "ref.q", "ref.qd", "ref.qdd"), arrays) if a.shape != shape]
+    try:
+        rq, rqd, rqdd = ref
+    except (TypeError, ValueError):
+        raise ExoPinError(f"controller: ref: expected a Reference (q, qd, qdd), got {type(ref).__name__}") from None
+    names, given = ("q", "v", "ref.q", "ref.qd", "ref.qdd"), (q, v, rq, rqd, rqdd)
+    if any(x is None for x in given):  # np.asarray(None) is a nan of shape (1,) here: say what was passed
+        raise ExoPinError(f"controller: expected vectors of shape {shape}, got "
+                          f"{', '.join(f'{k} None' for k, x in zip(names, given) if x is None)}")
+    try:
+        arrays = [np.ascontiguousarray(x, dtype=float) for x in given]
+    except (TypeError, ValueError):
+        raise ExoPinError(f"controller: expected vectors of shape {shape} of numbers") from None
+    bad = [f"{k} {a.shape}" for k, a in zip(names, arrays) if a.shape != shape]
     if bad:
         raise ExoPinError(f"controller: expected vectors of shape {shape}, got {', '.join(bad)}")
     return arrays[0], arrays[1], Reference(*arrays[2:])

@@ -33,6 +33,7 @@ import math
 
 import numpy as np
 
+from ..arguments import of_type, real
 from ..digital import DigitalLoop
 from ..dynamics import mass_matrix
 from ..errors import ExoPinError
@@ -163,7 +164,8 @@ def _design(m_min: float, m_max: float, rate_hz: float, loop: DigitalLoop) -> tu
         if best is None or lo > best[0]:
             best = (lo, zeta)
     if best is None:
-        raise ExoPinError(f"digital design: no stable PD at {rate_hz:g} Hz for inertias {m_min:.3g}-{m_max:.3g} kg m^2")
+        raise ExoPinError(f"digital design: no stable PD at {rate_hz:g} Hz for inertias {m_min:.3g}-{m_max:.3g} kg m^2 "
+                          f"(a faster --control-rate, a shorter delay or heavier drives, --actuators)", option="--control-rate")
     return math.exp(best[0]), best[1]
 
 
@@ -195,9 +197,13 @@ def digital_bandwidth(m_min: float, m_max: float, rate_hz: float, loop: DigitalL
     Raises
     ------
     ExoPinError
-        No design down to 0.1 rad/s meets the margins.
+        No design down to 0.1 rad/s meets the margins; a delay longer than the loop takes at this rate
+        (:meth:`~exo_pin.digital.DigitalLoop.check_rate`), or inertias or a rate that are not positive.
     """
-    return _design(float(m_min), float(m_max), float(rate_hz), loop)
+    of_type("loop", loop, DigitalLoop, "a DigitalLoop (exo_pin.digital)")
+    rate_hz = real("rate_hz", rate_hz, 0.0, lo_open=True)
+    loop.check_rate(rate_hz)
+    return _design(real("m_min", m_min, 0.0, lo_open=True), real("m_max", m_max, 0.0, lo_open=True), rate_hz, loop)
 
 
 def apparent_inertia_range(robot: Robot, samples: int = 64, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
