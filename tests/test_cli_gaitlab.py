@@ -117,3 +117,126 @@ def test_bad_gaitlab_input_is_one_line_and_status_2(walk_mot, tmp_path, capsys):
                               "--mot", walk_mot], f"--mot: {walk_mot} is the input --trajectory {walk_mot}")
     one_line_refusal(capsys, ["view", out.parent, "--side", "left", "--mot", tmp_path / "x.mot"],
                      "--side: applies to a gait-lab trajectory file, not to the run folder")
+
+
+# ---------------------------------------------------------------- hostile input (issue 33)
+def bounded_cli(args, cwd, timeout_s=60.0):
+    """``exo-pin ARGS`` in a child process, killed past ``timeout_s`` and held to 6 GiB of address space (a regression
+    fails the test, not the machine): (exit status, stderr, peak RSS bytes, seconds). The peak is the child's own
+    (``wait4``), not the test process's other children."""
+    import os
+    import resource
+    import subprocess
+    import sys
+    import tempfile
+    import threading
+    import time
+
+    with tempfile.TemporaryFile() as err:
+        start = time.monotonic()
+        cap = 6 * 2 ** 30
+        proc = subprocess.Popen([sys.executable, "-m", "exo_pin.cli", *map(str, args)], stdout=subprocess.DEVNULL,
+                                stderr=err, cwd=cwd, preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_AS, (cap, cap)))
+        timer = threading.Timer(timeout_s, proc.kill)
+        timer.start()
+        _, status, usage = os.wait4(proc.pid, 0)
+        timer.cancel()
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        err.seek(0)
+        return proc.returncode, err.read().decode(), usage.ru_maxrss * 1024, time.monotonic() - start
+
+
+def tree(root) -> dict:
+    """Every entry under ``root``: its kind and, for a file, its bytes."""
+    import stat
+
+    out = {}
+    for p in sorted(root.rglob("*")):
+        mode = p.lstat().st_mode
+        out[str(p)] = p.read_bytes() if stat.S_ISREG(mode) else stat.S_IFMT(mode)
+    return out
+
+
+@pytest.mark.parametrize("case", ["fifo.mot", "fifo.csv", "fifo.c3d", "zero.mot", "bomb"])
+def test_hostile_trajectory_files_are_refused_at_once_in_one_line(walk_mot, tmp_path, case):
+    import os
+
+    from .motion.test_mappings import BOMB
+
+    if case.startswith("fifo"):
+        os.mkfifo(tmp_path / case)  # opened, it would wait for a writer for ever
+        args = ["view", tmp_path / case, "--mot", tmp_path / "out.mot"]
+        needle = f"--trajectory: {tmp_path / case} is a FIFO (named pipe); give a regular file"
+    elif case == "zero.mot":
+        (tmp_path / case).symlink_to("/dev/zero")  # read, it never ends and fills the memory
+        args = ["track", "--controller", "pd", "--trajectory", tmp_path / case, "--output", tmp_path / "run"]
+        needle = f"--trajectory: {tmp_path / case} is a device; give a regular file"
+    else:
+        (tmp_path / "bomb.yaml").write_text(BOMB)  # walked or shown, 43 million items: 3 GB and a minute
+        (tmp_path / "walk.mot").write_bytes(walk_mot.read_bytes())
+        args = ["track", "--controller", "pd", "--trajectory", tmp_path / "walk.mot", "--mapping", tmp_path / "bomb.yaml",
+                "--output", tmp_path / "run"]
+        needle = "bomb.yaml, line "  # and column: not valid YAML, an alias that expands
+    before = tree(tmp_path)
+    code, err, peak, seconds = bounded_cli(args, tmp_path)
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and lines[0].startswith("exo-pin: error: "), err
+    assert needle in lines[0] and (case != "bomb" or "not valid YAML: " in lines[0] and "alias" in lines[0]), lines[0]
+    assert tree(tmp_path) == before  # the input as it was, nothing left behind (no run folder, no .mot)
+    assert seconds < 45 and peak < 1.5 * 2 ** 30, (seconds, peak)  # an interpreter with exo_pin loaded: ~0.4 GB, 3 s
+
+
+def test_parsing_a_large_file_takes_about_twice_its_size_in_memory(tmp_path):
+    """A 20 MB .mot and CSV parsed in a child process: the peak RSS rises by under 3 times the file (a list of
+    Python cells took 14 times: 580 MiB for a 42 MiB .mot)."""
+    import subprocess
+    import sys
+
+    cols = {**PELVIS, **opensim_columns("gait2392"), **opensim_columns("gait2392", "l")}
+    row = "\t".join(["0.01"] + [f"{v[7]:.8f}" for v in cols.values()]) + "\n"
+    n = 20 * 2 ** 20 // len(row)
+    head = "\n".join(["Coordinates", "version=1", f"nRows={n}", f"nColumns={len(cols) + 1}", "inDegrees=yes",
+                      "endheader", "\t".join(["time", *cols])]) + "\n"
+    (tmp_path / "big.mot").write_bytes((head + row * n).encode())
+    line = ",".join(["0.01"] + ["0.123456789012345"] * 21) + "\n"
+    header = ",".join(["t", *(f"{p}{j}" for p in ("q", "qd", "qdd") for j in range(1, 8))]) + "\n"
+    (tmp_path / "big.csv").write_bytes((header + line * (20 * 2 ** 20 // len(line))).encode())
+    driver = (
+        "import resource, sys\n"
+        "from exo_pin.motion.labfiles import storage_table\n"
+        "from exo_pin.motion.files import _read_table\n"
+        "from pathlib import Path\n"
+        "peak = lambda: resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024\n"
+        "base = peak(); table = storage_table(sys.argv[1]); x = table.read('knee_angle_r')\n"
+        "mot = peak() - base; del table, x\n"
+        "base = peak(); data = _read_table(Path(sys.argv[2]), 7, 'path')[0]\n"
+        "print(mot, peak() - base, data.shape[0])\n")
+    out = subprocess.run([sys.executable, "-c", driver, tmp_path / "big.mot", tmp_path / "big.csv"], capture_output=True,
+                         text=True, timeout=120, check=True).stdout.split()
+    mot, csv, rows = (int(x) for x in out)
+    assert rows == 20 * 2 ** 20 // len(line)
+    assert mot < 3 * (tmp_path / "big.mot").stat().st_size, mot
+    assert csv < 3 * (tmp_path / "big.csv").stat().st_size, csv
+
+
+def test_the_gait_lab_fixes_on_the_command_line(tmp_path, capsys):
+    from .motion.test_c3dfiles import patch_c3d
+
+    # a Nexus C3D whose angles carry a suffix and start late: read, trimmed, and both said in the one line
+    path, _, q = write_c3d(tmp_path / "nexus.c3d", suffix="V", gaps=[("RHipAnglesV", 0, 10)])
+    out = tmp_path / "nexus_exo.mot"
+    assert main(["view", str(path), "--gaps", "trim", "--mot", str(out)]) == 0
+    err = capsys.readouterr().err
+    line = next(x for x in err.splitlines() if x.startswith("trajectory nexus.c3d: "))
+    assert "RKneeAnglesV.X -> knee_flexion" in line and "gaps trimmed: cut frames 1-10 (0.1 s) at the start" in line
+    np.testing.assert_allclose(read_storage(out).q, q[10:], atol=1e-6)
+    # POINT:FRAMES past the data: one line naming both counts, nothing written
+    bad = patch_c3d(path, tmp_path / "frames.c3d", point_frames=150)
+    one_line_refusal(capsys, ["view", bad, "--gaps", "trim", "--mot", tmp_path / "f.mot"],
+                     "POINT:FRAMES says 150 frames, its header 101 (frames 1-101)")
+    assert not (tmp_path / "f.mot").exists()
+    # an offset YAML 1.1 reads as text, as the number it is
+    mapping = tmp_path / "m.yaml"
+    mapping.write_text("RKneeAnglesV.X: {joint: knee_flexion, offset_deg: 1e300}\n")
+    one_line_refusal(capsys, ["view", path, "--gaps", "trim", "--mapping", mapping, "--mot", tmp_path / "f.mot"],
+                     "field offset_deg: 1e+300 deg is more than half a turn")

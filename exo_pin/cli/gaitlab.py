@@ -17,11 +17,13 @@ def add_gaitlab_options(p) -> None:
                         "or L... points, mirrored onto the right leg with the same anatomical signs)")
     g.add_argument("--mapping", metavar="FILE.yaml", default=None,
                    help="the file's columns as the exo's joints, instead of the model found from the columns: "
-                        "COLUMN: {joint: NAME, sign: 1|-1, offset_deg: DEG} per line (C3D points as LABEL.X, .Y, .Z)")
+                        "COLUMN: {joint: NAME, sign: 1|-1, offset_deg: DEG} per line (a C3D's columns: its point "
+                        "labels as LABEL.X, .Y, .Z, e.g. RKneeAnglesV.X; docs/conventions.md)")
     g.add_argument("--gaps", choices=GAP_MODES, default="refuse",
-                   help="a missing sample in a used column (a C3D residual < 0, a nan cell): refuse (default), or fill "
+                   help="a missing sample in a used column (a C3D residual < 0, a nan cell): refuse (default); fill "
                         f"it by the cubic spline through the valid samples (spans up to {MAX_GAP_S:g} s, not at either "
-                        "end; how many and the longest are said)")
+                        "end; how many and the longest are said); or trim the recording to its longest span without a "
+                        "gap (what is cut is said, in frames and seconds)")
 
 
 def gaitlab_from_args(args: argparse.Namespace) -> dict:

@@ -75,8 +75,8 @@ def cmd_track(args: argparse.Namespace) -> int:
                                 announce=False, **gaitlab_from_args(args))
     check_run(trajectory.duration, args.control_rate, robot.model.nv, motion=f"--trajectory {args.trajectory}",
               rate="--control-rate", min_duration_s=MIN_MOVEMENT_S)
-    announce_source(trajectory)  # after the last refusal: a refused run's stderr stays one line
-    trajectory, limits_report = apply_limits(trajectory, args.limits)
+    read, (trajectory, limits_report) = trajectory, apply_limits(trajectory, args.limits)
+    announce_source(read)  # after the last refusal: a refused run's stderr stays one line
     for line in limit_messages(limits_report):
         print(line, file=sys.stderr)
     _print_warnings(SingularityWarning,

@@ -17,16 +17,19 @@ from __future__ import annotations
 
 import csv
 import math
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import DerivativeCheckError, TrajectoryFileError
+from ..reading import shown
 from ..resources import rom_limits
 from ..writing import replacing
 from .limits import LIMIT_MARGIN_RAD
-from .trajectory import N_JOINTS, Trajectory
+from .texttables import decode, numbers, read_file
+from .trajectory import MIN_MOVEMENT_S, N_JOINTS, Trajectory
 
 __all__ = ["read_csv", "write_csv", "derive", "check_derivatives", "MIN_ROWS_DERIVED"]
 
@@ -89,15 +92,48 @@ def _noise_std(y: NDArray) -> NDArray:
     return 1.4826 * np.median(np.abs(d3 - np.median(d3, axis=0)), axis=0) / math.sqrt(20.0)
 
 
+def _failure(t: NDArray, y: NDArray, j: int, derived: float, ref: float, span_ms: float, column: str, where: str,
+             name: str, rows: NDArray, row_word: str, given: bool) -> str:
+    """What is wrong with a file whose derivative and finite differences disagree (:func:`check_derivatives`)."""
+    what, unit, unit0 = ("acceleration", "deg/s^2", "deg/s") if name == "qd" else ("velocity", "deg/s", "deg")
+    dy = np.diff(y[:, j])
+    i = int(np.argmax(np.abs(dy)))
+    jump, share = math.degrees(abs(float(dy[i]))), float(dy[i] ** 2 / max(float(np.sum(dy ** 2)), 1e-300))
+    step = (f"{jump:.3g} {unit0} between {row_word}s {rows[i]} and {rows[i + 1]} "
+            f"({jump / float(t[i + 1] - t[i]):.3g} {unit0}/s)")
+    rms = (f"{math.degrees(derived):.4g} {unit} RMS against the finite differences' {math.degrees(ref):.4g} {unit} "
+           f"over {span_ms:.3g} ms")
+    if given:
+        plural = "accelerations" if name == "qd" else "velocities"
+        source = "velocities" if name == "qd" else "angles"
+        return (f"{where}: column {column}: the file's {plural} are not its {source}' derivative ({rms}): another unit "
+                f"or another motion? Give the {'q and qd' if name == 'q' else 'qd and qdd'} columns of one motion, or "
+                "positions only")
+    if share > 0.25 and jump > 0:
+        return (f"{where}: column {column}: a step: it jumps by {step}, {100 * share:.0f} % of its motion in one sample, "
+                f"which no smooth curve through the samples follows ({what} {rms}); smooth the step or cut it out")
+    if derived > ref:
+        return (f"{where}: column {column}: the samples change faster than a joint moves: the curve through them has a "
+                f"{what} of {rms} (jitter, steps or an oscillation faster than {1e3 / span_ms:.3g} Hz; the largest "
+                f"step: {step}); smooth or resample the file")
+    return (f"{where}: column {column}: the derived {what}'s RMS, {rms}, is under 1/{DERIVATIVE_CHECK_FACTOR:g} of "
+            "theirs: exo_pin's differentiation failed on this file; please report it")
+
+
 def check_derivatives(t: NDArray, q: NDArray, qd: NDArray, where: str = "", name: str = "q",
-                      factor: float = DERIVATIVE_CHECK_FACTOR, span_s: float = DERIVATIVE_CHECK_SPAN_S) -> dict[str, dict]:
+                      factor: float = DERIVATIVE_CHECK_FACTOR, span_s: float = DERIVATIVE_CHECK_SPAN_S,
+                      columns: list[str] | None = None, rows: NDArray | None = None, row_word: str = "row",
+                      given: bool = False) -> dict[str, dict]:
     """Hold derived velocities against the samples' own finite differences, per joint.
 
     The finite differences span about ``span_s`` (at least one step), so noise does not swamp
     them, and their noise share (the third-difference noise level through the difference) is
     taken out of their RMS. A joint that moves above that noise must have a derived velocity RMS
     within ``factor`` of theirs either way; a joint that does not must not move faster than
-    ``factor`` times its noise. Either failure means the differentiation is wrong, not the file.
+    ``factor`` times its noise. A failure says what is wrong with the file where it can tell: a
+    step (one sample's change holds over a quarter of the column's squared changes), or samples
+    that change faster than ``span_s`` resolves (the derived velocity above the finite
+    differences': jitter, an oscillation); a derived velocity far below theirs is a reader failure.
 
     Parameters
     ----------
@@ -106,7 +142,7 @@ def check_derivatives(t: NDArray, q: NDArray, qd: NDArray, where: str = "", name
     q : ndarray, shape (n, m)
         The samples differentiated (positions, rad; or velocities, rad/s, with ``name="qd"``).
     qd : ndarray, shape (n, m)
-        Their derived derivative.
+        Their derived derivative (or, with ``given``, the file's own).
     where : str, optional
         The file, for the message.
     name : {"q", "qd"}, optional
@@ -115,6 +151,14 @@ def check_derivatives(t: NDArray, q: NDArray, qd: NDArray, where: str = "", name
         The ratio either way the RMS values may differ by.
     span_s : float, optional
         Span of the finite differences, s (at least one step).
+    columns : list of str, optional
+        Each joint's column as the message names it (default ``q1``..; a gait-lab file's own).
+    rows : ndarray, optional
+        Each sample's row (default a CSV's line numbers: sample 0 on row 2), and ``row_word`` how it is named.
+    row_word : str, optional
+        ``row`` or ``frame``.
+    given : bool, optional
+        ``qd`` is the file's own column (a CSV's ``qd1``..), not derived: a failure is the file's.
 
     Returns
     -------
@@ -125,7 +169,7 @@ def check_derivatives(t: NDArray, q: NDArray, qd: NDArray, where: str = "", name
     Raises
     ------
     DerivativeCheckError
-        Naming the first joint that fails, with both RMS values in deg/s (deg/s^2).
+        Naming the first joint that fails, with both RMS values in deg/s (deg/s^2) and what is wrong.
     """
     dt = float(np.median(np.diff(t)))
     k = max(1, min(int(round(span_s / dt)), t.size - 1))
@@ -133,61 +177,33 @@ def check_derivatives(t: NDArray, q: NDArray, qd: NDArray, where: str = "", name
     noise = _noise_std(q) * math.sqrt(2.0) / (k * dt) if t.size > 3 else np.zeros(q.shape[1])
     raw = np.sqrt(np.mean(fd ** 2, axis=0))
     signal = np.sqrt(np.maximum(raw ** 2 - noise ** 2, 0.0))
-    derived = np.sqrt(np.mean(qd ** 2, axis=0))
-    what, unit = ("acceleration", "deg/s^2") if name == "qd" else ("velocity", "deg/s")
+    scale = np.maximum(np.abs(qd).max(axis=0), 1e-300)  # the RMS of values past 1e154 without an overflow
+    derived = scale * np.sqrt(np.mean((qd / scale) ** 2, axis=0))
     report = {}
     for j in range(q.shape[1]):
         moving = bool(signal[j] > 3.0 * noise[j] and signal[j] > 1e-6)
         report[f"{name}{j + 1}"] = {"derived_rms": float(derived[j]), "finite_difference_rms": float(signal[j]),
-                               "noise_rms": float(noise[j]), "moving": moving}
+                                    "noise_rms": float(noise[j]), "moving": moving}
         ok = (signal[j] / factor <= derived[j] <= factor * signal[j]) if moving else derived[j] <= factor * max(raw[j], 1e-6)
         if not ok:
+            column = columns[j] if columns is not None else f"{name}{j + 1}"
+            rows_ = np.arange(t.size) + 2 if rows is None else rows
             raise DerivativeCheckError(
-                f"{where}: column {name}{j + 1}: the derived {what}'s RMS, {math.degrees(derived[j]):.4g} {unit}, is not "
-                f"within a factor {factor:g} of the finite differences' ({math.degrees(signal[j] if moving else raw[j]):.4g} "
-                f"{unit} over {k * dt * 1e3:.3g} ms): exo_pin's differentiation failed on this file; please report it",
-                file=where or None, column=f"{name}{j + 1}")
+                _failure(t, q, j, float(derived[j]), float(signal[j] if moving else raw[j]), k * dt * 1e3, column,
+                         where, name, rows_, row_word, given), file=where or None, column=column)
     return report
-
-
-def _fast_cells(rows: list[list[str]], columns: list[int]) -> NDArray | None:
-    """The cells of ``columns`` as floats, converted by numpy; None where a row is short or a cell is
-    not a finite number (the cell-by-cell loop then finds it and says where)."""
-    try:
-        data = np.array([[row[i] for i in columns] for row in rows[1:]], dtype=str).astype(float)
-    except (IndexError, ValueError):
-        return None
-    if data.ndim != 2 or data.shape[1] != len(columns) or not np.all(np.isfinite(data)):
-        return None
-    return data
-
-
-def _cells(rows: list[list[str]], use: list[str], index: dict[str, int], where: str) -> NDArray:
-    """The cells cell by cell, refusing the first that is not a finite number by row and column."""
-    data = np.empty((len(rows) - 1, len(use)))
-    for r, row in enumerate(rows[1:], start=2):
-        for k, col in enumerate(use):
-            try:
-                value = float(row[index[col]])
-            except (IndexError, ValueError):
-                cell = row[index[col]] if index[col] < len(row) else ""
-                raise TrajectoryFileError(f"{where}: row {r}, column {col}: not a number: {cell!r}",
-                                          file=where, row=r, column=col) from None
-            if not math.isfinite(value):
-                raise TrajectoryFileError(f"{where}: row {r}, column {col}: {value} is not finite", file=where, row=r, column=col)
-            data[r - 2, k] = value
-    return data
 
 
 def read_csv(path: str | Path, limits: tuple[ArrayLike, ArrayLike] | None = None,
              n_joints: int = N_JOINTS, progress: bool = True,
-             limits_margin_rad: float | None = LIMIT_MARGIN_RAD) -> Trajectory:
+             limits_margin_rad: float | None = LIMIT_MARGIN_RAD, option: str = "path",
+             min_duration_s: float = MIN_MOVEMENT_S) -> Trajectory:
     """Read a trajectory CSV per the conventions (``docs/conventions.md``).
 
     Parameters
     ----------
     path : str or Path
-        The file.
+        The file: a regular file of at most :data:`~exo_pin.motion.texttables.TEXT_MAX_BYTES`.
     limits : (array, array), optional
         (lower, upper) joint limits, rad; angles more than ``limits_margin_rad`` beyond them are
         refused. Defaults to the leg's range of motion (:func:`exo_pin.resources.rom_limits`)
@@ -200,6 +216,11 @@ def read_csv(path: str | Path, limits: tuple[ArrayLike, ArrayLike] | None = None
         How far beyond ``limits`` an angle may go (default :data:`LIMIT_MARGIN_RAD`, 10 deg);
         None: angles are not checked against the limits (``exo-pin track --limits clip|warn``,
         which handle them after reading).
+    option : str, optional
+        How messages about the file itself name it (the command line: ``--trajectory``).
+    min_duration_s : float, optional
+        The shortest recording read (default :data:`~exo_pin.motion.trajectory.MIN_MOVEMENT_S`, 0.1 s),
+        checked before anything is derived.
 
     Returns
     -------
@@ -210,72 +231,85 @@ def read_csv(path: str | Path, limits: tuple[ArrayLike, ArrayLike] | None = None
     Raises
     ------
     TrajectoryFileError
-        Missing or unreadable file, missing or duplicated column, too few rows, non-numeric or
-        NaN value, non-increasing or degenerate time steps, angle far outside the limits; its
-        ``file``, ``row`` and ``column`` say where.
+        Missing or unreadable file, a FIFO, device or folder, a file over the cap, missing or
+        duplicated column, too few rows, a recording shorter than ``min_duration_s``, non-numeric or
+        NaN value, non-increasing or degenerate time steps, angle far outside the limits, or given
+        velocities or accelerations that are not the positions' derivatives; its ``file``, ``row``
+        and ``column`` say where.
     DerivativeCheckError
-        Derived velocities that disagree with the samples (a reader failure: please report it).
+        Samples no smooth curve follows (a step, jitter), said as such; or derived velocities far
+        below the samples' (a reader failure: please report it).
     """
     path = Path(path)
     where = str(path)
-    data, present = _read_table(path, n_joints)
+    data, present, rows = _read_table(path, n_joints, option)
     derived = not (present["qd"] and present["qdd"])
     need_rows = MIN_ROWS_DERIVED if derived else 2
     if data.shape[0] < need_rows:
         why = " (velocities or accelerations are derived by a quintic spline)" if derived else ""
         raise TrajectoryFileError(f"{where}: needs at least {need_rows} samples{why}, has {data.shape[0]}", file=where)
     t = data[:, 0]
-    _check_times(t, where)
+    _check_times(t, where, rows=rows)
+    _check_duration(t, where, min_duration_s)
     q = data[:, 1:1 + n_joints]
     if limits is None and n_joints == N_JOINTS and limits_margin_rad is not None:
         limits = rom_limits()
     if limits is not None and limits_margin_rad is not None:
-        _check_angles(q, limits, limits_margin_rad, where)
+        _check_angles(q, limits, limits_margin_rad, where, rows=rows)
     col = 1 + n_joints
     qd = qdd = None
+    names = {p: [f"{p}{j}" for j in range(1, n_joints + 1)] for p in ("qd", "qdd")}
     if present["qd"]:
         qd = data[:, col:col + n_joints]
         col += n_joints
+        if t.size > 3:
+            check_derivatives(t, q, qd, where, columns=names["qd"], rows=rows, given=True)
     if present["qdd"]:
         qdd = data[:, col:col + n_joints]
+        if qd is not None and t.size > 3:
+            check_derivatives(t, qd, qdd, where, name="qd", columns=names["qdd"], rows=rows, given=True)
     if derived:
-        q, qd, qdd = _derived(t, q, qd, qdd, where, progress)
+        q, qd, qdd = _derived(t, q, qd, qdd, where, progress, rows=rows)
     return Trajectory(t, q, qd, qdd, name=path.stem)
 
 
-def _read_table(path: Path, n_joints: int) -> tuple[NDArray[np.float64], dict[str, bool]]:
-    """The file's numbers, columns t, q, then qd and qdd where the header has them all, and which of
-    qd and qdd it has; refuses an unreadable file, a bad header or a bad cell."""
+def _read_table(path: Path, n_joints: int, option: str) -> tuple[NDArray[np.float64], dict[str, bool], NDArray]:
+    """The file's numbers, columns t, q, then qd and qdd where the header has them all, which of qd and qdd it
+    has, and each row's line number; refuses an unreadable file, a bad header or a bad cell."""
     where = str(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise TrajectoryFileError(f"{where}: cannot read: {exc.strerror or exc}", file=where) from None
-    try:
-        text = raw.decode("utf-8-sig")  # a byte-order mark (Excel's UTF-8 CSV) is not part of "t"
-    except UnicodeDecodeError:
-        text = raw.decode("latin-1")  # numbers are ASCII in any 8-bit encoding; the header says the rest
-    rows = list(csv.reader(text.splitlines()))
-    if not rows:
+    raw = read_file(path, option, where)
+    end = raw.find(b"\n")
+    end = len(raw) if end < 0 else end
+    head = next(csv.reader([decode(raw[:end]).rstrip("\r")]), []) if raw[:end].strip() else []
+    if not head:
         raise TrajectoryFileError(f"{where}: empty file, expected a header t,q1,...,q{n_joints}", file=where, row=1)
-    header = [h.strip() for h in rows[0]]
-    dupes = sorted({h for h in header if h and header.count(h) > 1})
+    header = [h.strip() for h in head]
+    dupes = sorted({h for h, k in Counter(header).items() if h and k > 1})
     if dupes:
-        raise TrajectoryFileError(f"{where}: row 1 (header): column(s) {', '.join(dupes)} appear more than once",
+        raise TrajectoryFileError(f"{where}: row 1 (header): column(s) {_names(dupes)} appear more than once",
                                   file=where, row=1, column=dupes[0])
     need = ["t"] + [f"q{j}" for j in range(1, n_joints + 1)]
     missing = [c for c in need if c not in header]
     if missing:
-        raise TrajectoryFileError(f"{where}: row 1 (header): missing column(s) {', '.join(missing)}", file=where, row=1,
+        raise TrajectoryFileError(f"{where}: row 1 (header): missing column(s) {_names(missing)}", file=where, row=1,
                                   column=missing[0])
     optional = {p: [f"{p}{j}" for j in range(1, n_joints + 1)] for p in ("qd", "qdd")}
     present = {p: all(c in header for c in cols) for p, cols in optional.items()}
     use = need + [c for p, cols in optional.items() if present[p] for c in cols]
     index = {c: header.index(c) for c in use}
-    data = _fast_cells(rows, [index[c] for c in use])
-    if data is None:
-        data = _cells(rows, use, index, where)
-    return data, present
+    data, rows = numbers(raw, end + 1, 2, use, where, delimiter=",", usecols=[index[c] for c in use])
+    return data, present, rows
+
+
+def _names(names: list[str], most: int = 8) -> str:
+    return ", ".join(shown(x, 30).strip("'") for x in names[:most]) + (", ..." if len(names) > most else "")
+
+
+def _check_duration(t: NDArray, where: str, min_duration_s: float = MIN_MOVEMENT_S) -> None:
+    """Refuse a recording shorter than a movement, before anything is derived from it."""
+    if t.size and float(t[-1] - t[0]) < min_duration_s:
+        raise TrajectoryFileError(f"{where}: lasts {float(t[-1] - t[0]):.3g} s ({t.size} samples); a movement takes at "
+                                  f"least {min_duration_s:g} s", file=where)
 
 
 def _check_times(t: NDArray, where: str, rows: NDArray | None = None, row_word: str = "row",
@@ -322,12 +356,14 @@ def _check_angles(q: NDArray, limits: tuple[ArrayLike, ArrayLike], margin_rad: f
             f"[{lo[j]:.4g}, {hi[j]:.4g}] rad", file=where, row=r, column=col)
 
 
-def _derived(t: NDArray, q: NDArray, qd: NDArray | None, qdd: NDArray | None, where: str,
-             progress: bool) -> tuple[NDArray, NDArray, NDArray]:
+def _derived(t: NDArray, q: NDArray, qd: NDArray | None, qdd: NDArray | None, where: str, progress: bool,
+             rows: NDArray | None = None, columns: list[str] | None = None,
+             row_word: str = "row") -> tuple[NDArray, NDArray, NDArray]:
     """(q, qd, qdd) completed from one curve per joint (:func:`derive`), checked (:func:`check_derivatives`).
 
     Positions-only files take their positions from that curve too, so q, qd and qdd agree; a file
-    with velocities but no accelerations gets them from a curve through the velocities."""
+    with velocities but no accelerations gets them from a curve through the velocities. ``rows``, ``columns``
+    and ``row_word`` name the samples and joints as the file does, for the check's message."""
     source, name = (q, "q") if qd is None else (qd, "qd")
     try:
         fit, d1, d2, _ = derive(t, source, progress=progress and t.size > 50_000)
@@ -338,7 +374,9 @@ def _derived(t: NDArray, q: NDArray, qd: NDArray | None, qdd: NDArray | None, wh
     if not (np.all(np.isfinite(d1)) and np.all(np.isfinite(d2))):
         raise TrajectoryFileError(f"{where}: cannot derive velocities from its {name} columns (non-finite fit)",
                                   file=where)
-    check_derivatives(t, source, d1, where=where, name=name)
+    if qd is not None and columns is None:
+        columns = [f"qd{j + 1}" for j in range(q.shape[1])]
+    check_derivatives(t, source, d1, where=where, name=name, columns=columns, rows=rows, row_word=row_word)
     if qd is None:
         return fit, d1, (d2 if qdd is None else qdd)
     return q, qd, d1

@@ -5,26 +5,28 @@ turn what a gait lab hands over into a :class:`~exo_pin.motion.trajectory.Trajec
 (``docs/conventions.md``, joints), named after the file's stem, in three steps:
 
 1. the file as a table of columns (:mod:`exo_pin.motion.labfiles`: OpenSim Storage as OpenSim's
-   tools write it, ``inDegrees`` or what OpenSim assumes without it; C3D points by ``ezc3d``);
+   tools write it, ``inDegrees`` or what OpenSim assumes without it; C3D points by ``ezc3d``,
+   :mod:`exo_pin.motion.c3dfiles`);
 2. which column is which joint (:mod:`exo_pin.motion.mappings`): a user mapping, or the model
    found from the columns (gait2392/2354, Rajagopal 2015, gait10dof18musc, exo_pin's own names),
-   or Plug-in Gait's angle points for a C3D; ``side="left"`` reads the left leg's columns with the
-   right ones' signs (the models mirror the left leg's axes). A model whose knee reads
-   hyperextended beyond 10 deg in most samples is refused as a wrong guess (give a mapping).
-   Joints the file does not have (``knee_rotation`` in OpenSim's models, ``ankle_inversion`` in the
-   planar one and in Plug-in Gait's) are held at zero, and the pelvis's and other bodies' columns
-   and the other leg's are ignored: said once, in :meth:`GaitLabSource.describe`;
+   or Plug-in Gait's angle points for a C3D (with or without a suffix, one set at a time);
+   ``side="left"`` reads the left leg's columns with the right ones' signs (the models mirror the
+   left leg's axes). Where the columns cannot tell the knee's sign (gait2392's columns are
+   Rajagopal's without ``knee_angle_r_beta``), the data does (:func:`~exo_pin.motion.mappings.knee_sign`);
+   a Rajagopal file whose knee reads hyperextended beyond 10 deg in most samples is refused as a
+   wrong guess (give a mapping). Joints the file does not have (``knee_rotation`` in OpenSim's
+   models, ``ankle_inversion`` in the planar one and in Plug-in Gait's) are held at zero, and the
+   pelvis's and other bodies' columns and the other leg's are ignored: said once, in
+   :meth:`GaitLabSource.describe`;
 3. the trajectory, as for a positions-only CSV (:mod:`exo_pin.motion.files`): angles in radians
    (a file read as radians whose mapped angles pass 2 pi is refused: it is in degrees), at least
-   six samples, increasing times, angles within 10 deg of the range of motion (unless
+   six samples and 0.1 s, increasing times, angles within 10 deg of the range of motion (unless
    ``limits_margin_rad`` is None), and positions, velocities and accelerations from one quintic
    spline per joint, checked against the samples' finite differences.
 
 **Gaps.** A sample missing from a used column (a C3D point flagged invalid, residual < 0, or a
-``nan`` cell in a Storage file) is refused by default (``gaps="refuse"``), naming the row or frame
-and the column. ``gaps="fill"`` fills it with the cubic not-a-knot spline through the column's valid
-samples and says how many gaps and the longest, once; a gap at either end (nothing to interpolate
-from) or spanning more than :data:`MAX_GAP_S` between its valid neighbours is refused even then.
+``nan`` cell in a Storage file) is refused by default (``gaps="refuse"``), filled (``"fill"``) or
+cut away with the recording's ends (``"trim"``): :mod:`exo_pin.motion.gaps`.
 
 The result is a :class:`RecordedTrajectory`: a trajectory with its ``source``. The way back out is
 :func:`exo_pin.motion.labfiles.write_mot` (re-exported here), whose files read back through the
@@ -42,11 +44,24 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ExoPinError, TrajectoryFileError
+from ..reading import shown
 from ..resources import JOINT_NAMES, rom_limits
-from .files import MIN_ROWS_DERIVED, _check_angles, _check_times, _derived
-from .labfiles import GAITLAB_SUFFIXES, LabTable, c3d_table, storage_table, write_mot
+from .c3dfiles import c3d_table
+from .files import MIN_ROWS_DERIVED, _check_angles, _check_duration, _check_times, _derived
+from .gaps import GAP_MODES, MAX_GAP_S, handle_gaps
+from .labfiles import GAITLAB_SUFFIXES, LabTable, storage_table, write_mot
 from .limits import LIMIT_MARGIN_RAD
-from .mappings import MODELS, PLUG_IN_GAIT, Channel, detect_model, load_mapping, model_channels
+from .mappings import (
+    MODELS,
+    PLUG_IN_GAIT,
+    Channel,
+    angle_points,
+    detect_model,
+    knee_sign,
+    load_mapping,
+    model_channels,
+    plug_in_gait_channels,
+)
 from .trajectory import Trajectory
 
 __all__ = ["read_gaitlab", "read_storage", "read_c3d", "GaitLabSource", "RecordedTrajectory", "SIDES", "GAP_MODES",
@@ -55,13 +70,6 @@ __all__ = ["read_gaitlab", "read_storage", "read_c3d", "GaitLabSource", "Recorde
 
 SIDES = ("right", "left")
 """Which leg of the recording drives the exo's (right) leg."""
-GAP_MODES = ("refuse", "fill")
-"""What a missing sample in a used column gets."""
-MAX_GAP_S = 0.1
-"""The longest span ``gaps="fill"`` bridges between a gap's valid neighbours, s: a tenth of a second,
-under a tenth of a walking stride (9 missing frames at 100 Hz); longer, the curve across it is a
-guess, not the recording."""
-
 _KNEE_HYPEREXTENSION_DEG = 10.0
 """A detected model whose knee reads more hyperextended than this in most samples is a wrong guess."""
 
@@ -89,7 +97,10 @@ class GaitLabSource:
     gaps : str, optional
         What ``gaps="fill"`` filled (empty: none).
     notes : str, optional
-        Anything else read differently from the header (an ``nRows`` off by one).
+        Anything else read differently from the header (an ``nRows`` off by one), or which of a C3D's angle
+        sets was taken.
+    knee : str, optional
+        Which sign the knee's column was read with and why, where the data told it (empty: the model's).
     """
 
     file: str
@@ -101,6 +112,7 @@ class GaitLabSource:
     units: str
     gaps: str = ""
     notes: str = ""
+    knee: str = ""
 
     def describe(self, max_ignored: int = 8) -> str:
         """The one line the command line prints: model, side, each column's joint, what is held and ignored.
@@ -118,6 +130,8 @@ class GaitLabSource:
         identity = all(c.column == c.joint and c.sign == 1 and not c.offset_deg for c in self.channels)
         parts = [f"{len(self.channels)} joints by name" if identity and self.channels else
                  ", ".join(c.describe() for c in self.channels) or "no joint"]
+        if self.knee:
+            parts.append(self.knee)
         if self.held:
             parts.append(f"held at 0: {', '.join(self.held)}")
         if self.ignored:
@@ -147,122 +161,135 @@ class RecordedTrajectory(Trajectory):
     source: GaitLabSource | None = None
 
 
-# ---------------------------------------------------------------- mapping, gaps, the trajectory
-def _resolve(table: LabTable, side: str, mapping, what: str, c3d: bool) -> tuple[str, str, tuple[Channel, ...], bool]:
-    """(reading, side shown, channels present, auto): the user mapping's, or the model's for the side."""
+# ---------------------------------------------------------------- mapping, the trajectory
+def _listed(names, most: int = 12) -> str:
+    names = list(names)
+    return ", ".join(shown(x, 40).strip("'") for x in names[:most]) + (", ..." if len(names) > most else "")
+
+
+def _points(table: LabTable) -> list[str]:
+    return list(dict.fromkeys(c.rpartition(".")[0] for c in table.columns))
+
+
+def _c3d_column(table: LabTable, column: str) -> str | None:
+    """A mapping's C3D column as the table names it: ``LABEL.X``, the label with or without its subject prefix,
+    the axis in either case; None if the file has no such point."""
+    label, dot, axis = column.rpartition(".")
+    name = f"{label.rpartition(':')[2]}.{axis.upper()}"
+    return name if dot and axis.upper() in ("X", "Y", "Z") and name in table.columns else None
+
+
+def _mapped(table: LabTable, mapping, what: str, c3d: bool) -> tuple[str, tuple[Channel, ...]]:
+    """A user mapping's channels, each column found in the table (C3D: :func:`_c3d_column`)."""
+    channels = load_mapping(mapping, what=what)
+    label = f"mapping {Path(mapping).name}" if not isinstance(mapping, Mapping) else "mapping"
+    found = []
+    for ch in channels:
+        column = ch.column if ch.column in table.columns else _c3d_column(table, ch.column) if c3d else None
+        if column is None:
+            if c3d:
+                angles = angle_points(_points(table))
+                has = (f"its angle points: {_listed(angles)}" if angles else f"its points: {_listed(_points(table))}")
+                form = "; a C3D column is LABEL.X, LABEL.Y or LABEL.Z" if "." not in ch.column else ""
+            else:
+                has, form = f"its columns: {_listed(table.columns)}", ""
+            raise TrajectoryFileError(f"{table.where}: column {shown(ch.column).strip(chr(39))} (in the {label}) is "
+                                      f"not in the file{form}; {has}", file=table.where, column=ch.column)
+        found.append(Channel(column, ch.joint, ch.sign, ch.offset_deg))
+    return ("C3D, " if c3d else "OpenSim Storage, ") + label, tuple(found)
+
+
+def _plug_in_gait(table: LabTable, side: str) -> tuple[str, tuple[Channel, ...], str]:
+    """A C3D's angle points for the side (any suffix, one set: :func:`plug_in_gait_channels`), or the refusal."""
+    s, other = ("R", "L") if side == "right" else ("L", "R")
+    points = _points(table)
+    channels, note = plug_in_gait_channels(points, s)
+    if channels:
+        return "C3D Plug-in Gait angles", channels, note
+    hint = (f"; the file has the {'left' if other == 'L' else 'right'} side's: use --side "
+            f"{'left' if other == 'L' else 'right'}" if plug_in_gait_channels(points, other)[0] else "")
+    angles = angle_points(points)
+    has = f"its angle points: {_listed(angles)}" if angles else f"no angle points; its points: {_listed(points) or 'none'}"
+    raise TrajectoryFileError(f"{table.where}: no Plug-in Gait/CGM angle points for the {side} side ({s}HipAngles, "
+                              f"{s}KneeAngles, {s}AnkleAngles, with or without a suffix){hint}; {has}; or give "
+                              "--mapping naming its columns LABEL.X|Y|Z", file=table.where, column=f"{s}HipAngles")
+
+
+def _resolve(table: LabTable, side: str, mapping, what: str, c3d: bool) -> tuple[str, str, tuple[Channel, ...], str]:
+    """(reading, side shown, channels present, how): the user mapping's, or the model's for the side; ``how`` is
+    ``mapping``, ``fixed`` (the columns tell the model), ``knee`` (the knee's sign is the data's to tell) or a
+    C3D's note on its angle set."""
     if mapping is not None:
         if side != "right":
             option = "--side" if what.startswith("--") else "side"
             raise ExoPinError(f"{option}: {side} with a mapping, which names the file's columns itself (the left leg's, "
                               f"if those are the ones it maps): leave {option} out", option=option)
-        channels = load_mapping(mapping, what=what)
-        label = f"mapping {Path(mapping).name}" if not isinstance(mapping, Mapping) else "mapping"
-        for ch in channels:
-            if ch.column not in table.columns:
-                shown = ", ".join(table.columns[:12]) + (", ..." if len(table.columns) > 12 else "")
-                raise TrajectoryFileError(f"{table.where}: column {ch.column} (in the {label}) is not in the file; its "
-                                          f"columns: {shown}", file=table.where, column=ch.column)
-        return ("C3D, " if c3d else "OpenSim Storage, ") + label, "", channels, False
+        reading, channels = _mapped(table, mapping, what, c3d)
+        return reading, "", channels, "mapping"
     if c3d:
-        s = "R" if side == "right" else "L"
-        channels = model_channels(PLUG_IN_GAIT, S=s)
-        present = tuple(ch for ch in channels if ch.column in table.columns)
-        if not present:
-            other = "L" if s == "R" else "R"
-            hint = (f"; the file has {other}HipAngles: use --side {'left' if other == 'L' else 'right'}"
-                    if f"{other}HipAngles.X" in table.columns else "")
-            labels = sorted({c.rpartition('.')[0] for c in table.columns})
-            shown = ", ".join(labels[:12]) + (", ..." if len(labels) > 12 else "")
-            raise TrajectoryFileError(f"{table.where}: no Plug-in Gait/CGM angle points for the {side} side "
-                                      f"({s}HipAngles, {s}KneeAngles, {s}AnkleAngles){hint}; points: {shown or 'none'}; "
-                                      "or give --mapping", file=table.where, column=f"{s}HipAngles")
-        return "C3D Plug-in Gait angles", side, present, True
+        reading, channels, note = _plug_in_gait(table, side)
+        return reading, side, channels, note
     model = detect_model(table.columns)
     if model is None:
-        shown = ", ".join(table.columns[:12]) + (", ..." if len(table.columns) > 12 else "")
         raise TrajectoryFileError(f"{table.where}: columns of no known model (gait2392/2354, Rajagopal 2015, "
-                                  f"gait10dof18musc: hip_flexion_r ...; or exo_pin's joint names): {shown}; give "
-                                  "--mapping FILE.yaml", file=table.where)
+                                  f"gait10dof18musc: hip_flexion_r ...; or exo_pin's joint names): "
+                                  f"{_listed(table.columns)}; give --mapping FILE.yaml", file=table.where)
     title, spec = MODELS[model]
     if model == "exo_pin":
         if side != "right":
             raise ExoPinError(f"{table.where}: holds exo_pin's joints, which are the right leg's; --side {side} does "
                               "not apply", file=table.where, option="--side")
-        return title, "", tuple(ch for ch in model_channels(spec) if ch.column in table.columns), False
+        return title, "", tuple(ch for ch in model_channels(spec) if ch.column in table.columns), "mapping"
     s = side[0]
     if f"hip_flexion_{s}" not in table.columns:
-        other = "l" if s == "r" else "r"
+        other = "left" if s == "r" else "right"
         raise TrajectoryFileError(f"{table.where}: no column hip_flexion_{s} for the {side} leg (the file has the "
-                                  f"{'left' if other == 'l' else 'right'} leg's hip_flexion_{other}: use --side "
-                                  f"{'left' if other == 'l' else 'right'})", file=table.where, column=f"hip_flexion_{s}")
+                                  f"{other} leg's hip_flexion_{other[0]}: use --side {other})", file=table.where,
+                                  column=f"hip_flexion_{s}")
     present = tuple(ch for ch in model_channels(spec, s=s) if ch.column in table.columns)
-    return title, side, present, True
+    return title, side, present, ("fixed" if model == "rajagopal2015" else "knee")
 
 
-# ---------------------------------------------------------------- gaps
-def _gaps(table: LabTable, columns: list[str], values: NDArray, gaps: str) -> str:
-    """Refuse or fill (in place) the missing samples of ``values`` (n x k); what was filled, or ''."""
-    where, rows, word = table.where, table.rows, table.row_word
-    missing = ~np.isfinite(values)
-    if not missing.any():
-        return ""
-    runs = []  # (column index, first sample, last sample)
-    for k in range(values.shape[1]):
-        m = missing[:, k].astype(np.int8)
-        edges = np.flatnonzero(np.diff(np.concatenate([[0], m, [0]])))
-        runs += [(k, int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2])]
-    k, a, b = min(runs, key=lambda r: (r[1], r[0]))
-    span = f"{word}s {rows[a]}-{rows[b]}" if b > a else f"{word} {rows[a]}"
-    col = columns[k]
-    if gaps == "refuse":
-        more = f" ({len(runs) - 1} more gap{'s' if len(runs) > 2 else ''} after it)" if len(runs) > 1 else ""
-        raise TrajectoryFileError(f"{where}: {span}, column {col}: missing (a gap of {b - a + 1} sample"
-                                  f"{'s' if b > a else ''}){more}; --gaps fill interpolates gaps up to {MAX_GAP_S:g} s",
-                                  file=where, row=int(rows[a]), column=col)
-    n = values.shape[0]
-    longest = (0.0, None)
-    for k, a, b in runs:
-        span = f"{word}s {rows[a]}-{rows[b]}" if b > a else f"{word} {rows[a]}"
-        if a == 0 or b == n - 1:
-            end = "start" if a == 0 else "end"
-            raise TrajectoryFileError(f"{where}: {span}, column {columns[k]}: missing at the {end} of the recording, "
-                                      f"where no curve can be drawn from both sides; trim the file", file=where,
-                                      row=int(rows[a]), column=columns[k])
-        length = float(table.t[b + 1] - table.t[a - 1])
-        if length > MAX_GAP_S + 1e-9:
-            raise TrajectoryFileError(f"{where}: {span}, column {columns[k]}: a gap of {length:.3g} s, longer than the "
-                                      f"{MAX_GAP_S:g} s --gaps fill bridges", file=where, row=int(rows[a]),
-                                      column=columns[k])
-        if length > longest[0]:
-            longest = (length, f"{columns[k]} {span}")
-    from scipy.interpolate import CubicSpline
-
-    for k in range(values.shape[1]):
-        ok = ~missing[:, k]
-        if ok.all():
-            continue
-        if ok.sum() < 4:
-            raise TrajectoryFileError(f"{where}: column {columns[k]}: too few valid samples to fill its gaps",
-                                      file=where, column=columns[k])
-        values[~ok, k] = CubicSpline(table.t[ok], values[ok, k], bc_type="not-a-knot")(table.t[~ok])
-    count = len(runs)
-    return (f"gaps filled: {count} gap{'s' if count != 1 else ''}, {int(missing.sum())} samples, the longest "
-            f"{longest[0]:.3g} s ({longest[1]})")
-
-
-# ---------------------------------------------------------------- the readers
 def _check_side_gaps(side: str, gaps: str) -> None:
     if side not in SIDES:
-        raise ExoPinError(f"side: expected one of {', '.join(SIDES)}, got {side!r}")
+        raise ExoPinError(f"side: expected one of {', '.join(SIDES)}, got {shown(side)}")
     if gaps not in GAP_MODES:
-        raise ExoPinError(f"gaps: expected one of {', '.join(GAP_MODES)}, got {gaps!r}")
+        raise ExoPinError(f"gaps: expected one of {', '.join(GAP_MODES)}, got {shown(gaps)}")
+
+
+def _knee(channels: tuple[Channel, ...], values: NDArray, how: str, reading: str) -> tuple[tuple[Channel, ...], str, str]:
+    """Where the columns cannot tell the model's knee sign, the data's (:func:`knee_sign`): the channels, the
+    reading's title and the line's reason."""
+    k = next((i for i, ch in enumerate(channels) if ch.joint == "knee_flexion"), None)
+    if how != "knee" or k is None:
+        return channels, reading, ""
+    ch = channels[k]
+    sign, reason = knee_sign(np.degrees(values[:, k]), ch.column, ch.sign)
+    if sign != ch.sign:
+        channels = channels[:k] + (Channel(ch.column, ch.joint, sign, ch.offset_deg),) + channels[k + 1:]
+        reading += ", its knee as Rajagopal 2015's" if sign > 0 else ", its knee as gait2392's"
+    return channels, reading, reason
+
+
+def _hyperextended(q: NDArray, knee: Channel | None, how: str, reading: str, where: str) -> None:
+    """Refuse a model found from the columns whose knee reads hyperextended in most samples: a wrong guess."""
+    if how != "fixed" or knee is None:
+        return
+    hyper = float(np.mean(q[:, JOINT_NAMES.index("knee_flexion")] < -math.radians(_KNEE_HYPEREXTENSION_DEG)))
+    if hyper > 0.5:
+        sense = "negative" if knee.sign < 0 else "positive"
+        raise TrajectoryFileError(
+            f"{where}: column {knee.column}: read as {reading} (knee {sense} in flexion), the knee is hyperextended "
+            f"beyond {_KNEE_HYPEREXTENSION_DEG:g} deg in {100 * hyper:.0f} % of the samples: the file's model is "
+            "probably another (Rajagopal 2015's knee is positive in flexion, gait2392's negative); give --mapping "
+            "FILE.yaml", file=where, column=knee.column)
 
 
 def _trajectory(path: Path, table: LabTable, side: str, mapping, gaps: str, limits, limits_margin_rad: float | None,
                 progress: bool, what: str, c3d: bool) -> RecordedTrajectory:
     """The leg's trajectory from a parsed table: mapping, gaps, units, the checks and the derivatives."""
     where = table.where
-    reading, shown_side, channels, auto = _resolve(table, side, mapping, what, c3d)
+    reading, shown_side, channels, how = _resolve(table, side, mapping, what, c3d)
     used = [ch.column for ch in channels]
     for col in used:
         if col in table.twice:
@@ -275,40 +302,35 @@ def _trajectory(path: Path, table: LabTable, side: str, mapping, gaps: str, limi
     _check_times(table.t, where, rows=table.rows, row_word=table.row_word,
                  column="time" if not c3d else "time (POINT:RATE)")
     values = np.column_stack([table.read(c) for c in used]) if used else np.empty((n, 0))
-    filled = _gaps(table, used, values, gaps)
+    values, keep, filled = handle_gaps(table, used, values, gaps)
+    t, rows = table.t[keep], table.rows[keep]
+    _check_duration(t, where)
     if table.in_degrees:
         values = np.radians(values)
     elif table.radians_assumed and values.size and np.abs(values).max() > 2 * math.pi:
         i, k = map(int, np.argwhere(np.abs(values) > 2 * math.pi)[0])
-        raise TrajectoryFileError(f"{where}: {table.row_word} {table.rows[i]}, column {used[k]}: {values[i, k]:.4g} is "
+        raise TrajectoryFileError(f"{where}: {table.row_word} {rows[i]}, column {used[k]}: {values[i, k]:.4g} is "
                                   f"beyond 2 pi: the header has no inDegrees line and OpenSim reads this file as radians, "
                                   "but its angles look like degrees; add inDegrees=yes to the header", file=where,
-                                  row=int(table.rows[i]), column=used[k])
-    q = np.zeros((n, len(JOINT_NAMES)))
+                                  row=int(rows[i]), column=used[k])
+    channels, reading, knee_note = _knee(channels, values, how, reading)
+    q = np.zeros((t.size, len(JOINT_NAMES)))
     labels = list(JOINT_NAMES)
     for k, ch in enumerate(channels):
         j = JOINT_NAMES.index(ch.joint)
         q[:, j] = ch.sign * values[:, k] + math.radians(ch.offset_deg)
         labels[j] = f"{ch.column} ({ch.joint})"
-    knee = next((ch for ch in channels if ch.joint == "knee_flexion"), None)
-    if auto and knee is not None and not c3d:
-        hyper = float(np.mean(q[:, JOINT_NAMES.index("knee_flexion")] < -math.radians(_KNEE_HYPEREXTENSION_DEG)))
-        if hyper > 0.5:
-            sense = "negative" if knee.sign < 0 else "positive"
-            raise TrajectoryFileError(
-                f"{where}: column {knee.column}: read as {reading} (knee {sense} in flexion), the knee is hyperextended "
-                f"beyond {_KNEE_HYPEREXTENSION_DEG:g} deg in {100 * hyper:.0f} % of the samples: the file's model is "
-                "probably another (Rajagopal 2015's knee is positive in flexion, gait2392's negative); give --mapping "
-                "FILE.yaml", file=where, column=knee.column)
+    _hyperextended(q, next((ch for ch in channels if ch.joint == "knee_flexion"), None), how, reading, where)
     if limits is None and limits_margin_rad is not None:
         limits = rom_limits()
     if limits_margin_rad is not None:
-        _check_angles(q, limits, limits_margin_rad, where, rows=table.rows, columns=labels, row_word=table.row_word)
-    q, qd, qdd = _derived(table.t, q, None, None, where, progress)
+        _check_angles(q, limits, limits_margin_rad, where, rows=rows, columns=labels, row_word=table.row_word)
+    q, qd, qdd = _derived(t, q, None, None, where, progress, rows=rows, columns=labels, row_word=table.row_word)
     held = tuple(j for j in JOINT_NAMES if j not in {ch.joint for ch in channels})
     ignored = tuple(_ignored(table.columns, used, c3d))
-    source = GaitLabSource(path.name, reading, shown_side, channels, held, ignored, table.units, filled, table.notes)
-    return RecordedTrajectory(table.t, q, qd, qdd, name=path.stem, source=source)
+    notes = "; ".join(x for x in (table.notes, how if how not in ("mapping", "fixed", "knee") else "") if x)
+    source = GaitLabSource(path.name, reading, shown_side, channels, held, ignored, table.units, filled, notes, knee_note)
+    return RecordedTrajectory(t, q, qd, qdd, name=path.stem, source=source)
 
 
 def _ignored(columns: list[str], used: list[str], c3d: bool) -> list[str]:
@@ -321,7 +343,7 @@ def _ignored(columns: list[str], used: list[str], c3d: bool) -> list[str]:
 def read_storage(path: str | Path, side: str = "right", mapping: str | Path | Mapping | None = None,
                  gaps: str = "refuse", limits: tuple[ArrayLike, ArrayLike] | None = None,
                  limits_margin_rad: float | None = LIMIT_MARGIN_RAD, progress: bool = True,
-                 what: str = "mapping") -> RecordedTrajectory:
+                 what: str = "mapping", option: str = "path") -> RecordedTrajectory:
     """Read an OpenSim Storage file (``.mot``, ``.sto``) as the leg's trajectory (the module docstring).
 
     Parameters
@@ -332,8 +354,8 @@ def read_storage(path: str | Path, side: str = "right", mapping: str | Path | Ma
         Which leg's columns (``_r`` or ``_l``) drive the exo's leg.
     mapping : str, Path or mapping, optional
         A user mapping (:func:`load_mapping`) instead of the model found from the columns.
-    gaps : {"refuse", "fill"}, optional
-        What a ``nan`` cell in a used column gets.
+    gaps : {"refuse", "fill", "trim"}, optional
+        What a ``nan`` cell in a used column gets (:func:`exo_pin.motion.gaps.handle_gaps`).
     limits : (array, array), optional
         (lower, upper) joint limits, rad (default the leg's range of motion).
     limits_margin_rad : float or None, optional
@@ -342,6 +364,8 @@ def read_storage(path: str | Path, side: str = "right", mapping: str | Path | Ma
         A progress bar while a long recording is smoothed.
     what : str, optional
         How messages about the mapping name it (the command line: ``--mapping``).
+    option : str, optional
+        How messages about the file itself name it (the command line: ``--trajectory``).
 
     Returns
     -------
@@ -352,21 +376,24 @@ def read_storage(path: str | Path, side: str = "right", mapping: str | Path | Ma
     ------
     TrajectoryFileError
         A malformed file (no ``endheader``, no ``time``, a ragged row, a cell that is not a number,
-        a header count off by more than one), columns of no known model, a mapped column missing or
-        named twice, a gap (unless filled), degrees read as radians, a knee that reads hyperextended,
-        too few samples, or angles far outside the range of motion; ``file``, ``row`` and ``column``
-        say where.
+        a header count off by more than one), a FIFO, device or folder, a file over
+        :data:`~exo_pin.motion.labfiles.STORAGE_MAX_BYTES`, columns of no known model, a mapped column
+        missing or named twice, a gap (unless filled or trimmed), degrees read as radians, a Rajagopal
+        2015 knee that reads hyperextended, too few samples or less than 0.1 s, angles far outside the
+        range of motion, or samples no smooth curve follows (a step); ``file``, ``row`` and ``column`` say
+        where.
     ExoPinError
         A bad ``side``, ``gaps`` or mapping file.
     """
     _check_side_gaps(side, gaps)
     path = Path(path)
-    return _trajectory(path, storage_table(path), side, mapping, gaps, limits, limits_margin_rad, progress, what, False)
+    return _trajectory(path, storage_table(path, option), side, mapping, gaps, limits, limits_margin_rad, progress,
+                       what, False)
 
 
 def read_c3d(path: str | Path, side: str = "right", mapping: str | Path | Mapping | None = None, gaps: str = "refuse",
              limits: tuple[ArrayLike, ArrayLike] | None = None, limits_margin_rad: float | None = LIMIT_MARGIN_RAD,
-             progress: bool = True, what: str = "mapping") -> RecordedTrajectory:
+             progress: bool = True, what: str = "mapping", option: str = "path") -> RecordedTrajectory:
     """Read a C3D file's Plug-in Gait/CGM angle points as the leg's trajectory (the module docstring).
 
     Times are ``(first + i) / POINT:RATE``, ``first`` the header's first frame as ``ezc3d`` reports it
@@ -377,10 +404,11 @@ def read_c3d(path: str | Path, side: str = "right", mapping: str | Path | Mappin
     path : str or Path
         The file.
     side : {"right", "left"}, optional
-        Which side's points (``R...`` or ``L...``) drive the exo's leg.
+        Which side's points (``R...`` or ``L...``, with or without a suffix) drive the exo's leg.
     mapping : str, Path or mapping, optional
-        A user mapping (:func:`load_mapping`) whose columns are ``LABEL.X``, ``LABEL.Y``, ``LABEL.Z``.
-    gaps : {"refuse", "fill"}, optional
+        A user mapping (:func:`load_mapping`) whose columns are ``LABEL.X``, ``LABEL.Y``, ``LABEL.Z`` (the
+        label with or without its subject prefix).
+    gaps : {"refuse", "fill", "trim"}, optional
         What an invalid sample (residual < 0, NaN) of a used point gets.
     limits : (array, array), optional
         (lower, upper) joint limits, rad (default the leg's range of motion).
@@ -390,6 +418,8 @@ def read_c3d(path: str | Path, side: str = "right", mapping: str | Path | Mappin
         A progress bar while a long recording is smoothed.
     what : str, optional
         How messages about the mapping name it (the command line: ``--mapping``).
+    option : str, optional
+        How messages about the file itself name it (the command line: ``--trajectory``).
 
     Returns
     -------
@@ -398,28 +428,30 @@ def read_c3d(path: str | Path, side: str = "right", mapping: str | Path | Mappin
     Raises
     ------
     TrajectoryFileError
-        A file ``ezc3d`` cannot read, no angle points for the side, one label for two subjects, a bad
-        ``POINT:RATE`` or ``POINT:ANGLE_UNITS``, a gap (unless filled; a gap at either end or longer
-        than :data:`MAX_GAP_S` always), too few frames, or angles far outside the range of motion.
+        What :func:`exo_pin.motion.c3dfiles.c3d_table` refuses (not a regular file, too large, frame counts
+        that disagree, a file ``ezc3d`` cannot read, ...), no angle points for the side, a gap (unless filled
+        or trimmed; :func:`exo_pin.motion.gaps.handle_gaps`), too few frames or less than 0.1 s, angles far
+        outside the range of motion, or samples no smooth curve follows.
     ExoPinError
         A bad ``side``, ``gaps`` or mapping file.
     """
     _check_side_gaps(side, gaps)
     path = Path(path)
-    return _trajectory(path, c3d_table(path), side, mapping, gaps, limits, limits_margin_rad, progress, what, True)
+    return _trajectory(path, c3d_table(path, option), side, mapping, gaps, limits, limits_margin_rad, progress, what,
+                       True)
 
 
 def read_gaitlab(path: str | Path, side: str = "right", mapping: str | Path | Mapping | None = None,
                  gaps: str = "refuse", limits: tuple[ArrayLike, ArrayLike] | None = None,
                  limits_margin_rad: float | None = LIMIT_MARGIN_RAD, progress: bool = True,
-                 what: str = "mapping") -> RecordedTrajectory:
+                 what: str = "mapping", option: str = "path") -> RecordedTrajectory:
     """:func:`read_c3d` for a ``.c3d`` file, :func:`read_storage` for a ``.mot`` or ``.sto``.
 
     Parameters
     ----------
     path : str or Path
         The file (its extension, any case, chooses the reader).
-    side, mapping, gaps, limits, limits_margin_rad, progress, what
+    side, mapping, gaps, limits, limits_margin_rad, progress, what, option
         As :func:`read_storage`.
 
     Returns
@@ -436,4 +468,4 @@ def read_gaitlab(path: str | Path, side: str = "right", mapping: str | Path | Ma
         raise ExoPinError(f"{path}: not a gait-lab file ({', '.join(GAITLAB_SUFFIXES)})", file=path)
     read = read_c3d if suffix == ".c3d" else read_storage
     return read(path, side=side, mapping=mapping, gaps=gaps, limits=limits, limits_margin_rad=limits_margin_rad,
-                progress=progress, what=what)
+                progress=progress, what=what, option=option)

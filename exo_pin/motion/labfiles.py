@@ -1,12 +1,12 @@
-"""Gait-lab file formats as tables of columns: OpenSim Storage (``.mot``, ``.sto``) and C3D points, and the
-Storage writer. Which column is which joint is :mod:`exo_pin.motion.mappings`'; the trajectory,
-:mod:`exo_pin.motion.gaitlab`'s.
+"""Gait-lab file formats as tables of columns: OpenSim Storage (``.mot``, ``.sto``), and the Storage writer (C3D
+points: :mod:`exo_pin.motion.c3dfiles`). Which column is which joint is :mod:`exo_pin.motion.mappings`'; the
+trajectory, :mod:`exo_pin.motion.gaitlab`'s.
 
 **OpenSim Storage** (:func:`storage_table`), as OpenSim's tools write it (inverse kinematics' ``.mot``,
 analyses' ``.sto``): header lines ending in ``endheader`` (the name first, then ``key=value`` lines
 such as ``version=1``, ``nRows``, ``nColumns``, ``inDegrees=yes|no`` in any order; SIMM's ``datarows
 N``/``datacolumns N``, comments and free text too), a line of column labels, then one line per
-sample; tab- or space-separated, any line end (CRLF included), any number of columns, the time
+sample; tab- or space-separated, any line end (CRLF or a lone CR included), any number of columns, the time
 column ``time``. ``nRows``/``nColumns`` may be off by one (OpenSim sometimes writes that): the
 counts read from the data are used and the difference is noted. A larger mismatch, a ragged row or
 a cell that is not a number (``nan`` is a gap, not an error here) is refused naming the file, the
@@ -21,13 +21,12 @@ motion files, or a version-0 header saying ``Angles are in degrees.``; the OpenS
 inverse kinematics writes ``inDegrees=yes`` itself. What was assumed is kept in the table's
 ``units`` and ``radians_assumed``.
 
-**C3D** (:func:`c3d_table`, by ``ezc3d``): each point becomes three columns, ``LABEL.X``, ``.Y``,
-``.Z``, the label without a subject prefix (``Name:RHipAngles`` is ``RHipAngles``; one label for
-two subjects is refused). An invalid sample (residual < 0, which ``ezc3d`` reads as NaN, or any
-NaN component) is NaN in all three. Angles are in degrees unless ``POINT:ANGLE_UNITS`` says
-``rad``. A file shorter than its header's frame count is refused as truncated (``ezc3d`` would read
-the frames it has). Times are ``(first + i) / POINT:RATE``, ``first`` the header's first frame as ``ezc3d``
-reports it (0 for a file whose first frame is 1); rows are the file's frame numbers (from 1).
+**C3D**: :mod:`exo_pin.motion.c3dfiles` (``c3d_table``, by ``ezc3d``) makes the same table of a C3D
+file's points.
+
+*Size.* A Storage file must be a regular file of at most :data:`~exo_pin.motion.texttables.TEXT_MAX_BYTES`
+(a FIFO, a device or a folder is refused before it is opened); its rows are parsed by numpy's reader from the
+file's bytes (:mod:`exo_pin.motion.texttables`), in about twice the file's size of memory.
 
 :func:`write_mot` writes a version-1 Storage file with ``time`` and the exo's joint names
 (degrees by default) that OpenSim opens and :func:`storage_table` reads back.
@@ -35,7 +34,8 @@ reports it (0 for a file whose first frame is 1); rows are the file's frame numb
 
 from __future__ import annotations
 
-import math
+import re
+from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -44,13 +44,20 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ExoPinError, TrajectoryFileError
+from ..reading import shown
 from ..resources import JOINT_NAMES
 from ..writing import replacing
+from .texttables import decode, numbers, read_file, split_lines
 
-__all__ = ["LabTable", "storage_table", "c3d_table", "write_mot", "GAITLAB_SUFFIXES"]
+__all__ = ["LabTable", "storage_table", "write_mot", "GAITLAB_SUFFIXES", "STORAGE_MAX_BYTES"]
 
 GAITLAB_SUFFIXES = (".mot", ".sto", ".c3d")
 """The extensions read as gait-lab files (any case; any other is a trajectory CSV)."""
+STORAGE_MAX_BYTES = 512 << 20
+"""The largest Storage file read (:data:`exo_pin.motion.texttables.TEXT_MAX_BYTES`): an IK ``.mot`` of 40
+coordinates at 200 Hz for 10 minutes is about 60 MB, an analysis ``.sto`` of 100 columns at 1 kHz for 5 minutes
+about 400 MB."""
+_ENDHEADER = re.compile(rb"(?im)^[ \t\f\v]*endheader[ \t\f\v\r]*$")
 
 
 @dataclass
@@ -97,22 +104,11 @@ class LabTable:
 
 
 # ---------------------------------------------------------------- OpenSim Storage
-def _decode(path: Path, where: str) -> str:
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise TrajectoryFileError(f"{where}: cannot read: {exc.strerror or exc}", file=where) from None
-    try:
-        return raw.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        return raw.decode("latin-1")
-
-
 def _count(key: str, value: str, where: str, line: int) -> int:
     try:
         return int(value.split()[0])
     except (ValueError, IndexError):
-        raise TrajectoryFileError(f"{where}: row {line}, column {key}: expected a whole number, got {value!r}",
+        raise TrajectoryFileError(f"{where}: row {line}, column {key}: expected a whole number, got {shown(value)}",
                                   file=where, row=line, column=key) from None
 
 
@@ -134,7 +130,7 @@ def _header(lines: list[str], where: str) -> tuple[int, bool | None, dict[str, t
             version = _count(key, value, where, i + 1)
         elif low == "indegrees":
             if value.lower() not in ("yes", "y", "no", "n"):
-                raise TrajectoryFileError(f"{where}: row {i + 1}, column inDegrees: expected yes or no, got {value!r}",
+                raise TrajectoryFileError(f"{where}: row {i + 1}, column inDegrees: expected yes or no, got {shown(value)}",
                                           file=where, row=i + 1, column="inDegrees")
             in_degrees = value.lower().startswith("y")
         elif in_degrees is None and version == 0 and line in ("Angles are in degrees.", "Angles are in radians."):
@@ -142,47 +138,21 @@ def _header(lines: list[str], where: str) -> tuple[int, bool | None, dict[str, t
     return version, in_degrees, counts
 
 
-def _cells(cells: list[list[str]], labels: list[str], lines: list[int], where: str) -> NDArray:
-    """The cells as floats (``nan`` kept: a gap), refusing the first that is not a number or is infinite."""
-    if not cells:
-        return np.empty((0, len(labels)))
-    try:
-        data = np.array(cells, dtype=str).astype(float)
-        if not np.any(np.isinf(data)):
-            return data
-    except ValueError:
-        pass
-    for row, line in zip(cells, lines):
-        for k, cell in enumerate(row):
-            try:
-                x = float(cell)
-            except ValueError:
-                raise TrajectoryFileError(f"{where}: row {line}, column {labels[k]}: not a number: {cell!r}",
-                                          file=where, row=line, column=labels[k]) from None
-            if math.isinf(x):
-                raise TrajectoryFileError(f"{where}: row {line}, column {labels[k]}: {x} is not finite", file=where,
-                                          row=line, column=labels[k])
-    raise AssertionError("unreachable")  # pragma: no cover
-
-
-def _body(lines: list[str], end: int, where: str) -> tuple[list[str], int, list[int], list[list[str]]]:
-    """(labels, their line, the data lines, their cells) after ``endheader``; refuses a ragged row."""
-    label_at = next((i for i in range(end + 1, len(lines)) if lines[i].strip()), None)
-    if label_at is None:
-        raise TrajectoryFileError(f"{where}: no column labels after 'endheader'", file=where, row=end + 2)
-    labels = lines[label_at].split()
-    if [x.lower() for x in labels].count("time") != 1:
-        why = "no 'time' column" if "time" not in [x.lower() for x in labels] else "'time' appears more than once"
-        raise TrajectoryFileError(f"{where}: row {label_at + 1} (labels): {why}", file=where, row=label_at + 1,
-                                  column="time")
-    data_at = [i + 1 for i in range(label_at + 1, len(lines)) if lines[i].strip()]
-    cells = [lines[i - 1].split() for i in data_at]
-    for line, row in zip(data_at, cells):
-        if len(row) != len(labels):
-            col = labels[len(row)] if len(row) < len(labels) else f"(extra value {row[len(labels)]!r})"
-            raise TrajectoryFileError(f"{where}: row {line}, column {col}: {len(row)} values, the labels on row "
-                                      f"{label_at + 1} name {len(labels)} columns", file=where, row=line, column=col)
-    return labels, label_at + 1, data_at, cells
+def _labels(raw: bytes, pos: int, line: int, where: str) -> tuple[list[str], int, int]:
+    """(labels, their line, the offset after them): the first line that is not blank from ``pos`` (on ``line``)."""
+    while pos < len(raw):
+        end = raw.find(b"\n", pos)
+        end = len(raw) if end < 0 else end
+        text = decode(raw[pos:end])
+        if text.strip():
+            labels = text.split()
+            low = [x.lower() for x in labels]
+            if low.count("time") != 1:
+                why = "no 'time' column" if "time" not in low else "'time' appears more than once"
+                raise TrajectoryFileError(f"{where}: row {line} (labels): {why}", file=where, row=line, column="time")
+            return labels, line, end + 1
+        pos, line = end + 1, line + 1
+    raise TrajectoryFileError(f"{where}: no column labels after 'endheader'", file=where, row=line)
 
 
 def _check_counts(counts: dict[str, tuple[int, int]], real: dict[str, int], where: str) -> str:
@@ -201,13 +171,15 @@ def _check_counts(counts: dict[str, tuple[int, int]], real: dict[str, int], wher
     return "; ".join(notes)
 
 
-def storage_table(path: str | Path) -> LabTable:
+def storage_table(path: str | Path, option: str = "path") -> LabTable:
     """Parse an OpenSim Storage file (the module docstring) into a :class:`LabTable`.
 
     Parameters
     ----------
     path : str or Path
         The file.
+    option : str, optional
+        Who named it (``--trajectory``), for the messages.
 
     Returns
     -------
@@ -216,25 +188,28 @@ def storage_table(path: str | Path) -> LabTable:
     Raises
     ------
     TrajectoryFileError
-        An unreadable file, no ``endheader``, no (or two) ``time`` columns, a ragged row, a header
-        count off by more than one, a bad ``inDegrees``, a cell that is not a number, or a time that
-        is not finite; ``file``, ``row`` and ``column`` say where.
+        A missing file or one that is not a regular file or is larger than :data:`STORAGE_MAX_BYTES`, no
+        ``endheader``, no (or two) ``time`` columns, a ragged row, a header count off by more than one, a bad
+        ``inDegrees``, a cell that is not a number, or a time that is not finite; ``file``, ``row`` and
+        ``column`` say where.
     """
     path = Path(path)
     where = str(path)
-    lines = _decode(path, where).splitlines()
-    end = next((i for i, line in enumerate(lines) if line.strip().lower() == "endheader"), None)
-    if end is None:
+    raw = read_file(path, option, where, STORAGE_MAX_BYTES)
+    found = _ENDHEADER.search(raw)
+    if found is None:
         raise TrajectoryFileError(f"{where}: no 'endheader' line: not an OpenSim Storage (.mot/.sto) file", file=where)
-    version, in_degrees, counts = _header(lines[:end], where)
-    labels, label_row, data_at, cells = _body(lines, end, where)
-    notes = _check_counts(counts, {"nColumns": len(labels), "nRows": len(cells)}, where)
-    data = _cells(cells, labels, data_at, where)
+    head = split_lines(decode(raw[:found.start()]))
+    version, in_degrees, counts = _header(head, where)
+    labels, label_row, start = _labels(raw, found.end() + 1, len(head) + 2, where)
+    data, rows = numbers(raw, start, label_row + 1, labels, where, allow_nan=True)
+    del raw
+    notes = _check_counts(counts, {"nColumns": len(labels), "nRows": data.shape[0]}, where)
     ti = [x.lower() for x in labels].index("time")
     bad = np.flatnonzero(~np.isfinite(data[:, ti]))
     if bad.size:
-        raise TrajectoryFileError(f"{where}: row {data_at[bad[0]]}, column {labels[ti]}: {data[bad[0], ti]} is not a "
-                                  "time", file=where, row=data_at[bad[0]], column=labels[ti])
+        raise TrajectoryFileError(f"{where}: row {rows[bad[0]]}, column {labels[ti]}: {data[bad[0], ti]} is not a "
+                                  "time", file=where, row=int(rows[bad[0]]), column=labels[ti])
     if in_degrees is None:
         in_degrees = version < 1 and path.suffix.lower() == ".mot"
         units = ("no inDegrees: degrees assumed, as OpenSim reads a version-0 (SIMM) .mot" if in_degrees else
@@ -244,107 +219,9 @@ def storage_table(path: str | Path) -> LabTable:
         units, assumed = f"inDegrees={'yes' if in_degrees else 'no'}", False
     columns = [c for k, c in enumerate(labels) if k != ti]
     index = {c: k for k, c in enumerate(labels)}
-    twice = {c: label_row for c in columns if columns.count(c) > 1}
-    return LabTable(where, data[:, ti], np.asarray(data_at), "row", columns, lambda c: data[:, index[c]], in_degrees,
+    twice = {c: label_row for c, k in Counter(columns).items() if k > 1}
+    return LabTable(where, data[:, ti], rows, "row", columns, lambda c: data[:, index[c]], in_degrees,
                     units, assumed, notes, twice)
-
-
-# ---------------------------------------------------------------- C3D
-def _c3d_units(point: dict, where: str) -> tuple[bool, str]:
-    """(in degrees, how it was found) from ``POINT:ANGLE_UNITS`` (absent: degrees)."""
-    values = point.get("ANGLE_UNITS", {}).get("value", [])
-    unit = str(values[0]).strip().lower() if len(values) else ""
-    if unit in ("", "deg", "degree", "degrees"):
-        return True, ("degrees (no POINT:ANGLE_UNITS)" if not unit else f"POINT:ANGLE_UNITS {unit}")
-    if unit in ("rad", "radian", "radians"):
-        return False, f"POINT:ANGLE_UNITS {unit}"
-    raise TrajectoryFileError(f"{where}: POINT:ANGLE_UNITS is {unit!r}; expected deg or rad", file=where,
-                              column="POINT:ANGLE_UNITS")
-
-
-def _c3d_header_frames(path: Path) -> int | None:
-    """The frame count the C3D header's first and last frame words give (None where they cannot: past
-    65535 frames the header holds no count); ``ezc3d`` reads the frames a truncated file has, no more."""
-    import struct
-
-    with open(path, "rb") as f:
-        head = f.read(12)
-        if len(head) < 12 or head[1] != 0x50:
-            return None
-        f.seek(max(head[0] - 1, 0) * 512 + 3)
-        processor = f.read(1)
-    order = ">" if processor and processor[0] - 83 == 3 else "<"  # 3: MIPS, big-endian; Intel and DEC: little
-    first, last = struct.unpack(order + "HH", head[6:10])
-    return last - first + 1 if 1 <= first <= last < 65535 else None
-
-
-def c3d_table(path: str | Path) -> LabTable:
-    """Read a C3D file's points (the module docstring) into a :class:`LabTable` of ``LABEL.X|Y|Z`` columns.
-
-    Parameters
-    ----------
-    path : str or Path
-        The file.
-
-    Returns
-    -------
-    LabTable
-        Its ``read`` takes a column's samples out of the points on demand.
-
-    Raises
-    ------
-    TrajectoryFileError
-        A missing file, one ``ezc3d`` cannot read or one shorter than its header's frames, a
-        ``POINT:RATE`` that is not positive, a ``POINT:ANGLE_UNITS`` neither degrees nor radians, or one
-        label for two subjects.
-    """
-    path = Path(path)
-    where = str(path)
-    if not path.is_file():
-        raise TrajectoryFileError(f"{where}: cannot read: no such file", file=where)
-    try:
-        import ezc3d
-
-        c3d = ezc3d.c3d(str(path))
-    except (RuntimeError, ValueError, OSError, IndexError) as exc:
-        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise TrajectoryFileError(f"{where}: not a C3D file ezc3d can read ({first})", file=where) from None
-    point = c3d["parameters"].get("POINT", {})
-    labels = [str(x).strip() for x in point.get("LABELS", {}).get("value", [])]
-    rate = point.get("RATE", {}).get("value", [])
-    rate = float(rate[0]) if len(rate) else float(c3d["header"]["points"]["frame_rate"])
-    if not (math.isfinite(rate) and rate > 0):
-        raise TrajectoryFileError(f"{where}: POINT:RATE is {rate!r}, not a positive rate", file=where, column="POINT:RATE")
-    in_degrees, units = _c3d_units(point, where)
-    points = np.asarray(c3d["data"]["points"], dtype=float)
-    residuals = c3d["data"].get("meta_points", {}).get("residuals")
-    residuals = np.asarray(residuals) if residuals is not None and np.ndim(residuals) == 3 else None
-    n = points.shape[2] if points.ndim == 3 else 0
-    said = _c3d_header_frames(path)
-    if said is not None and n < said:
-        raise TrajectoryFileError(f"{where}: truncated: its header says {said} frames, the file holds {n}", file=where)
-    first = int(c3d["header"]["points"]["first_frame"])  # 0-based in ezc3d: the file's frame 1 is t = 0
-    index: dict[str, int] = {}
-    for k, label in enumerate(labels):
-        base = label.rpartition(":")[2]
-        if base in index and labels[index[base]] != label:
-            raise TrajectoryFileError(f"{where}: points {labels[index[base]]!r} and {label!r} are both {base} "
-                                      "(two subjects?): keep one subject's points", file=where, column=base)
-        index.setdefault(base, k)
-
-    def read(column: str) -> NDArray:
-        label, _, axis = column.rpartition(".")
-        k = index[label]
-        y = points["XYZ".index(axis), k, :].copy()
-        invalid = ~np.all(np.isfinite(points[:3, k, :]), axis=0)
-        if residuals is not None:
-            invalid |= residuals[0, k, :] < 0
-        y[invalid] = np.nan
-        return y
-
-    columns = [f"{b}.{a}" for b in index for a in "XYZ"]
-    return LabTable(where, (first + np.arange(n)) / rate, first + 1 + np.arange(n), "frame", columns, read,
-                    in_degrees, units)
 
 
 # ---------------------------------------------------------------- out
@@ -385,7 +262,7 @@ def write_mot(t: ArrayLike, q: ArrayLike, path: str | Path, names: Sequence[str]
     if t.ndim != 1 or q.ndim != 2 or q.shape != (t.size, len(names)):
         raise ExoPinError(f"write_mot: expected t (n,) and q (n, {len(names)}), got {t.shape} and {q.shape}")
     if any(not x or any(c.isspace() for c in x) for x in names):
-        raise ExoPinError(f"write_mot: column labels may not be empty or hold white space: {names!r}")
+        raise ExoPinError(f"write_mot: column labels may not be empty or hold white space: {shown(names)}")
     if not (np.all(np.isfinite(t)) and np.all(np.isfinite(q))):
         raise ExoPinError("write_mot: t and q must be finite")
     path = Path(path)

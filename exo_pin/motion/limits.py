@@ -159,8 +159,13 @@ def clip_to_limits(traj: Trajectory, lo: ArrayLike, hi: ArrayLike,
             v, a = traj.qd[band, j], traj.qdd[band, j]
             q[band, j] = limit - sign * m * g  # never beyond the limit: g >= 0
             qd[band, j] = d1 * v
-            qdd[band, j] = -sign * d2 / m * v * v + d1 * a
+            with np.errstate(over="ignore", invalid="ignore"):
+                qdd[band, j] = -sign * d2 / m * v * v + d1 * a
             changed |= band
+        if not np.all(np.isfinite(qdd[:, j])):
+            peak = float(np.abs(traj.qd[:, j]).max())
+            raise ExoPinError(f"limits: clip: {key}: the reference's velocity reaches {peak:.3g} rad/s, so fast that its "
+                              "clipped acceleration overflows; not a joint's motion")
         report["joints"][key] = {"max_cut_deg": math.degrees(float(np.abs(traj.q[:, j] - q[:, j]).max())),
                                  "max_excess_deg": ex["max_excess_deg"], "limit": ex["limit"],
                                  **_samples_report(traj.t, changed)}

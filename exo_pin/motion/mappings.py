@@ -47,14 +47,21 @@ prefix)::
 from __future__ import annotations
 
 import math
+import os
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import ExoPinError
+from ..reading import shown
 from ..resources import JOINT_NAMES
 
-__all__ = ["Channel", "MODELS", "PLUG_IN_GAIT", "load_mapping", "detect_model", "model_channels"]
+__all__ = ["Channel", "MODELS", "PLUG_IN_GAIT", "load_mapping", "detect_model", "model_channels", "MAX_OFFSET_DEG",
+           "angle_points", "plug_in_gait_channels", "knee_sign"]
+
+MAX_OFFSET_DEG = 180.0
+"""The largest offset a mapping may add, deg: any angle is within half a turn of any other."""
 
 
 @dataclass(frozen=True)
@@ -166,54 +173,48 @@ def load_mapping(mapping: str | Path | Mapping, what: str = "mapping") -> tuple[
         joint unknown or mapped twice, a sign other than +-1, an offset that is not a finite number,
         or an unknown field; the message names the file, the column and the field.
     """
-    import yaml
+    from ..reading import read_yaml
 
     if isinstance(mapping, Mapping):
         doc, where, file = mapping, what, None
     else:
         path = Path(mapping)
         where, file = f"{what}: {path}", path
-        if not path.is_file():
+        if not os.path.lexists(path):
             raise ExoPinError(f"{where}: no such file (a YAML mapping: column: {{joint: NAME, sign: 1|-1, "
-                              "offset_deg: DEG}})", file=path)
-        try:
-            doc = yaml.safe_load(path.read_text(encoding="utf-8"))
-        except yaml.YAMLError as exc:
-            mark = getattr(exc, "problem_mark", None)
-            at = f", line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-            problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-            raise ExoPinError(f"{where}{at}: not valid YAML: {problem}", file=path,
-                              row=None if mark is None else mark.line + 1) from None
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ExoPinError(f"{where}: cannot read: {getattr(exc, 'strerror', None) or exc}", file=path) from None
+                              "offset_deg: DEG}})", file=path, option=what)
+        doc = read_yaml(path, what)
     if not isinstance(doc, Mapping) or not doc:
         raise ExoPinError(f"{where}: expected a mapping of file columns, each {{joint: NAME, sign: 1|-1, "
                           f"offset_deg: DEG}}; got {type(doc).__name__}", file=file)
     channels, taken = [], {}
     for column, entry in doc.items():
         col = str(column)
-        at = f"{where}: column {col}"
+        at = f"{where}: column {col if len(col) <= 60 else col[:57] + '...'}"
         if not isinstance(entry, Mapping):
-            raise ExoPinError(f"{at}: expected {{joint: NAME, sign: 1|-1, offset_deg: DEG}}, got {entry!r}", file=file,
+            raise ExoPinError(f"{at}: expected {{joint: NAME, sign: 1|-1, offset_deg: DEG}}, got {shown(entry)}", file=file,
                               column=col)
         unknown = sorted(str(k) for k in entry if k not in ("joint", "sign", "offset_deg"))
         if unknown:
-            raise ExoPinError(f"{at}: unknown field {unknown[0]!r} (fields: joint, sign, offset_deg)", file=file,
+            raise ExoPinError(f"{at}: unknown field {shown(unknown[0])} (fields: joint, sign, offset_deg)", file=file,
                               column=col)
         joint = entry.get("joint")
         if joint not in JOINT_NAMES:
-            raise ExoPinError(f"{at}, field joint: {'missing' if joint is None else repr(joint)}; expected one of "
+            raise ExoPinError(f"{at}, field joint: {'missing' if joint is None else shown(joint)}; expected one of "
                               f"{', '.join(JOINT_NAMES)}", file=file, column=col)
         if joint in taken:
             raise ExoPinError(f"{at}, field joint: {joint} is already fed by column {taken[joint]}", file=file,
                               column=col)
         sign = entry.get("sign", 1)
         if isinstance(sign, bool) or sign not in (1, -1):
-            raise ExoPinError(f"{at}, field sign: expected 1 or -1, got {sign!r}", file=file, column=col)
+            raise ExoPinError(f"{at}, field sign: expected 1 or -1, got {shown(sign)}", file=file, column=col)
         offset = entry.get("offset_deg", 0.0)
         if isinstance(offset, bool) or not isinstance(offset, (int, float)) or not math.isfinite(offset):
-            raise ExoPinError(f"{at}, field offset_deg: expected a finite number of degrees, got {offset!r}", file=file,
-                              column=col)
+            raise ExoPinError(f"{at}, field offset_deg: expected a finite number of degrees, got {shown(offset)}",
+                              file=file, column=col)
+        if abs(offset) > MAX_OFFSET_DEG:
+            raise ExoPinError(f"{at}, field offset_deg: {offset:.4g} deg is more than half a turn; an offset lies within "
+                              f"+-{MAX_OFFSET_DEG:g} deg", file=file, column=col)
         taken[joint] = col
         channels.append(Channel(col, joint, int(sign), float(offset)))
     return tuple(sorted(channels, key=lambda c: JOINT_NAMES.index(c.joint)))
@@ -257,3 +258,118 @@ def model_channels(spec: Sequence[tuple[str, str, int, float]], **side: str) -> 
     tuple of Channel
     """
     return tuple(Channel(c.format(**side), j, s, o) for c, j, s, o in spec)
+
+
+_ANGLE_POINT = re.compile(r"^([LR])(Hip|Knee|Ankle)Angles(.*)$")
+
+
+def angle_points(labels: Sequence[str]) -> list[str]:
+    """The labels of ``labels`` that name an angle (``...Angle...``, any case): what a refusal lists.
+
+    Parameters
+    ----------
+    labels : sequence of str
+        A C3D file's point labels.
+
+    Returns
+    -------
+    list of str
+    """
+    return [x for x in labels if "angle" in x.lower()]
+
+
+def plug_in_gait_channels(labels: Sequence[str], side: str) -> tuple[tuple[Channel, ...], str]:
+    """The side's Plug-in Gait/CGM angle points among a C3D file's point labels, with or without a suffix.
+
+    Vicon Nexus writes the angles of some model versions with a suffix (``RHipAnglesV``, ``RKneeAnglesV``,
+    ...). A set is the side's ``Hip``, ``Knee`` and ``AnkleAngles`` points with one suffix; the set taken is
+    the most complete, then the unsuffixed one (Plug-in Gait's own names), then the shortest suffix, then
+    the first in alphabetical order; its points are never mixed with another set's.
+
+    Parameters
+    ----------
+    labels : sequence of str
+        The file's point labels (without a subject prefix).
+    side : {"R", "L"}
+        The side's letter.
+
+    Returns
+    -------
+    channels : tuple of Channel
+        The set's channels (:data:`PLUG_IN_GAIT`, the label suffixed); empty where the side has no set.
+    note : str
+        Which set was taken where the file holds more than one, or one with a suffix ('' otherwise).
+    """
+    sets: dict[str, set[str]] = {}
+    for label in labels:
+        found = _ANGLE_POINT.match(label)
+        if found and found.group(1) == side:
+            sets.setdefault(found.group(3), set()).add(found.group(2))
+    if not sets:
+        return (), ""
+    order = sorted(sets, key=lambda x: (-len(sets[x]), x != "", len(x), x))
+    suffix = order[0]
+    channels = tuple(Channel(c.column.replace("Angles.", f"Angles{suffix}."), c.joint, c.sign, c.offset_deg)
+                     for c in model_channels(PLUG_IN_GAIT, S=side)
+                     if c.column.partition("Angles")[0][1:] in sets[suffix])
+
+    def named(x: str) -> str:
+        return ", ".join(f"{side}{part}Angles{x}" for part in ("Hip", "Knee", "Ankle") if part in sets[x])
+
+    note = ""
+    if len(order) > 1:
+        others = "; ".join(named(x) for x in order[1:4]) + ("; ..." if len(order) > 4 else "")
+        note = f"angle points {named(suffix)} taken, of {len(order)} sets (also {others}: --mapping takes another)"
+    elif suffix:
+        note = f"angle points {named(suffix)} (suffix {suffix})"
+    return channels, note
+
+
+def knee_sign(values_deg, column: str, default: int, hyperextension_deg: float = 10.0) -> tuple[int, str]:
+    """The sign that makes a knee column flexion, from its samples: for a model the column table cannot tell.
+
+    OpenSim's gait2392 family writes the knee negative in flexion, Rajagopal 2015's positive, and a file
+    without Rajagopal's ``knee_angle_r_beta`` has the same columns as gait2392's. A knee flexes through a
+    large excursion (some 60 deg in the swing of walking, more in running or squatting) and hyperextends
+    by a few degrees at most, so the sign is the one under which the samples are mostly above
+    ``-hyperextension_deg``; where both are (a knee that stays within that band), the one whose large
+    excursion is positive; where it hardly moves, ``default``.
+
+    Parameters
+    ----------
+    values_deg : array_like, shape (n,)
+        The column's samples, degrees.
+    column : str
+        Its name, for the reason.
+    default : int
+        The model's sign, +1 or -1.
+    hyperextension_deg : float, optional
+        The most a knee hyperextends in most samples.
+
+    Returns
+    -------
+    sign : int
+        +1 or -1: flexion is ``sign * value``.
+    reason : str
+        Which sign and why, for the reading's line.
+    """
+    import numpy as np
+
+    x = np.asarray(values_deg, dtype=float)
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return default, ""
+    lo, hi = float(np.percentile(x, 2)), float(np.percentile(x, 98))
+    spans = f"{column} spans {lo:.0f} .. {hi:.0f} deg"
+    hyper = {1: float(np.mean(x < -hyperextension_deg)), -1: float(np.mean(x > hyperextension_deg))}
+    plausible = [s for s in (1, -1) if hyper[s] <= 0.5]
+    if len(plausible) == 1:
+        sign = plausible[0]
+        why = (f"the other sign would hyperextend the knee beyond {hyperextension_deg:g} deg in "
+               f"{100 * hyper[-sign]:.0f} % of the samples")
+    elif hi - lo < hyperextension_deg:
+        sign, why = default, "it hardly moves: the model's sign"
+    else:
+        sign = 1 if hi >= -lo else -1
+        why = f"its large excursion is {'positive' if sign > 0 else 'negative'}"
+    return sign, f"knee {'positive' if sign > 0 else 'negative'} in flexion from the data ({spans}; {why})"

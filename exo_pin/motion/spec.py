@@ -20,6 +20,10 @@ The forms (what ``exo-pin track --trajectory`` accepts):
   :func:`exo_pin.motion.files.read_csv`; ``side="left"``, a ``mapping`` or ``gaps="fill"`` are refused
   for it (a CSV holds the exo's own q1..q7 and refuses NaN), as for a built-in motion.
 
+A file must be a regular file (a FIFO or a device is refused before it is opened, as one that would block or
+never end) of at most its kind's size (:data:`exo_pin.motion.texttables.TEXT_MAX_BYTES`,
+:data:`exo_pin.motion.c3dfiles.C3D_MAX_BYTES`), and last at least 0.1 s.
+
 Every file is checked against the leg's range of motion.
 
 What a reference outside the range of motion gets (``exo-pin track --limits``) is
@@ -32,9 +36,11 @@ from __future__ import annotations
 
 import inspect
 import math
+import numbers
 import os
 
 from ..errors import ExoPinError
+from ..reading import shown
 from ..subject import Subject
 from .files import read_csv
 from .limits import LIMIT_MARGIN_RAD
@@ -61,9 +67,9 @@ def _refuse_gaitlab_options(side: str, mapping, gaps: str, what: str, target: st
     from .gaitlab import GAP_MODES, SIDES
 
     if side not in SIDES:
-        raise ExoPinError(f"{_option('side', what)}: expected one of {', '.join(SIDES)}, got {side!r}")
+        raise ExoPinError(f"{_option('side', what)}: expected one of {', '.join(SIDES)}, got {shown(side)}")
     if gaps not in GAP_MODES:
-        raise ExoPinError(f"{_option('gaps', what)}: expected one of {', '.join(GAP_MODES)}, got {gaps!r}")
+        raise ExoPinError(f"{_option('gaps', what)}: expected one of {', '.join(GAP_MODES)}, got {shown(gaps)}")
     given = [f"{_option(k, what)} {v}" for k, v, default in (("side", side, "right"), ("gaps", gaps, "refuse"))
              if v != default]
     if mapping is not None:
@@ -86,8 +92,8 @@ def read_trajectory_file(path: str | os.PathLike, side: str = "right", mapping=N
         Gait-lab files: which leg drives the exo's (:func:`exo_pin.motion.gaitlab.read_gaitlab`).
     mapping : str, Path or dict, optional
         Gait-lab files: a user mapping (:func:`exo_pin.motion.gaitlab.load_mapping`).
-    gaps : {"refuse", "fill"}, optional
-        Gait-lab files: what a missing sample of a used column gets.
+    gaps : {"refuse", "fill", "trim"}, optional
+        Gait-lab files: what a missing sample of a used column gets (:func:`exo_pin.motion.gaps.handle_gaps`).
     check_limits : bool, optional
         Refuse an angle more than 10 deg beyond the range of motion (the default).
     what : str, optional
@@ -110,9 +116,9 @@ def read_trajectory_file(path: str | os.PathLike, side: str = "right", mapping=N
     margin = LIMIT_MARGIN_RAD if check_limits else None
     if os.path.splitext(path)[1].lower() in GAITLAB_SUFFIXES:
         return read_gaitlab(path, side=side, mapping=mapping, gaps=gaps, limits_margin_rad=margin,
-                            what=_option("mapping", what))
+                            what=_option("mapping", what), option=what)
     _refuse_gaitlab_options(side, mapping, gaps, what, f"{path} is a trajectory CSV (exo_pin's right-leg q1..q7, no gaps)")
-    return read_csv(path, limits_margin_rad=margin)
+    return read_csv(path, limits_margin_rad=margin, option=what)
 
 
 def reference_from_spec(spec: str, rate_hz: float = 1000.0, what: str = "trajectory",
@@ -143,7 +149,7 @@ def reference_from_spec(spec: str, rate_hz: float = 1000.0, what: str = "traject
         A gait-lab file's leg that drives the exo's (``--side``); only for ``.mot``, ``.sto``, ``.c3d``.
     mapping : str, Path or dict, optional
         A gait-lab file's user mapping (``--mapping``, :func:`exo_pin.motion.gaitlab.load_mapping`).
-    gaps : {"refuse", "fill"}, optional
+    gaps : {"refuse", "fill", "trim"}, optional
         What a gait-lab file's missing sample gets (``--gaps``).
 
     Returns
@@ -166,7 +172,7 @@ def reference_from_spec(spec: str, rate_hz: float = 1000.0, what: str = "traject
     """
     if not isinstance(spec, (str, os.PathLike)):
         raise ExoPinError(f"{what}: expected a motion spec or a file path, got {type(spec).__name__} {spec!r}")
-    if not (isinstance(rate_hz, (int, float)) and not isinstance(rate_hz, bool) and math.isfinite(rate_hz) and rate_hz > 0):
+    if not (isinstance(rate_hz, numbers.Real) and not isinstance(rate_hz, bool) and math.isfinite(rate_hz) and rate_hz > 0):
         raise ExoPinError(f"{rate_what}: must be a positive finite number of Hz, got {rate_hz!r}")
     spec = os.fspath(spec)
     if spec.partition(":")[0] in BUILTIN_PREFIXES and ":" in spec:

@@ -139,7 +139,14 @@ class Trajectory:
             raise ExoPinError(f"rate_hz: must be positive, got {rate_hz!r}")
         n = int(math.floor(self.duration * rate_hz + 1e-9)) + 1
         t_new = self.t[0] + np.arange(n) / rate_hz
-        q, qd, qdd = self.evaluate(t_new)
+        with np.errstate(over="ignore", invalid="ignore"):
+            q, qd, qdd = self.evaluate(t_new)
+        for key, values in (("q", q), ("qd", qd), ("qdd", qdd)):
+            if not np.all(np.isfinite(values)):
+                peak = max(float(np.abs(getattr(self, k)).max()) for k in ("qd", "qdd"))
+                raise ExoPinError(f"trajectory {self.name or ''}: its {key} overflows when resampled at {rate_hz:g} Hz "
+                                  f"(its velocities or accelerations reach {peak:.3g} rad/s or rad/s^2): not a joint's "
+                                  "motion", option="trajectory")
         return Trajectory(t_new, q, qd, qdd, self.name)
 
     def evaluate(self, t: ArrayLike) -> tuple[NDArray, NDArray, NDArray]:

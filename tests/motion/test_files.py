@@ -117,3 +117,86 @@ def test_reading_a_file_far_outside_only_where_asked(tmp_path):
     bad = write_rows(tmp_path / "nan.csv", HEADER, GOOD[:3] + [[0.3, 0, "nan", 0, 0, 0, 0, 0]] + GOOD[4:])
     with pytest.raises(TrajectoryFileError, match="nan is not finite"):
         read_csv(bad, limits_margin_rad=None)  # non-finite data is refused whatever the limits
+
+
+def positions_csv(path, t, q):
+    np.savetxt(path, np.column_stack([t, q]), delimiter=",", header="t," + ",".join(f"q{j}" for j in range(1, 8)),
+               comments="", fmt="%.17g")
+    return path
+
+
+def test_a_file_no_smooth_curve_follows_is_told_what_is_wrong_with_it(tmp_path):
+    from exo_pin.errors import DerivativeCheckError
+
+    t = np.arange(101) / 100.0
+    q = np.zeros((101, 7))
+    q[50:, 1] = 0.5  # a step of 28.6 deg between two samples
+    with pytest.raises(DerivativeCheckError, match=r"step.csv: column q2: a step: it jumps by 28.6 deg between rows 51 "
+                                                   r"and 52 \(2.86e\+03 deg/s\), 100 % of its motion in one sample, which "
+                                                   r"no smooth curve through the samples follows") as err:
+        read_csv(positions_csv(tmp_path / "step.csv", t, q), progress=False)
+    assert "please report" not in str(err.value) and err.value.column == "q2"
+    t = np.arange(201) / 1000.0  # a 2 Hz movement with an 80 Hz, 3 deg oscillation on it
+    q = np.zeros((201, 7))
+    q[:, 1] = 0.3 * np.sin(2 * np.pi * 2 * t) + 0.05 * np.sin(2 * np.pi * 80 * t)
+    with pytest.raises(DerivativeCheckError, match=r"column q2: the samples change faster than a joint moves: .* "
+                                                   r"\(jitter, steps or an oscillation faster than 100 Hz; the largest "
+                                                   r"step: 1.64 deg between rows 14 and 15 .*\); smooth or resample") as err:
+        read_csv(positions_csv(tmp_path / "fast.csv", t, q), progress=False)
+    assert "please report" not in str(err.value)
+
+
+@pytest.mark.parametrize(("rate", "n"), [(1e6, 6), (1e6, 2000), (100.0, 9)])
+def test_a_file_too_short_for_a_movement_is_refused_before_anything_is_derived(tmp_path, rate, n):
+    from exo_pin.motion import files
+
+    t = np.arange(n) / rate
+    q = np.outer(np.sin(2 * np.pi * t * rate / n), np.full(7, 0.2))
+    called = []
+    real = files.derive
+    try:
+        files.derive = lambda *a, **k: called.append(1) or real(*a, **k)
+        with pytest.raises(TrajectoryFileError, match=rf"short.csv: lasts {t[-1]:.3g} s \({n} samples\); a movement "
+                                                      r"takes at least 0.1 s$"):
+            read_csv(positions_csv(tmp_path / "short.csv", t, q))
+    finally:
+        files.derive = real
+    assert not called
+
+
+def test_given_velocities_or_accelerations_must_be_the_positions_derivatives(tmp_path):
+    from exo_pin.errors import DerivativeCheckError
+
+    tr = paper_motion("simultaneous", 100.0, 100.0)
+    for key, column, words in [("qd", "qd2", "velocities are not its angles'"),
+                               ("qdd", "qdd2", "accelerations are not its velocities'")]:
+        wrong = {k: getattr(tr, k).copy() for k in ("q", "qd", "qdd")}
+        wrong[key][:, 1] = 1e153  # another unit, or garbage; clipped, its acceleration would overflow
+        path = write_csv(Trajectory(tr.t, wrong["q"], wrong["qd"], wrong["qdd"]), tmp_path / f"{key}.csv")
+        with pytest.raises(DerivativeCheckError, match=rf"column {column}: the file's {words} derivative") as err:
+            read_csv(path, limits_margin_rad=None)
+        assert err.value.column == column
+
+
+def test_csv_rows_are_the_files_lines_and_extra_columns_may_hold_anything(tmp_path):
+    tr = paper_motion("simultaneous", 100.0, 100.0)
+    path = write_csv(tr, tmp_path / "m.csv", derivatives=False)
+    lines = path.read_text().splitlines()
+    lines[0] += ",note"
+    lines[1:] = [f'{x},"a, b"' for x in lines[1:]]
+    lines.insert(11, "")  # a blank line after the 10th sample
+    path.write_text("\n".join(lines) + "\n")
+    np.testing.assert_allclose(read_csv(path).q, read_csv(write_csv(tr, tmp_path / "p.csv", derivatives=False)).q)
+    cells = lines[40].split(",")
+    cells[3] = "nan"
+    lines[40] = ",".join(cells)
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(TrajectoryFileError, match=r"m.csv: row 41, column q3: nan is not finite") as err:
+        read_csv(path)
+    assert err.value.row == 41
+    cells[3] = "x" * 10_000
+    lines[40] = ",".join(cells)
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(TrajectoryFileError, match=r"row 41, column q3: not a number: 'xxx") as err:
+        read_csv(path)
+    assert len(str(err.value)) < 200

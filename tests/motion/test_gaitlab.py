@@ -130,10 +130,47 @@ def test_planar_gait10dof18musc_holds_the_frontal_and_transverse_joints_at_zero(
     assert "OpenSim gait10dof18musc (planar)" in tr.source.describe()
 
 
-def test_a_rajagopal_file_without_its_patellar_column_is_refused_as_a_wrong_guess(tmp_path):
+@pytest.mark.parametrize("unit", ["deg", "rad"])
+def test_a_rajagopal_file_without_its_patellar_column_gets_its_knee_sign_from_the_data(tmp_path, unit):
     cols = {**PELVIS, **opensim_columns("rajagopal")}
-    del cols["knee_angle_r_beta"]  # now it reads as gait2392, whose knee is negative in flexion
-    with pytest.raises(TrajectoryFileError, match=r"column knee_angle_r: read as OpenSim gait2392/gait2354 .*"
+    del cols["knee_angle_r_beta"]  # the columns are gait2392's now, whose knee is negative in flexion
+    header = None
+    if unit == "rad":  # OpenSim's radians, as an IK .sto without inDegrees is read
+        cols = {k: np.radians(v) for k, v in cols.items()}
+        header = ["Coordinates", "version=1", f"nRows={T.size}", f"nColumns={len(cols) + 1}", "inDegrees=no"]
+    tr = read_storage(write_storage(tmp_path / "r.mot", cols, header=header, fmt="{:.15g}"))
+    np.testing.assert_allclose(tr.q, expected(angles_deg(T)), atol=1e-7)  # flexion 10 .. 60 deg, positive
+    line = tr.source.describe()
+    assert "knee_angle_r -> knee_flexion," in line  # no (x -1)
+    assert ("; knee positive in flexion from the data (knee_angle_r spans 10 .. 60 deg; the other sign would "
+            "hyperextend the knee beyond 10 deg in 100 % of the samples);") in line
+    assert ", its knee as Rajagopal 2015's (" in line
+    # the same columns with gait2392's knee read negative, and said why
+    g = read_storage(write_storage(tmp_path / "g.mot", {**PELVIS, **opensim_columns("gait2392")}))
+    np.testing.assert_allclose(g.q, expected(angles_deg(T)), atol=1e-7)
+    assert "knee negative in flexion from the data (knee_angle_r spans -60 .. -10 deg;" in g.source.describe()
+
+
+def test_the_knee_sign_rule_on_hard_cases():
+    from exo_pin.motion.mappings import knee_sign
+
+    rng = np.random.default_rng(1)
+    walk = 35 + 25 * np.sin(W * T)  # 10 .. 60 deg
+    assert knee_sign(walk, "k", -1)[0] == 1 and knee_sign(-walk, "k", 1)[0] == -1
+    # mostly within +-10 deg, with a large excursion one way: that way is flexion
+    swing = np.where(np.sin(W * T) > 0.8, 50 * (np.sin(W * T) - 0.8) / 0.2, rng.uniform(-5, 5, T.size))
+    assert knee_sign(swing, "k", -1) == (1, "knee positive in flexion from the data (k spans -5 .. 50 deg; its large "
+                                            "excursion is positive)")
+    assert knee_sign(-swing, "k", 1)[0] == -1
+    # a knee that hardly moves keeps the model's sign, and says so
+    still = rng.uniform(-3, 3, T.size)
+    assert knee_sign(still, "k", -1)[0] == -1 and "the model's sign" in knee_sign(still, "k", -1)[1]
+    assert knee_sign(still, "k", 1)[0] == 1
+
+
+def test_a_rajagopal_file_whose_knee_reads_hyperextended_is_refused_as_a_wrong_guess(tmp_path):
+    cols = {**PELVIS, **opensim_columns("gait2392"), "knee_angle_r_beta": np.zeros_like(T)}  # gait2392's knee
+    with pytest.raises(TrajectoryFileError, match=r"column knee_angle_r: read as OpenSim Rajagopal 2015 .*"
                                                   r"hyperextended .* 100 % .*--mapping") as err:
         read_storage(write_storage(tmp_path / "r.mot", cols))
     assert err.value.column == "knee_angle_r"
@@ -167,17 +204,22 @@ def test_gaps_in_a_storage_file_follow_gaps(tmp_path):
 
 
 # ---------------------------------------------------------------- C3D
-def write_c3d(path, side="R", prefix="Pat:", gaps=(), units=None, first_frame=0, extra=True, n=T.size):
+def write_c3d(path, side="R", prefix="Pat:", gaps=(), units=None, first_frame=0, extra=True, n=T.size, suffix="",
+              more_sets=()):
     """A C3D with Plug-in Gait angle points (X flexion, Y adduction, Z internal rotation) known in closed form;
-    ``gaps``: (label, first frame index, count) marked invalid (residual -1)."""
+    ``gaps``: (label, first frame index, count) marked invalid (residual -1); ``suffix`` on every angle label;
+    ``more_sets``: other suffixes, each a copy of the angles 7 deg off (so reading one shows)."""
     import ezc3d
 
     t = (first_frame + np.arange(n)) / RATE
     a = angles_deg(t)
     knee_rot = 4 * np.sin(W * t + 3.0)
-    values = {f"{side}HipAngles": (a["hip_flexion"], a["hip_adduction"], a["hip_rotation"]),
-              f"{side}KneeAngles": (a["knee_flexion"], 2 * np.sin(W * t), knee_rot),
-              f"{side}AnkleAngles": (a["ankle_dorsiflexion"], a["ankle_inversion"], 3 * np.cos(W * t))}
+    values = {f"{side}HipAngles{suffix}": (a["hip_flexion"], a["hip_adduction"], a["hip_rotation"]),
+              f"{side}KneeAngles{suffix}": (a["knee_flexion"], 2 * np.sin(W * t), knee_rot),
+              f"{side}AnkleAngles{suffix}": (a["ankle_dorsiflexion"], a["ankle_inversion"], 3 * np.cos(W * t))}
+    for other in more_sets:
+        values.update({k.replace(f"Angles{suffix}", f"Angles{other}"): tuple(c + 7.0 for c in v)
+                       for k, v in list(values.items())[:3]})
     if extra:
         values["LASI"] = (np.full(n, 120.0), np.full(n, 80.0), np.full(n, 900.0))
     if units == "rad":
@@ -224,7 +266,8 @@ def test_c3d_left_side_and_radian_units(tmp_path):
     np.testing.assert_allclose(tr.q, q, atol=1e-6)
     assert "(left leg, POINT:ANGLE_UNITS rad)" in tr.source.describe()
     with pytest.raises(TrajectoryFileError, match=r"no Plug-in Gait/CGM angle points for the right side .* the file has "
-                                                  r"LHipAngles: use --side left"):
+                                                  r"the left side's: use --side left; its angle points: LHipAngles, "
+                                                  r"LKneeAngles, LAnkleAngles; or give --mapping"):
         read_c3d(path)
 
 
@@ -257,6 +300,63 @@ def test_c3d_user_mapping_by_label_and_component(tmp_path):
     assert "RAnkleAngles.Y -> ankle_inversion (x -1)" in tr.source.describe()
 
 
+def test_c3d_angles_with_a_suffix_are_read_one_set_at_a_time_and_the_set_is_said(tmp_path):
+    path, _, q = write_c3d(tmp_path / "v.c3d", suffix="V")  # Vicon Nexus: RHipAnglesV, RKneeAnglesV, ...
+    tr = read_c3d(path)
+    np.testing.assert_allclose(tr.q, q, atol=1e-6)
+    line = tr.source.describe()
+    assert "RHipAnglesV.X -> hip_flexion" in line and "RKneeAnglesV.Z -> knee_rotation" in line
+    assert "(right leg, degrees (no POINT:ANGLE_UNITS), angle points RHipAnglesV, RKneeAnglesV, RAnkleAnglesV " \
+           "(suffix V))" in line
+    # two sets: the unsuffixed one is taken (the other is 7 deg off), and the line says which and what else is there
+    path, _, q = write_c3d(tmp_path / "two.c3d", more_sets=("V",))
+    tr = read_c3d(path)
+    np.testing.assert_allclose(tr.q, q, atol=1e-6)
+    assert ("angle points RHipAngles, RKneeAngles, RAnkleAngles taken, of 2 sets (also RHipAnglesV, RKneeAnglesV, "
+            "RAnkleAnglesV: --mapping takes another)") in tr.source.describe()
+    assert "ignored: RHipAnglesV, RKneeAnglesV, RAnkleAnglesV, LASI" in tr.source.describe()
+    # a complete set is preferred to an incomplete one, and the two are never mixed
+    import ezc3d
+
+    c = ezc3d.c3d(str(path))
+    c["parameters"]["POINT"]["LABELS"]["value"] = ("RHipAngles_x", "RKneeAngles_x", "RAnkleAngles_x", "RHipAnglesV",
+                                                    "RKneeAnglesV", "LKneeAngles", "LASI")  # _x: 3 points, V: 2
+    c.write(str(tmp_path / "mixed.c3d"))
+    tr = read_c3d(tmp_path / "mixed.c3d")
+    np.testing.assert_allclose(tr.q, q, atol=1e-6)
+    assert "RKneeAngles_x.X -> knee_flexion" in tr.source.describe()
+    # the left side's set, with a suffix, points the right side's refusal at --side left
+    path, _, q = write_c3d(tmp_path / "left.c3d", side="L", suffix="V")
+    np.testing.assert_allclose(read_c3d(path, side="left").q, q, atol=1e-6)
+    with pytest.raises(TrajectoryFileError, match=r"right side .*: use --side left; its angle points: LHipAnglesV, "
+                                                  r"LKneeAnglesV, LAnkleAnglesV; or give --mapping"):
+        read_c3d(path)
+
+
+def test_c3d_without_plug_in_gait_angles_is_refused_naming_its_angle_points_and_read_by_a_mapping(tmp_path):
+    import ezc3d
+
+    path, _, q = write_c3d(tmp_path / "m.c3d", prefix="Pat:")
+    c = ezc3d.c3d(str(path))
+    c["parameters"]["POINT"]["LABELS"]["value"] = ("Pat:R_Hip_Angle", "Pat:R_Knee_Angle", "Pat:R_Ankle_Angle", "LASI")
+    c.write(str(tmp_path / "lab.c3d"))
+    with pytest.raises(TrajectoryFileError, match=r"no Plug-in Gait/CGM angle points for the right side .*; its angle "
+                                                  r"points: R_Hip_Angle, R_Knee_Angle, R_Ankle_Angle; or give --mapping"):
+        read_c3d(tmp_path / "lab.c3d")
+    # a mapping names C3D labels, with or without the subject prefix, the axis in either case
+    tr = read_c3d(tmp_path / "lab.c3d", mapping={"Pat:R_Knee_Angle.x": {"joint": "knee_flexion"},
+                                                  "R_Hip_Angle.X": {"joint": "hip_flexion"}})
+    for name in ("knee_flexion", "hip_flexion"):
+        j = JOINT_NAMES.index(name)
+        np.testing.assert_allclose(tr.q[:, j], q[:, j], atol=1e-6)
+    assert "R_Knee_Angle.X -> knee_flexion" in tr.source.describe()
+    for column, needle in [("R_Knee_Angle", r"not in the file; a C3D column is LABEL.X, LABEL.Y or LABEL.Z; its angle "
+                                            r"points: R_Hip_Angle, R_Knee_Angle, R_Ankle_Angle"),
+                           ("RKneeAngles.X", r"column RKneeAngles.X \(in the mapping\) is not in the file; its angle")]:
+        with pytest.raises(TrajectoryFileError, match=needle):
+            read_c3d(tmp_path / "lab.c3d", mapping={column: {"joint": "knee_flexion"}})
+
+
 # ---------------------------------------------------------------- the spec
 def test_the_spec_picks_the_reader_by_extension_and_refuses_options_that_do_not_apply(tmp_path):
     cols = {**PELVIS, **opensim_columns("gait2392")}
@@ -274,3 +374,20 @@ def test_the_spec_picks_the_reader_by_extension_and_refuses_options_that_do_not_
             reference_from_spec(str(csv), what="--trajectory", **kw)
     with pytest.raises(ExoPinError, match=r"^side: side left applies only .* paper:sequential:100 is a built-in motion"):
         reference_from_spec("paper:sequential:100", side="left")
+
+
+def test_a_gait_lab_file_is_refused_by_its_own_column_and_row_for_a_step_or_too_short(tmp_path):
+    from exo_pin.errors import DerivativeCheckError
+
+    cols = {**PELVIS, **opensim_columns("gait2392")}
+    cols["hip_flexion_r"] = np.where(T < 0.5, 10.0, 60.0)  # a 50 deg step between two samples
+    path = write_storage(tmp_path / "step.mot", cols)
+    first = path.read_text().splitlines().index("endheader") + 3
+    with pytest.raises(DerivativeCheckError, match=rf"step.mot: column hip_flexion_r \(hip_flexion\): a step: it jumps "
+                                                   rf"by 50 deg between rows {first + 49} and {first + 50}") as err:
+        read_storage(path)
+    assert err.value.column == "hip_flexion_r (hip_flexion)" and "please report" not in str(err.value)
+    short = {k: v[:9] for k, v in cols.items()}  # 0.08 s: refused as too short before anything is derived
+    with pytest.raises(TrajectoryFileError, match=r"short.mot: lasts 0.08 s \(9 samples\); a movement takes at least "
+                                                  r"0.1 s$"):
+        read_storage(write_storage(tmp_path / "short.mot", short, t=T[:9]))

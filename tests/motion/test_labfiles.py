@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 from exo_pin.errors import ExoPinError, TrajectoryFileError
-from exo_pin.motion.gaitlab import read_c3d, read_gaitlab, read_storage
-from exo_pin.motion.labfiles import c3d_table, storage_table, write_mot
+from exo_pin.motion.gaitlab import read_gaitlab, read_storage
+from exo_pin.motion.labfiles import storage_table, write_mot
 from exo_pin.motion.movements import random_motion
 from exo_pin.resources import JOINT_NAMES
 
-from .test_gaitlab import PELVIS, T, angles_deg, expected, opensim_columns, write_c3d, write_storage
+from .test_gaitlab import PELVIS, T, angles_deg, expected, opensim_columns, write_storage
 
 
 def test_a_storage_table_is_the_files_columns_in_its_own_units(tmp_path):
@@ -22,21 +22,6 @@ def test_a_storage_table_is_the_files_columns_in_its_own_units(tmp_path):
     np.testing.assert_allclose(table.t, T, atol=1e-12)
     np.testing.assert_allclose(table.read("knee_angle_r"), cols["knee_angle_r"], atol=1e-9)  # degrees, as written
     assert list(table.rows[:2]) == [12, 13] and table.row_word == "row"  # the file's line numbers
-
-
-def test_a_c3d_table_unprefixes_labels_and_refuses_two_subjects(tmp_path):
-    import ezc3d
-
-    path, t, _ = write_c3d(tmp_path / "p.c3d", prefix="Pat:")
-    table = c3d_table(path)
-    assert table.columns[:3] == ["RHipAngles.X", "RHipAngles.Y", "RHipAngles.Z"] and "LASI.Z" in table.columns
-    np.testing.assert_allclose(table.read("RKneeAngles.X"), angles_deg(t)["knee_flexion"], atol=1e-4)  # float32 file
-    assert list(table.rows[:2]) == [1, 2] and table.row_word == "frame"
-    c = ezc3d.c3d(str(path))
-    c["parameters"]["POINT"]["LABELS"]["value"] = ("Pat:RHipAngles", "Sam:RHipAngles", "Pat:RAnkleAngles", "LASI")
-    c.write(str(tmp_path / "two.c3d"))
-    with pytest.raises(TrajectoryFileError, match=r"points 'Pat:RHipAngles' and 'Sam:RHipAngles' are both RHipAngles"):
-        c3d_table(tmp_path / "two.c3d")
 
 
 def test_extra_header_keys_in_any_order_and_crlf_with_spaces(tmp_path):
@@ -146,17 +131,6 @@ def test_a_column_named_twice_is_refused_only_if_it_is_used(tmp_path):
         read_storage(path)
 
 
-def test_a_file_ezc3d_cannot_read_is_refused(tmp_path):
-    path = tmp_path / "junk.c3d"
-    path.write_bytes(b"not a c3d file at all" * 10)
-    with pytest.raises(TrajectoryFileError, match="not a C3D file ezc3d can read"):
-        read_c3d(path)
-    whole, _, _ = write_c3d(tmp_path / "whole.c3d")
-    path.write_bytes(whole.read_bytes()[:3000])  # ezc3d reads the frames that are there: 22 of 101
-    with pytest.raises(TrajectoryFileError, match="truncated: its header says 101 frames, the file holds 22"):
-        read_c3d(path)
-
-
 def test_write_mot_reads_back_to_a_nanoradian(tmp_path):
     tr = random_motion(3, 1.0, rate_hz=100.0)
     path = write_mot(tr.t, tr.q, tmp_path / "exo.mot")
@@ -173,3 +147,31 @@ def test_write_mot_reads_back_to_a_nanoradian(tmp_path):
         read_storage(path, side="left")
     with pytest.raises(ExoPinError, match=r"expected t \(n,\) and q \(n, 7\)"):
         write_mot(tr.t, tr.q[:, :6], tmp_path / "bad.mot")
+
+
+# ---------------------------------------------------------------- rows as the file numbers them
+def test_storage_rows_are_the_files_lines_across_blank_lines_and_old_mac_line_ends(tmp_path):
+    cols = opensim_columns("gait2392")
+    path = write_storage(tmp_path / "w.mot", cols)
+    lines = path.read_text().splitlines()
+    first = lines.index("endheader") + 3  # the first data row's line
+    spaced = lines[:first + 9] + ["", "   "] + lines[first + 9:]  # two blank lines after the 10th data row
+    cells = spaced[first + 30].split("\t")
+    cells[2] = "x1"
+    spaced[first + 30] = "\t".join(cells)
+    for name, newline in (("lf.mot", "\n"), ("cr.mot", "\r"), ("crlf.mot", "\r\n")):
+        bad = tmp_path / name
+        bad.write_bytes(newline.join(spaced).encode() + newline.encode())
+        with pytest.raises(TrajectoryFileError, match=rf"row {first + 31}, column {spaced[first - 2].split()[2]}: not a "
+                                                      r"number: 'x1'"):
+            read_storage(bad)
+    cells[2] = "1e999"  # parsed, it is infinite
+    spaced[first + 30] = "\t".join(cells)
+    path.write_text("\r".join(spaced) + "\r")
+    with pytest.raises(TrajectoryFileError, match=rf"row {first + 31}, column .*: inf is not finite"):
+        read_storage(path)
+    del spaced[first + 30]
+    path.write_text("\r".join(spaced) + "\r")
+    table = storage_table(path)  # 100 rows, numbered as the file numbers its lines
+    assert list(table.rows[8:11]) == [first + 8, first + 9, first + 12]
+    np.testing.assert_allclose(table.read("knee_angle_r"), np.delete(cols["knee_angle_r"], 29), atol=1e-9)

@@ -129,3 +129,14 @@ def test_limit_excess_and_apply_limits():
     assert apply_limits(tr, "refuse")[0] is tr
     with pytest.raises(ValueError, match="limits: expected one of refuse, clip, warn"):
         apply_limits(tr, "bogus")
+
+
+def test_a_clip_whose_chain_rule_overflows_is_one_refusal_naming_the_joint():
+    from exo_pin.errors import ExoPinError
+
+    tr = swing(14.0, rate_hz=100.0)
+    qd = tr.qd.copy()
+    qd[:, 1] = 1e160  # no joint's velocity: its square overflows
+    with pytest.raises(ExoPinError, match=r"^limits: clip: q2: the reference's velocity reaches 1e\+160 rad/s, so fast "
+                                          r"that its clipped acceleration overflows; not a joint's motion$"):
+        clip_to_limits(Trajectory(tr.t, tr.q, qd, tr.qdd), *rom_limits())

@@ -88,3 +88,37 @@ def test_columns_of_no_known_model_are_refused_pointing_at_mapping(tmp_path):
     path = write_storage(tmp_path / "x.mot", {"HipFlex": T, "KneeExt": T})
     with pytest.raises(TrajectoryFileError, match=r"columns of no known model .*: HipFlex, KneeExt; give --mapping"):
         read_storage(path)
+
+
+BOMB = ('a: &a [x, x, x, x, x, x, x, x, x]\nb: &b [*a, *a, *a, *a, *a, *a, *a, *a, *a]\n'
+        'c: &c [*b, *b, *b, *b, *b, *b, *b, *b, *b]\nd: &d [*c, *c, *c, *c, *c, *c, *c, *c, *c]\n'
+        'e: &e [*d, *d, *d, *d, *d, *d, *d, *d, *d]\nf: &f [*e, *e, *e, *e, *e, *e, *e, *e, *e]\n'
+        'g: &g [*f, *f, *f, *f, *f, *f, *f, *f, *f]\nh: &h [*g, *g, *g, *g, *g, *g, *g, *g, *g]\n'
+        'HipFlex: {joint: *h}\n')  # 356 bytes; walked or shown, 9**8 = 43 million items
+
+
+def test_a_yaml_bomb_mapping_is_refused_at_once_and_offsets_are_read_as_numbers(tmp_path):
+    import time
+
+    bomb = tmp_path / "bomb.yaml"
+    bomb.write_text(BOMB)
+    start = time.perf_counter()
+    with pytest.raises(ExoPinError, match=r"^--mapping: .*bomb.yaml, line \d+, column \d+: not valid YAML: .*alias") as err:
+        load_mapping(bomb, what="--mapping")
+    assert time.perf_counter() - start < 1.0 and len(str(err.value)) < 300
+    # YAML 1.1 reads 1e300 as a string; read as the number it is, it is refused as an offset past half a turn
+    for text, needle in [("HipFlex: {joint: hip_flexion, offset_deg: 1e300}\n", r"field offset_deg: 1e\+300 deg is more "
+                                                                              r"than half a turn; an offset lies within "
+                                                                              r"\+-180 deg"),
+                         ("HipFlex: {joint: hip_flexion, offset_deg: -2E5}\n", r"field offset_deg: -2e\+05 deg is more"),
+                         ("HipFlex: {joint: hip_flexion, offset_deg: one}\n", r"expected a finite number of degrees, got "
+                                                                            r"'one'"),
+                         ("HipFlex: " + "{joint: " * 5 + "x" + "}" * 5 + "\n", r"column HipFlex, field joint: \{'joint'")]:
+        bad = tmp_path / "m.yaml"
+        bad.write_text(text)
+        with pytest.raises(ExoPinError, match=needle) as err:
+            load_mapping(bad, what="--mapping")
+        assert len(str(err.value)) < 300
+    ok = tmp_path / "ok.yaml"
+    ok.write_text("HipFlex: {joint: hip_flexion, offset_deg: 1.5e1}\n")
+    assert load_mapping(ok)[0].offset_deg == 15.0

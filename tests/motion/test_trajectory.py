@@ -83,3 +83,13 @@ def test_resample_grid_and_bad_rates():
     for bad in (0.0, -1.0, float("inf"), float("nan")):
         with pytest.raises(ExoPinError, match="rate_hz: must be positive"):
             tr.resample(bad)
+
+
+def test_a_resample_that_overflows_says_so_rather_than_must_be_finite():
+    t = np.linspace(0.0, 1.0, 11)
+    q, qd, qdd = np.zeros((11, N_JOINTS)), np.zeros((11, N_JOINTS)), np.zeros((11, N_JOINTS))
+    qd[5, 2] = 1e308  # finite, but the quintic's coefficients pass the largest double
+    with pytest.raises(ExoPinError, match=r"^trajectory big: its qd+ overflows when resampled at 1000 Hz \(its "
+                                          r"velocities or accelerations reach 1e\+308 rad/s or rad/s\^2\): not a "
+                                          r"joint's motion$"):
+        Trajectory(t, q, qd, qdd, name="big").resample(1000.0)
