@@ -3,7 +3,12 @@ refusal is exit status 2, exactly one line on stderr, and the inputs (stores, fo
 
 from __future__ import annotations
 
+import json
+import os
 import shutil
+import signal
+import subprocess
+import sys
 import time
 import warnings
 
@@ -56,9 +61,9 @@ def test_a_data_set_that_cannot_fit_is_refused_before_any_work(tmp_path, capsys,
 
 DAMAGE = {
     "root metadata": (lambda s: (s / "zarr.json").write_bytes((s / "zarr.json").read_bytes()[:200]),
-                      "is damaged (zarr.json: JSONDecodeError"),
+                      "is damaged (zarr.json: not JSON"),
     "array metadata": (lambda s: (s / "torques" / "zarr.json").write_text("{", encoding="utf-8"),
-                       "is damaged (torques: torques/zarr.json JSONDecodeError"),
+                       "is damaged (torques/zarr.json: not JSON"),
     "done flags": (lambda s: (s / "run_done" / "c" / "0").write_bytes(b"\x00" * 3), "is damaged (run_done: "),
 }
 
@@ -149,3 +154,96 @@ def test_one_state_is_generated(tmp_path, capsys):
                  "--workers", "1", "--no-progress", "--output", str(out)]) == 0
     ds = open_dataset(out)
     assert ds.complete and len(ds) == 4 and ds.families() == {"states": 4}
+
+
+# ---------------------------------------------------------------- issue 33: one writer per store, its format checked
+def exo_pin(*args, **popen) -> subprocess.Popen:
+    """``exo-pin ARGS`` as a real process of its own."""
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    return subprocess.Popen([sys.executable, "-m", "exo_pin.cli", *map(str, args)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=env, **popen)
+
+
+def once_locked(proc: subprocess.Popen, folder, timeout: float = 60.0) -> None:
+    """Wait until ``proc`` holds ``folder``'s lock, then stop it there (SIGSTOP), so the test decides what runs when."""
+    from exo_pin.dataset.lock import lock_owner
+
+    deadline = time.monotonic() + timeout
+    while lock_owner(folder) != proc.pid:
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.005)
+    proc.send_signal(signal.SIGSTOP)
+
+
+SLOW = ["--grid", "none", "--gait", "random:1", "--gait-duration", "3", "--heights-in", "70", "--weights-lb", "170",
+        "--labels", "ideal", "--workers", "1", "--no-progress"]
+
+
+def test_two_generates_into_one_store_the_second_is_refused_in_one_line_and_the_first_finishes(tmp_path, snapshot):
+    """Seeds 1 and 2 started apart used to mix their runs (the attributes saying seed 1), lose one, or both die of
+    KeyError: the second is refused at once naming the first; the first's store is whole and of seed 1."""
+    from exo_pin.dataset.lock import lock_path
+
+    store = tmp_path / "s.zarr"
+    first = exo_pin("generate", *SLOW, "--seed", "1", "--output", store)
+    once_locked(first, store)
+    try:
+        before = snapshot(tmp_path)
+        second = exo_pin("generate", *SLOW, "--seed", "2", "--output", store)
+        out, err = second.communicate(timeout=120)
+        assert second.returncode == 2 and err.splitlines() == [
+            f"exo-pin: error: --output: {store} is in use by process {first.pid} (its lock {lock_path(store)}); wait for "
+            "it to finish, or give another store"], err
+        assert snapshot(tmp_path) == before  # the refusal touched nothing
+    finally:
+        first.send_signal(signal.SIGCONT)
+    out, err = first.communicate(timeout=300)
+    assert first.returncode == 0, err
+    ds = open_dataset(store)
+    assert ds.complete and ds.config["seed"] == 1 and not lock_path(store).exists()
+    again = exo_pin("generate", *SLOW, "--seed", "1", "--output", store)
+    assert again.wait(timeout=120) == 0 and json.loads(again.stdout.read().split("\n\nInput")[0])["rows_computed"] == 0
+
+
+def test_a_generate_killed_leaves_a_stale_lock_that_the_next_takes_over_and_sigterm_leaves_none(tmp_path):
+    from exo_pin.dataset.lock import lock_path
+
+    store = tmp_path / "s.zarr"
+    killed = exo_pin("generate", *SLOW, "--output", store)
+    once_locked(killed, store)
+    killed.kill()  # SIGKILL: no clean-up runs; the kernel lets the flock go
+    killed.wait()
+    assert lock_path(store).is_file()
+    termed = exo_pin("generate", *SLOW, "--output", store)
+    once_locked(termed, store)
+    termed.send_signal(signal.SIGCONT)
+    termed.send_signal(signal.SIGTERM)
+    out, err = termed.communicate(timeout=120)
+    lines = err.strip().splitlines()
+    assert lines[0] == (f"exo-pin: warning: --output: {store} had a stale lock of process {killed.pid}, which is no "
+                        "longer running; taking it over"), err
+    assert termed.returncode in (130, 143) and "Traceback" not in err and not lock_path(store).exists()
+    assert not [p for p in tmp_path.rglob("*") if ".tmp" in p.name or p.name.endswith(".lock")]
+    done = exo_pin("generate", *SLOW, "--output", store)
+    out, err = done.communicate(timeout=300)
+    assert done.returncode == 0 and "stale" not in err and open_dataset(store).complete, err
+
+
+@pytest.mark.parametrize("case", ["torques int32", "root nested"])
+def test_a_store_whose_metadata_is_not_the_format_is_refused_by_generate_and_train(tmp_path, capsys, snapshot, made, case):
+    """A torques/zarr.json saying int32 trained to an RMSE of 1e9 N m and passed generate's resume check; a root
+    zarr.json nested 100,000 deep was a RecursionError in train."""
+    store = tmp_path / "s.zarr"
+    shutil.copytree(made, store)
+    if case == "torques int32":
+        meta = store / "torques" / "zarr.json"
+        meta.write_text(meta.read_text().replace('"float32"', '"int32"'))
+        needle = "is damaged (torques/zarr.json: data_type is 'int32', the format's is 'float32')"
+    else:
+        (store / "zarr.json").write_text("[" * 100_000 + "]" * 100_000)
+        needle = "is damaged (zarr.json: JSON nested"
+    before = snapshot(tmp_path)
+    assert needle in refused(capsys, "generate", *STORE_ARGS, "--output", store)
+    assert needle in refused(capsys, "train", "--data", store, "--output", tmp_path / "m", "--no-progress")
+    assert needle in refused(capsys, "evaluate", "--network", "paper", "--test", store)
+    assert snapshot(tmp_path) == before and not (tmp_path / "m").exists()

@@ -65,24 +65,29 @@ def cmd_generate(args: argparse.Namespace) -> int:
     """The store, resumed if interrupted; its summary and, once complete, the correlation table."""
     from ..dataset import correlation_table, generate, open_dataset
     from ..dataset.estimate import CLI_NAMES, check_fits
+    from ..dataset.lock import folder_lock
     from ..dataset.run import cores
     from ..dataset.store import check_target
 
     config = generation_config(args)
-    # Everything that refuses comes before the first line and any work: the size, then the store.
+    # Everything that refuses comes before the first line and any work: the size, the store's lock
+    # (another generate writing it), then the store.
     size = check_fits(config, args.workers or cores(), args.output, CLI_NAMES)
-    check_target(Path(args.output), config)
-    n_states = -(-config.states // (config.states_block * config.states_subjects))
-    n_subjects = len(config.subjects())
-    print(f"generate: {size.runs} runs ({size.motions - n_states} motions x {n_subjects} subjects"
-          f"{f', {config.states} random states' if config.states else ''}), labels {config.labels}, into {args.output}",
-          file=sys.stderr)
-    try:
-        summary = generate(config, args.output, scheduler=args.scheduler, workers=args.workers,
-                           progress=not args.no_progress)
-    except KeyboardInterrupt:
-        print(f"exo-pin: {interrupted(Path(args.output))}", file=sys.stderr)
-        return 130
+    with folder_lock(Path(args.output), "--output"):
+        check_target(Path(args.output), config)
+        n_states = -(-config.states // (config.states_block * config.states_subjects))
+        n_subjects = len(config.subjects())
+        print(f"generate: {size.runs} runs ({size.motions - n_states} motions x {n_subjects} subjects"
+              f"{f', {config.states} random states' if config.states else ''}), labels {config.labels}, into "
+              f"{args.output}", file=sys.stderr)
+        try:
+            summary = generate(config, args.output, scheduler=args.scheduler, workers=args.workers,
+                               progress=not args.no_progress)
+        except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (the command line's Terminated): the lock goes too
+            from .. import cli
+
+            print(f"exo-pin: {interrupted(Path(args.output))}", file=sys.stderr)
+            return getattr(cli, "TERMINATED", 143) if isinstance(exc, getattr(cli, "Terminated", ())) else 130
     ds = open_dataset(args.output)
     print(json.dumps(summary, indent=1))
     if ds.complete:

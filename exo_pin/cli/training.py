@@ -131,7 +131,8 @@ def register_train(sub) -> None:
     p.add_argument("--lm-epochs", type=count1, help="LM epochs after Adam (adam+lm; default 1000, early stopping)")
     p.add_argument("--lm-time-limit", type=positive, metavar="S", help="stop LM after S seconds (adam+lm)")
     p.add_argument("--lr", type=positive, default=1e-2, help="Adam's peak learning rate")
-    p.add_argument("--batch-size", type=count1, default=4096)
+    p.add_argument("--batch-size", type=count1, metavar="N",
+                   help="Adam's minibatch rows (default 4096, or every training row where there are fewer)")
     p.add_argument("--stride", type=count1, default=1, metavar="N", help="use every N-th row (10: the paper's downsample)")
     p.add_argument("--lm-samples", type=lm_samples, default=20000, metavar="N",
                    help="training rows for LM, drawn from the training split (its J'J costs 973^2 per row)")

@@ -10,15 +10,17 @@ decoding it. Stores from this version on also record each chunk file's CRC-32 as
 
 from __future__ import annotations
 
-import json
 import zlib
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
+from ..errors import ExoPinError
+from ..reading import read_json
+
 __all__ = ["ROW_ARRAYS", "TABLES", "CRC_ARRAY", "chunk_file", "header_reason", "crc_table", "forget_checksums",
-           "record_checksums", "root_metadata_reason", "first_line"]
+           "record_checksums", "root_metadata_reason", "read_reason", "first_line"]
 
 ROW_ARRAYS = ("inputs", "torques", "run")
 """The row-aligned arrays, chunked by rows."""
@@ -173,6 +175,26 @@ def record_checksums(root, path: str | Path, start: int, stop: int) -> None:
     table[c0:c1] = values
 
 
+def read_reason(exc: ExoPinError, file: Path, option: str) -> str:
+    """What :mod:`exo_pin.reading` refused in ``file``, without the option and the path (a store's message names them).
+
+    Parameters
+    ----------
+    exc : ExoPinError
+        The refusal.
+    file : Path
+        The file refused.
+    option : str
+        The option the refusal was given.
+
+    Returns
+    -------
+    str
+    """
+    text = str(exc).removeprefix(f"{option}: ")
+    return text.removeprefix(f"{file}: ") if text.startswith(f"{file}: ") else text.replace(str(file), "the file", 1)
+
+
 def root_metadata_reason(path: str | Path) -> str | None:
     """Why a folder's root ``zarr.json`` cannot be a Zarr group's metadata (None: it parses, or is absent).
 
@@ -186,12 +208,12 @@ def root_metadata_reason(path: str | Path) -> str | None:
     str or None
     """
     meta = Path(path) / "zarr.json"
-    if not meta.is_file():
+    if not meta.exists() and not meta.is_symlink():
         return None
-    try:
-        doc = json.loads(meta.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, ValueError) as exc:
-        return f"zarr.json: {first_line(exc)}"
+    try:  # a regular file, bounded in size and nesting (a FIFO would hang, 100,000 levels overflow the stack)
+        doc = read_json(meta, "zarr.json", expect=(dict, list, str, int, float, bool, type(None)))
+    except ExoPinError as exc:
+        return f"zarr.json: {read_reason(exc, meta, 'zarr.json')}"
     if not isinstance(doc, dict) or not isinstance(doc.get("attributes", {}), dict):
         return "zarr.json: not a Zarr group's metadata"
     return None

@@ -18,7 +18,6 @@ the last set is refused at once, not after the others ran.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from ..errors import ExoPinError
@@ -160,9 +159,17 @@ def read_index(folder: str | Path) -> dict[str, str]:
     ExoPinError
         No ``sets.json``, or one that is not an evaluation-set index.
     """
+    from ..reading import read_json, shown
+
     folder = Path(folder)
-    try:
-        index = json.loads((folder / INDEX).read_text(encoding="utf-8"))
-        return {name: str(folder / rel) for name, rel in index["sets"].items()}
-    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
-        raise ExoPinError(f"--eval: {folder / INDEX} is not an `exo-pin evalsets` index ({exc})") from None
+    try:  # a regular file, bounded, an object nested at most 64 deep
+        index = read_json(folder / INDEX, "--eval")
+    except ExoPinError as exc:
+        raise ExoPinError(f"--eval: {folder / INDEX} is not an `exo-pin evalsets` index "
+                          f"({str(exc).removeprefix('--eval: ').removeprefix(f'{folder / INDEX}: ')})",
+                          option="--eval", file=folder / INDEX) from None
+    sets = index.get("sets")
+    if not isinstance(sets, dict) or not all(isinstance(k, str) and isinstance(v, str) for k, v in sets.items()):
+        raise ExoPinError(f"--eval: {folder / INDEX} is not an `exo-pin evalsets` index (its sets are {shown(sets)})",
+                          option="--eval", file=folder / INDEX)
+    return {name: str(folder / rel) for name, rel in sets.items()}

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from ..errors import ExoPinError
 from ..features import LEG, Layout
 from ..paper import PAPER_SPLIT
-from . import chunks, integrity
+from . import chunks, integrity, metadata
 from .store import FORMAT, ROWS_PER_READ, SPLITS, _open_group, is_store, split_of
 
 __all__ = ["Dataset", "open_dataset"]
@@ -357,6 +357,7 @@ def open_dataset(path: str | Path, option: str = "data") -> Dataset:
     reason = chunks.root_metadata_reason(path)
     if reason is None and not is_store(path):
         raise ExoPinError(f"{option}: {path} is a Zarr group but not an exo_pin training set (its format is not {FORMAT!r})")
+    metadata.check_metadata(path, option)  # before zarr reads an array: every array's zarr.json is the format's
     root = _open_group(path, option, "r")
     tables = integrity.check(root, path, option)
     return Dataset(root, _run_rows(root, tables.done), path, tables)

@@ -31,6 +31,7 @@ from ..errors import ExoPinError, RunFailed
 from ..paper import PAPER_SAMPLES
 from ..writing import write_error
 from .estimate import check_fits
+from .lock import folder_lock
 from .lockstep import batch_label, batches
 from .plan import GenerationConfig, Plan, Task, make_plan
 from .stats import correlation_from_moments
@@ -131,7 +132,8 @@ def generate(config: GenerationConfig, output: str | Path, *, scheduler: str | N
     Raises
     ------
     ExoPinError
-        ``output`` holds something else, a data set of another configuration or a damaged one
+        ``output`` is being written by another process (its lock, :mod:`.lock`), holds something
+        else, a data set of another configuration or a damaged one
         whose runs cannot be told apart; the scheduler cannot be reached; the data set cannot fit
         the machine (:class:`~exo_pin.errors.ResourceError`, before any work); the file system
         refused a write (:class:`~exo_pin.errors.WriteError`: the finished runs are kept).
@@ -140,6 +142,12 @@ def generate(config: GenerationConfig, output: str | Path, *, scheduler: str | N
     """
     path = Path(output)
     check_fits(config, workers or cores(), path)
+    with folder_lock(path, "output"):  # one writer: a second generate into this store is refused in one line
+        return _generate_locked(config, path, scheduler, workers, progress, on_task)
+
+
+def _generate_locked(config: GenerationConfig, path: Path, scheduler, workers, progress, on_task) -> dict:
+    """:func:`generate` once it holds the store's lock."""
     existed = path.exists()
     resumed = check_target(path, config)  # reads only: a refusal changes nothing
     plan = make_plan(config)

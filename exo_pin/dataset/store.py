@@ -32,7 +32,7 @@ from ..errors import ExoPinError, StoreError
 from ..features import LEG, Layout
 from ..paper import PAPER_SAMPLES, PAPER_SPLIT
 from ..resources import JOINT_NAMES
-from . import chunks, integrity
+from . import chunks, integrity, metadata
 from .plan import GenerationConfig, Plan, Task
 
 __all__ = ["FORMAT", "SPLITS", "split_of", "create_store", "open_for_resume", "write_task", "is_store", "check_new_store",
@@ -85,16 +85,16 @@ def is_store(path: str | Path) -> bool:
     -------
     bool
     """
-    import json
+    from ..reading import read_json
 
     meta = Path(path) / "zarr.json"
     if not meta.is_file():
         return False
     try:
-        attrs = json.loads(meta.read_text(encoding="utf-8")).get("attributes", {})
-    except (OSError, ValueError):
+        attrs = read_json(meta, "zarr.json").get("attributes", {})
+    except ExoPinError:  # not JSON, not an object, nested too deep, too large: not one of ours
         return False
-    return attrs.get("format") == FORMAT
+    return isinstance(attrs, dict) and attrs.get("format") == FORMAT
 
 
 def create_store(path: Path, config: GenerationConfig, plan: Plan, layout: Layout = LEG):
@@ -212,6 +212,7 @@ def check_target(path: str | Path, config: GenerationConfig, option: str = "outp
     if root.attrs.get("config") != config.to_dict():
         raise ExoPinError(f"{option}: {path} holds a data set with another configuration; "
                           "give the same options to resume it, or another store")
+    metadata.check_metadata(path, option)  # every array's zarr.json is the format's, before zarr reads one
     integrity.read_tables(root, path, option)
     for name in chunks.ROW_ARRAYS:
         integrity.open_array(root, path, name, option)

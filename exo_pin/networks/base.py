@@ -61,7 +61,11 @@ class InverseDynamicsModel(nn.Module, metaclass=abc.ABCMeta):
     * ``lm_applies`` — whether Levenberg-Marquardt (:func:`exo_pin.training.optimizers.train_lm`)
       can fit it (a plain layer stack of tanh layers);
     * ``separates_terms`` — whether it gives M, gravity and friction as separate terms
-      (``exo-pin inspect``).
+      (``exo-pin inspect``);
+    * ``fixed_architecture`` — the entries of :meth:`architecture` the kind cannot vary (its activation):
+      a checkpoint whose ``model.json`` says otherwise is refused, not run with this kind's;
+    * ``positive_tensors``, ``non_negative_tensors`` — the state-dict entries (scales, SDs) that must be
+      above zero (a divisor) or at least zero (an armature) for the model to mean anything, checked on load.
 
     Every instance has a ``layout`` (:class:`exo_pin.features.Layout`) and ``hidden`` (its hidden
     widths).
@@ -70,6 +74,9 @@ class InverseDynamicsModel(nn.Module, metaclass=abc.ABCMeta):
     kind: ClassVar[str]
     lm_applies: ClassVar[bool] = False
     separates_terms: ClassVar[bool] = False
+    fixed_architecture: ClassVar[dict[str, str]] = {}
+    positive_tensors: ClassVar[tuple[str, ...]] = ()
+    non_negative_tensors: ClassVar[tuple[str, ...]] = ()
 
     @classmethod
     @abc.abstractmethod

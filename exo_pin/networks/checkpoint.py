@@ -17,6 +17,7 @@ from __future__ import annotations
 import copy
 import hashlib
 import json
+import math
 import os
 from functools import lru_cache
 from pathlib import Path
@@ -25,8 +26,9 @@ from typing import Any
 import torch
 
 from .._version import __version__
-from ..errors import CheckpointError
+from ..errors import CheckpointError, ExoPinError
 from ..features import layout_for
+from ..reading import read_bytes, read_json, shown
 from ..writing import replacing, write_text
 from .base import InverseDynamicsModel
 from .registry import from_architecture
@@ -95,6 +97,11 @@ def save(net: InverseDynamicsModel, directory: str | Path, metadata: dict[str, A
 def load(directory: str | Path, device: str | torch.device = "cpu") -> tuple[InverseDynamicsModel, dict]:
     """Load a checkpoint written by :func:`save`; returns (network, sidecar).
 
+    Everything is checked before a tensor is allocated: ``model.json`` is a JSON object of bounded size
+    and nesting (:func:`~exo_pin.reading.read_json`), its architecture's fields are what its kind can be
+    (sizes, the activation), and every tensor's shape and dtype in the safetensors header is what the
+    architecture builds (a sidecar claiming 60000-wide layers over 16-wide tensors allocates nothing).
+
     Parameters
     ----------
     directory : str or Path
@@ -112,44 +119,178 @@ def load(directory: str | Path, device: str | torch.device = "cpu") -> tuple[Inv
     Raises
     ------
     CheckpointError
-        Missing files, wrong format, architecture mismatch, tensors that do not match the
-        sidecar's hash (corrupt or tampered) or the architecture, non-finite weights (even with
-        a matching hash: a diverged training run saves its NaNs faithfully).
+        Missing files, wrong format, architecture mismatch (a field of ``architecture`` the kind cannot
+        have, such as another ``activation``), tensors that do not match the sidecar's hash (corrupt or
+        tampered) or the architecture (shape or dtype: integer weights), non-finite weights (even with a
+        matching hash: a diverged training run saves its NaNs faithfully), or a scale that is not positive.
     """
     from safetensors import SafetensorError
-    from safetensors.torch import load_file
+    from safetensors.torch import load as deserialise
 
     d = Path(directory)
     meta_path, weights = d / "model.json", d / "model.safetensors"
-    if not meta_path.is_file() or not weights.is_file():
-        raise CheckpointError(f"model: {d} needs model.json and model.safetensors")
-    try:
-        meta = json.loads(meta_path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise CheckpointError(f"model: {meta_path} is not valid JSON: {exc}") from None
+    if not meta_path.exists() or not weights.exists():
+        raise CheckpointError(f"model: {d} needs model.json and model.safetensors", file=d)
+    meta = _read(lambda: read_json(meta_path, "model"), d)
     if meta.get("format") != FORMAT:
-        raise CheckpointError(f"model: {meta_path} is not an exo_pin network checkpoint (format {meta.get('format')!r})")
-    digest = hashlib.sha256(weights.read_bytes()).hexdigest()
-    if digest != meta.get("sha256"):
-        raise CheckpointError(f"model: {weights} does not match the hash in model.json (corrupt or modified)")
-    arch = meta.get("architecture", {})
+        raise CheckpointError(f"model: {meta_path} is not an exo_pin network checkpoint (format "
+                              f"{shown(meta.get('format'))})", file=d)
+    blob = _read(lambda: read_bytes(weights, "model", WEIGHTS_MAX_BYTES), d)
+    if hashlib.sha256(blob).hexdigest() != meta.get("sha256"):
+        raise CheckpointError(f"model: {weights} does not match the hash in model.json (corrupt or modified)", file=d)
+    arch = _architecture(meta, meta_path)
+    net = _built(arch, _header(blob, weights), d)
     try:
-        layout = layout_for(int(arch["n_inputs"]), int(arch["n_outputs"]))
-    except (KeyError, TypeError, ValueError) as exc:
-        raise CheckpointError(f"model: {meta_path} declares no valid input layout: {exc}") from None
-    if meta.get("input_names") != list(layout.input_names) or meta.get("output_names") != list(layout.output_names):
-        raise CheckpointError(f"model: its inputs or outputs are not exo_pin's {layout.n_inputs} inputs and "
-                              f"{layout.n_outputs} torques (exo_pin.features)")
-    try:
-        net = from_architecture(arch)
-        tensors = load_file(str(weights))
+        tensors = deserialise(blob)
+        _same_indices(net, tensors, d)
         net.load_state_dict(tensors, strict=True)
     except (KeyError, TypeError, ValueError, RuntimeError, SafetensorError) as exc:
-        raise CheckpointError(f"model: {d} does not match its declared architecture: {str(exc).splitlines()[0]}") from None
+        raise CheckpointError(f"model: {d} does not match its declared architecture: {str(exc).splitlines()[0]}",
+                              file=d) from None
+    _check_values(net, tensors, weights)
+    return net.to(device).eval(), meta
+
+
+WEIGHTS_MAX_BYTES = 1 << 30
+"""The largest ``model.safetensors`` read (the shipped ones are below 100 kB; the wide MLP 80 kB)."""
+MAX_JOINTS = 64
+"""The most joints (outputs) a checkpoint may declare."""
+MAX_LAYERS = 32
+"""The most hidden layers a checkpoint may declare."""
+_FLOAT_DTYPES = ("F16", "BF16", "F32", "F64")
+_ITEM_BYTES = {"BOOL": 1, "U8": 1, "I8": 1, "F8_E5M2": 1, "F8_E4M3": 1, "I16": 2, "U16": 2, "F16": 2, "BF16": 2,
+               "I32": 4, "U32": 4, "F32": 4, "I64": 8, "U64": 8, "F64": 8}
+
+
+def _read(reader, d: Path):
+    """``reader()``, its :class:`~exo_pin.errors.ExoPinError` (not a regular file, too large, not JSON) a
+    :class:`~exo_pin.errors.CheckpointError` naming the folder."""
+    try:
+        return reader()
+    except CheckpointError:
+        raise
+    except ExoPinError as exc:
+        raise CheckpointError(str(exc), option="model", file=d) from None
+
+
+def _architecture(meta: dict, meta_path: Path) -> dict:
+    """``meta['architecture']``, its sizes checked: whole numbers in range, a layout of exo_pin's."""
+    arch = meta.get("architecture")
+    where = f"model: {meta_path}: architecture"
+    if not isinstance(arch, dict):
+        raise CheckpointError(f"{where}: expected an object, got {shown(arch)}", option="model", file=meta_path.parent)
+
+    def whole(value, field: str, least: int, most: int) -> int:
+        if isinstance(value, bool) or not isinstance(value, int) or not least <= value <= most:
+            raise CheckpointError(f"{where}.{field}: expected a whole number from {least} to {most}, got {shown(value)}",
+                                  option="model", file=meta_path.parent)
+        return value
+
+    n_out = whole(arch.get("n_outputs"), "n_outputs", 1, MAX_JOINTS)
+    n_in = whole(arch.get("n_inputs"), "n_inputs", 1, 3 * MAX_JOINTS + 2)
+    hidden = arch.get("hidden")
+    if not isinstance(hidden, list) or not 1 <= len(hidden) <= MAX_LAYERS:
+        raise CheckpointError(f"{where}.hidden: expected a list of 1 to {MAX_LAYERS} layer widths, got {shown(hidden)}",
+                              option="model", file=meta_path.parent)
+    for h in hidden:
+        whole(h, "hidden", 1, 1 << 20)
+    try:
+        layout = layout_for(n_in, n_out)
+    except (TypeError, ValueError) as exc:
+        raise CheckpointError(f"model: {meta_path} declares no valid input layout: {exc}", file=meta_path.parent) from None
+    if meta.get("input_names") != list(layout.input_names) or meta.get("output_names") != list(layout.output_names):
+        raise CheckpointError(f"model: its inputs or outputs are not exo_pin's {layout.n_inputs} inputs and "
+                              f"{layout.n_outputs} torques (exo_pin.features)", file=meta_path.parent)
+    return arch
+
+
+def _header(blob: bytes, weights: Path) -> dict[str, tuple[str, tuple[int, ...]]]:
+    """The safetensors header of ``blob``: each tensor's dtype and shape, read without loading a tensor."""
+    bad = CheckpointError(f"model: {weights} is not a safetensors file (its header does not parse)", file=weights.parent)
+    if len(blob) < 8:
+        raise bad
+    n = int.from_bytes(blob[:8], "little")
+    if n > min(len(blob) - 8, 100 << 20):
+        raise bad
+    try:
+        header = json.loads(blob[8:8 + n])
+    except (ValueError, RecursionError):
+        raise bad from None
+    if not isinstance(header, dict):
+        raise bad
+    out, total = {}, 0
+    for name, entry in header.items():
+        if name == "__metadata__":
+            continue
+        shape = entry.get("shape") if isinstance(entry, dict) else None
+        dtype = entry.get("dtype") if isinstance(entry, dict) else None
+        if (not isinstance(shape, list) or not all(isinstance(k, int) and k >= 0 for k in shape)
+                or dtype not in _ITEM_BYTES):
+            raise bad
+        out[name] = (dtype, tuple(shape))
+        total += math.prod(shape) * _ITEM_BYTES[dtype]
+    if total > len(blob) - 8 - n:  # shapes the data cannot hold: refused before anything is allocated
+        raise CheckpointError(f"model: {weights}: its header declares {total} bytes of tensors in a file of "
+                              f"{len(blob)}", file=weights.parent)
+    return out
+
+
+def _built(arch: dict, header: dict, d: Path) -> InverseDynamicsModel:
+    """The network of ``arch``, built once its kind's fixed fields and every tensor's shape and dtype
+    (built first on the meta device: nothing allocated) agree with the file's header."""
+    try:
+        with torch.device("meta"):
+            shell = from_architecture(arch)
+    except CheckpointError:
+        raise
+    except (KeyError, TypeError, ValueError, RuntimeError, OverflowError) as exc:
+        raise CheckpointError(f"model: {d} does not match its declared architecture: {str(exc).splitlines()[0]}",
+                              file=d) from None
+    for field, value in type(shell).fixed_architecture.items():
+        if arch.get(field, value) != value:
+            raise CheckpointError(f"model: {d}/model.json: architecture.{field} is {shown(arch[field])}; a "
+                                  f"{shell.kind} network has {value!r} (this exo_pin cannot run another)",
+                                  option="model", file=d)
+    want = shell.state_dict()
+    for name in sorted(set(want) | set(header)):
+        if name not in want or name not in header:
+            where = "model.safetensors has no" if name not in header else "model.json's architecture has no"
+            raise CheckpointError(f"model: {d} does not match its declared architecture: {where} tensor {name}", file=d)
+        dtype, shape = header[name]
+        if shape != tuple(want[name].shape):
+            raise CheckpointError(f"model: {d} does not match its declared architecture: {name} is "
+                                  f"{list(shape)} in model.safetensors, {list(want[name].shape)} by model.json", file=d)
+        floating = want[name].is_floating_point()
+        if floating != (dtype in _FLOAT_DTYPES):
+            raise CheckpointError(f"model: {d}/model.safetensors: {name} holds {shown(dtype)} values; a "
+                                  f"{shell.kind} network's {name} is {'floating point' if floating else 'integer'}",
+                                  option="model", file=d)
+    return from_architecture(arch)
+
+
+def _same_indices(net: InverseDynamicsModel, tensors: dict[str, torch.Tensor], d: Path) -> None:
+    """Integer tensors (index tables) are the architecture's own: a tampered one would index out of bounds."""
+    for name, fresh in net.state_dict().items():
+        if not fresh.is_floating_point() and not torch.equal(tensors[name].to(fresh.dtype), fresh):
+            raise CheckpointError(f"model: {d}/model.safetensors: {name} is not the {net.kind} network's index table",
+                                  option="model", file=d)
+
+
+def _check_values(net: InverseDynamicsModel, tensors: dict[str, torch.Tensor], weights: Path) -> None:
+    """Refuse non-finite weights, and scales or SDs that are not positive (armatures below zero)."""
     bad = [name for name, t in tensors.items() if t.is_floating_point() and not bool(torch.isfinite(t).all())]
     if bad:
-        raise CheckpointError(f"model: {weights} holds non-finite values (NaN or inf) in {', '.join(sorted(bad))}")
-    return net.to(device).eval(), meta
+        raise CheckpointError(f"model: {weights} holds non-finite values (NaN or inf) in {', '.join(sorted(bad))}",
+                              option="model", file=weights.parent)
+    for names, ok, what in ((net.positive_tensors, lambda t: t > 0, "above 0"),
+                            (net.non_negative_tensors, lambda t: t >= 0, "0 or more")):
+        for name in names:
+            t = tensors[name]
+            if not bool(ok(t).all()):
+                i = int(torch.nonzero(~ok(t).reshape(-1))[0])
+                raise CheckpointError(f"model: {weights}: {name}[{i}] is {float(t.reshape(-1)[i]):g}; a {net.kind} "
+                                      f"network's {name} must be {what} (a damaged or hand-edited checkpoint)",
+                                      option="model", file=weights.parent)
 
 
 SHIPPED = ("paper", "wide", "lagrangian")

@@ -79,6 +79,9 @@ class LagrangianNet(InverseDynamicsModel):
 
     kind = "lagrangian"
     separates_terms = True
+    fixed_architecture = {"activation": "softplus"}
+    positive_tensors = ("y_scale", "subject_sd", "scales")
+    non_negative_tensors = ("armature",)
 
     def __init__(self, n: int = 7, hidden: tuple[int, ...] = (64, 64), armature=0.0, m_scale: float = 0.1,
                  v_scale: float = 50.0, min_diag: float = 1e-2, subject_mean=(1.75, 75.0), subject_sd=(0.1, 15.0)):
@@ -148,7 +151,7 @@ class LagrangianNet(InverseDynamicsModel):
     def architecture(self) -> dict:
         """``kind`` lagrangian, the sizes, the structure in words and the armature."""
         return {"kind": "lagrangian", "n_inputs": self.n_inputs, "hidden": list(self.hidden), "n_outputs": self.n_outputs,
-                "activation": "softplus", "n_parameters": self.n_parameters(),
+                **self.fixed_architecture, "n_parameters": self.n_parameters(),
                 "structure": "tau = M qdd + dM/dt qd - d(qd^T M qd / 2)/dq + dV/dq + friction(qd), M = L L^T + armature; "
                              "L and V from (sin q, cos q, standardised height and mass); eqs 41-43 friction",
                 "armature": self.armature.tolist()}

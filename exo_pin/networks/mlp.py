@@ -59,6 +59,8 @@ class InverseDynamicsNet(InverseDynamicsModel):
 
     kind = "mlp"
     lm_applies = True
+    fixed_architecture = {"activation": "tanh", "output": "linear"}
+    positive_tensors = ("x_scale", "y_scale")
 
     def __init__(self, hidden: tuple[int, ...] = PAPER_HIDDEN, n_inputs: int = LEG.n_inputs,
                  n_outputs: int = LEG.n_outputs, scaler: str = "minmax") -> None:
@@ -109,7 +111,7 @@ class InverseDynamicsNet(InverseDynamicsModel):
     def architecture(self) -> dict:
         """``kind`` mlp, the sizes, the activation and the scaler."""
         return {"kind": "mlp", "n_inputs": self.n_inputs, "hidden": list(self.hidden), "n_outputs": self.n_outputs,
-                "activation": "tanh", "output": "linear", "n_parameters": self.n_parameters(),
+                **self.fixed_architecture, "n_parameters": self.n_parameters(),
                 "scaler": self.scaler, "scaling": _SCALING_TEXT[self.scaler]}
 
     @property

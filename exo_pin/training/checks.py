@@ -20,13 +20,15 @@ from pathlib import Path
 
 from ..errors import ExoPinError
 
-__all__ = ["STATE_FILES", "ADAM_EPOCHS", "LM_EPOCHS", "data_identity", "run_identity", "check_states", "check_init",
-           "training_rows", "check_rows"]
+__all__ = ["STATE_FILES", "ADAM_EPOCHS", "ADAM_BATCH", "LM_EPOCHS", "data_identity", "run_identity", "check_states",
+           "check_init", "training_rows", "check_rows", "split_notes", "adam_batch"]
 
 STATE_FILES = {"adam": "train_state_adam.pt", "lm": "train_state_lm.pt"}
 """Each optimiser's resumable state in the checkpoint folder."""
 ADAM_EPOCHS = 20
 """Adam's epochs when ``--epochs`` is not given."""
+ADAM_BATCH = 4096
+"""Adam's minibatch rows when ``--batch-size`` is not given (or the training rows kept, where fewer)."""
 LM_EPOCHS = 1000
 """LM's epochs at most when neither ``--epochs`` (``lm``) nor ``--lm-epochs`` is given (early stopping ends it sooner)."""
 _CHUNK = 1 << 22
@@ -76,7 +78,8 @@ def run_identity(opts, optimizer: str, data: dict, parent: str | None) -> dict:
              "--family-stride": {f: int(n) for f, n in opts.family_strides}, "--seed": opts.seed, "--stride": opts.stride,
              "--optimizer": optimizer}
     if optimizer in ("adam", "adam+lm"):
-        ident.update({"--epochs": opts.epochs or ADAM_EPOCHS, "--lr": opts.lr, "--batch-size": opts.batch_size,
+        batch = ADAM_BATCH if opts.batch_size is None else opts.batch_size
+        ident.update({"--epochs": opts.epochs or ADAM_EPOCHS, "--lr": opts.lr, "--batch-size": batch,
                       "--time-limit": opts.time_limit_s})
     if optimizer == "lm":
         ident.update({"--epochs": opts.lm_epochs or opts.epochs or LM_EPOCHS, "--time-limit": opts.time_limit_s})
@@ -249,19 +252,17 @@ def check_rows(ds, opts, optimizer: str, data: str | Path) -> dict[str, dict[str
     Raises
     ------
     ExoPinError
-        No training, validation or test rows (``--data``), a ``--stride`` larger than the data or one
+        No training rows (``--data``; no validation or test rows: :func:`split_notes`), a ``--stride`` larger than the data or one
         that keeps no training row, a ``--family-stride`` that keeps none, ``--family-weight`` 0 on
-        every row kept, or (Adam) a ``--batch-size`` above the rows kept.
+        every row kept, or (Adam) a ``--batch-size`` given above the rows kept (its default is lowered to
+        them: :func:`adam_batch`).
     """
     fs, fw = dict(opts.family_strides), dict(opts.family_weights)
     counts = training_rows(ds, opts.seed, opts.stride, fs)
     total = {k: sum(c[k] for c in counts.values()) for k in ("train", "val", "test", "strided", "kept")}
-    test_ref = counts["paper"]["test"] if "paper" in counts else total["test"]
-    for split, n, why in (("training", total["train"], "to train on"), ("validation", total["val"], "for early stopping"),
-                          ("test", test_ref, "that NMSE divides by" + (" (of the paper family)" if "paper" in counts else ""))):
-        if n == 0:
-            raise ExoPinError(f"--data: {data} has no rows in its {split} split {why} ({len(ds)} rows in all); "
-                              "generate a larger store", option="--data")
+    if total["train"] == 0:  # the validation and test splits may be empty (a store of a few rows): split_notes
+        raise ExoPinError(f"--data: {data} has no rows in its training split to train on ({len(ds)} rows in all); "
+                          "generate a larger store", option="--data")
     if opts.stride > len(ds) or total["strided"] == 0:
         raise ExoPinError(f"--stride: {opts.stride} keeps {total['strided']} of the {total['train']} training rows of {data} "
                           f"(it has {len(ds)} rows); give a smaller --stride", option="--stride")
@@ -273,11 +274,71 @@ def check_rows(ds, opts, optimizer: str, data: str | Path) -> dict[str, dict[str
         rows = ", ".join(f"{fam} ({c['kept']} rows)" for fam, c in counts.items() if c["kept"])
         raise ExoPinError(f"--family-weight: every training row of {data} has weight 0 (its families: {rows}); give one "
                           "of them a weight above 0", option="--family-weight")
-    if "adam" in optimizer.split("+") and opts.batch_size > total["kept"]:
+    if "adam" in optimizer.split("+") and opts.batch_size is not None and opts.batch_size > total["kept"]:
         after = f" after --stride {opts.stride}" if opts.stride > 1 else ""
-        after += " after --family-stride" if fs else ""
+        after += " and --family-stride" if fs and after else " after --family-stride" if fs else ""
         raise ExoPinError(f"--batch-size: {opts.batch_size} is more than the {total['kept']} training rows of {data}"
-                          f"{after}: Adam would take no full step; give --batch-size {total['kept']} or less",
-                          option="--batch-size")
+                          f"{after}, so Adam would take no full step; give --batch-size {total['kept']} or less (or leave "
+                          "it out: the default takes every row when there are fewer than it)", option="--batch-size")
     return counts
+
+
+def split_notes(counts: dict[str, dict[str, int]], data: str | Path, rows: int) -> list[str]:
+    """The lines that say how a store too small for every split trains (each split is a hash of the row:
+    a store of a few rows, ``generate --states 1``'s 4, can leave one empty): without validation rows the
+    best epoch and early stopping go by the training rows; without test rows NMSE divides by the training
+    split's torque variance and no test metrics are reported.
+
+    Parameters
+    ----------
+    counts : dict
+        :func:`training_rows`.
+    data : str or Path
+        The store, for the lines.
+    rows : int
+        Its rows in all.
+
+    Returns
+    -------
+    list of str
+        One line per empty split (none for a store of every split).
+    """
+    total = {k: sum(c[k] for c in counts.values()) for k in ("val", "test")}
+    out = []
+    if total["val"] == 0:
+        out.append(f"exo-pin: note: --data: {data} has no rows in its validation split ({rows} rows in all); the best "
+                   "epoch and early stopping go by the training rows")
+    if total["test"] == 0:
+        out.append(f"exo-pin: note: --data: {data} has no rows in its test split ({rows} rows in all); NMSE divides by "
+                   "the training split's torque variance and no test metrics are reported")
+    return out
+
+
+def adam_batch(opts, counts: dict[str, dict[str, int]], data: str | Path) -> tuple[int, str | None]:
+    """Adam's batch rows: ``--batch-size``, or its default (:data:`ADAM_BATCH`) lowered to the training rows
+    kept where there are fewer, with the one line that says so.
+
+    Parameters
+    ----------
+    opts : TrainOptions
+        The run's options.
+    counts : dict
+        :func:`training_rows` (as :func:`check_rows` returns it).
+    data : str or Path
+        The store, for the line.
+
+    Returns
+    -------
+    batch : int
+        The rows per step.
+    note : str or None
+        The line to print where the default was lowered.
+    """
+    if opts.batch_size is not None:
+        return int(opts.batch_size), None
+    kept = sum(c["kept"] for c in counts.values())
+    if kept >= ADAM_BATCH:
+        return ADAM_BATCH, None
+    return kept, (f"exo-pin: note: --batch-size: the default {ADAM_BATCH} is more than the {kept} training rows of {data}; "
+                  f"Adam takes batches of all {kept} rows")
 

@@ -19,6 +19,9 @@ import torch
 from ..errors import ExoPinError, TrainingDiverged
 from ..writing import write_bytes
 
+STATE_MAX_BYTES = 1 << 30
+"""The largest training state read: a state holds the weights, the best weights and the optimiser's moments, far less for ours."""
+
 if TYPE_CHECKING:
     import numpy as np
 
@@ -88,6 +91,9 @@ def read_state(path: str | Path) -> dict:
     ExoPinError
         A file that is not a training state exo_pin can read (``file``: the path).
     """
+    from ..reading import regular_file
+
+    regular_file(path, "--output", STATE_MAX_BYTES)  # not a FIFO, a device or a file no training writes
     try:
         state = torch.load(path, weights_only=True, map_location="cpu")
     except Exception as exc:  # torch raises its own kinds for a foreign or damaged file

@@ -7,18 +7,67 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from ..errors import ExoPinError
 from ..networks.base import InverseDynamicsModel
 from ..writing import save_figure
 from .history import History
 
-__all__ = ["evaluate", "plot_curves"]
+__all__ = ["evaluate", "nmse_normaliser", "plot_curves"]
+
+
+def nmse_normaliser(ds, seed: int = 0) -> dict:
+    """The per-joint torque variance that NMSE divides by: the paper grid's test split.
+
+    One normaliser per joint for every evaluation set, so a joint that barely moves in a set
+    (real walking has no ankle inversion) keeps a meaningful figure. From the rows of ``ds``'s
+    ``paper`` family in its test split (seed ``seed``); a store without that family, or whose paper
+    family's test rows do not vary (none, or one): its whole test split; a store whose test rows do not
+    vary (a few rows in all): its training split (``what`` says which; where no split varies, the first
+    that has rows).
+
+    Parameters
+    ----------
+    ds : Dataset
+        The training set.
+    seed : int, optional
+        Of the split.
+
+    Returns
+    -------
+    dict
+        ``what``, ``config_sha256`` (the store's) and ``torque_variance`` (per joint, N^2 m^2).
+
+    Raises
+    ------
+    ExoPinError
+        No rows in the test or the training split.
+    """
+    fams = ds.families()
+    sub, what = (ds.select("paper"), "paper grid, test split") if "paper" in fams else (ds, "whole store, test split")
+    tried = [(sub, "test", what)] + ([(ds, "test", "whole store, test split (its paper family's test rows do not vary)")]
+                                     if sub is not ds else [])
+    tried.append((ds, "train", "whole store, training split (its test rows do not vary: a store of a few rows)"))
+    found = None
+    for part, split, said in tried:  # a store too small for a split (no rows, or one): the next serves
+        try:
+            sd = part.moments(split, seed)[3]
+        except ExoPinError:
+            if split == "train" and found is None:
+                raise
+            continue
+        found = found or (said, sd)
+        if (sd > 0).any():
+            found = (said, sd)
+            break
+    what, sd = found
+    return {"what": what, "config_sha256": ds.config_sha256, "torque_variance": (sd ** 2).tolist()}
 
 
 def evaluate(net: InverseDynamicsModel, x: NDArray, y: NDArray, normaliser: NDArray | None = None) -> dict:
     """Per-joint RMSE (N m) and normalised MSE on (x, y).
 
     NMSE divides each joint's MSE by ``normaliser`` (a torque variance per joint, N^2 m^2: the
-    paper grid's test split, :func:`~exo_pin.training.run.nmse_normaliser`), or by the
+    paper grid's test split, :func:`nmse_normaliser`), or by the
     variance of ``y`` itself when none is given (``nmse_by`` says which).
 
     Parameters

@@ -10,7 +10,6 @@ floating-point order of the machine's BLAS.
 
 from __future__ import annotations
 
-import json
 import os
 import time
 from dataclasses import dataclass, replace
@@ -19,6 +18,7 @@ from pathlib import Path
 from ..dataset.plan import GenerationConfig
 from ..errors import ExoPinError
 from ..provenance import machine_info
+from ..reading import read_json
 from ..writing import write_json
 from .checks import STATE_FILES, check_states
 from .run import TrainOptions
@@ -149,7 +149,7 @@ def reproduce(name: str, work: str | Path, output: str | Path | None = None, wor
     report["reproduce_seconds"] = times
     # The sidecar says how the model was made and how long each stage took (its tensors' hash is unchanged).
     sidecar = out / "model.json"
-    meta = json.loads(sidecar.read_text(encoding="utf-8"))
+    meta = read_json(sidecar, "--output")
     meta["reproduce"] = {"command": recipe.command(), "stages": [GENERATE_COMMAND, "exo-pin evalsets",
                          f"exo-pin train {recipe.train_args}"], "seconds": times, "machine": machine_info()}
     write_json(sidecar, meta)

@@ -13,12 +13,14 @@ and git commit.
 
 from __future__ import annotations
 
+import sys
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import torch
 
+from ..dataset.lock import folder_lock
 from ..dataset.reader import open_dataset
 from ..errors import ExoPinError
 from ..networks.checkpoint import load, save
@@ -26,9 +28,20 @@ from ..networks.registry import MODELS, build, model_class
 from ..paper import PAPER_HIDDEN
 from ..provenance import package_provenance
 from ..writing import write_json
-from .checks import ADAM_EPOCHS, LM_EPOCHS, STATE_FILES, check_init, check_rows, check_states, data_identity, run_identity
+from .checks import (
+    ADAM_EPOCHS,
+    LM_EPOCHS,
+    STATE_FILES,
+    adam_batch,
+    check_init,
+    check_rows,
+    check_states,
+    data_identity,
+    run_identity,
+    split_notes,
+)
 from .history import History
-from .metrics import evaluate, plot_curves
+from .metrics import evaluate, nmse_normaliser, plot_curves
 from .optimizers import fit_scalers, joint_loss_weights, train_adam, train_lm
 
 __all__ = ["TrainOptions", "run_training", "nmse_normaliser", "evaluate_checkpoint", "metrics_table"]
@@ -55,7 +68,8 @@ class TrainOptions:
     lr : float, optional
         Adam's peak learning rate.
     batch_size : int, optional
-        Adam's minibatch rows.
+        Adam's minibatch rows (default :data:`~exo_pin.training.checks.ADAM_BATCH`, 4096, or every
+        training row kept where there are fewer, said in one line; one given above them is refused).
     stride : int, optional
         Use every n-th row (10: the paper's downsample).
     lm_samples : int, optional
@@ -96,7 +110,7 @@ class TrainOptions:
     optimizer: str | None = None
     epochs: int | None = None
     lr: float = 1e-2
-    batch_size: int = 4096
+    batch_size: int | None = None
     stride: int = 1
     lm_samples: int = 20_000
     seed: int = 0
@@ -178,37 +192,6 @@ class TrainOptions:
         return net
 
 
-def nmse_normaliser(ds, seed: int = 0) -> dict:
-    """The per-joint torque variance that NMSE divides by: the paper grid's test split.
-
-    One normaliser per joint for every evaluation set, so a joint that barely moves in a set
-    (real walking has no ankle inversion) keeps a meaningful figure. From the rows of ``ds``'s
-    ``paper`` family in its test split (seed ``seed``); a store without that family: its whole
-    test split (and ``what`` says so).
-
-    Parameters
-    ----------
-    ds : Dataset
-        The training set.
-    seed : int, optional
-        Of the split.
-
-    Returns
-    -------
-    dict
-        ``what``, ``config_sha256`` (the store's) and ``torque_variance`` (per joint, N^2 m^2).
-
-    Raises
-    ------
-    ExoPinError
-        No rows in the test split.
-    """
-    fams = ds.families()
-    sub, what = (ds.select("paper"), "paper grid, test split") if "paper" in fams else (ds, "whole store, test split")
-    sd = sub.moments("test", seed)[3]
-    return {"what": what, "config_sha256": ds.config_sha256, "torque_variance": (sd ** 2).tolist()}
-
-
 def _per_family(pairs, dtype=float):
     """One value per :data:`~exo_pin.dataset.plan.FAMILIES` entry (default 1) from (family, value) pairs; None if none."""
     import numpy as np
@@ -257,8 +240,9 @@ def run_training(data: str | Path, output: str | Path, opts: TrainOptions = Trai
     Raises
     ------
     ExoPinError
-        A store that is not a training set, holds no finished runs or too few for the options, a
-        state of another run in ``output``, an ``init`` of another architecture, LM asked of a
+        A store that is not a training set, holds no finished runs or too few for the options,
+        ``output`` in use by another training (its lock, :mod:`~exo_pin.dataset.lock`), a state of
+        another run in ``output``, an ``init`` of another architecture, LM asked of a
         network it cannot fit, or a write the file system refused (:class:`~exo_pin.errors.WriteError`).
     CheckpointError
         (an ``ExoPinError``) An ``init`` checkpoint that cannot be loaded.
@@ -270,10 +254,18 @@ def run_training(data: str | Path, output: str | Path, opts: TrainOptions = Trai
         raise ExoPinError(f"--data: {data} holds no finished runs", option="--data")
     _refuse_evaluation_only(ds, data)
     extra = {name: _eval_set(name, path) for name, path in (evals or {}).items()}
-    out = Path(output)
+    with folder_lock(output, "--output", "--output"):  # one training per folder: a second is refused in one line
+        return _run_locked(ds, data, Path(output), opts, extra)
+
+
+def _run_locked(ds, data, out: Path, opts: TrainOptions, extra: dict) -> dict:
+    """:func:`run_training` once it holds the checkpoint folder's lock."""
     optimizer = opts.resolved_optimizer
     torch.manual_seed(opts.seed)
     net, parent = _starting_network(ds, opts)
+    counts = check_rows(ds, opts, optimizer, data)
+    batch, note = adam_batch(opts, counts, data)
+    opts = replace(opts, batch_size=batch)  # what the run uses, and what its state and sidecar record
     identity = run_identity(opts, optimizer, data_identity(ds.config_sha256, len(ds)), parent and parent["sha256"])
     check_states(out, identity, data)
     if "lm" in optimizer.split("+") and not net.lm_applies:
@@ -281,18 +273,23 @@ def run_training(data: str | Path, output: str | Path, opts: TrainOptions = Trai
     if "lm" in optimizer.split("+") and net.n_parameters() > LM_MAX_PARAMETERS:
         raise ExoPinError(f"optimizer: LM needs a {net.n_parameters()}^2 matrix for this network's {net.n_parameters()} "
                           f"weights; use --optimizer adam (LM is for networks up to {LM_MAX_PARAMETERS} weights)")
-    check_rows(ds, opts, optimizer, data)
-    out.mkdir(parents=True, exist_ok=True)
-    if not opts.init:
-        fit_scalers(net, ds)
     normaliser = nmse_normaliser(ds, opts.seed)
     if opts.loss == "nmse" and not any(v > 0 for v in normaliser["torque_variance"]):
         raise ExoPinError(f"--loss: no joint's torque varies in the test split of {data}, so NMSE is undefined; "
                           "use --loss mse", option="--loss")
+    notes = ([note] if note is not None and "adam" in optimizer.split("+") else []) + split_notes(counts, data, len(ds))
+    if normaliser["what"].startswith("whole store, training split") and not any("NMSE" in line for line in notes):
+        notes.append(f"exo-pin: note: --loss: the test rows of {data} do not vary (a store of {len(ds)} rows); NMSE "
+                     "divides by the training split's torque variance")
+    for line in notes:  # every refusal is behind: what this run does differently on small data, one line each
+        print(line, file=sys.stderr, flush=True)
+    out.mkdir(parents=True, exist_ok=True)
+    if not opts.init:
+        fit_scalers(net, ds)
     t0 = time.perf_counter()
     hist, jw, test = _train(net, ds, opts, optimizer, normaliser, out, identity)
     seconds = time.perf_counter() - t0
-    metrics = {"test": evaluate(net, *test, normaliser["torque_variance"])}
+    metrics = {} if test is None else {"test": evaluate(net, *test, normaliser["torque_variance"])}
     for name, eds in extra.items():
         metrics[name] = evaluate(net, *eds.load(max_rows=EVAL_ROWS), normaliser["torque_variance"])
     plot_curves(hist, out / "curves.png", title=f"Training ({optimizer}), Fig 11")
@@ -353,7 +350,10 @@ def _train(net, ds, opts: TrainOptions, optimizer: str, normaliser: dict, out: P
     fw = _per_family(opts.family_weights)
     fs = _per_family(opts.family_strides, int)
     val = ds.load("val", seed=opts.seed, max_rows=EVAL_ROWS)
+    if val[0].shape[0] == 0:  # a store of a few rows (split_notes said so): the best epoch by the training rows
+        val = ds.load("train", seed=opts.seed, max_rows=EVAL_ROWS)
     test = ds.load("test", seed=opts.seed, max_rows=EVAL_ROWS)
+    test = test if test[0].shape[0] else None
     hists: list[History] = []
     if optimizer in ("adam", "adam+lm"):
         hists.append(train_adam(net, ds, epochs=opts.epochs or ADAM_EPOCHS, batch_size=opts.batch_size, lr=opts.lr,

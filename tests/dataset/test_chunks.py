@@ -76,9 +76,9 @@ def test_a_store_without_a_checksum_table_records_nothing(arrays):
 def test_root_metadata_that_does_not_parse_is_named(tmp_path):
     assert chunks.root_metadata_reason(tmp_path) is None  # absent: not ours to judge
     (tmp_path / "zarr.json").write_text('{"attributes": {"format": "exo', encoding="utf-8")
-    assert chunks.root_metadata_reason(tmp_path).startswith("zarr.json: JSONDecodeError: Unterminated string")
+    assert chunks.root_metadata_reason(tmp_path).startswith("zarr.json: not JSON: Unterminated string")
     (tmp_path / "zarr.json").write_bytes(b"\xff\xfe")
-    assert chunks.root_metadata_reason(tmp_path).startswith("zarr.json: UnicodeDecodeError")
+    assert chunks.root_metadata_reason(tmp_path).startswith("zarr.json: not UTF-8 text")
     (tmp_path / "zarr.json").write_text("[1, 2]", encoding="utf-8")
     assert chunks.root_metadata_reason(tmp_path) == "zarr.json: not a Zarr group's metadata"
     (tmp_path / "zarr.json").write_text('{"attributes": {}}', encoding="utf-8")

@@ -86,3 +86,11 @@ def test_training_refuses_a_store_of_the_evaluation_only_walking(tmp_path):
     with pytest.raises(ExoPinError, match=r"^--data: .*cgm23_spont, which is for evaluation only") as info:
         run_training(store, tmp_path / "model", TrainOptions(epochs=1, progress=False))
     assert info.value.option == "--data" and not (tmp_path / "model").exists()
+
+
+@pytest.mark.parametrize("text", ["[" * 100_000 + "]" * 100_000, "[]", '{"sets": [1]}', '{"sets": {"a": 1}}'])
+def test_read_index_refuses_a_hostile_index_in_one_line(tmp_path, text):
+    (tmp_path / "sets.json").write_text(text)
+    with pytest.raises(ExoPinError, match=r"^--eval: .*sets.json is not an `exo-pin evalsets` index \(") as info:
+        read_index(tmp_path)
+    assert "\n" not in str(info.value) and len(str(info.value)) < 300

@@ -157,7 +157,7 @@ def test_a_truncated_root_metadata_is_damaged_not_another_kind_of_group(tiny_sto
     meta = store / "zarr.json"
     meta.write_bytes(meta.read_bytes()[:100])
     before = snapshot(store)
-    with pytest.raises(StoreError, match=r"is damaged \(zarr.json: JSONDecodeError") as info:
+    with pytest.raises(StoreError, match=r"is damaged \(zarr.json: not JSON") as info:
         open_dataset(store)
     assert info.value.column == "zarr.json"
     with pytest.raises(StoreError, match="is damaged") as info:

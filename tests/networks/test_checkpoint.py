@@ -4,6 +4,7 @@ mismatched or non-finite files, and resolve()."""
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -50,7 +51,7 @@ def test_tampered_or_mismatched_checkpoints_are_refused(net, tmp_path):
     with pytest.raises(CheckpointError, match="does not match its declared architecture"):
         load(d)
     (d / "model.json").write_text("{not json")
-    with pytest.raises(CheckpointError, match="not valid JSON"):
+    with pytest.raises(CheckpointError, match="not JSON"):
         load(d)
     with pytest.raises(CheckpointError, match="needs model.json and model.safetensors"):
         load(tmp_path / "nowhere")
@@ -101,3 +102,125 @@ def test_resolve_returns_a_model_as_given_and_loads_names_and_folders_once(net, 
         resolve("nonesuch")
     with pytest.raises(CheckpointError, match="needs model.json and model.safetensors"):
         resolve(tmp_path)  # a folder without a checkpoint
+
+
+# ---------------------------------------------------------------- issue 33: hostile checkpoints, refused at load
+def rewrite(d, meta=None, tensors=None):
+    """Rewrite checkpoint ``d``: ``meta(sidecar)`` and ``tensors(state)`` edit it in place (or return a
+    replacement); the sidecar's hash is made to match, so only the check under test can refuse it."""
+    import hashlib
+
+    from safetensors.torch import load as deserialise
+    from safetensors.torch import save as serialise
+
+    sidecar = json.loads((d / "model.json").read_text())
+    if tensors is not None:
+        state = deserialise((d / "model.safetensors").read_bytes())
+        replaced = tensors(state)
+        state = replaced if isinstance(replaced, dict) else state
+        blob = serialise(state)
+        (d / "model.safetensors").write_bytes(blob)
+        sidecar["sha256"] = hashlib.sha256(blob).hexdigest()
+    if meta is not None:
+        replaced = meta(sidecar)
+        sidecar = sidecar if replaced is None else replaced
+    (d / "model.json").write_text(sidecar if isinstance(sidecar, str) else json.dumps(sidecar))
+    return d
+
+
+def _set(path, value):
+    def edit(doc):
+        node = doc
+        for key in path[:-1]:
+            node = node[key]
+        node[path[-1]] = value
+    return edit
+
+
+HOSTILE_SIDECARS = {
+    "a JSON list": (lambda m: json.dumps([m]), "expected an object at the top level of the JSON, got a list"),
+    "nested 100,000 deep": (lambda m: "[" * 100_000 + "]" * 100_000, "JSON nested"),
+    "architecture a list": (_set(["architecture"], [1, 2]), "architecture: expected an object"),
+    "activation relu": (_set(["architecture", "activation"], "relu"),
+                        "architecture.activation is 'relu'; a mlp network has 'tanh'"),
+    "output tanh": (_set(["architecture", "output"], "tanh"), "architecture.output is 'tanh'; a mlp network has 'linear'"),
+    "hidden a string": (_set(["architecture", "hidden"], "21,14,7"), "architecture.hidden: expected a list"),
+    "hidden 0": (_set(["architecture", "hidden"], [21, 0, 7]), "architecture.hidden: expected a whole number from 1"),
+    "60000-wide layers over 21-wide tensors": (_set(["architecture", "hidden"], [60000, 60000]),
+                                               "layers.0.bias is [21] in model.safetensors, [60000] by model.json"),
+    "a million joints": (_set(["architecture", "n_outputs"], 10**6), "architecture.n_outputs: expected a whole number"),
+}
+
+
+@pytest.mark.parametrize("case", list(HOSTILE_SIDECARS))
+def test_a_hostile_model_json_is_refused_naming_the_field_before_any_tensor_is_built(net, tmp_path, case):
+    edit, needle = HOSTILE_SIDECARS[case]
+    d = rewrite(save(net, tmp_path / "m"), meta=edit)
+    with pytest.raises(CheckpointError, match=re.escape(needle)) as info:
+        load(d)
+    assert info.value.file == str(d) and "\n" not in str(info.value) and len(str(info.value)) < 300
+
+
+@pytest.mark.parametrize(("name", "value", "needle"), [
+    ("y_scale", 0.0, "y_scale[2] is 0; a mlp network's y_scale must be above 0"),
+    ("x_scale", -1.0, "x_scale[2] is -1; a mlp network's x_scale must be above 0"),
+    ("x_scale", float("inf"), "non-finite values (NaN or inf) in x_scale"),
+])
+def test_a_scaler_with_a_zero_negative_or_non_finite_scale_is_refused(net, tmp_path, name, value, needle):
+    with torch.no_grad():
+        getattr(net, name)[2] = value
+    d = save(net, tmp_path / "m")  # saved faithfully: the hash matches, the values are what is wrong
+    with pytest.raises(CheckpointError, match=re.escape(needle)):
+        load(d)
+
+
+def test_integer_weights_are_refused_naming_the_tensor(net, tmp_path):
+    d = rewrite(save(net, tmp_path / "m"),
+                tensors=lambda s: s.update({"layers.1.weight": s["layers.1.weight"].round().to(torch.int32)}))
+    with pytest.raises(CheckpointError, match=re.escape("layers.1.weight holds 'I32' values; a mlp network's "
+                                                        "layers.1.weight is floating point")):
+        load(d)
+
+
+def test_a_header_whose_shapes_the_data_cannot_hold_is_refused_before_allocating(net, tmp_path):
+    d = save(net, tmp_path / "m")
+    blob = bytearray((d / "model.safetensors").read_bytes())
+    n = int.from_bytes(blob[:8], "little")
+    header = json.loads(blob[8:8 + n])
+    header["layers.1.weight"]["shape"] = [60000, 60000]
+    text = json.dumps(header).encode()
+    rewritten = len(text).to_bytes(8, "little") + text + bytes(blob[8 + n:])
+    (d / "model.safetensors").write_bytes(rewritten)
+    rewrite(d, meta=_set(["architecture", "hidden"], [21, 60000, 60000]))
+    rewrite(d, meta=_set(["sha256"], __import__("hashlib").sha256(rewritten).hexdigest()))
+    with pytest.raises(CheckpointError, match="declares .* bytes of tensors in a file of"):
+        load(d)
+
+
+def test_a_lagrangian_checkpoint_with_a_zero_sd_another_activation_or_a_tampered_index_table_is_refused(
+        lagrangian_net, tmp_path):
+    net = LagrangianNet(hidden=(8,), armature=0.01)
+    d = save(net, tmp_path / "ok")
+    assert type(load(d)[0]) is LagrangianNet
+    rewrite(save(net, tmp_path / "a"), meta=_set(["architecture", "activation"], "tanh"))
+    with pytest.raises(CheckpointError, match=re.escape("architecture.activation is 'tanh'; a lagrangian network has "
+                                                        "'softplus'")):
+        load(tmp_path / "a")
+    rewrite(save(net, tmp_path / "b"), tensors=lambda s: s["subject_sd"].zero_())
+    with pytest.raises(CheckpointError, match=re.escape("subject_sd[0] is 0; a lagrangian network's subject_sd must be "
+                                                        "above 0")):
+        load(tmp_path / "b")
+    rewrite(save(net, tmp_path / "c"), tensors=lambda s: s["armature"].fill_(-0.5))
+    with pytest.raises(CheckpointError, match="armature must be 0 or more"):
+        load(tmp_path / "c")
+    rewrite(save(net, tmp_path / "e"), tensors=lambda s: s["low_rows"].fill_(10**6))
+    with pytest.raises(CheckpointError, match="low_rows is not the lagrangian network's index table"):
+        load(tmp_path / "e")
+
+
+def test_every_shipped_network_passes_the_load_checks():
+    from exo_pin.networks.checkpoint import PRETRAINED_DIR, SHIPPED
+
+    for name in (*SHIPPED, "paper-grid"):
+        net, meta = load(PRETRAINED_DIR / name)
+        assert meta["architecture"]["activation"] == net.fixed_architecture["activation"]

@@ -12,12 +12,15 @@ import pytest
 from exo_pin.dataset import open_dataset
 from exo_pin.errors import ExoPinError
 from exo_pin.training.checks import (
+    ADAM_BATCH,
     STATE_FILES,
+    adam_batch,
     check_init,
     check_rows,
     check_states,
     data_identity,
     run_identity,
+    split_notes,
     training_rows,
 )
 from exo_pin.training.history import _save_state
@@ -155,7 +158,8 @@ def test_the_rows_counted_are_the_rows_training_reads(tiny_store, stride, stride
     ({"family_strides": (("paper", 1000), ("random", 1000))}, "--family-stride", "paper=1000 random=1000 keeps none"),
     ({"family_weights": (("paper", 0.0), ("random", 0.0))}, "--family-weight",
      "every training row of d.zarr has weight 0 (its families: paper (437 rows), random (74 rows))"),
-    ({"batch_size": 512}, "--batch-size", "512 is more than the 511 training rows of d.zarr: Adam would take no full step"),
+    ({"batch_size": 512}, "--batch-size", "512 is more than the 511 training rows of d.zarr, so Adam would take no full "
+                                          "step; give --batch-size 511 or less (or leave it out"),
     ({"batch_size": 300, "stride": 2}, "--batch-size", "300 is more than the 257 training rows of d.zarr after --stride 2"),
 ])
 def test_options_that_leave_nothing_to_train_on_are_refused(tiny_store, change, option, needle):
@@ -173,3 +177,27 @@ def test_options_that_leave_rows_pass_and_lm_takes_no_batch(tiny_store):
     check_rows(ds, replace(BASE, batch_size=4096), "lm", "d.zarr")  # LM has no batch
     with pytest.raises(ExoPinError, match="^--batch-size: 4096"):
         check_rows(ds, replace(BASE, batch_size=4096), "adam+lm", "d.zarr")
+
+
+def test_the_default_batch_is_lowered_to_the_rows_and_says_so_where_a_given_one_is_refused(tiny_store):
+    """Issue 33: the default --batch-size (4096) on a store of 511 training rows refused the data it was given."""
+    ds = open_dataset(tiny_store)
+    counts = check_rows(ds, replace(BASE, batch_size=None), "adam", "d.zarr")  # the default: no refusal
+    assert adam_batch(replace(BASE, batch_size=None), counts, "d.zarr") == (
+        511, "exo-pin: note: --batch-size: the default 4096 is more than the 511 training rows of d.zarr; Adam takes "
+             "batches of all 511 rows")
+    assert adam_batch(replace(BASE, batch_size=64), counts, "d.zarr") == (64, None)  # given: as given
+    big = {"random": {"kept": ADAM_BATCH + 1}}
+    assert adam_batch(replace(BASE, batch_size=None), big, "d.zarr") == (ADAM_BATCH, None)
+    ident = run_identity(replace(BASE, batch_size=None), "adam", {}, None)
+    assert ident["--batch-size"] == ADAM_BATCH
+
+
+def test_split_notes_say_how_a_store_without_validation_or_test_rows_trains():
+    both = {"states": {"train": 3, "val": 0, "test": 0, "strided": 3, "kept": 3}}
+    assert split_notes(both, "d.zarr", 3) == [
+        "exo-pin: note: --data: d.zarr has no rows in its validation split (3 rows in all); the best epoch and early "
+        "stopping go by the training rows",
+        "exo-pin: note: --data: d.zarr has no rows in its test split (3 rows in all); NMSE divides by the training "
+        "split's torque variance and no test metrics are reported"]
+    assert split_notes({"paper": {"train": 5, "val": 1, "test": 1, "strided": 5, "kept": 5}}, "d.zarr", 7) == []
