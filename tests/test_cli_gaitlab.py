@@ -120,6 +120,29 @@ def test_bad_gaitlab_input_is_one_line_and_status_2(walk_mot, tmp_path, capsys):
 
 
 # ---------------------------------------------------------------- hostile input (issue 33)
+@pytest.mark.parametrize("kind", ["csv", "mot"])
+def test_a_zigzag_file_is_refused_in_one_line_naming_its_column(tmp_path, capsys, kind):
+    """A joint at +-143 deg every sample was smoothed to about 0 and tracked (issue 33): with the limits off
+    (``--limits warn``), ``track`` refuses it, naming the file's column, the rows and the departure."""
+    flip = 143.0 * (-1.0) ** np.arange(T.size)
+    if kind == "csv":
+        q = np.zeros((T.size, 7))
+        q[:, 1] = np.radians(flip)
+        path = tmp_path / "zigzag.csv"
+        np.savetxt(path, np.column_stack([T, q]), delimiter=",", comments="",
+                   header="t," + ",".join(f"q{j}" for j in range(1, 8)))
+        column = "column q2"
+    else:
+        cols = {**PELVIS, **opensim_columns("gait2392"), "hip_flexion_r": flip}
+        path = write_storage(tmp_path / "zigzag.mot", cols)
+        column = "column hip_flexion_r (hip_flexion)"
+    line = one_line_refusal(capsys, ["track", "--controller", "pd", "--trajectory", path, "--limits", "warn",
+                                     "--output", tmp_path / "run"],
+                            f"exo-pin: error: {path}: {column}: no smooth curve follows the samples")
+    assert " deg at row " in line and "the samples alternate faster than a joint moves" in line, line
+    assert not (tmp_path / "run").exists()
+
+
 def bounded_cli(args, cwd, timeout_s=60.0):
     """``exo-pin ARGS`` in a child process, killed past ``timeout_s`` and held to 6 GiB of address space (a regression
     fails the test, not the machine): (exit status, stderr, peak RSS bytes, seconds). The peak is the child's own

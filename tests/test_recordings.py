@@ -155,6 +155,43 @@ def test_walking_files_keep_their_speed(tmp_path):
         np.testing.assert_allclose(read.peak_speed()[moving], tr.peak_speed()[moving], rtol=tol)
 
 
+WALKING_NOISE_DEG = 0.5
+
+
+def test_walking_recordings_pass_the_departure_check_with_its_margin(tmp_path, monkeypatch):
+    """Issue 33: the curve read from a file may not pass more than MAX_DEPARTURE_DEG from its samples. The
+    walking classes at 30 Hz and 1 kHz, exact and with 0.5 deg of Gaussian noise, are read, and the largest
+    departure of the curve from their samples (2.4 deg measured, OpenSim's running trial 2.6 deg and 3.1 deg
+    with that noise: files.MAX_DEPARTURE_DEG) stays a quarter of the bound or less."""
+    import exo_pin.motion.files as files
+    from exo_pin.motion.files import MAX_DEPARTURE_DEG
+    from exo_pin.motion.walking import EVALUATION_CLASSES, SPEED_CLASSES, walking_motion
+
+    departures = []
+    real = files.derive
+
+    def spy(t, y, **kwargs):
+        out = real(t, y, **kwargs)
+        departures.append(float(np.degrees(np.abs(out[0] - y)).max()))
+        return out
+
+    monkeypatch.setattr(files, "derive", spy)
+    for name in [*SPEED_CLASSES, *EVALUATION_CLASSES]:
+        for rate in (30, 1000):
+            walk = walking_motion(name, 4.0 if rate == 30 else 2.0, rate)
+            for seed, noise in enumerate((0.0, WALKING_NOISE_DEG)):
+                q = walk.q + math.radians(noise) * np.random.default_rng(seed).standard_normal(walk.q.shape)
+                path = write_csv(Trajectory(walk.t, q, walk.qd, walk.qdd), tmp_path / f"{name}_{rate}_{seed}.csv",
+                                 derivatives=False)
+                read = read_csv(path, progress=False)  # accepted, within the limits too
+                assert read.q.shape == q.shape
+                if noise:  # the noise is smoothed out, not kept
+                    assert np.degrees(np.sqrt(np.mean((read.q - walk.q) ** 2))) < WALKING_NOISE_DEG
+    assert len(departures) == 12
+    assert max(departures) > 1.0  # the noisy files were smoothed: the departures measured are the noise's
+    assert MAX_DEPARTURE_DEG >= 4.0 * max(departures), departures
+
+
 def test_the_derivative_check_names_a_collapsed_or_inflated_joint():
     t = np.arange(0, 4.0, 0.005)
     q, qd, _ = sines(t)

@@ -7,7 +7,8 @@ accelerations all come from one quintic spline per joint (:func:`derive`): the s
 cross-validated over the whole record, or the interpolating spline where the samples are exact
 (:mod:`exo_pin.motion.smoothing`); recordings are noisy and sampled at tens to hundreds of hertz,
 and finite differences would amplify the noise. Every derived velocity is held against the
-samples' finite differences (:func:`check_derivatives`). UTF-8 with or without a byte-order
+samples' finite differences (:func:`check_derivatives`), and a curve that passes far from the samples
+(:func:`check_departure`) is refused. UTF-8 with or without a byte-order
 mark is read, other 8-bit text too. A malformed file is refused with a
 :class:`~exo_pin.errors.TrajectoryFileError` naming the file, the row (as the file's line
 number) and the column, which it also carries as attributes.
@@ -31,7 +32,8 @@ from .limits import LIMIT_MARGIN_RAD
 from .texttables import decode, numbers, read_file
 from .trajectory import MIN_MOVEMENT_S, N_JOINTS, Trajectory
 
-__all__ = ["read_csv", "write_csv", "derive", "check_derivatives", "MIN_ROWS_DERIVED"]
+__all__ = ["read_csv", "write_csv", "derive", "check_derivatives", "check_departure", "MIN_ROWS_DERIVED",
+           "MAX_DEPARTURE_DEG"]
 
 MIN_ROWS_DERIVED = 6
 """Samples a file needs when velocities or accelerations are derived (a quintic spline)."""
@@ -40,6 +42,14 @@ DERIVATIVE_CHECK_FACTOR = 2.0
 before :func:`check_derivatives` calls the reader wrong."""
 DERIVATIVE_CHECK_SPAN_S = 0.01
 """Span of the finite differences :func:`check_derivatives` compares with (at least one step)."""
+MAX_DEPARTURE_DEG = 15.0
+"""How far (deg) the curve a positions-only file is read as may pass from one of its samples before
+:func:`check_departure` refuses the file. Measured (issue 33): the readers' largest departure on real
+recordings is 2.63 deg (OpenSim's subject02_running_ik.mot, hip flexion, 60 Hz), 0.24 deg on its walking
+trial and the normative tables; with 0.5 deg of Gaussian noise added, 2.37 deg on the walking classes at
+30-1000 Hz and 3.08 deg on the running trial; 5.7 deg on the running trial decimated to 20 Hz, under-sampled.
+The bound is about 5 times the 3.08 deg (2.6 times the 20 Hz case); a joint whose samples alternate by
++-143 deg departs by 143 deg."""
 
 
 def derive(t: NDArray, y: NDArray, progress: bool = False) -> tuple[NDArray, NDArray, NDArray, list]:
@@ -194,6 +204,61 @@ def check_derivatives(t: NDArray, q: NDArray, qd: NDArray, where: str = "", name
     return report
 
 
+def check_departure(q: NDArray, fit: NDArray, where: str = "", columns: list[str] | None = None,
+                    rows: NDArray | None = None, row_word: str = "row", bound_deg: float = MAX_DEPARTURE_DEG) -> None:
+    """Refuse samples that the curve read from them passes far from: no smooth curve follows them.
+
+    The curve is the cross-validated smoothing spline (:func:`derive`), which takes what it leaves
+    out for measurement noise. Samples that alternate from one to the next, whatever their rate and
+    size, look like noise to it and are smoothed away (a joint at +-143 deg every sample read as a
+    joint near 0): the file's motion is not the one read. A departure beyond ``bound_deg``
+    (:data:`MAX_DEPARTURE_DEG`, about five times the largest measured on real recordings) is refused.
+
+    Parameters
+    ----------
+    q : ndarray, shape (n, m)
+        The file's positions, rad.
+    fit : ndarray, shape (n, m)
+        The curve at the samples, rad.
+    where : str, optional
+        The file, for the message.
+    columns : list of str, optional
+        Each joint's column as the message names it (default ``q1``..).
+    rows : ndarray, optional
+        Each sample's row (default a CSV's line numbers: sample 0 on row 2), and ``row_word`` how it is named.
+    row_word : str, optional
+        ``row`` or ``frame``.
+    bound_deg : float, optional
+        The largest departure accepted, deg.
+
+    Raises
+    ------
+    TrajectoryFileError
+        Naming the column that departs most, its three rows that depart most and by how much (deg),
+        and whether the samples alternate (up and down from one sample to the next).
+    """
+    dep = np.degrees(np.asarray(fit, dtype=float) - np.asarray(q, dtype=float))
+    worst = np.abs(dep).max(axis=0, initial=0.0)
+    if not worst.size or worst.max() <= bound_deg:
+        return
+    j = int(np.argmax(worst))
+    column = columns[j] if columns is not None else f"q{j + 1}"
+    rows_ = np.arange(q.shape[0]) + 2 if rows is None else np.asarray(rows)
+    d = dep[:, j]
+    top = np.argsort(-np.abs(d), kind="stable")[:3]
+    at = ", ".join(f"{abs(float(d[i])):.3g} deg at {row_word} {int(rows_[i])}" for i in top)
+    far = np.abs(d) > bound_deg
+    flips = np.sign(d[1:]) != np.sign(d[:-1])
+    alternate = float(np.mean(flips[far[1:] & far[:-1]])) > 0.5 if np.any(far[1:] & far[:-1]) else False
+    what = ("the samples alternate faster than a joint moves (up and down from one sample to the next: interleaved "
+            "channels, or noise far above a measurement's)" if alternate else
+            "the samples change faster than a joint moves (a spike, a step, or an oscillation over a few samples)")
+    raise TrajectoryFileError(
+        f"{where}: column {column}: no smooth curve follows the samples: the curve read from them departs from them by "
+        f"{at} (measurement noise: under {bound_deg:g} deg): {what}; smooth or resample the file",
+        file=where or None, row=int(rows_[top[0]]), column=column)
+
+
 def read_csv(path: str | Path, limits: tuple[ArrayLike, ArrayLike] | None = None,
              n_joints: int = N_JOINTS, progress: bool = True,
              limits_margin_rad: float | None = LIMIT_MARGIN_RAD, option: str = "path",
@@ -238,7 +303,9 @@ def read_csv(path: str | Path, limits: tuple[ArrayLike, ArrayLike] | None = None
         and ``column`` say where.
     DerivativeCheckError
         Samples no smooth curve follows (a step, jitter), said as such; or derived velocities far
-        below the samples' (a reader failure: please report it).
+        below the samples' (a reader failure: please report it). Samples that the curve read from
+        them passes more than :data:`MAX_DEPARTURE_DEG` from (samples that alternate faster than a
+        joint moves) are a :class:`~exo_pin.errors.TrajectoryFileError` (:func:`check_departure`).
     """
     path = Path(path)
     where = str(path)
@@ -362,7 +429,8 @@ def _derived(t: NDArray, q: NDArray, qd: NDArray | None, qdd: NDArray | None, wh
     """(q, qd, qdd) completed from one curve per joint (:func:`derive`), checked (:func:`check_derivatives`).
 
     Positions-only files take their positions from that curve too, so q, qd and qdd agree; a file
-    with velocities but no accelerations gets them from a curve through the velocities. ``rows``, ``columns``
+    with velocities but no accelerations gets them from a curve through the velocities; a curve that passes far
+    from the positions is refused (:func:`check_departure`). ``rows``, ``columns``
     and ``row_word`` name the samples and joints as the file does, for the check's message."""
     source, name = (q, "q") if qd is None else (qd, "qd")
     try:
@@ -378,6 +446,7 @@ def _derived(t: NDArray, q: NDArray, qd: NDArray | None, qdd: NDArray | None, wh
         columns = [f"qd{j + 1}" for j in range(q.shape[1])]
     check_derivatives(t, source, d1, where=where, name=name, columns=columns, rows=rows, row_word=row_word)
     if qd is None:
+        check_departure(q, fit, where, columns=columns, rows=rows, row_word=row_word)
         return fit, d1, (d2 if qdd is None else qdd)
     return q, qd, d1
 

@@ -22,7 +22,8 @@ turn what a gait lab hands over into a :class:`~exo_pin.motion.trajectory.Trajec
    (a file read as radians whose mapped angles pass 2 pi is refused: it is in degrees), at least
    six samples and 0.1 s, increasing times, angles within 10 deg of the range of motion (unless
    ``limits_margin_rad`` is None), and positions, velocities and accelerations from one quintic
-   spline per joint, checked against the samples' finite differences.
+   spline per joint, checked against the samples' finite differences and refused where the curve departs
+   from a sample by over :data:`~exo_pin.motion.files.MAX_DEPARTURE_DEG` (samples no smooth curve follows).
 
 **Gaps.** A sample missing from a used column (a C3D point flagged invalid, residual < 0, or a
 ``nan`` cell in a Storage file) is refused by default (``gaps="refuse"``), filled (``"fill"``) or

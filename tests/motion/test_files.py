@@ -146,6 +146,61 @@ def test_a_file_no_smooth_curve_follows_is_told_what_is_wrong_with_it(tmp_path):
     assert "please report" not in str(err.value)
 
 
+def zigzag(rate_hz, column, amp_deg=143.0, duration_s=1.0, on=None):
+    """Samples whose ``column`` alternates +-amp_deg every sample (on ``on``'s positions, else on zeros)."""
+    t = np.arange(int(round(duration_s * rate_hz)) + 1) / rate_hz
+    q = np.zeros((t.size, 7)) if on is None else on.copy()
+    q[:, column] += math.radians(amp_deg) * (-1.0) ** np.arange(t.size)
+    return t, q
+
+
+def test_a_zigzag_is_refused_not_smoothed_to_zero(tmp_path):
+    """Issue 33: a joint at +-143 deg every sample read as a joint near 0 (its third differences took it for
+    noise, and the derivative check then asks no more of it than a still joint). Refused, naming the column,
+    the rows that depart most and by how much."""
+    t, q = zigzag(100.0, 3)
+    path = positions_csv(tmp_path / "zigzag.csv", t, q)
+    with pytest.raises(TrajectoryFileError, match=r"zigzag.csv: column q4: no smooth curve follows the samples: the "
+                                                  r"curve read from them departs from them by 1\d\d deg at row \d+, "
+                                                  r"1\d\d deg at row \d+, 1\d\d deg at row \d+ \(measurement noise: "
+                                                  r"under 15 deg\): the samples alternate faster than a joint moves") as err:
+        read_csv(path, limits_margin_rad=None, progress=False)
+    assert err.value.column == "q4" and err.value.file == str(path) and 2 <= err.value.row <= t.size + 1
+    assert "\n" not in str(err.value) and "please report" not in str(err.value)
+
+
+@pytest.mark.parametrize("rate", [30.0, 100.0, 1000.0])
+@pytest.mark.parametrize("column", [0, 1, 5])
+def test_samples_no_smooth_curve_follows_are_refused_at_any_rate_in_any_column(tmp_path, rate, column):
+    """The rule is the curve's departure from the samples, not this one file: a 30 deg zigzag on a walking
+    motion, at 30 Hz to 1 kHz, in any column, is refused naming that column."""
+    from exo_pin.motion.walking import walking_motion
+
+    walk = walking_motion("slow", 2.0, rate)
+    t, q = zigzag(rate, column, amp_deg=30.0, duration_s=2.0, on=walk.q)
+    with pytest.raises(TrajectoryFileError, match=rf"z.csv: column q{column + 1}: .*faster than a joint moves") as err:
+        read_csv(positions_csv(tmp_path / "z.csv", t, q), limits_margin_rad=None, progress=False)
+    assert err.value.column == f"q{column + 1}"
+
+
+def test_the_departure_check_names_the_rows_that_depart_most():
+    from exo_pin.motion.files import MAX_DEPARTURE_DEG, check_departure
+
+    q = np.zeros((50, 7))
+    fit = q.copy()
+    fit[:, 6] = math.radians(0.9 * MAX_DEPARTURE_DEG)  # within the bound: accepted
+    check_departure(q, fit, "f.csv")
+    fit[[10, 20, 30], 2] = np.radians([20.0, -40.0, 30.0])  # one-off departures (a spike each), not alternating
+    with pytest.raises(TrajectoryFileError, match=r"^f.csv: column q3: .* by 40 deg at row 22, 30 deg at row 32, 20 deg "
+                                                  r"at row 12 \(measurement noise: under 15 deg\): the samples change "
+                                                  r"faster than a joint moves \(a spike, a step") as err:
+        check_departure(q, fit, "f.csv")
+    assert (err.value.row, err.value.column) == (22, "q3")
+    with pytest.raises(TrajectoryFileError, match=r"column hip_flexion_r \(hip_flexion\): .* 40 deg at frame 120"):
+        check_departure(q, fit, "f.c3d", columns=["a", "b", "hip_flexion_r (hip_flexion)", "d", "e", "f", "g"],
+                        rows=np.arange(50) + 100, row_word="frame")
+
+
 @pytest.mark.parametrize(("rate", "n"), [(1e6, 6), (1e6, 2000), (100.0, 9)])
 def test_a_file_too_short_for_a_movement_is_refused_before_anything_is_derived(tmp_path, rate, n):
     from exo_pin.motion import files
