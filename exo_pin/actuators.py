@@ -324,7 +324,7 @@ def read_actuator_file(path: str | Path) -> ActuatorSet:
     ------
     ExoPinError
         A missing or unreadable file, one that is not a regular file or is larger than
-        :data:`ACTUATOR_MAX_BYTES`, YAML that is not valid or has an alias of a list or mapping, a joint
+        :data:`ACTUATOR_MAX_BYTES`, YAML that is not valid or has aliases that expand to more than 10,000 values, a joint
         missing or unknown, a field missing, unknown or outside :data:`FIELD_LIMITS`, or a reflected
         inertia above :data:`MAX_REFLECTED_INERTIA` (each message names the file, joint and field).
     """

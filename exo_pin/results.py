@@ -9,6 +9,7 @@ ideal inverse-dynamics torques of the reference, and the metrics of ``docs/conve
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -18,11 +19,23 @@ from numpy.typing import NDArray
 from .errors import ExoPinError
 from .features import SUBJECT_NAMES
 from .motion.trajectory import check_movement
-from .writing import replacing, write_text
+from .reading import read_json, regular_file, shown
+from .writing import incomplete, replacing, write_text
 
-__all__ = ["SimResult", "bytes_per_tick", "check_run"]
+__all__ = ["SimResult", "bytes_per_tick", "check_run", "RUN_FILES", "TIME_FORMAT", "VALUE_FORMAT"]
 
 Vector = NDArray[np.float64]
+
+RUN_FILES = ("timeseries.csv", "metrics.json")
+"""The files a run folder holds (:meth:`SimResult.write`), in the order they are written."""
+TIME_FORMAT = "%.17g"
+"""``timeseries.csv``'s ``t``: every digit of the float64 (a recording's Unix-epoch times, 1.7e9 s, keep their
+milliseconds; the value read back is the value written)."""
+VALUE_FORMAT = "%.10g"
+"""``timeseries.csv``'s other columns: ten significant digits (angles, torques, estimates)."""
+TIMESERIES_MAX_BYTES = 1 << 34
+"""The largest ``timeseries.csv`` read (16 GiB, far beyond a run this machine can simulate; a FIFO or a device is
+refused whatever its size)."""
 
 
 def _share(part: NDArray, total: NDArray) -> list[float]:
@@ -170,7 +183,8 @@ class SimResult:
         return None if self.tau_fb is None else np.asarray(_share(self.tau_fb, self.tau))
 
     def write(self, output: str | Path, extra: dict | None = None) -> Path:
-        """Write ``metrics.json`` (with ``extra``'s keys added) and ``timeseries.csv`` into the folder ``output``.
+        """Write ``timeseries.csv`` (``t`` with every digit, :data:`TIME_FORMAT`; the rest :data:`VALUE_FORMAT`)
+        and then ``metrics.json`` (with ``extra``'s keys added) into the folder ``output``.
 
         Parameters
         ----------
@@ -202,7 +216,7 @@ class SimResult:
             blocks += [self.parameter_error()[:, None], self.estimate[:, [10 * i for i in links]]]
         with replacing(out / "timeseries.csv") as tmp:
             np.savetxt(tmp, np.hstack(blocks), delimiter=",", header=",".join(cols),
-                       comments="", fmt="%.10g")
+                       comments="", fmt=[TIME_FORMAT] + [VALUE_FORMAT] * (len(cols) - 1))
         write_text(out / "metrics.json", json.dumps({**self.metrics(), **(extra or {})}, indent=2))  # last: the run is whole
         return out
 
@@ -228,48 +242,95 @@ class SimResult:
         """
 
         folder = Path(folder)
-        ts, metrics = folder / "timeseries.csv", folder / "metrics.json"
-        if not ts.is_file():
+        ts, metrics = (folder / name for name in RUN_FILES)
+        marker = incomplete(folder)
+        if marker is not None:
+            raise ExoPinError(f"view: {folder}: its folder {marker.parent} was being written when its process stopped "
+                              f"({marker.name} is there); write it again", file=marker)
+        if not os.path.lexists(ts):
             raise ExoPinError(f"view: {folder}: no timeseries.csv (expected an `exo-pin track` output folder)")
-        header, *rows = ts.read_text(encoding="utf-8-sig").splitlines() or [""]
-        if not rows:
-            raise ExoPinError(f"view: {ts}: holds no samples (a header only)")
+        header, data, lines = _read_table(ts)
+        col = {name: i for i, name in enumerate(header)}
         try:
-            data = np.loadtxt(ts, delimiter=",", skiprows=1, ndmin=2)
-        except ValueError as exc:
-            raise ExoPinError(f"view: {ts}: not a table of numbers: {str(exc).splitlines()[0]}") from None
-        col = {name: i for i, name in enumerate(header.split(","))}
-        try:
+            t = data[:, col["t"]]
             q, q_ref = (data[:, [col[f"{p}{j}"] for j in range(1, 8)]] for p in ("q", "q_ref"))
         except KeyError as exc:
-            raise ExoPinError(f"view: {ts}: missing column {exc.args[0]}") from None
-        t = data[:, col["t"]]
+            raise ExoPinError(f"view: {ts}: missing column {exc.args[0]}", file=ts) from None
         bad = np.flatnonzero(~np.isfinite(np.column_stack([t, q, q_ref])).all(axis=1))
         if bad.size:
             more = f" (and {bad.size - 1} more)" if bad.size > 1 else ""
-            raise ExoPinError(f"view: {ts}: row {bad[0] + 2}{more} holds values that are not finite")
+            raise ExoPinError(f"view: {ts}: line {lines[bad[0]]}{more} holds values that are not finite", file=ts,
+                              row=int(lines[bad[0]]))
         if t.size < 2 or not np.all(np.diff(t) > 0):
-            raise ExoPinError(f"view: {ts}: t must hold at least two strictly increasing times")
+            at = "" if t.size < 2 else f" (line {lines[int(np.flatnonzero(np.diff(t) <= 0)[0]) + 1]})"
+            raise ExoPinError(f"view: {ts}: t must hold at least two strictly increasing times{at}", file=ts)
         return t, q, q_ref, _run_subject(metrics)
+
+
+def _read_table(ts: Path) -> tuple[list[str], NDArray[np.float64], NDArray[np.int64]]:
+    """``timeseries.csv``: its header's names, its numbers (rows, columns) and each row's line in the file (1-based,
+    the header is line 1; blank lines are skipped)."""
+    import warnings
+    from array import array
+
+    regular_file(ts, "view", TIMESERIES_MAX_BYTES)
+    numbers = array("q")
+    with open(ts, encoding="utf-8-sig", newline=None) as f:
+        header = f.readline().rstrip("\n").split(",")
+
+        def body():
+            for no, line in enumerate(f, start=2):
+                if line.strip():
+                    numbers.append(no)
+                    yield line
+
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)  # "input contained no data": said below
+                data = np.loadtxt(body(), delimiter=",", ndmin=2, comments=None, dtype=np.float64)
+        except ValueError as exc:
+            raise ExoPinError(f"view: {ts}: {_bad_line(ts, len(header)) or str(exc).splitlines()[0]}", file=ts) from None
+    if not numbers:
+        raise ExoPinError(f"view: {ts}: holds no samples (a header only)", file=ts)
+    if data.shape[1] != len(header):
+        raise ExoPinError(f"view: {ts}: line 2 holds {data.shape[1]} values; the header (line 1) names {len(header)} "
+                          "columns", file=ts, row=2)
+    return header, data, np.frombuffer(numbers, dtype=np.int64)
+
+
+def _bad_line(ts: Path, width: int) -> str | None:
+    """Where ``timeseries.csv`` stops being a table of numbers: its line and what is wrong there (a second pass,
+    only after the fast reader has refused the file)."""
+    with open(ts, encoding="utf-8-sig", newline=None) as f:
+        f.readline()
+        for no, line in enumerate(f, start=2):
+            if not line.strip():
+                continue
+            cells = line.rstrip("\n").split(",")
+            if len(cells) != width:
+                return f"line {no} holds {len(cells)} values; the header (line 1) names {width} columns"
+            for k, cell in enumerate(cells):
+                try:
+                    float(cell)
+                except ValueError:
+                    return f"line {no}, column {k + 1}: {shown(cell)} is not a number"
+    return None
 
 
 def _run_subject(metrics: Path) -> dict | None:
     """``metrics.json``'s subject (None without the file); a malformed file is bad input, not a traceback."""
-    if not metrics.is_file():
+    if not os.path.lexists(metrics):
         return None
-    try:
-        doc = json.loads(metrics.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ExoPinError(f"view: {metrics}: not valid JSON ({exc})", file=metrics) from None
-    subject = doc.get("subject") if isinstance(doc, dict) else None
+    doc = read_json(metrics, "view")
+    subject = doc.get("subject")
     if subject is None:
         return None
     ok = isinstance(subject, dict) and all(
         isinstance(subject.get(k), (int, float)) and not isinstance(subject.get(k), bool) and subject[k] > 0
         for k in SUBJECT_NAMES)
     if not ok:
-        raise ExoPinError(f"view: {metrics}: 'subject' must hold positive numbers height_m and mass_kg, got {subject!r}",
-                          file=metrics)
+        raise ExoPinError(f"view: {metrics}: 'subject' must hold positive numbers height_m and mass_kg, got "
+                          f"{shown(subject)}", file=metrics)
     return subject
 
 

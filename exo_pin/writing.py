@@ -3,7 +3,12 @@
 A run interrupted, killed or stopped by a full disk leaves either the previous file or the new one,
 never half of one (``os.replace`` is atomic on POSIX and Windows within one file system). A write
 the file system refuses (a full disk, a file-size limit, no permission, a read-only mount) raises
-:class:`~exo_pin.errors.WriteError` naming the path, with the temporary file removed.
+:class:`~exo_pin.errors.WriteError` naming the path, with the temporary file removed. Only a regular
+file (or nothing) is ever replaced: a FIFO, a device, a folder or a symbolic link where a file is to be
+written is refused (:func:`not_regular`), never renamed over. A temporary file left by a process that was
+killed (``SIGKILL``, a power cut) is removed the next time the same file is written, once its process is
+gone (:func:`sweep_stale`). A set of files that belongs together (a comparison's report, tables and runs)
+is written into a hidden folder and moved into place at the end (:func:`staged`).
 """
 
 from __future__ import annotations
@@ -12,17 +17,26 @@ import contextlib
 import errno
 import json
 import os
-from collections.abc import Iterator
+import re
+import shutil
+import stat
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
 from .errors import WriteError
 
-__all__ = ["replacing", "write_text", "write_bytes", "write_json", "save_figure", "write_error", "FILE_SYSTEM_ERRNOS"]
+__all__ = ["replacing", "write_text", "write_bytes", "write_json", "save_figure", "write_error", "FILE_SYSTEM_ERRNOS",
+           "not_regular", "temporary_name", "sweep_stale", "staged", "incomplete", "INCOMPLETE"]
 
 FILE_SYSTEM_ERRNOS = frozenset(e for e in (errno.ENOSPC, errno.EFBIG, errno.EACCES, errno.EPERM, errno.EROFS,
                                            getattr(errno, "EDQUOT", None)) if e is not None)
 """The errors that are the machine's state, not a bug: full disk or quota, file-size limit, permissions, read-only."""
+
+INCOMPLETE = ".exo_pin.incomplete"
+"""The marker a :func:`staged` folder holds while its entries are being moved into place: a reader refuses it."""
+
+_TEMPORARY = re.compile(r"^\.(?P<stem>.+)\.(?P<pid>[1-9]\d{0,9})\.(?P<kind>tmp|old)(?P<suffix>\.[^.]+)?$")
 
 
 def write_error(exc: OSError, path: str | Path | None = None) -> WriteError | None:
@@ -34,7 +48,7 @@ def write_error(exc: OSError, path: str | Path | None = None) -> WriteError | No
     exc : OSError
         The error a write raised.
     path : str or Path, optional
-        The file being written (default: the error's own file name).
+        The file being written (default: the error's own file name, else ``a file``).
 
     Returns
     -------
@@ -42,8 +56,122 @@ def write_error(exc: OSError, path: str | Path | None = None) -> WriteError | No
     """
     if exc.errno not in FILE_SYSTEM_ERRNOS:
         return None
-    where = path if path is not None else exc.filename
+    where = path if path is not None else exc.filename if exc.filename is not None else "a file"
     return WriteError(f"cannot write {where}: {exc.strerror or exc}", path=where)
+
+
+def not_regular(path: str | Path) -> str | None:
+    """What ``path`` is, if it exists and is not a regular file (``"a symbolic link to T"``, ``"a FIFO (named
+    pipe)"``, ``"a device"``, ``"a folder"``, ``"a socket"``); None where it is a regular file or absent.
+    A link is not followed: writing "through" one would replace the link, or write where the user did not name.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file about to be written.
+
+    Returns
+    -------
+    str or None
+    """
+    try:
+        mode = os.lstat(path).st_mode
+    except OSError:
+        return None
+    if stat.S_ISREG(mode):
+        return None
+    if stat.S_ISLNK(mode):
+        return f"a symbolic link (to {os.readlink(path)})"
+    return ("a folder" if stat.S_ISDIR(mode) else "a FIFO (named pipe)" if stat.S_ISFIFO(mode)
+            else "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "a socket" if stat.S_ISSOCK(mode)
+            else "not a regular file")
+
+
+def _refuse_not_regular(path: Path) -> None:
+    kind = not_regular(path)
+    if kind is not None:
+        hint = " (give the link's target to write there)" if kind.startswith("a symbolic link") else ""
+        raise WriteError(f"cannot write {path}: it is {kind}; only a regular file is ever replaced{hint}", path=path)
+
+
+def temporary_name(path: str | Path, kind: str = "tmp") -> Path:
+    """The hidden name beside ``path`` this process writes it under: ``.NAME.PID.tmp.SUFFIX``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file to write.
+    kind : str
+        ``tmp`` (being written) or ``old`` (being replaced, :func:`staged`).
+
+    Returns
+    -------
+    Path
+    """
+    path = Path(path)
+    return path.with_name(f".{path.stem}.{os.getpid()}.{kind}{path.suffix}")
+
+
+def _alive(pid: int) -> bool:
+    """Whether a process ``pid`` exists (one of another user's counts as alive)."""
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError, OSError):
+        return True
+    return True
+
+
+def _stale_of(folder: str, stem: str, suffix: str) -> list[str]:
+    """The names in ``folder`` of the temporaries of ``stem + suffix`` whose process is gone."""
+    try:
+        names = os.listdir(folder)
+    except OSError:
+        return []
+    out = []
+    for name in names:
+        m = _TEMPORARY.match(name)
+        if m is not None and m["stem"] == stem and (m["suffix"] or "") == suffix and not _alive(int(m["pid"])):
+            out.append(name)
+    return out
+
+
+def sweep_stale(path: str | Path, folders: bool = False) -> list[Path]:
+    """Remove the temporaries of ``path`` (``.NAME.PID.tmp.SUFFIX``, :func:`temporary_name`) whose process is
+    gone: what a ``SIGKILL`` during its write left. Nothing else is touched: another file's temporaries, a live
+    process's, a name that does not match exactly, a link.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file about to be written (its folder is listed).
+    folders : bool
+        The temporaries are :func:`staged` folders (``.NAME.PID.tmp``, ``.NAME.PID.old``), not files.
+
+    Returns
+    -------
+    list of Path
+        What was removed.
+    """
+    path = Path(path)
+    folder = os.path.abspath(path.parent if str(path.parent) else ".")
+    names = _stale_of(folder, path.stem, path.suffix)
+    removed = []
+    for name in names:
+        full = os.path.join(folder, name)
+        kind = _TEMPORARY.match(name)["kind"]
+        with contextlib.suppress(OSError):
+            if not folders and kind == "tmp" and stat.S_ISREG(os.lstat(full).st_mode):
+                os.unlink(full)
+            elif folders and stat.S_ISDIR(os.lstat(full).st_mode):
+                shutil.rmtree(full)
+            else:
+                continue
+            removed.append(Path(full))
+    return removed
 
 
 @contextlib.contextmanager
@@ -52,7 +180,8 @@ def replacing(path: str | Path) -> Iterator[Path]:
     removed when it raises.
 
     The temporary name keeps ``path``'s suffix (matplotlib and numpy choose a format by it) and is
-    hidden (``.NAME.PID.tmp.SUFFIX``), so a listing of the folder never shows a half-written file.
+    hidden (``.NAME.PID.tmp.SUFFIX``), so a listing of the folder never shows a half-written file; those
+    of ``path`` that dead processes left are removed first (:func:`sweep_stale`).
 
     Parameters
     ----------
@@ -67,12 +196,16 @@ def replacing(path: str | Path) -> Iterator[Path]:
     Raises
     ------
     WriteError
-        The file system refused the write (:data:`FILE_SYSTEM_ERRNOS`).
+        The file system refused the write (:data:`FILE_SYSTEM_ERRNOS`), or ``path`` exists and is not a
+        regular file (:func:`not_regular`: a FIFO, a device, a folder, a symbolic link), before anything is written.
     """
     path = Path(path)
-    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp{path.suffix}")
+    _refuse_not_regular(path)
+    sweep_stale(path)
+    tmp = temporary_name(path)
     try:
         yield tmp
+        _refuse_not_regular(path)  # made meanwhile
         os.replace(tmp, path)
     except OSError as exc:
         _remove(tmp)
@@ -88,8 +221,6 @@ def replacing(path: str | Path) -> Iterator[Path]:
 def _remove(tmp: Path) -> None:
     with contextlib.suppress(OSError):
         tmp.unlink()
-
-
 def write_bytes(path: str | Path, data: bytes) -> Path:
     """Write ``data`` to ``path`` atomically (:func:`replacing`).
 
@@ -173,3 +304,112 @@ def save_figure(fig, path: str | Path, **savefig: Any) -> Path:
     with replacing(path) as tmp:
         fig.savefig(tmp, **savefig)
     return Path(path)
+
+
+@contextlib.contextmanager
+def staged(folder: str | Path, name: str, replaces: Iterable[str] = ()) -> Iterator[Path]:
+    """A hidden folder inside ``folder`` to write a set of entries into; when the block ends normally they
+    replace ``folder``'s entries of the same names (and those named in ``replaces``), everything else in
+    ``folder`` kept. When it raises (an interruption, a full disk), ``folder`` is as it was.
+
+    The stage is ``.NAME.PID.tmp`` (a dead process's is removed first, :func:`sweep_stale`). The move into
+    place takes a few renames: while they run, ``folder`` holds :data:`INCOMPLETE` (readers refuse it,
+    :func:`incomplete`), the entries being replaced wait in ``.NAME.PID.old``, and an error among the renames
+    puts them back.
+
+    Parameters
+    ----------
+    folder : str or Path
+        Where the entries belong (made if need be).
+    name : str
+        What the set is (``comparison``): the stage's name.
+    replaces : iterable of str
+        More entries of ``folder`` that belong to the set being replaced (an earlier set's figures).
+
+    Yields
+    ------
+    Path
+        The stage: write the entries there.
+
+    Raises
+    ------
+    WriteError
+        The file system refused a write (:data:`FILE_SYSTEM_ERRNOS`).
+    """
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    sweep_stale(folder / name, folders=True)
+    stage = temporary_name(folder / name)
+    shutil.rmtree(stage, ignore_errors=True)
+    try:
+        stage.mkdir()
+        yield stage
+        _move_into_place(stage, folder, temporary_name(folder / name, "old"), replaces)
+    except OSError as exc:
+        shutil.rmtree(stage, ignore_errors=True)
+        err = write_error(exc, folder)
+        if err is None:
+            raise
+        raise err from None
+    except BaseException:
+        shutil.rmtree(stage, ignore_errors=True)
+        raise
+
+
+def _move_into_place(stage: Path, folder: Path, old: Path, replaces: Iterable[str]) -> None:
+    """:func:`staged`'s renames: the old entries aside, the new ones in, the old removed; undone on an error."""
+    entries = sorted(os.listdir(stage))
+    for entry in entries:  # a regular file replaces a regular file, a folder a folder: never a link, a FIFO, a device
+        have, want = not_regular(folder / entry), not_regular(stage / entry)
+        if os.path.lexists(folder / entry) and have != want:
+            raise WriteError(f"cannot write {folder / entry}: it is {have or 'a regular file'}, where "
+                             f"{want or 'a regular file'} goes; only a regular file or a folder is ever replaced",
+                             path=folder / entry)
+    marker = folder / INCOMPLETE
+    write_text(marker, f"{os.getpid()}\n")
+    old.mkdir(exist_ok=True)
+    aside, placed = [], []
+    try:
+        for entry in sorted(set(entries) | {e for e in replaces if e and "/" not in e and e not in (".", "..")}):
+            if os.path.lexists(folder / entry):
+                os.replace(folder / entry, old / entry)
+                aside.append(entry)
+        for entry in entries:
+            os.replace(stage / entry, folder / entry)
+            placed.append(entry)
+    except BaseException:
+        try:
+            for entry in placed:
+                os.replace(folder / entry, stage / entry)
+            for entry in aside:
+                os.replace(old / entry, folder / entry)
+            old.rmdir()
+            _remove(marker)
+        except OSError:  # not undone: the marker stays, and readers refuse the folder
+            pass
+        raise
+    _remove(marker)
+    shutil.rmtree(old, ignore_errors=True)
+    shutil.rmtree(stage, ignore_errors=True)
+
+
+def incomplete(path: str | Path, levels: int = 3) -> Path | None:
+    """The :data:`INCOMPLETE` marker of ``path`` or of one of its ``levels`` nearest parents: a :func:`staged`
+    folder whose entries were being moved into place when its process died; None where there is none.
+
+    Parameters
+    ----------
+    path : str or Path
+        A folder about to be read (a comparison's ``runs/MOVEMENT/CONTROLLER``).
+    levels : int
+        How many parents to look in.
+
+    Returns
+    -------
+    Path or None
+    """
+    path = Path(os.path.abspath(path))
+    for folder in [path, *path.parents][: levels + 1]:
+        if os.path.lexists(folder / INCOMPLETE):
+            return folder / INCOMPLETE
+    return None

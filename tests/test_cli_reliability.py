@@ -152,9 +152,9 @@ def test_every_option_that_reads_a_path_is_known_to_the_check():
     (["--trajectory", "paper:simultaneous:100", "--control-rate", "1"], "--control-rate: 1 Hz gives --trajectory"),
 ])
 def test_track_refuses_motions_too_short_or_too_large_before_any_work(capsys, tmp_path, args, needle):
-    out = tmp_path / "out"
+    out = tmp_path / "out" / "run"
     refused(capsys, ["track", "--controller", "pd", *args, "--output", out], needle)
-    assert list(out.iterdir()) == []  # nothing written
+    assert list(tmp_path.iterdir()) == []  # nothing written, and the folders the output check made are gone
 
 
 def test_a_recording_spanning_a_million_seconds_is_refused_with_its_estimate(capsys, tmp_path):
@@ -191,7 +191,7 @@ def test_view_refuses_a_timeseries_with_values_that_are_not_finite(capsys, run_d
     cells[8] = "nan"
     lines[10] = ",".join(cells)
     (bad / "timeseries.csv").write_text("\n".join(lines) + "\n")
-    refused(capsys, ["view", bad, "--html", tmp_path / "p.html"], "timeseries.csv: row 11 holds values that are not finite",
+    refused(capsys, ["view", bad, "--html", tmp_path / "p.html"], "timeseries.csv: line 11 holds values that are not finite",
             bad)
     assert not (tmp_path / "p.html").exists()
 
@@ -212,7 +212,10 @@ def test_a_coefficient_file_that_is_not_yaml_is_one_line(capsys, tmp_path, monke
 
 
 @pytest.mark.parametrize("metrics, needle", [
-    ("{bad", "metrics.json: not valid JSON"),
+    ("{bad", "metrics.json: not JSON: Expecting property name enclosed in double quotes at line 1, column 2"),
+    ("[" * 100_000 + "]" * 100_000, "metrics.json: JSON nested deeper"),
+    ('{"subject": ' * 70 + "1" + "}" * 70, "metrics.json: JSON nested more than 64 levels deep"),
+    ("[1, 2]", "metrics.json: expected an object at the top level of the JSON, got a list"),
     ('{"subject": {"height_m": "tall"}}', "'subject' must hold positive numbers"),
     ('{"subject": {"height_m": 9.0, "mass_kg": 70}}', "height_m: 9 m is outside the validity"),
 ])
@@ -238,6 +241,7 @@ def no_temporaries(root: Path) -> list[str]:
 @pytest.mark.parametrize("command, limit", [
     (["urdf", "--output", "u.urdf"], 4096),  # the URDF is about 14 kB
     (["track", "--controller", "pd", "--trajectory", "MOTION", "--output", "run"], 20_000),  # its table: about 150 kB
+    (["track", "--controller", "pd", "--trajectory", "MOTION", "--output", "run"], 0),  # `ulimit -f 0`
 ])
 def test_a_file_size_limit_is_one_line_and_leaves_nothing_half_written(tmp_path, run_dir, command, limit):
     shutil.copy(run_dir.parent / "m.csv", tmp_path / "m.csv")
@@ -251,6 +255,7 @@ def test_a_file_size_limit_is_one_line_and_leaves_nothing_half_written(tmp_path,
     written = tmp_path / args[-1]
     assert not written.is_file()
     assert not (written / "timeseries.csv").exists() and not (written / "metrics.json").exists()
+    assert args[0] == "urdf" or not written.exists()  # the run folder the check made, left empty: removed
     if args[0] == "urdf":  # the same command with room to write completes (track's runs are tested elsewhere)
         assert limited(args, 1 << 30, tmp_path).returncode == 0 and written.is_file()
 

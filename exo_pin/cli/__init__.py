@@ -12,17 +12,31 @@ gait-lab file's ``--side``, ``--mapping`` and ``--gaps`` in :mod:`.gaitlab`.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
+import signal
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 from .._version import __version__
 from ..errors import ExoPinError, ExoPinWarning, RunFailed, UsageError
 from . import data, model, studies, track, training, view
 from .data import generation_config
-from .options import Parser, check_outputs, load_reference
+from .options import Parser, check_outputs, load_reference, remove_created
 from .training import train_options
 
-__all__ = ["main", "build_parser", "COMMAND_NAMES", "generation_config", "train_options", "load_reference"]
+__all__ = ["main", "build_parser", "COMMAND_NAMES", "generation_config", "train_options", "load_reference",
+           "Terminated", "TERMINATED", "INTERRUPTED"]
+
+INTERRUPTED = 130
+"""The exit status after Ctrl-C (SIGINT): 128 + 2."""
+TERMINATED = 143
+"""The exit status after SIGTERM (``kill PID``, a scheduler's stop): 128 + 15."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where SIGINT raises :class:`KeyboardInterrupt`: every clean-up an interruption runs
+    (temporary files removed, a store's finished runs kept) runs for it too."""
 
 COMMAND_NAMES = ("urdf", "track", "generate", "train", "evaluate", "inspect", "evalsets", "reproduce", "compare", "anova",
             "bench", "view", "demo")
@@ -63,12 +77,41 @@ def main(argv: Sequence[str] | None = None) -> int:
         finish (:class:`~exo_pin.errors.RunFailed`, one line) or a bug (with its traceback); 2 bad
         input or a write the file system refused (:class:`~exo_pin.errors.UsageError` printed as it is, any other
         :class:`~exo_pin.errors.ExoPinError` as ``exo-pin: error: ...``: one line on stderr);
-        130 interrupted.
+        130 interrupted (SIGINT, Ctrl-C), 143 terminated (SIGTERM), each with one line. A folder the
+        output check made is removed again when the command ends without writing into it.
     """
-    with _LibraryWarnings() as library:
+    with _signals(), _LibraryWarnings() as library:
         status = _run(argv)
         library.flush(status)
     return status
+
+
+@contextlib.contextmanager
+def _signals() -> Iterator[None]:
+    """SIGTERM raises :class:`Terminated` in this process (a forked worker dies of it as before); SIGXFSZ is
+    ignored, so a write past ``ulimit -f`` fails with EFBIG (one line) rather than killing the command."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    owner = os.getpid()
+
+    def terminate(signum, frame):
+        if os.getpid() != owner:  # a worker forked from this process: the default, dying
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+            os.kill(os.getpid(), signal.SIGTERM)
+            return
+        raise Terminated()
+
+    previous = {signal.SIGTERM: signal.signal(signal.SIGTERM, terminate)}
+    if hasattr(signal, "SIGXFSZ"):
+        previous[signal.SIGXFSZ] = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
 
 
 class _LibraryWarnings:
@@ -105,33 +148,65 @@ class _LibraryWarnings:
 
 def _run(argv: Sequence[str] | None) -> int:
     """Parse and run one command; its exit status (:func:`main`)."""
+    created: list = []  # the output folders the check made: removed if the command fails before writing there
+    status = 1
+    try:
+        status = _command(argv, created)
+    finally:
+        if status != 0:
+            remove_created(created)
+    return status
+
+
+def _command(argv: Sequence[str] | None, created: list) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
-        check_outputs(args)
+        check_outputs(args, created)
         return int(args.func(args) or 0)
     except UsageError as exc:
-        print(exc, file=sys.stderr)
-        return 2
+        return _say(str(exc), 2)
     except ExoPinError as exc:  # bad input: one line, no traceback
-        print(f"exo-pin: error: {' '.join(str(exc).split())}", file=sys.stderr)
-        return 2
+        return _say(f"exo-pin: error: {' '.join(str(exc).split())}", 2)
     except RunFailed as exc:  # valid input, a run that could not finish: one line, what finished is kept
-        print(f"exo-pin: {' '.join(str(exc).split())}", file=sys.stderr)
-        return 1
+        return _say(f"exo-pin: {' '.join(str(exc).split())}", 1)
     except OSError as exc:  # the machine's state (a full disk, a file-size limit, permissions) is not a bug
         from ..writing import write_error
 
-        err = write_error(exc)
+        err = write_error(exc, _unnamed_file(exc))
         if err is None:
             return _bug(exc)
-        print(f"exo-pin: error: {err}", file=sys.stderr)
-        return 2
+        return _say(f"exo-pin: error: {err}", 2)
+    except Terminated:
+        return _say("exo-pin: terminated", TERMINATED)
     except KeyboardInterrupt:
-        print("exo-pin: interrupted", file=sys.stderr)
-        return 130
+        return _say("exo-pin: interrupted", INTERRUPTED)
     except Exception as exc:  # not the user's mistake: ours, or a library's; show where
         return _bug(exc)
+
+
+def _say(line: str, status: int) -> int:
+    """Print ``line`` on stderr, on a line of its own (a progress bar the command left open is closed first);
+    where stderr cannot take it (a file past ``ulimit -f``) the status still holds."""
+    tqdm = sys.modules.get("tqdm")
+    with contextlib.suppress(Exception):
+        for bar in list(getattr(getattr(tqdm, "tqdm", None), "_instances", ())):
+            bar.close()
+    with contextlib.suppress(OSError):
+        print(line, file=sys.stderr)
+    return status
+
+
+def _unnamed_file(exc: OSError) -> str | None:
+    """What ``exc`` failed to write, when the OS did not say: numba's kernel cache, if that is where it was."""
+    if exc.filename is not None:
+        return None
+    tb = exc.__traceback__
+    while tb is not None:
+        if "numba" in tb.tb_frame.f_code.co_filename and tb.tb_frame.f_code.co_filename.endswith("caching.py"):
+            return os.environ.get("NUMBA_CACHE_DIR") or "numba's cache"
+        tb = tb.tb_next
+    return None
 
 
 def _bug(exc: BaseException) -> int:

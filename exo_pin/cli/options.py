@@ -3,22 +3,38 @@
 Each shared option is declared here once: the subject (:func:`add_subject_options`, with
 ``--coefficients``, :func:`add_coefficients_option`), ``--network`` (:func:`add_network_option`)
 and the outputs a command declares when it registers (:func:`declare_outputs`), which
-:func:`check_outputs` checks before any work starts (``docs/conventions.md``, command line).
+:func:`check_outputs` checks before any work starts (both live in :mod:`.footprints`, re-exported here;
+``docs/conventions.md``, command line).
 """
 
 from __future__ import annotations
 
 import argparse
 import math
-import os
-import tempfile
 from collections.abc import Callable, Sequence
-from pathlib import Path
 
 from ..controllers import CONTROLLERS
 from ..errors import ExoPinError, UsageError
 from ..resources import COEFFICIENT_SETS
 from ..subject import Subject
+from .footprints import (  # noqa: F401 - the outputs' and inputs' checks, re-exported where the commands import them
+    DATA_FILE,
+    FILE,
+    FOLDER,
+    INPUTS,
+    PAGE,
+    STORE,
+    Footprint,
+    Output,
+    check_inputs_untouched,
+    check_outputs,
+    declare_outputs,
+    output_dir,
+    output_file,
+    output_store,
+    remove_created,
+    view_page,
+)
 
 CONTROLLER_NAMES = tuple(CONTROLLERS)
 
@@ -220,13 +236,13 @@ def load_reference(spec: str, rate_hz: float, subject: Subject | None = None, ch
 
 # ---------------------------------------------------------------- drives and the digital loop
 def encoder_bits(text: str) -> str | int:
-    """``--encoder-bits``: counts per joint revolution as a power of two, 1-32, or ``none`` (exact)."""
+    """``--encoder-bits``: counts per revolution as a power of two, 10-32 (coarser diverges), or ``none`` (exact)."""
+    from ..digital import MIN_ENCODER_BITS as lo
     if text.strip().lower() == "none":
         return "none"
-    n = count(text, 1)
-    if n > 32:
-        raise argparse.ArgumentTypeError(f"expected 1-32 bits or none, got {text!r}")
-    return n
+    if not (text.strip().isdigit() and len(text.strip()) <= 2 and lo <= int(text) <= 32):
+        raise argparse.ArgumentTypeError(f"expected {lo}-32 bits (coarser diverges) or none, got {text.strip()[:24]!r}")
+    return int(text)
 
 
 def filter_corner(text: str) -> str | float:
@@ -249,7 +265,7 @@ def add_actuator_option(p) -> None:
 
 def add_digital_options(p) -> None:
     """``--digital`` and the firmware's ``--delay-ticks``, ``--encoder-bits``, ``--velocity-filter-hz``."""
-    from ..digital import DEFAULT_DELAY_TICKS, DEFAULT_ENCODER_BITS, DEFAULT_VELOCITY_FILTER_HZ
+    from .. import digital as d
 
     g = p.add_argument_group("the digital loop (docs/guide.md, digital control)")
     g.add_argument("--digital", action="store_true",
@@ -257,22 +273,21 @@ def add_digital_options(p) -> None:
                         "zero-order hold, the delay, encoder and velocity estimate below, and every controller's gains "
                         "designed for it (without it: the paper's continuous setting)")
     g.add_argument("--delay-ticks", type=count0, default=None, metavar="N",
-                   help=f"ticks between computing a torque and applying it (default {DEFAULT_DELAY_TICKS} with --digital)")
+                   help=f"ticks between computing a torque and applying it, 0-{d.MAX_DELAY_TICKS} and at most "
+                        f"{d.MAX_DELAY_S * 1e3:g} ms at --control-rate (default {d.DEFAULT_DELAY_TICKS} with --digital)")
     g.add_argument("--encoder-bits", type=encoder_bits, default=None, metavar="BITS|none",
-                   help=f"joint encoder counts per revolution as a power of two (default {DEFAULT_ENCODER_BITS} with "
-                        "--digital; none: exact)")
+                   help=f"joint encoder counts per revolution as a power of two, {d.MIN_ENCODER_BITS}-32 (coarser "
+                        f"diverges; default {d.DEFAULT_ENCODER_BITS} with --digital; none: exact)")
     g.add_argument("--velocity-filter-hz", type=filter_corner, default=None, metavar="HZ|inf|none",
                    help="the velocity estimate: the encoder's backward difference through a first-order low-pass of "
-                        f"this corner (default {DEFAULT_VELOCITY_FILTER_HZ:g} with --digital; inf: unfiltered; none: the "
-                        "true velocity)")
+                        f"this corner (default {d.DEFAULT_VELOCITY_FILTER_HZ:g} with --digital; inf: unfiltered; none: "
+                        "the true velocity)")
 
 
 def digital_from_args(args: argparse.Namespace):
-    """The :class:`~exo_pin.digital.DigitalLoop` the options ask for, or None (the continuous setting).
-
-    ``--digital`` starts from the defaults; each of the three firmware options overrides its part, and
-    given without ``--digital`` asks for a sampled loop with only that part (the others ideal).
-    """
+    """The :class:`~exo_pin.digital.DigitalLoop` the options ask for, or None (the continuous setting); its delay
+    checked against ``--control-rate`` here, before any work. ``--digital`` starts from the defaults; each of the three
+    firmware options overrides its part, and given without ``--digital`` asks for a sampled loop with only that part."""
     from dataclasses import replace
 
     from ..digital import DigitalLoop
@@ -282,7 +297,9 @@ def digital_from_args(args: argparse.Namespace):
     given = {k: (None if v == "none" else v) for k, v in parts.items() if v is not None}
     if not args.digital and not given:
         return None
-    return replace(DigitalLoop() if args.digital else DigitalLoop(0, None, None), **given)
+    loop = replace(DigitalLoop() if args.digital else DigitalLoop(0, None, None), **given)
+    loop.check_rate(getattr(args, "control_rate", 1000.0))
+    return loop
 
 
 def actuators_from_args(args: argparse.Namespace):
@@ -302,199 +319,3 @@ def scheme_from_args(args: argparse.Namespace, digital) -> str:
     if args.scheme not in (None, "zoh"):
         raise ExoPinError(f"--scheme: the digital loop is sampled (zoh); got --scheme {args.scheme}", option="--scheme")
     return "zoh"
-
-
-# ---------------------------------------------------------------- outputs
-def output_dir(path: str | Path, option: str = "--output") -> Path:
-    """Make sure ``path`` is (or can become) a folder we can write into, before any work starts."""
-    p = Path(path)
-    if p.exists() and not p.is_dir():
-        raise ExoPinError(f"{option}: {p} exists and is not a folder")
-    try:
-        p.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=p):
-            pass
-    except OSError as exc:
-        raise ExoPinError(f"{option}: cannot write into {p}: {exc.strerror or exc}") from None
-    return p
-
-
-def output_file(path: str | Path, option: str = "--output") -> Path:
-    """Make sure ``path`` can be written as a file (its folder made if need be), before any work."""
-    p = Path(path)
-    if p.is_dir():
-        raise ExoPinError(f"{option}: {p} is a folder; give a file name")
-    output_dir(p.parent if str(p.parent) else Path("."), option)
-    return p
-
-
-def output_store(path: str | Path, option: str = "--output") -> Path:
-    """Make sure ``path`` is one of our stores or can become one: never a folder of other files."""
-    from ..dataset.store import check_new_store, is_store
-
-    p = Path(path)
-    if not is_store(p):
-        check_new_store(p)  # never overwrite a folder that is not one of our stores
-    output_dir(p.parent if str(p.parent) else Path("."), option)
-    return p
-
-
-def _unless(absent: tuple, check: Callable[[str, str], Path]) -> Callable[[str | None, str], None]:
-    def checked(value: str | None, option: str) -> None:
-        if value not in absent:
-            check(value, option)
-
-    return checked
-
-
-FOLDER = _unless((None, "-"), output_dir)
-"""An output folder (``--output DIR``)."""
-FILE = _unless((None, "-"), output_file)
-"""An output file, or ``-``: stdout."""
-STORE = _unless((None, "-"), output_store)
-"""A training store: ours, or a new one."""
-PAGE = _unless((None, ""), output_file)
-"""An HTML page (``--html``; empty: the command's default)."""
-DATA_FILE = _unless((None,), output_file)  # an output file, never stdout (--mot)
-
-
-def declare_outputs(p: argparse.ArgumentParser, **checks: Callable[[str | None, str], None]) -> None:
-    """Declare what ``p``'s options ``DEST=CHECK`` write (:data:`FOLDER`, :data:`FILE`, :data:`STORE`,
-    :data:`PAGE`), for :func:`check_outputs`, in this order."""
-    p.set_defaults(outputs=tuple(checks.items()))
-
-
-# ---------------------------------------------------------------- inputs
-Footprint = list[tuple[Path, bool]]
-"""The paths an option reads or writes: (path, whether everything under it counts)."""
-
-
-def _given(value: str | None) -> bool:
-    return value not in (None, "", "-")
-
-
-def _file_input(value: str | None) -> Footprint:
-    """A trajectory: a file unless it is a generated motion's spec (``paper:...``, ``walking:...``)."""
-    if not _given(value) or (":" in value and not Path(value).exists()):
-        return []
-    return [(Path(value), False)]
-
-
-def _coefficients_input(value: str | None) -> Footprint:
-    return [] if not _given(value) or value in COEFFICIENT_SETS else [(Path(value), False)]
-
-
-def _actuators_input(value: str | None) -> Footprint:
-    from ..actuators import ACTUATOR_SETS
-
-    return [] if not _given(value) or value in ACTUATOR_SETS else [(Path(value), False)]
-
-
-def _network_input(value: str | None) -> Footprint:
-    """A checkpoint folder: the two files it is read from (a shipped name reads the package's own)."""
-    from ..networks.checkpoint import SHIPPED
-
-    if not _given(value) or value in SHIPPED:
-        return []
-    return [(Path(value) / "model.json", False), (Path(value) / "model.safetensors", False)]
-
-
-def _tree_input(value: str | None) -> Footprint:
-    """A store or a folder of them: all of it."""
-    return [(Path(value), True)] if _given(value) else []
-
-
-def _named_tree_input(value: str | None) -> Footprint:
-    """``NAME=STORE.zarr|DIR``."""
-    return _tree_input(value.partition("=")[2]) if _given(value) else []
-
-
-def _run_input(value: str | None) -> Footprint:
-    """``view``'s source: a run folder (the two files it reads) or a trajectory file."""
-    if not _given(value):
-        return []
-    p = Path(value)
-    return [(p / "timeseries.csv", False), (p / "metrics.json", False)] if p.is_dir() else [(p, False)]
-
-
-INPUTS: dict[str, Callable[[str | None], Footprint]] = {
-    "trajectory": _file_input, "coefficients": _coefficients_input, "network": _network_input, "init": _network_input,
-    "actuators": _actuators_input, "mapping": lambda value: [(Path(value), False)] if _given(value) else [],
-    "data": _tree_input, "test": _tree_input, "normaliser": _tree_input, "eval": _named_tree_input, "source": _run_input,
-}
-"""Every option (by ``dest``) that names something a command reads, and what of it is read: an output
-may never be one of these (:func:`check_outputs`). ``tests/test_cli.py`` checks that every option taking a
-path is here or among the command's declared outputs."""
-
-_TREE_OUTPUTS = ("FOLDER", "STORE")
-
-
-def _real(p: Path) -> str:
-    return os.path.realpath(os.path.abspath(p))
-
-
-def _inside(inner: str, outer: str) -> bool:
-    return inner == outer or inner.startswith(outer.rstrip(os.sep) + os.sep)
-
-
-def _overlap(out: Path, out_tree: bool, inp: Path, in_tree: bool) -> str | None:
-    """How writing ``out`` can change ``inp``: ``"is"`` (the same file, links followed), ``"holds"`` (the
-    input inside the output's tree), ``"lies inside"`` (the output inside the input's tree); else None."""
-    ro, ri = _real(out), _real(inp)
-    try:
-        same = ro == ri or (out.exists() and inp.exists() and os.path.samefile(out, inp))
-    except OSError:
-        same = ro == ri
-    if same:
-        return "is"
-    if out_tree and _inside(ri, ro):
-        return "holds"
-    if in_tree and _inside(ro, ri):
-        return "lies inside"
-    return None
-
-
-def _footprints(args: argparse.Namespace, table: dict) -> list[tuple[str, Path, bool]]:
-    out = []
-    for dest, read in table.items():
-        values = getattr(args, dest, None)
-        for value in values if isinstance(values, (list, tuple)) else [values]:
-            named = f"--{dest} {value}" if dest != "source" else str(value)
-            out += [(named, p, tree) for p, tree in read(value)]
-    return out
-
-
-def check_inputs_untouched(args: argparse.Namespace) -> None:
-    """Refuse, before any work, a command whose output is also one of its inputs (:data:`INPUTS`): the
-    same file, links followed, an input inside an output folder, or an output inside an input store.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        The parsed command line, with its declared ``outputs``.
-
-    Raises
-    ------
-    ExoPinError
-        Naming the output option, the input option and both paths.
-    """
-    outputs = [(f"--{dest}", getattr(args, dest), check) for dest, check in getattr(args, "outputs", ())]
-    inputs = _footprints(args, INPUTS)
-    for option, value, check in outputs:
-        if not _given(value):
-            continue
-        tree = any(check is globals()[k] for k in _TREE_OUTPUTS)
-        for named, path, in_tree in inputs:
-            how = _overlap(Path(value), tree, path, in_tree)
-            if how:
-                raise ExoPinError(f"{option}: {value} {how} the input {named}; writing there would overwrite it: "
-                                  f"choose another {option} path", option=option, file=value)
-
-
-def check_outputs(args: argparse.Namespace) -> None:
-    """Check the outputs the command declared, in order: an output that is also an input
-    (:func:`check_inputs_untouched`), then a file-system fault: bad input found before any work (not
-    after a simulation), its message naming the option (``--DEST``)."""
-    check_inputs_untouched(args)
-    for dest, check in getattr(args, "outputs", ()):
-        check(getattr(args, dest), f"--{dest}")

@@ -19,6 +19,7 @@ from .options import (
     positive,
     subject_from_args,
     subject_given,
+    view_page,
 )
 
 
@@ -36,12 +37,10 @@ def cmd_view(args: argparse.Namespace) -> int:
             raise ExoPinError(f"{option}: applies to a gait-lab trajectory file, not to the run folder {src}",
                               option=option)
         t, q, q_ref, subj = SimResult.read(src)
-        default_html = src / "replay.html"
     elif src.is_file() or src.suffix.lower() in (".csv", *GAITLAB_SUFFIXES):
         traj = read_trajectory_file(src, what="--trajectory", **gaitlab)
         announce_source(traj)
         t, q, q_ref, subj = traj.t, traj.q, None, None
-        default_html = Path(src.stem + ".html")
     else:
         raise ExoPinError(f"view: {src}: not a run folder or a trajectory file")
     if args.mot:
@@ -56,7 +55,7 @@ def cmd_view(args: argparse.Namespace) -> int:
     subject = (Subject(height_m=subj["height_m"], mass_kg=subj["mass_kg"]) if subj and not subject_given(args)
                else subject_from_args(args))
     robot = load_subject(subject, args.coefficients)
-    html = None if (args.open and args.html is None) else Path(args.html or default_html)
+    html = view_page(args)  # the page the output check checked
     fps = frame_rate(np.asarray(t, dtype=float), args.fps)
     if fps < args.fps:
         print(f"view: --fps {args.fps:g} is above the run's sampling rate: {fps:g} frames/s", file=sys.stderr)

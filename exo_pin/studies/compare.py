@@ -36,7 +36,7 @@ from ..paper import TABLES_6_7
 from ..report import markdown_table  # markdown_table re-exported: the one table builder
 from ..results import SimResult
 from ..simulate import Plant, simulate
-from ..writing import write_text
+from ..writing import staged, write_text
 from .figures import comparison_figures
 from .parallel import run_jobs
 from .robustness import (
@@ -218,6 +218,10 @@ def write_report(results: dict[str, dict[str, SimResult]], output: str | Path, r
                  settings: dict | None = None, stability: dict | None = None, plots: bool = True) -> Path:
     """Write ``report.md``, ``results.json``, the figures (Figs 14-28) and each run's folder.
 
+    They are written into a hidden folder inside ``output`` and moved into place when all are written
+    (:func:`exo_pin.writing.staged`): an interruption, a kill or a full disk leaves the comparison that was
+    there (an earlier subject's, its figures included) whole, and whatever else ``output`` holds is kept.
+
     Parameters
     ----------
     results : dict
@@ -241,8 +245,31 @@ def write_report(results: dict[str, dict[str, SimResult]], output: str | Path, r
         The report.
     """
     out = Path(output)
-    out.mkdir(parents=True, exist_ok=True)
-    settings = dict(settings or {})
+    with staged(out, "comparison", replaces=_earlier_figures(out)) as stage:  # the old comparison stays until the new is whole
+        _write_comparison(results, stage, robustness, dict(settings or {}), stability, plots)
+    return out / "report.md"
+
+
+REPORT_FILES = ("runs", "results.json", "report.md")
+"""What a comparison's folder holds besides its figures (:func:`write_report`; the figures are listed in
+``results.json``'s ``figures``)."""
+
+
+def _earlier_figures(out: Path) -> list[str]:
+    """The figures of the comparison already in ``out`` (its ``results.json``), replaced with it."""
+    from ..reading import read_json
+
+    try:
+        figures = read_json(out / "results.json", "compare").get("figures", [])
+    except ValueError:
+        return []
+    return [f for f in figures if isinstance(f, str) and f.endswith(".png") and Path(f).name == f] \
+        if isinstance(figures, list) else []
+
+
+def _write_comparison(results: dict[str, dict[str, SimResult]], out: Path, robustness, settings: dict,
+                      stability: dict | None, plots: bool) -> None:
+    """:func:`write_report`'s files, into ``out`` (the stage)."""
     summary: dict = {"settings": settings, "runs": {}}
     lines = ["# Controller comparison", ""]
     if settings:
@@ -277,9 +304,7 @@ def write_report(results: dict[str, dict[str, SimResult]], output: str | Path, r
         summary["figures"] = figs
         lines += ["## Figures", ""] + [f"![{f}]({f})" for f in figs] + [""]
     write_text(out / "results.json", json.dumps(summary, indent=1, default=_json_default))
-    report = out / "report.md"
-    write_text(report, "\n".join(lines))
-    return report
+    write_text(out / "report.md", "\n".join(lines))
 
 
 @dataclass

@@ -84,3 +84,88 @@ def test_a_digital_comparison_reports_its_setting_designs_and_velocity_estimates
     for by in study.results.values():
         for r in by.values():
             assert r.digital is not None and r.v_est is not None
+
+
+# ---------------------------------------------------------------- issue 33: a comparison replaces the earlier one whole
+def _tree(folder) -> dict:
+    """Every file under ``folder`` (its bytes) and folder, hidden ones included."""
+    return {str(p.relative_to(folder)): p.read_bytes() if p.is_file() else b"dir" for p in sorted(folder.rglob("*"))}
+
+
+def _subject(folder) -> str:
+    return json.loads((folder / "results.json").read_text())["settings"]["subject"]
+
+
+def test_an_interrupted_report_leaves_the_earlier_comparison_whole(study, tmp_path, monkeypatch):
+    from exo_pin.results import SimResult
+    from exo_pin.studies.compare import write_report
+
+    out = tmp_path / "cmp"
+    write_report(study.results, out, settings={"subject": "earlier"}, plots=False)
+    summary = json.loads((out / "results.json").read_text())
+    summary["figures"] = ["fig14_old.png"]  # an earlier comparison's figure: replaced with it
+    (out / "results.json").write_text(json.dumps(summary))
+    (out / "fig14_old.png").write_bytes(b"old figure")
+    (out / "notes.txt").write_text("the user's")
+    before = _tree(out)
+    real, calls = SimResult.write, []
+
+    def interrupted(self, output, extra=None):
+        calls.append(output)
+        if len(calls) == 3:
+            raise KeyboardInterrupt  # Ctrl-C while the third run is written
+        return real(self, output, extra)
+
+    monkeypatch.setattr(SimResult, "write", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        write_report(study.results, out, settings={"subject": "later"}, plots=False)
+    assert _tree(out) == before and len(calls) == 3
+    monkeypatch.setattr(SimResult, "write", real)
+    assert write_report(study.results, out, settings={"subject": "later"}, plots=False) == out / "report.md"
+    assert _subject(out) == "later" and "Settings: subject = later." in (out / "report.md").read_text()
+    assert sorted(p.name for p in out.iterdir()) == ["notes.txt", "report.md", "results.json", "runs"]
+
+
+def test_a_compare_killed_midway_leaves_one_comparison_never_a_mix(tmp_path):
+    """SIGKILL while the runs are written: the folder holds the earlier subject's comparison whole (or, if the kill
+    came late, the new one whole); the next compare sweeps what the killed one left."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from exo_pin.cli import main
+
+    out = tmp_path / "cmp"
+    args = ["compare", "--controllers", "ctc,pd", "--modes", "walking", "--walking-seconds", "2", "--no-robustness",
+            "--no-plots", "--no-progress", "--output", str(out)]
+    assert main([*args, "--height-in", "60"]) == 0
+    (out / "notes.txt").write_text("the user's")
+    earlier = _tree(out)
+    proc = subprocess.Popen([sys.executable, "-m", "exo_pin.cli", *args, "--height-in", "75"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        deadline, stage = time.monotonic() + 240, None
+        while proc.poll() is None and time.monotonic() < deadline:
+            stage = next((p for p in out.iterdir() if p.name.startswith(".comparison.") and p.name.endswith(".tmp")),
+                         None)
+            if stage is not None and any(stage.rglob("timeseries.csv")):
+                os.kill(proc.pid, signal.SIGKILL)
+                break
+            time.sleep(0.002)
+        proc.wait(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    now = {k: v for k, v in _tree(out).items() if not k.startswith(".comparison.")}
+    if proc.returncode == -signal.SIGKILL:
+        assert now == earlier  # the earlier comparison, whole, and the user's file
+        assert _subject(out).startswith("1.524 m")  # 60 in
+    else:  # the kill came after the move into place: the new one, whole
+        assert proc.returncode == 0 and "1.905 m" in _subject(out)
+    assert main([*args, "--height-in", "75"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["notes.txt", "report.md", "results.json", "runs"]
+    assert _subject(out).startswith("1.905 m")
+    heights = [json.loads(m.read_text())["subject"]["height_m"] for m in (out / "runs").rglob("metrics.json")]
+    assert len(heights) == 6 and heights == pytest.approx([1.905] * 6)
