@@ -55,6 +55,14 @@ def test_bad_input_is_one_line_and_status_2(args, needle):
     assert res.stdout == ""
 
 
+def test_an_argument_argparse_echoes_is_cut_in_the_message():
+    """argparse quotes what it refuses; a 100 kB argument gives a line of at most 400 characters."""
+    for args in (["--height-in", "9" * 100_000 + "x"], ["--coefficients", "x" * 100_000]):  # Linux: 128 kB an argument
+        res = run("urdf", *args)
+        assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1, res.stderr[:200]
+        assert len(res.stderr) < 450 and ("characters)" in res.stderr or "..." in res.stderr), res.stderr
+
+
 def test_no_command_is_a_usage_error():
     res = run()
     assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1

@@ -134,6 +134,7 @@ def test_nothing_writes_inside_the_installed_package(capsys, tmp_path, shipped, 
     (["track", *FAST, "--output", "D/RUN", "--mot", "D/RUN/metrics.json"], "is the metrics.json that --output"),
     (["track", *FAST, "--output", "D/RUN", "--mot", "D/RUN"], "--mot: D/RUN is --output's folder"),
     (["view", "x.csv", "--mot", "D/X", "--html", "D/X"], "--mot: D/X is also --html's output"),
+    (["reproduce", "paper", "--output", "D/W", "--work", "D/W"], "--work: D/W is also --output's folder"),
 ])
 def test_two_outputs_at_one_path_are_refused_before_any_work(capsys, tmp_path, args, needle):
     args = [a.replace("D/", f"{tmp_path}/") for a in args]

@@ -424,14 +424,15 @@ def _check_outside_package(outputs: list[tuple[str, str, Output]]) -> None:
 
 
 def _check_distinct(args: argparse.Namespace, outputs: list[tuple[str, str, Output]]) -> None:
-    """Refuse two outputs at one path: two files, a file and a folder, or a file that a folder output writes."""
+    """Refuse two outputs at one path: two files, two folders, a file and a folder, or a file that a folder
+    output writes."""
     command = getattr(args, "command", None) or ""
     for i, (option, value, check) in enumerate(outputs):
-        if check.tree:
-            continue
         for k, (other, path, other_check) in enumerate(outputs):
             what = None
-            if not other_check.tree and k < i and _same(Path(value), Path(path)):
+            if check.tree:
+                what = f"also {other}'s folder" if other_check.tree and k < i and _same(Path(value), Path(path)) else None
+            elif not other_check.tree and k < i and _same(Path(value), Path(path)):
                 what = f"also {other}'s output"
             elif other_check.tree and _same(Path(value), Path(path)):
                 what = f"{other}'s folder"

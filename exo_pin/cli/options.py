@@ -15,6 +15,7 @@ from collections.abc import Callable, Sequence
 
 from ..controllers import CONTROLLERS
 from ..errors import ExoPinError, UsageError
+from ..reading import shown
 from ..resources import COEFFICIENT_SETS
 from ..subject import Subject
 from .footprints import (  # noqa: F401 - the outputs' and inputs' checks, re-exported where the commands import them
@@ -43,7 +44,14 @@ class Parser(argparse.ArgumentParser):
     """An argument parser whose errors are one line (:class:`~exo_pin.errors.UsageError`), no usage dump."""
 
     def error(self, message: str) -> None:
+        # argparse's own messages quote what was given ("invalid int value: '...'"): a 10 MB argument stays out
+        if len(message) > MAX_MESSAGE:
+            message = message[: MAX_MESSAGE - 20] + f"... ({len(message):,} characters)"
         raise UsageError(f"{self.prog}: error: {message}")
+
+
+MAX_MESSAGE = 400
+"""The longest usage message shown, characters: an argument echoed by argparse is cut there."""
 
 
 # ---------------------------------------------------------------- argparse types
@@ -52,9 +60,9 @@ def number(text: str, lo: float, lo_open: bool, what: str) -> float:
     try:
         x = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected {what}, got {shown(text)}") from None
     if not math.isfinite(x) or x < lo or (lo_open and x == lo):
-        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected {what}, got {shown(text)}")
     return x
 
 
@@ -73,9 +81,9 @@ def count(text: str, lo: int) -> int:
     try:
         n = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= {lo}, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected a whole number >= {lo}, got {shown(text)}") from None
     if n < lo:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= {lo}, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected a whole number >= {lo}, got {shown(text)}")
     return n
 
 
@@ -99,11 +107,11 @@ def float_list(text: str) -> tuple[float, ...]:
     try:
         values = tuple(float(x) for x in text.replace(",", " ").split())
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {shown(text)}") from None
     if not values:
         raise argparse.ArgumentTypeError("expected at least one number")
     if not all(math.isfinite(v) for v in values):
-        raise argparse.ArgumentTypeError(f"expected finite numbers, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected finite numbers, got {shown(text)}")
     dupes = sorted({v for v in values if values.count(v) > 1})
     if dupes:
         raise argparse.ArgumentTypeError(f"{', '.join(f'{v:g}' for v in dupes)} given more than once")
@@ -116,7 +124,7 @@ def subject_pairs(text: str) -> tuple[tuple[float, float], ...]:
     for item in name_list(text):
         h, sep, w = item.partition(":")
         if not sep:
-            raise argparse.ArgumentTypeError(f"expected HEIGHT_IN:WEIGHT_LB pairs, got {item!r}")
+            raise argparse.ArgumentTypeError(f"expected HEIGHT_IN:WEIGHT_LB pairs, got {shown(item)}")
         out.append((positive(h), positive(w)))
     if not out:
         raise argparse.ArgumentTypeError("empty list")
@@ -127,7 +135,7 @@ def gait_family(text: str) -> tuple[str, int]:
     """``normative:N`` or ``random:N``: a walking family and its motion count."""
     family, sep, n = text.partition(":")
     if family not in ("normative", "random") or not sep:
-        raise argparse.ArgumentTypeError(f"expected normative:N or random:N, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected normative:N or random:N, got {shown(text)}")
     return family, count0(n)
 
 
@@ -138,7 +146,8 @@ def per_family(value: Callable[[str], float], what: str) -> Callable[[str], tupl
 
         fam, sep, v = text.partition("=")
         if fam not in FAMILIES or not sep:
-            raise argparse.ArgumentTypeError(f"expected FAMILY={what} with FAMILY one of {', '.join(FAMILIES)}, got {text!r}")
+            raise argparse.ArgumentTypeError(f"expected FAMILY={what} with FAMILY one of {', '.join(FAMILIES)}, "
+                                             f"got {shown(text)}")
         return fam, value(v)
 
     return parse
