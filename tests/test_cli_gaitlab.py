@@ -143,30 +143,39 @@ def test_a_zigzag_file_is_refused_in_one_line_naming_its_column(tmp_path, capsys
     assert not (tmp_path / "run").exists()
 
 
+_MEASURE = (
+    "import os, resource, subprocess, sys\n"
+    "cap = 6 * 2 ** 30\n"
+    "r = subprocess.run([sys.executable, '-m', 'exo_pin.cli', *sys.argv[1:]], stdout=subprocess.DEVNULL,\n"
+    "                   preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_AS, (cap, cap)))\n"
+    "print(r.returncode, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024, file=sys.stdout)\n"
+)
+"""A small parent of the command's own: a child's peak RSS (``ru_maxrss``) counts its parent's resident memory at
+the fork (Linux keeps it across ``execve``), so measured from the test process it reads the test worker's
+gigabytes; from this interpreter without exo_pin, about 10 MB."""
+
+
 def bounded_cli(args, cwd, timeout_s=60.0):
     """``exo-pin ARGS`` in a child process, killed past ``timeout_s`` and held to 6 GiB of address space (a regression
-    fails the test, not the machine): (exit status, stderr, peak RSS bytes, seconds). The peak is the child's own
-    (``wait4``), not the test process's other children."""
+    fails the test, not the machine): (exit status, stderr, peak RSS bytes, seconds). The peak is the command's own,
+    measured by a small parent of its own (:data:`_MEASURE`)."""
     import os
-    import resource
+    import signal
     import subprocess
     import sys
-    import tempfile
-    import threading
     import time
 
-    with tempfile.TemporaryFile() as err:
-        start = time.monotonic()
-        cap = 6 * 2 ** 30
-        proc = subprocess.Popen([sys.executable, "-m", "exo_pin.cli", *map(str, args)], stdout=subprocess.DEVNULL,
-                                stderr=err, cwd=cwd, preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_AS, (cap, cap)))
-        timer = threading.Timer(timeout_s, proc.kill)
-        timer.start()
-        _, status, usage = os.wait4(proc.pid, 0)
-        timer.cancel()
-        proc.returncode = os.waitstatus_to_exitcode(status)
-        err.seek(0)
-        return proc.returncode, err.read().decode(), usage.ru_maxrss * 1024, time.monotonic() - start
+    start = time.monotonic()
+    proc = subprocess.Popen([sys.executable, "-c", _MEASURE, *map(str, args)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, cwd=cwd, start_new_session=True)
+    try:
+        out, err = proc.communicate(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        out, err = proc.communicate()
+        return -signal.SIGKILL, err, 0, time.monotonic() - start
+    code, peak = (int(x) for x in out.split())
+    return code, err, peak, time.monotonic() - start
 
 
 def tree(root) -> dict:
