@@ -38,8 +38,22 @@ TIMESERIES_MAX_BYTES = 1 << 34
 refused whatever its size)."""
 
 
+def _colmax(x: NDArray) -> list:
+    """max |x| per column; None per column for a run of no samples (one that diverged at its first)."""
+    x = np.asarray(x)
+    return np.abs(x).max(axis=0).tolist() if x.shape[0] else [None] * x.shape[1]
+
+
+def _rms(x: NDArray) -> list:
+    """RMS per column; None per column for a run of no samples."""
+    x = np.asarray(x)
+    return np.sqrt((x ** 2).mean(axis=0)).tolist() if x.shape[0] else [None] * x.shape[1]
+
+
 def _share(part: NDArray, total: NDArray) -> list[float]:
     """RMS of ``part`` over RMS of ``total`` per joint (how much of the torque the feedback supplies)."""
+    if not np.asarray(part).shape[0]:
+        return [None] * np.asarray(part).shape[1]
     num = np.sqrt((np.asarray(part) ** 2).mean(axis=0))
     den = np.sqrt((np.asarray(total) ** 2).mean(axis=0))
     return np.where(den > 0, num / np.where(den > 0, den, 1.0), np.nan).tolist()
@@ -137,13 +151,13 @@ class SimResult:
             "control_rate_hz": self.control_rate_hz,
             "scheme": self.scheme,
             "n_samples": int(self.t.size),
-            "max_abs_error_deg": np.abs(err).max(axis=0).tolist(),
-            "rms_error_deg": np.sqrt((err ** 2).mean(axis=0)).tolist(),
-            "peak_abs_torque_nm": np.abs(self.tau).max(axis=0).tolist(),
-            "reference_ideal_peak_nm": (np.abs(self.tau_ideal).max(axis=0) if self.reference_ideal_peak is None
-                                        else self.reference_ideal_peak).tolist(),
-            "torque_minus_ideal_rms_nm": np.sqrt((dtau ** 2).mean(axis=0)).tolist(),
-            "torque_minus_ideal_max_nm": np.abs(dtau).max(axis=0).tolist(),
+            "max_abs_error_deg": _colmax(err),
+            "rms_error_deg": _rms(err),
+            "peak_abs_torque_nm": _colmax(self.tau),
+            "reference_ideal_peak_nm": (_colmax(self.tau_ideal) if self.reference_ideal_peak is None
+                                        else np.asarray(self.reference_ideal_peak).tolist()),
+            "torque_minus_ideal_rms_nm": _rms(dtau),
+            "torque_minus_ideal_max_nm": _colmax(dtau),
             "mean_tick_us": float(self.tick_us.mean()) if self.tick_us.size else 0.0,
             "diverged": bool(self.diverged),
             "message": self.message,
@@ -156,8 +170,7 @@ class SimResult:
 
     def _velocity_metrics(self) -> dict:
         dv = self.v_est - self.v
-        return {"velocity_estimate_rms_error_rad_s": np.sqrt((dv ** 2).mean(axis=0)).tolist(),
-                "velocity_estimate_max_error_rad_s": np.abs(dv).max(axis=0).tolist()}
+        return {"velocity_estimate_rms_error_rad_s": _rms(dv), "velocity_estimate_max_error_rad_s": _colmax(dv)}
 
     def parameter_error(self) -> Vector | None:
         """Relative distance of the estimate from the plant's parameters at each sample
@@ -174,6 +187,8 @@ class SimResult:
         from .controllers.adaptive import physically_consistent
 
         d = self.parameter_error()
+        if not d.size:  # no samples: diverged at the first
+            return {"parameter_error": None, "estimate_physically_consistent": None, "estimate_final": None}
         return {"parameter_error": {"initial": float(d[0]), "final": float(d[-1]), "max": float(d.max())},
                 "estimate_physically_consistent": bool(all(physically_consistent(e) for e in self.estimate[::10])),
                 "estimate_final": self.estimate[-1].tolist()}

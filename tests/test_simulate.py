@@ -3,6 +3,8 @@ plant's options (limits, noise, mismatch) and what a run records."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -140,7 +142,7 @@ def test_metrics_and_files(leg, motion, tmp_path):
     assert header[:2] == ["t", "q_ref1"] and "q7" in header and header[-1] == "tau7"
 
 
-def test_every_scheme_assembles_the_same_result(leg, motion):
+def test_every_scheme_assembles_the_same_result(leg, motion, tmp_path):
     """One assembler: every scheme reports the requested rate, the controller's name, the subject
     and arrays of one length; the fixed-step schemes share one divergence check."""
     from exo_pin.simulate import SCHEMES
@@ -161,6 +163,10 @@ def test_every_scheme_assembles_the_same_result(leg, motion):
         assert far.message == "diverged at t = 0.0000 s: tracking error 5.7 deg exceeds 2.9 deg"
         bad = simulate(ComputedTorque(leg), Plant(leg), brief, scheme=scheme, v0=np.full(7, np.nan))
         assert bad.diverged and bad.t.size == 0 and "non-finite state" in bad.message, scheme  # dropped
+        m = bad.metrics()  # a run of no samples still has its metrics and files (it raised on max of nothing)
+        assert m["n_samples"] == 0 and m["max_abs_error_deg"] == [None] * 7 and m["diverged"], scheme
+    bad.write(tmp_path / "bad")
+    assert json.loads((tmp_path / "bad" / "metrics.json").read_text())["peak_abs_torque_nm"] == [None] * 7
 
 
 def test_a_long_run_shows_its_progress_and_a_short_one_does_not(leg, motion, monkeypatch, capsys):

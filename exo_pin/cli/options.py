@@ -47,7 +47,8 @@ class Parser(argparse.ArgumentParser):
         # argparse's own messages quote what was given ("invalid int value: '...'"): a 10 MB argument stays out
         if len(message) > MAX_MESSAGE:
             message = message[: MAX_MESSAGE - 20] + f"... ({len(message):,} characters)"
-        raise UsageError(f"{self.prog}: error: {message}")
+        command = self.prog.partition(" ")[2]  # "exo-pin track": every error line starts "exo-pin: error: "
+        raise UsageError(f"exo-pin: error: {command + ': ' if command else ''}{message}")
 
 
 MAX_MESSAGE = 400

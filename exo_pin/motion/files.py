@@ -189,12 +189,15 @@ def check_derivatives(t: NDArray, q: NDArray, qd: NDArray, where: str = "", name
     signal = np.sqrt(np.maximum(raw ** 2 - noise ** 2, 0.0))
     scale = np.maximum(np.abs(qd).max(axis=0), 1e-300)  # the RMS of values past 1e154 without an overflow
     derived = scale * np.sqrt(np.mean((qd / scale) ** 2, axis=0))
+    # The rounding of the samples themselves (64 ulps of the column's largest value a step): a constant 1e10 rad
+    # column's spline "moves" at 1e-4 rad/s from rounding alone, and is a limits question, not a speed one.
+    floor = np.maximum(1e-6, 64.0 * np.finfo(float).eps * np.abs(q).max(axis=0) / dt)
     report = {}
     for j in range(q.shape[1]):
-        moving = bool(signal[j] > 3.0 * noise[j] and signal[j] > 1e-6)
+        moving = bool(signal[j] > 3.0 * noise[j] and signal[j] > floor[j])
         report[f"{name}{j + 1}"] = {"derived_rms": float(derived[j]), "finite_difference_rms": float(signal[j]),
                                     "noise_rms": float(noise[j]), "moving": moving}
-        ok = (signal[j] / factor <= derived[j] <= factor * signal[j]) if moving else derived[j] <= factor * max(raw[j], 1e-6)
+        ok = (signal[j] / factor <= derived[j] <= factor * signal[j]) if moving else derived[j] <= factor * max(raw[j], floor[j])
         if not ok:
             column = columns[j] if columns is not None else f"{name}{j + 1}"
             rows_ = np.arange(t.size) + 2 if rows is None else rows

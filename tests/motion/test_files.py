@@ -255,3 +255,21 @@ def test_csv_rows_are_the_files_lines_and_extra_columns_may_hold_anything(tmp_pa
     with pytest.raises(TrajectoryFileError, match=r"row 41, column q3: not a number: 'xxx") as err:
         read_csv(path)
     assert len(str(err.value)) < 200
+
+
+def test_a_constant_column_far_from_zero_is_not_moving_by_its_rounding():
+    """A joint held at 1e10 rad: its spline moves at 1e-4 rad/s by rounding alone (64 ulps a step is the
+    floor); it is a question for the limits (``--limits``), not refused as "faster than a joint moves"."""
+    from exo_pin.errors import DerivativeCheckError
+    from exo_pin.motion.files import check_derivatives
+
+    t = np.arange(0.0, 1.0001, 0.01)
+    q = np.zeros((t.size, 7))
+    q[:, 3] = 1e10
+    qd = np.zeros_like(q)
+    qd[:, 3] = 2e-4 * np.sin(t * 40)  # what rounding of 1e10 leaves in a derived velocity
+    report = check_derivatives(t, q, qd)
+    assert not report["q4"]["moving"]
+    qd[:, 3] = 1.0  # a real velocity on a still column is still refused
+    with pytest.raises(DerivativeCheckError):
+        check_derivatives(t, q, qd)
