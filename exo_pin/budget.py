@@ -4,17 +4,25 @@ Every run that allocates in proportion to a user's number (a control rate, a mot
 state count, a frame rate) estimates its memory from that number and calls :func:`check_memory`
 first, so ``--control-rate 1e9`` is one line and exit status 2, not a ``MemoryError`` traceback
 minutes later. The estimates are upper bounds of the arrays the run keeps, not of Python's overhead.
+The process's own life is here too: the workers' watch on their parent (:func:`exit_with_parent`),
+SIGTERM turned into an exception that runs every clean-up Ctrl-C runs (:func:`sigterm_raises`), and
+whether a process is still running (:func:`process_alive`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
 import sys
+import threading
 import time
+from collections.abc import Iterator
 
 from .errors import ResourceError
 
-__all__ = ["available_memory", "check_memory", "cores", "exit_with_parent", "human_bytes", "MEMORY_FRACTION"]
+__all__ = ["available_memory", "check_memory", "cores", "exit_with_parent", "human_bytes", "MEMORY_FRACTION",
+           "Terminated", "sigterm_raises", "process_alive"]
 
 MEMORY_FRACTION = 0.5
 """A run may plan to use at most this share of the memory available when it starts (the rest is
@@ -48,9 +56,6 @@ def exit_with_parent(parent: int) -> None:  # pragma: no cover - runs in the wor
     parent : int
         The starting process's id (``os.getpid()`` there).
     """
-    import signal
-    import threading
-
     if sys.platform.startswith("linux"):
         try:
             import ctypes
@@ -68,6 +73,69 @@ def exit_with_parent(parent: int) -> None:  # pragma: no cover - runs in the wor
                 os._exit(1)
 
     threading.Thread(target=watch, name="exo_pin-parent-watch", daemon=True).start()
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where SIGINT raises :class:`KeyboardInterrupt` (:func:`sigterm_raises`): every clean-up an
+    interruption runs (temporary files removed, a lock released, a store's finished runs kept) runs for it too."""
+
+
+@contextlib.contextmanager
+def sigterm_raises(only_if_default: bool = False) -> Iterator[None]:
+    """For the block, SIGTERM raises :class:`Terminated` in this process; a worker forked inside the block dies
+    of it as SIGTERM means. Outside the main thread (where Python runs no handler) it does nothing.
+
+    Parameters
+    ----------
+    only_if_default : bool
+        Leave SIGTERM alone where someone else installed a handler (the command line's, around a library call).
+
+    Yields
+    ------
+    None
+    """
+    if threading.current_thread() is not threading.main_thread() or (
+            only_if_default and signal.getsignal(signal.SIGTERM) != signal.SIG_DFL):
+        yield
+        return
+    owner = os.getpid()
+
+    def terminate(signum, frame):
+        if os.getpid() != owner:  # a worker forked from this process: the default, dying
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+            os.kill(os.getpid(), signal.SIGTERM)
+            return
+        raise Terminated()
+
+    previous = signal.signal(signal.SIGTERM, terminate)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def process_alive(pid: int) -> bool:
+    """Whether a process ``pid`` exists on this machine (one of another user's counts as alive, and so does
+    a pid too large to ask about: only a process known to be gone is not).
+
+    Parameters
+    ----------
+    pid : int
+        The process id.
+
+    Returns
+    -------
+    bool
+    """
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError, OSError):
+        return True
+    return True
 
 
 def available_memory() -> int:

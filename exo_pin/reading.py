@@ -21,7 +21,7 @@ from typing import Any
 
 from .errors import ExoPinError
 
-__all__ = ["regular_file", "read_bytes", "read_text", "read_json", "read_yaml", "yaml_loader", "shown",
+__all__ = ["file_kind", "regular_file", "read_bytes", "read_text", "read_json", "read_yaml", "yaml_loader", "shown",
            "MiB", "CONFIG_MAX_BYTES", "JSON_MAX_DEPTH", "YAML_MAX_ALIASED_NODES"]
 
 MiB = 1 << 20
@@ -55,6 +55,27 @@ def shown(value: Any, limit: int = 60) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
+def file_kind(mode: int) -> str | None:
+    """What a file of ``mode`` (``os.stat``'s ``st_mode``) is, in words, where it is not a regular file: ``"a
+    folder"``, ``"a FIFO (named pipe)"``, ``"a device"``, ``"a socket"``, ``"not a regular file"``; None for a
+    regular file.
+
+    Parameters
+    ----------
+    mode : int
+        The file's mode.
+
+    Returns
+    -------
+    str or None
+    """
+    if stat.S_ISREG(mode):
+        return None
+    return ("a folder" if stat.S_ISDIR(mode) else "a FIFO (named pipe)" if stat.S_ISFIFO(mode)
+            else "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "a socket" if stat.S_ISSOCK(mode)
+            else "not a regular file")
+
+
 def regular_file(path: str | Path, option: str, max_bytes: int) -> Path:
     """``path``, checked to be a regular file (links followed) of at most ``max_bytes``, before it is opened.
 
@@ -81,10 +102,8 @@ def regular_file(path: str | Path, option: str, max_bytes: int) -> Path:
         st = os.stat(p)
     except OSError as exc:
         raise ExoPinError(f"{option}: cannot read {p}: {exc.strerror or exc}", option=option, file=p) from None
-    if not stat.S_ISREG(st.st_mode):
-        kind = ("a folder" if stat.S_ISDIR(st.st_mode) else "a FIFO (named pipe)" if stat.S_ISFIFO(st.st_mode)
-                else "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode)
-                else "a socket" if stat.S_ISSOCK(st.st_mode) else "not a regular file")
+    kind = file_kind(st.st_mode)
+    if kind is not None:
         what = kind if kind.startswith("not") else f"is {kind}"
         raise ExoPinError(f"{option}: {p} {what}; give a regular file", option=option, file=p)
     if st.st_size > max_bytes:

@@ -24,10 +24,13 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
+from .budget import process_alive
 from .errors import WriteError
+from .reading import file_kind
 
 __all__ = ["replacing", "write_text", "write_bytes", "write_json", "save_figure", "write_error", "FILE_SYSTEM_ERRNOS",
-           "not_regular", "temporary_name", "sweep_stale", "staged", "incomplete", "INCOMPLETE"]
+           "missing_folders", "remove_empty", "not_regular", "temporary_name", "sweep_stale", "staged", "incomplete",
+           "INCOMPLETE"]
 
 FILE_SYSTEM_ERRNOS = frozenset(e for e in (errno.ENOSPC, errno.EFBIG, errno.EACCES, errno.EPERM, errno.EROFS,
                                            getattr(errno, "EDQUOT", None)) if e is not None)
@@ -60,6 +63,42 @@ def write_error(exc: OSError, path: str | Path | None = None) -> WriteError | No
     return WriteError(f"cannot write {where}: {exc.strerror or exc}", path=where)
 
 
+def missing_folders(path: str | Path) -> list[Path]:
+    """``path`` and those of its parents that do not exist (a dangling link counts as existing), outermost
+    first: the folders a write there would make, for :func:`remove_empty` to take back.
+
+    Parameters
+    ----------
+    path : str or Path
+        A folder about to be made.
+
+    Returns
+    -------
+    list of Path
+    """
+    p, out = Path(path), []
+    while str(p) not in ("", ".") and not os.path.lexists(p):
+        out.append(p)
+        if p.parent == p:
+            break
+        p = p.parent
+    return out[::-1]
+
+
+def remove_empty(folders: list[Path]) -> None:
+    """Remove the folders of ``folders`` (outermost first, as :func:`missing_folders` lists them) that are
+    still empty, deepest first: what came to be in one stays.
+
+    Parameters
+    ----------
+    folders : list of Path
+        The folders a command made.
+    """
+    for p in reversed(folders):
+        with contextlib.suppress(OSError):
+            os.rmdir(p)
+
+
 def not_regular(path: str | Path) -> str | None:
     """What ``path`` is, if it exists and is not a regular file (``"a symbolic link to T"``, ``"a FIFO (named
     pipe)"``, ``"a device"``, ``"a folder"``, ``"a socket"``); None where it is a regular file or absent.
@@ -78,13 +117,9 @@ def not_regular(path: str | Path) -> str | None:
         mode = os.lstat(path).st_mode
     except OSError:
         return None
-    if stat.S_ISREG(mode):
-        return None
     if stat.S_ISLNK(mode):
         return f"a symbolic link (to {os.readlink(path)})"
-    return ("a folder" if stat.S_ISDIR(mode) else "a FIFO (named pipe)" if stat.S_ISFIFO(mode)
-            else "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "a socket" if stat.S_ISSOCK(mode)
-            else "not a regular file")
+    return file_kind(mode)
 
 
 def _refuse_not_regular(path: Path) -> None:
@@ -112,19 +147,6 @@ def temporary_name(path: str | Path, kind: str = "tmp") -> Path:
     return path.with_name(f".{path.stem}.{os.getpid()}.{kind}{path.suffix}")
 
 
-def _alive(pid: int) -> bool:
-    """Whether a process ``pid`` exists (one of another user's counts as alive)."""
-    if pid == os.getpid():
-        return True
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except (PermissionError, OverflowError, OSError):
-        return True
-    return True
-
-
 def _stale_of(folder: str, stem: str, suffix: str) -> list[str]:
     """The names in ``folder`` of the temporaries of ``stem + suffix`` whose process is gone."""
     try:
@@ -134,7 +156,7 @@ def _stale_of(folder: str, stem: str, suffix: str) -> list[str]:
     out = []
     for name in names:
         m = _TEMPORARY.match(name)
-        if m is not None and m["stem"] == stem and (m["suffix"] or "") == suffix and not _alive(int(m["pid"])):
+        if m is not None and m["stem"] == stem and (m["suffix"] or "") == suffix and not process_alive(int(m["pid"])):
             out.append(name)
     return out
 

@@ -37,3 +37,38 @@ def test_the_budget_is_a_share_of_what_is_available(monkeypatch):
 @pytest.mark.parametrize("n, text", [(0, "0 B"), (1023, "1023 B"), (1536, "1.5 KiB"), (3 * 2**30, "3 GiB")])
 def test_human_bytes(n, text):
     assert budget.human_bytes(n) == text
+
+
+def test_process_alive_knows_gone_from_unknown():
+    """Only a process known to be gone is not alive: a pid too large to ask about (a lock file's garbage)
+    counts as alive rather than raising OverflowError; this process is alive."""
+    import os
+    import subprocess
+    import sys
+
+    from exo_pin.budget import process_alive
+
+    child = subprocess.Popen([sys.executable, "-c", "pass"])
+    child.wait()
+    assert process_alive(os.getpid()) and process_alive(10**30) and not process_alive(child.pid)
+
+
+def test_sigterm_raises_terminated_in_the_block_only():
+    import os
+    import signal
+
+    import pytest
+
+    from exo_pin.budget import Terminated, sigterm_raises
+
+    before = signal.getsignal(signal.SIGTERM)
+    with pytest.raises(Terminated), sigterm_raises():
+        os.kill(os.getpid(), signal.SIGTERM)
+        signal.pause()
+    assert signal.getsignal(signal.SIGTERM) == before
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    try:
+        with sigterm_raises(only_if_default=True):  # someone else's handler is left alone
+            assert signal.getsignal(signal.SIGTERM) == signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGTERM, before)

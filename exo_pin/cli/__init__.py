@@ -19,6 +19,7 @@ import sys
 from collections.abc import Iterator, Sequence
 
 from .._version import __version__
+from ..budget import Terminated, sigterm_raises
 from ..errors import ExoPinError, ExoPinWarning, RunFailed, UsageError
 from . import data, model, studies, track, training, view
 from .data import generation_config
@@ -33,10 +34,6 @@ INTERRUPTED = 130
 TERMINATED = 143
 """The exit status after SIGTERM (``kill PID``, a scheduler's stop): 128 + 15."""
 
-
-class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised where SIGINT raises :class:`KeyboardInterrupt`: every clean-up an interruption runs
-    (temporary files removed, a store's finished runs kept) runs for it too."""
 
 COMMAND_NAMES = ("urdf", "track", "generate", "train", "evaluate", "inspect", "evalsets", "reproduce", "compare", "anova",
             "bench", "view", "demo")
@@ -92,23 +89,12 @@ def _signals() -> Iterator[None]:
     ignored, so a write past ``ulimit -f`` fails with EFBIG (one line) rather than killing the command."""
     import threading
 
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    owner = os.getpid()
-
-    def terminate(signum, frame):
-        if os.getpid() != owner:  # a worker forked from this process: the default, dying
-            signal.signal(signal.SIGTERM, signal.SIG_DFL)
-            os.kill(os.getpid(), signal.SIGTERM)
-            return
-        raise Terminated()
-
-    previous = {signal.SIGTERM: signal.signal(signal.SIGTERM, terminate)}
-    if hasattr(signal, "SIGXFSZ"):
-        previous[signal.SIGXFSZ] = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    main_thread = threading.current_thread() is threading.main_thread()  # only it may set a handler
+    previous = ({signal.SIGXFSZ: signal.signal(signal.SIGXFSZ, signal.SIG_IGN)}
+                if main_thread and hasattr(signal, "SIGXFSZ") else {})
     try:
-        yield
+        with sigterm_raises():
+            yield
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)

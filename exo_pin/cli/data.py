@@ -7,6 +7,7 @@ import json
 import sys
 from pathlib import Path
 
+from ..budget import Terminated
 from ..errors import ExoPinError
 from ..paper import TABLE2_MODES
 from ..subject import HELD_OUT_SUBJECTS
@@ -83,11 +84,11 @@ def cmd_generate(args: argparse.Namespace) -> int:
         try:
             summary = generate(config, args.output, scheduler=args.scheduler, workers=args.workers,
                                progress=not args.no_progress)
-        except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (the command line's Terminated): the lock goes too
-            from .. import cli
+        except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (budget.Terminated): the lock goes too
+            from . import INTERRUPTED, TERMINATED
 
             print(f"exo-pin: {interrupted(Path(args.output))}", file=sys.stderr)
-            return getattr(cli, "TERMINATED", 143) if isinstance(exc, getattr(cli, "Terminated", ())) else 130
+            return TERMINATED if isinstance(exc, Terminated) else INTERRUPTED
     ds = open_dataset(args.output)
     print(json.dumps(summary, indent=1))
     if ds.complete:

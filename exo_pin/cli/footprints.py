@@ -25,8 +25,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import ExoPinError
-from ..resources import COEFFICIENT_SETS, URDF_DIR
-from ..writing import not_regular
+from ..resources import COEFFICIENT_SETS, URDF_DIR, coefficient_file
+from ..writing import missing_folders, not_regular, remove_empty
 
 __all__ = ["output_dir", "output_file", "output_store", "Output", "FOLDER", "FILE", "STORE", "PAGE", "DATA_FILE",
            "declare_outputs", "Footprint", "INPUTS", "folder_files", "view_page", "package_folders",
@@ -37,30 +37,8 @@ PACKAGE_DIR = Path(__file__).resolve().parent.parent
 
 
 # ---------------------------------------------------------------- outputs
-def _missing(p: Path) -> list[Path]:
-    """``p`` and those of its parents that do not exist, outermost first."""
-    out = []
-    while str(p) not in ("", ".") and not os.path.lexists(p):
-        out.append(p)
-        if p.parent == p:
-            break
-        p = p.parent
-    return out[::-1]
-
-
-def remove_created(created: list[Path]) -> None:
-    """Remove the folders of ``created`` that are still empty, deepest first (a command that wrote nothing).
-
-    Parameters
-    ----------
-    created : list of Path
-        The folders :func:`check_outputs` made, outermost first.
-    """
-    for p in reversed(created):
-        try:
-            os.rmdir(p)
-        except OSError:
-            pass
+remove_created = remove_empty
+"""Remove the folders :func:`check_outputs` made that are still empty (:func:`~exo_pin.writing.remove_empty`)."""
 
 
 def output_dir(path: str | Path, option: str = "--output", created: list[Path] | None = None) -> Path:
@@ -87,7 +65,7 @@ def output_dir(path: str | Path, option: str = "--output", created: list[Path] |
     p = Path(path)
     if p.exists() and not p.is_dir():
         raise ExoPinError(f"{option}: {p} exists and is not a folder", option=option, file=p)
-    missing = _missing(p)
+    missing = missing_folders(p)
     try:
         p.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryFile(dir=p):
@@ -251,8 +229,12 @@ def folder_files(command: str, dest: str) -> tuple[str, ...]:
         from ..studies.compare import REPORT_FILES
 
         return tuple(f for f in REPORT_FILES if "." in f)
-    if (command, dest) in (("train", "output"), ("inspect", "output")):
-        return {"train": ("model.safetensors", "model.json"), "inspect": ("inspect.json",)}[command]
+    if (command, dest) == ("train", "output"):
+        from ..networks.checkpoint import CHECKPOINT_FILES
+
+        return CHECKPOINT_FILES[::-1]  # the tensors first, as save writes them
+    if (command, dest) == ("inspect", "output"):
+        return ("inspect.json",)
     return ()
 
 
@@ -289,7 +271,7 @@ def _coefficients_input(value: str | None) -> Footprint:
     """A coefficient set: its YAML, the package's own for a shipped name."""
     if not _given(value):
         return []
-    return [(URDF_DIR / "coefficients" / f"{value}.yaml" if value in COEFFICIENT_SETS else Path(value), False)]
+    return [(coefficient_file(value) if value in COEFFICIENT_SETS else Path(value), False)]
 
 
 def _actuators_input(value: str | None) -> Footprint:
@@ -303,13 +285,13 @@ def _actuators_input(value: str | None) -> Footprint:
 
 def _network_input(value: str | None) -> Footprint:
     """A checkpoint folder: the two files it is read from; a shipped name, its folder in the package."""
-    from ..networks.checkpoint import PRETRAINED_DIR, SHIPPED
+    from ..networks.checkpoint import CHECKPOINT_FILES, PRETRAINED_DIR, SHIPPED
 
     if not _given(value):
         return []
     if value in SHIPPED:
         return [(PRETRAINED_DIR / value, True)]
-    return [(Path(value) / "model.json", False), (Path(value) / "model.safetensors", False)]
+    return [(Path(value) / name, False) for name in CHECKPOINT_FILES]
 
 
 def _tree_input(value: str | None) -> Footprint:
@@ -326,8 +308,10 @@ def _run_input(value: str | None) -> Footprint:
     """``view``'s source: a run folder (the two files it reads) or a trajectory file."""
     if not _given(value):
         return []
+    from ..results import RUN_FILES
+
     p = Path(value)
-    return [(p / "timeseries.csv", False), (p / "metrics.json", False)] if p.is_dir() else [(p, False)]
+    return [(p / name, False) for name in RUN_FILES] if p.is_dir() else [(p, False)]
 
 
 INPUTS: dict[str, Callable[[str | None], Footprint]] = {

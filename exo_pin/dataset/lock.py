@@ -8,7 +8,7 @@ if need be, locked with ``fcntl.flock`` (exclusive, non-blocking) and holding th
 writer is refused at once, in one line naming the owner (:class:`~exo_pin.errors.ExoPinError`), before it
 touches anything. The kernel releases a ``flock`` when its process dies, however it dies, so a lock
 file left by a killed process (SIGKILL, a power cut) holds no lock: the next writer takes it over and says
-so in one line. A normal exit, an error, Ctrl-C and SIGTERM (turned into ``KeyboardInterrupt`` while the
+so in one line. A normal exit, an error, Ctrl-C and SIGTERM (:func:`~exo_pin.budget.sigterm_raises` while the
 lock is held, where nothing else handles it) remove the file.
 """
 
@@ -18,14 +18,13 @@ import contextlib
 import errno
 import fcntl
 import os
-import signal
 import sys
-import threading
 from collections.abc import Iterator
 from pathlib import Path
 
+from ..budget import process_alive, sigterm_raises
 from ..errors import ExoPinError
-from ..writing import write_error
+from ..writing import missing_folders, remove_empty, write_error
 
 __all__ = ["folder_lock", "lock_path", "lock_owner"]
 
@@ -81,16 +80,6 @@ def _pid_in(fd: int) -> int | None:
     return int(text) if text.isdigit() else None
 
 
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # another user's process
-        return True
-    return True
-
-
 @contextlib.contextmanager
 def folder_lock(folder: str | Path, option: str, what: str = "store") -> Iterator[Path]:
     """Hold the lock of ``folder`` for the block: refuse at once if another process holds it.
@@ -130,47 +119,34 @@ def folder_lock(folder: str | Path, option: str, what: str = "store") -> Iterato
     try:
         fd = _acquire(path, Path(folder), option, what)
     except BaseException:
-        _remove_empty(made)
+        remove_empty(made)
         raise
     _HELD[path] = (os.getpid(), 1)
     try:
-        with _sigterm_as_interrupt():
+        with sigterm_raises(only_if_default=True):
             yield path
     finally:
         _HELD.pop(path, None)
         _release(fd, path)
-        _remove_empty(made)
+        remove_empty(made)
 
 
 def _make_parents(parent: Path, option: str) -> list[Path]:
-    """Make ``parent`` and the folders above it that are missing; the ones made, the deepest last."""
-    missing = []
-    here = parent
-    while not here.exists() and here != here.parent:
-        missing.append(here)
-        here = here.parent
+    """Make ``parent`` and the folders above it that are missing; the ones made, outermost first."""
     made = []
-    for p in reversed(missing):
+    for p in missing_folders(parent):
         try:
             p.mkdir()
         except FileExistsError:
             continue
         except OSError as exc:
-            _remove_empty(made)
+            remove_empty(made)
             err = write_error(exc, p)
             if err is None:
                 raise
             raise type(err)(f"{option}: {err}", path=p) from None
         made.append(p)
     return made
-
-
-def _remove_empty(made: list[Path]) -> None:
-    for p in reversed(made):
-        try:
-            p.rmdir()  # only if empty: what came to be in it stays
-        except OSError:
-            return
 
 
 def _acquire(path: Path, folder: Path, option: str, what: str) -> int:
@@ -213,7 +189,7 @@ def _stamp(fd: int, path: Path, folder: Path, option: str) -> None:
     """Write our pid into the lock we hold, saying so where it was a dead process's."""
     old = _pid_in(fd)
     if old is not None and old != os.getpid():
-        state = "is no longer running" if not _alive(old) else "no longer holds it"
+        state = "is no longer running" if not process_alive(old) else "no longer holds it"
         print(f"exo-pin: warning: {option}: {folder} had a stale lock of process {old}, which {state}; taking it over",
               file=sys.stderr, flush=True)
     os.ftruncate(fd, 0)
@@ -230,26 +206,3 @@ def _release(fd: int, path: Path) -> None:
         pass
     finally:
         os.close(fd)
-
-
-@contextlib.contextmanager
-def _sigterm_as_interrupt() -> Iterator[None]:
-    """SIGTERM raises ``KeyboardInterrupt`` in this process for the block (so the lock is removed as on
-    Ctrl-C), where nothing else handles it; forked workers keep SIGTERM's default."""
-    if threading.current_thread() is not threading.main_thread() or signal.getsignal(signal.SIGTERM) != signal.SIG_DFL:
-        yield
-        return
-    owner = os.getpid()
-
-    def interrupt(signum, frame):
-        if os.getpid() != owner:  # a worker forked inside the block: die as SIGTERM means
-            signal.signal(signal.SIGTERM, signal.SIG_DFL)
-            os.kill(os.getpid(), signal.SIGTERM)
-            return
-        raise KeyboardInterrupt
-
-    signal.signal(signal.SIGTERM, interrupt)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)

@@ -34,9 +34,11 @@ from .base import InverseDynamicsModel
 from .registry import from_architecture
 
 __all__ = ["FORMAT", "save", "load", "load_pretrained", "load_network", "resolve", "SHIPPED", "DEFAULT_NETWORK",
-           "PRETRAINED_DIR", "export_onnx", "export_torchscript"]
+           "PRETRAINED_DIR", "CHECKPOINT_FILES", "export_onnx", "export_torchscript"]
 
 FORMAT = "exo_pin inverse-dynamics network v1"
+CHECKPOINT_FILES = ("model.json", "model.safetensors")
+"""A checkpoint folder's two files: the sidecar and the tensors."""
 PRETRAINED_DIR = Path(__file__).resolve().parent.parent / "pretrained"
 """Where the shipped networks live: ``exo_pin/pretrained/NAME``."""
 
@@ -128,7 +130,7 @@ def load(directory: str | Path, device: str | torch.device = "cpu") -> tuple[Inv
     from safetensors.torch import load as deserialise
 
     d = Path(directory)
-    meta_path, weights = d / "model.json", d / "model.safetensors"
+    meta_path, weights = (d / name for name in CHECKPOINT_FILES)
     if not meta_path.exists() or not weights.exists():
         raise CheckpointError(f"model: {d} needs model.json and model.safetensors", file=d)
     meta = _read(lambda: read_json(meta_path, "model"), d)
