@@ -10,7 +10,7 @@ from typing import Any
 from .errors import ExoPinError
 from .reading import shown
 
-__all__ = ["real", "of_type"]
+__all__ = ["real", "of_type", "is_whole"]
 
 
 def real(name: str, value: Any, lo: float | None = None, lo_open: bool = False, hi: float | None = None) -> float:
@@ -76,3 +76,18 @@ def of_type(name: str, value: Any, cls: type | tuple[type, ...], what: str | Non
         names = what or " or ".join(c.__name__ for c in (cls if isinstance(cls, tuple) else (cls,)))
         raise ExoPinError(f"{name}: expected {names}, got {type(value).__name__} {shown(value)}", option=name)
     return value
+
+
+def is_whole(value: Any) -> bool:
+    """Whether ``value`` is a whole number: a Python or numpy integer, not a bool (nor a float that happens to be whole).
+
+    Parameters
+    ----------
+    value : Any
+        What was passed.
+
+    Returns
+    -------
+    bool
+    """
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool)

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from .arguments import is_whole
 from .errors import ExoPinError
 from .reading import shown
 
@@ -64,11 +65,6 @@ frequency; exoskeleton firmware has 1-3 ticks."""
 MAX_DELAY_TICKS = 64
 """The most ticks of delay at any rate: the design finds the roots of a polynomial of degree d + 4 for every
 margin it checks (64 ticks: seconds at 20 kHz; 200 ticks took three minutes)."""
-
-
-def _whole(x) -> bool:
-    """A whole number (a Python or numpy integer), not a bool."""
-    return isinstance(x, numbers.Integral) and not isinstance(x, bool)
 
 
 def quantise(q: Vector, bits: int | None) -> Vector:
@@ -137,11 +133,11 @@ class DigitalLoop:
 
     def __post_init__(self) -> None:
         d = self.delay_ticks
-        if not _whole(d) or not 0 <= d <= MAX_DELAY_TICKS:
+        if not is_whole(d) or not 0 <= d <= MAX_DELAY_TICKS:
             raise ExoPinError(f"--delay-ticks: expected a whole number 0-{MAX_DELAY_TICKS} (at most "
                               f"{MAX_DELAY_S * 1e3:g} ms at the control rate), got {shown(d)}", option="--delay-ticks")
         b = self.encoder_bits
-        if b is not None and (not _whole(b) or not MIN_ENCODER_BITS <= b <= 32):
+        if b is not None and (not is_whole(b) or not MIN_ENCODER_BITS <= b <= 32):
             raise ExoPinError(f"--encoder-bits: expected a whole number {MIN_ENCODER_BITS}-32 (or none; below "
                               f"{MIN_ENCODER_BITS} bits the loop diverges), got {shown(b)}", option="--encoder-bits")
         f = self.velocity_filter_hz

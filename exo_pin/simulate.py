@@ -45,7 +45,6 @@ builds its :class:`SimResult` with the same assembler.
 from __future__ import annotations
 
 import math
-import numbers
 import sys
 import time
 from dataclasses import dataclass, field
@@ -56,7 +55,7 @@ from numpy.typing import NDArray
 
 from . import dynamics as dyn
 from . import plant_kernels as pk
-from .arguments import of_type, real
+from .arguments import is_whole, of_type, real
 from .controllers.base import Controller, Reference
 from .digital import DigitalLoop, Firmware
 from .errors import ExoPinError
@@ -365,7 +364,7 @@ def _check_arguments(plant: Plant, trajectory: Trajectory, scheme: str, control_
     nv = plant.model.nv
     if trajectory.q.shape[1] != nv:
         raise ExoPinError(f"trajectory: has {trajectory.q.shape[1]} joints, the plant has {nv}", option="trajectory")
-    if isinstance(substeps, bool) or not isinstance(substeps, numbers.Integral) or not 1 <= substeps <= MAX_SUBSTEPS:
+    if not is_whole(substeps) or not 1 <= substeps <= MAX_SUBSTEPS:
         raise ExoPinError(f"substeps: expected a whole number 1-{MAX_SUBSTEPS:,}, got {shown(substeps)}",
                           option="substeps")
     ticks = math.floor(trajectory.duration * rate + 1e-9) + 1
