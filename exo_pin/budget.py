@@ -107,11 +107,26 @@ def sigterm_raises(only_if_default: bool = False) -> Iterator[None]:
             return
         raise Terminated()
 
+    terminate._exo_pin_owner = owner  # _default_in_child knows it by this
     previous = signal.signal(signal.SIGTERM, terminate)
     try:
         yield
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+def _default_in_child() -> None:
+    """A forked child starts with SIGTERM's default, not :func:`sigterm_raises`' handler: a Python handler runs
+    in the main thread only, and a process-directed SIGTERM that the kernel hands to another thread (a pool
+    worker's parent watch) would leave the main thread blocked on its task queue for ever, its pool's
+    ``terminate`` waiting on it (a demo hung so)."""
+    if getattr(signal.getsignal(signal.SIGTERM), "_exo_pin_owner", None) is not None:
+        with contextlib.suppress(ValueError):  # forked from another thread: the handler's own pid check stays
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_default_in_child)
 
 
 def process_alive(pid: int) -> bool:

@@ -72,3 +72,20 @@ def test_sigterm_raises_terminated_in_the_block_only():
             assert signal.getsignal(signal.SIGTERM) == signal.SIG_IGN
     finally:
         signal.signal(signal.SIGTERM, before)
+
+
+def test_a_child_forked_inside_sigterm_raises_starts_with_the_default():
+    """A pool worker must die of SIGTERM whichever of its threads the kernel hands it to: it starts with
+    SIG_DFL, not the parent's Python handler (which only the main thread runs: a demo's pool hung so)."""
+    import os
+    import signal
+
+    from exo_pin.budget import sigterm_raises
+
+    with sigterm_raises():
+        assert signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL
+        pid = os.fork()
+        if pid == 0:
+            os._exit(0 if signal.getsignal(signal.SIGTERM) == signal.SIG_DFL else 3)
+        _, status = os.waitpid(pid, 0)
+    assert os.waitstatus_to_exitcode(status) == 0
