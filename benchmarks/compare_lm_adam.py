@@ -18,9 +18,9 @@ import torch
 
 from exo_pin.dataset import SPLITS, open_dataset, split_of
 from exo_pin.networks.mlp import InverseDynamicsNet
-from exo_pin.report import markdown_table
 from exo_pin.training.metrics import evaluate
 from exo_pin.training.optimizers import fit_scalers, train_adam, train_lm
+from exo_pin.util.report import markdown_table
 
 
 def main() -> None:

@@ -4,7 +4,7 @@
 
 For each held-out subject, each motion and each controller: the paper's continuous setting (no
 actuators, implicit scheme, the common tuning) at 1 kHz, and the digital setting (the default
-actuators, the firmware loop of exo_pin.digital with its defaults, every controller designed for it)
+actuators, the firmware loop of exo_pin.sampling with its defaults, every controller designed for it)
 at each of ``--rates``: exactly what ``exo-pin track`` runs without and with ``--digital``. Writes
 ``results.json`` (every run's metrics) and ``results.md`` (the worst joint's maximum |error|, the
 peak torque over the motion's own inverse-dynamics peak, and digital over continuous error).
@@ -29,12 +29,12 @@ def one(job: tuple) -> dict:
 
     torch.set_num_threads(1)
     from exo_pin.controllers import make_controller
-    from exo_pin.digital import DigitalLoop
-    from exo_pin.model import load_subject
+    from exo_pin.leg.model import load_subject
+    from exo_pin.leg.subject import Subject
     from exo_pin.motion.spec import reference_from_spec
     from exo_pin.networks import resolve
-    from exo_pin.simulate import Plant, simulate
-    from exo_pin.subject import Subject
+    from exo_pin.sampling import DigitalLoop
+    from exo_pin.sim.simulator import Plant, simulate
 
     (h, w), motion, name, setting, actuators = job
     subject = Subject.from_imperial(h, w)
@@ -54,7 +54,7 @@ def one(job: tuple) -> dict:
 
 
 def table(rows: list[dict], rates: list[str]) -> str:
-    from exo_pin.report import markdown_table
+    from exo_pin.util.report import markdown_table
 
     by = {(r["subject"], r["motion"], r["controller"], r["setting"]): r for r in rows}
     head = ["subject", "motion", "controller", "continuous (deg)"]

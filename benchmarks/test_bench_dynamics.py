@@ -10,7 +10,7 @@ import pinocchio as pin
 import pytest
 
 import exo_pin
-from exo_pin import dynamics as dyn
+from exo_pin.leg import dynamics as dyn
 
 ROBOTS = {
     "leg": lambda: exo_pin.load_subject(geometry=False),

@@ -13,10 +13,11 @@ import pinocchio as pin
 import pytest
 
 import exo_pin
-from exo_pin.controllers.ctc import DEFAULT_KP, DEFAULT_KV, ctc_batch
+from exo_pin.controllers.ctc import DEFAULT_KP, DEFAULT_KV
 from exo_pin.motion.movements import paper_motion
 from exo_pin.paper import TABLE2_HEIGHTS_IN, TABLE2_WEIGHTS_LB
-from exo_pin.stack import RobotStack
+from exo_pin.sim.lockstep import ctc_batch
+from exo_pin.sim.stack import RobotStack
 
 RESULTS = {}
 

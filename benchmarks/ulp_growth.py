@@ -20,8 +20,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "controll
 import test_baseline_kernels as T  # noqa: E402
 
 import exo_pin  # noqa: E402
-from exo_pin.digital import DigitalLoop  # noqa: E402
-from exo_pin.simulate import Plant, simulate  # noqa: E402
+from exo_pin.sampling import DigitalLoop  # noqa: E402
+from exo_pin.sim.simulator import Plant, simulate  # noqa: E402
 
 KEYS = ("q", "v", "tau", "tau_ff", "tau_fb", "estimate", "v_est")
 

@@ -48,11 +48,11 @@ def track(job: tuple) -> dict:
     """One closed-loop run: (subject (in, lb), motion spec, controller, network or None, network label)."""
     (h, w), motion, controller, network, label = job
     from exo_pin.controllers import make_controller
-    from exo_pin.model import load_subject
+    from exo_pin.leg.model import load_subject
+    from exo_pin.leg.subject import Subject
     from exo_pin.motion.spec import reference_from_spec
     from exo_pin.networks import resolve
-    from exo_pin.simulate import Plant, simulate
-    from exo_pin.subject import Subject
+    from exo_pin.sim.simulator import Plant, simulate
 
     subject = Subject.from_imperial(h, w)
     robot = load_subject(subject, geometry=False)
@@ -79,7 +79,7 @@ def cached_runs(jobs: list[tuple], folder: Path) -> list[dict]:
             out.append(json.loads(path.read_text()))
             continue
         row = track(job)
-        from exo_pin.writing import write_json
+        from exo_pin.util.writing import write_json
 
         write_json(path, row)
         out.append(row)
@@ -167,7 +167,7 @@ def large(nmse_row: list[float]) -> float:
 
 
 def markdown(res: dict) -> str:
-    from exo_pin.report import markdown_table
+    from exo_pin.util.report import markdown_table
 
     lines = []
     ship = res["shipped"]
@@ -269,7 +269,7 @@ def main() -> None:
             have = {(r["subject"], r["motion"], r["controller"]) for r in res["loco"]["runs"]}
             res["loco"]["runs"] += [r for r in cached_runs(baseline_jobs(), out / "runs")
                                     if (r["subject"], r["motion"], r["controller"]) not in have]
-        from exo_pin.writing import write_json, write_text
+        from exo_pin.util.writing import write_json, write_text
 
         write_json(out / "results.json", res)
         write_text(out / "results.md", markdown(res))
@@ -281,8 +281,8 @@ def main() -> None:
     if args.loco:
         res["loco"] = loco_part(out, args.full)
     res["minutes"] = (time.perf_counter() - t0) / 60
-    from exo_pin.provenance import machine_info
-    from exo_pin.writing import write_json, write_text
+    from exo_pin.util.provenance import machine_info
+    from exo_pin.util.writing import write_json, write_text
 
     res["machine"] = machine_info()
     write_json(out / "results.json", res)

@@ -18,12 +18,12 @@ import numpy as np
 
 def main() -> None:
     from exo_pin.controllers import make_controller
-    from exo_pin.digital import DigitalLoop
-    from exo_pin.model import load_subject
+    from exo_pin.leg.model import load_subject
     from exo_pin.motion.spec import reference_from_spec
     from exo_pin.networks import resolve
-    from exo_pin.report import markdown_table
-    from exo_pin.simulate import Plant, simulate
+    from exo_pin.sampling import DigitalLoop
+    from exo_pin.sim.simulator import Plant, simulate
+    from exo_pin.util.report import markdown_table
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--corners", default="100,200,300,400,inf", help="Hz, comma-separated (inf: unfiltered)")

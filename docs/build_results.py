@@ -121,7 +121,7 @@ def section_training_set(r: Runner) -> str:
     secs = r.seconds.get("exo-pin " + cmd)
     size = sum(f.stat().st_size for f in (r.work / "paper.zarr").rglob("*") if f.is_file())
     from exo_pin.dataset.stats import correlation_table
-    from exo_pin.report import markdown_table
+    from exo_pin.util.report import markdown_table
 
     corr = np.array([[np.nan if v is None else v for v in row] for row in root.attrs["correlation"]], dtype=float)
     rows = [["rows", f"{s['rows']:,} (paper: {s['paper_samples']:,})"],
@@ -176,7 +176,7 @@ def section_networks(r: Runner, lm_adam: bool) -> tuple[str, dict]:
         timing.append([f"`{meta['reproduce']['command']}`", f"{sec['generate_s'] / 60:.1f}", f"{sec['evalsets_s'] / 60:.1f}",
                        f"{sec['train_s'] / 60:.1f}", f"{sec['total_s'] / 60:.1f}", meta["architecture"]["n_parameters"],
                        meta["history"]["stop_reason"]])
-    from exo_pin.report import markdown_table
+    from exo_pin.util.report import markdown_table
 
     text = ("## Networks\n\nThe two shipped networks, both trained on one store (Table 2's grid, 40 normative and 20 "
             "random gait motions per subject, 2,000,000 random states, tenfold downsample), each made by one command; "
@@ -228,7 +228,7 @@ def track_metrics(r: Runner, folder: str, subjects, motions, runs) -> dict:
 
 def section_walking(r: Runner) -> tuple[str, list[dict]]:
     """The hybrid on walking: the real classes and three normative motions, both held-out subjects."""
-    from exo_pin.report import markdown_table
+    from exo_pin.util.report import markdown_table
 
     rows, records = [], []
     shown = ("for S in 65:195 72:155; do for M in walking:slow walking:fast normative:1000 normative:1001 "
@@ -274,7 +274,7 @@ def section_baselines_walking(r: Runner) -> tuple[str, dict]:
     """Every controller on the two real walking classes and a gait motion, two subjects off the grid;
     adaptive and sliding mode on more gait seeds."""
     from exo_pin.controllers import CONTROLLERS
-    from exo_pin.report import markdown_table
+    from exo_pin.util.report import markdown_table
 
     def worst(out):
         m = json.loads((r.work / out / "metrics.json").read_text())
@@ -364,7 +364,7 @@ def hybrid_networks_text(r: Runner, results: dict) -> tuple[str, dict]:
     returns each network's comparison runs (the default's are ``results``'s)."""
     from exo_pin.networks.checkpoint import DEFAULT_NETWORK, PRETRAINED_DIR, SHIPPED
     from exo_pin.paper import TABLES_6_7
-    from exo_pin.report import markdown_table
+    from exo_pin.util.report import markdown_table
 
     rows, cmds = [], []
     names = (*SHIPPED, "paper-grid")
@@ -444,8 +444,8 @@ def section_lagrangian(r: Runner, extrap_seconds: int = 480, scores: dict | None
     """
     from exo_pin.networks.checkpoint import PRETRAINED_DIR
     from exo_pin.paper import TABLES_6_7
-    from exo_pin.report import markdown_table
     from exo_pin.training.run import metrics_table
+    from exo_pin.util.report import markdown_table
 
     out: dict = {}
     alone = scores is None
@@ -599,7 +599,7 @@ def section_recordings(r: Runner) -> tuple[str, str]:
     from exo_pin.motion.files import read_csv, write_csv
     from exo_pin.motion.trajectory import Trajectory
     from exo_pin.motion.walking import leg_length_m, walking_motion
-    from exo_pin.report import markdown_table
+    from exo_pin.util.report import markdown_table
 
     sys.path.insert(0, str(ROOT))
     from tests.test_recordings import MOTIONS, NOISE_DEG, RATES  # the suite's analytic motions, one definition
@@ -746,7 +746,7 @@ TICK_LIMITS = {"ctc_tick": 2.0, "hybrid_tick": 2.0, "hybrid_lagrangian_tick": 10
 def tick_claim(res: dict, grid: tuple[float, int] | None = None) -> tuple[str, str]:
     """The paper's timing question answered from one bench run: (the results page's text, the README's line).
     ``grid``: the wall time (s) and rows of ``generate --grid paper`` run beside it."""
-    from exo_pin.report import markdown_table
+    from exo_pin.util.report import markdown_table
 
     t, ra = res["per_tick_us"], res["ratios"]
     ticks = [k for k in t if k.endswith("_tick")]
@@ -931,7 +931,7 @@ def section_digital(r: Runner) -> tuple[str, str]:
             + "\nThe velocity estimate's corner (default 200 Hz), on the default subject's fast walking at 1 kHz, the "
             "other parts at their defaults, each controller designed for the loop of that corner:\n\n" + fence(VFILTER)
             + "\n" + sweep.strip() + "\n")
-    from exo_pin.actuators import load_actuators
+    from exo_pin.leg.actuators import load_actuators
 
     peak = float(load_actuators("default").peak_torque.max())
     stopped = sorted({x["motion"] for x in rows if x["diverged"]})

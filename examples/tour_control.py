@@ -6,8 +6,8 @@
 import exo_pin
 from exo_pin.controllers import make_controller
 from exo_pin.motion.movements import paper_motion
-from exo_pin.simulate import Plant, simulate
-from exo_pin.view import replay
+from exo_pin.sim.simulator import Plant, simulate
+from exo_pin.studies.view import replay
 
 robot = exo_pin.load_subject(exo_pin.Subject.from_imperial(height_in=66, weight_lb=185))
 motion = paper_motion("simultaneous", 100.0)          # Fig 10's movement at 100 deg/s

@@ -6,7 +6,7 @@
 import numpy as np
 
 import exo_pin
-from exo_pin import dynamics as dyn
+from exo_pin.leg import dynamics as dyn
 
 # A subject (paper units at the edge, SI inside) and its anthropometry, eqs (15)-(35).
 subject = exo_pin.Subject.from_imperial(height_in=66, weight_lb=185)

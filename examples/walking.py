@@ -6,8 +6,8 @@
 import exo_pin
 from exo_pin.controllers import make_controller
 from exo_pin.motion.walking import leg_length_m, normative_motion, walking_motion
-from exo_pin.simulate import Plant, simulate
-from exo_pin.view import replay
+from exo_pin.sim.simulator import Plant, simulate
+from exo_pin.studies.view import replay
 
 subject = exo_pin.Subject.from_imperial(height_in=65, weight_lb=195)   # not a Table 2 grid point
 robot = exo_pin.load_subject(subject)

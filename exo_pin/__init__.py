@@ -3,11 +3,14 @@
 The package face loads nothing until a name is used (module ``__getattr__``): ``import
 exo_pin.features`` or ``exo_pin.errors`` does not import Pinocchio, xacro or torch.
 
-The pipeline, one module per stage: subject (:mod:`exo_pin.subject`) -> anthropometry
-(:mod:`exo_pin.anthropometry`, paper eqs 15-35) -> URDF (:mod:`exo_pin.template`, the xacro
-template in ``urdf/``; for MuJoCo, MJCF through :mod:`exo_pin.mjcf`) -> Pinocchio model
-(:mod:`exo_pin.model`) -> dynamics (:mod:`exo_pin.dynamics`, eqs 36-40) with joint friction
-(:mod:`exo_pin.friction`, eqs 41-43).
+The pipeline is the tree: the leg (:mod:`exo_pin.leg`: subject, anthropometry eqs 15-35, the URDF
+template, the Pinocchio model, dynamics eqs 36-40, friction eqs 41-43) -> motions (:mod:`exo_pin.motion`) ->
+networks (:mod:`exo_pin.networks`) and stability (:mod:`exo_pin.stability`) -> controllers
+(:mod:`exo_pin.controllers`) -> the closed loop (:mod:`exo_pin.sim`) -> data sets (:mod:`exo_pin.dataset`)
+-> training (:mod:`exo_pin.training`) -> studies (:mod:`exo_pin.studies`) -> the command line
+(:mod:`exo_pin.cli`); the plumbing is :mod:`exo_pin.util`. Beside them sit the vocabulary every stage
+shares: :mod:`exo_pin.errors`, :mod:`exo_pin.features` (the network's input layout),
+:mod:`exo_pin.paper` (the paper's constants) and :mod:`exo_pin.sampling` (the control loop's setting).
 
 Glossary (Pinocchio's names, the paper's symbols):
     q, v, a   joint positions (rad), velocities (rad/s), accelerations (rad/s^2): theta, theta-dot, theta-ddot
@@ -21,45 +24,29 @@ Example:
     >>> import numpy as np, exo_pin
     >>> robot = exo_pin.load_subject(exo_pin.Subject.from_imperial(70, 170))
     >>> data = robot.create_data()
-    >>> M = exo_pin.dynamics.mass_matrix(robot.model, data, robot.neutral())
+    >>> M = exo_pin.leg.dynamics.mass_matrix(robot.model, data, robot.neutral())
     >>> bool(np.all(np.linalg.eigvalsh(M) > 0))
     True
 """
 
 from __future__ import annotations
 
-import importlib
-
 from ._version import __version__
+from .util.faces import lazy_face
 
 _NAMES = {
-    "Anthropometry": "anthropometry", "CoefficientSet": "anthropometry", "Segment": "anthropometry",
-    "compute_anthropometry": "anthropometry",
-    "StribeckFriction": "friction", "leg_friction": "friction", "paper_demo_friction": "friction",
-    "Robot": "model", "load_example_robot": "model", "load_subject": "model", "load_urdf": "model",
+    "Anthropometry": "leg.anthropometry", "CoefficientSet": "leg.anthropometry", "Segment": "leg.anthropometry",
+    "compute_anthropometry": "leg.anthropometry",
+    "StribeckFriction": "leg.friction", "leg_friction": "leg.friction", "paper_demo_friction": "leg.friction",
+    "Robot": "leg.model", "load_example_robot": "leg.model", "load_subject": "leg.model", "load_urdf": "leg.model",
     "SingularityWarning": "errors", "ExoPinError": "errors", "ExoPinWarning": "errors",
-    "COEFFICIENT_SETS": "resources", "JOINT_NAMES": "resources",
-    "DEFAULT_SUBJECT": "subject", "Subject": "subject",
-    "render_urdf": "template", "render_mjcf": "mjcf",
+    "COEFFICIENT_SETS": "util.resources", "JOINT_NAMES": "util.resources",
+    "DEFAULT_SUBJECT": "leg.subject", "Subject": "leg.subject",
+    "render_urdf": "leg.template", "render_mjcf": "leg.mjcf",
 }
 """The names the package face offers, by the module that defines them."""
-_SUBPACKAGES = ("anthropometry", "cli", "controllers", "dataset", "dynamics", "errors", "features", "friction", "mjcf",
-                "model", "motion", "networks", "paper", "report", "resources", "simulate", "stability", "stack", "studies",
-                "subject", "template", "training", "view")
+_SUBPACKAGES = ("cli", "controllers", "dataset", "errors", "features", "leg", "motion", "networks", "paper", "sampling",
+                "sim", "stability", "studies", "training", "util")
 
-__all__ = ["__version__", "dynamics", *_NAMES]
-
-
-def __getattr__(name: str):
-    if name in _NAMES:
-        value = getattr(importlib.import_module(f".{_NAMES[name]}", __name__), name)
-    elif name in _SUBPACKAGES:
-        value = importlib.import_module(f".{name}", __name__)
-    else:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    globals()[name] = value  # once loaded, a plain attribute
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *_NAMES, *_SUBPACKAGES})
+__all__ = ["__version__", *_NAMES, *_SUBPACKAGES]
+__getattr__, __dir__ = lazy_face(__name__, _NAMES, _SUBPACKAGES, globals())

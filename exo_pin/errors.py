@@ -115,7 +115,7 @@ class StoreError(ExoPinError):
 
 class WriteError(ExoPinError):
     """The file system refused a write (no space, a file-size limit, no permission, read-only):
-    ``file`` is the path. Nothing half-written is left (:mod:`exo_pin.writing`).
+    ``file`` is the path. Nothing half-written is left (:mod:`exo_pin.util.writing`).
 
     Parameters
     ----------

@@ -201,7 +201,7 @@ def pack_into(x: NDArray[np.float64], q: NDArray, qd: NDArray, qdd: NDArray, sub
 
 
 def subject_row(subject) -> NDArray[np.float64]:
-    """The subject columns ``[height_m, mass_kg]`` of a :class:`~exo_pin.subject.Subject`.
+    """The subject columns ``[height_m, mass_kg]`` of a :class:`~exo_pin.leg.subject.Subject`.
 
     Parameters
     ----------
@@ -257,7 +257,7 @@ def pack(reference, subject, dtype=np.float64) -> NDArray:
     reference : Reference or Trajectory
         Anything with ``q``, ``qd``, ``qdd``: one sample ``(nv,)`` or a trajectory ``(n, nv)``.
     subject : Subject or tuple of 2 floats
-        Has ``height_m`` and ``mass_kg`` (a :class:`~exo_pin.subject.Subject`) or is a
+        Has ``height_m`` and ``mass_kg`` (a :class:`~exo_pin.leg.subject.Subject`) or is a
         ``(height_m, mass_kg)`` pair.
     dtype : numpy dtype, optional
         Of the rows.

@@ -73,7 +73,7 @@ def random_state(robot, rng, margin_deg: float = 10.0):
     """A random (q, v, a) within the joint limits, kept ``margin_deg`` off the hip gimbal."""
     while True:
         q = robot.random_configuration(rng)
-        if not robot.is_exo_leg or exo_pin.model.hip_singularity_margin(q) > np.radians(margin_deg):
+        if not robot.is_exo_leg or exo_pin.leg.model.hip_singularity_margin(q) > np.radians(margin_deg):
             break
     return q, rng.normal(0.0, 2.0, robot.nv), rng.normal(0.0, 10.0, robot.nv)
 

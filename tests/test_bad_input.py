@@ -21,7 +21,7 @@ from exo_pin.cli import main
 from exo_pin.motion.files import write_csv
 from exo_pin.motion.movements import paper_motion
 from exo_pin.motion.trajectory import Trajectory
-from exo_pin.resources import URDF_DIR
+from exo_pin.util.resources import URDF_DIR
 
 PAPER_YAML = yaml.safe_load((URDF_DIR / "coefficients" / "paper.yaml").read_text())
 

@@ -73,7 +73,7 @@ def test_urdf_with_the_default_actuators(tmp_path):
     res = run("urdf", "--actuators", "default", "-o", str(out))
     assert res.returncode == 0, res.stderr
     robot = exo_pin.load_urdf(out, geometry=False)
-    drives = exo_pin.actuators.load_actuators("default")
+    drives = exo_pin.leg.actuators.load_actuators("default")
     assert np.allclose(robot.armature, drives.reflected_inertia)
     assert np.allclose(robot.model.effortLimit, drives.peak_torque)
     res = run("urdf", "--actuators", "default", "--armature", "0.1")
@@ -119,7 +119,7 @@ def test_hostile_actuator_sets_are_one_line(tmp_path):
 
     import yaml
 
-    from exo_pin.actuators import ACTUATOR_DIR
+    from exo_pin.leg.actuators import ACTUATOR_DIR
 
     cases = []
     for field, value in (("gear_ratio", 1e200), ("gear_ratio", 1e10), ("rotor_inertia", 1e300)):

@@ -12,7 +12,7 @@ import pytest
 from exo_pin.cli import main
 from exo_pin.motion.files import write_csv
 from exo_pin.motion.gaitlab import read_c3d, read_storage
-from exo_pin.resources import JOINT_NAMES
+from exo_pin.util.resources import JOINT_NAMES
 
 from .motion.test_gaitlab import PELVIS, T, angles_deg, expected, opensim_columns, write_c3d, write_storage
 

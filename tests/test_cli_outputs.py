@@ -15,10 +15,10 @@ from pathlib import Path
 
 import pytest
 
-from exo_pin.actuators import ACTUATOR_DIR
 from exo_pin.cli import TERMINATED, main
+from exo_pin.leg.actuators import ACTUATOR_DIR
 from exo_pin.networks.checkpoint import PRETRAINED_DIR
-from exo_pin.resources import URDF_DIR
+from exo_pin.util.resources import URDF_DIR
 from tests.test_cli_reliability import refused, snapshot
 
 FAST = ["--controller", "pd", "--trajectory", "paper:sequential:300"]  # 0.3 s of Fig 10's first movement
@@ -220,6 +220,6 @@ def test_a_write_the_os_names_no_file_for_is_named_by_where_numba_caches(monkeyp
     except OSError as exc:
         assert _unnamed_file(exc) == "/the/cache"
     assert _unnamed_file(OSError(errno.EFBIG, "File too large")) is None
-    from exo_pin.writing import write_error
+    from exo_pin.util.writing import write_error
 
     assert str(write_error(OSError(errno.EFBIG, "File too large"))) == "cannot write a file: File too large"

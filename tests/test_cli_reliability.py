@@ -89,7 +89,7 @@ def test_view_never_writes_its_page_over_what_it_reads(capsys, run_dir, name):
 
 
 def test_urdf_never_writes_over_its_coefficient_file(capsys, tmp_path):
-    from exo_pin.resources import URDF_DIR
+    from exo_pin.util.resources import URDF_DIR
 
     mine = tmp_path / "A.yaml"
     shutil.copy(URDF_DIR / "coefficients" / "paper.yaml", mine)

@@ -9,10 +9,10 @@ import sys
 import numpy as np
 import pytest
 
-from exo_pin.model import load_subject
+from exo_pin.leg.model import load_subject
+from exo_pin.leg.subject import Subject
 from exo_pin.motion.files import write_csv
 from exo_pin.motion.movements import random_motion
-from exo_pin.subject import Subject
 
 
 def run(*args, timeout=600):
@@ -119,8 +119,8 @@ def test_robustness_on_walking_reports_divergence_with_its_time(monkeypatch):
 
 def test_the_robustness_scenarios_hold_the_held_out_subjects():
     from exo_pin.dataset.evalsets import HELD_OUT_SUBJECTS as EVALSETS_SUBJECTS
+    from exo_pin.leg.subject import HELD_OUT_SUBJECTS
     from exo_pin.studies.robustness import ROBUSTNESS_SCENARIOS
-    from exo_pin.subject import HELD_OUT_SUBJECTS
 
     assert EVALSETS_SUBJECTS is HELD_OUT_SUBJECTS  # one definition
     held = [sc for sc in ROBUSTNESS_SCENARIOS if sc.subject is not None]
@@ -257,7 +257,7 @@ def ankle_past_its_limit(path, past_deg=14.0):
     import math
 
     from exo_pin.motion.trajectory import Trajectory
-    from exo_pin.resources import JOINT_NAMES, rom_limits
+    from exo_pin.util.resources import JOINT_NAMES, rom_limits
 
     j = JOINT_NAMES.index("ankle_dorsiflexion")
     hi = rom_limits()[1][j]
@@ -281,7 +281,7 @@ def test_track_refuses_a_reference_far_outside_by_default(tmp_path, option):
 def test_track_limits_warn_tracks_the_reference_as_given(tmp_path):
     import math
 
-    from exo_pin.resources import rom_limits
+    from exo_pin.util.resources import rom_limits
 
     path, j = ankle_past_its_limit(tmp_path / "ankle.csv")
     res = run("track", "--controller", "ctc", "--trajectory", str(path), "--limits", "warn", "--output", str(tmp_path / "w"))
@@ -303,7 +303,7 @@ def test_track_limits_warn_tracks_the_reference_as_given(tmp_path):
 @pytest.mark.parametrize("derivatives", [True, False])  # False: velocities from read_csv's spline, clipped after it
 def test_track_limits_clip_saturates_the_reference_inside(tmp_path, derivatives):
     from exo_pin.motion.files import read_csv
-    from exo_pin.resources import rom_limits
+    from exo_pin.util.resources import rom_limits
 
     path, j = ankle_past_its_limit(tmp_path / "ankle.csv")
     if not derivatives:

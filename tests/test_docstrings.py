@@ -277,7 +277,7 @@ def test_docstring_fits_the_signature(where):
 
 def test_the_scope_is_the_library():
     names = module_names()
-    assert "exo_pin.dynamics" in names and "exo_pin.networks.checkpoint" in names
+    assert "exo_pin.leg.dynamics" in names and "exo_pin.networks.checkpoint" in names
     assert not any(n.startswith("exo_pin.cli") for n in names)
     functions, classes, methods = count_checked()
     assert functions > 100 and classes > 30 and methods > 10, (functions, classes, methods)

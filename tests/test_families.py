@@ -17,8 +17,8 @@ from exo_pin.errors import ExoPinError
 from exo_pin.motion.walking import normative_motion
 from exo_pin.networks.checkpoint import load, save
 from exo_pin.networks.mlp import InverseDynamicsNet, folded_layers
-from exo_pin.resources import rom_limits
-from exo_pin.stack import RobotStack, ideal_torques_batch
+from exo_pin.sim.stack import RobotStack, ideal_torques_batch
+from exo_pin.util.resources import rom_limits
 
 MIXED = dict(speeds_deg_s=(100.0,), modes=("simultaneous",), heights_in=(60.0, 70.0), weights_lb=(160.0, 220.0),
              normative_motions=2, normative_duration_s=1.5, gait_motions=1, gait_duration_s=1.0, states=6000,

@@ -21,7 +21,7 @@ from exo_pin.features import (
     pack_into,
     subject_row,
 )
-from exo_pin.subject import Subject
+from exo_pin.leg.subject import Subject
 
 
 def test_the_legs_layout_is_the_papers_23_inputs_and_7_torques():

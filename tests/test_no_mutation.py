@@ -108,8 +108,8 @@ def test_the_hybrid_and_bench_leave_the_network_alone(robot):
 def test_simulate_and_stability_leave_the_robot_alone(robot):
     from exo_pin.controllers import make_controller
     from exo_pin.motion.movements import paper_motion
-    from exo_pin.simulate import Plant, simulate
-    from exo_pin.stability import stability_report
+    from exo_pin.sim.simulator import Plant, simulate
+    from exo_pin.stability.continuous import stability_report
 
     masses = [robot.model.inertias[i].mass for i in range(robot.model.njoints)]
     armature = robot.model.armature.copy()

@@ -55,7 +55,7 @@ def test_the_package_takes_the_papers_numbers_from_paper():
     assert (pd.PAPER_KP, pd.PAPER_KV) == (paper.HYBRID_KP, paper.HYBRID_KV)
 
 
-@pytest.mark.parametrize("module", ["motion/movements.py", "studies/compare.py", "stability.py", "friction.py",
+@pytest.mark.parametrize("module", ["motion/movements.py", "studies/compare.py", "stability/continuous.py", "leg/friction.py",
                                     "studies/anova.py", "studies/robustness.py",
                                     "controllers/tuning.py"])
 def test_no_copy_of_a_printed_table_or_gain(module):

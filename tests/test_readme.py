@@ -96,9 +96,10 @@ def test_the_equation_index_names_what_exists():
 def test_the_index_check_fails_on_a_name_that_does_not_exist():
     import pytest
 
-    fake = "## Where each equation lives\n\n| eq (36) | M | `exo_pin.dynamics.mass_matrix`, `exo_pin.dynamics.no_such_thing` |\n"
+    fake = ("## Where each equation lives\n\n"
+            "| eq (36) | M | `exo_pin.leg.dynamics.mass_matrix`, `exo_pin.leg.dynamics.no_such_thing` |\n")
     names = equation_index_names(fake)
-    assert names == ["exo_pin.dynamics.mass_matrix", "exo_pin.dynamics.no_such_thing"]
+    assert names == ["exo_pin.leg.dynamics.mass_matrix", "exo_pin.leg.dynamics.no_such_thing"]
     assert callable(resolve_name(names[0]))
     with pytest.raises(AttributeError):
         resolve_name(names[1])

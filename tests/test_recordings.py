@@ -21,7 +21,7 @@ from exo_pin.controllers import make_controller
 from exo_pin.errors import DerivativeCheckError
 from exo_pin.motion.files import check_derivatives, derive, read_csv, write_csv
 from exo_pin.motion.trajectory import Trajectory
-from exo_pin.simulate import Plant, simulate
+from exo_pin.sim.simulator import Plant, simulate
 
 FREQS_HZ = np.array([0.9, 1.8, 2.7])  # a stride at 0.9 Hz and its first harmonics
 AMP = np.radians([[6, 2, 1], [25, 8, 3], [5, 2, 1], [30, 12, 5], [4, 2, 1], [10, 5, 2], [4, 2, 1]])

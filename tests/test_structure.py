@@ -98,25 +98,24 @@ def test_the_cycle_finder_finds_a_planted_cycle():
     graph = import_graph()
     graph["exo_pin.features"].add("exo_pin.networks.mlp")  # network imports features
     assert find_cycle(graph) is not None
-    assert {"exo_pin.controllers", "exo_pin.controllers.ctc"} <= graph["exo_pin.dataset.worker"]  # package __init__ too
+    assert {"exo_pin.sim", "exo_pin.sim.lockstep"} <= graph["exo_pin.dataset.worker"]  # package __init__ too
 
 
-WINGS = [  # (rank, wing, module prefixes): a module imports its own wing or lower ranks only
-    (0, "ground", ("exo_pin.errors", "exo_pin._version", "exo_pin.numba_cache", "exo_pin.paper", "exo_pin.resources",
-                   "exo_pin.report", "exo_pin.provenance", "exo_pin.features", "exo_pin.subject", "exo_pin.writing",
-                   "exo_pin.budget", "exo_pin.arguments", "exo_pin.digital", "exo_pin.reading")),
-    (1, "model", ("exo_pin.anthropometry", "exo_pin.template", "exo_pin.friction", "exo_pin.model", "exo_pin.dynamics",
-                  "exo_pin.actuators", "exo_pin.mjcf")),
-    (1, "motion", ("exo_pin.motion",)),
-    (2, "networks", ("exo_pin.networks",)),
-    (2, "model tools", ("exo_pin.stack", "exo_pin.stack_kernels", "exo_pin.stability")),
-    (3, "controllers", ("exo_pin.controllers",)),
-    (4, "simulation", ("exo_pin.simulate", "exo_pin.plant", "exo_pin.plant_kernels", "exo_pin.results", "exo_pin.view")),
-    (5, "dataset", ("exo_pin.dataset",)),
-    (6, "training", ("exo_pin.training",)),
-    (7, "studies", ("exo_pin.studies",)),
-    (8, "cli", ("exo_pin.cli",)),
-    (9, "face", ("exo_pin",)),
+WINGS = [  # (rank, wing, module prefixes): a module imports its own wing or lower ranks only; one line a folder
+    (0, "base", ("exo_pin.errors", "exo_pin._version", "exo_pin.paper")),  # the package's own files: errors, constants
+    (1, "util", ("exo_pin.util",)),
+    (2, "vocabulary", ("exo_pin.features", "exo_pin.sampling")),  # the input layout, the loop setting
+    (3, "leg", ("exo_pin.leg",)),
+    (4, "motion", ("exo_pin.motion",)),
+    (4, "networks", ("exo_pin.networks",)),
+    (4, "stability", ("exo_pin.stability",)),
+    (5, "controllers", ("exo_pin.controllers",)),
+    (6, "sim", ("exo_pin.sim",)),
+    (7, "dataset", ("exo_pin.dataset",)),
+    (8, "training", ("exo_pin.training",)),
+    (9, "studies", ("exo_pin.studies",)),
+    (10, "cli", ("exo_pin.cli",)),
+    (11, "face", ("exo_pin",)),
 ]
 
 
@@ -147,8 +146,9 @@ def test_no_module_imports_a_layer_above_it():
 def test_the_layer_check_finds_a_planted_upward_import():
     graph = import_graph()
     graph["exo_pin.networks.mlp"].add("exo_pin.controllers.pd")   # a network reading a controller
-    graph["exo_pin.motion.spec"].add("exo_pin.model")             # a peer wing of the same rank
-    assert upward_imports(graph) == ["exo_pin.motion.spec (motion) -> exo_pin.model (model)",
+    graph["exo_pin.motion.spec"].add("exo_pin.networks.mlp")      # a peer wing of the same rank
+    graph["exo_pin.motion.gaps"].add("exo_pin.leg.model")         # a wing below: allowed
+    assert upward_imports(graph) == ["exo_pin.motion.spec (motion) -> exo_pin.networks.mlp (networks)",
                                      "exo_pin.networks.mlp (networks) -> exo_pin.controllers.pd (controllers)"]
 
 
@@ -303,8 +303,9 @@ def test_the_layout_check_catches_each_spelling(tmp_path, source, caught):
 
 
 EXEMPT_FROM_OWN_TESTS = {"exo_pin", "exo_pin._version", "exo_pin.cli.__main__", "exo_pin.motion", "exo_pin.studies",
-                         "exo_pin.training"}
-"""The package face (tests/test_packaging.py), the version, and packages whose __init__ is a docstring."""
+                         "exo_pin.training", "exo_pin.leg", "exo_pin.sim", "exo_pin.stability", "exo_pin.util"}
+"""The package face (tests/test_packaging.py), the version, packages whose __init__ is a docstring, and the lazy
+faces of leg, sim, stability and util (each a table of names: tests/util/test_faces.py loads every name)."""
 
 
 def own_tests_path(module: str) -> Path:
@@ -329,14 +330,14 @@ def test_each_library_module_has_its_own_test_file():
 
 # ---------------------------------------------------------------- every write is whole (issue 22)
 def _is_tmp(arg: ast.AST) -> bool:
-    """``tmp`` or ``str(tmp)``: the temporary path :func:`exo_pin.writing.replacing` yields."""
+    """``tmp`` or ``str(tmp)``: the temporary path :func:`exo_pin.util.writing.replacing` yields."""
     if isinstance(arg, ast.Call) and isinstance(arg.func, ast.Name) and arg.func.id == "str" and arg.args:
         arg = arg.args[0]
     return isinstance(arg, ast.Name) and arg.id.startswith("tmp")
 
 
 def direct_writes(source: str, name: str = "<src>") -> list[str]:
-    """Calls that write a file in place rather than through :mod:`exo_pin.writing`: ``X.write_text(...)``,
+    """Calls that write a file in place rather than through :mod:`exo_pin.util.writing`: ``X.write_text(...)``,
     ``fig.savefig(...)``, ``np.savetxt(...)``, ``torch.save(...)``, ``save_file(...)``, ``json.dump(...)``
     and ``open(..., "w")``; a call given the temporary path of ``replacing`` (``tmp``) is whole."""
     methods = {"write_text", "write_bytes", "savefig", "savetxt", "to_csv", "to_json"}
@@ -358,7 +359,8 @@ def direct_writes(source: str, name: str = "<src>") -> list[str]:
 
 
 def test_every_file_the_package_writes_goes_through_writing():
-    """A write in place leaves half a file behind on a full disk or a kill; exo_pin.writing renames whole files into place."""
+    """A write in place leaves half a file behind on a full disk or a kill; exo_pin.util.writing renames whole files
+    into place."""
     bad = []
     for path in sorted(PACKAGE.rglob("*.py")):
         if path.name == "writing.py":

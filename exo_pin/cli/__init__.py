@@ -19,8 +19,8 @@ import sys
 from collections.abc import Iterator, Sequence
 
 from .._version import __version__
-from ..budget import Terminated, sigterm_raises
 from ..errors import ExoPinError, ExoPinWarning, RunFailed, UsageError
+from ..util.budget import Terminated, sigterm_raises
 from . import data, model, studies, track, training, view
 from .data import generation_config
 from .options import Parser, check_outputs, load_reference, remove_created
@@ -157,7 +157,7 @@ def _command(argv: Sequence[str] | None, created: list) -> int:
     except RunFailed as exc:  # valid input, a run that could not finish: one line, what finished is kept
         return _say(f"exo-pin: {' '.join(str(exc).split())}", 1)
     except OSError as exc:  # the machine's state (a full disk, a file-size limit, permissions) is not a bug
-        from ..writing import write_error
+        from ..util.writing import write_error
 
         err = write_error(exc, _unnamed_file(exc))
         if err is None:

@@ -7,10 +7,10 @@ import json
 import sys
 from pathlib import Path
 
-from ..budget import Terminated
 from ..errors import ExoPinError
+from ..leg.subject import HELD_OUT_SUBJECTS
 from ..paper import TABLE2_MODES
-from ..subject import HELD_OUT_SUBJECTS
+from ..util.budget import Terminated
 from .options import (
     FOLDER,
     STORE,
@@ -56,7 +56,7 @@ def generation_config(args: argparse.Namespace):
 
 def _actuators_spec(value: str | None) -> str:
     """``--actuators`` as the store records it: ``none``, ``default`` or the set's absolute path (checked now)."""
-    from ..actuators import load_actuators
+    from ..leg.actuators import load_actuators
 
     drives = load_actuators(value or "none")
     return "none" if drives is None else ("default" if value == "default" else str(drives.path))

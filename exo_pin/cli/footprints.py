@@ -25,8 +25,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import ExoPinError
-from ..resources import COEFFICIENT_SETS, URDF_DIR, coefficient_file
-from ..writing import missing_folders, not_regular, remove_empty
+from ..util.resources import COEFFICIENT_SETS, URDF_DIR, coefficient_file
+from ..util.writing import missing_folders, not_regular, remove_empty
 
 __all__ = ["output_dir", "output_file", "output_store", "Output", "FOLDER", "FILE", "STORE", "PAGE", "DATA_FILE",
            "declare_outputs", "Footprint", "INPUTS", "folder_files", "view_page", "package_folders",
@@ -38,7 +38,7 @@ PACKAGE_DIR = Path(__file__).resolve().parent.parent
 
 # ---------------------------------------------------------------- outputs
 remove_created = remove_empty
-"""Remove the folders :func:`check_outputs` made that are still empty (:func:`~exo_pin.writing.remove_empty`)."""
+"""Remove the folders :func:`check_outputs` made that are still empty (:func:`~exo_pin.util.writing.remove_empty`)."""
 
 
 def output_dir(path: str | Path, option: str = "--output", created: list[Path] | None = None) -> Path:
@@ -222,7 +222,7 @@ def folder_files(command: str, dest: str) -> tuple[str, ...]:
     tuple of str
     """
     if (command, dest) == ("track", "output"):
-        from ..results import RUN_FILES
+        from ..sim.results import RUN_FILES
 
         return RUN_FILES
     if (command, dest) == ("compare", "output"):
@@ -276,7 +276,7 @@ def _coefficients_input(value: str | None) -> Footprint:
 
 def _actuators_input(value: str | None) -> Footprint:
     """An actuator set: its YAML, the package's own for ``default`` (``none`` reads nothing)."""
-    from ..actuators import ACTUATOR_DIR
+    from ..leg.actuators import ACTUATOR_DIR
 
     if not _given(value) or value == "none":
         return []
@@ -308,7 +308,7 @@ def _run_input(value: str | None) -> Footprint:
     """``view``'s source: a run folder (the two files it reads) or a trajectory file."""
     if not _given(value):
         return []
-    from ..results import RUN_FILES
+    from ..sim.results import RUN_FILES
 
     p = Path(value)
     return [(p / name, False) for name in RUN_FILES] if p.is_dir() else [(p, False)]

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from ..errors import ExoPinError
-from ..writing import write_text
+from ..util.writing import write_text
 from .options import (
     FILE,
     FOLDER,
@@ -31,8 +31,8 @@ def _armature(text: str | None) -> list[float] | None:
 
 def cmd_urdf(args: argparse.Namespace) -> int:
     """The subject's URDF (Table 1, eqs 15-35) or, with ``--format mjcf``, its MJCF, to stdout or ``--output``."""
-    from ..anthropometry import compute_anthropometry, resolve_coefficients
-    from ..template import render_urdf
+    from ..leg.anthropometry import compute_anthropometry, resolve_coefficients
+    from ..leg.template import render_urdf
 
     fmt = args.format
     suffix = Path(args.output).suffix.lower() if args.output not in (None, "-") else ""
@@ -43,14 +43,14 @@ def cmd_urdf(args: argparse.Namespace) -> int:
     subject = subject_from_args(args)
     coefficients = resolve_coefficients(args.coefficients)
     compute_anthropometry(subject, coefficients)  # physical segments, checked before a URDF is written
-    from ..actuators import load_actuators
+    from ..leg.actuators import load_actuators
 
     actuators = load_actuators(args.actuators or "none")
     if actuators is not None and args.armature is not None:
         raise ExoPinError("--armature: give --armature or --actuators, not both (an actuator set carries its reflected "
                           "inertia)", option="--armature")
     if fmt == "mjcf":
-        from ..mjcf import render_mjcf
+        from ..leg.mjcf import render_mjcf
 
         text = render_mjcf(subject, coefficients, _armature(args.armature), actuators)
     else:
@@ -67,7 +67,7 @@ def cmd_urdf(args: argparse.Namespace) -> int:
 
 def cmd_inspect(args: argparse.Namespace) -> int:
     """The learned M, gravity and friction of a Lagrangian model beside Pinocchio's for a subject."""
-    from ..model import load_subject
+    from ..leg.model import load_subject
     from ..networks import inspect_network, load_network
 
     net, _ = load_network(args.network)
@@ -100,7 +100,7 @@ def register_urdf(sub) -> None:
     add_subject_options(p)
     p.add_argument("--format", choices=("urdf", "mjcf"), default="urdf",
                    help="urdf (default) or mjcf: MuJoCo's model, the same kinematics, inertias, limits and armature, "
-                        "without friction (exo_pin.mjcf)")
+                        "without friction (exo_pin.leg.mjcf)")
     p.add_argument("--armature", metavar="KGM2",
                    help="reflected rotor inertia, kg m^2: one value or seven (default leg.yaml: 0.01)")
     add_actuator_option(p)

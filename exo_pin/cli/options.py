@@ -15,9 +15,9 @@ from collections.abc import Callable, Sequence
 
 from ..controllers import CONTROLLERS
 from ..errors import ExoPinError, UsageError
-from ..reading import shown
-from ..resources import COEFFICIENT_SETS
-from ..subject import Subject
+from ..leg.subject import Subject
+from ..util.reading import shown
+from ..util.resources import COEFFICIENT_SETS
 from .footprints import (  # noqa: F401 - the outputs' and inputs' checks, re-exported where the commands import them
     DATA_FILE,
     FILE,
@@ -247,7 +247,7 @@ def load_reference(spec: str, rate_hz: float, subject: Subject | None = None, ch
 # ---------------------------------------------------------------- drives and the digital loop
 def encoder_bits(text: str) -> str | int:
     """``--encoder-bits``: counts per revolution as a power of two, 10-32 (coarser diverges), or ``none`` (exact)."""
-    from ..digital import MIN_ENCODER_BITS as lo
+    from ..sampling import MIN_ENCODER_BITS as lo
     if text.strip().lower() == "none":
         return "none"
     if not (text.strip().isdigit() and len(text.strip()) <= 2 and lo <= int(text) <= 32):
@@ -275,7 +275,7 @@ def add_actuator_option(p) -> None:
 
 def add_digital_options(p) -> None:
     """``--digital`` and the firmware's ``--delay-ticks``, ``--encoder-bits``, ``--velocity-filter-hz``."""
-    from .. import digital as d
+    from .. import sampling as d
 
     g = p.add_argument_group("the digital loop (docs/guide.md, digital control)")
     g.add_argument("--digital", action="store_true",
@@ -295,12 +295,12 @@ def add_digital_options(p) -> None:
 
 
 def digital_from_args(args: argparse.Namespace):
-    """The :class:`~exo_pin.digital.DigitalLoop` the options ask for, or None (the continuous setting); its delay
+    """The :class:`~exo_pin.sampling.DigitalLoop` the options ask for, or None (the continuous setting); its delay
     checked against ``--control-rate`` here, before any work. ``--digital`` starts from the defaults; each of the three
     firmware options overrides its part, and given without ``--digital`` asks for a sampled loop with only that part."""
     from dataclasses import replace
 
-    from ..digital import DigitalLoop
+    from ..sampling import DigitalLoop
 
     parts = {"delay_ticks": args.delay_ticks, "encoder_bits": args.encoder_bits,
              "velocity_filter_hz": args.velocity_filter_hz}
@@ -314,7 +314,7 @@ def digital_from_args(args: argparse.Namespace):
 
 def actuators_from_args(args: argparse.Namespace):
     """``--actuators``, resolved (``default`` where ``--digital`` is given and ``--actuators`` is not)."""
-    from ..actuators import load_actuators
+    from ..leg.actuators import load_actuators
 
     spec = args.actuators
     if spec is None:

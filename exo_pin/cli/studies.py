@@ -8,9 +8,9 @@ import sys
 from pathlib import Path
 
 from ..errors import ExoPinError
+from ..leg.subject import Subject
 from ..paper import TABLE2_MODES
-from ..subject import Subject
-from ..writing import write_text
+from ..util.writing import write_text
 from .gaitlab import add_gaitlab_options, gaitlab_from_args, gaitlab_given
 from .options import (
     CONTROLLER_NAMES,
@@ -35,7 +35,7 @@ from .options import (
 
 def cmd_compare(args: argparse.Namespace) -> int:
     """The comparison study into ``--output``; its tables on stdout; status 1 if a run diverged."""
-    from ..model import load_subject
+    from ..leg.model import load_subject
     from ..studies.compare import COMPARE_MODES, check_comparison, comparison_study, max_error_table
     from ..studies.robustness import Scenario, robustness_table
 
@@ -125,7 +125,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 def register_compare(sub) -> None:
     from ..motion.movements import DEFAULT_SPEED_DEG_S
-    from ..simulate import SCHEMES
+    from ..sim.simulator import SCHEMES
 
     p = sub.add_parser("compare", help="every controller on the paper's motions and on walking: Tables 6-7, Figs 14-28, "
                                        "robustness",
@@ -163,8 +163,8 @@ def register_compare(sub) -> None:
 
 
 def register_anova(sub) -> None:
+    from ..leg.subject import DEFAULT_HEIGHT_IN, DEFAULT_WEIGHT_LB
     from ..motion.movements import DEFAULT_SPEED_DEG_S
-    from ..subject import DEFAULT_HEIGHT_IN, DEFAULT_WEIGHT_LB
 
     p = sub.add_parser("anova", help="ANOVA of tracking error across subjects: Tables 4-5 and a two-way table",
                        description="One-way ANOVA across weights (height fixed) and heights (weight fixed), "

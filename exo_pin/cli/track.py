@@ -60,11 +60,11 @@ def cmd_track(args: argparse.Namespace) -> int:
     """One run: ``metrics.json`` and ``timeseries.csv`` (and ``--mot``); status 1 if it diverged."""
     from ..controllers import make_controller
     from ..errors import SingularityWarning
-    from ..model import load_subject, warn_near_singularity
+    from ..leg.model import load_subject, warn_near_singularity
     from ..motion.limits import apply_limits
     from ..motion.trajectory import MIN_MOVEMENT_S
-    from ..results import check_run
-    from ..simulate import Plant, simulate
+    from ..sim.results import check_run
+    from ..sim.simulator import Plant, simulate
     subject = subject_from_args(args)
     digital = digital_from_args(args)
     scheme = scheme_from_args(args, digital)
@@ -84,7 +84,7 @@ def cmd_track(args: argparse.Namespace) -> int:
     if scheme == "zoh" and digital is None and args.controller in ("hybrid", "pd", "pd_gravity"):
         from ..errors import SampledStabilityWarning
         from ..paper import HYBRID_KP, HYBRID_KV
-        from ..stability import check_control_rate
+        from ..stability.continuous import check_control_rate
 
         _print_warnings(SampledStabilityWarning, lambda: check_control_rate(robot, args.control_rate, HYBRID_KP, HYBRID_KV))
     plant = Plant(robot, mass_scale=args.mass_scale, torque_limit=args.torque_limits or None,
@@ -114,7 +114,7 @@ def cmd_track(args: argparse.Namespace) -> int:
 
 def register_track(sub) -> None:
     from ..motion.limits import LIMIT_MODES
-    from ..simulate import SCHEMES
+    from ..sim.simulator import SCHEMES
 
     p = sub.add_parser("track", help="run one controller on one trajectory",
                        description="Closed-loop simulation of a controller on a trajectory; "

@@ -81,7 +81,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     print("\nRMSE per joint, N m\n")
     print(metrics_table(result["metrics"], "rmse_nm"))
     if args.output:
-        from ..writing import write_json
+        from ..util.writing import write_json
 
         out = Path(args.output)
         out.parent.mkdir(parents=True, exist_ok=True)

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ExoPinError
-from ..subject import Subject
+from ..leg.subject import Subject
 from .gaitlab import add_gaitlab_options, announce_source, gaitlab_from_args, gaitlab_given
 from .options import (
     DATA_FILE,
@@ -28,7 +28,7 @@ def cmd_view(args: argparse.Namespace) -> int:
     writes the motion as an OpenSim Storage file (alone, no page is built)."""
     from ..motion.gaitlab import GAITLAB_SUFFIXES
     from ..motion.spec import read_trajectory_file
-    from ..results import SimResult
+    from ..sim.results import SimResult
 
     src = Path(args.source)
     gaitlab = gaitlab_from_args(args)
@@ -49,8 +49,8 @@ def cmd_view(args: argparse.Namespace) -> int:
         print(f"wrote {write_mot(t, q, args.mot)} (OpenSim Storage, the exo's joints, degrees)", file=sys.stderr)
         if args.html is None and not args.open:
             return 0  # only the motion was asked for: no model, no page
-    from ..model import load_subject
-    from ..view import frame_rate, replay
+    from ..leg.model import load_subject
+    from ..studies.view import frame_rate, replay
 
     subject = (Subject(height_m=subj["height_m"], mass_kg=subj["mass_kg"]) if subj and not subject_given(args)
                else subject_from_args(args))

@@ -6,10 +6,10 @@ procedure (:mod:`exo_pin.controllers.tuning`) unless options override them.
 
 from __future__ import annotations
 
-from ..arguments import of_type, real
-from ..digital import DigitalLoop
 from ..errors import ExoPinError
-from ..model import Robot
+from ..leg.model import Robot
+from ..sampling import DigitalLoop
+from ..util.arguments import of_type, real
 from .adaptive import Adaptive
 from .base import Controller, Reference
 from .ctc import ComputedTorque, ModelReferenceCTC
@@ -63,7 +63,7 @@ def make_controller(name: str, robot: Robot, tuned: bool = True, control_rate_hz
     Raises
     ------
     ExoPinError
-        An unknown name, ``robot`` not a :class:`~exo_pin.model.Robot`, a control rate that is not
+        An unknown name, ``robot`` not a :class:`~exo_pin.leg.model.Robot`, a control rate that is not
         a positive finite number, or options the controller refuses (e.g. the hybrid without a network).
     """
     try:
@@ -73,7 +73,7 @@ def make_controller(name: str, robot: Robot, tuned: bool = True, control_rate_hz
     of_type("robot", robot, Robot, "a Robot (exo_pin.load_subject, exo_pin.load_urdf)")
     real("control_rate_hz", control_rate_hz, 0.0, lo_open=True)
     if digital is not None:
-        of_type("digital", digital, DigitalLoop, "a DigitalLoop (exo_pin.digital)")
+        of_type("digital", digital, DigitalLoop, "a DigitalLoop (exo_pin.sampling)")
     setting = (digital_setting(robot, control_rate_hz, digital) if digital is not None
                else paper_setting(robot, control_rate_hz=control_rate_hz))
     kwargs = dict(setting[name]) if tuned else {}

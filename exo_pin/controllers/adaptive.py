@@ -44,10 +44,10 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ExoPinError
-from ..friction import StribeckFriction
-from ..model import Robot
-from ..numba_cache import entry_point
+from ..leg.friction import StribeckFriction
+from ..leg.model import Robot
 from ..paper import HYBRID_KP, HYBRID_KV
+from ..util.numba_cache import entry_point
 from . import baseline_kernels as kernels
 from .base import Controller, Reference, Vector
 

@@ -2,7 +2,7 @@
 
 Every controller (``hybrid``, ``ctc``, ``mrctc``, ``smc``, ``adaptive``, ``lqr``, ``pd``,
 ``pd_gravity``: :data:`exo_pin.controllers.CONTROLLERS`) implements :meth:`Controller.compute` and
-:meth:`Controller.reset`. The simulator (:mod:`exo_pin.simulate`) runs any of them without
+:meth:`Controller.reset`. The simulator (:mod:`exo_pin.sim.simulator`) runs any of them without
 controller-specific code.
 
 Two optional hooks serve the simulator:
@@ -153,7 +153,7 @@ def readable(q: Vector, v: Vector, ref: Reference) -> bool:
     """Whether the kernels' entry points may be handed these arrays as they are: numpy arrays of one
     dimension, float64.
 
-    An entry point (:func:`exo_pin.numba_cache.entry_point`) does not check what it unboxes: an
+    An entry point (:func:`exo_pin.util.numba_cache.entry_point`) does not check what it unboxes: an
     int64 array would be read as float64 and an array of more dimensions overrun the argument's
     record. The kernels check lengths and strides themselves. About 0.2 us.
 
@@ -179,7 +179,7 @@ def readable(q: Vector, v: Vector, ref: Reference) -> bool:
 def tick_vectors(shape: tuple[int], q: Vector, v: Vector, ref: Reference) -> tuple[Vector, Vector, Reference]:
     """The tick's arrays as the compiled kernels read them: float64 vectors of ``shape``.
 
-    The kernels' entry points (:func:`exo_pin.numba_cache.entry_point`) check sizes and strides
+    The kernels' entry points (:func:`exo_pin.util.numba_cache.entry_point`) check sizes and strides
     themselves and return False for anything else; the tick then comes here, where the arrays
     are converted to contiguous float64, or refused with the shapes they have.
 

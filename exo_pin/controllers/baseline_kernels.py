@@ -13,13 +13,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..numba_cache import numba_cache_dir
+from ..util.numba_cache import numba_cache_dir
 from .base import F8, tick_vectors
 
 numba_cache_dir()  # before numba compiles anything
 from numba import njit  # noqa: E402
 
-from .kernels import _friction, _friction_slope, add_to  # noqa: E402
+from ..leg.friction_kernels import friction as _friction  # noqa: E402
+from ..leg.friction_kernels import friction_slope as _friction_slope  # noqa: E402
+from .kernels import add_to  # noqa: E402
 
 __all__ = ["tick_arrays", "add_to", "smc_command", "smc_peak", "smc_jacobian", "adaptive_reference",
            "adaptive_torque", "adaptive_jacobian", "adaptive_update", "lqr_tick", "lqr_advance"]

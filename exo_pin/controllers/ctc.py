@@ -13,25 +13,17 @@ errors of tens of degrees; ``compensate_friction=False`` gives eq (44) as printe
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import TYPE_CHECKING
-
 import numpy as np
 import pinocchio as pin
-from numpy.typing import NDArray
 
 from ..errors import ExoPinError
-from ..friction import StribeckFriction
-from ..model import Robot
-from ..numba_cache import entry_point
+from ..leg.friction import StribeckFriction
+from ..leg.model import Robot
+from ..util.numba_cache import entry_point
 from . import kernels
 from .base import Controller, Reference, Vector, readable, tick_vectors
 
-if TYPE_CHECKING:  # for annotations only: importing the controllers stays light
-    from ..motion.trajectory import Trajectory
-    from ..stack import RobotStack
-
-__all__ = ["ComputedTorque", "ModelReferenceCTC", "BatchRun", "ctc_batch", "DEFAULT_KP", "DEFAULT_KV"]
+__all__ = ["ComputedTorque", "ModelReferenceCTC", "DEFAULT_KP", "DEFAULT_KV"]
 
 DEFAULT_KP = 400.0
 """Position gain, 1/s^2 (acceleration units, as eq 44): error natural frequency 20 rad/s."""
@@ -239,66 +231,3 @@ class ModelReferenceCTC(ComputedTorque):
             self._phi = expm(np.array([[0.0, 1.0], [-self.w ** 2, -2.0 * self.w]]) * dt)
             self._dt = dt
         kernels.propagate_2x2(self._phi, self._em)
-
-
-@dataclass(frozen=True, eq=False)
-class BatchRun:
-    """Closed-loop results of K robots along one reference, at the control rate.
-
-    Parameters
-    ----------
-    tau : ndarray, shape (n, K, nv)
-        Recorded controller torques, N m.
-    max_abs_error : ndarray, shape (K, nv)
-        Largest |q_d - q| per robot and joint, rad.
-    diverged : ndarray of bool, shape (K,)
-        Per robot.
-    """
-
-    tau: NDArray[np.float64]
-    max_abs_error: NDArray[np.float64]
-    diverged: NDArray[np.bool_]
-
-
-def ctc_batch(stack: RobotStack, trajectory: Trajectory, kp: float = DEFAULT_KP, kv: float = DEFAULT_KV,
-              compensate_friction: bool = True, runaway_error_rad: float = 1.0,
-              dtype: type = np.float64) -> BatchRun:
-    """Computed torque control (eq 44) of every robot of ``stack`` along ``trajectory``.
-
-    The trajectory must already be sampled at the control rate (uniform ``t``). Each step:
-    ``tau = rnea(q, v, a_cmd) + f(v)``, ``a = aba(q, v, tau - f(v))``, then
-    ``q += h v + h^2 a / 2``, ``v += h a`` (the ``explicit`` scheme; CTC's error poles at
-    -sqrt(kp) are far from stiff at control rates). Robots start on the reference. Divergence
-    (non-finite state, error above ``runaway_error_rad``) is checked every 1,024 steps; the
-    torques of a diverged batch after that point are NaN and the robots flagged. The loop is
-    :func:`exo_pin.stack.ctc_lockstep`'s (which also steps many stacks along many trajectories
-    together, each bit for bit as here).
-
-    Parameters
-    ----------
-    stack : RobotStack
-        The K robots (the plant; also the controller's model).
-    trajectory : Trajectory
-        The reference, uniformly sampled at the control rate.
-    kp, kv : float, optional
-        Eq (44)'s gains in acceleration units, 1/s^2 and 1/s.
-    compensate_friction : bool, optional
-        Add the stack's friction at the measured velocity to the command.
-    runaway_error_rad : float, optional
-        Tracking error beyond which a robot counts as diverged, rad.
-    dtype : numpy dtype, optional
-        Of the recorded torques (``float32`` halves a data set's memory traffic).
-
-    Returns
-    -------
-    BatchRun
-
-    Raises
-    ------
-    ExoPinError
-        A trajectory that is not uniformly sampled.
-    """
-    from ..stack import ctc_lockstep  # the loop, shared with the data set's lockstep of many stacks
-
-    run = ctc_lockstep([(stack, trajectory)], kp, kv, compensate_friction, runaway_error_rad, dtype)[0]
-    return BatchRun(run.tau, run.max_abs_error, run.diverged)

@@ -3,77 +3,26 @@
 A tick is at most a few calls: one of these kernels (the command, the friction of eqs 41-43,
 the feedback), Pinocchio's own algorithm where it has one (``rnea``, ``aba``, ``crba``), and
 no numpy temporaries in between. Each kernel writes into buffers the controller owns, in the
-same order of operations as the numpy code it replaces (:class:`exo_pin.friction.StribeckFriction`),
+same order of operations as the numpy code it replaces (:class:`exo_pin.leg.friction.StribeckFriction`),
 so the torques agree to rounding (tests/controllers/test_kernels.py).
 
 The kernels that allocate nothing are compiled without numba's reference-counted runtime
 (``_nrt=False``): an array argument is then read without registering it there, about 0.06 us an
-array a call. ``fric`` is always the (4, n) array of :attr:`exo_pin.friction.StribeckFriction.packed`: T_brk,
+array a call. ``fric`` is always the (4, n) array of :attr:`exo_pin.leg.friction.StribeckFriction.packed`: T_brk,
 T_C, f, omega_brk per joint.
 """
 
 from __future__ import annotations
 
-import math
-
-from ..numba_cache import numba_cache_dir
+from ..leg.friction_kernels import friction as _friction
+from ..leg.friction_kernels import friction_slope as _friction_slope
+from ..util.numba_cache import numba_cache_dir
 
 numba_cache_dir()  # before numba compiles anything
 from numba import njit  # noqa: E402
 
-__all__ = ["friction_into", "friction_slope_into", "add_to", "ctc_command", "mr_command", "propagate_2x2", "ctc_jacobian",
+__all__ = ["add_to", "ctc_command", "mr_command", "propagate_2x2", "ctc_jacobian",
            "pd_tick"]
-
-_SQRT_2E = math.sqrt(2.0 * math.e)
-_SQRT_2 = math.sqrt(2.0)
-
-
-_EXP_UNDERFLOW = 745.2
-"""exp(-y) is exactly 0.0 in float64 beyond this; libm's exp takes a slow path there (errno), a
-microsecond a joint at walking speeds, where the Stribeck term's argument is in the thousands."""
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _gauss(xx):  # pragma: no cover - compiled
-    """exp(-xx) for xx >= 0, without libm's underflow path."""
-    return math.exp(-xx) if xx < _EXP_UNDERFLOW else 0.0
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _friction(fric, i, w):  # pragma: no cover - compiled
-    """Eq (41) on joint i at speed w, as :meth:`StribeckFriction.torque` orders it."""
-    w_st = _SQRT_2 * fric[3, i]
-    x = w / w_st
-    return (_SQRT_2E * (fric[0, i] - fric[1, i]) * _gauss(x * x) * x
-            + fric[1, i] * math.tanh(w / (fric[3, i] / 10.0)) + fric[2, i] * w)
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _friction_slope(fric, i, w):  # pragma: no cover - compiled
-    """d eq(41)/dw on joint i, as :meth:`StribeckFriction.dtorque_dv` orders it."""
-    w_st = _SQRT_2 * fric[3, i]
-    w_c = fric[3, i] / 10.0
-    x = w / w_st
-    t = math.tanh(w / w_c)
-    return (_SQRT_2E * (fric[0, i] - fric[1, i]) * _gauss(x * x) * (1.0 - 2.0 * x * x) / w_st
-            + fric[1, i] / w_c * (1.0 - t * t) + fric[2, i])
-
-
-@njit(cache=True, nogil=True)
-def friction_into(v, fric, out):  # pragma: no cover - compiled
-    """out = eq (41) at the velocities ``v`` (one sample), N m; returns ``out``."""
-    for i in range(v.shape[0]):
-        out[i] = _friction(fric, i, v[i])
-    return out
-
-
-@njit(cache=True, nogil=True)
-def friction_slope_into(v, fric, out):  # pragma: no cover - compiled
-    """out = the diagonal of d eq(41)/dv at ``v``, N m s/rad; returns ``out``."""
-    for i in range(v.shape[0]):
-        out[i] = _friction_slope(fric, i, v[i])
-    return out
-
 
 @njit(cache=True, nogil=True, inline="always")
 def vector_ok(a, n):  # pragma: no cover - compiled
@@ -100,7 +49,7 @@ def ctc_command(q, v, rq, rqd, rqdd, P, af):  # pragma: no cover - compiled
     """Eq (44)'s bracket into ``af[0]`` (qdd_d + Kv (qd_d - qd) + Kp (q_d - q)) and, where ``P``
     has friction rows, the friction at the measured velocity into ``af[1]``.
 
-    ``P`` rows: Kp, Kv, then optionally :attr:`~exo_pin.friction.StribeckFriction.packed`'s four.
+    ``P`` rows: Kp, Kv, then optionally :attr:`~exo_pin.leg.friction.StribeckFriction.packed`'s four.
     Returns False, computing nothing, when the vectors are not contiguous vectors of n
     (the caller then converts them, :func:`exo_pin.controllers.base.tick_vectors`).
     """

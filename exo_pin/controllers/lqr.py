@@ -20,11 +20,11 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from ..dynamics import mass_matrix
 from ..errors import ExoPinError
-from ..friction import StribeckFriction
-from ..model import Robot
-from ..numba_cache import entry_point
+from ..leg.dynamics import mass_matrix
+from ..leg.friction import StribeckFriction
+from ..leg.model import Robot
+from ..util.numba_cache import entry_point
 from . import baseline_kernels as kernels
 from .base import Controller, Reference, Vector
 

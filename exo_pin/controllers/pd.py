@@ -21,9 +21,9 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ExoPinError
-from ..model import Robot
-from ..numba_cache import entry_point
+from ..leg.model import Robot
 from ..paper import HYBRID_KP, HYBRID_KV
+from ..util.numba_cache import entry_point
 from . import kernels
 from .base import Controller, Reference, Vector, readable, tick_vectors
 
@@ -172,7 +172,7 @@ class Hybrid(PD):
     loop's stability is the PD's (eqs 45-48). Network and PD run as the network's single-sample
     kernel, one compiled call per tick (:meth:`exo_pin.networks.base.InverseDynamicsModel.fused`).
     On a robot with an actuator set the drives' known terms are added to the network's torque in
-    closed form, (J_a - J_paper) qdd_d + tau_reducer(qd_d) (:meth:`exo_pin.actuators.ActuatorSet.known_terms`):
+    closed form, (J_a - J_paper) qdd_d + tau_reducer(qd_d) (:meth:`exo_pin.leg.actuators.ActuatorSet.known_terms`):
     the networks learned the paper's leg, and need no retraining for a drive train.
 
     Parameters

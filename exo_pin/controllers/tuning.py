@@ -21,7 +21,7 @@ has the error polynomial m_j p^2 + Kv p + Kp, with roots -p1 (slow, about Kp/Kv 
 
 Only the structure (model-based feedforward, adaptation, switching, linear design) differs.
 
-For the digital loop (beyond the paper; :mod:`exo_pin.digital`) :func:`digital_setting` designs the
+For the digital loop (beyond the paper; :mod:`exo_pin.sampling`) :func:`digital_setting` designs the
 same structure per joint for the sampled loop with its delay and estimated velocity, at the
 joint's lightest and heaviest inertia over the range of motion.
 """
@@ -33,12 +33,12 @@ import math
 
 import numpy as np
 
-from ..arguments import of_type, real
-from ..digital import DigitalLoop
-from ..dynamics import mass_matrix
 from ..errors import ExoPinError
-from ..model import Robot
+from ..leg.dynamics import mass_matrix
+from ..leg.model import Robot
 from ..paper import HYBRID_KP, HYBRID_KV
+from ..sampling import DigitalLoop
+from ..util.arguments import of_type, real
 
 __all__ = ["tuning_inertias", "error_poles", "paper_setting", "digital_bandwidth", "digital_gains", "digital_setting",
            "DIGITAL_GAIN_MARGIN", "DIGITAL_PHASE_MARGIN_DEG", "digital_report", "apparent_inertia_range"]
@@ -140,7 +140,7 @@ DESIGN_DAMPING = (0.5, 0.6, 0.7, 0.85, 1.0)
 
 
 def _feasible(m_min: float, m_max: float, rate_hz: float, loop: DigitalLoop, w: float, zeta: float) -> bool:
-    from ..digital import digital_margins
+    from ..stability.digital import digital_margins
 
     kp, kv = m_max * w * w, 2.0 * zeta * m_max * w
     for m in (m_min, m_max):
@@ -198,9 +198,9 @@ def digital_bandwidth(m_min: float, m_max: float, rate_hz: float, loop: DigitalL
     ------
     ExoPinError
         No design down to 0.1 rad/s meets the margins; a delay longer than the loop takes at this rate
-        (:meth:`~exo_pin.digital.DigitalLoop.check_rate`), or inertias or a rate that are not positive.
+        (:meth:`~exo_pin.sampling.DigitalLoop.check_rate`), or inertias or a rate that are not positive.
     """
-    of_type("loop", loop, DigitalLoop, "a DigitalLoop (exo_pin.digital)")
+    of_type("loop", loop, DigitalLoop, "a DigitalLoop (exo_pin.sampling)")
     rate_hz = real("rate_hz", rate_hz, 0.0, lo_open=True)
     loop.check_rate(rate_hz)
     return _design(real("m_min", m_min, 0.0, lo_open=True), real("m_max", m_max, 0.0, lo_open=True), rate_hz, loop)
@@ -226,7 +226,7 @@ def apparent_inertia_range(robot: Robot, samples: int = 64, seed: int = 0) -> tu
     m_min, m_max : ndarray, shape (nv,)
         kg m^2.
     """
-    from ..stability import inertia_range
+    from ..stability.continuous import inertia_range
 
     rng = inertia_range(robot, samples, seed)
     return rng["apparent_min"], rng["m_max"]
@@ -325,11 +325,11 @@ def digital_report(robot: Robot, rate_hz: float, loop: DigitalLoop, kp: float = 
     Returns
     -------
     dict
-        ``setting`` (:meth:`~exo_pin.digital.DigitalLoop.summary`), ``gain_margin_floor``,
+        ``setting`` (:meth:`~exo_pin.sampling.DigitalLoop.summary`), ``gain_margin_floor``,
         ``phase_margin_floor_deg``, ``unit`` (the unit-inertia design of ctc, mrctc and smc) and
         ``joints`` (one dict per joint).
     """
-    from ..digital import digital_margins, digital_min_stable_rate
+    from ..stability.digital import digital_margins, digital_min_stable_rate
 
     g = digital_gains(robot, rate_hz, loop)
     joints = []

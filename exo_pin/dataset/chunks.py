@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ExoPinError
-from ..reading import read_json
+from ..util.reading import read_json
 
 __all__ = ["ROW_ARRAYS", "TABLES", "CRC_ARRAY", "chunk_file", "header_reason", "crc_table", "forget_checksums",
            "record_checksums", "root_metadata_reason", "read_reason", "first_line"]
@@ -176,7 +176,7 @@ def record_checksums(root, path: str | Path, start: int, stop: int) -> None:
 
 
 def read_reason(exc: ExoPinError, file: Path, option: str) -> str:
-    """What :mod:`exo_pin.reading` refused in ``file``, without the option and the path (a store's message names them).
+    """What :mod:`exo_pin.util.reading` refused in ``file``, without the option and the path (a store's message names them).
 
     Parameters
     ----------

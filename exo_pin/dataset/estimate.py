@@ -14,9 +14,9 @@ import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..budget import check_memory, human_bytes
 from ..errors import ResourceError
 from ..features import LEG
+from ..util.budget import check_memory, human_bytes
 
 __all__ = ["Size", "estimate", "check_fits", "CLI_NAMES", "RUN_BYTES", "STEP_BYTES"]
 

@@ -9,7 +9,7 @@
 * ``cgm23_spont`` — another laboratory's normative walking (CGM 2.3, adults at spontaneous speed), the
   one source no training set or fitted family is built from (``exo-pin train`` refuses a store of it);
 
-all for subjects off Table 2's grid (default :data:`exo_pin.subject.HELD_OUT_SUBJECTS`, 65 in /
+all for subjects off Table 2's grid (default :data:`exo_pin.leg.subject.HELD_OUT_SUBJECTS`, 65 in /
 195 lb and 72 in / 155 lb) and recorded at the paper's tenfold downsample. Each store is
 resumable like any ``generate``; a rerun skips finished sets. Every set's store (and the index)
 is checked before the first is generated (:func:`check_evalsets`), so a folder that cannot hold
@@ -21,8 +21,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..errors import ExoPinError
-from ..subject import HELD_OUT_SUBJECTS  # re-exported: the subjects the sets are for
-from ..writing import write_json
+from ..leg.subject import HELD_OUT_SUBJECTS  # re-exported: the subjects the sets are for
+from ..util.writing import write_json
 from .plan import GenerationConfig
 
 __all__ = ["HELD_OUT_SUBJECTS", "evalset_configs", "build_evalsets", "check_evalsets", "read_index"]
@@ -37,7 +37,7 @@ def evalset_configs(subjects=HELD_OUT_SUBJECTS, seed: int = 1000, motions: int =
     Parameters
     ----------
     subjects : sequence of (float, float), optional
-        The subjects, (height in, weight lb); default :data:`~exo_pin.subject.HELD_OUT_SUBJECTS`.
+        The subjects, (height in, weight lb); default :data:`~exo_pin.leg.subject.HELD_OUT_SUBJECTS`.
     seed : int, optional
         Seed of the seeded families (``normative``, ``random``), away from training's.
     motions : int, optional
@@ -71,7 +71,7 @@ def build_evalsets(output: str | Path, subjects=HELD_OUT_SUBJECTS, seed: int = 1
     output : str or Path
         The folder (created): one ``<name>.zarr`` store per set and ``sets.json``.
     subjects : sequence of (float, float), optional
-        The subjects, (height in, weight lb); default :data:`~exo_pin.subject.HELD_OUT_SUBJECTS`.
+        The subjects, (height in, weight lb); default :data:`~exo_pin.leg.subject.HELD_OUT_SUBJECTS`.
     seed : int, optional
         Seed of the seeded families.
     motions : int, optional
@@ -159,7 +159,7 @@ def read_index(folder: str | Path) -> dict[str, str]:
     ExoPinError
         No ``sets.json``, or one that is not an evaluation-set index.
     """
-    from ..reading import read_json, shown
+    from ..util.reading import read_json, shown
 
     folder = Path(folder)
     try:  # a regular file, bounded, an object nested at most 64 deep

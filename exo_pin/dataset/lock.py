@@ -8,7 +8,7 @@ if need be, locked with ``fcntl.flock`` (exclusive, non-blocking) and holding th
 writer is refused at once, in one line naming the owner (:class:`~exo_pin.errors.ExoPinError`), before it
 touches anything. The kernel releases a ``flock`` when its process dies, however it dies, so a lock
 file left by a killed process (SIGKILL, a power cut) holds no lock: the next writer takes it over and says
-so in one line. A normal exit, an error, Ctrl-C and SIGTERM (:func:`~exo_pin.budget.sigterm_raises` while the
+so in one line. A normal exit, an error, Ctrl-C and SIGTERM (:func:`~exo_pin.util.budget.sigterm_raises` while the
 lock is held, where nothing else handles it) remove the file.
 """
 
@@ -22,9 +22,9 @@ import sys
 from collections.abc import Iterator
 from pathlib import Path
 
-from ..budget import process_alive, sigterm_raises
 from ..errors import ExoPinError
-from ..writing import missing_folders, remove_empty, write_error
+from ..util.budget import process_alive, sigterm_raises
+from ..util.writing import missing_folders, remove_empty, write_error
 
 __all__ = ["folder_lock", "lock_path", "lock_owner"]
 

@@ -3,7 +3,7 @@
 A piece (:meth:`~exo_pin.dataset.plan.Plan.pieces`) stays the unit that is written and marked done;
 a batch is the unit a worker computes (:func:`~exo_pin.dataset.worker.compute_tasks`): the
 closed loops of all its pieces advance in one state, one step at a time
-(:func:`exo_pin.stack.ctc_lockstep`), so the Python cost of a step is paid once for all their
+(:func:`exo_pin.sim.lockstep.ctc_lockstep`), so the Python cost of a step is paid once for all their
 robots. A piece's labels are the same bits in any batch (tested), so the grouping changes the
 speed only: a rerun after an interruption, whatever batches it makes, writes the bytes of an
 uninterrupted run.

@@ -9,7 +9,7 @@ type, the shape and the chunk shape (the row arrays' rows agree with each other 
 ``n_rows``, the per-run tables' runs with each other, one chunk each), the fill value, the chunk
 grid and key encoding, and the codecs (``bytes``, little-endian, then a compressor; the row arrays'
 Blosc, whose header :mod:`.chunks` reads). Each ``zarr.json`` is read with
-:func:`~exo_pin.reading.read_json` before zarr sees it, so a FIFO, a huge file or a document nested
+:func:`~exo_pin.util.reading.read_json` before zarr sees it, so a FIFO, a huge file or a document nested
 100,000 deep is a :class:`~exo_pin.errors.StoreError` rather than a hang or a ``RecursionError``.
 It runs on open (train, evaluate) and in ``generate``'s resume check.
 """
@@ -20,7 +20,7 @@ import math
 from pathlib import Path
 
 from ..errors import ExoPinError, StoreError
-from ..reading import read_json, shown
+from ..util.reading import read_json, shown
 from .chunks import CRC_ARRAY, ROW_ARRAYS, read_reason
 
 __all__ = ["array_formats", "check_metadata", "root_document"]

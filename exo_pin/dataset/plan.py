@@ -24,11 +24,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ExoPinError
+from ..leg.subject import Subject
 from ..motion.movements import paper_motion, random_motion
 from ..motion.trajectory import Trajectory
 from ..paper import TABLE2_HEIGHTS_IN, TABLE2_MODES, TABLE2_SPEEDS_DEG_S, TABLE2_WEIGHTS_LB
-from ..resources import rom_limits
-from ..subject import Subject
+from ..util.resources import rom_limits
 
 __all__ = ["FAMILIES", "STATE_QD_SD", "STATE_QDD_SD", "random_states",
            "LABELS", "LABEL_KP", "LABEL_KV", "Motion", "GenerationConfig", "Task", "Plan", "make_plan", "config_hash",
@@ -198,7 +198,7 @@ class GenerationConfig:
     states_max_speed_deg_s : float, optional
         Caps the states' joint speeds, deg/s (0 = no cap; a truncated normal).
     actuators : str, optional
-        The legs' drive trains (:func:`exo_pin.actuators.load_actuators`: ``none``, the paper's leg,
+        The legs' drive trains (:func:`exo_pin.leg.actuators.load_actuators`: ``none``, the paper's leg,
         ``default`` or a YAML path): their reflected inertia and reducer friction are in the labels.
 
     Raises

@@ -26,10 +26,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..budget import cores, exit_with_parent
 from ..errors import ExoPinError, RunFailed
 from ..paper import PAPER_SAMPLES
-from ..writing import write_error
+from ..util.budget import cores, exit_with_parent
+from ..util.writing import write_error
 from .estimate import check_fits
 from .lock import folder_lock
 from .lockstep import batch_label, batches

@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..features import LEG, Layout
-from ..report import markdown_table
+from ..util.report import markdown_table
 
 __all__ = ["run_moments", "correlation_from_moments", "correlation_table"]
 

@@ -31,7 +31,7 @@ from .._version import __version__
 from ..errors import ExoPinError, StoreError
 from ..features import LEG, Layout
 from ..paper import PAPER_SAMPLES, PAPER_SPLIT
-from ..resources import JOINT_NAMES
+from ..util.resources import JOINT_NAMES
 from . import chunks, integrity, metadata
 from .plan import GenerationConfig, Plan, Task
 
@@ -85,7 +85,7 @@ def is_store(path: str | Path) -> bool:
     -------
     bool
     """
-    from ..reading import read_json
+    from ..util.reading import read_json
 
     meta = Path(path) / "zarr.json"
     if not meta.is_file():
@@ -119,7 +119,7 @@ def create_store(path: Path, config: GenerationConfig, plan: Plan, layout: Layou
     import zarr
     from zarr.codecs import BloscCodec
 
-    from ..friction import leg_friction
+    from ..leg.friction import leg_friction
 
     root = zarr.open_group(str(path), mode="w")
     n, R = max(plan.n_rows, 1), len(plan.lengths)

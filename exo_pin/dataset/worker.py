@@ -1,12 +1,12 @@
 """Tasks of the data set (a worker's job): a motion for a block of subjects, closed loop.
 
 A computed torque controller (eq 44 with friction compensation, as
-:func:`exo_pin.controllers.ctc.ctc_batch`) drives all the task's subjects at once through one
-Pinocchio model (:class:`~exo_pin.stack.RobotStack`); the desired motion and the controller's
+:func:`exo_pin.sim.lockstep.ctc_batch`) drives all the task's subjects at once through one
+Pinocchio model (:class:`~exo_pin.sim.stack.RobotStack`); the desired motion and the controller's
 torques are recorded at the control rate. A states block (no trajectory) is labelled open loop
 with the ideal inverse dynamics plus friction. :func:`compute_tasks` computes a batch of tasks
 (pieces, :mod:`.lockstep`) with their closed loops stepped together
-(:func:`~exo_pin.stack.ctc_lockstep`); each task's result is the same bits as
+(:func:`~exo_pin.sim.lockstep.ctc_lockstep`); each task's result is the same bits as
 :func:`compute_task` gives it alone. Workers only compute; the caller writes the store.
 """
 
@@ -19,12 +19,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..controllers.ctc import BatchRun
 from ..features import LEG, subject_row
-from ..model import load_subject
+from ..leg.model import load_subject
+from ..leg.subject import Subject
 from ..motion.trajectory import Trajectory
-from ..stack import RobotStack, ctc_lockstep, ideal_torques_batch
-from ..subject import Subject
+from ..sim.lockstep import BatchRun, ctc_lockstep
+from ..sim.stack import RobotStack, ideal_torques_batch
 from .plan import Task
 from .stats import run_moments
 

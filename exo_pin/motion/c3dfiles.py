@@ -10,7 +10,7 @@ are the file's frame numbers (from 1).
 **Before ``ezc3d`` opens the file** (it reads every point and analog sample into memory, about
 :data:`EZC3D_BYTES_PER_BYTE` bytes for each byte of the file, and would block on a FIFO), it must be a
 regular file of at most :data:`C3D_MAX_BYTES` whose reading fits the memory
-(:func:`exo_pin.budget.check_memory`), and the frame counts it states must agree with the data it holds
+(:func:`exo_pin.util.budget.check_memory`), and the frame counts it states must agree with the data it holds
 (C3D format, c3d.org, "The C3D File Format User Guide": the header's first and last frame words, the
 ``POINT:FRAMES`` parameter, the data section from the header's data block on, each frame ``4 * points +
 analog samples`` words of 2 bytes, or 4 where the header's scale factor is negative). ``ezc3d`` reads
@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import TrajectoryFileError
-from ..reading import MiB, regular_file, shown
+from ..util.reading import MiB, regular_file, shown
 from .labfiles import LabTable
 
 __all__ = ["c3d_table", "c3d_layout", "C3D_MAX_BYTES", "EZC3D_BYTES_PER_BYTE"]
@@ -178,7 +178,7 @@ def c3d_table(path: str | Path, option: str = "path") -> LabTable:
     """
     import os
 
-    from ..budget import check_memory
+    from ..util.budget import check_memory
 
     path = Path(path)
     where = str(path)

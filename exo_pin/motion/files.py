@@ -25,9 +25,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import DerivativeCheckError, TrajectoryFileError
-from ..reading import shown
-from ..resources import rom_limits
-from ..writing import replacing
+from ..util.reading import shown
+from ..util.resources import rom_limits
+from ..util.writing import replacing
 from .limits import LIMIT_MARGIN_RAD
 from .texttables import decode, numbers, read_file
 from .trajectory import MIN_MOVEMENT_S, N_JOINTS, Trajectory
@@ -274,7 +274,7 @@ def read_csv(path: str | Path, limits: tuple[ArrayLike, ArrayLike] | None = None
         The file: a regular file of at most :data:`~exo_pin.motion.texttables.TEXT_MAX_BYTES`.
     limits : (array, array), optional
         (lower, upper) joint limits, rad; angles more than ``limits_margin_rad`` beyond them are
-        refused. Defaults to the leg's range of motion (:func:`exo_pin.resources.rom_limits`)
+        refused. Defaults to the leg's range of motion (:func:`exo_pin.util.resources.rom_limits`)
         when ``n_joints`` is 7.
     n_joints : int, optional
         Number of joint columns.

@@ -45,8 +45,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ExoPinError, TrajectoryFileError
-from ..reading import shown
-from ..resources import JOINT_NAMES, rom_limits
+from ..util.reading import shown
+from ..util.resources import JOINT_NAMES, rom_limits
 from .c3dfiles import c3d_table
 from .files import MIN_ROWS_DERIVED, _check_angles, _check_duration, _check_times, _derived
 from .gaps import GAP_MODES, MAX_GAP_S, handle_gaps

@@ -44,9 +44,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ExoPinError, TrajectoryFileError
-from ..reading import shown
-from ..resources import JOINT_NAMES
-from ..writing import replacing
+from ..util.reading import shown
+from ..util.resources import JOINT_NAMES
+from ..util.writing import replacing
 from .texttables import decode, numbers, read_file, split_lines
 
 __all__ = ["LabTable", "storage_table", "write_mot", "GAITLAB_SUFFIXES", "STORAGE_MAX_BYTES"]

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ExoPinError
-from ..resources import JOINT_NAMES, rom_limits
+from ..util.resources import JOINT_NAMES, rom_limits
 from .trajectory import Trajectory
 
 __all__ = ["LIMIT_MARGIN_RAD", "CLIP_MARGIN_RAD", "LIMIT_MODES", "limit_excess", "clip_to_limits", "apply_limits"]
@@ -114,7 +114,7 @@ def clip_to_limits(traj: Trajectory, lo: ArrayLike, hi: ArrayLike,
     traj : Trajectory
         The reference.
     lo, hi : float or array_like, shape (nv,)
-        Lower and upper limits per joint, rad (``exo_pin.resources.rom_limits()`` for the leg).
+        Lower and upper limits per joint, rad (``exo_pin.util.resources.rom_limits()`` for the leg).
     margin_rad : float, optional
         Width of the band inside each limit where the reference is bent, rad (default
         :data:`CLIP_MARGIN_RAD`, 2 deg); under half of every joint's range.

@@ -1,6 +1,6 @@
 """Which gait-lab column is which of the leg's joints: the models' tables, user mappings, the model rule.
 
-A mapping gives, per file column, the exo joint (:data:`exo_pin.resources.JOINT_NAMES`), a sign and
+A mapping gives, per file column, the exo joint (:data:`exo_pin.util.resources.JOINT_NAMES`), a sign and
 an offset: ``q = sign * value + offset`` (radians, after the file's units are converted). The tables:
 
 * :data:`MODELS` — OpenSim's models, each column a coordinate of the model's IK output (sources in
@@ -54,8 +54,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import ExoPinError
-from ..reading import shown
-from ..resources import JOINT_NAMES
+from ..util.reading import shown
+from ..util.resources import JOINT_NAMES
 
 __all__ = ["Channel", "MODELS", "PLUG_IN_GAIT", "load_mapping", "detect_model", "model_channels", "MAX_OFFSET_DEG",
            "angle_points", "plug_in_gait_channels", "knee_sign"]
@@ -73,7 +73,7 @@ class Channel:
     column : str
         The file's column (a C3D point as ``LABEL.X``, ``.Y``, ``.Z``).
     joint : str
-        The exo's joint (one of :data:`exo_pin.resources.JOINT_NAMES`).
+        The exo's joint (one of :data:`exo_pin.util.resources.JOINT_NAMES`).
     sign : int
         +1 or -1.
     offset_deg : float, optional
@@ -173,7 +173,7 @@ def load_mapping(mapping: str | Path | Mapping, what: str = "mapping") -> tuple[
         joint unknown or mapped twice, a sign other than +-1, an offset that is not a finite number,
         or an unknown field; the message names the file, the column and the field.
     """
-    from ..reading import read_yaml
+    from ..util.reading import read_yaml
 
     if isinstance(mapping, Mapping):
         doc, where, file = mapping, what, None

@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 from ..errors import ExoPinError
 from ..paper import TABLE2_MODES as MODES
 from ..paper import TABLE2_SPEEDS_DEG_S
-from ..resources import JOINT_NAMES, rom_limits
+from ..util.resources import JOINT_NAMES, rom_limits
 from .trajectory import Trajectory
 
 __all__ = [
@@ -40,7 +40,7 @@ __all__ = [
 ]
 
 # MODES (Fig 10's two movements), TABLE2_SPEEDS_DEG_S (Table 2's joint speeds) and rom_limits
-# (leg.yaml) are re-exported from exo_pin.paper and exo_pin.resources, where they are defined.
+# (leg.yaml) are re-exported from exo_pin.paper and exo_pin.util.resources, where they are defined.
 MIN_JERK_PEAK = 1.875  # peak speed of a minimum-jerk move = 1.875 * distance / duration
 
 DEFAULT_SPEED_DEG_S: float = max(TABLE2_SPEEDS_DEG_S)

@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..numba_cache import numba_cache_dir
+from ..util.numba_cache import numba_cache_dir
 
 numba_cache_dir()  # before numba compiles anything
 from numba import njit  # noqa: E402

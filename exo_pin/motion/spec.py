@@ -40,8 +40,8 @@ import numbers
 import os
 
 from ..errors import ExoPinError
-from ..reading import shown
-from ..subject import Subject
+from ..leg.subject import Subject
+from ..util.reading import shown
 from .files import read_csv
 from .limits import LIMIT_MARGIN_RAD
 from .movements import MODES, paper_motion, paper_motion_duration, random_motion

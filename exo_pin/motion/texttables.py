@@ -1,6 +1,6 @@
 """The numbers of a text table (a trajectory CSV, an OpenSim Storage file's rows), read in bounded time and memory.
 
-A trajectory file is read whole (:func:`exo_pin.reading.read_bytes`: a regular file of at most the cap of its kind,
+A trajectory file is read whole (:func:`exo_pin.util.reading.read_bytes`: a regular file of at most the cap of its kind,
 :data:`TEXT_MAX_BYTES`), and its data lines are parsed by numpy's C reader (:func:`numpy.loadtxt`) straight from
 those bytes, so the peak memory is the file's bytes plus the array of its numbers, about twice the file: a
 Python list of cells, as a line-by-line parse builds, takes some 20 times the file (a 42 MiB ``.mot``: 580 MiB).
@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import TrajectoryFileError
-from ..reading import MiB, read_bytes, shown
+from ..util.reading import MiB, read_bytes, shown
 
 __all__ = ["TEXT_MAX_BYTES", "read_file", "decode", "split_lines", "numbers"]
 
@@ -54,7 +54,7 @@ def read_file(path, option: str, where: str, max_bytes: int = TEXT_MAX_BYTES) ->
     Raises
     ------
     TrajectoryFileError
-        No such file, a FIFO, a device, a folder or a file past the cap (:func:`exo_pin.reading.regular_file`).
+        No such file, a FIFO, a device, a folder or a file past the cap (:func:`exo_pin.util.reading.regular_file`).
     """
     import os
 

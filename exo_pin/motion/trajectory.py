@@ -51,16 +51,16 @@ def check_movement(duration_s: float, rate_hz: float, motion: str = "trajectory"
         simulation passes its own).
     min_duration_s : float, optional
         The shortest motion taken (default :data:`MIN_MOVEMENT_S`; the library's
-        :func:`~exo_pin.simulate.simulate` takes a brief segment of a motion, 0).
+        :func:`~exo_pin.sim.simulator.simulate` takes a brief segment of a motion, 0).
 
     Raises
     ------
     ExoPinError
         Shorter than ``min_duration_s``, or fewer than :data:`MIN_SAMPLES` samples.
     ResourceError
-        More memory than the machine has (:func:`exo_pin.budget.check_memory`).
+        More memory than the machine has (:func:`exo_pin.util.budget.check_memory`).
     """
-    from ..budget import check_memory
+    from ..util.budget import check_memory
 
     if not (math.isfinite(duration_s) and duration_s >= min_duration_s):
         raise ExoPinError(f"{motion}: lasts {duration_s:.3g} s; a movement takes at least {min_duration_s:g} s")

@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ExoPinError
-from ..resources import JOINT_NAMES, rom_limits
+from ..util.resources import JOINT_NAMES, rom_limits
 from .trajectory import Trajectory
 
 __all__ = ["SPEED_CLASSES", "EVALUATION_CLASSES", "WALKING_SOURCES",

@@ -28,8 +28,8 @@ import torch
 from .._version import __version__
 from ..errors import CheckpointError, ExoPinError
 from ..features import layout_for
-from ..reading import read_bytes, read_json, shown
-from ..writing import replacing, write_text
+from ..util.reading import read_bytes, read_json, shown
+from ..util.writing import replacing, write_text
 from .base import InverseDynamicsModel
 from .registry import from_architecture
 
@@ -68,7 +68,7 @@ def save(net: InverseDynamicsModel, directory: str | Path, metadata: dict[str, A
     Raises
     ------
     WriteError
-        The file system refused a write (:mod:`exo_pin.writing`); the folder keeps its previous files.
+        The file system refused a write (:mod:`exo_pin.util.writing`); the folder keeps its previous files.
     """
     from safetensors.torch import save as serialise
 
@@ -100,7 +100,7 @@ def load(directory: str | Path, device: str | torch.device = "cpu") -> tuple[Inv
     """Load a checkpoint written by :func:`save`; returns (network, sidecar).
 
     Everything is checked before a tensor is allocated: ``model.json`` is a JSON object of bounded size
-    and nesting (:func:`~exo_pin.reading.read_json`), its architecture's fields are what its kind can be
+    and nesting (:func:`~exo_pin.util.reading.read_json`), its architecture's fields are what its kind can be
     (sizes, the activation), and every tensor's shape and dtype in the safetensors header is what the
     architecture builds (a sidecar claiming 60000-wide layers over 16-wide tensors allocates nothing).
 

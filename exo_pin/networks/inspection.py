@@ -17,7 +17,7 @@ import torch
 
 from ..errors import ExoPinError
 from ..features import subject_row
-from ..writing import save_figure, write_text
+from ..util.writing import save_figure, write_text
 from .base import InverseDynamicsModel
 
 __all__ = ["compare_with_model", "plot_comparison", "inspect_network"]
@@ -53,7 +53,7 @@ def compare_with_model(net: InverseDynamicsModel, robot, trajectory, stride: int
     """
     import pinocchio as pin
 
-    from ..dynamics import mass_matrix
+    from ..leg.dynamics import mass_matrix
 
     if not net.separates_terms:
         raise ExoPinError(f"network: this {net.kind} network is not a Lagrangian model (its M, "

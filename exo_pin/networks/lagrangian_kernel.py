@@ -20,7 +20,8 @@ from functools import partial
 import numpy as np
 from numpy.typing import NDArray
 
-from ..numba_cache import entry_point, numba_cache_dir
+from ..leg.friction_kernels import stribeck_terms
+from ..util.numba_cache import entry_point, numba_cache_dir
 from .tick import HybridTick, hybrid_buffers
 
 numba_cache_dir()  # before numba compiles anything
@@ -28,7 +29,6 @@ from numba import njit  # noqa: E402
 
 __all__ = ["FusedLagrangian", "lagrangian_forward", "hybrid_tick"]
 
-_SQRT_2E = math.sqrt(2.0 * math.e)
 
 
 # index: the sizes, the input row's blocks, where each part of params starts, then the trunk's
@@ -210,10 +210,8 @@ def lagrangian_forward(params, index, x, work, out):  # pragma: no cover - compi
     gu = work[gs]
     for i in range(n):
         # - d(|L^T qd|^2 / 2 - V)/dq_i through (sin q_i, cos q_i), and the friction, eq (41)
-        xs = qd[i] / (math.sqrt(2.0) * w_brk[i])
-        out[i] += (-(gu[i] * u[n + i] - gu[n + i] * u[i])
-                   + _SQRT_2E * (t_brk[i] - t_c[i]) * math.exp(-xs * xs) * xs
-                   + t_c[i] * math.tanh(qd[i] / (w_brk[i] / 10.0)) + viscous[i] * qd[i])
+        hump, coulomb, visc = stribeck_terms(t_brk[i], t_c[i], viscous[i], w_brk[i], qd[i])
+        out[i] += -(gu[i] * u[n + i] - gu[n + i] * u[i]) + hump + coulomb + visc
     return out
 
 

@@ -6,7 +6,7 @@ as :class:`~exo_pin.networks.mlp.FastMLP`) and, for the hybrid controller, the P
 version costs one interpreter round trip per matrix product, bias and tanh (11 calls for the
 paper's 4 layers, about 6 us); the fused kernel does the 973 multiply-adds in one call.
 Compiled on first use and cached on disk (``cache=True``) in the user's cache directory
-(:func:`exo_pin.numba_cache.numba_cache_dir`), never inside the installed package.
+(:func:`exo_pin.util.numba_cache.numba_cache_dir`), never inside the installed package.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from functools import partial
 import numpy as np
 from numpy.typing import NDArray
 
-from ..numba_cache import entry_point, numba_cache_dir
+from ..util.numba_cache import entry_point, numba_cache_dir
 from .tick import HybridTick, hybrid_buffers
 
 numba_cache_dir()  # before the kernels below are decorated

@@ -23,13 +23,13 @@ import numpy as np
 
 from ..controllers import make_controller
 from ..errors import ExoPinError
-from ..model import Robot, load_subject
+from ..leg.model import Robot, load_subject
+from ..leg.subject import DEFAULT_HEIGHT_IN, DEFAULT_WEIGHT_LB, Subject
 from ..motion.movements import DEFAULT_SPEED_DEG_S, paper_motion
 from ..paper import TABLE2_HEIGHTS_IN, TABLE2_WEIGHTS_LB
-from ..report import markdown_table
-from ..simulate import Plant, simulate
-from ..subject import DEFAULT_HEIGHT_IN, DEFAULT_WEIGHT_LB, Subject
-from ..writing import write_text
+from ..sim.simulator import Plant, simulate
+from ..util.report import markdown_table
+from ..util.writing import write_text
 
 __all__ = ["one_way", "two_way", "tracking_errors", "anova_tables", "format_one_way", "format_two_way", "summary_table",
            "anova_report", "write_report", "DEFAULT_FIXED_HEIGHT_IN", "DEFAULT_FIXED_WEIGHT_LB"]
@@ -125,7 +125,7 @@ def tracking_errors(robots: Sequence[Robot], controller: str = "hybrid", mode: s
     mode, speed_deg_s : str, float
         Fig 10's movement and its joint speed (:func:`exo_pin.motion.movements.paper_motion`).
     control_rate_hz : float
-        The control rate (the implicit scheme, :func:`exo_pin.simulate.simulate`).
+        The control rate (the implicit scheme, :func:`exo_pin.sim.simulator.simulate`).
     progress : bool
         Show a progress bar on stderr.
     net : InverseDynamicsModel, str or Path, optional

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..provenance import machine_info
+from ..util.provenance import machine_info
 
 __all__ = ["time_us", "tick_cases", "per_tick", "batched", "throughput", "run_bench", "format_bench"]
 
@@ -286,7 +286,7 @@ def throughput(seconds: float = 2.0) -> dict[str, float]:
     """Samples per second of data generation, of its floor, and of training steps.
 
     Data generation is measured twice. ``generate_samples_per_s``: the batched closed loop
-    (:func:`~exo_pin.controllers.ctc.ctc_batch`, 4 legs along ``seconds`` of a paper motion) in
+    (:func:`~exo_pin.sim.lockstep.ctc_batch`, 4 legs along ``seconds`` of a paper motion) in
     this process alone. ``datagen_samples_per_s``: :func:`~exo_pin.dataset.run.generate` itself,
     on all cores (one worker process each), writing a store in a temporary folder: Table 2's 55
     subjects along the fastest simultaneous-mode motions of the paper's grid, as many as make
@@ -312,18 +312,18 @@ def throughput(seconds: float = 2.0) -> dict[str, float]:
 
     import torch
 
-    from ..controllers.ctc import ctc_batch
     from ..dataset import GenerationConfig, generate, make_plan
     from ..dataset.run import cores
     from ..dataset.worker import _stack as stack_of  # the workers' cache of stacks
     from ..features import LEG
-    from ..model import load_subject
+    from ..leg.model import load_subject
+    from ..leg.subject import Subject
     from ..motion.movements import paper_motion
     from ..motion.trajectory import Trajectory
     from ..networks.mlp import InverseDynamicsNet
     from ..paper import TABLE2_SPEEDS_DEG_S
-    from ..stack import RobotStack
-    from ..subject import Subject
+    from ..sim.lockstep import ctc_batch
+    from ..sim.stack import RobotStack
     from ..training.optimizers import train_lm
 
     robots = [load_subject(Subject.from_imperial(h, w), geometry=False) for h in (60, 70) for w in (150, 200)]
@@ -399,7 +399,7 @@ def run_bench(quick: bool = False, progress: bool = True) -> dict:
     """
     from tqdm import tqdm
 
-    from ..model import load_example_robot, load_subject
+    from ..leg.model import load_example_robot, load_subject
 
     sizes = (1, 256, 4096) if quick else BATCH_SIZES
     robots = {"leg": lambda: load_subject(geometry=False), "panda": lambda: load_example_robot("panda", geometry=False)}
@@ -437,7 +437,7 @@ def run_bench(quick: bool = False, progress: bool = True) -> dict:
 
 
 def format_bench(res: dict) -> str:
-    """Markdown tables of a :func:`run_bench` result (:func:`exo_pin.report.markdown_table`: times at
+    """Markdown tables of a :func:`run_bench` result (:func:`exo_pin.util.report.markdown_table`: times at
     four significant digits, a missing case as ``n/a``).
 
     Parameters
@@ -449,7 +449,7 @@ def format_bench(res: dict) -> str:
     -------
     str
     """
-    from ..report import markdown_table  # the ground-floor table builder (no package imports)
+    from ..util.report import markdown_table  # the ground-floor table builder (no package imports)
 
     m = res["machine"]
     lines = [f"Machine: {m['cpu']}, {m['cores']} cores, torch {m['torch']} ({m['torch_threads']} threads), "

@@ -3,7 +3,7 @@
 :func:`run_comparison` runs every controller on the same plant, motion, control rate and
 integrator; :func:`write_report` writes the tables (ours beside the paper's Tables 6-7, from
 :mod:`exo_pin.paper`), the figures and a Markdown report, every table through
-:func:`exo_pin.report.markdown_table`; :func:`comparison_study` is the whole study (what
+:func:`exo_pin.util.report.markdown_table`; :func:`comparison_study` is the whole study (what
 ``exo-pin compare`` and ``exo-pin demo`` run): the comparison, the robustness tables
 (:mod:`exo_pin.studies.robustness`), the stability analysis and the report. The paper does not
 say at which joint speed Tables 6-7 were measured; the default
@@ -25,18 +25,18 @@ from pathlib import Path
 
 import numpy as np
 
-from ..budget import check_memory
 from ..controllers import CONTROLLERS, make_controller
-from ..model import Robot
+from ..leg.model import Robot
 from ..motion.movements import DEFAULT_SPEED_DEG_S, MODES
 from ..motion.walking import EVALUATION_CLASSES
 from ..paper import TABLE6 as PAPER_TABLE6  # re-exported: Table 6 as printed
 from ..paper import TABLE7 as PAPER_TABLE7  # re-exported: Table 7 as printed
 from ..paper import TABLES_6_7
-from ..report import markdown_table  # markdown_table re-exported: the one table builder
-from ..results import SimResult
-from ..simulate import Plant, simulate
-from ..writing import staged, write_text
+from ..sim.results import SimResult
+from ..sim.simulator import Plant, simulate
+from ..util.budget import check_memory
+from ..util.report import markdown_table  # markdown_table re-exported: the one table builder
+from ..util.writing import staged, write_text
 from .figures import comparison_figures
 from .parallel import run_jobs
 from .robustness import (
@@ -84,7 +84,7 @@ def run_comparison(robot: Robot, controllers=tuple(CONTROLLERS), modes=MODES,
     control_rate_hz : float
         The control rate, Hz.
     scheme : str
-        The integrator (:data:`exo_pin.simulate.SCHEMES`).
+        The integrator (:data:`exo_pin.sim.simulator.SCHEMES`).
     net : InverseDynamicsModel, str or Path, optional
         The hybrid's network (:func:`exo_pin.networks.resolve`; default the shipped ``lagrangian``).
     progress : bool
@@ -92,7 +92,7 @@ def run_comparison(robot: Robot, controllers=tuple(CONTROLLERS), modes=MODES,
     walking_seconds : float
         Length of the walking runs, s.
     digital : DigitalLoop, optional
-        The digital loop (:mod:`exo_pin.digital`; ``scheme`` then ``zoh``), every controller designed for it.
+        The digital loop (:mod:`exo_pin.sampling`; ``scheme`` then ``zoh``), every controller designed for it.
     workers : int, optional
         Processes the runs spread over (:func:`exo_pin.studies.parallel.run_jobs`; default every core;
         the numbers do not depend on it).
@@ -148,7 +148,7 @@ def check_comparison(nv: int, controllers: Sequence[str], modes: Sequence[str], 
     """
     from ..motion.movements import paper_motion_duration
     from ..motion.trajectory import check_movement
-    from ..results import bytes_per_tick
+    from ..sim.results import bytes_per_tick
 
     names = {"speed": "speed_deg_s", "rate": "control_rate_hz", "walking": "walking_seconds", **(names or {})}
     per_tick, total = bytes_per_tick(nv) * max(1, len(controllers)), 0.0
@@ -198,7 +198,7 @@ def metric_table(results: dict[str, SimResult], key: str, extra: tuple[str, ...]
     results : dict
         ``{controller: SimResult}`` of one movement.
     key : str
-        A per-joint entry of :meth:`exo_pin.results.SimResult.metrics` (``rms_error_deg``, ...).
+        A per-joint entry of :meth:`exo_pin.sim.results.SimResult.metrics` (``rms_error_deg``, ...).
     extra : tuple of str
         Scalar entries added as columns (``mean_tick_us``).
 
@@ -219,14 +219,14 @@ def write_report(results: dict[str, dict[str, SimResult]], output: str | Path, r
     """Write ``report.md``, ``results.json``, the figures (Figs 14-28) and each run's folder.
 
     They are written into a hidden folder inside ``output`` and moved into place when all are written
-    (:func:`exo_pin.writing.staged`): an interruption, a kill or a full disk leaves the comparison that was
+    (:func:`exo_pin.util.writing.staged`): an interruption, a kill or a full disk leaves the comparison that was
     there (an earlier subject's, its figures included) whole, and whatever else ``output`` holds is kept.
 
     Parameters
     ----------
     results : dict
         ``{movement: {controller: SimResult}}`` (:func:`run_comparison`); each run is written to
-        ``runs/MOVEMENT/CONTROLLER/`` (:meth:`~exo_pin.results.SimResult.write`).
+        ``runs/MOVEMENT/CONTROLLER/`` (:meth:`~exo_pin.sim.results.SimResult.write`).
     output : str or Path
         The report's folder.
     robustness : dict, optional
@@ -257,7 +257,7 @@ REPORT_FILES = ("runs", "results.json", "report.md")
 
 def _earlier_figures(out: Path) -> list[str]:
     """The figures of the comparison already in ``out`` (its ``results.json``), replaced with it."""
-    from ..reading import read_json
+    from ..util.reading import read_json
 
     try:
         figures = read_json(out / "results.json", "compare").get("figures", [])
@@ -358,7 +358,7 @@ def comparison_study(robot: Robot, output: str | Path, controllers: Sequence[str
     controllers, modes : sequence of str
         Controllers (:data:`exo_pin.controllers.CONTROLLERS`) and movements (:data:`COMPARE_MODES`).
     speed_deg_s, control_rate_hz, scheme
-        The movements' joint speed, the control rate and the integrator (:func:`exo_pin.simulate.simulate`).
+        The movements' joint speed, the control rate and the integrator (:func:`exo_pin.sim.simulator.simulate`).
     coefficients : str or Path
         ``robot``'s coefficient set: the held-out subjects' models use it, the report records it.
     network : str or Path, optional
@@ -394,7 +394,7 @@ def comparison_study(robot: Robot, output: str | Path, controllers: Sequence[str
     """
     from ..networks import resolve
     from ..networks.checkpoint import DEFAULT_NETWORK
-    from ..stability import stability_report
+    from ..stability.continuous import stability_report
 
     hybrid = "hybrid" in controllers
     network = DEFAULT_NETWORK if network is None else network

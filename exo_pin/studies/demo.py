@@ -7,7 +7,7 @@
    normative walking, the robustness tables and the stability analysis (eq 48, Table 3, sampled
    loop), written to ``report/report.md`` with its figures;
 3. the digital setting (beyond the paper): every controller on walking with the default actuators
-   and the firmware loop at 1 kHz (:mod:`exo_pin.digital`), its gains designed for it, into
+   and the firmware loop at 1 kHz (:mod:`exo_pin.sampling`), its gains designed for it, into
    ``report_digital/``;
 4. meshcat replays of the hybrid on each movement as self-contained HTML pages.
 
@@ -23,13 +23,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import dynamics as dyn
-from ..friction import plot_figure4
-from ..model import Robot, load_subject
+from ..leg import dynamics as dyn
+from ..leg.friction import plot_figure4
+from ..leg.model import Robot, load_subject
+from ..leg.subject import Subject
 from ..motion.movements import DEFAULT_SPEED_DEG_S, MODES
-from ..resources import JOINT_NAMES
-from ..subject import Subject
-from ..writing import write_text
+from ..util.resources import JOINT_NAMES
+from ..util.writing import write_text
 
 __all__ = ["run_demo", "CONTROL_RATE_HZ"]
 
@@ -170,7 +170,7 @@ def _comparison(robot: Robot, coefficients: str, output: Path, robustness: bool,
 
 def _digital_comparison(subject: Subject, coefficients: str, output: Path, progress: bool, network, net):
     """Step 7: walking in the digital setting, every controller designed for it, into ``output/report_digital``."""
-    from ..digital import DigitalLoop
+    from ..sampling import DigitalLoop
     from .compare import comparison_study
 
     loop = DigitalLoop()
@@ -185,7 +185,7 @@ def _digital_comparison(subject: Subject, coefficients: str, output: Path, progr
 
 def _replays(robot: Robot, results: dict, output: Path) -> list[str]:
     """Step 7: a self-contained meshcat page of the hybrid on each movement; their file names."""
-    from ..view import replay
+    from .view import replay
 
     replays = []
     for mode, by_ctl in results.items():

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..results import SimResult
-from ..writing import save_figure
+from ..sim.results import SimResult
+from ..util.writing import save_figure
 from .parallel import run_jobs
 
 __all__ = ["comparison_figures"]

@@ -15,7 +15,7 @@ import signal
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from ..budget import cores, exit_with_parent
+from ..util.budget import cores, exit_with_parent
 
 __all__ = ["run_jobs", "study_workers"]
 

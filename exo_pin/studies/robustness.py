@@ -3,7 +3,7 @@
 :func:`run_robustness` runs every controller on one movement under each :class:`Scenario` of
 :data:`ROBUSTNESS_SCENARIOS`: the nominal plant, plant masses and inertias +-20 %, sensor noise,
 torques saturated at the URDF's effort limits, and the held-out subjects
-(:data:`exo_pin.subject.HELD_OUT_SUBJECTS`: off Table 2's grid, our choice). The controllers keep
+(:data:`exo_pin.leg.subject.HELD_OUT_SUBJECTS`: off Table 2's grid, our choice). The controllers keep
 the nominal model of the scenario's subject; only the plant changes. :func:`robustness_table` and
 :func:`estimate_table` render the result.
 
@@ -24,12 +24,12 @@ import numpy as np
 
 from ..controllers import CONTROLLERS, make_controller
 from ..errors import ExoPinError
-from ..model import Robot, load_subject
+from ..leg.model import Robot, load_subject
+from ..leg.subject import HELD_OUT_SUBJECTS, Subject
 from ..motion.movements import DEFAULT_SPEED_DEG_S, MODES, paper_motion
 from ..motion.trajectory import Trajectory
-from ..report import markdown_table
-from ..simulate import Plant, simulate
-from ..subject import HELD_OUT_SUBJECTS, Subject
+from ..sim.simulator import Plant, simulate
+from ..util.report import markdown_table
 from .parallel import run_jobs
 
 __all__ = ["COMPARE_MODES", "WALKING_CLASSES", "WALKING_SECONDS", "movement_trajectories", "robustness_movements",
@@ -123,7 +123,7 @@ class Scenario:
     description : str
         What it changes, in words.
     plant : dict
-        Keyword arguments of :class:`exo_pin.simulate.Plant` (``mass_scale``, ``noise_q``, ...).
+        Keyword arguments of :class:`exo_pin.sim.simulator.Plant` (``mass_scale``, ``noise_q``, ...).
     subject : Subject, optional
         Another subject: the controllers and the plant use that subject's nominal model.
     trajectory : Trajectory, optional
@@ -160,12 +160,12 @@ def scenario_robots(scenarios=ROBUSTNESS_SCENARIOS, coefficients: str | Path = "
         The anthropometric coefficient set (``paper``, ``winter``, ``de_leva`` or a YAML path):
         the nominal robot's.
     actuators : ActuatorSet, optional
-        The nominal robot's drives (:mod:`exo_pin.actuators`), given to every subject's model.
+        The nominal robot's drives (:mod:`exo_pin.leg.actuators`), given to every subject's model.
 
     Returns
     -------
     dict
-        :class:`~exo_pin.subject.Subject` to :class:`~exo_pin.model.Robot` (no geometry).
+        :class:`~exo_pin.leg.subject.Subject` to :class:`~exo_pin.leg.model.Robot` (no geometry).
     """
     subjects = dict.fromkeys(sc.subject for sc in scenarios if sc.subject is not None)
     return {s: load_subject(s, coefficients, geometry=False, actuators=actuators) for s in subjects}
@@ -211,7 +211,7 @@ def run_robustness(robot: Robot, scenarios=ROBUSTNESS_SCENARIOS, controllers=tup
     Returns
     -------
     dict
-        ``{scenario: {controller: metrics}}``, each as :meth:`exo_pin.results.SimResult.metrics`.
+        ``{scenario: {controller: metrics}}``, each as :meth:`exo_pin.sim.results.SimResult.metrics`.
 
     Raises
     ------

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..report import fmt, markdown_table
+from ..util.report import fmt, markdown_table
 
 __all__ = ["stability_section", "digital_section"]
 

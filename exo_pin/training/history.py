@@ -1,7 +1,7 @@
 """A training run's history and its resumable state file (``train_state_*.pt``).
 
 :class:`History` holds the losses per epoch; :func:`_save_state` writes an optimiser's whole
-state after every epoch (atomically, :mod:`exo_pin.writing`) and :func:`_load_state` reads it back when
+state after every epoch (atomically, :mod:`exo_pin.util.writing`) and :func:`_load_state` reads it back when
 it is of the same run, so an interrupted ``exo-pin train`` resumes; a state of another run is refused, never
 overwritten (:mod:`exo_pin.training.checks` names the option that differs, before any work).
 """
@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 import torch
 
 from ..errors import ExoPinError, TrainingDiverged
-from ..writing import write_bytes
+from ..util.writing import write_bytes
 
 STATE_MAX_BYTES = 1 << 30
 """The largest training state read: a state holds the weights, the best weights and the optimiser's moments, far less for ours."""
@@ -62,13 +62,13 @@ def _restore_history(hist: History, state: dict) -> None:
 
 def _save_state(path: str | Path | None, state: dict) -> None:
     """Write a training state atomically: a kill or a full disk mid-write leaves the previous one
-    (:func:`~exo_pin.writing.write_bytes`; a refused write is a :class:`~exo_pin.errors.WriteError`)."""
+    (:func:`~exo_pin.util.writing.write_bytes`; a refused write is a :class:`~exo_pin.errors.WriteError`)."""
     if path is None:
         return
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     # Serialised in memory, then written whole: torch reports a failed file write as a RuntimeError, not the
-    # OSError (ENOSPC, EFBIG) that exo_pin.writing turns into one line naming the file.
+    # OSError (ENOSPC, EFBIG) that exo_pin.util.writing turns into one line naming the file.
     tmp_bytes = io.BytesIO()
     torch.save(state, tmp_bytes)
     write_bytes(path, tmp_bytes.getvalue())
@@ -91,7 +91,7 @@ def read_state(path: str | Path) -> dict:
     ExoPinError
         A file that is not a training state exo_pin can read (``file``: the path).
     """
-    from ..reading import regular_file
+    from ..util.reading import regular_file
 
     regular_file(path, "--output", STATE_MAX_BYTES)  # not a FIFO, a device or a file no training writes
     try:

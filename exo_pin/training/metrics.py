@@ -9,7 +9,7 @@ from numpy.typing import NDArray
 
 from ..errors import ExoPinError
 from ..networks.base import InverseDynamicsModel
-from ..writing import save_figure
+from ..util.writing import save_figure
 from .history import History
 
 __all__ = ["evaluate", "nmse_normaliser", "plot_curves"]
@@ -114,7 +114,7 @@ def plot_curves(hist: History, path, title: str = "Training (Fig 11)") -> None:
     Raises
     ------
     WriteError
-        The file system refused the write (:func:`~exo_pin.writing.save_figure`).
+        The file system refused the write (:func:`~exo_pin.util.writing.save_figure`).
     """
     import matplotlib
 

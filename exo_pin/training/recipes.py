@@ -17,9 +17,9 @@ from pathlib import Path
 
 from ..dataset.plan import GenerationConfig
 from ..errors import ExoPinError
-from ..provenance import machine_info
-from ..reading import read_json
-from ..writing import write_json
+from ..util.provenance import machine_info
+from ..util.reading import read_json
+from ..util.writing import write_json
 from .checks import STATE_FILES, check_states
 from .run import TrainOptions
 

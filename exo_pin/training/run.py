@@ -26,8 +26,8 @@ from ..errors import ExoPinError
 from ..networks.checkpoint import load, save
 from ..networks.registry import MODELS, build, model_class
 from ..paper import PAPER_HIDDEN
-from ..provenance import package_provenance
-from ..writing import write_json
+from ..util.provenance import package_provenance
+from ..util.writing import write_json
 from .checks import (
     ADAM_EPOCHS,
     LM_EPOCHS,
@@ -182,8 +182,8 @@ class TrainOptions:
         -------
         InverseDynamicsModel
         """
-        from ..model import load_subject
-        from ..subject import DEFAULT_SUBJECT
+        from ..leg.model import load_subject
+        from ..leg.subject import DEFAULT_SUBJECT
 
         armature = load_subject(DEFAULT_SUBJECT, geometry=False).armature
         net = build(self.model, ds.layout.nv, self.architecture, scaler=self.scaler, armature=armature)
@@ -218,7 +218,7 @@ def run_training(data: str | Path, output: str | Path, opts: TrainOptions = Trai
     architecture options do not describe, options that leave no training row or no step. Resumable: the
     optimiser's state is saved after every epoch in ``output/train_state_*.pt``; the same command after an
     interruption (a kill, a full disk) continues from there. A finished run's state is kept, so rerunning
-    it is cheap. Every file is written to a temporary name and renamed into place (:mod:`exo_pin.writing`).
+    it is cheap. Every file is written to a temporary name and renamed into place (:mod:`exo_pin.util.writing`).
 
     Parameters
     ----------
@@ -461,7 +461,7 @@ def metrics_table(metrics: dict, key: str = "nmse") -> str:
     -------
     str
     """
-    from ..report import markdown_table
+    from ..util.report import markdown_table
 
     names = list(next(iter(metrics.values()))[key]) if metrics else []
     rows = [[name, m["n"], *(m[key][j] for j in names)] for name, m in metrics.items()]

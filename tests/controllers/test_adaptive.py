@@ -16,10 +16,10 @@ from exo_pin.controllers.adaptive import (
     physically_consistent,
     pseudo_inertias,
 )
-from exo_pin.model import Robot
+from exo_pin.leg.model import Robot
 from exo_pin.motion.movements import paper_motion, random_motion
 from exo_pin.motion.trajectory import Trajectory
-from exo_pin.simulate import Plant, simulate
+from exo_pin.sim.simulator import Plant, simulate
 
 
 def two_link(m1: float = 2.0, m2: float = 1.0, c2: float = -0.2) -> Robot:

@@ -22,13 +22,13 @@ from exo_pin.controllers.adaptive import InertialCoordinates, link_parameters
 from exo_pin.controllers.base import Controller
 from exo_pin.controllers.lqr import _delayed_dlqr, linearization
 from exo_pin.controllers.tuning import digital_setting, paper_setting
-from exo_pin.digital import DigitalLoop
-from exo_pin.dynamics import mass_matrix
 from exo_pin.errors import ExoPinError
+from exo_pin.leg.dynamics import mass_matrix
+from exo_pin.leg.subject import Subject
 from exo_pin.paper import HYBRID_KP, HYBRID_KV
-from exo_pin.simulate import Plant, simulate
+from exo_pin.sampling import DigitalLoop
+from exo_pin.sim.simulator import Plant, simulate
 from exo_pin.studies.robustness import movement_trajectories
-from exo_pin.subject import Subject
 
 TOL = 1e-12
 """Largest difference of one tick, relative to the compared quantity's scale max(1, max |x|) (a torque's

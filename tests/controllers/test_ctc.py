@@ -8,11 +8,9 @@ import pytest
 
 import exo_pin
 from exo_pin.controllers import ComputedTorque, make_controller
-from exo_pin.controllers.ctc import ctc_batch
 from exo_pin.motion.movements import paper_motion
 from exo_pin.motion.trajectory import Trajectory
-from exo_pin.simulate import Plant, simulate
-from exo_pin.stack import RobotStack
+from exo_pin.sim.simulator import Plant, simulate
 
 
 @pytest.fixture(scope="module")
@@ -74,15 +72,3 @@ def test_ctc_with_friction_compensation_tracks_the_friction_plant(leg, motion):
     # Eq (44) as printed (no friction term) leaves the distal joints' friction uncompensated.
     bare = simulate(ComputedTorque(leg, compensate_friction=False), Plant(leg), motion)
     assert np.degrees(np.abs(bare.error).max()) > 20 * np.degrees(np.abs(res.error).max())
-
-
-def test_batched_ctc_equals_single_runs(motion):
-    subjects = ((50, 250), (75, 150), (70, 170))
-    legs = [exo_pin.load_subject(exo_pin.Subject.from_imperial(h, w), geometry=False) for h, w in subjects]
-    stack = RobotStack(legs)
-    batch = ctc_batch(stack, motion)
-    for i, leg in enumerate(legs):
-        single = simulate(ComputedTorque(leg), Plant(leg), motion, scheme="explicit")
-        np.testing.assert_allclose(batch.tau[:, i], single.tau, rtol=1e-10, atol=1e-10)
-        np.testing.assert_allclose(np.degrees(batch.max_abs_error[i]), single.metrics()["max_abs_error_deg"],
-                                   rtol=1e-6, atol=1e-9)

@@ -13,7 +13,7 @@ from exo_pin.errors import ExoPinError
 from exo_pin.motion.movements import paper_motion
 from exo_pin.motion.trajectory import Trajectory
 from exo_pin.networks.mlp import InverseDynamicsNet
-from exo_pin.simulate import Plant, simulate
+from exo_pin.sim.simulator import Plant, simulate
 
 
 def _head(traj: Trajectory, seconds: float) -> Trajectory:

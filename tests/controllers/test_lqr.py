@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from exo_pin.controllers import Reference, make_controller
-from exo_pin.simulate import Plant, simulate
+from exo_pin.sim.simulator import Plant, simulate
 
 
 def test_lqr_gain_matches_the_closed_form_on_integrators():
@@ -33,7 +33,7 @@ def test_lqr_on_the_leg_stabilises_its_linearisation(robot):
 def test_lqr_inertial_feedforward_is_the_linear_models_input(robot):
     """LQ tracking: the feedforward is M(q0) qdd_d + G(q_d) (+ friction); on a fast gait motion it
     halves the quasi-static form's error at least. Bad options are refused."""
-    from exo_pin.dynamics import mass_matrix
+    from exo_pin.leg.dynamics import mass_matrix
     from exo_pin.motion.movements import random_motion
 
     c, g = make_controller("lqr", robot), make_controller("lqr", robot, feedforward="gravity")

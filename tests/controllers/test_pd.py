@@ -63,7 +63,7 @@ def test_bad_gains_are_refused(robot):
 
 def test_the_hybrid_adds_the_drives_known_terms_in_closed_form(net):
     from exo_pin.controllers.base import Reference
-    from exo_pin.model import load_subject
+    from exo_pin.leg.model import load_subject
 
     paper, drives = load_subject(geometry=False), load_subject(geometry=False, actuators="default")
     a, b = Hybrid(paper, 100.0, 10.0, net=net), Hybrid(drives, 100.0, 10.0, net=net)

@@ -10,7 +10,7 @@ from exo_pin.controllers import make_controller
 from exo_pin.controllers.base import Reference
 from exo_pin.controllers.smc import SlidingMode
 from exo_pin.motion.walking import walking_motion
-from exo_pin.simulate import Plant, simulate
+from exo_pin.sim.simulator import Plant, simulate
 
 CHATTER_LIMIT = 2.0
 """Stated bound: the torque's turning rate (sign flips of its increments, per second) at most

@@ -21,7 +21,7 @@ def test_tuning_matches_the_hybrid_error_polynomial(robot):
 
 
 def test_tuning_inertias_are_the_mass_matrix_diagonal(robot):
-    from exo_pin.dynamics import mass_matrix
+    from exo_pin.leg.dynamics import mass_matrix
 
     data = robot.create_data()
     np.testing.assert_array_equal(tuning_inertias(robot), np.diag(mass_matrix(robot.model, data, np.zeros(7))))

@@ -1,5 +1,5 @@
-"""A test-only copy of ``exo_pin.controllers.ctc.ctc_batch`` as it was before the lockstep engine
-(:func:`exo_pin.stack.ctc_lockstep`) replaced its loop, kept to show that the labels did not change
+"""A test-only copy of ``exo_pin.sim.lockstep.ctc_batch`` as it was before the lockstep engine
+(:func:`exo_pin.sim.lockstep.ctc_lockstep`) replaced its loop, kept to show that the labels did not change
 (tests/dataset/test_lockstep.py, tests/controllers/test_ctc.py), with ``compute_task`` and
 ``ideal_torques_batch`` as they were. Do not edit: it is the reference."""
 
@@ -8,8 +8,9 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from exo_pin.controllers.ctc import DEFAULT_KP, DEFAULT_KV, BatchRun
+from exo_pin.controllers.ctc import DEFAULT_KP, DEFAULT_KV
 from exo_pin.errors import ExoPinError
+from exo_pin.sim.lockstep import BatchRun
 
 
 def ctc_batch_reference(stack, trajectory, kp: float = DEFAULT_KP, kv: float = DEFAULT_KV,
@@ -135,7 +136,7 @@ def compute_task_reference(task):
 
 
 def ideal_torques_reference(stack, trajectory):
-    """``exo_pin.stack.ideal_torques_batch`` as it was: pin.rnea on the whole stack, sample by sample."""
+    """``exo_pin.sim.stack.ideal_torques_batch`` as it was: pin.rnea on the whole stack, sample by sample."""
     K, nv = stack.k, stack.nv
     data = stack.data
     out = np.empty((trajectory.n, K, nv))

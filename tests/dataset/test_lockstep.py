@@ -1,4 +1,4 @@
-"""Pieces stepped together (exo_pin.dataset.lockstep, exo_pin.stack.ctc_lockstep, worker.compute_tasks): each job's
+"""Pieces stepped together (exo_pin.dataset.lockstep, exo_pin.sim.lockstep.ctc_lockstep, worker.compute_tasks): each job's
 labels, errors and divergence flags are the bits of the loop they replaced (tests/dataset/ctc_batch_reference.py), in
 any batch; and the batches cover every piece once, longest first, bounded and shrinking towards the end."""
 
@@ -16,7 +16,8 @@ from exo_pin.dataset.worker import compute_task, compute_tasks
 from exo_pin.motion.movements import paper_motion, random_motion
 from exo_pin.motion.trajectory import Trajectory
 from exo_pin.paper import TABLE2_HEIGHTS_IN, TABLE2_WEIGHTS_LB
-from exo_pin.stack import RobotStack, ctc_lockstep
+from exo_pin.sim.lockstep import ctc_lockstep
+from exo_pin.sim.stack import RobotStack
 
 from .ctc_batch_reference import compute_task_reference, ctc_batch_reference
 
@@ -80,7 +81,7 @@ def test_without_friction_and_without_its_compensation(legs, jobs):
 
 
 def test_ctc_batch_is_the_old_loop(jobs):
-    from exo_pin.controllers.ctc import BatchRun, ctc_batch
+    from exo_pin.sim.lockstep import BatchRun, ctc_batch
 
     stack, traj = jobs[1]
     run = ctc_batch(stack, traj, kp=300.0, kv=30.0, dtype=np.float32)

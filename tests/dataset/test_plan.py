@@ -14,7 +14,7 @@ from exo_pin.dataset import GenerationConfig, config_hash, make_plan
 from exo_pin.dataset.plan import FAMILIES, LABEL_KP, LABEL_KV, STATE_QD_SD, Motion, random_states
 from exo_pin.errors import ExoPinError
 from exo_pin.motion.movements import random_motion
-from exo_pin.resources import rom_limits
+from exo_pin.util.resources import rom_limits
 
 
 def test_bad_configurations():

@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 import exo_pin
 from exo_pin.dataset import GenerationConfig, generate, is_store, open_dataset
 from exo_pin.motion.movements import paper_motion
-from exo_pin.stack import RobotStack, ideal_torques_batch
+from exo_pin.sim.stack import RobotStack, ideal_torques_batch
 
 from .conftest import SMALL
 

@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 
 import exo_pin
-from exo_pin.controllers.ctc import ctc_batch
 from exo_pin.dataset import GenerationConfig, make_plan, open_dataset, split_of
 from exo_pin.motion.movements import paper_motion
-from exo_pin.stack import RobotStack
+from exo_pin.sim.lockstep import ctc_batch
+from exo_pin.sim.stack import RobotStack
 
 from .conftest import SMALL
 

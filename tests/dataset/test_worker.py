@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 import exo_pin
-from exo_pin.controllers.ctc import ctc_batch
 from exo_pin.dataset import GenerationConfig, make_plan
 from exo_pin.dataset.stats import run_moments
 from exo_pin.dataset.worker import TaskResult, compute_task
 from exo_pin.features import LEG
-from exo_pin.stack import RobotStack, ideal_torques_batch
+from exo_pin.sim.lockstep import ctc_batch
+from exo_pin.sim.stack import RobotStack, ideal_torques_batch
 
 GRID = dict(modes=(), gait_motions=1, gait_duration_s=0.2, heights_in=(60.0, 70.0), weights_lb=(150.0,), downsample=2)
 

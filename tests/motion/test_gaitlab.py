@@ -19,7 +19,7 @@ from exo_pin.motion.gaitlab import (
     read_storage,
 )
 from exo_pin.motion.spec import reference_from_spec
-from exo_pin.resources import JOINT_NAMES
+from exo_pin.util.resources import JOINT_NAMES
 
 RATE = 100.0
 T = np.arange(0.0, 1.0 + 1e-9, 1.0 / RATE)  # 101 samples, 1 s

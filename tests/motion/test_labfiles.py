@@ -10,7 +10,7 @@ from exo_pin.errors import ExoPinError, TrajectoryFileError
 from exo_pin.motion.gaitlab import read_gaitlab, read_storage
 from exo_pin.motion.labfiles import storage_table, write_mot
 from exo_pin.motion.movements import random_motion
-from exo_pin.resources import JOINT_NAMES
+from exo_pin.util.resources import JOINT_NAMES
 
 from .test_gaitlab import PELVIS, T, angles_deg, expected, opensim_columns, write_storage
 

@@ -11,7 +11,7 @@ import pytest
 from exo_pin.motion.limits import CLIP_MARGIN_RAD, LIMIT_MODES, apply_limits, clip_to_limits, limit_excess
 from exo_pin.motion.movements import paper_motion
 from exo_pin.motion.trajectory import Trajectory
-from exo_pin.resources import JOINT_NAMES, rom_limits
+from exo_pin.util.resources import JOINT_NAMES, rom_limits
 
 LO, HI = rom_limits()
 M = CLIP_MARGIN_RAD

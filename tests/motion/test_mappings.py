@@ -9,7 +9,7 @@ import pytest
 from exo_pin.errors import ExoPinError, TrajectoryFileError
 from exo_pin.motion.gaitlab import read_storage
 from exo_pin.motion.mappings import MODELS, PLUG_IN_GAIT, Channel, detect_model, load_mapping, model_channels
-from exo_pin.resources import JOINT_NAMES
+from exo_pin.util.resources import JOINT_NAMES
 
 from .test_gaitlab import ARMS, PELVIS, T, angles_deg, opensim_columns, rad, write_storage
 

@@ -61,9 +61,10 @@ def test_table2_speeds():
 
 
 def test_paper_numbers_and_rom_limits_are_re_exports():
-    """motions keeps its old names, but they are defined once: in exo_pin.paper and exo_pin.resources."""
-    from exo_pin import paper, resources
+    """motions keeps its old names, but they are defined once: in exo_pin.paper and exo_pin.util.resources."""
+    from exo_pin import paper
     from exo_pin.motion import movements as motions
+    from exo_pin.util import resources
 
     assert motions.TABLE2_SPEEDS_DEG_S is paper.TABLE2_SPEEDS_DEG_S
     assert motions.MODES is paper.TABLE2_MODES == ("sequential", "simultaneous")

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from exo_pin.errors import ExoPinError
+from exo_pin.leg.subject import Subject
 from exo_pin.motion.spec import reference_from_spec
 from exo_pin.motion.walking import (
     EXTRAPOLATION,
@@ -22,8 +23,7 @@ from exo_pin.motion.walking import (
     speed_fraction,
     walking_motion,
 )
-from exo_pin.resources import rom_limits
-from exo_pin.subject import Subject
+from exo_pin.util.resources import rom_limits
 
 G = 9.81
 

@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from exo_pin.features import pack_into
-from exo_pin.numba_cache import numba_cache_dir
+from exo_pin.util.numba_cache import numba_cache_dir
 
 numba_cache_dir()  # before numba compiles anything
 from numba import njit  # noqa: E402

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 import torch
 
-from exo_pin.dynamics import gravity, mass_matrix
 from exo_pin.errors import ExoPinError
 from exo_pin.features import subject_row
+from exo_pin.leg.dynamics import gravity, mass_matrix
 from exo_pin.motion.trajectory import Trajectory
 from exo_pin.networks.inspection import compare_with_model, inspect_network
 from exo_pin.networks.lagrangian import LagrangianNet

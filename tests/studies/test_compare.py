@@ -10,10 +10,10 @@ import pytest
 
 from exo_pin.controllers import ComputedTorque, make_controller
 from exo_pin.paper import TABLE6
-from exo_pin.report import fmt
-from exo_pin.simulate import Plant, simulate
+from exo_pin.sim.simulator import Plant, simulate
 from exo_pin.studies.compare import ComparisonStudy, comparison_study, max_error_table, metric_table
 from exo_pin.studies.robustness import movement_trajectories
+from exo_pin.util.report import fmt
 
 
 @pytest.fixture(scope="module")
@@ -68,8 +68,8 @@ def test_metric_table_and_a_diverged_run(study, robot):
 
 
 def test_a_digital_comparison_reports_its_setting_designs_and_velocity_estimates(tmp_path):
-    from exo_pin.digital import DigitalLoop
-    from exo_pin.model import load_subject
+    from exo_pin.leg.model import load_subject
+    from exo_pin.sampling import DigitalLoop
     from exo_pin.studies.compare import comparison_study
 
     robot = load_subject(geometry=False, actuators="default")
@@ -97,7 +97,7 @@ def _subject(folder) -> str:
 
 
 def test_an_interrupted_report_leaves_the_earlier_comparison_whole(study, tmp_path, monkeypatch):
-    from exo_pin.results import SimResult
+    from exo_pin.sim.results import SimResult
     from exo_pin.studies.compare import write_report
 
     out = tmp_path / "cmp"

@@ -8,9 +8,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from exo_pin import dynamics as dyn
-from exo_pin.resources import JOINT_NAMES
+from exo_pin.leg import dynamics as dyn
 from exo_pin.studies import demo
+from exo_pin.util.resources import JOINT_NAMES
 
 
 def test_the_demos_control_rate():

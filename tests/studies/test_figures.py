@@ -5,9 +5,9 @@ controller or an estimate the runs do not have."""
 from __future__ import annotations
 
 from exo_pin.controllers import make_controller
-from exo_pin.model import load_subject
+from exo_pin.leg.model import load_subject
 from exo_pin.motion.trajectory import Trajectory
-from exo_pin.simulate import Plant, simulate
+from exo_pin.sim.simulator import Plant, simulate
 from exo_pin.studies.figures import comparison_figures
 from exo_pin.studies.robustness import movement_trajectories
 

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from exo_pin.errors import ExoPinError
+from exo_pin.leg.subject import HELD_OUT_SUBJECTS, Subject
 from exo_pin.motion.movements import paper_motion
 from exo_pin.motion.trajectory import Trajectory
 from exo_pin.motion.walking import leg_length_m, walking_motion
@@ -21,7 +22,6 @@ from exo_pin.studies.robustness import (
     run_robustness,
     scenario_robots,
 )
-from exo_pin.subject import HELD_OUT_SUBJECTS, Subject
 
 
 def test_the_movements():

@@ -3,9 +3,9 @@
 import pytest
 
 from exo_pin.controllers.tuning import digital_report
-from exo_pin.digital import DigitalLoop
-from exo_pin.model import load_subject
-from exo_pin.stability import stability_report
+from exo_pin.leg.model import load_subject
+from exo_pin.sampling import DigitalLoop
+from exo_pin.stability.continuous import stability_report
 from exo_pin.studies.sections import digital_section, stability_section
 
 

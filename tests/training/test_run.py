@@ -199,8 +199,8 @@ def _interruption(kind: str, n: int):
     import contextlib
     from unittest import mock
 
-    from exo_pin import writing
     from exo_pin.training import optimizers
+    from exo_pin.util import writing
 
     calls = {"n": 0}
 
