@@ -19,7 +19,8 @@ from .smc import SlidingMode
 from .tuning import digital_setting, paper_setting
 
 __all__ = ["Controller", "Reference", "ComputedTorque", "ModelReferenceCTC", "SlidingMode", "Adaptive", "LQR",
-           "PD", "PDGravity", "Hybrid", "CONTROLLERS", "make_controller", "paper_setting", "digital_setting"]
+           "PD", "PDGravity", "Hybrid", "CONTROLLERS", "make_controller", "paper_setting", "digital_setting",
+           "takes_network"]
 
 CONTROLLERS: dict[str, type[Controller]] = {
     "hybrid": Hybrid,
@@ -32,6 +33,18 @@ CONTROLLERS: dict[str, type[Controller]] = {
     "pd_gravity": PDGravity,
 }
 """Controller classes by their command-line name, in the order of the comparison's tables."""
+
+
+def takes_network(name: str) -> bool:
+    """Whether the controller called ``name`` (a key of :data:`CONTROLLERS`) is built with a network.
+
+    Examples
+    --------
+    >>> from exo_pin.controllers import takes_network
+    >>> takes_network("hybrid"), takes_network("ctc")
+    (True, False)
+    """
+    return CONTROLLERS[name].takes_network
 
 
 def make_controller(name: str, robot: Robot, tuned: bool = True, control_rate_hz: float = 1000.0,

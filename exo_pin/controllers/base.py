@@ -56,6 +56,9 @@ class Controller(abc.ABC):
     """Maps (t, q, v, reference) to joint torques; owns its own ``pin.Data``."""
 
     name: str = "controller"
+    takes_network: bool = False
+    """Whether the class is built with a network (``net=``, an :class:`~exo_pin.networks.base.InverseDynamicsModel`):
+    the studies and the command line resolve one for it, and only for it."""
 
     def __init__(self) -> None:
         self.last_split: tuple[Vector, Vector] | None = None

@@ -193,6 +193,7 @@ class Hybrid(PD):
     """
 
     name = "hybrid"
+    takes_network = True
 
     def __init__(self, robot: Robot, kp: float | Vector = PAPER_KP, kv: float | Vector = PAPER_KV,
                  net=None) -> None:
