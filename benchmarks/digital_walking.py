@@ -18,6 +18,8 @@ import os
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from exo_pin.sampling import Sampling
+
 MOTIONS = ("walking:slow:4", "walking:fast:4", "normative:1000:4", "normative:1001:4", "normative:1002:4", "random:1:4")
 CONTROLLERS = ("hybrid", "ctc", "mrctc", "smc", "adaptive", "lqr", "pd", "pd_gravity")
 
@@ -42,10 +44,9 @@ def one(job: tuple) -> dict:
     rate = 1000.0 if digital is None else float(setting)
     robot = load_subject(subject, geometry=False, actuators=actuators if digital is not None else None)
     opts = {"net": resolve("lagrangian")} if name == "hybrid" else {}
-    ctl = make_controller(name, robot, control_rate_hz=rate, digital=digital, **opts)
+    ctl = make_controller(name, robot, sampling=Sampling(rate, digital), **opts)
     traj = reference_from_spec(motion, rate, subject=subject)
-    res = simulate(ctl, Plant(robot), traj, scheme="implicit" if digital is None else "zoh", control_rate_hz=rate,
-                   digital=digital)
+    res = simulate(ctl, Plant(robot), traj, sampling=Sampling(rate, digital, scheme="implicit" if digital is None else "zoh"))
     m = res.metrics()
     keep = ("max_abs_error_deg", "rms_error_deg", "peak_abs_torque_nm", "reference_ideal_peak_nm", "diverged", "message",
             "velocity_estimate_rms_error_rad_s")

@@ -49,10 +49,9 @@ def test_batched_rnea_in_parallel(benchmark, batch):
 
 @pytest.mark.parametrize("batch", [1, 256, 4096, 65536])
 def test_batched_network_cpu(benchmark, batch):
-    from exo_pin.networks.checkpoint import load_pretrained
+    from exo_pin.networks.checkpoint import resolve
 
-    net, _ = load_pretrained()
-    net = net.float().eval()
+    net = resolve(copy=True).float().eval()
     x = torch.randn(batch, LEG.n_inputs)
 
     def run():

@@ -30,6 +30,8 @@ import os
 import time
 from pathlib import Path
 
+from exo_pin.sampling import Sampling
+
 SUBJECTS = ((65.0, 195.0), (72.0, 155.0))
 NETWORKS = ("paper", "wide", "lagrangian")
 SECONDS = 5.0
@@ -58,7 +60,7 @@ def track(job: tuple) -> dict:
     robot = load_subject(subject, geometry=False)
     opts = {"net": resolve(network)} if controller == "hybrid" else {}
     ctl = make_controller(controller, robot, **opts)
-    res = simulate(ctl, Plant(robot), reference_from_spec(motion, 1000.0, subject=subject), scheme="implicit")
+    res = simulate(ctl, Plant(robot), reference_from_spec(motion, 1000.0, subject=subject), sampling=Sampling(scheme="implicit"))
     m = res.metrics()
     keep = ("max_abs_error_deg", "rms_error_deg", "peak_abs_torque_nm", "reference_ideal_peak_nm", "diverged",
             "feedback_rms_share")

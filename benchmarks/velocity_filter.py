@@ -15,6 +15,8 @@ import math
 
 import numpy as np
 
+from exo_pin.sampling import Sampling
+
 
 def main() -> None:
     from exo_pin.controllers import make_controller
@@ -39,8 +41,8 @@ def main() -> None:
         loop = DigitalLoop(velocity_filter_hz=corner)
         row = [text.strip()]
         for name in args.controllers.split(","):
-            ctl = make_controller(name, robot, digital=loop, **({"net": net} if name == "hybrid" else {}))
-            m = simulate(ctl, Plant(robot), traj, scheme="zoh", digital=loop).metrics()
+            ctl = make_controller(name, robot, sampling=Sampling(digital=loop), **({"net": net} if name == "hybrid" else {}))
+            m = simulate(ctl, Plant(robot), traj, sampling=Sampling(digital=loop, scheme="zoh")).metrics()
             ratio = max(np.array(m["peak_abs_torque_nm"]) / np.maximum(1.0, m["reference_ideal_peak_nm"]))
             row.append(f"{max(m['max_abs_error_deg']):.3f} / {ratio:.2f}")
         rows.append(row)

@@ -1,5 +1,10 @@
-"""The digital loop: what an exoskeleton's controller firmware sees and does at each tick (beyond the paper).
+"""How the control loop is sampled: its rate, the digital loop and the plant's integration scheme.
 
+:class:`Sampling` is the one setting a controller's design and a simulation share: the control rate,
+the digital loop (:class:`DigitalLoop`, or None: the paper's continuous setting) and the integration
+scheme (:data:`SCHEMES`; the digital loop is sampled, so it implies ``zoh``), checked together once.
+
+The digital loop (beyond the paper) is what an exoskeleton's controller firmware sees and does at each tick.
 At each tick k of period T = 1 / control rate the firmware
 
 1. **measures**: the joint encoder's count, q_m = Delta round(q / Delta) with
@@ -17,8 +22,8 @@ loop had been running on the reference: the filter holds the initial velocity an
 first tick's torque. Sensor noise of the plant is added to the position before the encoder counts
 it (and to the velocity only where the velocity is the true one).
 
-Its linear analysis per joint (python-control): :func:`digital_joint_loop` (``c2d`` of the joint, the
-delay as z^-d, the velocity estimate's filter), :func:`digital_margins` and :func:`digital_min_stable_rate`.
+Its run-time state is :class:`exo_pin.sim.firmware.Firmware`; its linear analysis per joint (python-control) is
+:mod:`exo_pin.stability.digital`.
 """
 
 from __future__ import annotations
@@ -31,11 +36,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .errors import ExoPinError
-from .util.arguments import is_whole
+from .util.arguments import is_whole, of_type, real
 from .util.reading import shown
 
-__all__ = ["DigitalLoop", "DEFAULT_DELAY_TICKS", "DEFAULT_ENCODER_BITS", "DEFAULT_VELOCITY_FILTER_HZ",
-           "MIN_ENCODER_BITS", "MAX_DELAY_TICKS", "MAX_DELAY_S", "quantise", "velocity_filter_coefficient"]
+__all__ = ["Sampling", "SCHEMES", "DEFAULT_RATE_HZ", "DigitalLoop", "DEFAULT_DELAY_TICKS", "DEFAULT_ENCODER_BITS",
+           "DEFAULT_VELOCITY_FILTER_HZ", "MIN_ENCODER_BITS", "MAX_DELAY_TICKS", "MAX_DELAY_S", "quantise",
+           "velocity_filter_coefficient"]
 
 Vector = NDArray[np.float64]
 
@@ -186,3 +192,74 @@ class DigitalLoop:
                 "velocity": ("true" if f is None else "backward difference" if math.isinf(f)
                              else "backward difference, first-order low-pass"),
                 "velocity_filter_hz": None if f is None or math.isinf(f) else float(f)}
+
+
+SCHEMES = ("implicit", "explicit", "zoh", "radau")
+"""The plant's integration schemes (:mod:`exo_pin.sim.simulator`): the paper's continuous loop is ``implicit``."""
+DEFAULT_RATE_HZ = 1000.0
+"""The control rate when none is given, Hz (the paper's 1 kHz loop)."""
+
+
+@dataclass(frozen=True)
+class Sampling:
+    """How the loop is sampled: the control rate, the digital loop and the integration scheme, checked once.
+
+    Parameters
+    ----------
+    rate_hz : float, optional
+        The control (and sampling) rate, Hz (default 1000).
+    digital : DigitalLoop or None, optional
+        The firmware between plant and controller, every controller's gains designed for it
+        (:func:`exo_pin.controllers.tuning.digital_setting`); None (default): the paper's continuous setting.
+    scheme : str or None, optional
+        The plant's integrator, one of :data:`SCHEMES`; None (default): ``zoh`` for a digital loop (the only one
+        it takes), else ``implicit``.
+
+    Raises
+    ------
+    ExoPinError
+        A rate that is not a positive finite number, ``digital`` not a :class:`DigitalLoop` or delayed more than it
+        may be at this rate (:meth:`DigitalLoop.check_rate`), an unknown scheme, or a digital loop with another
+        scheme than ``zoh``. The messages name the command line's options.
+
+    Examples
+    --------
+    >>> from exo_pin.sampling import DigitalLoop, Sampling
+    >>> Sampling().scheme, Sampling(digital=DigitalLoop()).scheme
+    ('implicit', 'zoh')
+    >>> Sampling(2000).period_s
+    0.0005
+    """
+
+    rate_hz: float = DEFAULT_RATE_HZ
+    digital: DigitalLoop | None = None
+    scheme: str | None = None
+
+    def __post_init__(self) -> None:
+        rate = real("--control-rate", self.rate_hz, 0.0, lo_open=True)
+        if self.digital is not None:
+            of_type("digital", self.digital, DigitalLoop, "a DigitalLoop (exo_pin.sampling)")
+            self.digital.check_rate(rate)
+        scheme = self.scheme
+        if scheme is None:
+            scheme = "implicit" if self.digital is None else "zoh"
+        elif scheme not in SCHEMES:
+            raise ExoPinError(f"--scheme: expected one of {', '.join(SCHEMES)}, got {shown(scheme)}", option="--scheme")
+        elif self.digital is not None and scheme != "zoh":
+            raise ExoPinError(f"--scheme: the digital loop is sampled (zoh); got --scheme {scheme}", option="--scheme")
+        object.__setattr__(self, "rate_hz", rate)
+        object.__setattr__(self, "scheme", scheme)
+
+    @property
+    def period_s(self) -> float:
+        """The control period 1 / rate, s."""
+        return 1.0 / self.rate_hz
+
+    def digital_summary(self) -> dict | None:
+        """The digital loop's setting as ``metrics.json`` records it (:meth:`DigitalLoop.summary`), None if continuous.
+
+        Returns
+        -------
+        dict or None
+        """
+        return None if self.digital is None else self.digital.summary(self.rate_hz)

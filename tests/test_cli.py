@@ -108,7 +108,7 @@ def test_every_conventions_command_has_help(command):
 def test_evaluate_scores_a_network_on_stores(tmp_path):
     """`exo-pin evaluate`: per-joint NMSE and RMSE tables of the shipped network, and the same numbers as the library."""
     from exo_pin.dataset import GenerationConfig, generate, open_dataset
-    from exo_pin.networks.checkpoint import load_pretrained
+    from exo_pin.networks.checkpoint import resolve
     from exo_pin.training.metrics import evaluate
 
     store = tmp_path / "s.zarr"
@@ -118,8 +118,8 @@ def test_evaluate_scores_a_network_on_stores(tmp_path):
     assert res.returncode == 0, res.stderr
     assert "| test |" in res.stdout and "| whole |" in res.stdout and "tau7" in res.stdout
     got = json.loads((tmp_path / "m.json").read_text())["metrics"]
-    net, meta = load_pretrained()
-    expected = evaluate(net, *open_dataset(store).load(max_rows=200_000), meta["nmse_normaliser"]["torque_variance"])
+    net = resolve()
+    expected = evaluate(net, *open_dataset(store).load(max_rows=200_000), net.metadata["nmse_normaliser"]["torque_variance"])
     assert got["whole"]["nmse"] == pytest.approx(expected["nmse"], rel=1e-6)
     assert got["test"]["n"] < got["whole"]["n"]
     for bad, needle in ((["--eval", "nonsense"], "--eval: expected NAME=STORE.zarr"),

@@ -126,7 +126,7 @@ def test_every_option_that_reads_a_path_is_known_to_the_check():
     import argparse
 
     from exo_pin.cli import build_parser
-    from exo_pin.cli.options import INPUTS
+    from exo_pin.cli.footprints import INPUTS
 
     sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
     missing = []

@@ -13,6 +13,7 @@ from exo_pin.leg.model import load_subject
 from exo_pin.leg.subject import Subject
 from exo_pin.motion.files import write_csv
 from exo_pin.motion.movements import random_motion
+from exo_pin.sampling import Sampling
 
 
 def run(*args, timeout=600):
@@ -137,7 +138,7 @@ def test_the_comparison_study_renders_each_subject_once(monkeypatch, tmp_path):
     render = robustness.load_subject
     monkeypatch.setattr(robustness, "load_subject", lambda s, *a, **k: rendered.append(s) or render(s, *a, **k))
     study = comparison_study(load_subject(geometry=False), tmp_path / "c", ("pd",), ("simultaneous", "walking"),
-                             control_rate_hz=200.0, walking_seconds=0.2, plots=False, progress=False)
+                             sampling=Sampling(200.0), walking_seconds=0.2, plots=False, progress=False)
     assert rendered == [sc.subject for sc in robustness.ROBUSTNESS_SCENARIOS if sc.subject]
     assert set(study.robustness) == {"simultaneous", "walking_slow", "walking_fast"} and not study.diverged
     settings = json.loads((tmp_path / "c" / "results.json").read_text())["settings"]
@@ -216,9 +217,9 @@ def test_train_lm_and_adam_from_the_command_line(tmp_path):
     metrics = json.loads((tmp_path / "lm" / "metrics.json").read_text())
     assert set(metrics) == {"test", "again"} and set(metrics["test"]["nmse"]) == {f"tau{j}" for j in range(1, 8)}
     assert (tmp_path / "lm" / "curves.png").stat().st_size > 10_000
-    from exo_pin.networks.checkpoint import load
+    from exo_pin.networks.checkpoint import resolve
 
-    net, meta = load(tmp_path / "lm")
+    meta = resolve(tmp_path / "lm").metadata
     assert meta["options"]["optimizer"] == "lm" and len(meta["history"]["val"]) >= 2
     assert meta["history"]["train"][-1] < meta["history"]["train"][0]
     res = run("train", "--data", str(data), "--output", str(tmp_path / "adam"), "--optimizer", "adam",
@@ -227,7 +228,7 @@ def test_train_lm_and_adam_from_the_command_line(tmp_path):
     again = run("train", "--data", str(data), "--output", str(tmp_path / "ft"), "--init", str(tmp_path / "lm"),
                 "--epochs", "2", "--lm-samples", "500", "--no-progress")
     assert again.returncode == 0, again.stderr
-    _, meta2 = load(tmp_path / "ft")
+    meta2 = resolve(tmp_path / "ft").metadata
     # Continuing from the checkpoint starts where it ended, not from scratch.
     assert meta2["history"]["val"][0] == pytest.approx(min(meta["history"]["val"]), rel=0.05)
     bad = run("train", "--data", str(data), "--output", str(tmp_path / "x"), "--eval", "nonsense")
@@ -235,19 +236,22 @@ def test_train_lm_and_adam_from_the_command_line(tmp_path):
 
 
 def test_shipped_networks_and_clear_errors(monkeypatch, tmp_path):
+    from functools import lru_cache
+
     from exo_pin.errors import CheckpointError
     from exo_pin.networks import checkpoint as network
-    from exo_pin.networks.checkpoint import load_network, load_pretrained
+    from exo_pin.networks.checkpoint import resolve
 
-    assert load_pretrained("paper")[0].n_parameters() == 973
-    assert load_network("wide")[0].hidden == (128, 128)
-    with pytest.raises(CheckpointError, match="expected one of paper, wide"):
-        load_pretrained("huge")
+    assert resolve("paper").n_parameters() == 973
+    assert resolve("wide").hidden == (128, 128)
+    with pytest.raises(CheckpointError, match="'huge' is neither a shipped network"):
+        resolve("huge")
     with pytest.raises(CheckpointError, match="neither a shipped network"):
-        load_network(str(tmp_path / "none"))
+        resolve(str(tmp_path / "none"))
     monkeypatch.setattr(network, "PRETRAINED_DIR", tmp_path)
+    monkeypatch.setattr(network, "_shipped", lru_cache(network._shipped.__wrapped__))  # none loaded yet, none kept
     with pytest.raises(CheckpointError, match="does not ship the 'wide' network"):
-        load_pretrained("wide")
+        resolve("wide")
 
 
 # --- track --limits: a reference outside the range of motion -------------------------------------

@@ -15,7 +15,7 @@ from exo_pin.dataset.evalsets import evalset_configs, read_index
 from exo_pin.dataset.plan import FAMILIES, STATE_QD_SD, random_states
 from exo_pin.errors import ExoPinError
 from exo_pin.motion.walking import normative_motion
-from exo_pin.networks.checkpoint import load, save
+from exo_pin.networks.checkpoint import resolve, save
 from exo_pin.networks.mlp import InverseDynamicsNet, folded_layers
 from exo_pin.sim.stack import RobotStack, ideal_torques_batch
 from exo_pin.util.resources import rom_limits
@@ -126,7 +126,8 @@ def test_scalers_round_trip(kind, tmp_path):
     np.testing.assert_allclose(net.denormalize_outputs(yn).numpy(), y, atol=1e-10)
     # Saved and loaded: the same kind and the same numbers; the folded single-sample path agrees.
     save(net, tmp_path / "m")
-    back, meta = load(tmp_path / "m")
+    back = resolve(tmp_path / "m")
+    meta = back.metadata
     assert back.scaler == kind and meta["architecture"]["scaler"] == kind
     np.testing.assert_array_equal(back.predict(x[:5]), net.predict(x[:5]))
     W, b = folded_layers(back)
@@ -182,8 +183,7 @@ def test_training_resumes_where_it_stopped(mixed_store, tmp_path, monkeypatch, o
     with pytest.raises(_Stop):
         run_training(mixed_store, tmp_path / "cut", opts)
     resumed = run_training(mixed_store, tmp_path / "cut", opts)
-    a, _ = load(tmp_path / "whole")
-    b, _ = load(tmp_path / "cut")
+    a, b = resolve(tmp_path / "whole"), resolve(tmp_path / "cut")
     for pa, pb in zip(a.parameters(), b.parameters()):
         torch.testing.assert_close(pa, pb, rtol=0, atol=0)
     assert len(resumed["history"]["val"]) == len(whole["history"]["val"])

@@ -374,3 +374,69 @@ def test_the_write_check_finds_planted_writes():
            "json.dump(d, f)\nnp.savetxt(tmp, a)\nopen(p)\nsave_file(t, str(tmp))\nckpt.save(net, d)\n")
     assert [b.split(" ", 1)[1] for b in direct_writes(src)] == [
         "p.write_text(...)", "fig.savefig(...)", "np.savetxt(...)", "torch.save(...)", "open(..., 'w')", "json.dump(...)"]
+
+
+# ---------------------------------------------------------------- a controller or network is asked, not named (issue 34)
+def _registry_names() -> tuple[set[str], set[str]]:
+    from exo_pin.controllers import CONTROLLERS
+    from exo_pin.networks.checkpoint import SHIPPED
+
+    return set(CONTROLLERS), set(SHIPPED)
+
+
+NAME_REGISTRIES = {"exo_pin.controllers", "exo_pin.networks.checkpoint", "exo_pin.networks.registry"}
+"""Where a controller's or a shipped network's name may be compared: the registries that map names to classes."""
+
+
+NAME_HOLDERS = re.compile(r"controller|ctl|network|(^|_)net($|_)|^name$", re.I)
+"""Identifiers that hold a controller's or a network's name (or a collection of them)."""
+
+
+def _holds_names(node: ast.AST) -> bool:
+    while isinstance(node, ast.Subscript):
+        node = node.value
+    ident = node.id if isinstance(node, ast.Name) else node.attr if isinstance(node, ast.Attribute) else None
+    return ident is not None and bool(NAME_HOLDERS.search(ident))
+
+
+def name_questions(source: str, names: set[str]) -> list[str]:
+    """Comparisons (``==``, ``!=``, ``in``, ``not in``) of a controller or network name held in a variable
+    (:data:`NAME_HOLDERS`: ``name``, ``controller``, ``args.network`` ...) with a constant that is one of ``names``,
+    alone or in a literal tuple, list or set: the code asks *which* controller or network it has instead of what it
+    does. (A data set's ``labels == "ctc"`` or a grid named ``paper`` are other names that happen to be spelled alike.)"""
+    out = []
+    for node in ast.walk(ast.parse(source)):
+        if not isinstance(node, ast.Compare):
+            continue
+        parts = (node.left, *node.comparators)
+        if not any(_holds_names(p) for p in parts):
+            continue
+        for part in parts:
+            elts = part.elts if isinstance(part, (ast.Tuple, ast.List, ast.Set)) else [part]
+            hits = [e.value for e in elts if isinstance(e, ast.Constant) and isinstance(e.value, str) and e.value in names]
+            if hits:
+                out.append(f"line {node.lineno}: {hits[0]!r}")
+                break
+    return out
+
+
+def test_no_code_compares_with_a_controller_or_network_name_outside_the_registries():
+    """"Does this controller take a network?" is Controller.takes_network, "is its feedback the paper's torque PD?"
+    Controller.torque_pd; a network's kind and name are the network's (exo_pin.networks.base)."""
+    controllers, networks = _registry_names()
+    found = {m: q for m, p in _modules().items() if m not in NAME_REGISTRIES
+             and (q := name_questions(p.read_text(encoding="utf-8"), controllers | networks))}
+    assert not found, f"a controller or network asked by its name: {found}"
+
+
+@pytest.mark.parametrize("source", [
+    "if name == 'hybrid':\n    pass\n",
+    "net = resolve(x) if 'hybrid' in controllers else None\n",
+    "ok = args.controller in ('hybrid', 'pd', 'pd_gravity')\n",
+    "ok = network != 'lagrangian'\n",
+])
+def test_the_name_check_catches_each_question(source):
+    controllers, networks = _registry_names()
+    assert name_questions(source, controllers | networks)
+    assert not name_questions("opts = {'net': net}\nr = by_ctl.get('hybrid')\nok = labels == 'ctc' and grid != 'paper'\n",
+                              controllers | networks)

@@ -23,7 +23,8 @@ from ..errors import ExoPinError, ExoPinWarning, RunFailed, UsageError
 from ..util.budget import Terminated, sigterm_raises
 from . import data, model, studies, track, training, view
 from .data import generation_config
-from .options import Parser, check_outputs, load_reference, remove_created
+from .footprints import check_outputs, remove_created
+from .options import Parser, load_reference
 from .training import train_options
 
 __all__ = ["main", "build_parser", "COMMAND_NAMES", "generation_config", "train_options", "load_reference",

@@ -11,21 +11,9 @@ from ..errors import ExoPinError
 from ..leg.subject import HELD_OUT_SUBJECTS
 from ..paper import TABLE2_MODES
 from ..util.budget import Terminated
-from .options import (
-    FOLDER,
-    STORE,
-    add_actuator_option,
-    add_coefficients_option,
-    count0,
-    count1,
-    declare_outputs,
-    float_list,
-    gait_family,
-    name_list,
-    non_negative,
-    positive,
-    subject_pairs,
-)
+from .footprints import FOLDER, STORE, declare_outputs
+from .options import add_actuator_option, add_coefficients_option
+from .types import count0, count1, float_list, gait_family, name_list, non_negative, positive, subject_pairs
 
 
 def generation_config(args: argparse.Namespace):

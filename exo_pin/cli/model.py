@@ -8,16 +8,8 @@ from pathlib import Path
 
 from ..errors import ExoPinError
 from ..util.writing import write_text
-from .options import (
-    FILE,
-    FOLDER,
-    add_actuator_option,
-    add_network_option,
-    add_subject_options,
-    declare_outputs,
-    load_reference,
-    subject_from_args,
-)
+from .footprints import FILE, FOLDER, declare_outputs
+from .options import add_actuator_option, add_network_option, add_subject_options, load_reference, subject_from_args
 
 
 def _armature(text: str | None) -> list[float] | None:
@@ -68,9 +60,9 @@ def cmd_urdf(args: argparse.Namespace) -> int:
 def cmd_inspect(args: argparse.Namespace) -> int:
     """The learned M, gravity and friction of a Lagrangian model beside Pinocchio's for a subject."""
     from ..leg.model import load_subject
-    from ..networks import inspect_network, load_network
+    from ..networks import inspect_network, resolve
 
-    net, _ = load_network(args.network)
+    net = resolve(args.network)  # only read: the comparison evaluates a copy
     if not net.separates_terms:
         raise ExoPinError(f"--network: {args.network} is not a Lagrangian model (its M, gravity and friction are not "
                           "separate terms); train one with `exo-pin train --model lagrangian`")

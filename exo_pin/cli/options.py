@@ -1,41 +1,22 @@
-"""What the ``exo-pin`` commands share: argparse types, the one-line parser, the shared options.
+"""What the ``exo-pin`` commands share: the one-line parser and the shared options.
 
 Each shared option is declared here once: the subject (:func:`add_subject_options`, with
-``--coefficients``, :func:`add_coefficients_option`), ``--network`` (:func:`add_network_option`)
-and the outputs a command declares when it registers (:func:`declare_outputs`), which
-:func:`check_outputs` checks before any work starts (both live in :mod:`.footprints`, re-exported here;
-``docs/conventions.md``, command line).
+``--coefficients``, :func:`add_coefficients_option`), ``--network`` (:func:`add_network_option`), the
+loop's setting (:func:`add_digital_options`, :func:`sampling_from_args`) and the drives. The argparse types
+are :mod:`.types`; the outputs a command declares when it registers and their checks before any work starts
+are :mod:`.footprints` (``docs/conventions.md``, command line).
 """
 
 from __future__ import annotations
 
 import argparse
-import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 from ..controllers import CONTROLLERS
-from ..errors import ExoPinError, UsageError
+from ..errors import UsageError
 from ..leg.subject import Subject
-from ..util.reading import shown
 from ..util.resources import COEFFICIENT_SETS
-from .footprints import (  # noqa: F401 - the outputs' and inputs' checks, re-exported where the commands import them
-    DATA_FILE,
-    FILE,
-    FOLDER,
-    INPUTS,
-    PAGE,
-    STORE,
-    Footprint,
-    Output,
-    check_inputs_untouched,
-    check_outputs,
-    declare_outputs,
-    output_dir,
-    output_file,
-    output_store,
-    remove_created,
-    view_page,
-)
+from .types import count0, encoder_bits, filter_corner
 
 CONTROLLER_NAMES = tuple(CONTROLLERS)
 
@@ -53,126 +34,6 @@ class Parser(argparse.ArgumentParser):
 
 MAX_MESSAGE = 400
 """The longest usage message shown, characters: an argument echoed by argparse is cut there."""
-
-
-# ---------------------------------------------------------------- argparse types
-def number(text: str, lo: float, lo_open: bool, what: str) -> float:
-    """A finite number at or above ``lo`` (above it if ``lo_open``); ``what`` words the error."""
-    try:
-        x = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected {what}, got {shown(text)}") from None
-    if not math.isfinite(x) or x < lo or (lo_open and x == lo):
-        raise argparse.ArgumentTypeError(f"expected {what}, got {shown(text)}")
-    return x
-
-
-def positive(text: str) -> float:
-    """A finite number above zero (rates, scales, durations, speeds)."""
-    return number(text, 0.0, True, "a positive finite number")
-
-
-def non_negative(text: str) -> float:
-    """A finite number at or above zero (noise levels)."""
-    return number(text, 0.0, False, "a finite number >= 0")
-
-
-def count(text: str, lo: int) -> int:
-    """A whole number at or above ``lo``."""
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= {lo}, got {shown(text)}") from None
-    if n < lo:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= {lo}, got {shown(text)}")
-    return n
-
-
-def count0(text: str) -> int:
-    """A whole number >= 0 (seeds, optional counts)."""
-    return count(text, 0)
-
-
-def count1(text: str) -> int:
-    """A whole number >= 1 (workers, epochs, sizes)."""
-    return count(text, 1)
-
-
-def name_list(text: str) -> tuple[str, ...]:
-    """Comma- or space-separated names."""
-    return tuple(x for x in text.replace(",", " ").split() if x)
-
-
-def float_list(text: str) -> tuple[float, ...]:
-    """A comma-separated list of distinct finite numbers (a grid axis: a duplicate would run twice)."""
-    try:
-        values = tuple(float(x) for x in text.replace(",", " ").split())
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {shown(text)}") from None
-    if not values:
-        raise argparse.ArgumentTypeError("expected at least one number")
-    if not all(math.isfinite(v) for v in values):
-        raise argparse.ArgumentTypeError(f"expected finite numbers, got {shown(text)}")
-    dupes = sorted({v for v in values if values.count(v) > 1})
-    if dupes:
-        raise argparse.ArgumentTypeError(f"{', '.join(f'{v:g}' for v in dupes)} given more than once")
-    return values
-
-
-def subject_pairs(text: str) -> tuple[tuple[float, float], ...]:
-    """``HEIGHT_IN:WEIGHT_LB`` pairs, comma-separated."""
-    out = []
-    for item in name_list(text):
-        h, sep, w = item.partition(":")
-        if not sep:
-            raise argparse.ArgumentTypeError(f"expected HEIGHT_IN:WEIGHT_LB pairs, got {shown(item)}")
-        out.append((positive(h), positive(w)))
-    if not out:
-        raise argparse.ArgumentTypeError("empty list")
-    return tuple(out)
-
-
-def gait_family(text: str) -> tuple[str, int]:
-    """``normative:N`` or ``random:N``: a walking family and its motion count."""
-    family, sep, n = text.partition(":")
-    if family not in ("normative", "random") or not sep:
-        raise argparse.ArgumentTypeError(f"expected normative:N or random:N, got {shown(text)}")
-    return family, count0(n)
-
-
-def per_family(value: Callable[[str], float], what: str) -> Callable[[str], tuple[str, float]]:
-    """An argparse type for ``FAMILY=VALUE``, the value read by ``value`` (``what`` names it in errors)."""
-    def parse(text: str) -> tuple[str, float]:
-        from ..dataset.plan import FAMILIES
-
-        fam, sep, v = text.partition("=")
-        if fam not in FAMILIES or not sep:
-            raise argparse.ArgumentTypeError(f"expected FAMILY={what} with FAMILY one of {', '.join(FAMILIES)}, "
-                                             f"got {shown(text)}")
-        return fam, value(v)
-
-    return parse
-
-
-family_weight = per_family(non_negative, "WEIGHT")
-family_stride = per_family(count1, "N")
-
-
-def layer_sizes(text: str) -> tuple[int, ...]:
-    """Hidden layer sizes, such as ``128,128``."""
-    sizes = tuple(count1(x) for x in name_list(text))
-    if not sizes:
-        raise argparse.ArgumentTypeError("expected layer sizes such as 128,128")
-    return sizes
-
-
-def names_of(text: str, allowed: Sequence[str], option: str) -> list[str]:
-    """The comma-separated names of ``text``, each one of ``allowed`` (else bad input naming ``option``)."""
-    names = [x.strip() for x in text.split(",") if x.strip()]
-    bad = [x for x in names if x not in allowed]
-    if bad or not names:
-        raise ExoPinError(f"{option}: unknown {', '.join(bad) or 'empty list'}; choose from {', '.join(allowed)}")
-    return names
 
 
 # ---------------------------------------------------------------- the subject
@@ -221,11 +82,12 @@ def add_network_option(p: argparse.ArgumentParser, shipped: Sequence[str] | None
                    help=help.format(shipped=", ".join(shipped), default=default))
 
 
-def network_from_args(args: argparse.Namespace):
-    """``--network``, resolved now (a missing folder or a damaged checkpoint is bad input, before any run)."""
-    from ..networks import resolve
+def network_from_args(args: argparse.Namespace, controllers: Sequence[str]):
+    """``--network``, resolved now for the ``controllers`` that take one (a missing folder or a damaged checkpoint is
+    bad input, before any run; :func:`exo_pin.controllers.network_for`), None when none of them does."""
+    from ..controllers import network_for
 
-    return resolve(args.network)
+    return network_for(controllers, args.network)
 
 
 def load_reference(spec: str, rate_hz: float, subject: Subject | None = None, check_limits: bool = True,
@@ -245,24 +107,6 @@ def load_reference(spec: str, rate_hz: float, subject: Subject | None = None, ch
 
 
 # ---------------------------------------------------------------- drives and the digital loop
-def encoder_bits(text: str) -> str | int:
-    """``--encoder-bits``: counts per revolution as a power of two, 10-32 (coarser diverges), or ``none`` (exact)."""
-    from ..sampling import MIN_ENCODER_BITS as lo
-    if text.strip().lower() == "none":
-        return "none"
-    if not (text.strip().isdigit() and len(text.strip()) <= 2 and lo <= int(text) <= 32):
-        raise argparse.ArgumentTypeError(f"expected {lo}-32 bits (coarser diverges) or none, got {text.strip()[:24]!r}")
-    return int(text)
-
-
-def filter_corner(text: str) -> str | float:
-    """``--velocity-filter-hz``: a corner > 0 Hz, ``inf`` (the raw difference) or ``none`` (the true velocity)."""
-    t = text.strip().lower()
-    if t == "none":
-        return "none"
-    if t in ("inf", "infinity"):
-        return math.inf
-    return positive(text)
 
 
 def add_actuator_option(p) -> None:
@@ -294,22 +138,22 @@ def add_digital_options(p) -> None:
                         "the true velocity)")
 
 
-def digital_from_args(args: argparse.Namespace):
-    """The :class:`~exo_pin.sampling.DigitalLoop` the options ask for, or None (the continuous setting); its delay
-    checked against ``--control-rate`` here, before any work. ``--digital`` starts from the defaults; each of the three
-    firmware options overrides its part, and given without ``--digital`` asks for a sampled loop with only that part."""
+def sampling_from_args(args: argparse.Namespace):
+    """The :class:`~exo_pin.sampling.Sampling` the options ask for, checked here before any work: ``--control-rate``,
+    ``--scheme`` (default ``implicit``; ``zoh``, the only one it takes, with a digital loop) and the digital loop.
+    ``--digital`` starts the loop from the defaults; each of the three firmware options overrides its part, and given
+    without ``--digital`` asks for a sampled loop with only that part; none of them: the continuous setting."""
     from dataclasses import replace
 
-    from ..sampling import DigitalLoop
+    from ..sampling import DigitalLoop, Sampling
 
     parts = {"delay_ticks": args.delay_ticks, "encoder_bits": args.encoder_bits,
              "velocity_filter_hz": args.velocity_filter_hz}
     given = {k: (None if v == "none" else v) for k, v in parts.items() if v is not None}
-    if not args.digital and not given:
-        return None
-    loop = replace(DigitalLoop() if args.digital else DigitalLoop(0, None, None), **given)
-    loop.check_rate(getattr(args, "control_rate", 1000.0))
-    return loop
+    loop = None
+    if args.digital or given:
+        loop = replace(DigitalLoop() if args.digital else DigitalLoop(0, None, None), **given)
+    return Sampling(args.control_rate, loop, args.scheme)
 
 
 def actuators_from_args(args: argparse.Namespace):
@@ -320,12 +164,3 @@ def actuators_from_args(args: argparse.Namespace):
     if spec is None:
         spec = "default" if getattr(args, "digital", False) else "none"
     return load_actuators(spec)
-
-
-def scheme_from_args(args: argparse.Namespace, digital) -> str:
-    """``--scheme``: ``zoh`` for a digital loop (another one is refused), else the given one or ``implicit``."""
-    if digital is None:
-        return args.scheme or "implicit"
-    if args.scheme not in (None, "zoh"):
-        raise ExoPinError(f"--scheme: the digital loop is sampled (zoh); got --scheme {args.scheme}", option="--scheme")
-    return "zoh"

@@ -11,26 +11,22 @@ from ..errors import ExoPinError
 from ..leg.subject import Subject
 from ..paper import TABLE2_MODES
 from ..util.writing import write_text
+from .footprints import FOLDER, declare_outputs
 from .gaitlab import add_gaitlab_options, gaitlab_from_args, gaitlab_given
 from .options import (
     CONTROLLER_NAMES,
-    FOLDER,
     actuators_from_args,
     add_actuator_option,
     add_coefficients_option,
     add_digital_options,
     add_network_option,
     add_subject_options,
-    declare_outputs,
-    digital_from_args,
-    float_list,
     load_reference,
-    names_of,
     network_from_args,
-    positive,
-    scheme_from_args,
+    sampling_from_args,
     subject_from_args,
 )
+from .types import float_list, names_of, positive
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
@@ -40,12 +36,11 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from ..studies.robustness import Scenario, robustness_table
 
     subject = subject_from_args(args)
-    digital = digital_from_args(args)
-    scheme = scheme_from_args(args, digital)
+    sampling = sampling_from_args(args)
     actuators = actuators_from_args(args)
     controllers = names_of(args.controllers, CONTROLLER_NAMES, "--controllers")
     modes = names_of(args.modes, COMPARE_MODES, "--modes")
-    network = network_from_args(args) if "hybrid" in controllers else None
+    network = network_from_args(args, controllers)
     if not args.speed > 0:
         raise ExoPinError(f"--speed: must be positive, got {args.speed:g}")
     check_comparison(7, controllers, modes, args.speed, args.control_rate, args.walking_seconds,
@@ -56,12 +51,11 @@ def cmd_compare(args: argparse.Namespace) -> int:
                       trajectory=load_reference(f, args.control_rate, subject, **gaitlab_from_args(args)))
              for f in args.trajectory or []]
     print(f"compare: {len(controllers)} controllers x {len(modes)} movements at {args.speed:g} deg/s, {subject}, "
-          f"{'digital' if digital is not None else scheme} at {args.control_rate:g} Hz"
+          f"{'digital' if sampling.digital is not None else sampling.scheme} at {args.control_rate:g} Hz"
           + (f", actuators {actuators.name}" if actuators is not None else ""), file=sys.stderr)
     robot = load_subject(subject, args.coefficients, geometry=False, actuators=actuators)
-    study = comparison_study(robot, args.output, controllers, modes,
-                             args.speed, args.control_rate, scheme, coefficients=args.coefficients, digital=digital,
-                             network=args.network, net=network, robustness=not args.no_robustness,
+    study = comparison_study(robot, args.output, controllers, modes, args.speed, sampling, coefficients=args.coefficients,
+                             net=network, robustness=not args.no_robustness,
                              extra_scenarios=extra, walking_seconds=args.walking_seconds, plots=not args.no_plots,
                              progress=not args.no_progress)
     for mode, by_ctl in study.results.items():
@@ -90,7 +84,7 @@ def cmd_anova(args: argparse.Namespace) -> int:
           file=sys.stderr)
     t = anova_tables(heights, weights, args.fixed_height_in, args.fixed_weight_lb, controller=args.controller,
                      mode=args.mode, speed_deg_s=args.speed, coefficients=args.coefficients,
-                     progress=not args.no_progress, net=network_from_args(args) if args.controller == "hybrid" else None)
+                     progress=not args.no_progress, net=network_from_args(args, [args.controller]))
     print(write_report(t, args.output, args.controller, args.mode, args.speed))
     print(f"wrote {Path(args.output)}/anova.md and anova.json", file=sys.stderr)
     return 0
@@ -118,7 +112,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
     subject = subject_from_args(args)
     run_demo(subject, args.coefficients, Path(args.output), robustness=not args.no_robustness,
-             progress=not args.no_progress, network=args.network, net=network_from_args(args),
+             progress=not args.no_progress, net=network_from_args(args, CONTROLLER_NAMES),
              digital=not args.no_digital)
     return 0
 

@@ -6,26 +6,21 @@ import argparse
 import json
 import sys
 
+from .footprints import DATA_FILE, FOLDER, declare_outputs
 from .gaitlab import add_gaitlab_options, announce_source, gaitlab_from_args
 from .options import (
     CONTROLLER_NAMES,
-    DATA_FILE,
-    FOLDER,
     actuators_from_args,
     add_actuator_option,
     add_digital_options,
     add_network_option,
     add_subject_options,
-    count0,
-    declare_outputs,
-    digital_from_args,
     load_reference,
     network_from_args,
-    non_negative,
-    positive,
-    scheme_from_args,
+    sampling_from_args,
     subject_from_args,
 )
+from .types import count0, non_negative, positive
 
 
 def limit_messages(report: dict) -> list[str]:
@@ -66,11 +61,9 @@ def cmd_track(args: argparse.Namespace) -> int:
     from ..sim.results import check_run
     from ..sim.simulator import Plant, simulate
     subject = subject_from_args(args)
-    digital = digital_from_args(args)
-    scheme = scheme_from_args(args, digital)
+    sampling = sampling_from_args(args)
     robot = load_subject(subject, args.coefficients, geometry=False, actuators=actuators_from_args(args))
-    opts = {"net": network_from_args(args)} if args.controller == "hybrid" else {}
-    controller = make_controller(args.controller, robot, control_rate_hz=args.control_rate, digital=digital, **opts)
+    controller = make_controller(args.controller, robot, sampling=sampling, net=network_from_args(args, [args.controller]))
     trajectory = load_reference(args.trajectory, args.control_rate, subject, check_limits=args.limits == "refuse",
                                 announce=False, **gaitlab_from_args(args))
     check_run(trajectory.duration, args.control_rate, robot.model.nv, motion=f"--trajectory {args.trajectory}",
@@ -81,7 +74,7 @@ def cmd_track(args: argparse.Namespace) -> int:
         print(line, file=sys.stderr)
     _print_warnings(SingularityWarning,
                     lambda: warn_near_singularity(trajectory.q, what=f"trajectory {trajectory.name or args.trajectory}"))
-    if scheme == "zoh" and digital is None and args.controller in ("hybrid", "pd", "pd_gravity"):
+    if sampling.scheme == "zoh" and sampling.digital is None and controller.torque_pd:
         from ..errors import SampledStabilityWarning
         from ..paper import HYBRID_KP, HYBRID_KV
         from ..stability.continuous import check_control_rate
@@ -90,10 +83,9 @@ def cmd_track(args: argparse.Namespace) -> int:
     plant = Plant(robot, mass_scale=args.mass_scale, torque_limit=args.torque_limits or None,
                   noise_q=args.noise_q, noise_v=args.noise_v, seed=args.seed)
     print(f"track: {args.controller} on {trajectory.name or args.trajectory} ({trajectory.duration:.2f} s), "
-          f"{subject}, {'digital' if digital is not None else scheme} at {args.control_rate:g} Hz"
+          f"{subject}, {'digital' if sampling.digital is not None else sampling.scheme} at {args.control_rate:g} Hz"
           + (f", actuators {robot.actuators.name}" if robot.actuators is not None else ""), file=sys.stderr)
-    result = simulate(controller, plant, trajectory, scheme=scheme, control_rate_hz=args.control_rate, progress=True,
-                      digital=digital)
+    result = simulate(controller, plant, trajectory, sampling, progress=True)
     out = result.write(args.output, extra={"reference_limits": limits_report})  # what --limits did to the reference
     metrics = result.metrics()
     print(json.dumps({k: metrics[k] for k in ("max_abs_error_deg", "rms_error_deg", "peak_abs_torque_nm",

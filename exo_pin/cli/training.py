@@ -8,19 +8,9 @@ import sys
 from pathlib import Path
 
 from ..errors import ExoPinError
-from .options import (
-    FILE,
-    FOLDER,
-    add_network_option,
-    count,
-    count0,
-    count1,
-    declare_outputs,
-    family_stride,
-    family_weight,
-    layer_sizes,
-    positive,
-)
+from .footprints import FILE, FOLDER, declare_outputs
+from .options import add_network_option
+from .types import count, count0, count1, family_stride, family_weight, layer_sizes, positive
 
 
 def lm_samples(text: str) -> int:

@@ -10,23 +10,16 @@ import numpy as np
 
 from ..errors import ExoPinError
 from ..leg.subject import Subject
+from .footprints import DATA_FILE, PAGE, declare_outputs, view_page
 from .gaitlab import add_gaitlab_options, announce_source, gaitlab_from_args, gaitlab_given
-from .options import (
-    DATA_FILE,
-    PAGE,
-    add_subject_options,
-    declare_outputs,
-    positive,
-    subject_from_args,
-    subject_given,
-    view_page,
-)
+from .options import add_subject_options, subject_from_args, subject_given
+from .types import positive
 
 
 def cmd_view(args: argparse.Namespace) -> int:
     """The replay as a self-contained HTML page (``--html``), or the live viewer (``--open``); ``--mot``
     writes the motion as an OpenSim Storage file (alone, no page is built)."""
-    from ..motion.gaitlab import GAITLAB_SUFFIXES
+    from ..motion.formats import TRAJECTORY_FORMATS
     from ..motion.spec import read_trajectory_file
     from ..sim.results import SimResult
 
@@ -37,7 +30,7 @@ def cmd_view(args: argparse.Namespace) -> int:
             raise ExoPinError(f"{option}: applies to a gait-lab trajectory file, not to the run folder {src}",
                               option=option)
         t, q, q_ref, subj = SimResult.read(src)
-    elif src.is_file() or src.suffix.lower() in (".csv", *GAITLAB_SUFFIXES):
+    elif src.is_file() or TRAJECTORY_FORMATS.find(src) is not None:
         traj = read_trajectory_file(src, what="--trajectory", **gaitlab)
         announce_source(traj)
         t, q, q_ref, subj = traj.t, traj.q, None, None
@@ -66,12 +59,15 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def register_view(sub) -> None:
+    from ..motion.formats import TRAJECTORY_FORMATS
+
     p = sub.add_parser("view", help="meshcat replay of a run or a trajectory; self-contained HTML export; .mot export",
                        description="Replay an `exo-pin track` output folder (actual leg and the reference as a "
                                    "translucent ghost) or a trajectory file (CSV, OpenSim .mot/.sto, C3D) in meshcat, "
                                    "and export a self-contained HTML page; --mot writes the motion as an OpenSim "
                                    "Storage file with the exo's joint names.")
-    p.add_argument("source", metavar="RUN_DIR|FILE.csv|FILE.mot|FILE.sto|FILE.c3d")
+    p.add_argument("source", metavar="RUN_DIR|" + TRAJECTORY_FORMATS.metavar(),
+                   help="an `exo-pin track` output folder, or a trajectory file: " + TRAJECTORY_FORMATS.describe())
     add_subject_options(p)
     p.add_argument("--html", metavar="FILE", help="HTML export (default RUN_DIR/replay.html or FILE.html)")
     p.add_argument("--open", action="store_true", help="open the live viewer in a browser and wait (Ctrl-C ends)")

@@ -35,7 +35,7 @@ s = de + Lambda e,
   sigma-modification (``sigma``) leaks the estimate toward the model's.
 
 The motors' armature J_m and the friction model are taken as known. The estimate starts at the
-model's parameters; :attr:`Adaptive.estimate` is recorded by the simulator every tick.
+model's parameters; :attr:`Adaptive.estimate` is recorded by the simulator every tick (:meth:`Adaptive.record`).
 """
 
 from __future__ import annotations
@@ -49,7 +49,7 @@ from ..leg.model import Robot
 from ..paper import HYBRID_KP, HYBRID_KV
 from ..util.numba_cache import entry_point
 from . import baseline_kernels as kernels
-from .base import Controller, Reference, Vector
+from .base import Controller, Reference, RunRecord, Vector
 
 __all__ = ["Adaptive", "link_parameters", "pseudo_inertias", "physically_consistent", "parameter_distance",
            "InertialCoordinates"]
@@ -350,6 +350,44 @@ class Adaptive(Controller):
     def theta0(self) -> Vector:
         """The model's parameters (the initial estimate)."""
         return self.coords.theta0
+
+    def record(self) -> Vector:
+        """The estimate at this tick (:attr:`estimate`): the simulator records it every sample.
+
+        Returns
+        -------
+        ndarray, shape (10 links,)
+        """
+        return self.estimate
+
+    def run_record(self, values: Vector, plant_model) -> RunRecord:
+        """A run's estimates against the plant's own parameters: the distance at each sample
+        (:func:`parameter_distance`), the metrics ``parameter_error`` (initial, final, largest),
+        ``estimate_physically_consistent`` (every tenth sample) and ``estimate_final``, and the columns
+        ``param_error`` and ``mass_hat<link>`` (each link with a mass).
+
+        Parameters
+        ----------
+        values : ndarray, shape (n, 10 links)
+            The estimates, one row a sample.
+        plant_model : pinocchio.Model
+            The plant's model.
+
+        Returns
+        -------
+        RunRecord
+        """
+        truth = link_parameters(plant_model)
+        d = np.array([parameter_distance(e, truth) for e in values])
+        if not d.size:  # no samples: diverged at the first
+            metrics = {"parameter_error": None, "estimate_physically_consistent": None, "estimate_final": None}
+        else:
+            metrics = {"parameter_error": {"initial": float(d[0]), "final": float(d[-1]), "max": float(d.max())},
+                       "estimate_physically_consistent": bool(all(physically_consistent(e) for e in values[::10])),
+                       "estimate_final": values[-1].tolist()}
+        links = [i for i in range(values.shape[1] // 10) if truth[10 * i] > 0]
+        return RunRecord(values, truth, d, metrics, ("param_error", *(f"mass_hat{i + 1}" for i in links)),
+                         np.hstack([d[:, None], values[:, [10 * i for i in links]]]))
 
     def _regressor(self, q: Vector, v: Vector, w: Vector, a: Vector) -> np.ndarray:
         """Y with Y theta = M(q) a + C(q, v) w + g(q) (Christoffel C; module docstring)."""

@@ -16,12 +16,17 @@ Two optional hooks serve the simulator:
 * :attr:`Controller.last_split` holds (feedforward, feedback) torques of the last call for
   controllers that have such a split (Figs 16 and 19), else ``None``.
 * :attr:`Controller.estimate` holds an adaptive controller's current parameter estimate (the
-  regressor's order, 10 per link), else ``None``; the simulator records it every sample.
+  regressor's order, 10 per link), else ``None``.
+* :meth:`Controller.record` gives what the simulator records of the controller itself at each tick
+  (an adaptive controller: its estimate; default nothing), and :meth:`Controller.run_record` what a
+  run's files keep of it (:class:`RunRecord`: its metrics and its columns), so that neither the
+  simulator nor the run's record knows any controller by name.
 """
 
 from __future__ import annotations
 
 import abc
+from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
@@ -29,7 +34,7 @@ from numpy.typing import NDArray
 
 from ..errors import ExoPinError
 
-__all__ = ["Reference", "Controller", "tick_vectors"]
+__all__ = ["Reference", "Controller", "RunRecord", "tick_vectors"]
 
 Vector = NDArray[np.float64]
 
@@ -52,6 +57,34 @@ class Reference(NamedTuple):
     qdd: Vector
 
 
+@dataclass(frozen=True, eq=False)
+class RunRecord:
+    """What a controller recorded of itself over a run (:meth:`Controller.run_record`), as the run keeps it.
+
+    Parameters
+    ----------
+    values : ndarray, shape (n, m)
+        :meth:`Controller.record` at each sample.
+    reference : ndarray, shape (m,), optional
+        What the values are compared with on the plant (an adaptive controller: the plant's own parameters).
+    error : ndarray, shape (n,), optional
+        The values' distance from ``reference`` at each sample.
+    metrics : dict
+        Keys joined to the run's ``metrics.json``.
+    columns : tuple of str
+        Names of the columns joined to the run's ``timeseries.csv``.
+    table : ndarray, shape (n, len(columns))
+        Those columns' values.
+    """
+
+    values: Vector
+    reference: Vector | None = None
+    error: Vector | None = None
+    metrics: dict = field(default_factory=dict)
+    columns: tuple[str, ...] = ()
+    table: Vector | None = None
+
+
 class Controller(abc.ABC):
     """Maps (t, q, v, reference) to joint torques; owns its own ``pin.Data``."""
 
@@ -59,6 +92,9 @@ class Controller(abc.ABC):
     takes_network: bool = False
     """Whether the class is built with a network (``net=``, an :class:`~exo_pin.networks.base.InverseDynamicsModel`):
     the studies and the command line resolve one for it, and only for it."""
+    torque_pd: bool = False
+    """Whether the feedback is a joint PD in torque units (Kp in N m/rad, Kv in N m s/rad, the paper's 3000 and 250 by
+    default), whose sampled loop :func:`exo_pin.stability.continuous.check_control_rate` bounds."""
 
     def __init__(self) -> None:
         self.last_split: tuple[Vector, Vector] | None = None
@@ -67,6 +103,33 @@ class Controller(abc.ABC):
     def reset(self) -> None:
         """Forget internal state before a new run (integrators, adaptive estimates, ...)."""
         self.last_split = None
+
+    def record(self) -> Vector | None:
+        """The controller's own state the simulator records at this tick, beside the torque (default: nothing).
+
+        Returns
+        -------
+        ndarray or None
+            A vector of the same size at every tick of a run, or None.
+        """
+        return None
+
+    def run_record(self, values: Vector, plant_model) -> RunRecord:
+        """What a run keeps of :meth:`record`'s ``values`` (one row a sample) on the plant ``plant_model``
+        (default: the values alone, no metric and no column).
+
+        Parameters
+        ----------
+        values : ndarray, shape (n, m)
+            The recorded rows.
+        plant_model : pinocchio.Model
+            The plant's model (what an estimate is compared with).
+
+        Returns
+        -------
+        RunRecord
+        """
+        return RunRecord(values)
 
     def advance(self, dt: float, t: float, q: Vector, v: Vector, ref: Reference) -> None:  # noqa: B027 (optional hook)
         """Integrate the controller's own state over one control period (default: none).

@@ -24,6 +24,7 @@ from ..errors import ExoPinError
 from ..leg.dynamics import mass_matrix
 from ..leg.friction import StribeckFriction
 from ..leg.model import Robot
+from ..util.arguments import real
 from ..util.numba_cache import entry_point
 from . import baseline_kernels as kernels
 from .base import Controller, Reference, Vector
@@ -103,6 +104,8 @@ class LQR(Controller):
         if Q.shape != (2 * n, 2 * n) or R.shape != (n, n):
             raise ExoPinError(f"Q, R: expected {2 * n}x{2 * n} and {n}x{n}, got {Q.shape} and {R.shape}")
         self.A, self.B = linearization(robot, q0)
+        if rate_hz is not None:
+            rate_hz = real("rate_hz", rate_hz, 0.0, lo_open=True)
         self.delay_ticks = int(delay_ticks) if rate_hz is not None else 0
         if rate_hz is None:
             K, _, _ = control.lqr(self.A, self.B, Q, R)

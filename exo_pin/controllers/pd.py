@@ -58,6 +58,8 @@ class PD(Controller):
         A gain that is not positive and finite.
     """
 
+    torque_pd = True
+
     name = "pd"
 
     def __init__(self, robot: Robot, kp: float | Vector = PAPER_KP, kv: float | Vector = PAPER_KV) -> None:

@@ -33,6 +33,7 @@ import pinocchio as pin
 from ..errors import ExoPinError
 from ..leg.friction import StribeckFriction
 from ..leg.model import Robot
+from ..util.arguments import real
 from ..util.numba_cache import entry_point
 from . import baseline_kernels as kernels
 from .base import Controller, Reference, Vector, readable
@@ -79,8 +80,7 @@ class SlidingMode(Controller):
         super().__init__()
         n = robot.nv
         self.model, self.data = robot.model, robot.model.createData()
-        if not (np.isfinite(control_rate_hz) and control_rate_hz > 0):
-            raise ExoPinError(f"control_rate_hz: must be positive, got {control_rate_hz!r}")
+        control_rate_hz = real("control_rate_hz", control_rate_hz, 0.0, lo_open=True)
         if not (np.isfinite(model_error) and model_error >= 0):
             raise ExoPinError(f"model_error: must be >= 0 and finite, got {model_error!r}")
         self.lam, omega, self.eta0 = (np.broadcast_to(np.asarray(x, dtype=float), (n,)).copy()

@@ -37,10 +37,10 @@ from ..errors import ExoPinError
 from ..leg.dynamics import mass_matrix
 from ..leg.model import Robot
 from ..paper import HYBRID_KP, HYBRID_KV
-from ..sampling import DigitalLoop
+from ..sampling import DigitalLoop, Sampling
 from ..util.arguments import of_type, real
 
-__all__ = ["tuning_inertias", "error_poles", "paper_setting", "digital_bandwidth", "digital_gains", "digital_setting",
+__all__ = ["tuning_inertias", "error_poles", "paper_setting", "setting", "digital_bandwidth", "digital_gains", "digital_setting",
            "DIGITAL_GAIN_MARGIN", "DIGITAL_PHASE_MARGIN_DEG", "digital_report", "apparent_inertia_range"]
 
 
@@ -123,6 +123,27 @@ def paper_setting(robot: Robot, kp: float = HYBRID_KP, kv: float = HYBRID_KV, q0
         "adaptive": {"lam": kp / kv, "kd": kv},
         "lqr": {"Q": q_diag, "R": np.ones(robot.nv), "q0": q0},
     }
+
+
+def setting(robot: Robot, sampling: Sampling) -> dict[str, dict]:
+    """Keyword options of every controller for the loop ``sampling`` describes, by controller name: the digital
+    design (:func:`digital_setting`) for a digital loop, else the paper's (:func:`paper_setting`) at its rate.
+
+    Parameters
+    ----------
+    robot : Robot
+        The controllers' model.
+    sampling : Sampling
+        The loop's rate and digital setting (:class:`~exo_pin.sampling.Sampling`).
+
+    Returns
+    -------
+    dict of str to dict
+        As :func:`paper_setting`.
+    """
+    if sampling.digital is not None:
+        return digital_setting(robot, sampling.rate_hz, sampling.digital)
+    return paper_setting(robot, control_rate_hz=sampling.rate_hz)
 
 
 # ---- The digital loop (beyond the paper): gains designed for the sampled loop with its delay ----

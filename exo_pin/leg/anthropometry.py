@@ -369,6 +369,20 @@ def compute_anthropometry(subject: Subject = DEFAULT_SUBJECT, coefficients: str 
     ExoPinError
         (a ``ValueError``) Unknown or malformed coefficient set, or one that gives a
         non-physical segment.
+
+    Examples
+    --------
+    >>> from exo_pin.leg.anthropometry import compute_anthropometry
+    >>> from exo_pin.leg.subject import Subject
+    >>> anthropometry = compute_anthropometry(Subject.from_imperial(70, 170))
+    >>> [segment.name for segment in anthropometry.segments]
+    ['thigh', 'shank', 'foot']
+    >>> round(anthropometry.thigh.mass, 2), round(anthropometry.thigh.length, 3)  # kg, m
+    (7.26, 0.436)
+    >>> {name: round(fraction, 3) for name, fraction in anthropometry.mass_fractions().items()}
+    {'thigh': 0.094, 'shank': 0.049, 'foot': 0.013}
+    >>> compute_anthropometry(coefficients="winter").coefficients
+    'winter'
     """
     cset = CoefficientSet.load(coefficients)  # validates before xacro sees it
     doc = run_xacro(URDF_DIR / "anthropometry_report.xacro", subject_mappings(subject, _for_xacro(cset, coefficients)))

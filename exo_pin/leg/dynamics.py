@@ -100,6 +100,18 @@ def mass_matrix(model: pin.Model, data: pin.Data, q: ArrayLike) -> Vector:
     ------
     ExoPinError
         ``q`` of the wrong shape (every function here checks its arrays' shapes so).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from exo_pin.leg import dynamics, load_subject
+    >>> robot = load_subject(geometry=False)
+    >>> model, data = robot.model, robot.create_data()
+    >>> M = dynamics.mass_matrix(model, data, robot.neutral())
+    >>> M.shape
+    (7, 7)
+    >>> bool(np.allclose(M, M.T)), bool(np.all(np.linalg.eigvalsh(M) > 0))  # symmetric positive definite
+    (True, True)
     """
     _check_pair(model, data)
     M = pin.crba(model, data, _vec(q, model.nq, "q"))
@@ -124,6 +136,18 @@ def nonlinear_effects(model: pin.Model, data: pin.Data, q: ArrayLike, v: ArrayLi
     -------
     ndarray, shape (nv,)
         N m.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from exo_pin.leg import dynamics, load_subject
+    >>> robot = load_subject(geometry=False)
+    >>> model, data = robot.model, robot.create_data()
+    >>> q, v = np.radians([5, 30, 0, -45, 0, 10, 0]), np.full(7, 0.5)
+    >>> nle = dynamics.nonlinear_effects(model, data, q, v)
+    >>> V, G = dynamics.coriolis_centrifugal(model, data, q, v), dynamics.gravity(model, data, q)
+    >>> bool(np.allclose(nle, V + G))
+    True
     """
     _check_pair(model, data)
     return np.array(pin.nonLinearEffects(model, data, _vec(q, model.nq, "q"), _vec(v, model.nv, "v")))
@@ -145,6 +169,19 @@ def gravity(model: pin.Model, data: pin.Data, q: ArrayLike) -> Vector:
     -------
     ndarray, shape (nv,)
         N m.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from exo_pin.leg import dynamics, load_subject
+    >>> robot = load_subject(geometry=False)
+    >>> model, data = robot.model, robot.create_data()
+    >>> q = np.radians([0, 30, 0, 0, 0, 0, 0])  # the hip flexed 30 deg
+    >>> G = dynamics.gravity(model, data, q)
+    >>> bool(np.allclose(G, dynamics.inverse_dynamics(model, data, q, np.zeros(7), np.zeros(7))))  # the torque to hold q
+    True
+    >>> bool(G[1] > 0)  # gravity pulls the flexed thigh back down: holding it takes flexion torque
+    True
     """
     _check_pair(model, data)
     return np.array(pin.computeGeneralizedGravity(model, data, _vec(q, model.nq, "q")))
@@ -168,6 +205,19 @@ def coriolis_centrifugal(model: pin.Model, data: pin.Data, q: ArrayLike, v: Arra
     -------
     ndarray, shape (nv,)
         N m.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from exo_pin.leg import dynamics, load_subject
+    >>> robot = load_subject(geometry=False)
+    >>> model, data = robot.model, robot.create_data()
+    >>> q, v = np.radians([5, 30, 0, -45, 0, 10, 0]), np.full(7, 0.5)
+    >>> V = dynamics.coriolis_centrifugal(model, data, q, v)
+    >>> bool(np.allclose(dynamics.coriolis_centrifugal(model, data, q, 2 * v), 4 * V))  # quadratic in v
+    True
+    >>> bool(np.allclose(dynamics.coriolis_centrifugal(model, data, q, np.zeros(7)), 0.0))
+    True
     """
     return nonlinear_effects(model, data, q, v) - gravity(model, data, q)
 
@@ -201,6 +251,22 @@ def inverse_dynamics(
     -------
     ndarray, shape (nv,)
         The torques, N m.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from exo_pin.leg import dynamics, load_subject
+    >>> robot = load_subject(geometry=False)
+    >>> model, data = robot.model, robot.create_data()
+    >>> q, v = np.radians([5, 30, 0, -45, 0, 10, 0]), np.full(7, 0.5)
+    >>> a = np.linspace(-2.0, 2.0, 7)
+    >>> tau = dynamics.inverse_dynamics(model, data, q, v, a)  # RNEA
+    >>> M, nle = dynamics.mass_matrix(model, data, q), dynamics.nonlinear_effects(model, data, q, v)
+    >>> bool(np.allclose(tau, M @ a + nle))  # eq (36)
+    True
+    >>> tau_f = dynamics.inverse_dynamics(model, data, q, v, a, friction=robot.friction)
+    >>> bool(np.allclose(tau_f - tau, robot.friction.torque(v)))  # eq (38)
+    True
     """
     _check_pair(model, data)
     tau = np.array(pin.rnea(model, data, _vec(q, model.nq, "q"), _vec(v, model.nv, "v"), _vec(a, model.nv, "a")))
@@ -248,6 +314,18 @@ def forward_dynamics(
     SingularConfigurationError
         M(q) is singular: ABA returned a non-finite result or divided by an articulated
         inertia below 1e-12 kg m^2 (the bare hip gimbal).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from exo_pin.leg import dynamics, load_subject
+    >>> robot = load_subject(geometry=False)
+    >>> model, data = robot.model, robot.create_data()
+    >>> q, v = np.radians([5, 30, 0, -45, 0, 10, 0]), np.full(7, 0.5)
+    >>> a = np.linspace(-2.0, 2.0, 7)
+    >>> tau = dynamics.inverse_dynamics(model, data, q, v, a, friction=robot.friction)
+    >>> bool(np.allclose(dynamics.forward_dynamics(model, data, q, v, tau, friction=robot.friction), a))  # ABA inverts RNEA
+    True
     """
     _check_pair(model, data)
     v = _vec(v, model.nv, "v")
@@ -290,6 +368,18 @@ def min_mass_eigenvalue(model: pin.Model, data: pin.Data, q: ArrayLike) -> float
     -------
     float
         kg m^2.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from exo_pin.leg import dynamics, load_subject
+    >>> robot = load_subject(geometry=False)
+    >>> model, data = robot.model, robot.create_data()
+    >>> bool(dynamics.min_mass_eigenvalue(model, data, robot.neutral()) > 0.01)
+    True
+    >>> gimbal = np.radians([0, 90, 0, 0, 0, 0, 0])  # hip flexion at 90 deg: joints 1 and 3 aligned
+    >>> round(dynamics.min_mass_eigenvalue(model, data, gimbal), 4)  # only the armature, 0.01 kg m^2, is left
+    0.01
     """
     _check_pair(model, data)
     return float(np.linalg.eigvalsh(mass_matrix(model, data, q))[0])
@@ -317,6 +407,17 @@ def kinetic_energy(model: pin.Model, data: pin.Data, q: ArrayLike, v: ArrayLike)
     -------
     float
         J.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from exo_pin.leg import dynamics, load_subject
+    >>> robot = load_subject(geometry=False)
+    >>> model, data = robot.model, robot.create_data()
+    >>> q, v = np.radians([5, 30, 0, -45, 0, 10, 0]), np.full(7, 0.5)
+    >>> T = dynamics.kinetic_energy(model, data, q, v)
+    >>> bool(np.isclose(T, 0.5 * v @ dynamics.mass_matrix(model, data, q) @ v))  # v^T M v / 2
+    True
     """
     _check_pair(model, data)
     q = _vec(q, model.nq, "q")
@@ -342,6 +443,18 @@ def potential_energy(model: pin.Model, data: pin.Data, q: ArrayLike) -> float:
     -------
     float
         J.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from exo_pin.leg import dynamics, load_subject
+    >>> robot = load_subject(geometry=False)
+    >>> model, data = robot.model, robot.create_data()
+    >>> hanging = dynamics.potential_energy(model, data, robot.neutral())
+    >>> hanging < 0  # the leg hangs below the pelvis origin
+    True
+    >>> bool(dynamics.potential_energy(model, data, np.radians([0, 60, 0, 0, 0, 0, 0])) > hanging)  # a flexed hip lifts it
+    True
     """
     _check_pair(model, data)
     return float(pin.computePotentialEnergy(model, data, _vec(q, model.nq, "q")))

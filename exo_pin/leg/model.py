@@ -209,6 +209,24 @@ def load_urdf(
     ------
     ExoPinError
         (a ``ValueError``) Missing file, malformed URDF, or parameters of the wrong size or sign.
+
+    Examples
+    --------
+    Any URDF, from its text or its file; here the leg's, written to a temporary directory:
+
+    >>> import pathlib, tempfile
+    >>> from exo_pin.leg.model import load_urdf
+    >>> from exo_pin.leg.template import render_urdf
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = pathlib.Path(tmp) / "leg.urdf"
+    ...     _ = path.write_text(render_urdf())
+    ...     robot = load_urdf(path, geometry=False)
+    >>> robot.nq, robot.nv, robot.subject is None
+    (7, 7, True)
+    >>> robot.armature.round(4).tolist()  # read back from the URDF's transmissions
+    [0.01, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01]
+    >>> load_urdf(robot.urdf, armature=0.0, geometry=False).armature.tolist()
+    [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     """
     urdf = _read_text(source)
     try:
@@ -271,6 +289,21 @@ def load_subject(
     ExoPinError
         (a ``ValueError``) ``subject`` not a :class:`~exo_pin.leg.subject.Subject`; a malformed
         coefficient set, armature, friction or actuator set; both ``armature`` and ``actuators``.
+
+    Examples
+    --------
+    A subject's leg from height and weight (``geometry=False``: no meshes, for computing only):
+
+    >>> from exo_pin.leg.model import load_subject
+    >>> from exo_pin.leg.subject import Subject
+    >>> robot = load_subject(Subject(height_m=1.78, mass_kg=77.0), geometry=False)
+    >>> robot.nq, robot.nv
+    (7, 7)
+    >>> robot.joint_names
+    ('hip_adduction', 'hip_flexion', 'hip_rotation', 'knee_flexion', 'knee_rotation', 'ankle_dorsiflexion',
+     'ankle_inversion')
+    >>> round(robot.anthropometry.thigh.mass, 2), robot.friction is not None
+    (7.25, True)
     """
     of_type("subject", subject, Subject, "a Subject (exo_pin.Subject(height_m=..., mass_kg=...))")
     drives = load_actuators(actuators)

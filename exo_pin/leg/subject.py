@@ -75,6 +75,21 @@ class Subject:
         A value is not a positive finite number or lies outside the envelope over which the
         anthropometric regressions are physiological (:func:`validity_range`). The message
         names the parameter.
+
+    Examples
+    --------
+    A subject in SI, or in the paper's inches and pounds:
+
+    >>> from exo_pin.leg.subject import Subject
+    >>> subject = Subject(height_m=1.78, mass_kg=77.0)
+    >>> round(subject.height_in, 2), round(subject.weight_lb, 2)
+    (70.08, 169.76)
+    >>> print(Subject.from_imperial(70, 170))
+    1.778 m / 77.11 kg (70 in / 170 lb)
+    >>> Subject(height_m=3.0, mass_kg=77.0)
+    Traceback (most recent call last):
+    ...
+    exo_pin.errors.ExoPinError: height_m: 3 m is outside the validity of the anthropometric formulas (1 to 2.3 m)
     """
 
     height_m: float

@@ -161,6 +161,20 @@ def render_urdf(
     ExoPinError
         (a ``ValueError``) An unknown coefficient set, a malformed armature, or a subject the
         template refuses.
+
+    Examples
+    --------
+    >>> from exo_pin.leg.subject import Subject
+    >>> from exo_pin.leg.template import render_urdf
+    >>> urdf = render_urdf(Subject.from_imperial(70, 170))
+    >>> urdf.splitlines()[0]
+    '<?xml version="1.0" ?>'
+    >>> urdf.count("<link "), urdf.count('type="revolute"')
+    (10, 7)
+    >>> from exo_pin.leg.model import load_urdf
+    >>> armature = load_urdf(render_urdf(armature=0.05), geometry=False).armature  # written as transmissions
+    >>> armature.round(4).tolist()
+    [0.05, 0.05, 0.05, 0.05, 0.05, 0.05, 0.05]
     """
     doc = run_xacro(TEMPLATE, subject_mappings(subject, coefficients, armature, actuators))
     return doc.toprettyxml(indent="  ")

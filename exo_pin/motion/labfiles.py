@@ -49,10 +49,8 @@ from ..util.resources import JOINT_NAMES
 from ..util.writing import replacing
 from .texttables import decode, numbers, read_file, split_lines
 
-__all__ = ["LabTable", "storage_table", "write_mot", "GAITLAB_SUFFIXES", "STORAGE_MAX_BYTES"]
+__all__ = ["LabTable", "storage_table", "write_mot", "STORAGE_MAX_BYTES"]
 
-GAITLAB_SUFFIXES = (".mot", ".sto", ".c3d")
-"""The extensions read as gait-lab files (any case; any other is a trajectory CSV)."""
 STORAGE_MAX_BYTES = 512 << 20
 """The largest Storage file read (:data:`exo_pin.motion.texttables.TEXT_MAX_BYTES`): an IK ``.mot`` of 40
 coordinates at 200 Hz for 10 minutes is about 60 MB, an analysis ``.sto`` of 100 columns at 1 kHz for 5 minutes

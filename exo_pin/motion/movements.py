@@ -24,8 +24,9 @@ from numpy.typing import NDArray
 from ..errors import ExoPinError
 from ..paper import TABLE2_MODES as MODES
 from ..paper import TABLE2_SPEEDS_DEG_S
+from ..util.arguments import real
 from ..util.resources import JOINT_NAMES, rom_limits
-from .trajectory import Trajectory
+from .trajectory import Trajectory, check_rate
 
 __all__ = [
     "MODES",
@@ -91,12 +92,11 @@ def waypoint_motion(waypoints: NDArray[np.float64], durations: NDArray[np.float6
     Raises
     ------
     ExoPinError
-        A rate that is not positive and finite.
+        A rate that is not a positive finite number (:func:`~exo_pin.motion.trajectory.check_rate`).
     """
     waypoints = np.asarray(waypoints, dtype=float)
     durations = np.asarray(durations, dtype=float)
-    if rate_hz <= 0 or not math.isfinite(rate_hz):
-        raise ExoPinError(f"rate_hz: must be positive, got {rate_hz!r}")
+    check_rate(rate_hz)
     starts = np.concatenate([[0.0], np.cumsum(durations)])
     n = int(math.ceil(starts[-1] * rate_hz - 1e-9)) + 1
     t = np.arange(n) / rate_hz
@@ -175,6 +175,21 @@ def paper_motion(mode: str, speed_deg_s: float, rate_hz: float = 1000.0) -> Traj
     ------
     ExoPinError
         An unknown mode, or a speed or rate that is not positive.
+
+    Examples
+    --------
+    The sequential movement at 100 deg/s, sampled at 100 Hz: each joint in turn to both ends of its range of
+    motion and back to zero, at the speed:
+
+    >>> import numpy as np
+    >>> from exo_pin.motion.movements import paper_motion
+    >>> tr = paper_motion("sequential", 100.0, rate_hz=100.0)
+    >>> tr.name, tr.q.shape, round(tr.duration, 2)
+    ('sequential_100deg_s', (2364, 7), 23.63)
+    >>> np.degrees(tr.q.max(axis=0)).round(1).tolist()             # deg, the range's upper ends
+    [30.0, 120.0, 45.0, 135.0, 30.0, 20.0, 35.0]
+    >>> np.degrees(np.abs(tr.qd).max(axis=0)).round(1).tolist()    # deg/s
+    [100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 100.0]
     """
     points, durations = _paper_plan(mode, speed_deg_s)
     return waypoint_motion(points, durations, rate_hz, name=f"{mode}_{speed_deg_s:g}deg_s")
@@ -217,10 +232,10 @@ def random_motion(seed: int, duration_s: float = 10.0, rate_hz: float = 1000.0,
     Raises
     ------
     ExoPinError
-        A duration or rate that is not positive.
+        A duration or rate that is not a positive finite number.
     """
-    if not (duration_s > 0 and rate_hz > 0):
-        raise ExoPinError("duration_s and rate_hz: must be positive")
+    real("duration_s", duration_s, 0.0, lo_open=True)
+    check_rate(rate_hz)
     rng = np.random.default_rng(seed)
     lo, hi = rom_limits()
     n = len(JOINT_NAMES)

@@ -14,7 +14,8 @@ The forms (what ``exo-pin track --trajectory`` accepts):
 * ``normative:SEED[:SECONDS]`` — a member of the normative walking family (the ``generate
   --gait normative:N`` motions), by :func:`exo_pin.motion.walking.normative_motion` (default 4 s);
 * a path ending in ``.mot``, ``.sto`` (OpenSim Storage) or ``.c3d`` (Plug-in Gait/CGM angle points),
-  any case — a gait-lab file, by :func:`exo_pin.motion.gaitlab.read_gaitlab`, with ``side``,
+  any case — a gait-lab file, by its reader in :data:`exo_pin.motion.formats.TRAJECTORY_FORMATS`
+  (:func:`~exo_pin.motion.gaitlab.read_storage`, :func:`~exo_pin.motion.gaitlab.read_c3d`), with ``side``,
   ``mapping`` and ``gaps`` saying which leg, which columns and what a missing sample gets;
 * anything else — the path of a trajectory CSV (``docs/conventions.md``), by
   :func:`exo_pin.motion.files.read_csv`; ``side="left"``, a ``mapping`` or ``gaps="fill"`` are refused
@@ -36,16 +37,14 @@ from __future__ import annotations
 
 import inspect
 import math
-import numbers
 import os
 
 from ..errors import ExoPinError
 from ..leg.subject import Subject
 from ..util.reading import shown
-from .files import read_csv
 from .limits import LIMIT_MARGIN_RAD
 from .movements import MODES, paper_motion, paper_motion_duration, random_motion
-from .trajectory import Trajectory, check_movement
+from .trajectory import Trajectory, check_movement, check_rate
 from .walking import NOMINAL_LEG_M, leg_length_m, normative_motion, parse_speed, walking_motion
 
 __all__ = ["reference_from_spec", "read_trajectory_file", "BUILTIN_PREFIXES"]
@@ -64,6 +63,7 @@ def _option(name: str, what: str) -> str:
 
 def _refuse_gaitlab_options(side: str, mapping, gaps: str, what: str, target: str) -> None:
     """Refuse ``side``, ``mapping`` or ``gaps`` given for ``target``, which is not a gait-lab file."""
+    from .formats import GAITLAB_SUFFIXES
     from .gaitlab import GAP_MODES, SIDES
 
     if side not in SIDES:
@@ -76,13 +76,14 @@ def _refuse_gaitlab_options(side: str, mapping, gaps: str, what: str, target: st
         given.insert(0, f"{_option('mapping', what)} {mapping if not isinstance(mapping, dict) else '(a dict)'}")
     if given:
         verb = "applies" if len(given) == 1 else "apply"
-        raise ExoPinError(f"{given[0].split()[0]}: {', '.join(given)} {verb} only to gait-lab files (.mot, .sto, .c3d), "
-                          f"and {target}")
+        raise ExoPinError(f"{given[0].split()[0]}: {', '.join(given)} {verb} only to gait-lab files "
+                          f"({', '.join(GAITLAB_SUFFIXES)}), and {target}")
 
 
 def read_trajectory_file(path: str | os.PathLike, side: str = "right", mapping=None, gaps: str = "refuse",
                          check_limits: bool = True, what: str = "trajectory") -> Trajectory:
-    """A trajectory file by its extension: a gait-lab file (``.mot``, ``.sto``, ``.c3d``) or a CSV.
+    """A trajectory file by its extension (:func:`exo_pin.motion.formats.trajectory_format`): a gait-lab file
+    (``.mot``, ``.sto``, ``.c3d``, any case) or a CSV (``.csv``, and any other suffix).
 
     Parameters
     ----------
@@ -110,15 +111,16 @@ def read_trajectory_file(path: str | os.PathLike, side: str = "right", mapping=N
     ExoPinError
         ``side``, ``mapping`` or ``gaps`` given for a CSV, or what the reader raises.
     """
-    from .gaitlab import GAITLAB_SUFFIXES, read_gaitlab
+    from .formats import trajectory_format
 
     path = os.fspath(path)
     margin = LIMIT_MARGIN_RAD if check_limits else None
-    if os.path.splitext(path)[1].lower() in GAITLAB_SUFFIXES:
-        return read_gaitlab(path, side=side, mapping=mapping, gaps=gaps, limits_margin_rad=margin,
-                            what=_option("mapping", what), option=what)
+    row = trajectory_format(path, otherwise=".csv")
+    if row.gaitlab:
+        return row.reader(path, side=side, mapping=mapping, gaps=gaps, limits_margin_rad=margin,
+                          what=_option("mapping", what), option=what)
     _refuse_gaitlab_options(side, mapping, gaps, what, f"{path} is a trajectory CSV (exo_pin's right-leg q1..q7, no gaps)")
-    return read_csv(path, limits_margin_rad=margin, option=what)
+    return row.reader(path, limits_margin_rad=margin, option=what)
 
 
 def reference_from_spec(spec: str, rate_hz: float = 1000.0, what: str = "trajectory",
@@ -169,11 +171,24 @@ def reference_from_spec(spec: str, rate_hz: float = 1000.0, what: str = "traject
     TrajectoryFileError
         (an ``ExoPinError``) An unreadable or malformed file, or one far outside the range of motion.
         ``side``, ``mapping`` or ``gaps`` given for a built-in motion or a CSV is an ``ExoPinError`` too.
+
+    Examples
+    --------
+    >>> from exo_pin.motion.spec import reference_from_spec
+    >>> tr = reference_from_spec("paper:sequential:100", rate_hz=100.0)
+    >>> tr.name, tr.q.shape, round(tr.duration, 2)
+    ('sequential_100deg_s', (2364, 7), 23.63)
+    >>> walk = reference_from_spec("walking:slow:2", rate_hz=200.0)
+    >>> walk.name, walk.n, walk.duration
+    ('walking_slow', 401, 2.0)
+    >>> reference_from_spec("paper:sequential:100", rate_hz=0, rate_what="--control-rate")
+    Traceback (most recent call last):
+    ...
+    exo_pin.errors.ExoPinError: --control-rate: must be > 0, got 0
     """
     if not isinstance(spec, (str, os.PathLike)):
         raise ExoPinError(f"{what}: expected a motion spec or a file path, got {type(spec).__name__} {spec!r}")
-    if not (isinstance(rate_hz, numbers.Real) and not isinstance(rate_hz, bool) and math.isfinite(rate_hz) and rate_hz > 0):
-        raise ExoPinError(f"{rate_what}: must be a positive finite number of Hz, got {rate_hz!r}")
+    check_rate(rate_hz, rate_what)
     spec = os.fspath(spec)
     if spec.partition(":")[0] in BUILTIN_PREFIXES and ":" in spec:
         _refuse_gaitlab_options(side, mapping, gaps, what, f"{spec} is a built-in motion of exo_pin's right leg")

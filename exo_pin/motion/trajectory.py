@@ -15,8 +15,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ExoPinError
+from ..util.arguments import real
 
-__all__ = ["Trajectory", "N_JOINTS", "MIN_MOVEMENT_S", "MIN_SAMPLES", "BYTES_PER_SAMPLE", "check_movement"]
+__all__ = ["Trajectory", "N_JOINTS", "MIN_MOVEMENT_S", "MIN_SAMPLES", "BYTES_PER_SAMPLE", "check_movement", "check_rate"]
 
 N_JOINTS = 7
 """The leg's joints (Table 1)."""
@@ -30,6 +31,29 @@ MIN_SAMPLES = 10
 
 BYTES_PER_SAMPLE = 1024
 """An upper bound of what building a motion keeps per sample (t, q, qd, qdd and the generators' temporaries)."""
+
+
+def check_rate(rate_hz: float, name: str = "rate_hz") -> float:
+    """The one rule of a sampling rate: a positive finite number of Hz (:func:`exo_pin.util.arguments.real`).
+
+    Parameters
+    ----------
+    rate_hz : float
+        What was passed.
+    name : str, optional
+        How the message names it (a function's parameter, or the command line's option, ``--control-rate``).
+
+    Returns
+    -------
+    float
+        ``rate_hz`` as a float.
+
+    Raises
+    ------
+    ExoPinError
+        Not a number (a string, a bool, None), not finite, or not above 0; the message starts ``NAME:``.
+    """
+    return real(name, rate_hz, 0.0, lo_open=True)
 
 
 def check_movement(duration_s: float, rate_hz: float, motion: str = "trajectory", rate: str = "rate_hz",
@@ -135,8 +159,7 @@ class Trajectory:
         Piecewise quintic Hermite interpolation through (q, qd, qdd) at the samples: positions,
         velocities and accelerations stay continuous and match the samples exactly.
         """
-        if not (rate_hz > 0 and math.isfinite(rate_hz)):
-            raise ExoPinError(f"rate_hz: must be positive, got {rate_hz!r}")
+        check_rate(rate_hz)
         n = int(math.floor(self.duration * rate_hz + 1e-9)) + 1
         t_new = self.t[0] + np.arange(n) / rate_hz
         with np.errstate(over="ignore", invalid="ignore"):

@@ -32,8 +32,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ExoPinError
+from ..util.arguments import real
 from ..util.resources import JOINT_NAMES, rom_limits
-from .trajectory import Trajectory
+from .trajectory import Trajectory, check_rate
 
 __all__ = ["SPEED_CLASSES", "EVALUATION_CLASSES", "WALKING_SOURCES",
            "NOMINAL_LEG_M", "HARMONICS", "TIMING_SHIFT", "GaitCurves", "gait_table",
@@ -214,8 +215,8 @@ def _sample(coef: NDArray, period: float, t: NDArray, shift: NDArray) -> tuple[N
 
 
 def _times(duration_s: float, rate_hz: float) -> NDArray[np.float64]:
-    if not (math.isfinite(duration_s) and duration_s > 0 and math.isfinite(rate_hz) and rate_hz > 0):
-        raise ExoPinError("walking: duration and rate must be positive finite numbers")
+    real("duration_s", duration_s, 0.0, lo_open=True)
+    check_rate(rate_hz)
     return np.arange(int(round(duration_s * rate_hz)) + 1) / rate_hz
 
 
@@ -272,7 +273,21 @@ def walking_motion(speed: str | float = "slow", duration_s: float = 5.0, rate_hz
     ExoPinError
         An unknown class, a speed beyond half the classes' gap on either side
         (:data:`EXTRAPOLATION`), where nothing in the data supports the curves, a leg length
-        out of range, or a duration or rate that is not positive.
+        out of range, or a duration or rate that is not a positive finite number.
+
+    Examples
+    --------
+    One second of fast walking at 100 Hz, for the nominal 0.9 m leg:
+
+    >>> import numpy as np
+    >>> from exo_pin.motion.walking import walking_motion
+    >>> tr = walking_motion("fast", duration_s=1.0, rate_hz=100.0)
+    >>> tr.name, tr.q.shape
+    ('walking_fast', (101, 7))
+    >>> np.degrees(tr.q[:, [1, 3]].max(axis=0)).round(1).tolist()   # hip and knee flexion peaks, deg
+    [39.9, 61.0]
+    >>> walking_motion(1.2, rate_hz=100.0).name                       # a speed, m/s, between the classes
+    'walking_1.2m_s'
     """
     if not (math.isfinite(leg_m) and 0.3 < leg_m < 1.5):
         raise ExoPinError(f"walking: leg length {leg_m!r} m is outside 0.3-1.5 m")

@@ -8,7 +8,7 @@ neither Pinocchio nor xacro (only :mod:`.inspection` does, when it runs).
 * :mod:`.registry` — the kinds (:data:`KINDS`) and the named architectures (:data:`MODELS`);
 * :mod:`.mlp`, :mod:`.mlp_kernel` — the paper's tanh MLP (Figs 6-7) and its compiled kernel;
 * :mod:`.lagrangian`, :mod:`.lagrangian_kernel` — the Lagrangian-structured model and its kernel;
-* :mod:`.checkpoint` — save, load, the shipped networks, :func:`resolve`, exports;
+* :mod:`.checkpoint` — save, the shipped networks, :func:`resolve` (the one loader), exports;
 * :mod:`.inspection` — a structured model's terms beside Pinocchio's (``exo-pin inspect``).
 
 The names below load their module on first use.
@@ -24,8 +24,8 @@ _NAMES = {
     "from_architecture": "registry",
     "InverseDynamicsNet": "mlp", "FastMLP": "mlp", "SCALERS": "mlp",
     "LagrangianNet": "lagrangian",
-    "save": "checkpoint", "load": "checkpoint", "load_pretrained": "checkpoint", "load_network": "checkpoint",
-    "resolve": "checkpoint", "SHIPPED": "checkpoint", "DEFAULT_NETWORK": "checkpoint", "PRETRAINED_DIR": "checkpoint",
+    "save": "checkpoint", "resolve": "checkpoint", "SHIPPED": "checkpoint", "DEFAULT_NETWORK": "checkpoint",
+    "PRETRAINED_DIR": "checkpoint",
     "export_onnx": "checkpoint", "export_torchscript": "checkpoint",
     "inspect_network": "inspection",
 }

@@ -11,6 +11,7 @@ one registry line.
 from __future__ import annotations
 
 import abc
+import copy
 from typing import ClassVar, Protocol
 
 import numpy as np
@@ -18,6 +19,7 @@ import torch
 from numpy.typing import NDArray
 from torch import nn
 
+from ..errors import ExoPinError
 from .tick import HybridTick
 
 __all__ = ["InverseDynamicsModel", "TickKernel"]
@@ -65,10 +67,17 @@ class InverseDynamicsModel(nn.Module, metaclass=abc.ABCMeta):
     * ``fixed_architecture`` — the entries of :meth:`architecture` the kind cannot vary (its activation):
       a checkpoint whose ``model.json`` says otherwise is refused, not run with this kind's;
     * ``positive_tensors``, ``non_negative_tensors`` — the state-dict entries (scales, SDs) that must be
-      above zero (a divisor) or at least zero (an armature) for the model to mean anything, checked on load.
+      above zero (a divisor) or at least zero (an armature) for the model to mean anything, checked on load;
+    * ``predict_batch`` — the rows per forward pass :meth:`predict` takes by default.
 
     Every instance has a ``layout`` (:class:`exo_pin.features.Layout`) and ``hidden`` (its hidden
-    widths).
+    widths), and says where it came from (:func:`exo_pin.networks.resolve` sets both):
+
+    * ``network_name`` — the shipped network's name (``paper``, ``wide``, ``lagrangian``) or the
+      checkpoint folder as the caller gave it, a str; None for a model built in code;
+    * ``metadata`` — the checkpoint's ``model.json`` sidecar (architecture, provenance, metrics);
+      None for a model built in code. A shipped network's is shared with every caller: read it, do
+      not change it.
     """
 
     kind: ClassVar[str]
@@ -77,6 +86,9 @@ class InverseDynamicsModel(nn.Module, metaclass=abc.ABCMeta):
     fixed_architecture: ClassVar[dict[str, str]] = {}
     positive_tensors: ClassVar[tuple[str, ...]] = ()
     non_negative_tensors: ClassVar[tuple[str, ...]] = ()
+    predict_batch: ClassVar[int] = 1 << 16
+    network_name: str | None = None
+    metadata: dict | None = None
 
     @classmethod
     @abc.abstractmethod
@@ -204,9 +216,15 @@ class InverseDynamicsModel(nn.Module, metaclass=abc.ABCMeta):
         """Trained parameters (weights, biases and any physical parameters)."""
         return sum(p.numel() for p in self.parameters())
 
-    @abc.abstractmethod
-    def predict(self, x: NDArray, device: str | torch.device = "cpu", batch_size: int = 1 << 14) -> NDArray[np.float64]:
-        """Batched prediction on numpy inputs, float64, without gradients.
+    @torch.no_grad()
+    def predict(self, x: NDArray, device: str | torch.device = "cpu", batch_size: int | None = None) -> NDArray[np.float64]:
+        """Batched prediction on numpy inputs, float64, without gradients: one method for every kind.
+
+        The two kinds' copies had drifted; this one keeps the MLP's device handling (the model stays where
+        it is: on another device a copy runs, where the Lagrangian model's copy needed the model already
+        on ``device``) and its inputs (handed to :meth:`forward` in float64, which casts them to the weights'
+        dtype as it needs: the MLP scales them in float64 first), and each kind's own default batch
+        (:attr:`predict_batch`), so every kind's numbers are what its own copy gave, bit for bit.
 
         Parameters
         ----------
@@ -215,15 +233,43 @@ class InverseDynamicsModel(nn.Module, metaclass=abc.ABCMeta):
         device : str or torch.device, optional
             Where to run (``cpu``, ``cuda``); the model itself stays where it is.
         batch_size : int, optional
-            Rows per forward pass.
+            Rows per forward pass; default the kind's :attr:`predict_batch`.
 
         Returns
         -------
-        array, shape (n, n_outputs) or (n_outputs,)
+        ndarray of float64, shape (n, n_outputs) or (n_outputs,)
             Torques, N m.
 
         Raises
         ------
         ExoPinError
             ``x`` of the wrong width.
+
+        Examples
+        --------
+        >>> import numpy as np, torch
+        >>> from exo_pin.networks.mlp import InverseDynamicsNet
+        >>> _ = torch.manual_seed(0)
+        >>> net = InverseDynamicsNet()  # the paper's 23-21-14-7-7 MLP, untrained
+        >>> x = np.zeros((5, net.n_inputs))
+        >>> net.predict(x).shape, net.predict(x).dtype, net.predict(x[0]).shape
+        ((5, 7), dtype('float64'), (7,))
+        >>> bool(np.allclose(net.predict(x[0]), net.predict(x)[0]))  # one row, or a batch of them
+        True
+        >>> net.predict_batch  # rows per forward pass by default: the MLP's (the Lagrangian model's is 16384)
+        65536
         """
+        x = np.asarray(x, dtype=np.float64)
+        single = x.ndim == 1
+        xs = np.atleast_2d(x)
+        if xs.shape[-1] != self.n_inputs:
+            raise ExoPinError(f"x: expected shape (n, {self.n_inputs}) or ({self.n_inputs},), got {x.shape}")
+        batch = self.predict_batch if batch_size is None else int(batch_size)
+        device = torch.device(device)
+        here = next(self.parameters()).device
+        same = here.type == device.type and (device.index is None or here.index == device.index)
+        model = self if same else copy.deepcopy(self).to(device)
+        out = np.empty((xs.shape[0], self.n_outputs))
+        for s in range(0, xs.shape[0], batch):
+            out[s:s + batch] = model(torch.as_tensor(xs[s:s + batch], device=device)).double().cpu().numpy()
+        return out[0] if single else out

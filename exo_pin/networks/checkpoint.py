@@ -1,15 +1,15 @@
 """Checkpoints: saving and loading any model kind, the shipped networks, one resolver, exports.
 
-A checkpoint (:func:`save`, :func:`load`) is a ``model.safetensors`` file (tensors only: no
+A checkpoint (:func:`save`, read back by :func:`resolve`) is a ``model.safetensors`` file (tensors only: no
 pickle, safe to load from a stranger) and a ``model.json`` sidecar with the architecture
 (:meth:`~exo_pin.networks.base.InverseDynamicsModel.architecture`), the data set it was trained on,
 the package version, the metrics and the SHA-256 of the tensors; a corrupt, tampered or
 mismatched checkpoint is refused with a :class:`~exo_pin.errors.CheckpointError` saying why.
 
 A network is named by a *spec*: a shipped network's name (:data:`SHIPPED`) or a checkpoint
-folder. :func:`load_network` turns a spec into the network and its sidecar; :func:`resolve`
-into the network alone, loading each shipped network once per process and passing a model
-object through. Nothing else reads specs.
+folder. :func:`resolve`, the one loader, turns a spec into the network, which carries its name
+(``network_name``) and its sidecar (``metadata``); it loads each shipped network once per process
+and passes a model object through. Nothing else reads specs.
 """
 
 from __future__ import annotations
@@ -33,8 +33,8 @@ from ..util.writing import replacing, write_text
 from .base import InverseDynamicsModel
 from .registry import from_architecture
 
-__all__ = ["FORMAT", "save", "load", "load_pretrained", "load_network", "resolve", "SHIPPED", "DEFAULT_NETWORK",
-           "PRETRAINED_DIR", "CHECKPOINT_FILES", "export_onnx", "export_torchscript"]
+__all__ = ["FORMAT", "save", "resolve", "SHIPPED", "DEFAULT_NETWORK", "PRETRAINED_DIR", "CHECKPOINT_FILES", "export_onnx",
+           "export_torchscript"]
 
 FORMAT = "exo_pin inverse-dynamics network v1"
 CHECKPOINT_FILES = ("model.json", "model.safetensors")
@@ -96,8 +96,8 @@ def save(net: InverseDynamicsModel, directory: str | Path, metadata: dict[str, A
     return out
 
 
-def load(directory: str | Path, device: str | torch.device = "cpu") -> tuple[InverseDynamicsModel, dict]:
-    """Load a checkpoint written by :func:`save`; returns (network, sidecar).
+def _load(directory: str | Path) -> tuple[InverseDynamicsModel, dict]:
+    """Read a checkpoint written by :func:`save` (:func:`resolve`'s reader); returns (network, sidecar).
 
     Everything is checked before a tensor is allocated: ``model.json`` is a JSON object of bounded size
     and nesting (:func:`~exo_pin.util.reading.read_json`), its architecture's fields are what its kind can be
@@ -108,13 +108,11 @@ def load(directory: str | Path, device: str | torch.device = "cpu") -> tuple[Inv
     ----------
     directory : str or Path
         The checkpoint folder.
-    device : str or torch.device, optional
-        Where the network goes.
 
     Returns
     -------
     net : InverseDynamicsModel
-        In evaluation mode, on ``device``.
+        In evaluation mode, on the CPU.
     sidecar : dict
         ``model.json``.
 
@@ -150,7 +148,7 @@ def load(directory: str | Path, device: str | torch.device = "cpu") -> tuple[Inv
         raise CheckpointError(f"model: {d} does not match its declared architecture: {str(exc).splitlines()[0]}",
                               file=d) from None
     _check_values(net, tensors, weights)
-    return net.to(device).eval(), meta
+    return net.to("cpu").eval(), meta
 
 
 WEIGHTS_MAX_BYTES = 1 << 30
@@ -306,99 +304,86 @@ walking classes and the normative motions for both held-out subjects; `wide` is 
 sprint-like gait motions)."""
 
 
-def load_pretrained(name: str = DEFAULT_NETWORK, device: str | torch.device = "cpu") -> tuple[InverseDynamicsModel, dict]:
-    """A network shipped inside the package: ``paper``, ``wide`` or ``lagrangian`` (:data:`SHIPPED`).
-
-    Parameters
-    ----------
-    name : str, optional
-        A name of :data:`SHIPPED`; default :data:`DEFAULT_NETWORK` (``lagrangian``).
-    device : str or torch.device, optional
-        Where the network goes.
-
-    Returns
-    -------
-    net : InverseDynamicsModel
-        In evaluation mode, a fresh copy.
-    sidecar : dict
-        ``model.json``.
-
-    Raises
-    ------
-    CheckpointError
-        An unknown name, or this installation does not ship that network (or it cannot be loaded).
-    """
-    if name not in SHIPPED:
-        raise CheckpointError(f"network: expected one of {', '.join(SHIPPED)} or a checkpoint folder, got {name!r}")
-    d = PRETRAINED_DIR / name
-    if not (d / "model.json").is_file():
-        raise CheckpointError(f"network: this installation of exo_pin does not ship the {name!r} network "
-                              f"({d} is missing); train one with `exo-pin train` and pass its folder")
-    return load(d, device)
-
-
-def load_network(network: str | Path = DEFAULT_NETWORK, device: str | torch.device = "cpu") -> tuple[InverseDynamicsModel, dict]:
-    """A shipped network by name (:data:`SHIPPED`) or a checkpoint folder written by :func:`save`.
-
-    Parameters
-    ----------
-    network : str or Path, optional
-        A name of :data:`SHIPPED` or a folder; default :data:`DEFAULT_NETWORK` (``lagrangian``).
-    device : str or torch.device, optional
-        Where the network goes.
-
-    Returns
-    -------
-    net : InverseDynamicsModel
-        In evaluation mode, a fresh copy.
-    sidecar : dict
-        ``model.json``.
-
-    Raises
-    ------
-    CheckpointError
-        Neither a shipped network nor a folder, or a checkpoint that cannot be loaded.
-    """
+def _checkpoint_dir(network: str | Path) -> Path:
+    """The folder a spec names: a shipped network's (refused where this installation lacks it) or the spec."""
     if isinstance(network, str) and network in SHIPPED:
-        return load_pretrained(network, device)
+        d = PRETRAINED_DIR / network
+        if not (d / "model.json").is_file():
+            raise CheckpointError(f"network: this installation of exo_pin does not ship the {network!r} network "
+                                  f"({d} is missing); train one with `exo-pin train` and pass its folder")
+        return d
     d = Path(network)
     if not d.is_dir():
         raise CheckpointError(f"network: {network!r} is neither a shipped network ({', '.join(SHIPPED)}) nor a folder")
-    return load(d, device)
+    return d
 
 
-@lru_cache(maxsize=4)
+def _named(network: str | Path) -> InverseDynamicsModel:
+    """The network read from the spec's folder, knowing its name (the spec, a str) and its sidecar."""
+    net, meta = _load(_checkpoint_dir(network))
+    net.network_name, net.metadata = str(network), meta
+    return net
+
+
+@lru_cache(maxsize=len(SHIPPED) + 1)
 def _shipped(name: str) -> InverseDynamicsModel:
-    return load_pretrained(name)[0]
+    return _named(name)
 
 
-def resolve(network: str | Path | InverseDynamicsModel | None = None) -> InverseDynamicsModel:
+def resolve(network: str | Path | InverseDynamicsModel | None = None, copy: bool = False) -> InverseDynamicsModel:
     """The network a spec names: a shipped network (loaded once per process), a checkpoint folder,
-    or a model object, returned as it is.
+    or a model object, returned as it is. The one way to load a network.
+
+    A loaded network knows where it came from: ``network_name`` (the shipped name, or the folder
+    as given, a str) and ``metadata`` (its ``model.json``: architecture, provenance, metrics).
 
     Parameters
     ----------
     network : str, Path, InverseDynamicsModel or None
         A name of :data:`SHIPPED`, a folder written by :func:`save`, or a model; None:
         :data:`DEFAULT_NETWORK`.
+    copy : bool, optional
+        True: a copy of the caller's own, to train, move or convert (a shipped network or a model
+        object is otherwise shared; a folder is read afresh either way).
 
     Returns
     -------
     InverseDynamicsModel
         On the CPU, in evaluation mode (a model object: as given). A shipped network is shared
-        by every caller: copy it before training it.
+        by every caller unless ``copy``: never train, move or convert it in place.
 
     Raises
     ------
     CheckpointError
-        An unknown name, a missing folder or a checkpoint that cannot be loaded.
+        An unknown name, a shipped network this installation lacks, a missing folder, or a
+        checkpoint that cannot be loaded (missing files, a wrong format, tensors that do not match
+        the sidecar's hash or its architecture, non-finite weights).
+
+    Examples
+    --------
+    >>> from exo_pin.networks import resolve
+    >>> net = resolve("paper")  # the paper's 23-21-14-7-7 MLP, shipped
+    >>> net.network_name, net.kind, net.hidden, net.n_parameters()
+    ('paper', 'mlp', (21, 14, 7), 973)
+    >>> net.metadata["architecture"]["n_inputs"], resolve("paper") is net  # loaded once per process
+    (23, True)
+    >>> resolve("paper", copy=True) is net, resolve(net) is net  # a copy of one's own; a model as given
+    (False, True)
+    >>> DEFAULT_NETWORK  # what resolve() loads
+    'lagrangian'
     """
     if isinstance(network, InverseDynamicsModel):
-        return network
+        return _copied(network) if copy else network
     network = DEFAULT_NETWORK if network is None else network
     if isinstance(network, str) and network in SHIPPED:
-        return _shipped(network)
-    return load_network(network)[0]
+        net = _shipped(network)
+        return _copied(net) if copy else net
+    return _named(network)
+
+
+def _copied(net: InverseDynamicsModel) -> InverseDynamicsModel:
+    """A deep copy, its sidecar too (the shared one stays as loaded)."""
+    return copy.deepcopy(net)
 
 
 def _cpu_eval_copy(net: InverseDynamicsModel) -> InverseDynamicsModel:

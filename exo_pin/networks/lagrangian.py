@@ -82,6 +82,7 @@ class LagrangianNet(InverseDynamicsModel):
     fixed_architecture = {"activation": "softplus"}
     positive_tensors = ("y_scale", "subject_sd", "scales")
     non_negative_tensors = ("armature",)
+    predict_batch = 1 << 14  # each row holds n x n matrices (L and dL/dt): a quarter of the MLP's batch
 
     def __init__(self, n: int = 7, hidden: tuple[int, ...] = (64, 64), armature=0.0, m_scale: float = 0.1,
                  v_scale: float = 50.0, min_diag: float = 1e-2, subject_mean=(1.75, 75.0), subject_sd=(0.1, 15.0)):
@@ -223,41 +224,6 @@ class LagrangianNet(InverseDynamicsModel):
     def forward_normalized(self, xn: torch.Tensor) -> torch.Tensor:
         """The torques over each joint's SD, from physical inputs (:meth:`normalize_inputs`)."""
         return self(xn) * self.y_scale.to(xn.dtype)
-
-    @torch.no_grad()
-    def predict(self, x: np.ndarray, device: str | torch.device = "cpu", batch_size: int = 1 << 14) -> np.ndarray:
-        """Batched prediction on numpy inputs ``(n, n_inputs)`` or ``(n_inputs,)``, float64.
-
-        Parameters
-        ----------
-        x : array, shape (n, n_inputs) or (n_inputs,)
-            Inputs in physical units (:mod:`exo_pin.features`).
-        device : str or torch.device, optional
-            Where the batches go; the model must already be there.
-        batch_size : int, optional
-            Rows per forward pass.
-
-        Returns
-        -------
-        ndarray of float64, shape (n, n_outputs) or (n_outputs,)
-            Torques, N m.
-
-        Raises
-        ------
-        ExoPinError
-            ``x`` of the wrong width.
-        """
-        x = np.asarray(x, dtype=np.float64)
-        single = x.ndim == 1
-        xs = np.atleast_2d(x)
-        if xs.shape[-1] != self.n_inputs:
-            raise ExoPinError(f"x: expected shape (n, {self.n_inputs}) or ({self.n_inputs},), got {x.shape}")
-        dtype = self.trunk[0].weight.dtype
-        out = np.empty((xs.shape[0], self.n))
-        for s in range(0, xs.shape[0], batch_size):
-            xb = torch.as_tensor(xs[s:s + batch_size], device=device).to(dtype)
-            out[s:s + batch_size] = self(xb).double().cpu().numpy()
-        return out[0] if single else out
 
     def friction_parameters(self) -> dict[str, torch.Tensor]:
         """The learned eqs 41-43 parameters: ``breakaway_torque``, ``coulomb_torque``, ``viscous``,

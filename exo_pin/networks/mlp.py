@@ -20,8 +20,6 @@ Three inference paths give the same numbers (tested to 1e-6 relative):
 
 from __future__ import annotations
 
-import copy
-
 import numpy as np
 import torch
 from numpy.typing import NDArray
@@ -222,45 +220,6 @@ class InverseDynamicsNet(InverseDynamicsModel):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """Joint torques (N m, float64) for inputs ``(..., 23)`` in physical units."""
         return self.denormalize_outputs(self.forward_normalized(self.normalize_inputs(x)))
-
-    @torch.no_grad()
-    def predict(self, x: NDArray, device: str | torch.device = "cpu", batch_size: int = 1 << 16) -> NDArray[np.float64]:
-        """Batched prediction on numpy inputs ``(n, n_inputs)`` or ``(n_inputs,)``, on ``device`` (cpu, cuda).
-
-        The network itself stays where it is: on another device a copy runs.
-
-        Parameters
-        ----------
-        x : array, shape (n, n_inputs) or (n_inputs,)
-            Inputs in physical units (:mod:`exo_pin.features`).
-        device : str or torch.device, optional
-            Where to run.
-        batch_size : int, optional
-            Rows per forward pass.
-
-        Returns
-        -------
-        ndarray of float64, shape (n, n_outputs) or (n_outputs,)
-            Torques, N m.
-
-        Raises
-        ------
-        ExoPinError
-            ``x`` of the wrong width.
-        """
-        x = np.asarray(x, dtype=np.float64)
-        single = x.ndim == 1
-        xs = np.atleast_2d(x)
-        if xs.shape[-1] != self.n_inputs:
-            raise ExoPinError(f"x: expected shape (n, {self.n_inputs}) or ({self.n_inputs},), got {x.shape}")
-        device = torch.device(device)
-        here = self.x_scale.device
-        same = here.type == device.type and (device.index is None or here.index == device.index)
-        model = self if same else copy.deepcopy(self).to(device)
-        out = np.empty((xs.shape[0], self.n_outputs))
-        for s in range(0, xs.shape[0], batch_size):
-            out[s:s + batch_size] = model(torch.as_tensor(xs[s:s + batch_size], device=device)).cpu().numpy()
-        return out[0] if single else out
 
 
 def folded_layers(net: InverseDynamicsNet) -> tuple[list[NDArray[np.float64]], list[NDArray[np.float64]]]:

@@ -12,6 +12,7 @@ import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -21,6 +22,9 @@ from ..features import SUBJECT_NAMES
 from ..motion.trajectory import check_movement
 from ..util.reading import read_json, regular_file, shown
 from ..util.writing import incomplete, replacing, write_text
+
+if TYPE_CHECKING:  # annotations only
+    from ..controllers.base import RunRecord
 
 __all__ = ["SimResult", "bytes_per_tick", "check_run", "RUN_FILES", "TIME_FORMAT", "VALUE_FORMAT"]
 
@@ -91,10 +95,9 @@ class SimResult:
         ``completed``, or why and when it diverged.
     subject : dict, optional
         The plant's subject (``height_m``, ``mass_kg``), None for a robot without one.
-    estimate : ndarray, shape (n, 10 * links), optional
-        Adaptive controllers: the parameter estimate at each sample, else None.
-    estimate_true : ndarray, shape (10 * links,), optional
-        The plant's own parameters (what the estimate is compared with), with ``estimate``.
+    record : RunRecord, optional
+        What the controller recorded of itself (:meth:`exo_pin.controllers.base.Controller.run_record`: an adaptive
+        controller's estimate at each sample, its metrics and columns), else None.
     reference_ideal_peak : ndarray, shape (nv,), optional
         Peak |rnea + friction| of the whole reference on the plant per joint, N m (``tau_ideal``'s, if None).
     v_est : ndarray, shape (n, nv), optional
@@ -122,10 +125,8 @@ class SimResult:
     diverged: bool
     message: str
     subject: dict | None = None
-    estimate: Vector | None = None
-    """Adaptive controllers: the parameter estimate at each sample (n, 10 per link), else None."""
-    estimate_true: Vector | None = None
-    """The plant's own parameters (what the estimate is compared with), with ``estimate``."""
+    record: RunRecord | None = None
+    """What the controller recorded of itself over the run, else None."""
     reference_ideal_peak: Vector | None = None
     """Peak |rnea + friction| of the whole reference on the plant, per joint (``tau_ideal``'s, if None)."""
     v_est: Vector | None = None
@@ -162,7 +163,7 @@ class SimResult:
             "diverged": bool(self.diverged),
             "message": self.message,
             **({"feedback_rms_share": _share(self.tau_fb, self.tau)} if self.tau_fb is not None else {}),
-            **(self._estimate_metrics() if self.estimate is not None else {}),
+            **(self.record.metrics if self.record is not None else {}),
             **({"actuators": self.actuators} if self.actuators is not None else {}),
             **({"digital": self.digital} if self.digital is not None else {}),
             **(self._velocity_metrics() if self.v_est is not None else {}),
@@ -172,26 +173,21 @@ class SimResult:
         dv = self.v_est - self.v
         return {"velocity_estimate_rms_error_rad_s": _rms(dv), "velocity_estimate_max_error_rad_s": _colmax(dv)}
 
+    @property
+    def estimate(self) -> Vector | None:
+        """What the controller recorded at each sample (an adaptive controller: its parameter estimate, 10 per
+        link), else None."""
+        return None if self.record is None else self.record.values
+
+    @property
+    def estimate_true(self) -> Vector | None:
+        """What :attr:`estimate` is compared with on the plant (the plant's own parameters), else None."""
+        return None if self.record is None else self.record.reference
+
     def parameter_error(self) -> Vector | None:
-        """Relative distance of the estimate from the plant's parameters at each sample
-        (:func:`~exo_pin.controllers.adaptive.parameter_distance`), None without an estimate."""
-        if self.estimate is None:
-            return None
-        if getattr(self, "_param_error", None) is None:
-            from ..controllers.adaptive import parameter_distance
-
-            self._param_error = np.array([parameter_distance(e, self.estimate_true) for e in self.estimate])
-        return self._param_error
-
-    def _estimate_metrics(self) -> dict:
-        from ..controllers.adaptive import physically_consistent
-
-        d = self.parameter_error()
-        if not d.size:  # no samples: diverged at the first
-            return {"parameter_error": None, "estimate_physically_consistent": None, "estimate_final": None}
-        return {"parameter_error": {"initial": float(d[0]), "final": float(d[-1]), "max": float(d.max())},
-                "estimate_physically_consistent": bool(all(physically_consistent(e) for e in self.estimate[::10])),
-                "estimate_final": self.estimate[-1].tolist()}
+        """The distance of :attr:`estimate` from :attr:`estimate_true` at each sample
+        (:func:`~exo_pin.controllers.adaptive.parameter_distance` for an adaptive controller), else None."""
+        return None if self.record is None else self.record.error
 
     def feedback_share(self) -> NDArray[np.float64] | None:
         """RMS of the feedback torque over RMS of the total, per joint (None without a split)."""
@@ -225,10 +221,9 @@ class SimResult:
         if self.v_est is not None:
             cols += [f"{p}{j}" for p in ("v", "v_est") for j in range(1, n + 1)]
             blocks += [self.v, self.v_est]
-        if self.estimate is not None:  # the estimated mass of each link that has one, and the distance
-            links = [i for i in range(self.estimate.shape[1] // 10) if self.estimate_true[10 * i] > 0]
-            cols += ["param_error"] + [f"mass_hat{i + 1}" for i in links]
-            blocks += [self.parameter_error()[:, None], self.estimate[:, [10 * i for i in links]]]
+        if self.record is not None and self.record.columns:  # the controller's own columns (an estimate's)
+            cols += list(self.record.columns)
+            blocks += [self.record.table]
         with replacing(out / "timeseries.csv") as tmp:
             np.savetxt(tmp, np.hstack(blocks), delimiter=",", header=",".join(cols),
                        comments="", fmt=[TIME_FORMAT] + [VALUE_FORMAT] * (len(cols) - 1))

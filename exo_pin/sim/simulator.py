@@ -24,7 +24,8 @@ documented by what it integrates; the controller is never modified:
     rate diverge, as they would on hardware.
 ``radau``: scipy's stiff variable-step Radau IIA of the continuous loop (slow; the reference).
 
-``digital=`` (:class:`~exo_pin.sampling.DigitalLoop`, with ``zoh``): the firmware between the plant
+The rate, the scheme and the digital loop come as one :class:`~exo_pin.sampling.Sampling`. Its digital
+loop (:class:`~exo_pin.sampling.DigitalLoop`, with ``zoh``) puts the firmware between the plant
 and the controller: encoder counts, a velocity estimated from them, the torque held one or more
 ticks late (:mod:`exo_pin.sampling`). A robot with an actuator set (:mod:`exo_pin.leg.actuators`)
 saturates the torque the drives deliver at the sample's speed, in every scheme.
@@ -58,8 +59,8 @@ from ..errors import ExoPinError
 from ..leg import dynamics as dyn
 from ..leg.friction import StribeckFriction
 from ..motion.trajectory import Trajectory
-from ..sampling import DigitalLoop
-from ..util.arguments import is_whole, of_type, real
+from ..sampling import SCHEMES, Sampling
+from ..util.arguments import is_whole, of_type
 from ..util.reading import shown
 from . import plant_kernels as pk
 from .firmware import Firmware
@@ -183,57 +184,54 @@ class _Log:
         self.fb: Vector | None = None
         self.est: Vector | None = None
 
-    def record(self, k: int, tau: Vector, split: tuple[Vector, Vector] | None, estimate: Vector | None = None) -> None:
+    def record(self, k: int, tau: Vector, split: tuple[Vector, Vector] | None, own: Vector | None = None) -> None:
         """The torque at sample k and, for controllers that have them, its (feedforward, feedback)
-        split and the controller's parameter estimate."""
+        split and what the controller records of itself (:meth:`Controller.record`)."""
         self.tau[k] = tau
-        if estimate is not None:
+        if own is not None:
             if self.est is None:
-                self.est = np.zeros((self.tau.shape[0], estimate.size))
-            self.est[k] = estimate
+                self.est = np.zeros((self.tau.shape[0], own.size))
+            self.est[k] = own
         if split is not None:
             if self.ff is None:
                 self.ff, self.fb = np.zeros_like(self.tau), np.zeros_like(self.tau)
             self.ff[k], self.fb[k] = split
 
-    def result(self, controller: Controller, plant: Plant, scheme: str, control_rate_hz: float, traj: Trajectory,
-               m: int, diverged: bool, message: str, digital: DigitalLoop | None = None) -> SimResult:
+    def result(self, controller: Controller, plant: Plant, sampling: Sampling, traj: Trajectory, m: int, diverged: bool,
+               message: str) -> SimResult:
         """The :class:`SimResult` of the first ``m`` samples, with their ideal torques (and the
         whole reference's ideal peak, which a run that stopped early did not reach)."""
         sl = slice(0, m)
         ideal = _ideal_torques(plant, traj.q, traj.qd, traj.qdd)
         return SimResult(
-            controller=getattr(controller, "name", type(controller).__name__), scheme=scheme,
-            control_rate_hz=control_rate_hz, t=traj.t[sl], q_ref=traj.q[sl], qd_ref=traj.qd[sl], qdd_ref=traj.qdd[sl],
+            controller=getattr(controller, "name", type(controller).__name__), scheme=sampling.scheme,
+            control_rate_hz=sampling.rate_hz, t=traj.t[sl], q_ref=traj.q[sl], qd_ref=traj.qd[sl], qdd_ref=traj.qdd[sl],
             q=self.q[sl], v=self.v[sl], tau=self.tau[sl],
             tau_ff=None if self.ff is None else self.ff[sl], tau_fb=None if self.fb is None else self.fb[sl],
             tau_ideal=ideal[sl], tick_us=self.ticks[sl], reference_ideal_peak=np.abs(ideal).max(axis=0),
             diverged=bool(diverged), message=message, subject=_subject(plant),
-            estimate=None if self.est is None else self.est[sl],
-            estimate_true=None if self.est is None else _link_parameters(plant.model),
+            record=None if self.est is None else controller.run_record(self.est[sl], plant.model),
             v_est=None if self.v_est is None else self.v_est[sl],
-            digital=None if digital is None else digital.summary(control_rate_hz),
+            digital=sampling.digital_summary(),
             actuators=None if plant.actuators is None else plant.actuators.summary(),
         )
 
 
 _STEPS = {"implicit": _implicit_step, "explicit": _explicit_step, "zoh": _zoh_step}
-SCHEMES = (*_STEPS, "radau")
+assert SCHEMES == (*_STEPS, "radau")  # the setting's schemes (exo_pin.sampling) are the steps here
 
 
 def simulate(
     controller: Controller,
     plant: Plant,
     trajectory: Trajectory,
+    sampling: Sampling | None = None,
     *,
-    scheme: str = "implicit",
-    control_rate_hz: float = 1000.0,
     substeps: int = 10,
     runaway_error_rad: float = 1.0,
     q0: Vector | None = None,
     v0: Vector | None = None,
     progress: bool = False,
-    digital: DigitalLoop | None = None,
 ) -> SimResult:
     """Run ``controller`` on ``plant`` along ``trajectory`` (resampled to the control rate).
 
@@ -248,10 +246,10 @@ def simulate(
         The simulated system.
     trajectory : Trajectory
         The reference, with as many joints as the plant.
-    scheme : {"implicit", "explicit", "zoh", "radau"}, optional
-        The integration scheme (:data:`SCHEMES`).
-    control_rate_hz : float, optional
-        Control and sampling rate, Hz; the fixed step is its inverse.
+    sampling : Sampling, optional
+        The control rate (the fixed step is its inverse), the digital loop (the firmware between plant and
+        controller, :mod:`exo_pin.sampling`) and the integration scheme (:data:`SCHEMES`); default
+        ``Sampling()``: 1 kHz, the continuous loop, ``implicit``.
     substeps : int, optional
         Plant steps per sample of ``zoh``: 1-:data:`MAX_SUBSTEPS`, and at most :data:`MAX_PLANT_STEPS` in the run.
     runaway_error_rad : float, optional
@@ -260,8 +258,6 @@ def simulate(
         Initial positions and velocities, rad and rad/s (default the reference's).
     progress : bool, optional
         A progress bar on stderr for a run of more than :data:`PROGRESS_TICKS` ticks.
-    digital : DigitalLoop, optional
-        The firmware between plant and controller (:mod:`exo_pin.sampling`); ``scheme`` must be ``zoh``.
 
     Returns
     -------
@@ -271,29 +267,48 @@ def simulate(
     Raises
     ------
     ExoPinError
-        An unknown scheme, a rate that is not positive and finite, a trajectory of another
-        number of joints or too short to be a movement, ``substeps`` not a whole number in range,
-        ``q0`` or ``v0`` not ``nv`` numbers, ``radau`` with sensor noise, or
-        ``explicit`` on a loop it cannot integrate stably at this rate, or ``digital`` with another
-        scheme than ``zoh`` or a delay longer than it takes at this rate.
+        ``sampling`` not a :class:`~exo_pin.sampling.Sampling` (which checks the rate, the scheme and the
+        digital loop together), a trajectory of another number of joints or too short to be a movement,
+        ``substeps`` not a whole number in range, ``q0`` or ``v0`` not ``nv`` numbers, ``radau`` with sensor
+        noise, or ``explicit`` on a loop it cannot integrate stably at this rate.
     ResourceError
         A run whose record would not fit the machine's memory (:func:`exo_pin.sim.results.check_run`).
+
+    Examples
+    --------
+    >>> import exo_pin
+    >>> from exo_pin.controllers import make_controller
+    >>> from exo_pin.motion.movements import paper_motion
+    >>> from exo_pin.sampling import DigitalLoop, Sampling
+    >>> from exo_pin.sim import Plant, simulate
+    >>> leg = exo_pin.load_subject(exo_pin.Subject.from_imperial(70, 170), geometry=False)
+    >>> motion = paper_motion("simultaneous", 100.0).resample(500.0)
+    >>> run = simulate(make_controller("ctc", leg, sampling=Sampling(500.0)), Plant(leg), motion, Sampling(500.0))
+    >>> run.diverged, run.scheme, run.tau.shape == run.q.shape
+    (False, 'implicit', True)
+    >>> bool(run.metrics()["max_abs_error_deg"][0] < 0.1)     # eq (44) on its own model tracks closely
+    True
+    >>> digital = Sampling(1000.0, DigitalLoop())                # encoder counts, a filtered velocity, one tick late
+    >>> run = simulate(make_controller("pd_gravity", leg, sampling=digital), Plant(leg), motion, digital)
+    >>> run.scheme, run.digital["delay_ticks"]
+    ('zoh', 1)
     """
-    control_rate_hz, q0, v0 = _check_arguments(plant, trajectory, scheme, control_rate_hz, digital, substeps, q0, v0)
+    sampling, q0, v0 = _check_arguments(plant, trajectory, sampling, substeps, q0, v0)
+    control_rate_hz, scheme = sampling.rate_hz, sampling.scheme
     traj = trajectory.resample(control_rate_hz)
     n, nv = traj.n, plant.model.nv
     controller.reset()
     q = traj.q[0].copy() if q0 is None else q0
     v = traj.qd[0].copy() if v0 is None else v0
     if scheme == "radau":
-        return _simulate_radau(controller, plant, traj, control_rate_hz, runaway_error_rad, q, v)
+        return _simulate_radau(controller, plant, traj, sampling, runaway_error_rad, q, v)
 
     step = _STEPS[scheme]
     s = _Loop(controller, plant, traj, 1.0 / control_rate_hz, int(substeps), control_rate_hz)
     h, limit = s.h, s.limit
     noise_q, noise_v, rng = plant.noise_q, plant.noise_v, np.random.default_rng(plant.seed)
     log = _Log(n, nv)
-    firmware = None if digital is None else Firmware(digital, control_rate_hz)
+    firmware = None if sampling.digital is None else Firmware(sampling.digital, control_rate_hz)
     if firmware is not None:
         log.v_est = np.zeros((n, nv))
     diverged, message, last = False, "completed", n
@@ -301,7 +316,7 @@ def simulate(
     tq, tqd, tqdd, tt = traj.q, traj.qd, traj.qdd, traj.t.tolist()
     log.q[0], log.v[0] = q, v
     q, v = log.q[0], log.v[0]  # the state is the record's row: each step writes the next one
-    compute, advance, perf = controller.compute, controller.advance, time.perf_counter
+    compute, advance, record, perf = controller.compute, controller.advance, controller.record, time.perf_counter
     noisy = bool(noise_q or noise_v)
     for k in range(n):
         t = tt[k]
@@ -332,7 +347,7 @@ def simulate(
         if firmware is not None:
             tau = firmware.hold(tau)
         tau = plant.deliver(tau, v)
-        log.record(k, tau, controller.last_split, controller.estimate)
+        log.record(k, tau, controller.last_split, record())
         if k == n - 1:
             break
         q1, v1 = log.q[k + 1], log.v[k + 1]
@@ -341,7 +356,7 @@ def simulate(
         q, v = q1, v1
     if bar is not None:
         bar.close()
-    return log.result(controller, plant, scheme, control_rate_hz, traj, last, diverged, message, digital)
+    return log.result(controller, plant, sampling, traj, last, diverged, message)
 
 
 MAX_SUBSTEPS = 10_000
@@ -352,13 +367,13 @@ MAX_PLANT_STEPS = 200_000_000
 substep takes on the leg (measured); the default 10 substeps at 1 kHz reach it after 5.5 hours of motion."""
 
 
-def _check_arguments(plant: Plant, trajectory: Trajectory, scheme: str, control_rate_hz: float,
-                     digital: DigitalLoop | None, substeps: int, q0, v0) -> tuple[float, Vector | None, Vector | None]:
-    """:func:`simulate`'s refusals (its Raises section); the rate as a float and ``q0``, ``v0`` as arrays."""
-    if scheme not in SCHEMES:
-        raise ExoPinError(f"scheme: expected one of {', '.join(SCHEMES)}, got {shown(scheme)}", option="scheme")
+def _check_arguments(plant: Plant, trajectory: Trajectory, sampling: Sampling | None, substeps: int,
+                     q0, v0) -> tuple[Sampling, Vector | None, Vector | None]:
+    """:func:`simulate`'s refusals (its Raises section); the sampling (default ``Sampling()``) and ``q0``, ``v0`` as
+    arrays."""
+    sampling = Sampling() if sampling is None else of_type("sampling", sampling, Sampling, "a Sampling (exo_pin.sampling)")
     of_type("plant", plant, Plant, "a Plant (exo_pin.sim.simulator.Plant)")
-    rate = real("control_rate_hz", control_rate_hz, 0.0, lo_open=True)
+    rate, scheme = sampling.rate_hz, sampling.scheme
     if not isinstance(trajectory, Trajectory):
         raise ExoPinError(f"trajectory: expected a Trajectory, got {type(trajectory).__name__}", option="trajectory")
     check_run(trajectory.duration, rate, plant.model.nv)
@@ -373,14 +388,9 @@ def _check_arguments(plant: Plant, trajectory: Trajectory, scheme: str, control_
         raise ExoPinError(f"substeps: {int(substeps):,} per sample over {ticks:,} samples are {ticks * substeps:.3g} plant "
                           f"steps, more than the {MAX_PLANT_STEPS:.0e} (about ten minutes) a run may take; give "
                           f"{max(1, MAX_PLANT_STEPS // ticks):,} or fewer", option="substeps")
-    if digital is not None:
-        if not isinstance(digital, DigitalLoop) or scheme != "zoh":
-            raise ExoPinError(f"digital: a DigitalLoop, run with scheme='zoh' (got {type(digital).__name__}, "
-                              f"scheme {scheme!r})", option="digital")
-        digital.check_rate(rate, option="digital.delay_ticks")
     if scheme == "radau" and (plant.noise_q or plant.noise_v):
         raise ExoPinError("scheme: 'radau' integrates the continuous loop and takes no sensor noise", option="scheme")
-    return rate, _state("q0", q0, nv), _state("v0", v0, nv)
+    return sampling, _state("q0", q0, nv), _state("v0", v0, nv)
 
 
 def _state(name: str, x, nv: int) -> Vector | None:
@@ -409,12 +419,6 @@ def _progress_bar(n: int, controller: Controller):
                 mininterval=1.0, leave=False)
 
 
-def _link_parameters(model: pin.Model) -> Vector:
-    from ..controllers.adaptive import link_parameters
-
-    return link_parameters(model)
-
-
 def _subject(plant: Plant) -> dict | None:
     s = plant.robot.subject
     return None if s is None else {"height_m": s.height_m, "mass_kg": s.mass_kg}
@@ -427,7 +431,7 @@ def _ideal_torques(plant: Plant, q: Vector, qd: Vector, qdd: Vector) -> Vector:
     return tau if plant.friction is None else tau + plant.friction.torque(qd)
 
 
-def _simulate_radau(controller: Controller, plant: Plant, traj: Trajectory, control_rate_hz: float, runaway: float,
+def _simulate_radau(controller: Controller, plant: Plant, traj: Trajectory, sampling: Sampling, runaway: float,
                     q0: Vector, v0: Vector) -> SimResult:
     from scipy.integrate import solve_ivp
 
@@ -455,5 +459,4 @@ def _simulate_radau(controller: Controller, plant: Plant, traj: Trajectory, cont
         log.tau[k] = torque(traj.t[k], log.q[k], log.v[k])
         log.ticks[k] = (time.perf_counter() - t0) * 1e6
     diverged = not sol.success or (m and np.abs(traj.q[:m] - log.q).max() > runaway)
-    return log.result(controller, plant, "radau", control_rate_hz, traj, m, diverged,
-                      sol.message if not sol.success else "completed")
+    return log.result(controller, plant, sampling, traj, m, diverged, sol.message if not sol.success else "completed")

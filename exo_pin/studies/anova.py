@@ -21,13 +21,15 @@ from pathlib import Path
 
 import numpy as np
 
-from ..controllers import make_controller
+from ..controllers import make_controller, network_for
 from ..errors import ExoPinError
 from ..leg.model import Robot, load_subject
 from ..leg.subject import DEFAULT_HEIGHT_IN, DEFAULT_WEIGHT_LB, Subject
 from ..motion.movements import DEFAULT_SPEED_DEG_S, paper_motion
 from ..paper import TABLE2_HEIGHTS_IN, TABLE2_WEIGHTS_LB
+from ..sampling import Sampling
 from ..sim.simulator import Plant, simulate
+from ..util.arguments import of_type
 from ..util.report import markdown_table
 from ..util.writing import write_text
 
@@ -112,7 +114,7 @@ def two_way(values: np.ndarray, a: np.ndarray, b: np.ndarray, names: tuple[str, 
 
 
 def tracking_errors(robots: Sequence[Robot], controller: str = "hybrid", mode: str = "simultaneous",
-                    speed_deg_s: float = DEFAULT_SPEED_DEG_S, control_rate_hz: float = 1000.0,
+                    speed_deg_s: float = DEFAULT_SPEED_DEG_S, sampling: Sampling | None = None,
                     progress: bool = True, net=None) -> list[np.ndarray]:
     """Signed tracking errors of ``controller`` on each robot's subject: the observations of Tables 4-5.
 
@@ -124,12 +126,12 @@ def tracking_errors(robots: Sequence[Robot], controller: str = "hybrid", mode: s
         A name of :data:`exo_pin.controllers.CONTROLLERS`.
     mode, speed_deg_s : str, float
         Fig 10's movement and its joint speed (:func:`exo_pin.motion.movements.paper_motion`).
-    control_rate_hz : float
-        The control rate (the implicit scheme, :func:`exo_pin.sim.simulator.simulate`).
+    sampling : Sampling, optional
+        The loop (:class:`exo_pin.sampling.Sampling`; default the paper's: 1 kHz, continuous, ``implicit``).
     progress : bool
         Show a progress bar on stderr.
     net : InverseDynamicsModel, str or Path, optional
-        The hybrid's network (:func:`exo_pin.networks.resolve`; default the shipped ``lagrangian``).
+        The hybrid's network (:func:`exo_pin.controllers.network_for`; default the shipped ``lagrangian``).
 
     Returns
     -------
@@ -143,14 +145,13 @@ def tracking_errors(robots: Sequence[Robot], controller: str = "hybrid", mode: s
     """
     from tqdm import tqdm
 
-    from ..networks import resolve
-
-    opts = {"net": resolve(net)} if controller == "hybrid" else {}
-    traj = paper_motion(mode, speed_deg_s, control_rate_hz)
+    sampling = Sampling() if sampling is None else of_type("sampling", sampling, Sampling, "a Sampling (exo_pin.sampling)")
+    net = network_for([controller], net)
+    traj = paper_motion(mode, speed_deg_s, sampling.rate_hz)
     out = []
     for robot in tqdm(robots, desc=f"anova {controller}", unit="subject", disable=not progress, leave=False):
-        ctl = make_controller(controller, robot, control_rate_hz=control_rate_hz, **opts)
-        res = simulate(ctl, Plant(robot), traj, control_rate_hz=control_rate_hz)
+        ctl = make_controller(controller, robot, sampling=sampling, net=net)
+        res = simulate(ctl, Plant(robot), traj, sampling)
         if res.diverged:
             raise RuntimeError(f"anova: {controller} diverged for {robot.subject}: {res.message}")
         out.append(np.degrees(res.error))

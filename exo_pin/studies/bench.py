@@ -76,12 +76,12 @@ def _network_for(robot, net=None, name: str = "paper"):
     import torch
 
     from ..errors import CheckpointError
-    from ..networks.checkpoint import load_pretrained
+    from ..networks.checkpoint import resolve
     from ..networks.registry import build
 
-    if net is None and robot.subject is not None and robot.nv == 7:
+    if net is None and robot.is_exo_leg:
         try:
-            net = load_pretrained(name)[0]
+            net = resolve(name)  # shared: the copy below is what is converted
         except CheckpointError:
             net = None
     if net is None:
@@ -180,12 +180,12 @@ def _tick_controllers(robot) -> dict:
     (:func:`exo_pin.controllers.make_controller`; the leg's tuned gains, another robot's class
     defaults), each ticked once so that a controller with state has some. The hybrids are timed
     separately, one per network."""
-    from ..controllers import CONTROLLERS, Reference, make_controller
+    from ..controllers import CONTROLLERS, Reference, make_controller, takes_network
 
     out = {}
     z = np.zeros(robot.nv)
     for name in CONTROLLERS:
-        if name == "hybrid":
+        if takes_network(name):
             continue
         ctl = make_controller(name, robot, tuned=robot.subject is not None)
         ctl.advance(1e-3, 0.0, z, z, Reference(z, z, z))

@@ -25,15 +25,17 @@ from pathlib import Path
 
 import numpy as np
 
-from ..controllers import CONTROLLERS, make_controller
+from ..controllers import CONTROLLERS, make_controller, network_for
 from ..leg.model import Robot
 from ..motion.movements import DEFAULT_SPEED_DEG_S, MODES
 from ..motion.walking import EVALUATION_CLASSES
 from ..paper import TABLE6 as PAPER_TABLE6  # re-exported: Table 6 as printed
 from ..paper import TABLE7 as PAPER_TABLE7  # re-exported: Table 7 as printed
 from ..paper import TABLES_6_7
+from ..sampling import Sampling
 from ..sim.results import SimResult
 from ..sim.simulator import Plant, simulate
+from ..util.arguments import of_type
 from ..util.budget import check_memory
 from ..util.report import markdown_table  # markdown_table re-exported: the one table builder
 from ..util.writing import staged, write_text
@@ -61,8 +63,8 @@ __all__ = ["COMPARE_MODES", "WALKING_CLASSES", "WALKING_SECONDS", "movement_traj
 
 
 def run_comparison(robot: Robot, controllers=tuple(CONTROLLERS), modes=MODES,
-                   speed_deg_s: float = DEFAULT_SPEED_DEG_S, control_rate_hz: float = 1000.0, scheme: str = "implicit",
-                   net=None, progress: bool = True, walking_seconds: float = WALKING_SECONDS, digital=None,
+                   speed_deg_s: float = DEFAULT_SPEED_DEG_S, sampling: Sampling | None = None, net=None,
+                   progress: bool = True, walking_seconds: float = WALKING_SECONDS,
                    workers: int | None = None) -> dict[str, dict[str, SimResult]]:
     """Every controller on each movement for ``robot``'s subject (Tables 6-7, and walking).
 
@@ -81,18 +83,15 @@ def run_comparison(robot: Robot, controllers=tuple(CONTROLLERS), modes=MODES,
         :func:`movement_trajectories`).
     speed_deg_s : float
         Joint speed of Fig 10's movements, deg/s.
-    control_rate_hz : float
-        The control rate, Hz.
-    scheme : str
-        The integrator (:data:`exo_pin.sim.simulator.SCHEMES`).
+    sampling : Sampling, optional
+        The control rate, the digital loop (every controller then designed for it) and the integrator
+        (:class:`exo_pin.sampling.Sampling`; default 1 kHz, continuous, ``implicit``).
     net : InverseDynamicsModel, str or Path, optional
-        The hybrid's network (:func:`exo_pin.networks.resolve`; default the shipped ``lagrangian``).
+        The hybrid's network (:func:`exo_pin.controllers.network_for`; default the shipped ``lagrangian``).
     progress : bool
         Show a progress bar on stderr.
     walking_seconds : float
         Length of the walking runs, s.
-    digital : DigitalLoop, optional
-        The digital loop (:mod:`exo_pin.sampling`; ``scheme`` then ``zoh``), every controller designed for it.
     workers : int, optional
         Processes the runs spread over (:func:`exo_pin.studies.parallel.run_jobs`; default every core;
         the numbers do not depend on it).
@@ -102,21 +101,18 @@ def run_comparison(robot: Robot, controllers=tuple(CONTROLLERS), modes=MODES,
     dict
         ``{movement: {controller: SimResult}}``.
     """
-    from ..networks import resolve
-
+    sampling = Sampling() if sampling is None else of_type("sampling", sampling, Sampling, "a Sampling (exo_pin.sampling)")
     out: dict[str, dict[str, SimResult]] = {}
-    net = resolve(net) if "hybrid" in controllers else None
+    net = network_for(controllers, net)
     trajs = {k: v for mode in modes
-             for k, v in movement_trajectories(mode, robot.subject, speed_deg_s, control_rate_hz, walking_seconds).items()}
+             for k, v in movement_trajectories(mode, robot.subject, speed_deg_s, sampling.rate_hz, walking_seconds).items()}
     bar = progress_bar(len(trajs) * len(controllers), "compare", progress)
     keys, jobs = [], []
     for mode, traj in trajs.items():
         for name in controllers:
-            opts = {"net": net} if (name == "hybrid" and net is not None) else {}
-            ctl = make_controller(name, robot, control_rate_hz=control_rate_hz, digital=digital, **opts)
+            ctl = make_controller(name, robot, sampling=sampling, net=net)
             keys.append((mode, name))
-            jobs.append(partial(simulate, ctl, Plant(robot), traj, scheme=scheme, control_rate_hz=control_rate_hz,
-                                digital=digital))
+            jobs.append(partial(simulate, ctl, Plant(robot), traj, sampling))
     results = run_jobs(jobs, workers, on_result=lambda i: bar.update())
     bar.close()
     for (mode, name), res in zip(keys, results):
@@ -337,11 +333,10 @@ class ComparisonStudy:
 
 def comparison_study(robot: Robot, output: str | Path, controllers: Sequence[str] = tuple(CONTROLLERS),
                      modes: Sequence[str] = COMPARE_MODES, speed_deg_s: float = DEFAULT_SPEED_DEG_S,
-                     control_rate_hz: float = 1000.0, scheme: str = "implicit", coefficients: str | Path = "paper",
-                     network: str | Path | None = None, net=None, robustness: bool = True,
-                     extra_scenarios: Sequence[Scenario] = (), walking_seconds: float | None = None,
-                     plots: bool = True, progress: bool = True,
-                     before_robustness: Callable[[], object] | None = None, digital=None) -> ComparisonStudy:
+                     sampling: Sampling | None = None, coefficients: str | Path = "paper", net=None,
+                     robustness: bool = True, extra_scenarios: Sequence[Scenario] = (),
+                     walking_seconds: float | None = None, plots: bool = True, progress: bool = True,
+                     before_robustness: Callable[[], object] | None = None) -> ComparisonStudy:
     """The comparison study: Tables 6-7 and the walking rows, robustness, stability, the report.
 
     Runs :func:`run_comparison`, then (``robustness``) :func:`~exo_pin.studies.robustness.run_robustness`
@@ -357,15 +352,18 @@ def comparison_study(robot: Robot, output: str | Path, controllers: Sequence[str
         The report's folder.
     controllers, modes : sequence of str
         Controllers (:data:`exo_pin.controllers.CONTROLLERS`) and movements (:data:`COMPARE_MODES`).
-    speed_deg_s, control_rate_hz, scheme
-        The movements' joint speed, the control rate and the integrator (:func:`exo_pin.sim.simulator.simulate`).
+    speed_deg_s : float
+        The movements' joint speed, deg/s.
+    sampling : Sampling, optional
+        The control rate, the integrator and the digital loop (:class:`exo_pin.sampling.Sampling`; default 1 kHz,
+        continuous): with a digital loop every controller's gains are designed for it
+        (:func:`exo_pin.controllers.tuning.digital_setting`) and the held-out subjects get ``robot``'s actuators.
     coefficients : str or Path
         ``robot``'s coefficient set: the held-out subjects' models use it, the report records it.
-    network : str or Path, optional
-        The hybrid's network as the user named it (a shipped name or a folder; default
-        :data:`exo_pin.networks.checkpoint.DEFAULT_NETWORK`), recorded in the report.
-    net : InverseDynamicsModel, optional
-        ``network`` already resolved (:func:`exo_pin.networks.resolve`); default: resolved here.
+    net : InverseDynamicsModel, str or Path, optional
+        The hybrid's network: a model, a shipped name or a checkpoint folder, resolved here once
+        (:func:`exo_pin.controllers.network_for`; default :data:`exo_pin.networks.checkpoint.DEFAULT_NETWORK`);
+        the report records its name.
     robustness : bool
         Run the robustness tables.
     extra_scenarios : sequence of Scenario
@@ -376,9 +374,6 @@ def comparison_study(robot: Robot, output: str | Path, controllers: Sequence[str
         Draw Figs 14-28; show progress bars on stderr.
     before_robustness : callable, optional
         Called once before the robustness runs (the demo announces its step).
-    digital : DigitalLoop, optional
-        Run everything in this digital loop (``scheme`` ``zoh``; the gains designed for it,
-        :func:`exo_pin.controllers.tuning.digital_setting`); the held-out subjects get ``robot``'s actuators.
 
     Returns
     -------
@@ -389,20 +384,18 @@ def comparison_study(robot: Robot, output: str | Path, controllers: Sequence[str
     ------
     ExoPinError
         A bad option (an unknown movement, a non-positive ``walking_seconds``, a run too short
-        or too large: :func:`check_comparison`), or a ``network``
+        or too large: :func:`check_comparison`), or a ``net``
         that cannot be loaded (:class:`~exo_pin.errors.CheckpointError`).
     """
-    from ..networks import resolve
-    from ..networks.checkpoint import DEFAULT_NETWORK
     from ..stability.continuous import stability_report
 
-    hybrid = "hybrid" in controllers
-    network = DEFAULT_NETWORK if network is None else network
-    net = (resolve(network) if net is None else net) if hybrid else None
+    sampling = Sampling() if sampling is None else of_type("sampling", sampling, Sampling, "a Sampling (exo_pin.sampling)")
+    rate, digital = sampling.rate_hz, sampling.digital
+    net = network_for(controllers, net)
     seconds = WALKING_SECONDS if walking_seconds is None else walking_seconds
-    check_comparison(robot.model.nv, controllers, modes, speed_deg_s, control_rate_hz, seconds)
-    results = run_comparison(robot, controllers, modes, speed_deg_s, control_rate_hz, scheme, net=net, progress=progress,
-                             walking_seconds=seconds, digital=digital)
+    check_comparison(robot.model.nv, controllers, modes, speed_deg_s, rate, seconds)
+    results = run_comparison(robot, controllers, modes, speed_deg_s, sampling, net=net, progress=progress,
+                             walking_seconds=seconds)
     rob = None
     if robustness:
         if before_robustness is not None:
@@ -410,18 +403,18 @@ def comparison_study(robot: Robot, output: str | Path, controllers: Sequence[str
         extra = tuple(extra_scenarios)
         robots = scenario_robots(ROBUSTNESS_SCENARIOS + extra, coefficients, robot.actuators)  # each subject once
         rob = {mv: run_robustness(robot, ROBUSTNESS_SCENARIOS + (extra if i == 0 else ()), controllers, mv, speed_deg_s,
-                                  control_rate_hz, scheme, net=net, progress=progress, walking_seconds=seconds,
-                                  robots=robots, digital=digital)
+                                  sampling, net=net, progress=progress, walking_seconds=seconds, robots=robots)
                for i, mv in enumerate(robustness_movements(modes))}
-    stability = stability_report(robot, rate_hz=control_rate_hz)  # the hybrid's gains, HYBRID_KP and HYBRID_KV
+    stability = stability_report(robot, rate_hz=rate)  # the hybrid's gains, HYBRID_KP and HYBRID_KV
     if digital is not None:
         from ..controllers.tuning import digital_report
 
-        stability["digital"] = digital_report(robot, control_rate_hz, digital)
-    settings = {"subject": str(robot.subject), "speed_deg_s": speed_deg_s, "control_rate_hz": control_rate_hz,
-                "scheme": scheme, "coefficients": coefficients, "network": str(network) if hybrid else None,
+        stability["digital"] = digital_report(robot, rate, digital)
+    settings = {"subject": str(robot.subject), "speed_deg_s": speed_deg_s, "control_rate_hz": rate,
+                "scheme": sampling.scheme, "coefficients": coefficients,
+                "network": None if net is None else net.network_name,
                 **({"walking_seconds": walking_seconds} if walking_seconds is not None and "walking" in modes else {}),
-                **({"digital": digital.summary(control_rate_hz)} if digital is not None else {}),
+                **({"digital": sampling.digital_summary()} if digital is not None else {}),
                 **({"actuators": robot.actuators.summary()} if robot.actuators is not None else {})}
     report = write_report(results, output, rob, settings, stability, plots=plots)
     return ComparisonStudy(results, rob, stability, report)

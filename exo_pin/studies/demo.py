@@ -43,7 +43,7 @@ def _say(msg: str) -> None:
 
 
 def run_demo(subject: Subject, coefficients: str, output: Path, robustness: bool = True,
-             progress: bool = True, network: str | Path | None = None, net=None, digital: bool = True) -> dict:
+             progress: bool = True, net=None, digital: bool = True) -> dict:
     """Run the demo into ``output``; its summary is also written as ``summary.json``.
 
     Parameters
@@ -58,11 +58,9 @@ def run_demo(subject: Subject, coefficients: str, output: Path, robustness: bool
         Run the robustness tables (about a minute).
     progress : bool
         Show progress bars on stderr.
-    network : str or Path, optional
-        The hybrid's network as named (a shipped name or a checkpoint folder; default
-        :data:`~exo_pin.networks.checkpoint.DEFAULT_NETWORK`), recorded in the report.
-    net : InverseDynamicsModel, optional
-        ``network`` already resolved (:func:`exo_pin.networks.resolve`); default: resolved here.
+    net : InverseDynamicsModel, str or Path, optional
+        The hybrid's network: a model, a shipped name or a checkpoint folder, resolved once here
+        (:func:`exo_pin.controllers.network_for`; default :data:`~exo_pin.networks.checkpoint.DEFAULT_NETWORK`).
     digital : bool
         Also run walking in the digital setting (step 7).
 
@@ -72,7 +70,10 @@ def run_demo(subject: Subject, coefficients: str, output: Path, robustness: bool
         The summary: the model's numbers, each comparison run's metrics, the report's and the
         replays' paths, the elapsed time.
     """
+    from ..controllers import CONTROLLERS, network_for
+
     t0 = time.perf_counter()
+    net = network_for(CONTROLLERS, net)
     output.mkdir(parents=True, exist_ok=True)
     _say(f"[1/8] building the model of {subject} ({coefficients} coefficients)")
     robot = load_subject(subject, coefficients)
@@ -82,8 +83,8 @@ def run_demo(subject: Subject, coefficients: str, output: Path, robustness: bool
                **_model_summary(robot), **_swing_summary(robot)}
     _say("[4/8] the paper's Figure 4 (friction model)")
     plot_figure4(output / "figure4_friction.png")
-    study = _comparison(robot, coefficients, output, robustness, progress, network, net)
-    digital_study = _digital_comparison(subject, coefficients, output, progress, network, net) if digital else None
+    study = _comparison(robot, coefficients, output, robustness, progress, net)
+    digital_study = _digital_comparison(subject, coefficients, output, progress, net) if digital else None
     _say("[8/8] meshcat replays of the hybrid (self-contained HTML)")
     replays = _replays(robot, study.results, output)
     _print_tables(study)
@@ -150,27 +151,26 @@ def _swing_summary(robot: Robot) -> dict:
     return summary
 
 
-def _comparison(robot: Robot, coefficients: str, output: Path, robustness: bool, progress: bool, network, net):
+def _comparison(robot: Robot, coefficients: str, output: Path, robustness: bool, progress: bool, net):
     """Steps 5 and 6: the comparison study (:func:`~exo_pin.studies.compare.comparison_study`) into ``output/report``."""
     from ..controllers import CONTROLLERS
-    from ..networks.checkpoint import DEFAULT_NETWORK
+    from ..sampling import Sampling
     from .compare import COMPARE_MODES, comparison_study
 
     speed, rate = DEFAULT_SPEED_DEG_S, CONTROL_RATE_HZ
-    network = DEFAULT_NETWORK if network is None else network
     _say(f"[5/8] the controller comparison: {len(CONTROLLERS)} controllers x {len(MODES)} movements at "
          f"{speed:g} deg/s and walking (slow, fast and cgm23_spont, the walking no network saw), implicit at "
          f"{rate / 1000:g} kHz "
-         f"(the hybrid's network: {network})")
-    return comparison_study(robot, output / "report", modes=COMPARE_MODES, speed_deg_s=speed, control_rate_hz=rate,
-                            coefficients=coefficients, network=network, net=net, robustness=robustness,
+         f"(the hybrid's network: {net.network_name})")
+    return comparison_study(robot, output / "report", modes=COMPARE_MODES, speed_deg_s=speed, sampling=Sampling(rate),
+                            coefficients=coefficients, net=net, robustness=robustness,
                             progress=progress, before_robustness=lambda: _say(
                                 "[6/8] robustness: plant mass +-20 %, sensor noise, torque limits, held-out subjects"))
 
 
-def _digital_comparison(subject: Subject, coefficients: str, output: Path, progress: bool, network, net):
+def _digital_comparison(subject: Subject, coefficients: str, output: Path, progress: bool, net):
     """Step 7: walking in the digital setting, every controller designed for it, into ``output/report_digital``."""
-    from ..sampling import DigitalLoop
+    from ..sampling import DigitalLoop, Sampling
     from .compare import comparison_study
 
     loop = DigitalLoop()
@@ -178,9 +178,8 @@ def _digital_comparison(subject: Subject, coefficients: str, output: Path, progr
     _say(f"[7/8] the digital setting: every controller on normative walking with the default actuators "
          f"({robot.actuators.name}), sampled at {CONTROL_RATE_HZ / 1000:g} kHz, {loop.delay_ticks} tick late, "
          f"{loop.encoder_bits}-bit encoders, velocity filtered at {loop.velocity_filter_hz:g} Hz")
-    return comparison_study(robot, output / "report_digital", modes=("walking",), control_rate_hz=CONTROL_RATE_HZ,
-                            scheme="zoh", coefficients=coefficients, network=network, net=net, robustness=False,
-                            progress=progress, digital=loop)
+    return comparison_study(robot, output / "report_digital", modes=("walking",), sampling=Sampling(CONTROL_RATE_HZ, loop),
+                            coefficients=coefficients, net=net, robustness=False, progress=progress)
 
 
 def _replays(robot: Robot, results: dict, output: Path) -> list[str]:

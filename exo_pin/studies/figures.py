@@ -84,8 +84,8 @@ def _movement_jobs(out: Path, mode: str, by_ctl: dict[str, SimResult]) -> list[C
     |error|, and the digital loop's velocity estimate."""
     jobs = []
     ft, fe, fs = _FIG_NUMBERS.get(mode, (None, None, None))  # walking: the same figures, no paper numbers
-    if "hybrid" in by_ctl:
-        r = by_ctl["hybrid"]
+    r = by_ctl.get("hybrid")  # Figs 14-19 are the hybrid's
+    if r is not None:
         jobs.append(partial(_joints, out, [("reference", r.t, np.degrees(r.q_ref), {**_REF_STYLE, "lw": 1.2}),
                                            ("actual", r.t, np.degrees(r.q), {"lw": 0.9})], "q{} (deg)",
                             *_numbered(ft, f"hybrid, {mode} movement, reference and actual", f"hybrid_tracking_{mode}"),

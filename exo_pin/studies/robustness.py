@@ -22,13 +22,15 @@ from pathlib import Path
 
 import numpy as np
 
-from ..controllers import CONTROLLERS, make_controller
+from ..controllers import CONTROLLERS, make_controller, network_for
 from ..errors import ExoPinError
 from ..leg.model import Robot, load_subject
 from ..leg.subject import HELD_OUT_SUBJECTS, Subject
 from ..motion.movements import DEFAULT_SPEED_DEG_S, MODES, paper_motion
 from ..motion.trajectory import Trajectory
+from ..sampling import Sampling
 from ..sim.simulator import Plant, simulate
+from ..util.arguments import of_type
 from ..util.report import markdown_table
 from .parallel import run_jobs
 
@@ -173,9 +175,9 @@ def scenario_robots(scenarios=ROBUSTNESS_SCENARIOS, coefficients: str | Path = "
 
 def run_robustness(robot: Robot, scenarios=ROBUSTNESS_SCENARIOS, controllers=tuple(CONTROLLERS),
                    mode: str = "simultaneous", speed_deg_s: float = DEFAULT_SPEED_DEG_S,
-                   control_rate_hz: float = 1000.0, scheme: str = "implicit", net=None, progress: bool = True,
+                   sampling: Sampling | None = None, net=None, progress: bool = True,
                    walking_seconds: float = WALKING_SECONDS, coefficients: str | Path = "paper",
-                   robots: Mapping[Subject, Robot] | None = None, digital=None,
+                   robots: Mapping[Subject, Robot] | None = None,
                    workers: int | None = None) -> dict[str, dict[str, dict]]:
     """Metrics of every controller under each scenario (robustness beyond the paper's Tables 6-7).
 
@@ -191,10 +193,10 @@ def run_robustness(robot: Robot, scenarios=ROBUSTNESS_SCENARIOS, controllers=tup
     mode : str
         One movement: ``sequential``, ``simultaneous``, ``walking_slow`` or ``walking_fast``
         (walking is scaled to each scenario's subject); a scenario's own trajectory replaces it.
-    speed_deg_s, control_rate_hz, scheme, walking_seconds
-        As :func:`exo_pin.studies.compare.run_comparison`'s.
+    speed_deg_s, sampling, walking_seconds
+        As :func:`exo_pin.studies.compare.run_comparison`'s (a digital loop's gains designed on each subject's model).
     net : InverseDynamicsModel, str or Path, optional
-        The hybrid's network (:func:`exo_pin.networks.resolve`; default the shipped ``lagrangian``).
+        The hybrid's network (:func:`exo_pin.controllers.network_for`; default the shipped ``lagrangian``).
     progress : bool
         Show a progress bar on stderr.
     coefficients : str or Path
@@ -202,8 +204,6 @@ def run_robustness(robot: Robot, scenarios=ROBUSTNESS_SCENARIOS, controllers=tup
     robots : mapping, optional
         Models of the scenarios' subjects already rendered (:func:`scenario_robots`), so that a study
         over several movements renders each subject once.
-    digital : DigitalLoop, optional
-        The digital loop (``scheme`` then ``zoh``), every controller designed for it on each subject's model.
     workers : int, optional
         Processes the runs spread over (:func:`exo_pin.studies.parallel.run_jobs`; default every core;
         the numbers do not depend on it).
@@ -218,12 +218,11 @@ def run_robustness(robot: Robot, scenarios=ROBUSTNESS_SCENARIOS, controllers=tup
     ExoPinError
         ``mode`` is ``walking`` (name one class) or not a movement; a bad option of a run.
     """
-    from ..networks import resolve
-
     if mode == "walking":
         raise ExoPinError("mode: the robustness study runs one movement; name walking_slow or walking_fast")
     out: dict[str, dict[str, dict]] = {}
-    net = resolve(net) if "hybrid" in controllers else None
+    sampling = Sampling() if sampling is None else of_type("sampling", sampling, Sampling, "a Sampling (exo_pin.sampling)")
+    net = network_for(controllers, net)
     given = dict(robots or {})
     robots = {**scenario_robots([sc for sc in scenarios if sc.subject not in given], coefficients, robot.actuators),
               **given}
@@ -232,12 +231,11 @@ def run_robustness(robot: Robot, scenarios=ROBUSTNESS_SCENARIOS, controllers=tup
     for sc in scenarios:
         model = robot if sc.subject is None else robots[sc.subject]
         traj = sc.trajectory if sc.trajectory is not None else movement_trajectories(
-            mode, model.subject, speed_deg_s, control_rate_hz, walking_seconds)[mode]
+            mode, model.subject, speed_deg_s, sampling.rate_hz, walking_seconds)[mode]
         for name in controllers:
-            opts = {"net": net} if (name == "hybrid" and net is not None) else {}
-            ctl = make_controller(name, model, control_rate_hz=control_rate_hz, digital=digital, **opts)
+            ctl = make_controller(name, model, sampling=sampling, net=net)
             keys.append((sc.name, name))
-            jobs.append(partial(_metrics_of_run, ctl, Plant(model, **sc.plant), traj, scheme, control_rate_hz, digital))
+            jobs.append(partial(_metrics_of_run, ctl, Plant(model, **sc.plant), traj, sampling))
     metrics = run_jobs(jobs, workers, on_result=lambda i: bar.update())
     bar.close()
     for (scenario, name), m in zip(keys, metrics):
@@ -245,9 +243,9 @@ def run_robustness(robot: Robot, scenarios=ROBUSTNESS_SCENARIOS, controllers=tup
     return out
 
 
-def _metrics_of_run(controller, plant, traj, scheme, control_rate_hz, digital) -> dict:
+def _metrics_of_run(controller, plant, traj, sampling: Sampling) -> dict:
     """One robustness run's metrics (what comes back from a worker: not the run's samples)."""
-    return simulate(controller, plant, traj, scheme=scheme, control_rate_hz=control_rate_hz, digital=digital).metrics()
+    return simulate(controller, plant, traj, sampling).metrics()
 
 
 def _worst(m: dict, key: str):

@@ -23,7 +23,7 @@ import torch
 from ..dataset.lock import folder_lock
 from ..dataset.reader import open_dataset
 from ..errors import ExoPinError
-from ..networks.checkpoint import load, save
+from ..networks.checkpoint import resolve, save
 from ..networks.registry import MODELS, build, model_class
 from ..paper import PAPER_HIDDEN
 from ..util.provenance import package_provenance
@@ -81,7 +81,7 @@ class TrainOptions:
     progress : bool, optional
         Show progress on stderr.
     init : str, optional
-        A checkpoint folder to start from (e.g. LM fine-tuning after Adam).
+        A checkpoint folder, or a shipped network's name, to start from (e.g. LM fine-tuning after Adam).
     model : str, optional
         The architecture, a key of :data:`~exo_pin.networks.registry.MODELS` (``paper``: the
         23-21-14-7-7 MLP, the default; ``wide``; ``lagrangian``).
@@ -331,10 +331,12 @@ def _eval_set(name: str, path: str | Path):
 
 def _starting_network(ds, opts: TrainOptions) -> tuple[torch.nn.Module, dict | None]:
     """The network training starts from, its scalers not yet fitted (a fresh one), or ``--init``'s with its
-    own (checked against the architecture options); and the ``parent`` record."""
+    own (checked against the architecture options); and the ``parent`` record. ``--init`` is a checkpoint
+    folder or a shipped network's name, copied: training never reaches the network other callers share."""
     if not opts.init:
         return opts.new_network(ds, fit=False), None
-    net, parent_meta = load(opts.init)  # continue from a checkpoint (e.g. LM fine-tuning after Adam): its scalers too
+    net = resolve(opts.init, copy=True)  # continue from a checkpoint (e.g. LM fine-tuning after Adam): its scalers too
+    parent_meta = net.metadata
     check_init(net, opts, opts.init)
     parent = {"sha256": parent_meta.get("sha256"), "trained_on": (parent_meta.get("trained_on") or {}).get("config_sha256"),
               "options": parent_meta.get("options")}
@@ -391,7 +393,7 @@ def evaluate_checkpoint(model: str | Path | None, stores: dict[str, str | Path],
                         seed: int = 0, max_rows: int = EVAL_ROWS, normaliser: str | Path | None = None) -> dict:
     """Per-joint RMSE and NMSE of a checkpoint on data sets: a shipped network's name, a folder, or
     ``None`` (the default shipped network, :data:`~exo_pin.networks.checkpoint.DEFAULT_NETWORK`:
-    ``lagrangian``; :func:`~exo_pin.networks.checkpoint.load_network`).
+    ``lagrangian``; :func:`~exo_pin.networks.checkpoint.resolve`).
 
     At most ``max_rows`` rows of each set, drawn at random (seeded). NMSE divides by the paper
     grid's test-split torque variance: of ``normaliser`` (a store) if given, else the one
@@ -425,13 +427,14 @@ def evaluate_checkpoint(model: str | Path | None, stores: dict[str, str | Path],
         A checkpoint (:class:`~exo_pin.errors.CheckpointError`) or store that cannot be read, or a set
         with no rows to score.
     """
-    from ..networks.checkpoint import DEFAULT_NETWORK, load_network
+    import copy
 
-    net, meta = load_network(DEFAULT_NETWORK if model is None else model)
+    net = resolve(model)  # only predicted with: a shipped network is not copied
+    meta = net.metadata
     if normaliser is not None:
         norm = nmse_normaliser(open_dataset(normaliser, option="--normaliser"), seed)
     else:
-        norm = meta.get("nmse_normaliser")
+        norm = copy.deepcopy(meta.get("nmse_normaliser"))  # the caller's own, not the shared sidecar's
     var = None if norm is None else norm["torque_variance"]
     sets = {} if test is None else {
         "test": (open_dataset(test, option="--test"), "test", f"--test: {test} has no rows in its test split")}
@@ -443,7 +446,7 @@ def evaluate_checkpoint(model: str | Path | None, stores: dict[str, str | Path],
         if x.shape[0] == 0:
             raise ExoPinError(empty)
         metrics[name] = evaluate(net, x, y, var)
-    return {"model": str(model) if model is not None else DEFAULT_NETWORK, "sha256": meta.get("sha256"),
+    return {"model": net.network_name, "sha256": meta.get("sha256"),
             "nmse_normaliser": norm, "metrics": metrics}
 
 

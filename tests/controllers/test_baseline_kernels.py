@@ -18,7 +18,7 @@ import pytest
 
 import exo_pin
 from exo_pin.controllers import Reference, make_controller
-from exo_pin.controllers.adaptive import InertialCoordinates, link_parameters
+from exo_pin.controllers.adaptive import Adaptive, InertialCoordinates, link_parameters
 from exo_pin.controllers.base import Controller
 from exo_pin.controllers.lqr import _delayed_dlqr, linearization
 from exo_pin.controllers.tuning import digital_setting, paper_setting
@@ -26,7 +26,7 @@ from exo_pin.errors import ExoPinError
 from exo_pin.leg.dynamics import mass_matrix
 from exo_pin.leg.subject import Subject
 from exo_pin.paper import HYBRID_KP, HYBRID_KV
-from exo_pin.sampling import DigitalLoop
+from exo_pin.sampling import DigitalLoop, Sampling
 from exo_pin.sim.simulator import Plant, simulate
 from exo_pin.studies.robustness import movement_trajectories
 
@@ -108,6 +108,8 @@ class ReferenceSlidingMode(Controller):
 
 class ReferenceAdaptive(Controller):
     name = "adaptive"
+    record = Adaptive.record  # the run keeps the estimate as the compiled controller's run does
+    run_record = Adaptive.run_record
 
     def __init__(self, robot, lam=HYBRID_KP / HYBRID_KV, kd=HYBRID_KV, gamma=200.0, adapt_bandwidth=20.0,
                  dead_zone=5e-3, sigma=0.0, bound=3.0, compensate_friction=True):
@@ -273,7 +275,7 @@ def pair(case: str, leg):
     if variant == "digital":
         robot, loop = robot_act, DigitalLoop()
         options = dict(digital_setting(robot, 1000.0, loop)[name])
-        new = make_controller(name, robot, digital=loop)
+        new = make_controller(name, robot, sampling=Sampling(digital=loop))
     else:
         options = dict(paper_setting(robot, control_rate_hz=1000.0)[name])
         extra = ({"compensate_friction": False} if variant == "bare" else
@@ -351,8 +353,8 @@ def test_the_compiled_tick_is_the_numpy_tick_over_a_closed_loop_run(name, settin
     case = name if setting == "implicit" else f"{name}_digital"
     new, old = pair(case, leg)
     robot = leg[1] if setting == "digital" else leg[0]
-    kw = {"scheme": "implicit"} if setting == "implicit" else {"scheme": "zoh", "digital": DigitalLoop()}
-    a, b = simulate(new, Plant(robot), walking, **kw), simulate(old, Plant(robot), walking, **kw)
+    sampling = Sampling() if setting == "implicit" else Sampling(digital=DigitalLoop())
+    a, b = simulate(new, Plant(robot), walking, sampling), simulate(old, Plant(robot), walking, sampling)
     assert not a.diverged and not b.diverged, (a.message, b.message)
     for key in ("q", "v", "tau", "tau_ff", "tau_fb", "estimate", "v_est"):
         x, y = getattr(a, key, None), getattr(b, key, None)

@@ -13,6 +13,7 @@ from exo_pin.errors import ExoPinError
 from exo_pin.motion.movements import paper_motion
 from exo_pin.motion.trajectory import Trajectory
 from exo_pin.networks.mlp import InverseDynamicsNet
+from exo_pin.sampling import Sampling
 from exo_pin.sim.simulator import Plant, simulate
 
 
@@ -95,7 +96,7 @@ def test_make_controller_takes_the_tuned_gains_unless_told_otherwise(robot):
     mixed = make_controller("ctc", robot, kv=10.0)  # an option overrides one tuned gain, the rest stay tuned
     np.testing.assert_array_equal(mixed.kp, tuned.kp)
     np.testing.assert_array_equal(mixed.kv, np.full(7, 10.0))
-    slow = make_controller("smc", robot, control_rate_hz=500.0)
+    slow = make_controller("smc", robot, sampling=Sampling(500.0))
     assert np.all(slow.omega <= 100.0 + 1e-12) and not np.all(make_controller("smc", robot).omega <= 100.0 + 1e-12)
     with pytest.raises(ExoPinError, match=r"^controller: unknown controller 'pid'; available: hybrid, ctc, mrctc, smc, "
                                           r"adaptive, lqr, pd, pd_gravity$") as info:

@@ -10,6 +10,7 @@ from exo_pin.controllers import make_controller
 from exo_pin.controllers.base import Reference
 from exo_pin.controllers.smc import SlidingMode
 from exo_pin.motion.walking import walking_motion
+from exo_pin.sampling import Sampling
 from exo_pin.sim.simulator import Plant, simulate
 
 CHATTER_LIMIT = 2.0
@@ -35,7 +36,7 @@ def walk():
 
 @pytest.mark.parametrize("scheme", ["implicit", "zoh"])
 def test_smc_does_not_chatter_on_walking(robot, walk, scheme):
-    res = simulate(make_controller("smc", robot), Plant(robot), walk, scheme=scheme)
+    res = simulate(make_controller("smc", robot), Plant(robot), walk, sampling=Sampling(scheme=scheme))
     assert not res.diverged, res.message
     assert max(res.metrics()["max_abs_error_deg"]) < 0.1
     rate, ideal = turning_rate(res.tau, res.t), turning_rate(res.tau_ideal, res.t)
@@ -46,13 +47,13 @@ def test_the_bound_discriminates_chatter(robot, walk):
     """A layer faster than the sampling (omega = 5,000 1/s at 1 kHz, unclipped) turns at nearly
     every sample: the chatter test above can fail."""
     c = SlidingMode(robot, lam=12.0, bandwidth=5000.0, control_rate_hz=1e5)  # clip bypassed
-    res = simulate(c, Plant(robot), walk, scheme="zoh")
+    res = simulate(c, Plant(robot), walk, sampling=Sampling(scheme="zoh"))
     rate, ideal = turning_rate(res.tau, res.t), turning_rate(res.tau_ideal, res.t)
     assert np.any(rate > CHATTER_LIMIT * ideal + 20.0)
 
 
 def test_switching_gain_covers_the_model_error_and_the_layer_fits_the_rate(robot, walk, rng):
-    c = make_controller("smc", robot, control_rate_hz=500.0)
+    c = make_controller("smc", robot, sampling=Sampling(500.0))
     assert np.all(c.omega <= 100.0 + 1e-12)
     # eta >= model_error times the rigid-body acceleration the reference asks for, M^-1 (tau - friction)
     import pinocchio as pin

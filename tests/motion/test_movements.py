@@ -5,7 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from exo_pin.errors import ExoPinError
 from exo_pin.motion.movements import MODES, TABLE2_SPEEDS_DEG_S, paper_motion, paper_motion_duration, random_motion, rom_limits
+
+from .test_trajectory import BAD_RATES
 
 
 def central_difference(x, t):
@@ -92,3 +95,14 @@ def test_bad_arguments():
         paper_motion("diagonal", 10.0)
     with pytest.raises(ValueError, match="speed_deg_s: must be positive"):
         paper_motion("sequential", 0.0)
+
+
+@pytest.mark.parametrize(("bad", "message"), BAD_RATES)
+def test_the_movements_rates_are_the_one_rule(bad, message):
+    """waypoint_motion (Fig 10's) and random_motion refused 0 and inf differently, and took True as 1 Hz."""
+    with pytest.raises(ExoPinError, match=f"^rate_hz: {message}$"):
+        paper_motion("sequential", 100.0, rate_hz=bad)
+    with pytest.raises(ExoPinError, match=f"^rate_hz: {message}$"):
+        random_motion(0, 1.0, rate_hz=bad)
+    with pytest.raises(ExoPinError, match=f"^duration_s: {message}$"):
+        random_motion(0, bad, rate_hz=100.0)

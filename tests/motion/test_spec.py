@@ -11,6 +11,8 @@ from exo_pin.motion.files import read_csv, write_csv
 from exo_pin.motion.movements import paper_motion, random_motion
 from exo_pin.motion.spec import reference_from_spec
 
+from .test_trajectory import BAD_RATES
+
 
 def test_spec_paper_and_random_motions():
     tr = reference_from_spec("paper:sequential:50", 500.0)
@@ -55,3 +57,13 @@ def test_cli_load_reference_is_the_library_function():
                                   reference_from_spec("paper:simultaneous:100", 250.0).q)
     with pytest.raises(ValueError, match="^--trajectory: expected paper"):
         load_reference("paper:x", 250.0)
+
+
+@pytest.mark.parametrize(("bad", "message"), BAD_RATES)
+def test_the_rate_is_refused_by_the_one_rule_under_its_name(bad, message):
+    """The message names the rate as the caller does (the command line: --control-rate), before the spec is read."""
+    with pytest.raises(ExoPinError, match=f"^rate_hz: {message}$"):
+        reference_from_spec("paper:sequential:100", rate_hz=bad)
+    with pytest.raises(ExoPinError, match=f"^--control-rate: {message}$") as info:
+        reference_from_spec("no/such/file.mot", rate_hz=bad, rate_what="--control-rate")
+    assert info.value.option == "--control-rate"

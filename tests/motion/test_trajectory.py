@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from exo_pin.errors import ExoPinError
-from exo_pin.motion.trajectory import N_JOINTS, Trajectory
+from exo_pin.motion.trajectory import N_JOINTS, Trajectory, check_rate
 
 
 def test_resample_is_exact_at_samples_and_for_quintics():
@@ -80,9 +80,24 @@ def test_resample_grid_and_bad_rates():
     np.testing.assert_allclose(fine.t, np.arange(11) / 10.0, atol=1e-15)
     np.testing.assert_allclose(fine.q, 2.0 * fine.t[:, None] + np.arange(7), atol=1e-12)  # a line stays a line
     assert fine.name == "line"
-    for bad in (0.0, -1.0, float("inf"), float("nan")):
-        with pytest.raises(ExoPinError, match="rate_hz: must be positive"):
+    for bad, message in BAD_RATES:
+        with pytest.raises(ExoPinError, match=f"^rate_hz: {message}$"):
             tr.resample(bad)
+
+
+BAD_RATES = [(0.0, r"must be > 0, got 0\.0"), (-1.0, r"must be > 0, got -1\.0"), (float("inf"), "must be finite, got inf"),
+             (float("nan"), "must be finite, got nan"), (True, "expected a number, got bool True"),
+             ("100", "expected a number, got str '100'"), (None, "expected a number, got NoneType None")]
+"""What every rate of the motion wing refuses (issue 34: resample took True as 1 Hz), and the message's tail."""
+
+
+def test_check_rate_is_the_one_rule_and_names_its_parameter():
+    assert check_rate(np.int64(200)) == 200.0 and type(check_rate(np.int64(200))) is float
+    assert check_rate(1e-3, "--control-rate") == 1e-3
+    for bad, message in BAD_RATES:
+        with pytest.raises(ExoPinError, match=f"^--control-rate: {message}$") as info:
+            check_rate(bad, "--control-rate")
+        assert info.value.option == "--control-rate"
 
 
 def test_a_resample_that_overflows_says_so_rather_than_must_be_finite():

@@ -25,6 +25,8 @@ from exo_pin.motion.walking import (
 )
 from exo_pin.util.resources import rom_limits
 
+from .test_trajectory import BAD_RATES
+
 G = 9.81
 
 
@@ -208,3 +210,12 @@ def test_normative_spec():
     for bad in ("normative:", "normative:x", "normative:-2", "normative:1:0", "normative:1:2:3"):
         with pytest.raises(ExoPinError, match="--trajectory"):
             reference_from_spec(bad, 1000.0, what="--trajectory")
+
+
+@pytest.mark.parametrize(("bad", "message"), BAD_RATES)
+def test_walking_rates_and_durations_are_the_one_rule(bad, message):
+    for build in (lambda **kw: walking_motion("slow", **kw), lambda **kw: normative_motion(1, **kw)):
+        with pytest.raises(ExoPinError, match=f"^rate_hz: {message}$"):
+            build(duration_s=1.0, rate_hz=bad)
+        with pytest.raises(ExoPinError, match=f"^duration_s: {message}$"):
+            build(duration_s=bad, rate_hz=100.0)

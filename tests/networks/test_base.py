@@ -20,13 +20,14 @@ def test_the_interface_is_abstract():
     class Partial(InverseDynamicsModel):  # a kind that forgot most of the interface
         kind = "partial"
 
-        def predict(self, x, device="cpu", batch_size=1 << 14):
-            return np.zeros(7)
+        def fused(self):
+            return None
 
     with pytest.raises(TypeError, match="abstract"):
         Partial()
     assert {"create", "from_architecture", "architecture", "fit_scalers", "fused", "forward_normalized"} <= \
         InverseDynamicsModel.__abstractmethods__
+    assert "predict" not in InverseDynamicsModel.__abstractmethods__  # one predict, the base's, for every kind
 
 
 @pytest.mark.parametrize(("cls", "kind", "lm", "terms"), [(InverseDynamicsNet, "mlp", True, False),
@@ -65,3 +66,20 @@ def test_fused_is_a_tick_kernel_with_the_models_numbers(cls):
     out = np.empty(7)
     assert kernel(x, out) is out
     np.testing.assert_allclose(out, net.predict(x), rtol=1e-6, atol=1e-9)
+
+
+@pytest.mark.parametrize(("cls", "batch"), [(InverseDynamicsNet, 1 << 16), (LagrangianNet, 1 << 14)])
+def test_predict_is_the_base_s_one_method_and_the_forward_pass_in_batches(cls, batch):
+    from exo_pin.errors import ExoPinError
+
+    assert cls.predict is InverseDynamicsModel.predict and cls.predict_batch == batch
+    torch.manual_seed(0)
+    net = cls.create(3, (5,)).eval()  # float32 weights: predict hands forward float64 rows, as forward takes them
+    x = np.random.default_rng(1).normal(size=(10, 11))
+    with torch.no_grad():
+        whole = net(torch.as_tensor(x)).double().numpy()
+    np.testing.assert_array_equal(net.predict(x), whole)
+    assert np.array_equal(net.predict(x, batch_size=10), whole) and net.predict(x, batch_size=3).shape == (10, 3)
+    assert (net.network_name, net.metadata) == (None, None)  # built in code
+    with pytest.raises(ExoPinError, match=r"x: expected shape \(n, 11\) or \(11,\), got \(10, 4\)"):
+        net.predict(x[:, :4])

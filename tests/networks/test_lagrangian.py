@@ -81,9 +81,9 @@ def test_the_terms_and_their_parameter_gradients_match_the_full_jacobian(net, wh
     """terms and forward (one derivative along qd, one reverse pass) against the full dL/dq, to 1e-9 in
     float64; and so do the gradients of a training loss w.r.t. every parameter."""
     if which == "shipped":
-        from exo_pin.networks.checkpoint import load_network
+        from exo_pin.networks.checkpoint import resolve
 
-        net = load_network("lagrangian")[0].double().requires_grad_(True)
+        net = resolve("lagrangian", copy=True).double().requires_grad_(True)
     B = 256
     x = torch.as_tensor(np.column_stack([rng.uniform(-3, 3, (B, 7)), rng.normal(0, 3, (B, 7)), rng.normal(0, 30, (B, 7)),
                                          rng.uniform(1.5, 2.0, B), rng.uniform(45, 120, B)]))
@@ -231,10 +231,11 @@ def test_train_the_lagrangian_model_from_the_command_line(tmp_path):
     res = run("train", "--data", str(data), "--model", "lagrangian", "--hidden", "16,16", "--epochs", "2",
               "--batch-size", "512", "--output", str(tmp_path / "lag"), "--no-progress")
     assert res.returncode == 0, res.stderr
-    from exo_pin.networks.checkpoint import load
+    from exo_pin.networks.checkpoint import resolve
     from exo_pin.networks.lagrangian import LagrangianNet
 
-    m, meta = load(tmp_path / "lag")
+    m = resolve(tmp_path / "lag")
+    meta = m.metadata
     assert isinstance(m, LagrangianNet) and meta["options"]["optimizer"] == "adam"
     assert meta["history"]["train"][-1] < meta["history"]["train"][0]
     assert set(json.loads((tmp_path / "lag" / "metrics.json").read_text())["test"]["nmse"]) == {f"tau{j}" for j in
@@ -242,7 +243,7 @@ def test_train_the_lagrangian_model_from_the_command_line(tmp_path):
     timed = run("train", "--data", str(data), "--model", "lagrangian", "--hidden", "8", "--epochs", "100000",
                 "--time-limit", "2", "--output", str(tmp_path / "lag_t"), "--no-progress")
     assert timed.returncode == 0, timed.stderr
-    assert load(tmp_path / "lag_t")[1]["history"]["stop_reason"] == "time limit 2 s"
+    assert resolve(tmp_path / "lag_t").metadata["history"]["stop_reason"] == "time limit 2 s"
     bad = run("train", "--data", str(data), "--model", "lagrangian", "--optimizer", "lm", "--output", str(tmp_path / "x"))
     assert bad.returncode == 2 and "LM fits the MLPs" in bad.stderr
     res = run("inspect", "--network", str(tmp_path / "lag"), "--trajectory", "walking:slow:1", "--output",
@@ -264,10 +265,11 @@ def test_the_shipped_lagrangian_model_is_physical_and_close_to_the_leg(robot):
     """The shipped model: M symmetric positive definite over the envelope, and its M, gravity and friction
     near the subject's Pinocchio model along walking (what `exo-pin inspect` prints)."""
     from exo_pin.motion.spec import reference_from_spec
-    from exo_pin.networks.checkpoint import load_network
+    from exo_pin.networks.checkpoint import resolve
     from exo_pin.networks.inspection import compare_with_model
 
-    net, meta = load_network("lagrangian")
+    net = resolve("lagrangian", copy=True)  # converted to float64 below: our own copy
+    meta = net.metadata
     assert isinstance(net, LagrangianNet) and meta["architecture"]["kind"] == "lagrangian"
     rng = np.random.default_rng(5)
     q = torch.as_tensor(rng.uniform(-2, 2, (500, 7)))

@@ -45,9 +45,9 @@ def _rows(rng, count, n=7):
 
 @pytest.fixture(scope="module")
 def shipped():
-    from exo_pin.networks.checkpoint import load_network
+    from exo_pin.networks.checkpoint import resolve
 
-    return load_network("lagrangian")[0].double().eval()
+    return resolve("lagrangian", copy=True).double().eval()
 
 
 def _assert_kernels_agree(net, X):

@@ -10,6 +10,7 @@ from exo_pin.controllers import ComputedTorque
 from exo_pin.errors import ExoPinError
 from exo_pin.motion.movements import paper_motion, random_motion
 from exo_pin.motion.trajectory import Trajectory
+from exo_pin.sampling import Sampling
 from exo_pin.sim.lockstep import ctc_batch
 from exo_pin.sim.simulator import Plant, simulate
 from exo_pin.sim.stack import RobotStack
@@ -27,7 +28,7 @@ def test_batched_ctc_equals_single_runs(motion):
     stack = RobotStack(legs)
     batch = ctc_batch(stack, motion)
     for i, leg in enumerate(legs):
-        single = simulate(ComputedTorque(leg), Plant(leg), motion, scheme="explicit")
+        single = simulate(ComputedTorque(leg), Plant(leg), motion, sampling=Sampling(scheme="explicit"))
         np.testing.assert_allclose(batch.tau[:, i], single.tau, rtol=1e-10, atol=1e-10)
         np.testing.assert_allclose(np.degrees(batch.max_abs_error[i]), single.metrics()["max_abs_error_deg"],
                                    rtol=1e-6, atol=1e-9)

@@ -13,6 +13,7 @@ import exo_pin
 from exo_pin.controllers import ComputedTorque, Controller, Reference
 from exo_pin.motion.movements import paper_motion
 from exo_pin.motion.trajectory import Trajectory
+from exo_pin.sampling import Sampling
 from exo_pin.sim.simulator import Plant, simulate
 
 
@@ -58,17 +59,17 @@ def test_ctc_on_a_perfect_model_tracks_to_the_integrators_accuracy(frictionless_
     """Stated accuracy: at 1 kHz the fixed-step schemes stay within 0.005 deg of the exact
     (zero-error) continuous loop on a 100 deg/s motion; Radau within 1e-5 deg."""
     plant = Plant(frictionless_leg)
-    ref = simulate(ComputedTorque(frictionless_leg), plant, motion, scheme="radau")
+    ref = simulate(ComputedTorque(frictionless_leg), plant, motion, sampling=Sampling(scheme="radau"))
     assert np.degrees(np.abs(ref.error).max()) < 1e-5
     for scheme in ("explicit", "implicit"):
-        res = simulate(ComputedTorque(frictionless_leg), plant, motion, scheme=scheme)
+        res = simulate(ComputedTorque(frictionless_leg), plant, motion, sampling=Sampling(scheme=scheme))
         assert not res.diverged
         assert np.degrees(np.abs(res.error).max()) < 5e-3, scheme
         assert np.degrees(np.abs(res.q - ref.q).max()) < 5e-3, scheme
 
 
 def test_recorded_torque_is_rnea_of_the_command_at_the_recorded_state(leg, motion):
-    res = simulate(ComputedTorque(leg), Plant(leg), motion, scheme="explicit")
+    res = simulate(ComputedTorque(leg), Plant(leg), motion, sampling=Sampling(scheme="explicit"))
     ctc = ComputedTorque(leg)
     data = leg.create_data()
     for k in range(0, res.t.size, 97):
@@ -86,7 +87,7 @@ def test_ctc_error_decays_as_its_gains_predict(frictionless_leg):
     e0 = np.radians(1.0)
     predicted = e0 * (1 + 20.0 * t) * np.exp(-20.0 * t)
     for scheme, tol in (("radau", 1e-4), ("implicit", 2e-2), ("explicit", 2e-2)):
-        res = simulate(ComputedTorque(frictionless_leg), Plant(frictionless_leg), hold, scheme=scheme,
+        res = simulate(ComputedTorque(frictionless_leg), Plant(frictionless_leg), hold, sampling=Sampling(scheme=scheme),
                        q0=q[0] - e0)
         for j in range(7):
             np.testing.assert_allclose(res.error[:, j], predicted, atol=tol * e0, err_msg=scheme)
@@ -97,19 +98,19 @@ def test_stiff_pd_on_the_foot(leg):
     scheme is refused; a 1 kHz sampled (ZOH) loop diverges, as docs/paper-notes.md predicts."""
     motion = short(paper_motion("simultaneous", 100.0), 0.5)
     plant = Plant(leg)
-    ref = simulate(JointPD(leg), plant, motion, scheme="radau")
-    imp = simulate(JointPD(leg), plant, motion, scheme="implicit")
+    ref = simulate(JointPD(leg), plant, motion, sampling=Sampling(scheme="radau"))
+    imp = simulate(JointPD(leg), plant, motion, sampling=Sampling(scheme="implicit"))
     assert not imp.diverged and not ref.diverged
     assert np.degrees(np.abs(imp.q - ref.q).max()) < 0.01
     with pytest.raises(ValueError, match="'explicit' is unstable for this loop at 1000 Hz"):
-        simulate(JointPD(leg), plant, motion, scheme="explicit")
-    zoh = simulate(JointPD(leg), plant, motion, scheme="zoh")
+        simulate(JointPD(leg), plant, motion, sampling=Sampling(scheme="explicit"))
+    zoh = simulate(JointPD(leg), plant, motion, sampling=Sampling(scheme="zoh"))
     assert zoh.diverged and "diverged at t =" in zoh.message
     assert np.all(np.isfinite(zoh.q)) and np.all(np.isfinite(zoh.tau))
     m = zoh.metrics()
     assert m["diverged"] is True and all(np.isfinite(m["max_abs_error_deg"]))
     # At 20 kHz the same sampled loop is stable.
-    fast = simulate(JointPD(leg), plant, motion, scheme="zoh", control_rate_hz=20000.0, substeps=2)
+    fast = simulate(JointPD(leg), plant, motion, sampling=Sampling(20000.0, scheme="zoh"), substeps=2)
     assert not fast.diverged
 
 
@@ -150,7 +151,7 @@ def test_every_scheme_assembles_the_same_result(leg, motion, tmp_path):
     assert SCHEMES == ("implicit", "explicit", "zoh", "radau")
     brief = short(motion, 0.02)
     for scheme in SCHEMES:
-        res = simulate(ComputedTorque(leg), Plant(leg), brief, scheme=scheme)
+        res = simulate(ComputedTorque(leg), Plant(leg), brief, sampling=Sampling(scheme=scheme))
         assert (res.scheme, res.controller, res.diverged, res.message) == (scheme, "ctc", False, "completed")
         assert type(res.control_rate_hz) is float and res.control_rate_hz == 1000.0
         assert res.subject == pytest.approx({"height_m": 1.778, "mass_kg": 170 * 0.45359237})
@@ -158,10 +159,11 @@ def test_every_scheme_assembles_the_same_result(leg, motion, tmp_path):
             assert a.shape == (21, 7), scheme
         assert res.t.shape == res.tick_us.shape == (21,) and np.all(res.tick_us > 0)
     for scheme in ("implicit", "explicit", "zoh"):
-        far = simulate(ComputedTorque(leg), Plant(leg), brief, scheme=scheme, q0=brief.q[0] - 0.1, runaway_error_rad=0.05)
+        far = simulate(ComputedTorque(leg), Plant(leg), brief, Sampling(scheme=scheme), q0=brief.q[0] - 0.1,
+                       runaway_error_rad=0.05)
         assert far.diverged and far.t.size == 1, scheme  # the runaway sample is kept
         assert far.message == "diverged at t = 0.0000 s: tracking error 5.7 deg exceeds 2.9 deg"
-        bad = simulate(ComputedTorque(leg), Plant(leg), brief, scheme=scheme, v0=np.full(7, np.nan))
+        bad = simulate(ComputedTorque(leg), Plant(leg), brief, sampling=Sampling(scheme=scheme), v0=np.full(7, np.nan))
         assert bad.diverged and bad.t.size == 0 and "non-finite state" in bad.message, scheme  # dropped
         m = bad.metrics()  # a run of no samples still has its metrics and files (it raised on max of nothing)
         assert m["n_samples"] == 0 and m["max_abs_error_deg"] == [None] * 7 and m["diverged"], scheme
@@ -185,7 +187,7 @@ def test_a_long_run_shows_its_progress_and_a_short_one_does_not(leg, motion, mon
 def test_a_run_that_cannot_fit_or_has_too_few_ticks_is_refused_before_it_starts(leg, motion, rate, needle):
     with pytest.raises(exo_pin.ExoPinError, match=needle):
         simulate(ComputedTorque(leg), Plant(leg), Trajectory(motion.t[:1000], motion.q[:1000], motion.qd[:1000],
-                                                             motion.qdd[:1000]), control_rate_hz=rate)
+                                                             motion.qdd[:1000]), sampling=Sampling(rate))
 
 
 # ---- Issue 33: substeps, numpy rates and initial states are checked before the run ----
@@ -199,7 +201,7 @@ def test_bad_substeps_are_refused_at_once(leg, motion, substeps):
 
     t0 = time.perf_counter()
     with pytest.raises(ExoPinError, match="substeps: expected a whole number 1-10,000") as err:
-        simulate(ComputedTorque(leg), Plant(leg), short(motion, 0.05), scheme="zoh", substeps=substeps)
+        simulate(ComputedTorque(leg), Plant(leg), short(motion, 0.05), sampling=Sampling(scheme="zoh"), substeps=substeps)
     assert err.value.option == "substeps" and time.perf_counter() - t0 < 1.0
 
 
@@ -211,7 +213,7 @@ def test_substeps_within_range_but_over_the_runs_budget_are_refused(leg, motion)
 
     t0 = time.perf_counter()
     with pytest.raises(ExoPinError, match=r"substeps: 10,000 per sample over 40,001 samples .* give 4,999 or fewer"):
-        simulate(ComputedTorque(leg), Plant(leg), motion, scheme="zoh", control_rate_hz=20_000, substeps=10_000)
+        simulate(ComputedTorque(leg), Plant(leg), motion, sampling=Sampling(20_000, scheme="zoh"), substeps=10_000)
     assert time.perf_counter() - t0 < 1.0 and MAX_PLANT_STEPS // 40_001 == 4_999
     # the other schemes take no substeps: a valid count is accepted and ignored
     assert not simulate(ComputedTorque(leg), Plant(leg), short(motion, 0.02), substeps=10_000).diverged
@@ -220,9 +222,9 @@ def test_substeps_within_range_but_over_the_runs_budget_are_refused(leg, motion)
 def test_numpy_numbers_are_numbers(leg, motion):
     """np.int64(1000) was refused as "must be positive"; np.int64 substeps run as ints."""
     brief = short(motion, 0.02)
-    a = simulate(ComputedTorque(leg), Plant(leg), brief, scheme="zoh", control_rate_hz=np.int64(1000),
+    a = simulate(ComputedTorque(leg), Plant(leg), brief, sampling=Sampling(np.int64(1000), scheme="zoh"),
                  substeps=np.int64(4))
-    b = simulate(ComputedTorque(leg), Plant(leg), brief, scheme="zoh", control_rate_hz=1000.0, substeps=4)
+    b = simulate(ComputedTorque(leg), Plant(leg), brief, sampling=Sampling(1000.0, scheme="zoh"), substeps=4)
     assert type(a.control_rate_hz) is float and np.array_equal(a.q, b.q)
 
 

@@ -9,7 +9,7 @@ from exo_pin.controllers.pd import PD
 from exo_pin.controllers.tuning import DIGITAL_GAIN_MARGIN, DIGITAL_PHASE_MARGIN_DEG, digital_bandwidth
 from exo_pin.leg.model import load_urdf
 from exo_pin.motion.trajectory import Trajectory
-from exo_pin.sampling import DigitalLoop
+from exo_pin.sampling import DigitalLoop, Sampling
 from exo_pin.sim.simulator import Plant, simulate
 from exo_pin.stability.digital import digital_joint_loop, digital_margins, digital_min_stable_rate, digital_poles
 
@@ -66,8 +66,8 @@ def test_sampled_loop_order_matches_the_closed_form_discrete_response():
     m = float(robot.model.armature[0]) + 0.011
     kp, kv, r = 200.0, 8.0, 0.05
     loop = DigitalLoop(delay_ticks=1, encoder_bits=None, velocity_filter_hz=None)
-    res = simulate(PD(robot, kp, kv), Plant(robot, friction=None), still(r, 0.2), scheme="zoh", substeps=400,
-                   digital=loop, q0=[0.0], v0=[0.0])
+    res = simulate(PD(robot, kp, kv), Plant(robot, friction=None), still(r, 0.2), Sampling(digital=loop), substeps=400,
+                   q0=[0.0], v0=[0.0])
     q = res.q[:, 0]
     late = closed_form(m, kp, kv, r, 1e-3, 1, q.size)
     on_time = closed_form(m, kp, kv, r, 1e-3, 0, q.size)
@@ -87,9 +87,9 @@ def test_continuous_gains_diverge_where_the_discrete_design_holds():
     assert design["spectral_radius"] < 1.0 and design["gain_margin"] >= DIGITAL_GAIN_MARGIN * 0.99
     assert design["phase_margin_deg"] >= DIGITAL_PHASE_MARGIN_DEG - 0.5
     ref = still(0.05, 0.5)
-    paper = simulate(PD(robot, 3000.0, 250.0), Plant(robot, friction=None), ref, scheme="zoh", digital=loop,
+    paper = simulate(PD(robot, 3000.0, 250.0), Plant(robot, friction=None), ref, sampling=Sampling(digital=loop, scheme="zoh"),
                      q0=[0.0], v0=[0.0])
-    ours = simulate(PD(robot, kp, kv), Plant(robot, friction=None), ref, scheme="zoh", digital=loop,
+    ours = simulate(PD(robot, kp, kv), Plant(robot, friction=None), ref, sampling=Sampling(digital=loop, scheme="zoh"),
                     q0=[0.0], v0=[0.0])
     assert paper.diverged
     assert not ours.diverged and abs(ours.q[-1, 0] - 0.05) < 1e-3
@@ -117,8 +117,8 @@ def test_the_stability_bound_holds_in_simulation():
     assert 100.0 < bound < 5000.0
     for factor, diverges in ((1.15, False), (0.7, True)):
         rate = bound * factor
-        res = simulate(PD(robot, kp, kv), Plant(robot, friction=None), still(0.05, 1.5, rate), scheme="zoh",
-                       control_rate_hz=rate, digital=loop, q0=[0.0], v0=[0.0])
+        res = simulate(PD(robot, kp, kv), Plant(robot, friction=None), still(0.05, 1.5, rate), Sampling(rate, loop),
+                       q0=[0.0], v0=[0.0])
         assert res.diverged is diverges, (factor, rate, res.message)
 
 
@@ -166,7 +166,7 @@ def test_a_designed_pd_at_20_khz_settles_in_simulation():
     loop = DigitalLoop(delay_ticks=1, encoder_bits=None, velocity_filter_hz=None)
     w, zeta = digital_bandwidth(m, m, 20000.0, loop)
     res = simulate(PD(robot, m * w * w, 2 * zeta * m * w), Plant(robot, friction=None), still(0.05, 0.3, 20000.0),
-                   scheme="zoh", control_rate_hz=20000.0, substeps=2, digital=loop, q0=[0.0], v0=[0.0])
+                   sampling=Sampling(20000.0, loop, scheme="zoh"), substeps=2, q0=[0.0], v0=[0.0])
     assert not res.diverged and abs(res.q[-1, 0] - 0.05) < 1e-3
 
 
@@ -180,5 +180,5 @@ def test_the_encoder_floor_is_where_the_loop_holds():
     loop = DigitalLoop(encoder_bits=MIN_ENCODER_BITS)
     w, zeta = digital_bandwidth(m, m, 1000.0, loop)
     res = simulate(PD(robot, m * w * w, 2 * zeta * m * w), Plant(robot, friction=None), still(0.05, 0.5),
-                   scheme="zoh", digital=loop, q0=[0.0], v0=[0.0])
+                   sampling=Sampling(digital=loop, scheme="zoh"), q0=[0.0], v0=[0.0])
     assert not res.diverged and abs(res.q[-1, 0] - 0.05) < 2 * math.pi / 2 ** MIN_ENCODER_BITS

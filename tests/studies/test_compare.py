@@ -10,6 +10,7 @@ import pytest
 
 from exo_pin.controllers import ComputedTorque, make_controller
 from exo_pin.paper import TABLE6
+from exo_pin.sampling import Sampling
 from exo_pin.sim.simulator import Plant, simulate
 from exo_pin.studies.compare import ComparisonStudy, comparison_study, max_error_table, metric_table
 from exo_pin.studies.robustness import movement_trajectories
@@ -74,7 +75,7 @@ def test_a_digital_comparison_reports_its_setting_designs_and_velocity_estimates
 
     robot = load_subject(geometry=False, actuators="default")
     study = comparison_study(robot, tmp_path / "rep", controllers=("ctc", "pd_gravity"), modes=("walking",),
-                             walking_seconds=0.6, scheme="zoh", robustness=False, progress=False, digital=DigitalLoop())
+                             walking_seconds=0.6, sampling=Sampling(digital=DigitalLoop()), robustness=False, progress=False)
     assert not study.diverged
     text = study.report.read_text()
     assert "### The digital loop" in text and "GM / PM light" in text

@@ -71,7 +71,7 @@ def test_an_interrupted_reproduce_keeps_its_store_and_the_same_command_finishes(
     every stage and writes the model with its record."""
     from exo_pin.dataset import is_store, open_dataset
     from exo_pin.dataset import run as dataset_run
-    from exo_pin.networks.checkpoint import load
+    from exo_pin.networks.checkpoint import resolve
     from exo_pin.training.recipes import reproduce
 
     _tiny_recipe(monkeypatch)
@@ -85,7 +85,7 @@ def test_an_interrupted_reproduce_keeps_its_store_and_the_same_command_finishes(
             reproduce("paper", tmp_path / "w", workers=1, progress=False)
     assert is_store(tmp_path / "w" / "train.zarr") and len(open_dataset(tmp_path / "w" / "train.zarr")) == 0
     report = reproduce("paper", tmp_path / "w", workers=1, progress=False)
-    _, meta = load(tmp_path / "w" / "model-paper")
+    meta = resolve(tmp_path / "w" / "model-paper").metadata
     assert meta["reproduce"]["command"] == "exo-pin reproduce paper --work DIR" and set(report["metrics"]) == {"test",
                                                                                                              "walking_fast"}
     assert [p.name for p in (tmp_path / "w" / "model-paper").glob(".*")] == []

@@ -18,9 +18,9 @@ def test_the_shipped_model_says_what_it_was_trained_from():
     """Reproducible provenance: the data set's configuration hash, the parent's hash (the paper-grid network's
     lineage; the shipped paper and wide networks: tests/training/test_recipes.py)."""
     from exo_pin.dataset import GenerationConfig
-    from exo_pin.networks.checkpoint import PRETRAINED_DIR, load
+    from exo_pin.networks.checkpoint import PRETRAINED_DIR, resolve
 
-    _, meta = load(PRETRAINED_DIR / "paper-grid")
+    meta = resolve(PRETRAINED_DIR / "paper-grid").metadata
     assert meta["trained_on"]["config_sha256"] == GenerationConfig.paper().hash()
     assert "/tmp" not in json.dumps(meta["trained_on"])
     assert len(meta["parent"]["sha256"]) == 64 and meta["parent"]["lineage"][-1]["sha256"] == meta["sha256"]

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from exo_pin.errors import ExoPinError
+from exo_pin.sampling import Sampling
 from exo_pin.util.arguments import of_type, real
 
 
@@ -53,7 +54,7 @@ def test_the_public_entry_points_refuse_by_name(robot):
              (lambda: exo_pin.Subject(height_m=True, mass_kg=70), "height_m"),
              (lambda: Plant(robot, noise_q=math.nan), "noise_q"),
              (lambda: Plant(robot, mass_scale=0), "mass_scale"),
-             (lambda: make_controller("ctc", robot, control_rate_hz=-1), "control_rate_hz"),
+             (lambda: make_controller("ctc", robot, sampling=Sampling(-1)), "--control-rate"),  # named as the CLI does
              (lambda: exo_pin.load_subject(None), "subject"),
              (lambda: reference_from_spec(123), "trajectory"),
              (lambda: reference_from_spec("paper:sequential:100", rate_hz=math.nan), "rate_hz"),
@@ -85,12 +86,11 @@ def test_numpy_integers_are_taken_wherever_a_rate_or_count_is(robot):
 
     full = paper_motion("simultaneous", 100.0, np.int64(1000))
     brief = Trajectory(full.t[:21], full.q[:21], full.qd[:21], full.qdd[:21])
-    ctc = make_controller("ctc", robot, control_rate_hz=np.int64(1000))
-    res = simulate(ctc, Plant(robot, seed=np.int64(3)), brief, control_rate_hz=np.int64(1000))
+    ctc = make_controller("ctc", robot, sampling=Sampling(np.int64(1000)))
+    res = simulate(ctc, Plant(robot, seed=np.int64(3)), brief, sampling=Sampling(np.int64(1000)))
     assert res.control_rate_hz == 1000.0 and type(res.control_rate_hz) is float and not res.diverged
     loop = DigitalLoop(np.int64(1), np.int64(17), np.int64(200))
-    res = simulate(ctc, Plant(robot), brief, scheme="zoh", control_rate_hz=np.int32(1000), substeps=np.int16(5),
-                   digital=loop)
+    res = simulate(ctc, Plant(robot), brief, sampling=Sampling(np.int32(1000), loop, scheme="zoh"), substeps=np.int16(5))
     assert res.digital["delay_ticks"] == 1 and res.digital["velocity_filter_hz"] == 200.0
 
 
