@@ -227,8 +227,8 @@ class Sampling:
     >>> from exo_pin.sampling import DigitalLoop, Sampling
     >>> Sampling().scheme, Sampling(digital=DigitalLoop()).scheme
     ('implicit', 'zoh')
-    >>> Sampling(2000).period_s
-    0.0005
+    >>> Sampling(2000).period_s, Sampling(digital=DigitalLoop()).label, Sampling(scheme="radau").label
+    (0.0005, 'digital', 'radau')
     """
 
     rate_hz: float = DEFAULT_RATE_HZ
@@ -249,6 +249,11 @@ class Sampling:
             raise ExoPinError(f"--scheme: the digital loop is sampled (zoh); got --scheme {scheme}", option="--scheme")
         object.__setattr__(self, "rate_hz", rate)
         object.__setattr__(self, "scheme", scheme)
+
+    @property
+    def label(self) -> str:
+        """The loop in a word, as the command line announces it: ``digital``, or the continuous loop's scheme."""
+        return "digital" if self.digital is not None else self.scheme
 
     @property
     def period_s(self) -> float:

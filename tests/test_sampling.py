@@ -77,3 +77,26 @@ def test_firmware_settings_take_numpy_integers_and_refuse_the_unsensible():
         DigitalLoop(delay_ticks=11).check_rate(1000.0)
     DigitalLoop(delay_ticks=1).check_rate(50.0)  # one tick at any rate
     DigitalLoop(delay_ticks=64).check_rate(1e5)  # at most 64 ticks at any rate (1000 would be 10 ms here)
+
+
+def test_sampling_is_checked_once_and_a_digital_loop_takes_only_zoh():
+    from exo_pin.sampling import SCHEMES, Sampling
+
+    assert Sampling() == Sampling(1000.0, None, "implicit") and Sampling().label == "implicit"
+    assert Sampling(np.int64(500)).rate_hz == 500.0 and type(Sampling(np.int64(500)).rate_hz) is float
+    digital = Sampling(2000.0, DigitalLoop())
+    assert (digital.scheme, digital.label, digital.period_s) == ("zoh", "digital", 5e-4)
+    assert digital.digital_summary() == DigitalLoop().summary(2000.0) and Sampling().digital_summary() is None
+    assert [Sampling(scheme=s).scheme for s in SCHEMES] == list(SCHEMES)
+    for kwargs, match in (({"rate_hz": True}, r"^--control-rate: expected a number"),
+                          ({"rate_hz": 0.0}, r"^--control-rate: must be > 0"),
+                          ({"rate_hz": math.inf}, r"^--control-rate: must be finite"),
+                          ({"scheme": "euler"}, r"^--scheme: expected one of implicit, explicit, zoh, radau, got 'euler'"),
+                          ({"digital": DigitalLoop(), "scheme": "implicit"},
+                           r"^--scheme: the digital loop is sampled \(zoh\); got --scheme implicit$"),
+                          ({"digital": {"delay_ticks": 1}}, r"^digital: expected a DigitalLoop"),
+                          ({"rate_hz": 100.0, "digital": DigitalLoop(delay_ticks=2)}, r"^--delay-ticks: 2 ticks are 20 ms")):
+        with pytest.raises(ExoPinError, match=match):
+            Sampling(**kwargs)
+    with pytest.raises(AttributeError):
+        digital.rate_hz = 1.0  # frozen: what was checked stays checked

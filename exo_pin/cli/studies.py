@@ -51,7 +51,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
                       trajectory=load_reference(f, args.control_rate, subject, **gaitlab_from_args(args)))
              for f in args.trajectory or []]
     print(f"compare: {len(controllers)} controllers x {len(modes)} movements at {args.speed:g} deg/s, {subject}, "
-          f"{'digital' if sampling.digital is not None else sampling.scheme} at {args.control_rate:g} Hz"
+          f"{sampling.label} at {args.control_rate:g} Hz"
           + (f", actuators {actuators.name}" if actuators is not None else ""), file=sys.stderr)
     robot = load_subject(subject, args.coefficients, geometry=False, actuators=actuators)
     study = comparison_study(robot, args.output, controllers, modes, args.speed, sampling, coefficients=args.coefficients,

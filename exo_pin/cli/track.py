@@ -83,7 +83,7 @@ def cmd_track(args: argparse.Namespace) -> int:
     plant = Plant(robot, mass_scale=args.mass_scale, torque_limit=args.torque_limits or None,
                   noise_q=args.noise_q, noise_v=args.noise_v, seed=args.seed)
     print(f"track: {args.controller} on {trajectory.name or args.trajectory} ({trajectory.duration:.2f} s), "
-          f"{subject}, {'digital' if sampling.digital is not None else sampling.scheme} at {args.control_rate:g} Hz"
+          f"{subject}, {sampling.label} at {args.control_rate:g} Hz"
           + (f", actuators {robot.actuators.name}" if robot.actuators is not None else ""), file=sys.stderr)
     result = simulate(controller, plant, trajectory, sampling, progress=True)
     out = result.write(args.output, extra={"reference_limits": limits_report})  # what --limits did to the reference

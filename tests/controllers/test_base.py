@@ -61,3 +61,49 @@ def test_the_default_jacobian_is_central_differences_and_leaves_the_split_alone(
     np.testing.assert_allclose(kq, expected_q, rtol=1e-7, atol=1e-7)
     np.testing.assert_allclose(kv, -B, rtol=1e-7, atol=1e-7)
     assert c.last_split is split  # the probing calls do not replace the last real call's split
+
+
+class Counting(Linear):
+    """A controller with state of its own to record: the ticks it advanced, and a metric and a column of it."""
+
+    name = "counting"
+
+    def reset(self):
+        super().reset()
+        self.ticks = 0.0
+
+    def advance(self, dt, t, q, v, ref):
+        self.ticks += 1.0
+
+    def record(self):
+        return np.array([self.ticks])
+
+    def run_record(self, values, plant_model):
+        from exo_pin.controllers.base import RunRecord
+
+        return RunRecord(values, metrics={"ticks": float(values[-1, 0])}, columns=("ticks",), table=values)
+
+
+def test_a_controller_records_itself_through_its_hooks_and_the_run_keeps_what_it_says(tmp_path):
+    """The simulator and the run's files know no controller by name: what is recorded each tick is
+    ``record()``, what the run keeps of it (metrics, columns) is ``run_record()``; the default records nothing."""
+    import json
+
+    from exo_pin.leg.model import load_urdf
+    from exo_pin.motion.trajectory import Trajectory
+    from exo_pin.sim import Plant, simulate
+    from tests.stability.test_digital import ONE_JOINT
+
+    robot = load_urdf(ONE_JOINT, geometry=False)
+    t = np.arange(0.0, 0.0505, 1e-3)
+    z = np.zeros((t.size, 1))
+    motion = Trajectory(t, z, z, z)
+    plain = simulate(Linear(np.eye(1), np.eye(1)), Plant(robot), motion)
+    assert plain.record is None and plain.estimate is None and plain.parameter_error() is None
+    assert Linear(np.eye(1), np.eye(1)).record() is None
+    run = simulate(Counting(np.eye(1), np.eye(1)), Plant(robot), motion)
+    np.testing.assert_array_equal(run.estimate[:, 0], np.arange(t.size))  # recorded before each advance
+    assert run.metrics()["ticks"] == t.size - 1
+    run.write(tmp_path)
+    header = (tmp_path / "timeseries.csv").read_text().splitlines()[0].split(",")
+    assert header[-1] == "ticks" and json.loads((tmp_path / "metrics.json").read_text())["ticks"] == t.size - 1

@@ -102,3 +102,21 @@ def test_make_controller_takes_the_tuned_gains_unless_told_otherwise(robot):
                                           r"adaptive, lqr, pd, pd_gravity$") as info:
         make_controller("pid", robot)
     assert info.value.option == "controller"
+
+
+def test_the_network_is_resolved_once_for_the_controllers_that_take_one(robot):
+    from exo_pin.controllers import CONTROLLERS, network_for, takes_network
+    from exo_pin.networks import resolve
+
+    assert [n for n in CONTROLLERS if takes_network(n)] == ["hybrid"]
+    assert network_for(["ctc", "pd"], "no/such/folder") is None  # no controller takes one: nothing is read
+    shipped = network_for(["ctc", "hybrid"], "paper")
+    assert shipped is resolve("paper") and shipped.network_name == "paper"
+    assert network_for(["hybrid"]).network_name == "lagrangian"  # the default shipped network
+    assert network_for(["hybrid"], shipped) is shipped          # a model: as it is
+    with pytest.raises(ExoPinError, match=r"^controllers: unknown 'pid'"):
+        network_for(["pid"])
+    ctc = make_controller("ctc", robot, net=shipped)  # the others are built without it
+    assert not hasattr(ctc, "mlp") and make_controller("hybrid", robot, net=shipped).takes_network
+    with pytest.raises(ExoPinError, match="net must be a network"):
+        make_controller("hybrid", robot)  # the hybrid without one is refused by the hybrid
