@@ -30,9 +30,12 @@ except KeyboardInterrupt:
 
 
 def holder(folder: Path, seconds: float = 60.0) -> subprocess.Popen:
-    """A process holding ``folder``'s lock for ``seconds`` (returned once it holds it)."""
+    """A process holding ``folder``'s lock for ``seconds`` (returned once it holds it). It gets SIGINT's default
+    disposition, as a terminal gives it: a suite started in the background inherits SIGINT ignored, and Python
+    then never raises KeyboardInterrupt in the child (the Ctrl-C case timed out in a fresh clone's background run)."""
     proc = subprocess.Popen([sys.executable, "-c", HOLD, str(folder), str(seconds)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     assert proc.stdout.readline().strip() == "held", proc.stderr.read()
     return proc
 
