@@ -4,7 +4,8 @@ subject (:mod:`~exo_pin.leg.subject`) -> anthropometry (:mod:`~exo_pin.leg.anthr
 -> URDF (:mod:`~exo_pin.leg.template`, the xacro template in ``urdf/``; MJCF for MuJoCo,
 :mod:`~exo_pin.leg.mjcf`) -> the robot (:mod:`~exo_pin.leg.model`) with its drive trains
 (:mod:`~exo_pin.leg.actuators`) -> M, V, G (:mod:`~exo_pin.leg.dynamics`, eqs 36-40) and joint friction
-(:mod:`~exo_pin.leg.friction`, eqs 41-43; compiled once for every loop in :mod:`~exo_pin.leg.friction_kernels`).
+(:mod:`~exo_pin.leg.friction`, eqs 41-43; compiled once for every loop in :mod:`~exo_pin.leg.friction_kernels`);
+the leg under external loads and on a moving pelvis (:mod:`~exo_pin.leg.loads`, beyond the paper: the stance leg).
 """
 
 from __future__ import annotations
@@ -12,6 +13,8 @@ from __future__ import annotations
 from ..util.faces import lazy_face
 
 _NAMES = {
+    "Wrench": "loads", "BaseMotion": "loads", "MovingBase": "loads", "joint_forces": "loads",
+    "loaded_inverse_dynamics": "loads", "loaded_forward_dynamics": "loads",
     "Subject": "subject", "DEFAULT_SUBJECT": "subject", "DEFAULT_HEIGHT_IN": "subject",
     "DEFAULT_WEIGHT_LB": "subject", "HELD_OUT_SUBJECTS": "subject", "INCH": "subject", "POUND": "subject",
     "validity_range": "subject", "Coefficient": "anthropometry", "SegmentCoefficients": "anthropometry",
@@ -30,7 +33,8 @@ _NAMES = {
     "kinetic_energy": "dynamics", "potential_energy": "dynamics", "min_mass_eigenvalue": "dynamics",
 }
 """The public names, by the module that defines them."""
-_MODULES = ('actuators', 'anthropometry', 'dynamics', 'friction', 'friction_kernels', 'mjcf', 'model', 'subject', 'template')
+_MODULES = ('actuators', 'anthropometry', 'dynamics', 'friction', 'friction_kernels', 'loads', 'mjcf', 'model',
+            'subject', 'template')
 
 __all__ = [*_NAMES, *_MODULES]
 __getattr__, __dir__ = lazy_face(__name__, _NAMES, _MODULES, globals())
