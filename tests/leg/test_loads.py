@@ -168,3 +168,34 @@ def test_bad_loads_and_motions_are_refused_by_name(leg):
         Wrench(3, [0.0, 0.0, 1.0])
     with pytest.raises(ExoPinError, match=r"^rotation: expected a 3x3 rotation matrix"):
         BaseMotion(rotation=np.diag([1.0, 1.0, -1.0]))
+
+
+def test_mujoco_needs_the_same_torques_under_the_same_wrench(rng=np.random.default_rng(17)):
+    """MuJoCo's inverse dynamics on the exported MJCF (frictionless on both sides, as tests/leg/test_mjcf.py), the
+    wrench given to MuJoCo as ``xfrc_applied`` on the foot (a force and torque at the body's centre of mass, world
+    axes) and mapped to joint space by MuJoCo itself: qfrc_inverse - J^T xfrc is what the joints deliver."""
+    mujoco = pytest.importorskip("mujoco", reason="MuJoCo is in the test extra")
+    from exo_pin.leg.mjcf import render_mjcf
+
+    robot = exo_pin.load_subject(friction=None, geometry=False)
+    m = mujoco.MjModel.from_xml_string(render_mjcf(exo_pin.DEFAULT_SUBJECT, "paper"))
+    d = mujoco.MjData(m)
+    foot = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "foot")
+    model, data = robot.model, robot.create_data()
+    worst = 0.0
+    for _ in range(20):
+        q, v, a = _state(rng, robot)
+        F, p, mom = rng.normal(scale=400.0, size=3), rng.normal(scale=0.3, size=3), rng.normal(scale=10.0, size=3)
+        d.qpos[:], d.qvel[:], d.qacc[:] = q, v, a
+        mujoco.mj_inverse(m, d)
+        d.xfrc_applied[:] = 0.0
+        d.xfrc_applied[foot] = np.concatenate([F, mom + np.cross(p - d.xipos[foot], F)])  # the wrench at the COM
+        applied = np.zeros(m.nv)
+        if hasattr(mujoco, "mj_xfrcAccumulate"):
+            mujoco.mj_xfrcAccumulate(m, d, applied)
+        else:  # before MuJoCo 3.1: the same map, one body at a time
+            mujoco.mj_applyFT(m, d, d.xfrc_applied[foot, :3].copy(), d.xfrc_applied[foot, 3:].copy(),
+                              d.xipos[foot].copy(), foot, applied)
+        ours = loaded_inverse_dynamics(model, data, q, v, a, [Wrench("foot", F, p, mom)])
+        worst = max(worst, float(np.abs(d.qfrc_inverse - applied - ours).max()))
+    assert worst < 1e-6, worst  # N m: the MJCF parity's own tolerance
