@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from ..errors import TrajectoryFileError
 from ..util.reading import read_bytes
@@ -31,10 +31,13 @@ from .formats import FileFormat, FormatTable
 from .labfiles import storage_table
 
 __all__ = ["GroundReaction", "read_external_loads", "read_grf_storage", "GROUND_REACTION_FORMATS", "read_ground_reaction",
-           "EXTERNAL_LOADS_MAX_BYTES", "SIDES"]
+           "EXTERNAL_LOADS_MAX_BYTES", "SIDES", "OPENSIM_TO_LEG"]
 
 EXTERNAL_LOADS_MAX_BYTES = 1 << 20
 """The largest ExternalLoads ``.xml`` read: OpenSim's are a few kB."""
+OPENSIM_TO_LEG = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+"""OpenSim's ground axes (X forward, Y up, Z right) into the leg's base frame's (x forward, y left, z up):
+a vector's leg coordinates are ``OPENSIM_TO_LEG @ v``."""
 SIDES = {"right": ("_r", ""), "left": ("_l", "1_")}
 """Per foot: the suffix of OpenSim's foot bodies (``calcn_r``) and the prefix of its example columns."""
 
@@ -65,6 +68,24 @@ class GroundReaction:
     torque: NDArray[np.float64]
     body: str
     source: str
+
+    def in_leg_frame(self, hip_centre: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """Force, point and free moment in the leg's base frame (REP-103: x forward, y left, z up) with the hip
+        centre at ``hip_centre`` (ground coordinates, OpenSim axes) and the pelvis upright and still: OpenSim's
+        X, Y, Z are the leg's x, z and -y; the point is taken relative to the hip centre.
+
+        Parameters
+        ----------
+        hip_centre : array_like, shape (3,) or (n, 3)
+            The stance hip's centre in the ground frame, m (one point, or one a sample).
+
+        Returns
+        -------
+        force, point, moment : ndarray, shape (n, 3)
+            N, m and N m, in the leg's axes.
+        """
+        hip = np.broadcast_to(np.asarray(hip_centre, dtype=float), self.point.shape)
+        return self.force @ OPENSIM_TO_LEG.T, (self.point - hip) @ OPENSIM_TO_LEG.T, self.torque @ OPENSIM_TO_LEG.T
 
     def loaded(self, threshold_n: float = 20.0) -> NDArray[np.bool_]:
         """The samples where the foot is loaded: the vertical force above ``threshold_n`` (the stance phase).

@@ -116,3 +116,22 @@ def test_a_foot_frame_or_file_that_cannot_be_read_is_refused_by_name(tmp_path):
         read_ground_reaction(tmp_path / "trial.c3d")
     with pytest.raises(TrajectoryFileError, match=r"^--side: expected right or left"):
         read_grf_storage(tmp_path / "trial.mot", "both")
+
+
+def test_the_reaction_in_the_legs_frame_turns_opensim_axes_and_measures_from_the_hip(tmp_path):
+    """OpenSim's Y up is the leg's z, its Z right the leg's -y (the right foot's CoP at +Z is at -y, outside the
+    hip); a rotation, so lengths and the moment about the hip are kept."""
+    from exo_pin.motion.grf import OPENSIM_TO_LEG
+
+    t, rows, (rf, rp, rm, _) = sample()
+    right = read_grf_storage(write_grf(tmp_path / "walk_grf.mot", t, rows))
+    hip = np.array([0.15, 0.93, 0.08])
+    f, p, m = right.in_leg_frame(hip)
+    np.testing.assert_allclose(f[:, 2], rf[:, 1])
+    np.testing.assert_allclose(f[:, 1], -rf[:, 2])
+    np.testing.assert_allclose(p[:, 2], rp[:, 1] - 0.93, atol=1e-12)  # the CoP 0.93 m below the hip
+    np.testing.assert_allclose(p[:, 1], -(rp[:, 2] - 0.08), atol=1e-12)
+    np.testing.assert_allclose(m[:, 1], -rm[:, 2], atol=1e-12)
+    assert np.allclose(OPENSIM_TO_LEG @ OPENSIM_TO_LEG.T, np.eye(3)) and np.linalg.det(OPENSIM_TO_LEG) == 1.0
+    about_hip = np.cross(p, f) + m  # the same moment, seen in either frame
+    np.testing.assert_allclose(about_hip, (np.cross(rp - hip, rf) + rm) @ OPENSIM_TO_LEG.T, atol=1e-9)
