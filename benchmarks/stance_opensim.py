@@ -25,6 +25,7 @@ from exo_pin.motion.grf import OPENSIM_TO_LEG, read_ground_reaction
 from exo_pin.motion.labfiles import storage_table
 from exo_pin.motion.pelvis import pelvis_from_storage
 from exo_pin.motion.spec import reference_from_spec
+from exo_pin.stance.moments import trial_moments
 
 HIP_OFFSET = np.array([-0.0724378, -0.0677247, 0.0855524])  # subject01.osim: hip_r's pelvis_offset translation
 JOINTS = {"hip_flexion": (1, "hip_flexion_r_moment", 1.0), "knee_flexion": (3, "knee_angle_r_moment", -1.0),
@@ -52,7 +53,7 @@ def main(argv=None) -> int:
     model, data, base = robot.model, robot.create_data(), MovingBase(robot)
     T = OPENSIM_TO_LEG
     out = {"none": [], "ground, pelvis upright and still": [], "ground, pelvis at its pose, still": [],
-           "ground, pelvis moving": []}
+           "ground, pelvis moving": [], "trial_moments (the library)": []}
     for k in range(t.size):
         q, v, a = traj.q[k], traj.qd[k], traj.qdd[k]
         out["none"].append(loaded_inverse_dynamics(model, data, q, v, a))
@@ -63,6 +64,7 @@ def main(argv=None) -> int:
         still = BaseMotion(now.rotation, now.position)
         out["ground, pelvis at its pose, still"].append(base.inverse_dynamics(still, q, v, a, ground))
         out["ground, pelvis moving"].append(base.inverse_dynamics(now, q, v, a, ground))
+    out["trial_moments (the library)"] = trial_moments(robot, ik, grf_file, d / "subject01.osim").tau
     stance = F[:, 1] > 20.0
     print(f"OpenSim gait10dof18musc walking, {stance.sum()} stance samples of {t.size}, coefficients "
           f"{args.coefficients}: stance RMS difference, % of OpenSim's stance peak (correlation)")

@@ -46,7 +46,7 @@ _NAMES = {
 }
 """The names the package face offers, by the module that defines them."""
 _SUBPACKAGES = ("cli", "controllers", "dataset", "errors", "features", "leg", "motion", "networks", "paper", "sampling",
-                "sim", "stability", "studies", "training", "util")
+                "sim", "stability", "stance", "studies", "training", "util")
 
 __all__ = ["__version__", *_NAMES, *_SUBPACKAGES]
 __getattr__, __dir__ = lazy_face(__name__, _NAMES, _SUBPACKAGES, globals())

@@ -110,6 +110,7 @@ WINGS = [  # (rank, wing, module prefixes): a module imports its own wing or low
     (4, "networks", ("exo_pin.networks",)),
     (4, "stability", ("exo_pin.stability",)),
     (5, "controllers", ("exo_pin.controllers",)),
+    (5, "stance", ("exo_pin.stance",)),
     (6, "sim", ("exo_pin.sim",)),
     (7, "dataset", ("exo_pin.dataset",)),
     (8, "training", ("exo_pin.training",)),
@@ -303,7 +304,8 @@ def test_the_layout_check_catches_each_spelling(tmp_path, source, caught):
 
 
 EXEMPT_FROM_OWN_TESTS = {"exo_pin", "exo_pin._version", "exo_pin.cli.__main__", "exo_pin.motion", "exo_pin.studies",
-                         "exo_pin.training", "exo_pin.leg", "exo_pin.sim", "exo_pin.stability", "exo_pin.util"}
+                         "exo_pin.training", "exo_pin.leg", "exo_pin.sim", "exo_pin.stability", "exo_pin.util",
+                         "exo_pin.stance"}
 """The package face (tests/test_packaging.py), the version, packages whose __init__ is a docstring, and the lazy
 faces of leg, sim, stability and util (each a table of names: tests/util/test_faces.py loads every name)."""
 

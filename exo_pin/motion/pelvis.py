@@ -84,7 +84,8 @@ class PelvisMotion:
                           self.acceleration[k], self.angular_acceleration[k])
 
 
-def pelvis_motion(t: ArrayLike, angles: ArrayLike, translations: ArrayLike, hip_offset: ArrayLike) -> PelvisMotion:
+def pelvis_motion(t: ArrayLike, angles: ArrayLike, translations: ArrayLike, hip_offset: ArrayLike,
+                  at: ArrayLike | None = None) -> PelvisMotion:
     """The pelvis's motion from OpenSim's pelvis coordinates (module docstring), smoothed and differentiated.
 
     Parameters
@@ -97,15 +98,18 @@ def pelvis_motion(t: ArrayLike, angles: ArrayLike, translations: ArrayLike, hip_
         The pelvis origin in the ground, OpenSim axes, m.
     hip_offset : array_like, shape (3,)
         The stance hip's centre in the pelvis frame, OpenSim axes, m.
+    at : array_like, shape (m,), optional
+        The times to give the motion at (default ``t``), inside ``t``'s span.
 
     Returns
     -------
     PelvisMotion
     """
     t = np.asarray(t, dtype=float)
+    s = t if at is None else np.asarray(at, dtype=float)
     series = np.column_stack([np.asarray(angles, dtype=float), np.asarray(translations, dtype=float)])
     fits = [fit_joint(t, series[:, j]).spline for j in range(6)]
-    d = [np.column_stack([f(t, k) for f in fits]) for k in range(3)]  # value, rate, second rate: (n, 6) each
+    d = [np.column_stack([f(s, k) for f in fits]) for k in range(3)]  # value, rate, second rate: (m, 6) each
     (a, b, c), (da, db, dc), (dda, ddb, ddc) = (x[:, :3].T for x in d)
     Ra, Rb, Rc = _rot(_Z, a), _rot(_X, b), _rot(_Y, c)
     Rab = Ra @ Rb
@@ -122,10 +126,10 @@ def pelvis_motion(t: ArrayLike, angles: ArrayLike, translations: ArrayLike, hip_
     v = d[1][:, 3:] + np.cross(w, r)
     acc = d[2][:, 3:] + np.cross(alpha, r) + np.cross(w, np.cross(w, r))
     T = OPENSIM_TO_LEG
-    return PelvisMotion(t, T @ R @ T.T, p @ T.T, v @ T.T, acc @ T.T, w @ T.T, alpha @ T.T)
+    return PelvisMotion(s, T @ R @ T.T, p @ T.T, v @ T.T, acc @ T.T, w @ T.T, alpha @ T.T)
 
 
-def pelvis_from_storage(path: str | Path, hip_offset: ArrayLike) -> PelvisMotion:
+def pelvis_from_storage(path: str | Path, hip_offset: ArrayLike, at: ArrayLike | None = None) -> PelvisMotion:
     """The pelvis's motion from an OpenSim IK ``.mot``/``.sto`` (its pelvis columns; angles in the file's units).
 
     Parameters
@@ -134,6 +138,8 @@ def pelvis_from_storage(path: str | Path, hip_offset: ArrayLike) -> PelvisMotion
         The IK file.
     hip_offset : array_like, shape (3,)
         The stance hip's centre in the pelvis frame, OpenSim axes, m (the model's hip ``location_in_parent``).
+    at : array_like, optional
+        The times to give the motion at (default the file's).
 
     Returns
     -------
@@ -158,4 +164,4 @@ def pelvis_from_storage(path: str | Path, hip_offset: ArrayLike) -> PelvisMotion
         raise TrajectoryFileError(f"{where}: {table.row_word} {int(table.rows[bad[0]])}: a pelvis coordinate is not "
                                   "a number", file=where, row=int(table.rows[bad[0]]))
     scale = math.pi / 180.0 if table.in_degrees else 1.0
-    return pelvis_motion(table.t, data[:, :3] * scale, data[:, 3:], hip_offset)
+    return pelvis_motion(table.t, data[:, :3] * scale, data[:, 3:], hip_offset, at)
