@@ -250,6 +250,26 @@ class Sampling:
         object.__setattr__(self, "rate_hz", rate)
         object.__setattr__(self, "scheme", scheme)
 
+    @classmethod
+    def of(cls, sampling: Sampling | None) -> Sampling:
+        """``sampling`` as given, or the default ``Sampling()`` for None: what every function taking one starts with.
+
+        Parameters
+        ----------
+        sampling : Sampling or None
+            The loop's setting.
+
+        Returns
+        -------
+        Sampling
+
+        Raises
+        ------
+        ExoPinError
+            ``sampling`` neither None nor a :class:`Sampling`.
+        """
+        return cls() if sampling is None else of_type("sampling", sampling, cls, "a Sampling (exo_pin.sampling)")
+
     @property
     def label(self) -> str:
         """The loop in a word, as the command line announces it: ``digital``, or the continuous loop's scheme."""

@@ -100,3 +100,6 @@ def test_sampling_is_checked_once_and_a_digital_loop_takes_only_zoh():
             Sampling(**kwargs)
     with pytest.raises(AttributeError):
         digital.rate_hz = 1.0  # frozen: what was checked stays checked
+    assert Sampling.of(None) == Sampling() and Sampling.of(digital) is digital
+    with pytest.raises(ExoPinError, match=r"^sampling: expected a Sampling \(exo_pin.sampling\), got float 1000.0"):
+        Sampling.of(1000.0)

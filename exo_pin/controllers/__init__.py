@@ -147,7 +147,7 @@ def make_controller(name: str, robot: Robot, tuned: bool = True, sampling: Sampl
     except (KeyError, TypeError):
         raise ExoPinError(f"controller: unknown controller {name!r}; available: {', '.join(CONTROLLERS)}") from None
     of_type("robot", robot, Robot, "a Robot (exo_pin.load_subject, exo_pin.load_urdf)")
-    sampling = Sampling() if sampling is None else of_type("sampling", sampling, Sampling, "a Sampling (exo_pin.sampling)")
+    sampling = Sampling.of(sampling)
     kwargs = dict(setting(robot, sampling)[name]) if tuned else {}
     kwargs.update(options)
     if cls.takes_network:

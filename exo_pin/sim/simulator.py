@@ -371,7 +371,7 @@ def _check_arguments(plant: Plant, trajectory: Trajectory, sampling: Sampling | 
                      q0, v0) -> tuple[Sampling, Vector | None, Vector | None]:
     """:func:`simulate`'s refusals (its Raises section); the sampling (default ``Sampling()``) and ``q0``, ``v0`` as
     arrays."""
-    sampling = Sampling() if sampling is None else of_type("sampling", sampling, Sampling, "a Sampling (exo_pin.sampling)")
+    sampling = Sampling.of(sampling)
     of_type("plant", plant, Plant, "a Plant (exo_pin.sim.simulator.Plant)")
     rate, scheme = sampling.rate_hz, sampling.scheme
     if not isinstance(trajectory, Trajectory):

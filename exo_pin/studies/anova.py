@@ -29,7 +29,6 @@ from ..motion.movements import DEFAULT_SPEED_DEG_S, paper_motion
 from ..paper import TABLE2_HEIGHTS_IN, TABLE2_WEIGHTS_LB
 from ..sampling import Sampling
 from ..sim.simulator import Plant, simulate
-from ..util.arguments import of_type
 from ..util.report import markdown_table
 from ..util.writing import write_text
 
@@ -145,7 +144,7 @@ def tracking_errors(robots: Sequence[Robot], controller: str = "hybrid", mode: s
     """
     from tqdm import tqdm
 
-    sampling = Sampling() if sampling is None else of_type("sampling", sampling, Sampling, "a Sampling (exo_pin.sampling)")
+    sampling = Sampling.of(sampling)
     net = network_for([controller], net)
     traj = paper_motion(mode, speed_deg_s, sampling.rate_hz)
     out = []

@@ -35,7 +35,6 @@ from ..paper import TABLES_6_7
 from ..sampling import Sampling
 from ..sim.results import SimResult
 from ..sim.simulator import Plant, simulate
-from ..util.arguments import of_type
 from ..util.budget import check_memory
 from ..util.report import markdown_table  # markdown_table re-exported: the one table builder
 from ..util.writing import staged, write_text
@@ -101,7 +100,7 @@ def run_comparison(robot: Robot, controllers=tuple(CONTROLLERS), modes=MODES,
     dict
         ``{movement: {controller: SimResult}}``.
     """
-    sampling = Sampling() if sampling is None else of_type("sampling", sampling, Sampling, "a Sampling (exo_pin.sampling)")
+    sampling = Sampling.of(sampling)
     out: dict[str, dict[str, SimResult]] = {}
     net = network_for(controllers, net)
     trajs = {k: v for mode in modes
@@ -389,7 +388,7 @@ def comparison_study(robot: Robot, output: str | Path, controllers: Sequence[str
     """
     from ..stability.continuous import stability_report
 
-    sampling = Sampling() if sampling is None else of_type("sampling", sampling, Sampling, "a Sampling (exo_pin.sampling)")
+    sampling = Sampling.of(sampling)
     rate, digital = sampling.rate_hz, sampling.digital
     net = network_for(controllers, net)
     seconds = WALKING_SECONDS if walking_seconds is None else walking_seconds

@@ -30,7 +30,6 @@ from ..motion.movements import DEFAULT_SPEED_DEG_S, MODES, paper_motion
 from ..motion.trajectory import Trajectory
 from ..sampling import Sampling
 from ..sim.simulator import Plant, simulate
-from ..util.arguments import of_type
 from ..util.report import markdown_table
 from .parallel import run_jobs
 
@@ -221,7 +220,7 @@ def run_robustness(robot: Robot, scenarios=ROBUSTNESS_SCENARIOS, controllers=tup
     if mode == "walking":
         raise ExoPinError("mode: the robustness study runs one movement; name walking_slow or walking_fast")
     out: dict[str, dict[str, dict]] = {}
-    sampling = Sampling() if sampling is None else of_type("sampling", sampling, Sampling, "a Sampling (exo_pin.sampling)")
+    sampling = Sampling.of(sampling)
     net = network_for(controllers, net)
     given = dict(robots or {})
     robots = {**scenario_robots([sc for sc in scenarios if sc.subject not in given], coefficients, robot.actuators),
