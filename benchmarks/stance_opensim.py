@@ -8,7 +8,8 @@ reaction above 20 N), per sagittal joint, the RMS difference of exo_pin's joint 
 % of OpenSim's stance peak, and the correlation, for four loads: none (the hanging leg); the ground reaction with
 the pelvis upright and still at the hip centre; with the pelvis at its measured pose but still (gravity and the
 load in its axes); and on the pelvis's measured motion (a free-flyer root: its accelerations too).
-The subject is the example's (72.6 kg, 1.80 m); its hip centre in the pelvis is the model's (subject01.osim).
+The subject is the example's (72.6 kg, 1.80 m); its hip centre in the pelvis is the model's (subject01.osim);
+the last two rows are the library's :func:`exo_pin.stance.moments.trial_moments`.
 """
 
 from __future__ import annotations
@@ -20,14 +21,13 @@ from pathlib import Path
 import numpy as np
 
 import exo_pin
-from exo_pin.leg.loads import BaseMotion, MovingBase, Wrench, loaded_inverse_dynamics
+from exo_pin.leg.loads import Wrench, loaded_inverse_dynamics
 from exo_pin.motion.grf import OPENSIM_TO_LEG, read_ground_reaction
 from exo_pin.motion.labfiles import storage_table
+from exo_pin.motion.osim import hip_offset
 from exo_pin.motion.pelvis import pelvis_from_storage
-from exo_pin.motion.spec import reference_from_spec
 from exo_pin.stance.moments import trial_moments
 
-HIP_OFFSET = np.array([-0.0724378, -0.0677247, 0.0855524])  # subject01.osim: hip_r's pelvis_offset translation
 JOINTS = {"hip_flexion": (1, "hip_flexion_r_moment", 1.0), "knee_flexion": (3, "knee_angle_r_moment", -1.0),
           "ankle_dorsiflexion": (5, "ankle_angle_r_moment", 1.0)}  # exo index, OpenSim column, sign (as the angles')
 
@@ -40,32 +40,26 @@ def main(argv=None) -> int:
     d = Path(args.folder)
     ik, grf_file, ref_file = d / "subject01_walk_IK.mot", d / "subject01_walk_grf.xml", d / "subject01_walk_ID.sto"
     ref = storage_table(ref_file)
-    rate = round(1.0 / np.median(np.diff(ref.t)))
-    subject = exo_pin.Subject(height_m=1.80, mass_kg=72.6)
-    robot = exo_pin.load_subject(subject, args.coefficients, geometry=False, friction=None)
-    traj = reference_from_spec(str(ik), rate_hz=rate, subject=subject, check_limits=False)
-    t = traj.t
+    robot = exo_pin.load_subject(exo_pin.Subject(height_m=1.80, mass_kg=72.6), args.coefficients, geometry=False,
+                                 friction=None)
+    osim = d / "subject01.osim"  # the hip centre in the pelvis, from the lab's scaled model
+    moving = trial_moments(robot, ik, grf_file, osim)
+    still = trial_moments(robot, ik, grf_file, osim, pelvis_moving=False)
+    t = moving.t
     grf = read_ground_reaction(grf_file)
-    pelvis = pelvis_from_storage(ik, HIP_OFFSET)
-    F, P, M = (np.column_stack([np.interp(t, grf.t, x[:, j]) for j in range(3)]) for x in (grf.force, grf.point, grf.torque))
-    hip = np.column_stack([np.interp(t, pelvis.t, (pelvis.position @ OPENSIM_TO_LEG)[:, j]) for j in range(3)])
-    ks = [int(np.argmin(np.abs(pelvis.t - x))) for x in t]
-    model, data, base = robot.model, robot.create_data(), MovingBase(robot)
+    hip = pelvis_from_storage(ik, hip_offset(osim), at=t).position
     T = OPENSIM_TO_LEG
-    out = {"none": [], "ground, pelvis upright and still": [], "ground, pelvis at its pose, still": [],
-           "ground, pelvis moving": [], "trial_moments (the library)": []}
-    for k in range(t.size):
-        q, v, a = traj.q[k], traj.qd[k], traj.qdd[k]
-        out["none"].append(loaded_inverse_dynamics(model, data, q, v, a))
-        w_fixed = Wrench("foot", T @ F[k], T @ (P[k] - hip[k]), T @ M[k])
-        out["ground, pelvis upright and still"].append(loaded_inverse_dynamics(model, data, q, v, a, [w_fixed]))
-        ground = [Wrench("foot", T @ F[k], T @ P[k], T @ M[k])]
-        now = pelvis.at(ks[k])
-        still = BaseMotion(now.rotation, now.position)
-        out["ground, pelvis at its pose, still"].append(base.inverse_dynamics(still, q, v, a, ground))
-        out["ground, pelvis moving"].append(base.inverse_dynamics(now, q, v, a, ground))
-    out["trial_moments (the library)"] = trial_moments(robot, ik, grf_file, d / "subject01.osim").tau
-    stance = F[:, 1] > 20.0
+    F, P, M = (np.column_stack([np.interp(t, grf.t, x[:, j]) for j in range(3)]) @ T.T
+               for x in (grf.force, grf.point, grf.torque))
+    model, data = robot.model, robot.create_data()
+    motion = list(zip(moving.q, moving.qd, moving.qdd))
+    out = {"none": [loaded_inverse_dynamics(model, data, q, v, a) for q, v, a in motion],
+           "ground, pelvis upright and still": [
+               loaded_inverse_dynamics(model, data, q, v, a, [Wrench("foot", F[k], P[k] - hip[k], M[k])])
+               for k, (q, v, a) in enumerate(motion)],
+           "ground, pelvis at its pose, still": still.tau,
+           "ground, pelvis moving": moving.tau}
+    stance = moving.stance
     print(f"OpenSim gait10dof18musc walking, {stance.sum()} stance samples of {t.size}, coefficients "
           f"{args.coefficients}: stance RMS difference, % of OpenSim's stance peak (correlation)")
     print("| load | " + " | ".join(JOINTS) + " |\n|---|" + "---|" * len(JOINTS))

@@ -24,10 +24,10 @@ from ..errors import TrajectoryFileError
 from ..leg.dynamics import _vec
 from ..leg.loads import BaseMotion
 from .grf import OPENSIM_TO_LEG
-from .labfiles import storage_table
+from .labfiles import LabTable, storage_table
 from .smoothing import fit_joint
 
-__all__ = ["PelvisMotion", "pelvis_motion", "pelvis_from_storage", "ANGLES", "TRANSLATIONS"]
+__all__ = ["PelvisMotion", "pelvis_motion", "pelvis_from_storage", "pelvis_from_table", "ANGLES", "TRANSLATIONS"]
 
 ANGLES = ("pelvis_tilt", "pelvis_list", "pelvis_rotation")
 """OpenSim's pelvis rotations, applied in this order about Z, X, Y; a model without one holds it at 0."""
@@ -37,11 +37,6 @@ Vector = NDArray[np.float64]
 _X, _Y, _Z = np.eye(3)
 
 
-def _rot(axis: Vector, angle: NDArray) -> NDArray:
-    """Rotation matrices (n, 3, 3) about a unit axis by each angle (Rodrigues)."""
-    K = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
-    s, c = np.sin(angle)[:, None, None], np.cos(angle)[:, None, None]
-    return np.eye(3) + s * K + (1.0 - c) * (K @ K)
 
 
 @dataclass(frozen=True, eq=False)
@@ -111,9 +106,11 @@ def pelvis_motion(t: ArrayLike, angles: ArrayLike, translations: ArrayLike, hip_
     fits = [fit_joint(t, series[:, j]).spline for j in range(6)]
     d = [np.column_stack([f(s, k) for f in fits]) for k in range(3)]  # value, rate, second rate: (m, 6) each
     (a, b, c), (da, db, dc), (dda, ddb, ddc) = (x[:, :3].T for x in d)
-    Ra, Rb, Rc = _rot(_Z, a), _rot(_X, b), _rot(_Y, c)
-    Rab = Ra @ Rb
-    R = Rab @ Rc
+    from scipy.spatial.transform import Rotation
+
+    Ra = Rotation.from_euler("Z", a[:, None]).as_matrix()  # intrinsic: Rz(tilt), then Rx(list), then Ry(rotation)
+    Rab = Rotation.from_euler("ZX", np.column_stack([a, b])).as_matrix()
+    R = Rotation.from_euler("ZXY", np.column_stack([a, b, c])).as_matrix()
     ex = Ra @ _X  # the list axis after the tilt
     ey = Rab @ _Y  # the rotation axis after both
     w_a = da[:, None] * _Z
@@ -150,8 +147,31 @@ def pelvis_from_storage(path: str | Path, hip_offset: ArrayLike, at: ArrayLike |
     TrajectoryFileError
         A file without ``pelvis_tilt`` or without ``pelvis_tx`` and ``pelvis_ty``, or a non-numeric pelvis cell.
     """
-    table = storage_table(path, option="--trajectory")
-    where = str(path)
+    return pelvis_from_table(storage_table(path, option="--trajectory"), hip_offset, at)
+
+
+def pelvis_from_table(table: LabTable, hip_offset: ArrayLike, at: ArrayLike | None = None) -> PelvisMotion:
+    """:func:`pelvis_from_storage` on a Storage file already read (:func:`exo_pin.motion.labfiles.storage_table`).
+
+    Parameters
+    ----------
+    table : LabTable
+        The IK file's columns.
+    hip_offset : array_like, shape (3,)
+        The stance hip's centre in the pelvis frame, OpenSim axes, m.
+    at : array_like, optional
+        The times to give the motion at (default the file's).
+
+    Returns
+    -------
+    PelvisMotion
+
+    Raises
+    ------
+    TrajectoryFileError
+        As :func:`pelvis_from_storage`.
+    """
+    where = table.where
     for needed in ("pelvis_tilt", "pelvis_tx", "pelvis_ty"):
         if needed not in table.columns:
             raise TrajectoryFileError(f"{where}: no {needed!r} column: the pelvis's motion needs the pelvis "

@@ -17,11 +17,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import TrajectoryFileError
-from ..leg.loads import MovingBase, Wrench
+from ..leg.loads import BaseMotion, MovingBase, Wrench
 from ..motion.grf import OPENSIM_TO_LEG, read_ground_reaction
 from ..motion.labfiles import storage_table
 from ..motion.osim import hip_offset as osim_hip_offset
-from ..motion.pelvis import pelvis_from_storage
+from ..motion.pelvis import pelvis_from_table
 from ..motion.spec import reference_from_spec
 
 __all__ = ["TrialMoments", "trial_moments", "STANCE_THRESHOLD_N"]
@@ -121,7 +121,7 @@ def trial_moments(robot, ik: str | Path, grf: str | Path, hip: ArrayLike | str |
         raise TrajectoryFileError(f"--grf: {reaction.source} never loads the {side} foot (its vertical force never "
                                   f"exceeds {STANCE_THRESHOLD_N:g} N)", option="--grf", file=str(grf))
     offset = osim_hip_offset(hip, side) if isinstance(hip, (str, Path)) else np.asarray(hip, dtype=float)
-    pelvis = pelvis_from_storage(ik, offset, at=t)
+    pelvis = pelvis_from_table(table, offset, at=t)  # the file read once for its rate and its pelvis
     T = OPENSIM_TO_LEG
     F, P, M = (_at(t, reaction.t, x) @ T.T for x in (reaction.force, reaction.point, reaction.torque))
     base = MovingBase(robot)
@@ -129,7 +129,7 @@ def trial_moments(robot, ik: str | Path, grf: str | Path, hip: ArrayLike | str |
     for k in range(t.size):
         now = pelvis.at(k)
         if not pelvis_moving:
-            now = type(now)(now.rotation, now.position)
+            now = BaseMotion(now.rotation, now.position)
         tau[k] = base.inverse_dynamics(now, traj.q[k], traj.qd[k], traj.qdd[k], [Wrench("foot", F[k], P[k], M[k])],
                                        friction=robot.friction)
     return TrialMoments(t, traj.q, traj.qd, traj.qdd, tau, F[:, 2] > STANCE_THRESHOLD_N, F)
