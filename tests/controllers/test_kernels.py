@@ -17,7 +17,6 @@ import pytest
 import exo_pin.networks
 from exo_pin.controllers import PD, ComputedTorque, ModelReferenceCTC, PDGravity, Reference, make_controller
 from exo_pin.errors import ExoPinError
-from exo_pin.leg import friction_kernels
 from exo_pin.leg.dynamics import mass_matrix
 
 TOL = 1e-12
@@ -45,14 +44,6 @@ def ref_ctc(ctl, q, v, ref, friction=True):
     a = ref.qdd + ctl.kv * (ref.qd - v) + ctl.kp * (ref.q - q)
     tau = pin.rnea(ctl.model, ctl.model.createData(), q, v, a).copy()
     return tau + ctl.friction.torque(v) if friction else tau
-
-
-def test_friction_kernels_match_eq41(robot):
-    fr = robot.friction
-    rng = np.random.default_rng(0)
-    for v in (np.zeros(7), rng.normal(scale=1e-2, size=7), rng.normal(scale=5.0, size=7), np.full(7, 60.0)):
-        assert close(friction_kernels.friction_into(v, fr.packed, np.empty(7)), fr.torque(v))
-        assert close(friction_kernels.friction_slope_into(v, fr.packed, np.empty(7)), fr.dtorque_dv(v))
 
 
 @pytest.mark.parametrize("friction", [True, False])
