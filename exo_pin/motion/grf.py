@@ -29,6 +29,7 @@ from ..errors import TrajectoryFileError
 from ..util.reading import read_bytes
 from .formats import FileFormat, FormatTable
 from .labfiles import storage_table
+from .labreaders import check_side
 
 __all__ = ["GroundReaction", "read_external_loads", "read_grf_storage", "GROUND_REACTION_FORMATS", "read_ground_reaction",
            "EXTERNAL_LOADS_MAX_BYTES", "SIDES", "OPENSIM_TO_LEG"]
@@ -148,9 +149,7 @@ def read_grf_storage(path: str | Path, side: str = "right") -> GroundReaction:
 
 
 def _side(side: str) -> tuple[str, str]:
-    if side not in SIDES:
-        raise TrajectoryFileError(f"--side: expected right or left, got {side!r}", option="--side")
-    return SIDES[side]
+    return SIDES[check_side(side, "--side")]
 
 
 def _text(node: ET.Element, tag: str, where: str, default: str | None = None) -> str:

@@ -36,7 +36,7 @@ from .mappings import (
 )
 from .trajectory import Trajectory
 
-__all__ = ["read_storage", "read_c3d", "GaitLabSource", "RecordedTrajectory", "SIDES"]
+__all__ = ["read_storage", "read_c3d", "GaitLabSource", "RecordedTrajectory", "SIDES", "check_side"]
 
 SIDES = ("right", "left")
 """Which leg of the recording drives the exo's (right) leg."""
@@ -220,9 +220,27 @@ def _resolve(table: LabTable, side: str, mapping, what: str, c3d: bool) -> tuple
     return title, side, present, ("fixed" if model == "rajagopal2015" else "knee")
 
 
-def _check_side_gaps(side: str, gaps: str) -> None:
+def check_side(side: str, option: str = "side") -> str:
+    """``side`` if it is one of :data:`SIDES`, else an :class:`~exo_pin.errors.ExoPinError` naming ``option``.
+
+    Parameters
+    ----------
+    side : str
+        The leg of a recording (``right``, ``left``).
+    option : str, optional
+        Who gave it, for the message.
+
+    Returns
+    -------
+    str
+    """
     if side not in SIDES:
-        raise ExoPinError(f"side: expected one of {', '.join(SIDES)}, got {shown(side)}")
+        raise ExoPinError(f"{option}: expected one of {', '.join(SIDES)}, got {shown(side)}", option=option)
+    return side
+
+
+def _check_side_gaps(side: str, gaps: str) -> None:
+    check_side(side)
     if gaps not in GAP_MODES:
         raise ExoPinError(f"gaps: expected one of {', '.join(GAP_MODES)}, got {shown(gaps)}")
 

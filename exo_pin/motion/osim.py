@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 
 from ..errors import TrajectoryFileError
 from ..util.reading import read_bytes
+from .labreaders import check_side
 
 __all__ = ["hip_offset", "OSIM_MAX_BYTES"]
 
@@ -56,8 +57,7 @@ def hip_offset(path: str | Path, side: str = "right") -> NDArray[np.float64]:
         numbers.
     """
     where = str(path)
-    if side not in ("right", "left"):
-        raise TrajectoryFileError(f"--side: expected right or left, got {side!r}", option="--side")
+    check_side(side, "--side")
     try:
         root = ET.fromstring(read_bytes(path, "--osim", OSIM_MAX_BYTES))
     except ET.ParseError as exc:

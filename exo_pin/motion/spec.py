@@ -64,10 +64,10 @@ def _option(name: str, what: str) -> str:
 def _refuse_gaitlab_options(side: str, mapping, gaps: str, what: str, target: str) -> None:
     """Refuse ``side``, ``mapping`` or ``gaps`` given for ``target``, which is not a gait-lab file."""
     from .formats import GAITLAB_SUFFIXES
-    from .gaitlab import GAP_MODES, SIDES
+    from .gaitlab import GAP_MODES
+    from .labreaders import check_side
 
-    if side not in SIDES:
-        raise ExoPinError(f"{_option('side', what)}: expected one of {', '.join(SIDES)}, got {shown(side)}")
+    check_side(side, _option("side", what))
     if gaps not in GAP_MODES:
         raise ExoPinError(f"{_option('gaps', what)}: expected one of {', '.join(GAP_MODES)}, got {shown(gaps)}")
     given = [f"{_option(k, what)} {v}" for k, v, default in (("side", side, "right"), ("gaps", gaps, "refuse"))

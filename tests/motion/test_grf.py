@@ -114,7 +114,7 @@ def test_a_foot_frame_or_file_that_cannot_be_read_is_refused_by_name(tmp_path):
         read_grf_storage(tmp_path / "ik.mot")
     with pytest.raises(ExoPinError, match=r"not a ground-reaction file \(\.xml, \.mot, \.sto\)"):
         read_ground_reaction(tmp_path / "trial.c3d")
-    with pytest.raises(TrajectoryFileError, match=r"^--side: expected right or left"):
+    with pytest.raises(ExoPinError, match=r"^--side: expected one of right, left, got 'both'$"):
         read_grf_storage(tmp_path / "trial.mot", "both")
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from exo_pin.errors import TrajectoryFileError
+from exo_pin.errors import ExoPinError, TrajectoryFileError
 from exo_pin.motion.osim import hip_offset
 
 OSIM4 = """<?xml version="1.0" encoding="UTF-8" ?>
@@ -42,6 +42,8 @@ def test_the_hip_offset_is_read_from_either_format_and_side(tmp_path):
     four.write_text(OSIM4.format(s="r", on="pelvis", z="x"))
     with pytest.raises(TrajectoryFileError, match=r"hip_r's parent frame translation is '-0.07 -0.066 x', not three"):
         hip_offset(four)
+    with pytest.raises(ExoPinError, match=r"^--side: expected one of right, left, got 'both'$"):
+        hip_offset(three, "both")
     four.write_text("<Model")
     with pytest.raises(TrajectoryFileError, match=r"not an XML file"):
         hip_offset(four)
