@@ -174,7 +174,8 @@ def test_mujoco_needs_the_same_torques_under_the_same_wrench(rng=np.random.defau
     """MuJoCo's inverse dynamics on the exported MJCF (frictionless on both sides, as tests/leg/test_mjcf.py), the
     wrench given to MuJoCo as ``xfrc_applied`` on the foot (a force and torque at the body's centre of mass, world
     axes) and mapped to joint space by MuJoCo itself: qfrc_inverse - J^T xfrc is what the joints deliver."""
-    mujoco = pytest.importorskip("mujoco", reason="MuJoCo is in the test extra")
+    import mujoco  # in the test extra, as for tests/leg/test_mjcf.py: no skip
+
     from exo_pin.leg.mjcf import render_mjcf
 
     robot = exo_pin.load_subject(friction=None, geometry=False)
