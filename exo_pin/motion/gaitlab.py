@@ -58,7 +58,7 @@ __all__ = ["read_gaitlab", "read_storage", "read_c3d", "GaitLabSource", "Recorde
 def read_gaitlab(path: str | Path, side: str = "right", mapping: str | Path | Mapping | None = None,
                  gaps: str = "refuse", limits: tuple[ArrayLike, ArrayLike] | None = None,
                  limits_margin_rad: float | None = LIMIT_MARGIN_RAD, progress: bool = True,
-                 what: str = "mapping", option: str = "path") -> RecordedTrajectory:
+                 what: str = "mapping", option: str = "path", lowpass_hz: float | None = None) -> RecordedTrajectory:
     """:func:`read_c3d` for a ``.c3d`` file, :func:`read_storage` for a ``.mot`` or ``.sto``: the reader
     :data:`~exo_pin.motion.formats.TRAJECTORY_FORMATS` gives the file's suffix.
 
@@ -66,7 +66,7 @@ def read_gaitlab(path: str | Path, side: str = "right", mapping: str | Path | Ma
     ----------
     path : str or Path
         The file (its extension, any case, chooses the reader).
-    side, mapping, gaps, limits, limits_margin_rad, progress, what, option
+    side, mapping, gaps, limits, limits_margin_rad, progress, what, option, lowpass_hz
         As :func:`read_storage`.
 
     Returns
@@ -104,4 +104,4 @@ def read_gaitlab(path: str | Path, side: str = "right", mapping: str | Path | Ma
     if row is None or not row.gaitlab:
         raise ExoPinError(f"{path}: not a gait-lab file ({', '.join(GAITLAB_SUFFIXES)})", file=path)
     return row.reader(path, side=side, mapping=mapping, gaps=gaps, limits=limits, limits_margin_rad=limits_margin_rad,
-                      progress=progress, what=what, option=option)
+                      progress=progress, what=what, option=option, lowpass_hz=lowpass_hz)

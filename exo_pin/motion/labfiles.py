@@ -7,8 +7,11 @@ analyses' ``.sto``): header lines ending in ``endheader`` (the name first, then 
 such as ``version=1``, ``nRows``, ``nColumns``, ``inDegrees=yes|no`` in any order; SIMM's ``datarows
 N``/``datacolumns N``, comments and free text too), a line of column labels, then one line per
 sample; tab- or space-separated, any line end (CRLF or a lone CR included), any number of columns, the time
-column ``time``. ``nRows``/``nColumns`` may be off by one (OpenSim sometimes writes that): the
-counts read from the data are used and the difference is noted. A larger mismatch, a ragged row or
+column ``time``. The rows are those the file holds, whatever ``nRows``/``datarows`` says, as OpenSim's
+``Storage`` and ``TimeSeriesTable`` read them (measured with opensim 4.6: OpenSim's Hamner running example's
+ground reaction says ``datarows 901`` over 601 rows, and OpenSim reads 601); the difference is noted.
+``nColumns`` may be off by one (OpenSim sometimes writes that): the labels are used and the difference is
+noted; a larger mismatch (OpenSim then warns of inconsistent headers and misreads the rows), a ragged row or
 a cell that is not a number (``nan`` is a gap, not an error here) is refused naming the file, the
 row (the file's line number) and the column. A label named twice is refused only where it is used
 (OpenSim's own IK output names ``ground_force_vx`` twice).
@@ -83,7 +86,7 @@ class LabTable:
     radians_assumed : bool, optional
         Radians were assumed for want of an ``inDegrees`` line.
     notes : str, optional
-        What was read differently from the header (an ``nRows`` off by one).
+        What was read differently from the header (an ``nRows`` or ``nColumns`` off).
     twice : dict, optional
         Labels the file names more than once, each with the row of the labels.
     """
@@ -154,13 +157,13 @@ def _labels(raw: bytes, pos: int, line: int, where: str) -> tuple[list[str], int
 
 
 def _check_counts(counts: dict[str, tuple[int, int]], real: dict[str, int], where: str) -> str:
-    """Refuse a header count off by more than one; what was off by one, or ''."""
+    """Refuse an ``nColumns`` off by more than one (the module docstring); what differed, or ''."""
     notes = []
     for key, n in real.items():
         if key not in counts:
             continue
         said, line = counts[key]
-        if abs(said - n) > 1:
+        if key == "nColumns" and abs(said - n) > 1:
             what = "columns on the label line" if key == "nColumns" else "data rows"
             raise TrajectoryFileError(f"{where}: row {line}, column {key}: says {said}, the file has {n} {what}",
                                       file=where, row=line, column=key)
@@ -187,7 +190,7 @@ def storage_table(path: str | Path, option: str = "path") -> LabTable:
     ------
     TrajectoryFileError
         A missing file or one that is not a regular file or is larger than :data:`STORAGE_MAX_BYTES`, no
-        ``endheader``, no (or two) ``time`` columns, a ragged row, a header count off by more than one, a bad
+        ``endheader``, no (or two) ``time`` columns, a ragged row, an ``nColumns`` off by more than one, a bad
         ``inDegrees``, a cell that is not a number, or a time that is not finite; ``file``, ``row`` and
         ``column`` say where.
     """

@@ -24,6 +24,7 @@ from .files import MIN_ROWS_DERIVED, _check_angles, _check_duration, _check_time
 from .gaps import GAP_MODES, handle_gaps
 from .labfiles import LabTable, storage_table
 from .limits import LIMIT_MARGIN_RAD
+from .lowpass import lowpass_derive
 from .mappings import (
     MODELS,
     Channel,
@@ -67,7 +68,7 @@ class GaitLabSource:
     gaps : str, optional
         What ``gaps="fill"`` filled (empty: none).
     notes : str, optional
-        Anything else read differently from the header (an ``nRows`` off by one), or which of a C3D's angle
+        Anything else read differently from the header (an ``nRows`` or ``nColumns`` off), or which of a C3D's angle
         sets was taken.
     knee : str, optional
         Which sign the knee's column was read with and why, where the data told it (empty: the model's).
@@ -274,8 +275,9 @@ def _hyperextended(q: NDArray, knee: Channel | None, how: str, reading: str, whe
 
 
 def _trajectory(path: Path, table: LabTable, side: str, mapping, gaps: str, limits, limits_margin_rad: float | None,
-                progress: bool, what: str, c3d: bool) -> RecordedTrajectory:
-    """The leg's trajectory from a parsed table: mapping, gaps, units, the checks and the derivatives."""
+                progress: bool, what: str, c3d: bool, lowpass_hz: float | None = None) -> RecordedTrajectory:
+    """The leg's trajectory from a parsed table: mapping, gaps, units, the checks and the derivatives (the
+    cross-validated spline, or OpenSim's low-pass and interpolating spline: :mod:`exo_pin.motion.lowpass`)."""
     where = table.where
     reading, shown_side, channels, how = _resolve(table, side, mapping, what, c3d)
     used = [ch.column for ch in channels]
@@ -313,10 +315,14 @@ def _trajectory(path: Path, table: LabTable, side: str, mapping, gaps: str, limi
         limits = rom_limits()
     if limits_margin_rad is not None:
         _check_angles(q, limits, limits_margin_rad, where, rows=rows, columns=labels, row_word=table.row_word)
-    q, qd, qdd = _derived(t, q, None, None, where, progress, rows=rows, columns=labels, row_word=table.row_word)
+    if lowpass_hz is None:
+        q, qd, qdd = _derived(t, q, None, None, where, progress, rows=rows, columns=labels, row_word=table.row_word)
+    else:
+        q, qd, qdd = lowpass_derive(t, q, lowpass_hz)
     held = tuple(j for j in JOINT_NAMES if j not in {ch.joint for ch in channels})
     ignored = tuple(_ignored(table.columns, used, c3d))
-    notes = "; ".join(x for x in (table.notes, how if how not in ("mapping", "fixed", "knee") else "") if x)
+    low = f"low-pass {lowpass_hz:g} Hz (OpenSim's Inverse Dynamics filter)" if lowpass_hz is not None else ""
+    notes = "; ".join(x for x in (table.notes, how if how not in ("mapping", "fixed", "knee") else "", low) if x)
     source = GaitLabSource(path.name, reading, shown_side, channels, held, ignored, table.units, filled, notes, knee_note)
     return RecordedTrajectory(t, q, qd, qdd, name=path.stem, source=source)
 
@@ -331,7 +337,7 @@ def _ignored(columns: list[str], used: list[str], c3d: bool) -> list[str]:
 def read_storage(path: str | Path, side: str = "right", mapping: str | Path | Mapping | None = None,
                  gaps: str = "refuse", limits: tuple[ArrayLike, ArrayLike] | None = None,
                  limits_margin_rad: float | None = LIMIT_MARGIN_RAD, progress: bool = True,
-                 what: str = "mapping", option: str = "path") -> RecordedTrajectory:
+                 what: str = "mapping", option: str = "path", lowpass_hz: float | None = None) -> RecordedTrajectory:
     """Read an OpenSim Storage file (``.mot``, ``.sto``) as the leg's trajectory (:mod:`exo_pin.motion.gaitlab`).
 
     Parameters
@@ -354,6 +360,8 @@ def read_storage(path: str | Path, side: str = "right", mapping: str | Path | Ma
         How messages about the mapping name it (the command line: ``--mapping``).
     option : str, optional
         How messages about the file itself name it (the command line: ``--trajectory``).
+    lowpass_hz : float, optional
+        OpenSim's coordinate low-pass at this cut-off instead of the cross-validated spline (``exo-pin moments``).
 
     Returns
     -------
@@ -364,7 +372,7 @@ def read_storage(path: str | Path, side: str = "right", mapping: str | Path | Ma
     ------
     TrajectoryFileError
         A malformed file (no ``endheader``, no ``time``, a ragged row, a cell that is not a number,
-        a header count off by more than one), a FIFO, device or folder, a file over
+        an ``nColumns`` off by more than one), a FIFO, device or folder, a file over
         :data:`~exo_pin.motion.labfiles.STORAGE_MAX_BYTES`, columns of no known model, a mapped column
         missing or named twice, a gap (unless filled or trimmed), degrees read as radians, a Rajagopal
         2015 knee that reads hyperextended, too few samples or less than 0.1 s, angles far outside the
@@ -400,12 +408,13 @@ def read_storage(path: str | Path, side: str = "right", mapping: str | Path | Ma
     _check_side_gaps(side, gaps)
     path = Path(path)
     return _trajectory(path, storage_table(path, option), side, mapping, gaps, limits, limits_margin_rad, progress,
-                       what, False)
+                       what, False, lowpass_hz)
 
 
 def read_c3d(path: str | Path, side: str = "right", mapping: str | Path | Mapping | None = None, gaps: str = "refuse",
              limits: tuple[ArrayLike, ArrayLike] | None = None, limits_margin_rad: float | None = LIMIT_MARGIN_RAD,
-             progress: bool = True, what: str = "mapping", option: str = "path") -> RecordedTrajectory:
+             progress: bool = True, what: str = "mapping", option: str = "path",
+             lowpass_hz: float | None = None) -> RecordedTrajectory:
     """Read a C3D file's Plug-in Gait/CGM angle points as the leg's trajectory (:mod:`exo_pin.motion.gaitlab`).
 
     Times are ``(first + i) / POINT:RATE``, ``first`` the header's first frame as ``ezc3d`` reports it
@@ -432,6 +441,8 @@ def read_c3d(path: str | Path, side: str = "right", mapping: str | Path | Mappin
         How messages about the mapping name it (the command line: ``--mapping``).
     option : str, optional
         How messages about the file itself name it (the command line: ``--trajectory``).
+    lowpass_hz : float, optional
+        OpenSim's coordinate low-pass at this cut-off instead of the cross-validated spline (``exo-pin moments``).
 
     Returns
     -------
@@ -476,5 +487,5 @@ def read_c3d(path: str | Path, side: str = "right", mapping: str | Path | Mappin
     _check_side_gaps(side, gaps)
     path = Path(path)
     return _trajectory(path, c3d_table(path, option), side, mapping, gaps, limits, limits_margin_rad, progress, what,
-                       True)
+                       True, lowpass_hz)
 

@@ -25,6 +25,7 @@ from ..leg.dynamics import _vec
 from ..leg.loads import BaseMotion
 from .grf import OPENSIM_TO_LEG
 from .labfiles import LabTable, storage_table
+from .lowpass import lowpass
 from .smoothing import fit_joint
 
 __all__ = ["PelvisMotion", "pelvis_motion", "pelvis_from_storage", "pelvis_from_table", "ANGLES", "TRANSLATIONS"]
@@ -80,7 +81,7 @@ class PelvisMotion:
 
 
 def pelvis_motion(t: ArrayLike, angles: ArrayLike, translations: ArrayLike, hip_offset: ArrayLike,
-                  at: ArrayLike | None = None) -> PelvisMotion:
+                  at: ArrayLike | None = None, lowpass_hz: float | None = None) -> PelvisMotion:
     """The pelvis's motion from OpenSim's pelvis coordinates (module docstring), smoothed and differentiated.
 
     Parameters
@@ -95,6 +96,9 @@ def pelvis_motion(t: ArrayLike, angles: ArrayLike, translations: ArrayLike, hip_
         The stance hip's centre in the pelvis frame, OpenSim axes, m.
     at : array_like, shape (m,), optional
         The times to give the motion at (default ``t``), inside ``t``'s span.
+    lowpass_hz : float, optional
+        OpenSim's coordinate low-pass and interpolating spline (:mod:`exo_pin.motion.lowpass`) instead of the
+        cross-validated spline.
 
     Returns
     -------
@@ -103,8 +107,14 @@ def pelvis_motion(t: ArrayLike, angles: ArrayLike, translations: ArrayLike, hip_
     t = np.asarray(t, dtype=float)
     s = t if at is None else np.asarray(at, dtype=float)
     series = np.column_stack([np.asarray(angles, dtype=float), np.asarray(translations, dtype=float)])
-    fits = [fit_joint(t, series[:, j]).spline for j in range(6)]
-    d = [np.column_stack([f(s, k) for f in fits]) for k in range(3)]  # value, rate, second rate: (m, 6) each
+    if lowpass_hz is None:
+        fits = [fit_joint(t, series[:, j]).spline for j in range(6)]
+        d = [np.column_stack([f(s, k) for f in fits]) for k in range(3)]  # value, rate, second rate: (m, 6) each
+    else:
+        from scipy.interpolate import make_interp_spline
+
+        spline = make_interp_spline(*lowpass(t, series, lowpass_hz), k=5)
+        d = [spline(s, k) for k in range(3)]
     (a, b, c), (da, db, dc), (dda, ddb, ddc) = (x[:, :3].T for x in d)
     from scipy.spatial.transform import Rotation
 
@@ -126,7 +136,8 @@ def pelvis_motion(t: ArrayLike, angles: ArrayLike, translations: ArrayLike, hip_
     return PelvisMotion(s, T @ R @ T.T, p @ T.T, v @ T.T, acc @ T.T, w @ T.T, alpha @ T.T)
 
 
-def pelvis_from_storage(path: str | Path, hip_offset: ArrayLike, at: ArrayLike | None = None) -> PelvisMotion:
+def pelvis_from_storage(path: str | Path, hip_offset: ArrayLike, at: ArrayLike | None = None,
+                        lowpass_hz: float | None = None) -> PelvisMotion:
     """The pelvis's motion from an OpenSim IK ``.mot``/``.sto`` (its pelvis columns; angles in the file's units).
 
     Parameters
@@ -137,6 +148,8 @@ def pelvis_from_storage(path: str | Path, hip_offset: ArrayLike, at: ArrayLike |
         The stance hip's centre in the pelvis frame, OpenSim axes, m (the model's hip ``location_in_parent``).
     at : array_like, optional
         The times to give the motion at (default the file's).
+    lowpass_hz : float, optional
+        As :func:`pelvis_motion`.
 
     Returns
     -------
@@ -147,10 +160,11 @@ def pelvis_from_storage(path: str | Path, hip_offset: ArrayLike, at: ArrayLike |
     TrajectoryFileError
         A file without ``pelvis_tilt`` or without ``pelvis_tx`` and ``pelvis_ty``, or a non-numeric pelvis cell.
     """
-    return pelvis_from_table(storage_table(path, option="--trajectory"), hip_offset, at)
+    return pelvis_from_table(storage_table(path, option="--trajectory"), hip_offset, at, lowpass_hz)
 
 
-def pelvis_from_table(table: LabTable, hip_offset: ArrayLike, at: ArrayLike | None = None) -> PelvisMotion:
+def pelvis_from_table(table: LabTable, hip_offset: ArrayLike, at: ArrayLike | None = None,
+                      lowpass_hz: float | None = None) -> PelvisMotion:
     """:func:`pelvis_from_storage` on a Storage file already read (:func:`exo_pin.motion.labfiles.storage_table`).
 
     Parameters
@@ -161,6 +175,8 @@ def pelvis_from_table(table: LabTable, hip_offset: ArrayLike, at: ArrayLike | No
         The stance hip's centre in the pelvis frame, OpenSim axes, m.
     at : array_like, optional
         The times to give the motion at (default the file's).
+    lowpass_hz : float, optional
+        As :func:`pelvis_motion`.
 
     Returns
     -------
@@ -184,4 +200,4 @@ def pelvis_from_table(table: LabTable, hip_offset: ArrayLike, at: ArrayLike | No
         raise TrajectoryFileError(f"{where}: {table.row_word} {int(table.rows[bad[0]])}: a pelvis coordinate is not "
                                   "a number", file=where, row=int(table.rows[bad[0]]))
     scale = math.pi / 180.0 if table.in_degrees else 1.0
-    return pelvis_motion(table.t, data[:, :3] * scale, data[:, 3:], hip_offset, at)
+    return pelvis_motion(table.t, data[:, :3] * scale, data[:, 3:], hip_offset, at, lowpass_hz)

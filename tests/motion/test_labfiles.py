@@ -61,7 +61,21 @@ def test_in_degrees_absent_is_what_opensim_assumes_and_said(tmp_path):
     assert "degrees assumed, as OpenSim reads a version-0 (SIMM) .mot" in tr.source.describe()
 
 
-@pytest.mark.parametrize("key", ["nColumns", "nRows"])
+@pytest.mark.parametrize("off", [1, -2, 300])
+def test_the_rows_are_those_the_file_holds_whatever_nrows_says_as_opensim_reads_them(tmp_path, off):
+    # OpenSim 4.6's Storage and TimeSeriesTable read every row there is (its Hamner running example's
+    # ground reaction says datarows 901 over 601 rows): the same here, with the difference noted
+    cols = opensim_columns("gait2392")
+    header = ["Coordinates", "version=1", f"nRows={T.size + off}", f"nColumns={len(cols) + 1}", "inDegrees=yes"]
+    tr = read_storage(write_storage(tmp_path / "rows.mot", cols, header=header))
+    np.testing.assert_allclose(tr.q, expected(angles_deg(T)), atol=1e-7)
+    assert f"nRows={T.size + off} in the header, {T.size} read" in tr.source.describe()
+    simm = ["name trial", f"datacolumns {len(cols) + 1}", f"datarows {T.size + off}", "range 0 1"]
+    table = storage_table(write_storage(tmp_path / "simm.mot", cols, header=simm))
+    assert table.t.size == T.size
+
+
+@pytest.mark.parametrize("key", ["nColumns"])
 def test_header_counts_off_by_one_are_taken_from_the_data_and_more_is_refused(tmp_path, key):
     cols = opensim_columns("gait2392")
     real = {"nColumns": len(cols) + 1, "nRows": T.size}
