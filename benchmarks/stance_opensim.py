@@ -1,78 +1,109 @@
-"""The stance leg on OpenSim's walking example against OpenSim's own inverse dynamics (issue 35, in progress).
+"""The stance leg on OpenSim's example trials against OpenSim's own inverse dynamics (issue 35).
 
-    python benchmarks/stance_opensim.py [FOLDER] [--coefficients SET]
+    python benchmarks/stance_opensim.py [FOLDER] [--trial walking|running|both] [--coefficients SET]
 
-FOLDER holds OpenSim's gait10dof18musc walking trial (``subject01_walk_IK.mot``, ``subject01_walk_grf.xml`` with
-its ``.mot``, ``subject01_walk_ID.sto``; default ``../shared/gait/opensim``). Over stance (vertical ground
-reaction above 20 N), per sagittal joint, the RMS difference of exo_pin's joint torque from OpenSim's moment in
-% of OpenSim's stance peak, and the correlation, for four loads: none (the hanging leg); the ground reaction with
-the pelvis upright and still at the hip centre; with the pelvis at its measured pose but still (gravity and the
-load in its axes); and on the pelvis's measured motion (a free-flyer root: its accelerations too).
-The subject is the example's (72.6 kg, 1.80 m); its hip centre in the pelvis is the model's (subject01.osim);
-the last two rows are the library's :func:`exo_pin.stance.moments.trial_moments`.
+FOLDER holds OpenSim's example trials (default ``../shared/gait/opensim``): gait10dof18musc walking
+(``subject01_walk_IK.mot``, ``subject01_walk_grf.xml`` with its ``.mot``, OpenSim's result
+``subject01_walk_ID.sto``, the model ``subject01.osim``) and Hamner's running (``subject02_running_ik.mot``,
+``External_Loads.xml`` with ``subject02_running_grf.mot``, ``subject02_scaled.osim``; OpenSim's
+``InverseDynamicsTool`` is run on it here, 6 Hz coordinate low-pass and muscles excluded as in the walking
+setup, which needs the ``opensim`` package of the test extra). Over stance (vertical ground reaction above 20 N),
+per joint, the RMS difference of exo_pin's joint torque (:func:`exo_pin.stance.moments.trial_moments`, its
+defaults: 6 Hz low-pass, pelvis moving) from OpenSim's moment in % of OpenSim's stance peak, and the correlation,
+for three loads: none (the hanging leg), the ground reaction with the pelvis at its measured pose but still,
+and on the pelvis's measured motion (a free-flyer root).
+Subjects: walking, 72.6 kg (the model's mass) and 1.80 m (the example's); running, the model's 65.9 kg and
+1.83 m, the walking subject's height scaled by the two models' hip-to-heel lengths (0.942 / 0.926 m).
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
 
 import exo_pin
-from exo_pin.leg.loads import Wrench, loaded_inverse_dynamics
-from exo_pin.motion.grf import OPENSIM_TO_LEG, read_ground_reaction
+from exo_pin.leg.loads import loaded_inverse_dynamics
 from exo_pin.motion.labfiles import storage_table
-from exo_pin.motion.osim import hip_offset
-from exo_pin.motion.pelvis import pelvis_from_storage
 from exo_pin.stance.moments import trial_moments
 
-JOINTS = {"hip_flexion": (1, "hip_flexion_r_moment", 1.0), "knee_flexion": (3, "knee_angle_r_moment", -1.0),
-          "ankle_dorsiflexion": (5, "ankle_angle_r_moment", 1.0)}  # exo index, OpenSim column, sign (as the angles')
+JOINTS = {"hip_flexion": (1, "hip_flexion_r_moment", 1.0), "hip_adduction": (0, "hip_adduction_r_moment", 1.0),
+          "knee_flexion": (3, "knee_angle_r_moment", -1.0), "ankle_dorsiflexion": (5, "ankle_angle_r_moment", 1.0)}
+"""exo index, OpenSim column, sign (the angles' mapping, exo_pin.motion.mappings)."""
+TRIALS = {"walking": {"ik": "subject01_walk_IK.mot", "grf": "subject01_walk_grf.xml", "model": "subject01.osim",
+                      "reference": "subject01_walk_ID.sto", "height_m": 1.80, "mass_kg": 72.6},
+          "running": {"ik": "subject02_running_ik.mot", "grf": "External_Loads.xml", "model": "subject02_scaled.osim",
+                      "reference": None, "height_m": 1.80 * 0.9423 / 0.9259, "mass_kg": 65.9}}
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("folder", nargs="?", default=str(Path(__file__).resolve().parents[2] / "shared/gait/opensim"))
-    ap.add_argument("--coefficients", default="winter")
-    args = ap.parse_args(argv)
-    d = Path(args.folder)
-    ik, grf_file, ref_file = d / "subject01_walk_IK.mot", d / "subject01_walk_grf.xml", d / "subject01_walk_ID.sto"
-    ref = storage_table(ref_file)
-    robot = exo_pin.load_subject(exo_pin.Subject(height_m=1.80, mass_kg=72.6), args.coefficients, geometry=False,
-                                 friction=None)
-    osim = d / "subject01.osim"  # the hip centre in the pelvis, from the lab's scaled model
-    moving = trial_moments(robot, ik, grf_file, osim)
-    still = trial_moments(robot, ik, grf_file, osim, pelvis_moving=False)
-    t = moving.t
-    grf = read_ground_reaction(grf_file)
-    hip = pelvis_from_storage(ik, hip_offset(osim), at=t).position
-    T = OPENSIM_TO_LEG
-    F, P, M = (np.column_stack([np.interp(t, grf.t, x[:, j]) for j in range(3)]) @ T.T
-               for x in (grf.force, grf.point, grf.torque))
+def opensim_moments(folder: Path, trial: dict, out: Path) -> Path:
+    """Run OpenSim's InverseDynamicsTool on a trial (6 Hz, muscles excluded); its ``.sto``."""
+    import opensim as osim
+
+    table = storage_table(folder / trial["ik"])
+    model = osim.Model(str(folder / trial["model"]))  # held: the tool keeps a pointer to it
+    tool = osim.InverseDynamicsTool()
+    tool.setModel(model)
+    tool.setCoordinatesFileName(str(folder / trial["ik"]))
+    tool.setExternalLoadsFileName(str(folder / trial["grf"]))
+    tool.setLowpassCutoffFrequency(6.0)
+    tool.setStartTime(float(table.t[0]))
+    tool.setEndTime(float(table.t[-1]))
+    excluded = osim.ArrayStr()
+    excluded.append("Muscles")
+    tool.setExcludedForces(excluded)
+    tool.setResultsDir(str(out))
+    tool.setOutputGenForceFileName("opensim_ID.sto")
+    if not tool.run():
+        raise RuntimeError("OpenSim's InverseDynamicsTool failed")
+    return out / "opensim_ID.sto"
+
+
+def compare(name: str, folder: Path, coefficients: str) -> None:
+    trial = TRIALS[name]
+    robot = exo_pin.load_subject(exo_pin.Subject(height_m=trial["height_m"], mass_kg=trial["mass_kg"]), coefficients,
+                                 geometry=False, friction=None, armature=0.0)  # the limb, as OpenSim's
+    files = [folder / trial[k] for k in ("ik", "grf", "model")]
+    with tempfile.TemporaryDirectory() as tmp:
+        ref_file = folder / trial["reference"] if trial["reference"] else opensim_moments(folder, trial, Path(tmp))
+        ref = storage_table(ref_file)
+    moving = trial_moments(robot, *files)
+    still = trial_moments(robot, *files, pelvis_moving=False)
     model, data = robot.model, robot.create_data()
-    motion = list(zip(moving.q, moving.qd, moving.qdd))
-    out = {"none": [loaded_inverse_dynamics(model, data, q, v, a) for q, v, a in motion],
-           "ground, pelvis upright and still": [
-               loaded_inverse_dynamics(model, data, q, v, a, [Wrench("foot", F[k], P[k] - hip[k], M[k])])
-               for k, (q, v, a) in enumerate(motion)],
-           "ground, pelvis at its pose, still": still.tau,
-           "ground, pelvis moving": moving.tau}
-    stance = moving.stance
-    print(f"OpenSim gait10dof18musc walking, {stance.sum()} stance samples of {t.size}, coefficients "
-          f"{args.coefficients}: stance RMS difference, % of OpenSim's stance peak (correlation)")
-    print("| load | " + " | ".join(JOINTS) + " |\n|---|" + "---|" * len(JOINTS))
-    for name, taus in out.items():
-        taus = np.array(taus)
+    none = np.array([loaded_inverse_dynamics(model, data, q, v, a) for q, v, a in zip(moving.q, moving.qd, moving.qdd)])
+    t, stance = moving.t, moving.stance
+    joints = {j: v for j, v in JOINTS.items() if v[1] in ref.columns}
+    print(f"\n{name}: {stance.sum()} stance samples of {t.size}, {trial['mass_kg']:g} kg, {trial['height_m']:.2f} m, "
+          f"coefficients {coefficients}; OpenSim from {ref_file.name if trial['reference'] else 'its tool, run here'}"
+          "\nstance RMS difference, % of OpenSim's stance peak (correlation)")
+    print("| load | " + " | ".join(joints) + " |\n|---|" + "---|" * len(joints))
+    peaks = []
+    for label, taus in (("none", none), ("ground, pelvis at its pose, still", still.tau),
+                        ("ground, pelvis moving", moving.tau)):
         cells = []
-        for _joint, (i, col, sign) in JOINTS.items():
+        for _joint, (i, col, sign) in joints.items():
             theirs = sign * np.interp(t, ref.t, ref.read(col))
             ours = taus[:, i]
             rms = np.sqrt(np.mean((ours[stance] - theirs[stance]) ** 2)) / np.abs(theirs[stance]).max()
             r = np.corrcoef(ours[stance], theirs[stance])[0, 1]
             cells.append(f"{100 * rms:.1f} ({r:.3f})")
-        print(f"| {name} | " + " | ".join(cells) + " |")
+            if label == "none":
+                peaks.append(f"{_joint} {np.abs(theirs[stance]).max():.0f}")
+        print(f"| {label} | " + " | ".join(cells) + " |")
+    print("OpenSim's stance peaks, N m: " + ", ".join(peaks))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("folder", nargs="?", default=str(Path(__file__).resolve().parents[2] / "shared/gait/opensim"))
+    ap.add_argument("--trial", choices=(*TRIALS, "both"), default="both")
+    ap.add_argument("--coefficients", default="winter")
+    args = ap.parse_args(argv)
+    for name in TRIALS if args.trial == "both" else (args.trial,):
+        compare(name, Path(args.folder), args.coefficients)
     return 0
 
 

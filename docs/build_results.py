@@ -1013,6 +1013,68 @@ def section_unseen(r: Runner) -> tuple[str, str]:
                + loco_line)
     return text, summary
 
+STANCE = "python benchmarks/stance_opensim.py ../shared/gait/opensim"
+STANCE_TRIALS = {"walking": ("subject01_walk_IK.mot", "subject01_walk_grf.xml", "subject01.osim",
+                             "--height-m 1.80 --mass-kg 72.6"),
+                 "running": ("subject02_running_ik.mot", "External_Loads.xml", "subject02_scaled.osim",
+                             "--height-m 1.83 --mass-kg 65.9")}
+
+
+def _moments_cmd(name: str, out: str, subject: bool = True, g: str = "../shared/gait/opensim") -> str:
+    ik, grf, model, who = STANCE_TRIALS[name]
+    return (f"moments --trajectory {g}/{ik} --grf {g}/{grf} --model {g}/{model} " + (who + " " if subject else "")
+            + f"--output {out}")
+
+
+def _drives_text(doc: dict) -> str:
+    joints = doc["drives"]["joints"]
+    over = [j for j, v in joints.items() if v["exceeds"]]
+    if not over:
+        return "no joint exceeds the default drives"
+    return "; ".join(f"`{j}` {joints[j]['peak_abs_torque_nm']:.0f} N m against {joints[j]['peak_torque_nm']:.0f} "
+                     f"(+{joints[j]['peak_excess_percent']:.0f} %), beyond the torque-speed envelope "
+                     f"{joints[j]['envelope_duration_s']:.2f} s ({joints[j]['envelope_percent_of_trial']:.0f} % of the "
+                     f"trial), RMS {joints[j]['rms_torque_nm']:.0f} N m against the continuous "
+                     f"{joints[j]['continuous_torque_nm']:.0f}" for j in over)
+
+
+def section_stance(r: Runner) -> tuple[str, str]:
+    """The stance leg against OpenSim (issue 35): both example trials, the pelvis's part, the normative bands, the
+    drives."""
+    table = r.run(shlex.split(STANCE.replace("../shared", str(ROOT.parent / "shared"))), STANCE, cwd=ROOT)
+    docs = {}
+    shared = str(ROOT.parent / "shared" / "gait" / "opensim")
+    for name, subject in (("walking", True), ("running", True), ("default", False)):
+        trial = "walking" if name == "default" else name
+        r.run(EXO + shlex.split(_moments_cmd(trial, f"stance/{name}", subject, shared)),
+              "exo-pin " + _moments_cmd(trial, f"stance/{name}", subject))
+        if name != "default":
+            docs[name] = json.loads((r.work / "stance" / name / "moments.json").read_text())
+    default = json.loads((r.work / "stance" / "default" / "moments.json").read_text())
+    share = default["normative"]["share_within_1sd"]
+    lines = [ln for ln in table.splitlines() if ln.startswith(("|", "walking", "running", "stance", "OpenSim"))]
+    drives = "\n".join(f"- {name}: " + _drives_text(doc) for name, doc in docs.items())
+    text = ("## Stance\n\n"
+            "Beyond the paper (issue 35): the joint torques the exo's leg needs along a gait trial under its ground "
+            "reaction and its pelvis's motion (`exo-pin moments`, `exo_pin.stance`), against OpenSim's own inverse "
+            "dynamics on OpenSim's two example trials: gait10dof18musc walking (OpenSim's result "
+            "`subject01_walk_ID.sto`) and Hamner's running (OpenSim's `InverseDynamicsTool` run by the benchmark on "
+            "the scaled model and its external loads, 6 Hz, muscles excluded). Over stance (vertical ground reaction "
+            "above 20 N), the RMS difference from OpenSim in % of OpenSim's stance peak (correlation); the `winter` "
+            "coefficient set (`moments`' default), the hip centre from the lab's model, the coordinates low-passed at "
+            "6 Hz as OpenSim's tool does. *Pelvis at its pose, still* holds the pelvis at each sample's measured pose "
+            "with no acceleration: what the pelvis's motion does is the difference to the row below it.\n\n"
+            + fence(STANCE) + "\n" + "\n".join(lines) + "\n\n"
+            "The default subject (70 in, 170 lb) on the walking trial, its sagittal torques per kg over the trial's "
+            "gait cycle against Schwartz 2008's free-speed band (children's and adolescents' moments per kg: a band "
+            "for shape and size, not one subject's truth): the share of the cycle within one SD is "
+            + ", ".join(f"{j} {100 * v[0]:.0f} %" for j, v in share.items()) + " (`stance/default/moments.png`).\n\n"
+            + fence("exo-pin " + _moments_cmd("walking", "stance/default", subject=False)) + "\n"
+            "The trials' moments against the default drives (`drives.csv`, `drives.png`):\n\n"
+            + fence(*("exo-pin " + _moments_cmd(n, f"stance/{n}") for n in STANCE_TRIALS)) + "\n" + drives + "\n")
+    summary = ""
+    return text, summary
+
 
 def splice_section(md: str, text: str, before: str = "## ANOVA") -> str:
     """``md`` with its ``## `` section of ``text``'s title replaced by ``text`` (or inserted before ``before``)."""
@@ -1041,7 +1103,7 @@ def main() -> None:
     ap.add_argument("--work", type=Path, required=True, help="scratch folder for stores and outputs")
     ap.add_argument("--reuse", action="store_true", help="keep stores that exist (not for publishing)")
     ap.add_argument("--no-lm-adam", action="store_true", help="skip the 10-minute LM against Adam comparison")
-    ap.add_argument("--only", choices=("lagrangian", "recordings", "digital", "unseen", "bench"),
+    ap.add_argument("--only", choices=("lagrangian", "recordings", "digital", "unseen", "bench", "stance"),
                     help="rebuild one section and splice it into the page (and its README line)")
     ap.add_argument("--extrapolation-seconds", type=int, default=480, help="training budget of each extrapolation model")
     args = ap.parse_args()
@@ -1050,10 +1112,11 @@ def main() -> None:
     t0 = time.perf_counter()
     commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True).stdout.strip()
-    if args.only in ("digital", "recordings", "unseen", "bench"):
+    if args.only in ("digital", "recordings", "unseen", "bench", "stance"):
         text, summary = {"digital": section_digital, "recordings": section_recordings, "unseen": section_unseen,
-                         "bench": section_bench}[args.only](r)
-        write_readme_marked(f"{args.only}-summary", summary)
+                         "bench": section_bench, "stance": section_stance}[args.only](r)
+        if summary:
+            write_readme_marked(f"{args.only}-summary", summary)
         argv = " ".join(a if a != str(args.work) else "DIR" for a in sys.argv[1:])
         text = text.replace("\n\n", f"\n\nThis section was rebuilt alone by `python docs/build_results.py {argv}` at "
                             f"commit `{commit}` ({(time.perf_counter() - t0) / 60:.0f} minutes).\n\n", 1)
@@ -1100,7 +1163,8 @@ def main() -> None:
     recordings, recordings_summary = section_recordings(r)
     digital, digital_summary = section_digital(r)
     unseen, unseen_summary = section_unseen(r)
-    parts += [lagrangian, recordings, digital, unseen, section_anova(r), bench]
+    stance, _ = section_stance(r)
+    parts += [lagrangian, recordings, digital, unseen, stance, section_anova(r), bench]
     head = ("# Results\n\nEvery number on this page was produced by the command shown above it, run by "
             f"`python docs/build_results.py` at commit `{commit}` on {machine()} "
             f"({(time.perf_counter() - t0) / 60:.0f} minutes in all). Absolute times on a shared machine are noisy; "

@@ -1,7 +1,7 @@
 """The ``exo-pin`` command line (see ``docs/conventions.md``).
 
 :func:`build_parser` composes the commands, each registered by its module: :mod:`.model`
-(``urdf``, ``inspect``), :mod:`.track`, :mod:`.data` (``generate``, ``evalsets``),
+(``urdf``, ``inspect``), :mod:`.track`, :mod:`.stance` (``moments``), :mod:`.data` (``generate``, ``evalsets``),
 :mod:`.training` (``train``, ``evaluate``, ``reproduce``), :mod:`.studies` (``compare``,
 ``anova``, ``bench``, ``demo``) and :mod:`.view`, each with a thin handler; what they share
 (argparse types, the subject, ``--network``, the outputs' checks) lives in :mod:`.options`, a
@@ -21,7 +21,7 @@ from collections.abc import Iterator, Sequence
 from .._version import __version__
 from ..errors import ExoPinError, ExoPinWarning, RunFailed, UsageError
 from ..util.budget import Terminated, sigterm_raises
-from . import data, model, studies, track, training, view
+from . import data, model, stance, studies, track, training, view
 from .data import generation_config
 from .footprints import check_outputs, remove_created
 from .options import Parser, load_reference
@@ -36,8 +36,8 @@ TERMINATED = 143
 """The exit status after SIGTERM (``kill PID``, a scheduler's stop): 128 + 15."""
 
 
-COMMAND_NAMES = ("urdf", "track", "generate", "train", "evaluate", "inspect", "evalsets", "reproduce", "compare", "anova",
-            "bench", "view", "demo")
+COMMAND_NAMES = ("urdf", "track", "moments", "generate", "train", "evaluate", "inspect", "evalsets", "reproduce",
+                 "compare", "anova", "bench", "view", "demo")
 """The commands, in the order ``exo-pin --help`` lists them."""
 
 
@@ -53,7 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = Parser(prog="exo-pin", description="Subject-parametric lower-limb exoskeleton models and controllers.")
     parser.add_argument("--version", action="version", version=f"exo_pin {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser, required=True)
-    register = {name: add for module in (model, track, data, training, studies, view)
+    register = {name: add for module in (model, track, stance, data, training, studies, view)
                 for name, add in module.COMMANDS.items()}
     for name in COMMAND_NAMES:
         register[name](sub)

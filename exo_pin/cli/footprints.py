@@ -318,6 +318,7 @@ INPUTS: dict[str, Callable[[str | None], Footprint]] = {
     "trajectory": _file_input, "coefficients": _coefficients_input, "network": _network_input, "init": _network_input,
     "actuators": _actuators_input, "mapping": lambda value: [(Path(value), False)] if _given(value) else [],
     "data": _tree_input, "test": _tree_input, "normaliser": _tree_input, "eval": _named_tree_input, "source": _run_input,
+    "grf": _file_input, "osim_model": _file_input,
 }
 """Every option (by ``dest``) that names something a command reads, and what of it is read: an output
 may never be one of these (:func:`check_outputs`). ``tests/test_cli.py`` checks that every option taking a

@@ -1,4 +1,5 @@
-"""``exo-pin urdf`` (the subject's URDF or MJCF) and ``exo-pin inspect`` (a Lagrangian model beside Pinocchio's)."""
+"""``exo-pin urdf`` (the subject's URDF, MJCF or OpenSim model) and ``exo-pin inspect`` (a Lagrangian model beside
+Pinocchio's)."""
 
 from __future__ import annotations
 
@@ -21,17 +22,35 @@ def _armature(text: str | None) -> list[float] | None:
         raise ExoPinError(f"--armature: expected one number or seven, got {text!r}") from None
 
 
+_SUFFIXES = {".urdf": ("a URDF", "urdf"), ".mjcf": ("an MJCF", "mjcf"), ".osim": ("an OpenSim", "osim")}
+_FILE_OF = {"urdf": ".urdf", "mjcf": ".xml", "osim": ".osim"}
+
+
+def _check_format(args: argparse.Namespace) -> None:
+    """Refuse an ``--output`` named for another format, and ``--pelvis`` (or the drive trains) the format lacks."""
+    fmt = args.format
+    suffix = Path(args.output).suffix.lower() if args.output not in (None, "-") else ""
+    if suffix in _SUFFIXES and _SUFFIXES[suffix][1] != fmt:
+        kind, other = _SUFFIXES[suffix]
+        raise ExoPinError(f"--output: {args.output} is {kind} file name, but --format is {fmt}; give --format "
+                          f"{other} or a {_FILE_OF[fmt]} file", option="--output")
+    if args.pelvis is not None and fmt != "osim":
+        raise ExoPinError(f"--pelvis: only with --format osim (the {fmt.upper()} has a fixed pelvis)", option="--pelvis")
+    if fmt == "osim":
+        for option, value in (("--armature", args.armature), ("--actuators", args.actuators)):
+            if value not in (None, "none"):
+                raise ExoPinError(f"{option}: not with --format osim: an OpenSim coordinate carries no rotor inertia and "
+                                  "the model has no actuators (exo_pin.leg.opensim_model)", option=option)
+
+
 def cmd_urdf(args: argparse.Namespace) -> int:
-    """The subject's URDF (Table 1, eqs 15-35) or, with ``--format mjcf``, its MJCF, to stdout or ``--output``."""
+    """The subject's URDF (Table 1, eqs 15-35) or, with ``--format mjcf|osim``, its MJCF or OpenSim model, to stdout
+    or ``--output``."""
     from ..leg.anthropometry import compute_anthropometry, resolve_coefficients
     from ..leg.template import render_urdf
 
     fmt = args.format
-    suffix = Path(args.output).suffix.lower() if args.output not in (None, "-") else ""
-    if (fmt, suffix) in (("mjcf", ".urdf"), ("urdf", ".mjcf")):
-        kind, other = ("a URDF", ".xml") if suffix == ".urdf" else ("an MJCF", ".urdf")
-        raise ExoPinError(f"--output: {args.output} is {kind} file name, but --format is {fmt}; give --format "
-                          f"{suffix[1:]} or a {other} file", option="--output")
+    _check_format(args)
     subject = subject_from_args(args)
     coefficients = resolve_coefficients(args.coefficients)
     compute_anthropometry(subject, coefficients)  # physical segments, checked before a URDF is written
@@ -45,6 +64,10 @@ def cmd_urdf(args: argparse.Namespace) -> int:
         from ..leg.mjcf import render_mjcf
 
         text = render_mjcf(subject, coefficients, _armature(args.armature), actuators)
+    elif fmt == "osim":
+        from ..leg.opensim_model import render_osim
+
+        text = render_osim(subject, coefficients, args.pelvis or "welded")
     else:
         text = render_urdf(subject, coefficients, _armature(args.armature), actuators)
     if args.output in (None, "-"):
@@ -86,15 +109,22 @@ def cmd_inspect(args: argparse.Namespace) -> int:
 
 
 def register_urdf(sub) -> None:
-    p = sub.add_parser("urdf", help="write a subject's URDF (or its MJCF for MuJoCo)",
+    p = sub.add_parser("urdf", help="write a subject's URDF (or its MJCF for MuJoCo, or its OpenSim model)",
                        description="Render the subject's leg URDF from urdf/exo_leg.urdf.xacro; with --format mjcf, "
-                                   "convert it through MuJoCo's URDF compiler to MJCF (docs/guide.md, MuJoCo).")
+                                   "convert it through MuJoCo's URDF compiler to MJCF (docs/guide.md, MuJoCo); with "
+                                   "--format osim, write it as an OpenSim 4 model (docs/guide.md, OpenSim).")
     add_subject_options(p)
-    p.add_argument("--format", choices=("urdf", "mjcf"), default="urdf",
-                   help="urdf (default) or mjcf: MuJoCo's model, the same kinematics, inertias, limits and armature, "
-                        "without friction (exo_pin.leg.mjcf)")
+    p.add_argument("--format", choices=("urdf", "mjcf", "osim"), default="urdf",
+                   help="urdf (default); mjcf: MuJoCo's model, the same kinematics, inertias, limits and armature, "
+                        "without friction (exo_pin.leg.mjcf); osim: OpenSim's model, the same kinematics, inertias and "
+                        "limits, coordinates named as the joints, without friction, armature or muscles "
+                        "(exo_pin.leg.opensim_model)")
+    p.add_argument("--pelvis", choices=("welded", "free"),
+                   help="with --format osim: the pelvis welded to ground (default) or free (six coordinates "
+                        "pelvis_rx ... pelvis_tz, in the leg's world axes)")
     p.add_argument("--armature", metavar="KGM2",
-                   help="reflected rotor inertia, kg m^2: one value or seven (default leg.yaml: 0.01)")
+                   help="reflected rotor inertia, kg m^2: one value or seven (default leg.yaml: 0.01); not with "
+                        "--format osim")
     add_actuator_option(p)
     p.add_argument("--output", "-o", metavar="FILE", help="output file (default stdout)")
     declare_outputs(p, output=FILE)

@@ -164,3 +164,67 @@ def actuators_from_args(args: argparse.Namespace):
     if spec is None:
         spec = "default" if getattr(args, "digital", False) else "none"
     return load_actuators(spec)
+
+
+# ---------------------------------------------------------------- the reference against the drives
+ENVELOPE_MODES = ("warn", "refuse", "run")
+"""What ``--envelope`` does with a reference beyond the drives; the first is the default."""
+
+
+def add_envelope_option(p) -> None:
+    """``--envelope warn|refuse|run`` (default ``warn``): a reference's own inverse dynamics against the drives."""
+    p.add_argument("--envelope", default=ENVELOPE_MODES[0], choices=ENVELOPE_MODES,
+                   help="a reference beyond the drives (--actuators, --digital): its own inverse dynamics on the plant "
+                        "(rnea + friction: what the drives must deliver to follow it exactly) against each drive's "
+                        "torque at the sample's speed (peak torque, torque-speed line) and its no-load speed. warn "
+                        "(default): one stderr line per joint beyond (its peak demand, the drive's limit, how long, "
+                        "when first), then run into saturation; the default runs, as --limits's default tracks a file "
+                        "within 10 deg of the range as given, because a motion the drives cannot follow is a real "
+                        "motion and what the saturated loop does with it is the study, but it says so. refuse: exit 2, "
+                        "naming the worst joint, before any simulation. run: run into saturation, nothing said. The "
+                        "RMS torque against the continuous (thermal) rating is recorded, never refused. Without an "
+                        "actuator set (--actuators none, the paper's ideal torque sources) there is nothing to check: "
+                        "ignored")
+
+
+def envelope_demands(mode: str, robot, references: dict, model=None) -> dict:
+    """``--envelope``: each reference's :func:`~exo_pin.stance.envelope.reference_demand` on ``robot`` (``model``: the
+    plant's, where it differs), ``{label: DriveDemand}``; empty without an actuator set (nothing to check). ``refuse``:
+    an :class:`~exo_pin.errors.ExoPinError` naming the worst joint of the first reference beyond the drives."""
+    from ..errors import ExoPinError
+    from ..stance.envelope import reference_demand
+
+    if robot.actuators is None:
+        return {}
+    demands = {label: reference_demand(robot, traj, model=model) for label, traj in references.items()}
+    for label, demand in demands.items():
+        worst = demand.worst()
+        if mode == "refuse" and worst is not None:
+            more = [j for j in demand.exceeding() if j != worst]
+            raise ExoPinError(f"--envelope: {label} asks more than the {robot.actuators.name} drives deliver: "
+                              f"{demand.describe(worst)}"
+                              + (f"; {len(more)} more joint{'s' if len(more) > 1 else ''} beyond: {', '.join(more)}"
+                                 if more else "")
+                              + " (--envelope warn or run tracks it into saturation)", option="--envelope")
+    return demands
+
+
+def envelope_messages(mode: str, demands: dict) -> list[str]:
+    """The stderr lines of ``--envelope warn``: one per joint of each reference beyond its drive (none otherwise)."""
+    if mode != "warn":
+        return []
+    return [f"exo-pin: warning: --envelope: {label}: {demand.describe(joint)}; tracked into saturation (--envelope warn)"
+            for label, demand in demands.items() for joint in demand.exceeding()]
+
+
+def envelope_record(mode: str, demands: dict, robot, by: str | None = None) -> dict:
+    """What ``--envelope`` found, for a run's JSON: ``{mode, checked}`` and the one reference's
+    :meth:`~exo_pin.stance.envelope.DriveDemand.summary` (``by`` None: ``track``) or each one's under ``by``
+    (``compare``: ``movements``, by label); without an actuator set, why nothing was checked."""
+    if robot.actuators is None:
+        return {"mode": mode, "checked": False,
+                "reason": "no actuator set (--actuators none): the paper's ideal torque sources have no envelope"}
+    if by is None:
+        (demand,) = demands.values()
+        return {"mode": mode, "checked": True, **demand.summary()}
+    return {"mode": mode, "checked": True, by: {label: d.summary() for label, d in demands.items()}}

@@ -12,15 +12,19 @@ from ..leg.subject import Subject
 from ..paper import TABLE2_MODES
 from ..util.writing import write_text
 from .footprints import FOLDER, declare_outputs
-from .gaitlab import add_gaitlab_options, gaitlab_from_args, gaitlab_given
+from .gaitlab import add_gaitlab_options, announce_source, gaitlab_from_args, gaitlab_given
 from .options import (
     CONTROLLER_NAMES,
     actuators_from_args,
     add_actuator_option,
     add_coefficients_option,
     add_digital_options,
+    add_envelope_option,
     add_network_option,
     add_subject_options,
+    envelope_demands,
+    envelope_messages,
+    envelope_record,
     load_reference,
     network_from_args,
     sampling_from_args,
@@ -48,16 +52,22 @@ def cmd_compare(args: argparse.Namespace) -> int:
     if not args.trajectory and (option := gaitlab_given(args)):
         raise ExoPinError(f"{option}: applies to the gait-lab files of --trajectory, and none is given", option=option)
     extra = [Scenario(f"file:{Path(f).stem}" if ":" not in f else f, f"trajectory {f}",
-                      trajectory=load_reference(f, args.control_rate, subject, **gaitlab_from_args(args)))
+                      trajectory=load_reference(f, args.control_rate, subject, announce=False, **gaitlab_from_args(args)))
              for f in args.trajectory or []]
+    robot = load_subject(subject, args.coefficients, geometry=False, actuators=actuators)
+    demands = _compare_demands(args, robot, modes, extra)  # --envelope refuse: before any run, one line
+    for scenario in extra:
+        announce_source(scenario.trajectory)
     print(f"compare: {len(controllers)} controllers x {len(modes)} movements at {args.speed:g} deg/s, {subject}, "
           f"{sampling.label} at {args.control_rate:g} Hz"
           + (f", actuators {actuators.name}" if actuators is not None else ""), file=sys.stderr)
-    robot = load_subject(subject, args.coefficients, geometry=False, actuators=actuators)
+    for line in envelope_messages(args.envelope, demands):
+        print(line, file=sys.stderr)
     study = comparison_study(robot, args.output, controllers, modes, args.speed, sampling, coefficients=args.coefficients,
                              net=network, robustness=not args.no_robustness,
                              extra_scenarios=extra, walking_seconds=args.walking_seconds, plots=not args.no_plots,
                              progress=not args.no_progress)
+    _record_envelope(args.output, envelope_record(args.envelope, demands, robot, by="movements"))
     for mode, by_ctl in study.results.items():
         print(f"\nMaximum |error| (deg), {mode} movement:\n")
         print(max_error_table(by_ctl, mode))
@@ -66,6 +76,29 @@ def cmd_compare(args: argparse.Namespace) -> int:
         print(robustness_table(rob))
     print(f"\nwrote {study.report}", file=sys.stderr)
     return 1 if study.diverged else 0
+
+
+def _compare_demands(args: argparse.Namespace, robot, modes, extra) -> dict:
+    """``--envelope`` on each movement's reference and each ``--trajectory`` (the robustness table's), by label."""
+    from ..studies.robustness import movement_trajectories
+
+    if robot.actuators is None:  # nothing to check: the movements are not even built
+        return {}
+    refs = {f"the {name} movement": traj for mode in modes
+            for name, traj in movement_trajectories(mode, robot.subject, args.speed, args.control_rate,
+                                                    args.walking_seconds).items()}
+    if not args.no_robustness:  # the robustness table runs them
+        refs.update({f"--trajectory {s.name}": s.trajectory for s in extra})
+    return envelope_demands(args.envelope, robot, refs)
+
+
+def _record_envelope(output, record: dict) -> None:
+    """``results.json``'s ``reference_envelope``: what ``--envelope`` found, added to the comparison's summary."""
+    from ..util.reading import read_json
+    from ..util.writing import write_json
+
+    path = Path(output) / "results.json"
+    write_json(path, {**read_json(path, "compare", max_bytes=1 << 30), "reference_envelope": record}, indent=1)
 
 
 def cmd_anova(args: argparse.Namespace) -> int:
@@ -150,6 +183,7 @@ def register_compare(sub) -> None:
     p.add_argument("--no-progress", action="store_true")
     add_gaitlab_options(p)
     add_actuator_option(p)
+    add_envelope_option(p)
     add_digital_options(p)
     add_network_option(p)
     declare_outputs(p, output=FOLDER)

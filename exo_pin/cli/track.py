@@ -13,8 +13,12 @@ from .options import (
     actuators_from_args,
     add_actuator_option,
     add_digital_options,
+    add_envelope_option,
     add_network_option,
     add_subject_options,
+    envelope_demands,
+    envelope_messages,
+    envelope_record,
     load_reference,
     network_from_args,
     sampling_from_args,
@@ -69,8 +73,11 @@ def cmd_track(args: argparse.Namespace) -> int:
     check_run(trajectory.duration, args.control_rate, robot.model.nv, motion=f"--trajectory {args.trajectory}",
               rate="--control-rate", min_duration_s=MIN_MOVEMENT_S)
     read, (trajectory, limits_report) = trajectory, apply_limits(trajectory, args.limits)
-    announce_source(read)  # after the last refusal: a refused run's stderr stays one line
-    for line in limit_messages(limits_report):
+    plant = Plant(robot, mass_scale=args.mass_scale, torque_limit=args.torque_limits or None,
+                  noise_q=args.noise_q, noise_v=args.noise_v, seed=args.seed)
+    demands = envelope_demands(args.envelope, robot, {f"--trajectory {args.trajectory}": trajectory}, plant.model)
+    announce_source(read)  # after the last refusal (--envelope refuse): a refused run's stderr stays one line
+    for line in limit_messages(limits_report) + envelope_messages(args.envelope, demands):
         print(line, file=sys.stderr)
     _print_warnings(SingularityWarning,
                     lambda: warn_near_singularity(trajectory.q, what=f"trajectory {trajectory.name or args.trajectory}"))
@@ -80,13 +87,12 @@ def cmd_track(args: argparse.Namespace) -> int:
         from ..stability.continuous import check_control_rate
 
         _print_warnings(SampledStabilityWarning, lambda: check_control_rate(robot, args.control_rate, HYBRID_KP, HYBRID_KV))
-    plant = Plant(robot, mass_scale=args.mass_scale, torque_limit=args.torque_limits or None,
-                  noise_q=args.noise_q, noise_v=args.noise_v, seed=args.seed)
     print(f"track: {args.controller} on {trajectory.name or args.trajectory} ({trajectory.duration:.2f} s), "
           f"{subject}, {sampling.label} at {args.control_rate:g} Hz"
           + (f", actuators {robot.actuators.name}" if robot.actuators is not None else ""), file=sys.stderr)
     result = simulate(controller, plant, trajectory, sampling, progress=True)
-    out = result.write(args.output, extra={"reference_limits": limits_report})  # what --limits did to the reference
+    out = result.write(args.output, extra={"reference_limits": limits_report,  # what --limits did to the reference
+                                           "reference_envelope": envelope_record(args.envelope, demands, robot)})
     metrics = result.metrics()
     print(json.dumps({k: metrics[k] for k in ("max_abs_error_deg", "rms_error_deg", "peak_abs_torque_nm",
                                                "reference_ideal_peak_nm", "mean_tick_us", "diverged")}, indent=1))
@@ -140,6 +146,7 @@ def register_track(sub) -> None:
                         "exo's joint names, in degrees")
     add_gaitlab_options(p)
     add_actuator_option(p)
+    add_envelope_option(p)
     add_digital_options(p)
     add_network_option(p)
     declare_outputs(p, output=FOLDER, mot=DATA_FILE)

@@ -2,7 +2,8 @@
 
 subject (:mod:`~exo_pin.leg.subject`) -> anthropometry (:mod:`~exo_pin.leg.anthropometry`, paper eqs 15-35)
 -> URDF (:mod:`~exo_pin.leg.template`, the xacro template in ``urdf/``; MJCF for MuJoCo,
-:mod:`~exo_pin.leg.mjcf`) -> the robot (:mod:`~exo_pin.leg.model`) with its drive trains
+:mod:`~exo_pin.leg.mjcf`; an OpenSim model, :mod:`~exo_pin.leg.opensim_model`)
+-> the robot (:mod:`~exo_pin.leg.model`) with its drive trains
 (:mod:`~exo_pin.leg.actuators`) -> M, V, G (:mod:`~exo_pin.leg.dynamics`, eqs 36-40) and joint friction
 (:mod:`~exo_pin.leg.friction`, eqs 41-43; compiled once for every loop in :mod:`~exo_pin.leg.friction_kernels`);
 the leg under external loads and on a moving pelvis (:mod:`~exo_pin.leg.loads`, beyond the paper: the stance leg).
@@ -21,7 +22,9 @@ _NAMES = {
     "CoefficientSet": "anthropometry", "Segment": "anthropometry", "Anthropometry": "anthropometry",
     "compute_anthropometry": "anthropometry", "SEGMENT_NAMES": "anthropometry", "render_urdf": "template",
     "run_xacro": "template", "subject_mappings": "template", "armature_argument": "template", "render_mjcf": "mjcf",
-    "urdf_to_mjcf": "mjcf", "Robot": "model", "load_urdf": "model", "load_subject": "model",
+    "urdf_to_mjcf": "mjcf",
+    "render_osim": "opensim_model", "model_to_osim": "opensim_model",
+    "Robot": "model", "load_urdf": "model", "load_subject": "model",
     "load_example_robot": "model", "example_robot_urdf": "model", "read_armature": "model",
     "hip_singularity_margin": "model", "warn_near_singularity": "model", "HIP_FLEXION_INDEX": "model",
     "StribeckFriction": "friction", "leg_friction": "friction", "paper_demo_friction": "friction",
@@ -34,7 +37,7 @@ _NAMES = {
 }
 """The public names, by the module that defines them."""
 _MODULES = ('actuators', 'anthropometry', 'dynamics', 'friction', 'friction_kernels', 'loads', 'mjcf', 'model',
-            'subject', 'template')
+            'opensim_model', 'subject', 'template')
 
 __all__ = [*_NAMES, *_MODULES]
 __getattr__, __dir__ = lazy_face(__name__, _NAMES, _MODULES, globals())

@@ -8,10 +8,13 @@
 * A ground-reaction **Storage** ``.mot``/``.sto`` alone, with OpenSim's example column names: the first
   platform's ``ground_force_v*``, ``ground_force_p*``, ``ground_torque_*`` for the right foot and the
   ``1_``-prefixed set for the left (the pairing of OpenSim's gait10dof18musc and Hamner examples).
+* A **C3D** file's force platforms, computed by ``ezc3d`` and given to the feet
+  (:func:`exo_pin.motion.platforms.read_c3d_platforms`).
 
 The result is :class:`GroundReaction` in the laboratory's ground frame, OpenSim's axes (X forward, Y up,
 Z right), SI units: force (N), its point of application, the centre of pressure (m), and the free moment
-(N m). Only forces and points expressed in ``ground`` are read (the examples' and the common case); another
+(N m); the type is :mod:`exo_pin.motion.reaction`'s, re-exported here. Only forces and points expressed in
+``ground`` are read (the examples' and the common case); another
 frame is refused by name. Rotating into the leg's frame (x forward, y left, z up) is the caller's, with the
 pelvis's motion. :data:`GROUND_REACTION_FORMATS` is their suffix table (:mod:`exo_pin.motion.formats`).
 """
@@ -19,88 +22,26 @@ pelvis's motion. :data:`GROUND_REACTION_FORMATS` is their suffix table (:mod:`ex
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
 from ..errors import TrajectoryFileError
 from ..util.reading import read_bytes
 from .formats import FileFormat, FormatTable
 from .labfiles import storage_table
 from .labreaders import check_side
+from .platforms import read_c3d_platforms
+from .reaction import OPENSIM_TO_LEG, GroundReaction
 
 __all__ = ["GroundReaction", "read_external_loads", "read_grf_storage", "GROUND_REACTION_FORMATS", "read_ground_reaction",
-           "EXTERNAL_LOADS_MAX_BYTES", "SIDES", "OPENSIM_TO_LEG"]
+           "EXTERNAL_LOADS_MAX_BYTES", "SIDES", "OPENSIM_TO_LEG", "read_c3d_platforms"]
 
 EXTERNAL_LOADS_MAX_BYTES = 1 << 20
 """The largest ExternalLoads ``.xml`` read: OpenSim's are a few kB."""
-OPENSIM_TO_LEG = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
-"""OpenSim's ground axes (X forward, Y up, Z right) into the leg's base frame's (x forward, y left, z up):
-a vector's leg coordinates are ``OPENSIM_TO_LEG @ v``."""
 SIDES = {"right": ("_r", ""), "left": ("_l", "1_")}
 """Per foot: the suffix of OpenSim's foot bodies (``calcn_r``) and the prefix of its example columns."""
-
-
-@dataclass(frozen=True, eq=False)
-class GroundReaction:
-    """One foot's ground reaction over a trial, in the ground frame (OpenSim axes: X forward, Y up, Z right).
-
-    Parameters
-    ----------
-    t : ndarray, shape (n,)
-        Sample times, s.
-    force : ndarray, shape (n, 3)
-        The force the ground applies to the foot, N.
-    point : ndarray, shape (n, 3)
-        Its point of application (the centre of pressure), m.
-    torque : ndarray, shape (n, 3)
-        The free moment about that point, N m.
-    body : str
-        The body OpenSim applies it to (``calcn_r``).
-    source : str
-        The file(s) it came from, for messages.
-    """
-
-    t: NDArray[np.float64]
-    force: NDArray[np.float64]
-    point: NDArray[np.float64]
-    torque: NDArray[np.float64]
-    body: str
-    source: str
-
-    def in_leg_frame(self, hip_centre: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """Force, point and free moment in the leg's base frame (REP-103: x forward, y left, z up) with the hip
-        centre at ``hip_centre`` (ground coordinates, OpenSim axes) and the pelvis upright and still: OpenSim's
-        X, Y, Z are the leg's x, z and -y; the point is taken relative to the hip centre.
-
-        Parameters
-        ----------
-        hip_centre : array_like, shape (3,) or (n, 3)
-            The stance hip's centre in the ground frame, m (one point, or one a sample).
-
-        Returns
-        -------
-        force, point, moment : ndarray, shape (n, 3)
-            N, m and N m, in the leg's axes.
-        """
-        hip = np.broadcast_to(np.asarray(hip_centre, dtype=float), self.point.shape)
-        return self.force @ OPENSIM_TO_LEG.T, (self.point - hip) @ OPENSIM_TO_LEG.T, self.torque @ OPENSIM_TO_LEG.T
-
-    def loaded(self, threshold_n: float = 20.0) -> NDArray[np.bool_]:
-        """The samples where the foot is loaded: the vertical force above ``threshold_n`` (the stance phase).
-
-        Parameters
-        ----------
-        threshold_n : float, optional
-            The vertical force that counts as contact, N (default 20, the issue's stance threshold).
-
-        Returns
-        -------
-        ndarray of bool, shape (n,)
-        """
-        return self.force[:, 1] > threshold_n
 
 
 def _columns(table, prefix: str, where: str, axes: str = "xyz") -> NDArray[np.float64]:
@@ -215,8 +156,11 @@ GROUND_REACTION_FORMATS = FormatTable("ground-reaction", (
     FileFormat(".xml", "an OpenSim ExternalLoads file, with the Storage file it names", read_external_loads, True),
     FileFormat(".mot", "an OpenSim ground-reaction Storage file, OpenSim's example column names", read_grf_storage, True),
     FileFormat(".sto", "an OpenSim ground-reaction Storage file, OpenSim's example column names", read_grf_storage, True),
+    FileFormat(".c3d", "a C3D file's force platforms (computed by ezc3d), each contact given to a foot",
+               read_c3d_platforms, True),
 ))
-"""The ground-reaction files read, by suffix (C3D force platforms and insole CSV come next)."""
+"""The ground-reaction files read, by suffix. An insole CSV is not one of them: it holds the reaction in the sole's
+frame, not the ground's (:mod:`exo_pin.motion.insole`)."""
 
 
 def read_ground_reaction(path: str | Path, side: str = "right") -> GroundReaction:
@@ -225,7 +169,7 @@ def read_ground_reaction(path: str | Path, side: str = "right") -> GroundReactio
     Parameters
     ----------
     path : str or Path
-        An ExternalLoads ``.xml`` or a ground-reaction ``.mot``/``.sto``.
+        An ExternalLoads ``.xml``, a ground-reaction ``.mot``/``.sto`` or a C3D with force platforms.
     side : {"right", "left"}, optional
         The foot.
 

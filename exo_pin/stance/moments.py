@@ -6,30 +6,56 @@ the pelvis: :func:`exo_pin.motion.pelvis.pelvis_from_storage`), its ground react
 (:func:`exo_pin.motion.grf.read_ground_reaction`) and the model's hip offset (a number, or the lab's ``.osim``:
 :func:`exo_pin.motion.osim.hip_offset`), and runs the leg's RNEA on a free-flyer pelvis
 (:class:`exo_pin.leg.loads.MovingBase`) with the ground reaction on the foot at every sample of the IK file.
+
+The coordinates are differentiated as OpenSim's Inverse Dynamics tool does by default in its examples: a 6 Hz
+low-pass, then the interpolating quintic spline (:mod:`exo_pin.motion.lowpass`); ``lowpass_hz=None`` takes the
+project's cross-validated spline instead (:mod:`exo_pin.motion.smoothing`). The ground reaction is not filtered
+(OpenSim's tool does not filter it either).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import TrajectoryFileError
+from ..errors import ExoPinError, TrajectoryFileError
 from ..leg.loads import BaseMotion, MovingBase, Wrench
+from ..motion.gaitlab import read_gaitlab
 from ..motion.grf import OPENSIM_TO_LEG, read_ground_reaction
+from ..motion.insole import is_insole_csv, read_insole_csv
 from ..motion.labfiles import storage_table
+from ..motion.lowpass import OPENSIM_CUTOFF_HZ
 from ..motion.osim import hip_offset as osim_hip_offset
 from ..motion.pelvis import pelvis_from_table
-from ..motion.spec import reference_from_spec
+from ..motion.pelvis_markers import pelvis_from_c3d, pelvis_markers
 
-__all__ = ["TrialMoments", "trial_moments", "STANCE_THRESHOLD_N"]
+__all__ = ["TrialMoments", "trial_moments", "STANCE_THRESHOLD_N", "GENERIC_HIP_OFFSET_M", "generic_hip_offset"]
 
 STANCE_THRESHOLD_N = 20.0
 """A sample is in stance where the vertical ground reaction exceeds this, N."""
 
+GENERIC_HIP_OFFSET_M = (-0.0707, -0.0661, 0.0835)
+"""The right hip's centre in the pelvis frame of OpenSim's generic gait2392 model (1.80 m), OpenSim axes, m."""
+
 Vector = NDArray[np.float64]
+
+
+def generic_hip_offset(height_m: float) -> Vector:
+    """:data:`GENERIC_HIP_OFFSET_M` scaled by the subject's height over the generic model's 1.80 m: the hip centre
+    where no scaled model is given (subject01's scaled gait10dof18musc puts it within 2.5 mm of this at 1.80 m).
+
+    Parameters
+    ----------
+    height_m : float
+
+    Returns
+    -------
+    ndarray, shape (3,)
+    """
+    return np.asarray(GENERIC_HIP_OFFSET_M) * (height_m / 1.80)
 
 
 @dataclass(frozen=True, eq=False)
@@ -48,6 +74,8 @@ class TrialMoments:
         The foot loaded (vertical ground reaction above :data:`STANCE_THRESHOLD_N`).
     force : ndarray, shape (n, 3)
         The ground reaction on the foot, N, the leg's world axes (x forward, y left, z up).
+    about : dict, optional
+        What they came from: the files, the side, the filter, the pelvis (for ``moments.json``).
     """
 
     t: Vector
@@ -57,21 +85,26 @@ class TrialMoments:
     tau: Vector
     stance: NDArray[np.bool_]
     force: Vector
+    about: dict = field(default_factory=dict)
 
     def summary(self) -> dict:
-        """Per joint: peak |torque| and RMS over the trial and over stance, N m, and peak |power|, W.
+        """Per phase (``trial``, ``stance``, ``swing``; a phase without samples is left out): its duration, and
+        per joint the peak |torque| and RMS torque, N m, and peak |power| (torque times joint speed), W.
 
         Returns
         -------
         dict
         """
-        power = np.abs(self.tau * self.qd)
-        out = {"samples": int(self.t.size), "stance_samples": int(self.stance.sum()),
-               "peak_abs_torque_nm": np.abs(self.tau).max(axis=0).tolist(),
-               "rms_torque_nm": np.sqrt(np.mean(self.tau ** 2, axis=0)).tolist(),
-               "peak_abs_power_w": power.max(axis=0).tolist()}
-        if self.stance.any():
-            out["stance_peak_abs_torque_nm"] = np.abs(self.tau[self.stance]).max(axis=0).tolist()
+        dt = float(np.median(np.diff(self.t))) if self.t.size > 1 else 0.0
+        out = {"samples": int(self.t.size), "stance_samples": int(self.stance.sum()), "phases": {}}
+        for name, keep in (("trial", np.ones_like(self.stance)), ("stance", self.stance), ("swing", ~self.stance)):
+            if not keep.any():
+                continue
+            tau, qd = self.tau[keep], self.qd[keep]
+            out["phases"][name] = {"duration_s": float(keep.sum() * dt),
+                                   "peak_abs_torque_nm": np.abs(tau).max(axis=0).tolist(),
+                                   "rms_torque_nm": np.sqrt(np.mean(tau ** 2, axis=0)).tolist(),
+                                   "peak_abs_power_w": np.abs(tau * qd).max(axis=0).tolist()}
         return out
 
 
@@ -79,8 +112,8 @@ def _at(t: Vector, ts: Vector, x: Vector) -> Vector:
     return np.column_stack([np.interp(t, ts, x[:, j]) for j in range(x.shape[1])])
 
 
-def trial_moments(robot, ik: str | Path, grf: str | Path, hip: ArrayLike | str | Path, side: str = "right",
-                  pelvis_moving: bool = True) -> TrialMoments:
+def trial_moments(robot, ik: str | Path, grf: str | Path, hip: ArrayLike | str | Path | None = None, side: str = "right",
+                  pelvis_moving: bool = True, lowpass_hz: float | None = OPENSIM_CUTOFF_HZ) -> TrialMoments:
     """The joint torques the exo's leg needs along a gait trial (module docstring).
 
     Parameters
@@ -88,16 +121,22 @@ def trial_moments(robot, ik: str | Path, grf: str | Path, hip: ArrayLike | str |
     robot : Robot
         The subject's leg (:func:`exo_pin.load_subject`; its friction, if any, is added).
     ik : str or Path
-        The trial's OpenSim IK ``.mot``/``.sto`` (the leg's and the pelvis's coordinates).
+        The trial's OpenSim IK ``.mot``/``.sto`` (the leg's and the pelvis's coordinates), or a C3D with Plug-in
+        Gait angles and pelvis markers (:func:`exo_pin.motion.pelvis_markers.pelvis_from_c3d`).
     grf : str or Path
-        Its ground reaction: an ExternalLoads ``.xml`` or a ground-reaction ``.mot``/``.sto``.
-    hip : array_like, shape (3,), or str or Path
-        The stance hip's centre in the pelvis frame (m, OpenSim axes), or the scaled model's ``.osim`` to read it from.
+        Its ground reaction: an ExternalLoads ``.xml``, a ground-reaction ``.mot``/``.sto``, a C3D's force
+        platforms (:mod:`exo_pin.motion.platforms`), or an insole CSV in the sole frame (:mod:`exo_pin.motion.insole`,
+        applied on the ``heel`` frame in its own axes).
+    hip : array_like, shape (3,), or str or Path, optional
+        The stance hip's centre in the pelvis frame (m, OpenSim axes), or the scaled model's ``.osim`` to read it
+        from; default :func:`generic_hip_offset` (a C3D: its markers' Harrington hip, and ``hip`` must be None).
     side : {"right", "left"}, optional
         The leg of the trial the exo's (right) leg takes.
     pelvis_moving : bool, optional
         True (default): the pelvis's accelerations reach the joints; False: it is held still at its pose at each
         sample (to show what its motion does).
+    lowpass_hz : float or None, optional
+        The coordinates' low-pass cut-off (default 6 Hz, OpenSim's examples'); None: the cross-validated spline.
 
     Returns
     -------
@@ -107,29 +146,52 @@ def trial_moments(robot, ik: str | Path, grf: str | Path, hip: ArrayLike | str |
     ------
     TrajectoryFileError
         A ground reaction whose times do not cover the motion, or that never loads the foot, and what the readers
-        refuse (a missing pelvis column, an unknown model, a bad file).
+        refuse (a missing pelvis column or marker, an unknown model, a platform without calibration, a bad file).
+    ExoPinError
+        A ``hip`` given with a C3D trial.
     """
-    table = storage_table(ik, option="--trajectory")
-    rate = 1.0 / float(np.median(np.diff(table.t)))
-    traj = reference_from_spec(str(ik), rate_hz=rate, subject=robot.subject, check_limits=False, side=side)
+    c3d = Path(ik).suffix.lower() == ".c3d"
+    if c3d and hip is not None:
+        raise ExoPinError("--hip/--model: a C3D trial's hip centre comes from its pelvis markers (Harrington et al. "
+                          "2007); give neither", option="--hip")
+    traj = read_gaitlab(ik, side=side, limits_margin_rad=None, progress=False, option="--trajectory",
+                        lowpass_hz=lowpass_hz)
     t = traj.t
-    reaction = read_ground_reaction(grf, side=side)
-    if reaction.t[0] > t[0] + 1e-6 or reaction.t[-1] < t[-1] - 1e-6:
-        raise TrajectoryFileError(f"--grf: {reaction.source} covers {reaction.t[0]:g}-{reaction.t[-1]:g} s; the motion "
+    sole = is_insole_csv(grf)
+    reaction = read_insole_csv(grf, option="--grf") if sole else read_ground_reaction(grf, side=side)
+    span = (reaction.t[0], reaction.t[-1])
+    if span[0] > t[0] + 1e-6 or span[1] < t[-1] - 1e-6:
+        raise TrajectoryFileError(f"--grf: {reaction.source} covers {span[0]:g}-{span[1]:g} s; the motion "
                                   f"runs {t[0]:g}-{t[-1]:g} s", option="--grf", file=str(grf))
-    if not reaction.loaded(STANCE_THRESHOLD_N).any():
+    if sole:
+        frame, world, (F, P, M) = "heel", False, (_at(t, reaction.t, x) for x in (reaction.force, reaction.point,
+                                                                                   reaction.moment))
+    else:
+        T = OPENSIM_TO_LEG
+        frame, world, (F, P, M) = "foot", True, (_at(t, reaction.t, x) @ T.T for x in (reaction.force, reaction.point,
+                                                                                        reaction.torque))
+    if not (F[:, 2] > STANCE_THRESHOLD_N).any():
         raise TrajectoryFileError(f"--grf: {reaction.source} never loads the {side} foot (its vertical force never "
-                                  f"exceeds {STANCE_THRESHOLD_N:g} N)", option="--grf", file=str(grf))
-    offset = osim_hip_offset(hip, side) if isinstance(hip, (str, Path)) else np.asarray(hip, dtype=float)
-    pelvis = pelvis_from_table(table, offset, at=t)  # the file read once for its rate and its pelvis
-    T = OPENSIM_TO_LEG
-    F, P, M = (_at(t, reaction.t, x) @ T.T for x in (reaction.force, reaction.point, reaction.torque))
+                                  f"exceeds {STANCE_THRESHOLD_N:g} N over the motion)", option="--grf", file=str(grf))
+    if c3d:
+        pelvis = pelvis_from_c3d(ik, side, at=t, lowpass_hz=lowpass_hz)
+        offset = pelvis_markers(ik, side).hip_offset
+    else:
+        if hip is None:
+            offset = generic_hip_offset(robot.subject.height_m)
+        else:
+            offset = osim_hip_offset(hip, side) if isinstance(hip, (str, Path)) else np.asarray(hip, dtype=float)
+        pelvis = pelvis_from_table(storage_table(ik, option="--trajectory"), offset, at=t, lowpass_hz=lowpass_hz)
     base = MovingBase(robot)
     tau = np.empty_like(traj.q)
     for k in range(t.size):
         now = pelvis.at(k)
         if not pelvis_moving:
             now = BaseMotion(now.rotation, now.position)
-        tau[k] = base.inverse_dynamics(now, traj.q[k], traj.qd[k], traj.qdd[k], [Wrench("foot", F[k], P[k], M[k])],
+        tau[k] = base.inverse_dynamics(now, traj.q[k], traj.qd[k], traj.qdd[k], [Wrench(frame, F[k], P[k], M[k], world)],
                                        friction=robot.friction)
-    return TrialMoments(t, traj.q, traj.qd, traj.qdd, tau, F[:, 2] > STANCE_THRESHOLD_N, F)
+    about = {"trajectory": str(ik), "grf": reaction.source, "side": side,
+             "load_on": "heel (an insole: the sole frame)" if sole else f"foot (OpenSim's {reaction.body})",
+             "hip_offset_m": np.asarray(offset).tolist(), "pelvis": "moving" if pelvis_moving else "still",
+             "lowpass_hz": lowpass_hz, "reading": traj.source.describe() if traj.source is not None else ""}
+    return TrialMoments(t, traj.q, traj.qd, traj.qdd, tau, F[:, 2] > STANCE_THRESHOLD_N, np.asarray(F), about)

@@ -85,7 +85,7 @@ def test_the_external_loads_file_names_its_data_relative_to_itself(tmp_path):
         np.testing.assert_allclose(left.force, lf, rtol=1e-9)
         assert right.body == "calcn_r" and "trial.mot" in right.source
     np.testing.assert_allclose(read_ground_reaction(tmp_path / "data" / "trial.mot").force, rf, rtol=1e-9)
-    assert GROUND_REACTION_FORMATS.suffixes() == (".xml", ".mot", ".sto")
+    assert GROUND_REACTION_FORMATS.suffixes() == (".xml", ".mot", ".sto", ".c3d")
 
 
 def test_a_foot_frame_or_file_that_cannot_be_read_is_refused_by_name(tmp_path):
@@ -112,8 +112,8 @@ def test_a_foot_frame_or_file_that_cannot_be_read_is_refused_by_name(tmp_path):
                                      "time\tknee_angle_r\n0\t1\n0.01\t2\n")
     with pytest.raises(TrajectoryFileError, match=r"no column 'ground_force_vx' \(its columns: knee_angle_r\)"):
         read_grf_storage(tmp_path / "ik.mot")
-    with pytest.raises(ExoPinError, match=r"not a ground-reaction file \(\.xml, \.mot, \.sto\)"):
-        read_ground_reaction(tmp_path / "trial.c3d")
+    with pytest.raises(ExoPinError, match=r"not a ground-reaction file \(\.xml, \.mot, \.sto, \.c3d\)"):
+        read_ground_reaction(tmp_path / "trial.csv")
     with pytest.raises(ExoPinError, match=r"^--side: expected one of right, left, got 'both'$"):
         read_grf_storage(tmp_path / "trial.mot", "both")
 
@@ -135,3 +135,17 @@ def test_the_reaction_in_the_legs_frame_turns_opensim_axes_and_measures_from_the
     assert np.allclose(OPENSIM_TO_LEG @ OPENSIM_TO_LEG.T, np.eye(3)) and np.linalg.det(OPENSIM_TO_LEG) == 1.0
     about_hip = np.cross(p, f) + m  # the same moment, seen in either frame
     np.testing.assert_allclose(about_hip, (np.cross(rp - hip, rf) + rm) @ OPENSIM_TO_LEG.T, atol=1e-9)
+
+
+def test_a_c3d_is_read_for_its_force_platforms_by_its_suffix_in_any_case(tmp_path):
+    """The table's .c3d row is exo_pin.motion.platforms' reader (tests/motion/test_platforms.py has the details)."""
+    from exo_pin.motion.platforms import read_c3d_platforms
+    from tests.motion.test_platforms import corners, feet, static, write_trial
+
+    path = write_trial(tmp_path / "stand.c3d", [{"corners": corners((300.0, 200.0)), "load": static()}], markers=feet())
+    path = path.rename(tmp_path / "stand.C3D")  # (ezc3d writes a .c3d name)
+    assert GROUND_REACTION_FORMATS.lookup(path).reader is read_c3d_platforms
+    right, left = read_ground_reaction(path), read_ground_reaction(path, side="left")
+    np.testing.assert_allclose(right.force[0], [30.0, 700.0, 20.0], atol=1e-9)
+    assert right.body == "calcn_r" and left.body == "calcn_l" and not left.loaded().any()
+    assert ".c3d: a C3D file's force platforms (computed by ezc3d)" in GROUND_REACTION_FORMATS.describe()

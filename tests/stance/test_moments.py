@@ -67,3 +67,20 @@ def test_a_ground_reaction_that_does_not_cover_or_never_loads_the_foot_is_refuse
     bare.write_text(ik.read_text().replace("pelvis_tilt", "lumbar_bending"))
     with pytest.raises(TrajectoryFileError, match=r"no 'pelvis_tilt' column"):
         trial_moments(leg, bare, write_grf(tmp_path / "g.mot", t, grf_rows(t, [0, 700.0, 0], [0.1, 0, 0.1], [0, 0, 0])), HIP)
+
+
+def test_an_insole_loads_the_heel_frame_in_its_own_axes(leg, tmp_path):
+    """A still trial under an insole's wrench (sole frame: the heel frame's axes, point on the sole) is the fixed leg
+    under the same wrench on the heel frame, whatever the pelvis's place in the room."""
+    t = np.linspace(0.0, 0.5, 31)
+    ik = write_ik(tmp_path / "ik.mot", t, 10.0, -20.0, 5.0)
+    F, P, mz = np.array([20.0, -5.0, 650.0]), np.array([0.12, 0.01, 0.0]), 2.0
+    rows = "\n".join(f"{x:.6f},{F[0]},{F[1]},{F[2]},{P[0]},{P[1]},{mz}" for x in t)
+    insole = tmp_path / "insole.csv"
+    insole.write_text("t,fx,fy,fz,cop_x,cop_y,mz\n" + rows + "\n")
+    got = trial_moments(leg, ik, insole, HIP)
+    q = np.radians([0.0, 10.0, 0.0, 20.0, 0.0, 5.0, 0.0])
+    want = loaded_inverse_dynamics(leg.model, leg.create_data(), q, np.zeros(7), np.zeros(7),
+                                   [Wrench("heel", F, P, [0.0, 0.0, mz], world=False)])
+    np.testing.assert_allclose(got.tau, np.broadcast_to(want, got.tau.shape), rtol=1e-7, atol=1e-6)
+    assert got.stance.all() and got.about["load_on"].startswith("heel")

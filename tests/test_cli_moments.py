@@ -1,0 +1,64 @@
+"""`exo-pin moments`: the trial's moments written, and bad input refused with exit 2 and one line before any work."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from exo_pin.cli import main
+from tests.motion.test_grf import write_grf
+from tests.stance.test_moments import grf_rows
+from tests.stance.test_outputs import walk
+
+
+def run(capsys, *argv):
+    code = main(["moments", *map(str, argv)])
+    return code, capsys.readouterr().err
+
+
+def test_moments_writes_its_folder(tmp_path, capsys):
+    ik, grf = walk(tmp_path)
+    code, err = run(capsys, "--trajectory", ik, "--grf", grf, "--mass-kg", 70, "--height-m", 1.75, "--output",
+                    tmp_path / "out")
+    assert code == 0, err
+    doc = json.loads((tmp_path / "out" / "moments.json").read_text())
+    assert doc["coefficients"] == "winter" and doc["hip_offset_from"].startswith("gait2392's generic hip")
+    assert doc["hip_offset_m"] == pytest.approx(np.array([-0.0707, -0.0661, 0.0835]) * 1.75 / 1.80)
+    assert (tmp_path / "out" / "drives.csv").is_file()
+    code, err = run(capsys, "--trajectory", ik, "--grf", grf, "--lowpass", "none", "--pelvis", "still",
+                    "--hip=-0.07,-0.066,0.083", "--actuators", "none", "--output", tmp_path / "plain")
+    assert code == 0, err
+    doc = json.loads((tmp_path / "plain" / "moments.json").read_text())
+    assert doc["lowpass_hz"] is None and doc["pelvis"] == "still" and "drives" not in doc
+
+
+def _one_line(code, err):
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("exo-pin")
+    return lines[0]
+
+
+def test_bad_input_exits_2_with_one_line_before_any_work(tmp_path, capsys):
+    ik, grf = walk(tmp_path)
+    t = np.linspace(0.0, 1.0, 51)
+    short = write_grf(tmp_path / "short.mot", t, grf_rows(t, [0, 700.0, 0], [0.1, 0, 0.1], [0, 0, 0]))
+    idle = write_grf(tmp_path / "idle.mot", np.linspace(0, 2.2, 51),
+                     grf_rows(np.linspace(0, 2.2, 51), [0, 5.0, 0], [0.1, 0, 0.1], [0, 0, 0]))
+    bare = tmp_path / "bare.mot"
+    bare.write_text(ik.read_text().replace("pelvis_tilt", "lumbar_bending"))
+    cases = {"covers 0-1 s; the motion runs 0-2.2 s": ["--grf", short],
+             "never loads the right foot": ["--grf", idle],
+             "no 'pelvis_tilt' column": ["--trajectory", bare],
+             "--hip: expected three numbers": ["--hip", "0.1,0.2"],
+             "--lowpass": ["--lowpass", "-3"],
+             "a C3D trial's hip centre comes from its pelvis markers": ["--trajectory", tmp_path / "x.c3d", "--hip",
+                                                                        "0.1,0.2,0.3"]}
+    for expected, change in cases.items():
+        args = {"--trajectory": ik, "--grf": grf, "--output": tmp_path / "never"}
+        args.update(dict(zip(change[::2], change[1::2])))
+        line = _one_line(*run(capsys, *[x for kv in args.items() for x in kv]))
+        assert expected in line, line
+        assert not (tmp_path / "never").exists()
