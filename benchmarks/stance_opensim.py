@@ -11,7 +11,8 @@ setup, which needs the ``opensim`` package of the test extra). Over stance (vert
 per joint, the RMS difference of exo_pin's joint torque (:func:`exo_pin.stance.moments.trial_moments`, its
 defaults: 6 Hz low-pass, pelvis moving) from OpenSim's moment in % of OpenSim's stance peak, and the correlation,
 for three loads: none (the hanging leg), the ground reaction with the pelvis at its measured pose but still,
-and on the pelvis's measured motion (a free-flyer root).
+and on the pelvis's measured motion (a free-flyer root); the last two with the coefficient set's segment lengths
+and with the scaled model's (:func:`exo_pin.motion.osim.segment_lengths`, its masses and inertias still the set's).
 Subjects: walking, 72.6 kg (the model's mass) and 1.80 m (the example's); running, the model's 65.9 kg and
 1.83 m, the walking subject's height scaled by the two models' hip-to-heel lengths (0.942 / 0.926 m).
 """
@@ -26,8 +27,10 @@ from pathlib import Path
 import numpy as np
 
 import exo_pin
+from exo_pin.leg.anthropometry import with_lengths
 from exo_pin.leg.loads import loaded_inverse_dynamics
 from exo_pin.motion.labfiles import storage_table
+from exo_pin.motion.osim import segment_lengths
 from exo_pin.stance.moments import trial_moments
 
 JOINTS = {"hip_flexion": (1, "hip_flexion_r_moment", 1.0), "hip_adduction": (0, "hip_adduction_r_moment", 1.0),
@@ -43,6 +46,8 @@ def opensim_moments(folder: Path, trial: dict, out: Path) -> Path:
     """Run OpenSim's InverseDynamicsTool on a trial (6 Hz, muscles excluded); its ``.sto``."""
     import opensim as osim
 
+    osim.Logger.setLevelString("error")  # its tool logs every step
+    osim.Logger.removeFileSink()
     table = storage_table(folder / trial["ik"])
     model = osim.Model(str(folder / trial["model"]))  # held: the tool keeps a pointer to it
     tool = osim.InverseDynamicsTool()
@@ -62,36 +67,51 @@ def opensim_moments(folder: Path, trial: dict, out: Path) -> Path:
     return out / "opensim_ID.sto"
 
 
+def _leg(trial: dict, coefficients: str, folder: Path, tmp: Path, lengths: bool):
+    """The trial's subject on ``coefficients``, or on them with the scaled model's segment lengths."""
+    subject = exo_pin.Subject(height_m=trial["height_m"], mass_kg=trial["mass_kg"])
+    if lengths:
+        seg = segment_lengths(folder / trial["model"])
+        coefficients = with_lengths(coefficients, subject.height_m, tmp / "lengths.yaml",
+                                    {"thigh": seg.thigh_m, "shank": seg.shank_m, "ankle_height": seg.ankle_height_m},
+                                    trial["model"])
+    return exo_pin.load_subject(subject, coefficients, geometry=False, friction=None, armature=0.0)  # as OpenSim's
+
+
 def compare(name: str, folder: Path, coefficients: str) -> None:
     trial = TRIALS[name]
-    robot = exo_pin.load_subject(exo_pin.Subject(height_m=trial["height_m"], mass_kg=trial["mass_kg"]), coefficients,
-                                 geometry=False, friction=None, armature=0.0)  # the limb, as OpenSim's
     files = [folder / trial[k] for k in ("ik", "grf", "model")]
+    runs = {}
     with tempfile.TemporaryDirectory() as tmp:
         ref_file = folder / trial["reference"] if trial["reference"] else opensim_moments(folder, trial, Path(tmp))
         ref = storage_table(ref_file)
-    moving = trial_moments(robot, *files)
-    still = trial_moments(robot, *files, pelvis_moving=False)
-    model, data = robot.model, robot.create_data()
-    none = np.array([loaded_inverse_dynamics(model, data, q, v, a) for q, v, a in zip(moving.q, moving.qd, moving.qdd)])
+        for lengths in (False, True):
+            robot = _leg(trial, coefficients, folder, Path(tmp), lengths)
+            tag = "the model's segment lengths" if lengths else f"{coefficients}'s segment lengths"
+            moving = trial_moments(robot, *files)
+            if not lengths:
+                model, data = robot.model, robot.create_data()
+                runs["none"] = np.array([loaded_inverse_dynamics(model, data, q, v, a)
+                                         for q, v, a in zip(moving.q, moving.qd, moving.qdd)])
+            runs[f"ground, pelvis at its pose, still; {tag}"] = trial_moments(robot, *files, pelvis_moving=False).tau
+            runs[f"ground, pelvis moving; {tag}"] = moving.tau
     t, stance = moving.t, moving.stance
     joints = {j: v for j, v in JOINTS.items() if v[1] in ref.columns}
-    print(f"\n{name}: {stance.sum()} stance samples of {t.size}, {trial['mass_kg']:g} kg, {trial['height_m']:.2f} m, "
-          f"coefficients {coefficients}; OpenSim from {ref_file.name if trial['reference'] else 'its tool, run here'}"
+    print(f"\n{name}: {stance.sum()} stance samples of {t.size}, {trial['mass_kg']:g} kg, {trial['height_m']:.2f} m; "
+          f"OpenSim from {ref_file.name if trial['reference'] else 'its tool, run here'}"
           "\nstance RMS difference, % of OpenSim's stance peak (correlation)")
     print("| load | " + " | ".join(joints) + " |\n|---|" + "---|" * len(joints))
     peaks = []
-    for label, taus in (("none", none), ("ground, pelvis at its pose, still", still.tau),
-                        ("ground, pelvis moving", moving.tau)):
+    for label, taus in runs.items():
         cells = []
-        for _joint, (i, col, sign) in joints.items():
+        for joint, (i, col, sign) in joints.items():
             theirs = sign * np.interp(t, ref.t, ref.read(col))
             ours = taus[:, i]
             rms = np.sqrt(np.mean((ours[stance] - theirs[stance]) ** 2)) / np.abs(theirs[stance]).max()
             r = np.corrcoef(ours[stance], theirs[stance])[0, 1]
             cells.append(f"{100 * rms:.1f} ({r:.3f})")
             if label == "none":
-                peaks.append(f"{_joint} {np.abs(theirs[stance]).max():.0f}")
+                peaks.append(f"{joint} {np.abs(theirs[stance]).max():.0f}")
         print(f"| {label} | " + " | ".join(cells) + " |")
     print("OpenSim's stance peaks, N m: " + ", ".join(peaks))
 

@@ -1021,9 +1021,22 @@ STANCE_TRIALS = {"walking": ("subject01_walk_IK.mot", "subject01_walk_grf.xml", 
 
 
 def _moments_cmd(name: str, out: str, subject: bool = True, g: str = "../shared/gait/opensim") -> str:
+    """The trial with its lab's subject and scaled model, or (``subject`` False) the default subject with the
+    coefficient set's lengths and the generic hip."""
     ik, grf, model, who = STANCE_TRIALS[name]
-    return (f"moments --trajectory {g}/{ik} --grf {g}/{grf} --model {g}/{model} " + (who + " " if subject else "")
-            + f"--output {out}")
+    lab = f"--model {g}/{model} {who} " if subject else ""
+    return f"moments --trajectory {g}/{ik} --grf {g}/{grf} {lab}--output {out}"
+
+
+def _markdown(lines: list[str]) -> str:
+    """The benchmark's lines with blank lines around each table, its headings bold."""
+    out: list[str] = []
+    for line in lines:
+        table = line.startswith("|")
+        if out and (table != out[-1].startswith("|") or line.startswith(("walking:", "running:"))):
+            out.append("")
+        out.append(f"**{line}**" if line.startswith(("walking:", "running:")) else line)
+    return "\n".join(out)
 
 
 def _drives_text(doc: dict) -> str:
@@ -1041,7 +1054,8 @@ def _drives_text(doc: dict) -> str:
 def section_stance(r: Runner) -> tuple[str, str]:
     """The stance leg against OpenSim (issue 35): both example trials, the pelvis's part, the normative bands, the
     drives."""
-    table = r.run(shlex.split(STANCE.replace("../shared", str(ROOT.parent / "shared"))), STANCE, cwd=ROOT)
+    table = r.run([sys.executable, *shlex.split(STANCE.replace("../shared", str(ROOT.parent / "shared")))[1:]], STANCE,
+                  cwd=ROOT)
     docs = {}
     shared = str(ROOT.parent / "shared" / "gait" / "opensim")
     for name, subject in (("walking", True), ("running", True), ("default", False)):
@@ -1051,6 +1065,11 @@ def section_stance(r: Runner) -> tuple[str, str]:
         if name != "default":
             docs[name] = json.loads((r.work / "stance" / name / "moments.json").read_text())
     default = json.loads((r.work / "stance" / "default" / "moments.json").read_text())
+    figures = DOCS / "stance"
+    figures.mkdir(exist_ok=True)
+    for src, name in (("default/moments.png", "default_moments.png"), ("walking/drives.png", "walking_drives.png"),
+                      ("running/drives.png", "running_drives.png")):
+        shutil.copyfile(r.work / "stance" / src, figures / name)
     share = default["normative"]["share_within_1sd"]
     lines = [ln for ln in table.splitlines() if ln.startswith(("|", "walking", "running", "stance", "OpenSim"))]
     drives = "\n".join(f"- {name}: " + _drives_text(doc) for name, doc in docs.items())
@@ -1061,17 +1080,26 @@ def section_stance(r: Runner) -> tuple[str, str]:
             "`subject01_walk_ID.sto`) and Hamner's running (OpenSim's `InverseDynamicsTool` run by the benchmark on "
             "the scaled model and its external loads, 6 Hz, muscles excluded). Over stance (vertical ground reaction "
             "above 20 N), the RMS difference from OpenSim in % of OpenSim's stance peak (correlation); the `winter` "
-            "coefficient set (`moments`' default), the hip centre from the lab's model, the coordinates low-passed at "
-            "6 Hz as OpenSim's tool does. *Pelvis at its pose, still* holds the pelvis at each sample's measured pose "
-            "with no acceleration: what the pelvis's motion does is the difference to the row below it.\n\n"
-            + fence(STANCE) + "\n" + "\n".join(lines) + "\n\n"
-            "The default subject (70 in, 170 lb) on the walking trial, its sagittal torques per kg over the trial's "
+            "coefficient set (`moments`' default) with its own segment lengths and with the scaled model's (`moments "
+            "--model`'s default), the hip centre from the lab's model, the coordinates low-passed at 6 Hz as OpenSim's "
+            "tool does, the leg without rotor inertia (the limb's moments, as OpenSim's). *Pelvis at its pose, still* "
+            "holds the pelvis at each sample's measured pose with no acceleration: what the pelvis's motion does is the "
+            "difference to the row below it. The issue's targets (walking, pelvis moving): at most 10 % on hip "
+            "flexion and knee, 3 % on the ankle, correlation at least 0.95.\n\n"
+            + fence(STANCE) + "\n" + _markdown(lines) + "\n\n"
+            "The default subject (70 in, 170 lb; `winter`'s segment lengths, gait2392's generic hip centre scaled to its "
+            "height) on the walking trial, its sagittal torques per kg over the trial's "
             "gait cycle against Schwartz 2008's free-speed band (children's and adolescents' moments per kg: a band "
             "for shape and size, not one subject's truth): the share of the cycle within one SD is "
-            + ", ".join(f"{j} {100 * v[0]:.0f} %" for j, v in share.items()) + " (`stance/default/moments.png`).\n\n"
+            + ", ".join(f"{j} {100 * v[0]:.0f} %" for j, v in share.items()) + ".\n\n"
             + fence("exo-pin " + _moments_cmd("walking", "stance/default", subject=False)) + "\n"
-            "The trials' moments against the default drives (`drives.csv`, `drives.png`):\n\n"
-            + fence(*("exo-pin " + _moments_cmd(n, f"stance/{n}") for n in STANCE_TRIALS)) + "\n" + drives + "\n")
+            "The trials' moments (the lab model's segment lengths) against the default drives (`drives.csv`, "
+            "`drives.png`; the demand is the joint torque plus the drive's own reflected inertia and reducer friction):"
+            "\n\n"
+            + fence(*("exo-pin " + _moments_cmd(n, f"stance/{n}") for n in STANCE_TRIALS)) + "\n" + drives + "\n\n"
+            "![the default subject's moments on the normative bands](stance/default_moments.png)\n"
+            "![walking against the default drives](stance/walking_drives.png)\n"
+            "![running against the default drives](stance/running_drives.png)\n")
     summary = ""
     return text, summary
 

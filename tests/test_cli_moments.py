@@ -34,6 +34,27 @@ def test_moments_writes_its_folder(tmp_path, capsys):
     assert doc["lowpass_hz"] is None and doc["pelvis"] == "still" and "drives" not in doc
 
 
+def test_the_lab_models_hip_and_segment_lengths(tmp_path, capsys):
+    from tests.motion.test_osim import hand_made_leg
+
+    ik, grf = walk(tmp_path)
+    model = tmp_path / "lab.osim"
+    # hip_offset reads the joint hip_r with its coordinates, as OpenSim's models name it
+    model.write_text(hand_made_leg().replace('name="hip">', 'name="hip_r"><coordinates/>'))
+    code, err = run(capsys, "--trajectory", ik, "--grf", grf, "--model", model, "--height-m", 1.75, "--mass-kg", 70,
+                    "--actuators", "none", "--output", tmp_path / "lab")
+    assert code == 0, err
+    doc = json.loads((tmp_path / "lab" / "moments.json").read_text())
+    assert doc["hip_offset_m"] == pytest.approx([-0.07, -0.066, 0.083])
+    assert (doc["segment_lengths"]["thigh_m"], doc["segment_lengths"]["shank_m"]) == pytest.approx((0.4, 0.43))
+    assert "lab.osim's lengths" in doc["coefficients"] and (tmp_path / "lab" / "coefficients.yaml").is_file()
+    code, err = run(capsys, "--trajectory", ik, "--grf", grf, "--model", model, "--segments", "coefficients",
+                    "--actuators", "none", "--output", tmp_path / "set")
+    assert code == 0, err
+    doc = json.loads((tmp_path / "set" / "moments.json").read_text())
+    assert doc["coefficients"] == "winter" and not (tmp_path / "set" / "coefficients.yaml").exists()
+
+
 def _one_line(code, err):
     assert code == 2
     lines = err.strip().splitlines()
@@ -42,7 +63,11 @@ def _one_line(code, err):
 
 
 def test_bad_input_exits_2_with_one_line_before_any_work(tmp_path, capsys):
+    from tests.motion.test_platforms import corners, feet, static, write_trial
+
     ik, grf = walk(tmp_path)
+    uncalibrated = write_trial(tmp_path / "plates.c3d", [{"corners": corners((300.0, 200.0)), "load": static(),
+                                                          "type": 4, "cal_matrix": False}], markers=feet())
     t = np.linspace(0.0, 1.0, 51)
     short = write_grf(tmp_path / "short.mot", t, grf_rows(t, [0, 700.0, 0], [0.1, 0, 0.1], [0, 0, 0]))
     idle = write_grf(tmp_path / "idle.mot", np.linspace(0, 2.2, 51),
@@ -54,6 +79,8 @@ def test_bad_input_exits_2_with_one_line_before_any_work(tmp_path, capsys):
              "no 'pelvis_tilt' column": ["--trajectory", bare],
              "--hip: expected three numbers": ["--hip", "0.1,0.2"],
              "--lowpass": ["--lowpass", "-3"],
+             "a platform without calibration": ["--grf", uncalibrated],
+             "--segments model: needs the lab's scaled model": ["--segments", "model"],
              "a C3D trial's hip centre comes from its pelvis markers": ["--trajectory", tmp_path / "x.c3d", "--hip",
                                                                         "0.1,0.2,0.3"]}
     for expected, change in cases.items():

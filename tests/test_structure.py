@@ -307,7 +307,7 @@ EXEMPT_FROM_OWN_TESTS = {"exo_pin", "exo_pin._version", "exo_pin.cli.__main__", 
                          "exo_pin.training", "exo_pin.leg", "exo_pin.sim", "exo_pin.stability", "exo_pin.util",
                          "exo_pin.stance"}
 """The package face (tests/test_packaging.py), the version, packages whose __init__ is a docstring, and the lazy
-faces of leg, sim, stability and util (each a table of names: tests/util/test_faces.py loads every name)."""
+faces of leg, sim, stability, util and stance (each a table of names: tests/util/test_faces.py loads every name)."""
 
 
 def own_tests_path(module: str) -> Path:

@@ -20,6 +20,30 @@ def _lowpass(text: str) -> float | None:
     return None if text == "none" else positive(text)
 
 
+def _coefficients(args: argparse.Namespace, subject) -> tuple:
+    """The coefficient set to load (the lab model's lengths written into ``DIR/coefficients.yaml`` where asked) and
+    what the lengths are, for ``moments.json``."""
+    from pathlib import Path
+
+    from ..errors import ExoPinError
+    from ..leg.anthropometry import with_lengths
+    from ..motion.osim import segment_lengths
+
+    segments = args.segments or ("model" if args.osim_model else "coefficients")
+    if segments == "coefficients":
+        return args.coefficients, {"from": f"the coefficient set {args.coefficients}"}
+    if not args.osim_model:
+        raise ExoPinError("--segments model: needs the lab's scaled model, --model FILE.osim", option="--segments")
+    seg = segment_lengths(args.osim_model, args.side)
+    metres = {"thigh": seg.thigh_m, "shank": seg.shank_m, "ankle_height": seg.ankle_height_m}
+    folder = Path(args.output)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = with_lengths(args.coefficients, subject.height_m, folder / "coefficients.yaml", metres,
+                        Path(args.osim_model).name)
+    return path, {"from": f"the model {args.osim_model} ({path.name}; masses and inertias {args.coefficients}'s)",
+                  **{f"{k}_m": v for k, v in metres.items()}}
+
+
 def cmd_moments(args: argparse.Namespace) -> int:
     from ..errors import ExoPinError
     from ..leg import load_subject
@@ -32,13 +56,14 @@ def cmd_moments(args: argparse.Namespace) -> int:
         raise ExoPinError(f"--hip: expected three numbers X,Y,Z (m), got {len(args.hip)}", option="--hip")
     hip = args.osim_model or args.hip
     actuators = load_actuators(args.actuators)
-    robot = load_subject(subject, args.coefficients, geometry=False, friction=None, armature=0.0)  # the limb's own
+    coefficients, lengths = _coefficients(args, subject)
+    robot = load_subject(subject, coefficients, geometry=False, friction=None, armature=0.0)  # the limb's own
     result = trial_moments(robot, args.trajectory, args.grf, hip, side=args.side, pelvis_moving=args.pelvis == "moving",
                            lowpass_hz=args.lowpass)
     c3d = str(args.trajectory).lower().endswith(".c3d")
     hip_from = ("the model " + str(args.osim_model) if args.osim_model else "--hip" if args.hip is not None else
                 "the C3D's pelvis markers (Harrington 2007)" if c3d else "gait2392's generic hip scaled to the height")
-    write_moments(result, args.output, robot, actuators, extra={"hip_offset_from": hip_from})
+    write_moments(result, args.output, robot, actuators, extra={"hip_offset_from": hip_from, "segment_lengths": lengths})
     summary = result.summary()["phases"]
     stance = summary.get("stance", summary["trial"])
     peak = max(range(7), key=lambda j: stance["peak_abs_torque_nm"][j])
@@ -79,6 +104,10 @@ def register_moments(sub) -> None:
                      help="the stance hip's centre in the pelvis frame, m, OpenSim axes (X forward, Y up, Z right; "
                           "default gait2392's generic right hip, (-0.0707, -0.0661, 0.0835) m, scaled to the height; "
                           "write --hip=-0.07,-0.066,0.083: a value that starts with a minus needs the =)")
+    p.add_argument("--segments", choices=("model", "coefficients"), default=None,
+                   help="the thigh, shank and ankle height: model (the default with --model): the scaled model's, "
+                        "measured in its default pose, into DIR/coefficients.yaml with the set's masses and inertias; "
+                        "coefficients (the default without): the coefficient set's fractions of height")
     p.add_argument("--side", choices=SIDES, default="right", help="the trial's leg the exo's leg takes (default right)")
     p.add_argument("--lowpass", type=_lowpass, default=6.0, metavar="HZ|none",
                    help="the coordinates' low-pass cut-off before differentiation, as OpenSim's Inverse Dynamics tool "

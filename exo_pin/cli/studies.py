@@ -66,8 +66,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     study = comparison_study(robot, args.output, controllers, modes, args.speed, sampling, coefficients=args.coefficients,
                              net=network, robustness=not args.no_robustness,
                              extra_scenarios=extra, walking_seconds=args.walking_seconds, plots=not args.no_plots,
-                             progress=not args.no_progress)
-    _record_envelope(args.output, envelope_record(args.envelope, demands, robot, by="movements"))
+                             progress=not args.no_progress,
+                             record={"reference_envelope": envelope_record(args.envelope, demands, robot, by="movements")})
     for mode, by_ctl in study.results.items():
         print(f"\nMaximum |error| (deg), {mode} movement:\n")
         print(max_error_table(by_ctl, mode))
@@ -90,15 +90,6 @@ def _compare_demands(args: argparse.Namespace, robot, modes, extra) -> dict:
     if not args.no_robustness:  # the robustness table runs them
         refs.update({f"--trajectory {s.name}": s.trajectory for s in extra})
     return envelope_demands(args.envelope, robot, refs)
-
-
-def _record_envelope(output, record: dict) -> None:
-    """``results.json``'s ``reference_envelope``: what ``--envelope`` found, added to the comparison's summary."""
-    from ..util.reading import read_json
-    from ..util.writing import write_json
-
-    path = Path(output) / "results.json"
-    write_json(path, {**read_json(path, "compare", max_bytes=1 << 30), "reference_envelope": record}, indent=1)
 
 
 def cmd_anova(args: argparse.Namespace) -> int:

@@ -40,6 +40,7 @@ __all__ = [
     "Anthropometry",
     "compute_anthropometry",
     "SEGMENT_NAMES",
+    "with_lengths",
 ]
 
 SEGMENT_NAMES: tuple[str, ...] = ("thigh", "shank", "foot")
@@ -413,3 +414,53 @@ def compute_anthropometry(subject: Subject = DEFAULT_SUBJECT, coefficients: str 
         foot_breadth=top["foot_breadth"],
         **segments,
     )
+
+
+def with_lengths(coefficients: str | Path, height_m: float, path: str | Path, lengths: dict[str, float],
+                 source: str) -> Path:
+    """A coefficient set with some of its lengths measured (a lab's scaled model's), written to ``path`` as YAML.
+
+    Each measured length replaces its fraction of height (``thigh``, ``shank``: ``length_fraction``;
+    ``ankle_height``: ``ankle_height_fraction``) by ``length / height_m``, its source saying where it came from;
+    masses, centres of mass (as fractions of the segment's length) and radii of gyration stay the set's.
+
+    Parameters
+    ----------
+    coefficients : str or Path
+        The set to start from (a shipped name or a YAML path).
+    height_m : float
+        The subject's height, m.
+    path : str or Path
+        The YAML to write.
+    lengths : dict of str to float
+        Metres, by ``thigh``, ``shank``, ``ankle_height``.
+    source : str
+        Where the lengths come from (``subject01.osim``), for each replaced coefficient's ``source``.
+
+    Returns
+    -------
+    Path
+        ``path``, validated as a set (:meth:`CoefficientSet.load`).
+
+    Raises
+    ------
+    ExoPinError
+        An unknown length, or a set the new lengths make unphysical.
+    """
+    import copy
+
+    import yaml
+
+    raw = copy.deepcopy(load_coefficients(coefficient_file(coefficients)))
+    for key, metres in lengths.items():
+        if key not in ("thigh", "shank", "ankle_height"):
+            raise ExoPinError(f"coefficients: no length {key!r} to replace (thigh, shank, ankle_height)")
+        entry = {"value": float(metres) / height_m, "source": f"{source}: {metres:.5f} m over {height_m:g} m"}
+        if key == "ankle_height":
+            raw["ankle_height_fraction"] = entry
+        else:
+            raw["segments"][key]["length_fraction"] = entry
+    raw["name"] = f"{raw.get('name', Path(str(coefficients)).stem)} with {source}'s lengths"
+    write_text(path, yaml.safe_dump(raw, sort_keys=False))
+    CoefficientSet.load(path)
+    return Path(path)

@@ -210,7 +210,8 @@ def metric_table(results: dict[str, SimResult], key: str, extra: tuple[str, ...]
 
 
 def write_report(results: dict[str, dict[str, SimResult]], output: str | Path, robustness=None,
-                 settings: dict | None = None, stability: dict | None = None, plots: bool = True) -> Path:
+                 settings: dict | None = None, stability: dict | None = None, plots: bool = True,
+                 record: dict | None = None) -> Path:
     """Write ``report.md``, ``results.json``, the figures (Figs 14-28) and each run's folder.
 
     They are written into a hidden folder inside ``output`` and moved into place when all are written
@@ -233,6 +234,8 @@ def write_report(results: dict[str, dict[str, SimResult]], output: str | Path, r
         :func:`exo_pin.stability.stability_report` (eq 48, Table 3, the sampled loop).
     plots : bool
         Draw the figures.
+    record : dict, optional
+        More entries for ``results.json`` (``exo-pin compare``: what ``--envelope`` found).
 
     Returns
     -------
@@ -241,7 +244,7 @@ def write_report(results: dict[str, dict[str, SimResult]], output: str | Path, r
     """
     out = Path(output)
     with staged(out, "comparison", replaces=_earlier_figures(out)) as stage:  # the old comparison stays until the new is whole
-        _write_comparison(results, stage, robustness, dict(settings or {}), stability, plots)
+        _write_comparison(results, stage, robustness, dict(settings or {}), stability, plots, record or {})
     return out / "report.md"
 
 
@@ -263,9 +266,9 @@ def _earlier_figures(out: Path) -> list[str]:
 
 
 def _write_comparison(results: dict[str, dict[str, SimResult]], out: Path, robustness, settings: dict,
-                      stability: dict | None, plots: bool) -> None:
+                      stability: dict | None, plots: bool, record: dict) -> None:
     """:func:`write_report`'s files, into ``out`` (the stage)."""
-    summary: dict = {"settings": settings, "runs": {}}
+    summary: dict = {"settings": settings, "runs": {}, **record}
     lines = ["# Controller comparison", ""]
     if settings:
         lines += ["Settings: " + ", ".join(f"{k} = {v}" for k, v in settings.items()) + ".", ""]
@@ -335,7 +338,8 @@ def comparison_study(robot: Robot, output: str | Path, controllers: Sequence[str
                      sampling: Sampling | None = None, coefficients: str | Path = "paper", net=None,
                      robustness: bool = True, extra_scenarios: Sequence[Scenario] = (),
                      walking_seconds: float | None = None, plots: bool = True, progress: bool = True,
-                     before_robustness: Callable[[], object] | None = None) -> ComparisonStudy:
+                     before_robustness: Callable[[], object] | None = None,
+                     record: dict | None = None) -> ComparisonStudy:
     """The comparison study: Tables 6-7 and the walking rows, robustness, stability, the report.
 
     Runs :func:`run_comparison`, then (``robustness``) :func:`~exo_pin.studies.robustness.run_robustness`
@@ -373,6 +377,8 @@ def comparison_study(robot: Robot, output: str | Path, controllers: Sequence[str
         Draw Figs 14-28; show progress bars on stderr.
     before_robustness : callable, optional
         Called once before the robustness runs (the demo announces its step).
+    record : dict, optional
+        More entries for ``results.json`` (:func:`write_report`).
 
     Returns
     -------
@@ -415,7 +421,7 @@ def comparison_study(robot: Robot, output: str | Path, controllers: Sequence[str
                 **({"walking_seconds": walking_seconds} if walking_seconds is not None and "walking" in modes else {}),
                 **({"digital": sampling.digital_summary()} if digital is not None else {}),
                 **({"actuators": robot.actuators.summary()} if robot.actuators is not None else {})}
-    report = write_report(results, output, rob, settings, stability, plots=plots)
+    report = write_report(results, output, rob, settings, stability, plots=plots, record=record)
     return ComparisonStudy(results, rob, stability, report)
 
 

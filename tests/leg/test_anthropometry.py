@@ -123,3 +123,19 @@ def test_bad_coefficient_sets_are_refused(tmp_path, subject):
     path.write_text(yaml.safe_dump(raw))
     with pytest.raises(ValueError, match="body_density.a.value must be a finite number"):
         compute_anthropometry(subject, path)
+
+
+def test_measured_lengths_replace_the_sets_fractions_and_nothing_else(tmp_path):
+    from exo_pin.errors import ExoPinError
+    from exo_pin.leg.anthropometry import with_lengths
+
+    subject = Subject(height_m=1.8, mass_kg=72.6)
+    path = with_lengths("winter", 1.8, tmp_path / "lab.yaml", {"thigh": 0.454, "shank": 0.425, "ankle_height": 0.0467},
+                        "subject01.osim")
+    lab, base = compute_anthropometry(subject, path), compute_anthropometry(subject, "winter")
+    assert (lab.thigh.length, lab.shank.length, lab.ankle_height) == pytest.approx((0.454, 0.425, 0.0467), rel=1e-12)
+    assert lab.foot.length == base.foot.length and lab.thigh.mass == pytest.approx(base.thigh.mass, rel=1e-12)
+    assert lab.thigh.com / lab.thigh.length == pytest.approx(base.thigh.com / base.thigh.length, rel=1e-12)
+    assert "subject01.osim" in lab.coefficients
+    with pytest.raises(ExoPinError, match="no length 'femur'"):
+        with_lengths("winter", 1.8, tmp_path / "x.yaml", {"femur": 0.4}, "x")

@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-FACES = ["exo_pin", "exo_pin.leg", "exo_pin.sim", "exo_pin.stability", "exo_pin.util"]
+FACES = ["exo_pin", "exo_pin.leg", "exo_pin.sim", "exo_pin.stability", "exo_pin.util", "exo_pin.stance"]
 
 
 @pytest.mark.parametrize("face", FACES)
