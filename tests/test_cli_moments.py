@@ -89,3 +89,40 @@ def test_bad_input_exits_2_with_one_line_before_any_work(tmp_path, capsys):
         line = _one_line(*run(capsys, *[x for kv in args.items() for x in kv]))
         assert expected in line, line
         assert not (tmp_path / "never").exists()
+
+
+def test_a_c3d_trial_its_angles_pelvis_markers_and_platform(tmp_path, capsys):
+    """One C3D for the motion and the load: Plug-in Gait angles, a still pelvis's markers (Harrington's hip centre) and
+    a platform under the right foot; still, so the moments are the fixed leg's under the plate's wrench about the hip."""
+    import exo_pin
+    from exo_pin.leg.loads import Wrench, loaded_inverse_dynamics
+    from exo_pin.motion.gaitlab import read_gaitlab
+    from exo_pin.motion.grf import OPENSIM_TO_LEG
+    from exo_pin.motion.pelvis_markers import pelvis_markers
+    from exo_pin.motion.platforms import LAB_TO_OPENSIM, read_c3d_platforms
+    from tests.motion.test_pelvis_markers import LOCAL
+    from tests.motion.test_platforms import N_FRAMES, corners, feet, static, write_trial
+
+    origin = np.array([0.3, 0.95, 0.1])  # OpenSim axes, m; the pelvis upright
+    marks = {n: np.tile((origin + np.array(LOCAL[n])) @ LAB_TO_OPENSIM * 1000.0, (N_FRAMES, 1))
+             for n in ("LASI", "RASI", "LPSI", "RPSI")}
+    marks.update(feet(right=(310.0, 180.0), left=(310.0, 900.0)))
+    for name, x in (("RHipAngles", 15.0), ("RKneeAngles", 25.0), ("RAnkleAngles", 5.0)):
+        marks[name] = np.tile([x, 0.0, 0.0], (N_FRAMES, 1))
+    trial = write_trial(tmp_path / "trial.c3d", [{"corners": corners((310.0, 180.0)), "load": static()}], markers=marks)
+    code, err = run(capsys, "--trajectory", trial, "--grf", trial, "--height-m", 1.75, "--mass-kg", 70, "--actuators",
+                    "none", "--lowpass", "none", "--output", tmp_path / "c3d")
+    assert code == 0, err
+    doc = json.loads((tmp_path / "c3d" / "moments.json").read_text())
+    assert doc["hip_offset_from"].startswith("the C3D's pelvis markers") and doc["load_on"].startswith("foot")
+    got = np.loadtxt(tmp_path / "c3d" / "moments.csv", delimiter=",", skiprows=1)
+    leg = exo_pin.load_subject(exo_pin.Subject(height_m=1.75, mass_kg=70.0), "winter", geometry=False, friction=None,
+                               armature=0.0)
+    q = read_gaitlab(trial, limits_margin_rad=None, progress=False).q[0]
+    hip = origin + pelvis_markers(trial).hip_offset
+    grf = read_c3d_platforms(trial)
+    T = OPENSIM_TO_LEG
+    wrench = Wrench("foot", T @ grf.force[0], T @ (grf.point[0] - hip), T @ grf.torque[0])
+    want = loaded_inverse_dynamics(leg.model, leg.create_data(), q, np.zeros(7), np.zeros(7), [wrench])
+    np.testing.assert_allclose(got[:, 1:], np.broadcast_to(want, got[:, 1:].shape), rtol=1e-6, atol=1e-4)
+    assert abs(want[5]) > 10.0  # the plate's load on the ankle, not a leg hanging free

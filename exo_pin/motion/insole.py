@@ -131,7 +131,8 @@ def _header(raw: bytes) -> tuple[list[str], int]:
 
 
 def is_insole_csv(path: str | Path) -> bool:
-    """Whether a file is an insole CSV by its header (it names ``fz``); read no further than the first 64 KiB.
+    """Whether a file is an insole CSV: a ``.csv`` whose header names ``t`` and ``fz``; read no further than its first
+    64 KiB.
 
     Parameters
     ----------
@@ -143,12 +144,14 @@ def is_insole_csv(path: str | Path) -> bool:
     bool
     """
     p = Path(path)
+    if p.suffix.lower() != ".csv":  # a C3D, an .xml or a .mot is never one, whatever its first bytes
+        return False
     try:
         if not p.is_file():
             return False
         with open(p, "rb") as f:
             head, _ = _header(f.read(_SNIFF_BYTES))
-    except OSError:
+    except (OSError, ValueError):  # unreadable, or not text
         return False
     return "fz" in head and "t" in head
 
