@@ -126,3 +126,23 @@ def test_a_c3d_trial_its_angles_pelvis_markers_and_platform(tmp_path, capsys):
     want = loaded_inverse_dynamics(leg.model, leg.create_data(), q, np.zeros(7), np.zeros(7), [wrench])
     np.testing.assert_allclose(got[:, 1:], np.broadcast_to(want, got[:, 1:].shape), rtol=1e-6, atol=1e-4)
     assert abs(want[5]) > 10.0  # the plate's load on the ankle, not a leg hanging free
+
+
+def test_track_carries_the_trials_load_which_the_controller_does_not_know(tmp_path, capsys):
+    """`track --grf`: the plant under the trial's ground reaction and pelvis motion; CTC, not knowing the load, tracks
+    worse than on the hanging leg; metrics.json says what the plant carried."""
+    ik, grf = walk(tmp_path)
+    runs = {}
+    for name, extra in (("hanging", []), ("stance", ["--grf", grf])):
+        code = main(["track", "--controller", "ctc", "--trajectory", str(ik), "--limits", "warn", "--output",
+                     str(tmp_path / name), *map(str, extra)])
+        assert code == 0, capsys.readouterr().err
+        runs[name] = json.loads((tmp_path / name / "metrics.json").read_text())
+    assert runs["hanging"].get("stance") is None
+    assert runs["stance"]["stance"]["sensing"].startswith("none")
+    assert max(runs["stance"]["max_abs_error_deg"]) > 5 * max(runs["hanging"]["max_abs_error_deg"])
+    assert not runs["stance"]["diverged"]
+    capsys.readouterr()
+    code = main(["track", "--controller", "ctc", "--trajectory", "walking:slow:1", "--grf", str(grf), "--output",
+                 str(tmp_path / "never")])
+    assert code == 2 and "--grf: needs the trial's own motion" in capsys.readouterr().err

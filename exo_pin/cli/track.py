@@ -55,6 +55,26 @@ def _print_warnings(category, check) -> None:
         print(f"exo-pin: warning: {w.message}", file=sys.stderr)
 
 
+def _stance_load(args: argparse.Namespace, robot) -> tuple:
+    """``--grf``: the trial's load on the plant (:func:`exo_pin.stance.moments.trial_load`) and what ``metrics.json``
+    says of it; (None, None) without it."""
+    from ..errors import ExoPinError
+    from ..motion.formats import TRAJECTORY_FORMATS
+    from ..stance.moments import trial_load
+
+    if args.grf is None:
+        if args.osim_model is not None:
+            raise ExoPinError("--model: the stance hip's centre for --grf, and no --grf is given", option="--model")
+        return None, None
+    row = TRAJECTORY_FORMATS.find(args.trajectory)
+    if row is None or not row.gaitlab:
+        raise ExoPinError(f"--grf: needs the trial's own motion as --trajectory (an OpenSim IK .mot/.sto or a C3D), "
+                          f"got {args.trajectory}", option="--grf")
+    _, load, about = trial_load(robot, args.trajectory, args.grf, args.osim_model, side=args.side, lowpass_hz=None)
+    return load, {"grf": about["grf"], "load_on": about["load_on"], "hip_offset_m": about["hip_offset_m"],
+                  "sensing": "none (the controllers do not know the load)"}
+
+
 def cmd_track(args: argparse.Namespace) -> int:
     """One run: ``metrics.json`` and ``timeseries.csv`` (and ``--mot``); status 1 if it diverged."""
     from ..controllers import make_controller
@@ -73,8 +93,9 @@ def cmd_track(args: argparse.Namespace) -> int:
     check_run(trajectory.duration, args.control_rate, robot.model.nv, motion=f"--trajectory {args.trajectory}",
               rate="--control-rate", min_duration_s=MIN_MOVEMENT_S)
     read, (trajectory, limits_report) = trajectory, apply_limits(trajectory, args.limits)
+    load, stance = _stance_load(args, robot)
     plant = Plant(robot, mass_scale=args.mass_scale, torque_limit=args.torque_limits or None,
-                  noise_q=args.noise_q, noise_v=args.noise_v, seed=args.seed)
+                  noise_q=args.noise_q, noise_v=args.noise_v, seed=args.seed, load=load)
     demands = envelope_demands(args.envelope, robot, {f"--trajectory {args.trajectory}": trajectory}, plant.model)
     announce_source(read)  # after the last refusal (--envelope refuse): a refused run's stderr stays one line
     for line in limit_messages(limits_report) + envelope_messages(args.envelope, demands):
@@ -92,7 +113,8 @@ def cmd_track(args: argparse.Namespace) -> int:
           + (f", actuators {robot.actuators.name}" if robot.actuators is not None else ""), file=sys.stderr)
     result = simulate(controller, plant, trajectory, sampling, progress=True)
     out = result.write(args.output, extra={"reference_limits": limits_report,  # what --limits did to the reference
-                                           "reference_envelope": envelope_record(args.envelope, demands, robot)})
+                                           "reference_envelope": envelope_record(args.envelope, demands, robot),
+                                           "stance": stance})
     metrics = result.metrics()
     print(json.dumps({k: metrics[k] for k in ("max_abs_error_deg", "rms_error_deg", "peak_abs_torque_nm",
                                                "reference_ideal_peak_nm", "mean_tick_us", "diverged")}, indent=1))
@@ -145,6 +167,14 @@ def register_track(sub) -> None:
                    help="also write the run's motion (the leg's actual angles) as an OpenSim Storage file with the "
                         "exo's joint names, in degrees")
     add_gaitlab_options(p)
+    g = p.add_argument_group("stance (the leg on the ground; beyond the paper)")
+    g.add_argument("--grf", metavar="LOADS.xml|GRF.mot|TRIAL.c3d|INSOLE.csv", default=None,
+                   help="the trial's ground reaction (as `exo-pin moments --grf`): the plant carries it on the foot and "
+                        "rides the trial's pelvis motion (from --trajectory's pelvis columns or markers); the "
+                        "controllers do not know the load (sensing none)")
+    g.add_argument("--model", dest="osim_model", metavar="FILE.osim", default=None,
+                   help="with --grf: the lab's scaled model, for the stance hip's centre in the pelvis (default "
+                        "gait2392's generic hip scaled to the height)")
     add_actuator_option(p)
     add_envelope_option(p)
     add_digital_options(p)

@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 from ..errors import ExoPinError
 from ..leg.friction import StribeckFriction
 from ..leg.model import Robot
+from ..stance.load import StanceLoad
 from ..util.arguments import of_type, real
 
 __all__ = ["Plant", "mismatched_model"]
@@ -74,6 +75,9 @@ class Plant:
         Standard deviation of Gaussian sensor noise, rad and rad/s.
     seed : int, optional
         Seed of the sensor noise.
+    load : StanceLoad, optional
+        The stance leg's load (:class:`exo_pin.stance.load.StanceLoad`: a trial's pelvis motion and ground
+        reaction), added to the plant's dynamics in every scheme; None (default): the hanging leg.
 
     Attributes
     ----------
@@ -95,6 +99,7 @@ class Plant:
     noise_q: float = 0.0
     noise_v: float = 0.0
     seed: int = 0
+    load: StanceLoad | None = None
     model: pin.Model = field(init=False)
 
     def __post_init__(self) -> None:
@@ -105,6 +110,8 @@ class Plant:
         self.noise_q, self.noise_v = real("noise_q", self.noise_q, 0.0), real("noise_v", self.noise_v, 0.0)
         if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
             raise ExoPinError(f"seed: expected a whole number >= 0, got {self.seed!r}")
+        if self.load is not None:
+            of_type("load", self.load, StanceLoad)
         if isinstance(self.friction, str):
             self.friction = self.robot.friction
         self.model = (self.robot.model if self.mass_scale == 1.0 and self.inertia_scale in (None, 1.0)

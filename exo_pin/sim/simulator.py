@@ -103,9 +103,11 @@ class _Loop:
     data: pin.Data = field(init=False)
     friction: StribeckFriction | None = field(init=False)
     limit: Vector | None = field(init=False)
+    load: object = field(init=False)  # the stance load at the run's samples (exo_pin.stance.load.SampledLoad), or None
 
     def __post_init__(self) -> None:
         self.model, self.data = self.plant.model, self.plant.model.createData()
+        self.load = _sampled_load(self.plant, self.traj)
         self.friction, self.limit = self.plant.friction, self.plant.torque_limit
         n = self.model.nv
         self.fric = self.friction.packed if self.friction is not None else np.zeros((4, 0))
@@ -133,7 +135,8 @@ def _explicit_step(s: _Loop, k: int, q: Vector, v: Vector, qm: Vector, vm: Vecto
             raise ExoPinError(f"scheme: 'explicit' is unstable for this loop at {s.control_rate_hz:g} Hz "
                              f"(step spectral radius {rho:.3g} > 1); use scheme='implicit'")
     pk.friction_drive(tau, v, s.fric, s.drive)
-    pk.explicit_step(pin.aba(model, data, q, v, s.drive), q, v, h, q_out, v_out)
+    drive = s.drive if s.load is None else s.drive - s.load.bias(k, q, v)
+    pk.explicit_step(pin.aba(model, data, q, v, drive), q, v, h, q_out, v_out)
 
 
 def _implicit_step(s: _Loop, k: int, q: Vector, v: Vector, qm: Vector, vm: Vector, ref: Reference,
@@ -158,8 +161,10 @@ def _implicit_step(s: _Loop, k: int, q: Vector, v: Vector, qm: Vector, vm: Vecto
     # their friction compensation: the two steep slopes (Coulomb tanh, up to 2,000 N m s/rad)
     # cancel as the torques do. At the true velocity, sensor noise of the tanh's width left them
     # apart by up to h * 2,000 on joints of 0.02 kg m^2 and threw the velocity at reversals.
-    pk.implicit_step(pin.crba(model, data, q), pin.nonLinearEffects(model, data, q, v), tau1, kq, kv, q, v, vm, s.h,
-                     s.fric, s.work, q_out, v_out)
+    b = pin.nonLinearEffects(model, data, q, v)
+    if s.load is not None:
+        b = b + s.load.bias(k, q, v)
+    pk.implicit_step(pin.crba(model, data, q), b, tau1, kq, kv, q, v, vm, s.h, s.fric, s.work, q_out, v_out)
 
 
 def _zoh_step(s: _Loop, k: int, q: Vector, v: Vector, qm: Vector, vm: Vector, ref: Reference,
@@ -170,8 +175,10 @@ def _zoh_step(s: _Loop, k: int, q: Vector, v: Vector, qm: Vector, vm: Vector, re
     q_out[:] = q
     v_out[:] = v
     for _ in range(s.substeps):
-        pk.zoh_substep(pin.crba(model, data, q_out), pin.nonLinearEffects(model, data, q_out, v_out), tau, q_out,
-                       v_out, hs, fric, work)
+        b = pin.nonLinearEffects(model, data, q_out, v_out)
+        if s.load is not None:  # the sample's load, at the substep's state
+            b = b + s.load.bias(k, q_out, v_out)
+        pk.zoh_substep(pin.crba(model, data, q_out), b, tau, q_out, v_out, hs, fric, work)
 
 
 class _Log:
@@ -202,7 +209,7 @@ class _Log:
         """The :class:`SimResult` of the first ``m`` samples, with their ideal torques (and the
         whole reference's ideal peak, which a run that stopped early did not reach)."""
         sl = slice(0, m)
-        ideal = _ideal_torques(plant, traj.q, traj.qd, traj.qdd)
+        ideal = _ideal_torques(plant, traj.q, traj.qd, traj.qdd, _sampled_load(plant, traj))
         return SimResult(
             controller=getattr(controller, "name", type(controller).__name__), scheme=sampling.scheme,
             control_rate_hz=sampling.rate_hz, t=traj.t[sl], q_ref=traj.q[sl], qd_ref=traj.qd[sl], qdd_ref=traj.qdd[sl],
@@ -424,10 +431,20 @@ def _subject(plant: Plant) -> dict | None:
     return None if s is None else {"height_m": s.height_m, "mass_kg": s.mass_kg}
 
 
-def _ideal_torques(plant: Plant, q: Vector, qd: Vector, qdd: Vector) -> Vector:
-    """rnea(q_d, qd_d, qdd_d) + friction(qd_d) on the plant: the open-loop, ideal labels."""
+def _sampled_load(plant: Plant, traj: Trajectory):
+    """The plant's stance load at the run's samples (None without one)."""
+    if plant.load is None:
+        return None
+    return plant.load.sampled(plant.robot, traj.t, None if plant.model is plant.robot.model else plant.model)
+
+
+def _ideal_torques(plant: Plant, q: Vector, qd: Vector, qdd: Vector, load=None) -> Vector:
+    """rnea(q_d, qd_d, qdd_d) + friction(qd_d) on the plant (and the stance load at the reference's state): the
+    open-loop, ideal labels."""
     model, data = plant.model, plant.model.createData()
     tau = np.array([pin.rnea(model, data, a, b, c) for a, b, c in zip(q, qd, qdd)]).reshape(q.shape)
+    if load is not None:
+        tau = tau + np.array([load.bias(k, a, b) for k, (a, b) in enumerate(zip(q, qd))]).reshape(q.shape)
     return tau if plant.friction is None else tau + plant.friction.torque(qd)
 
 
@@ -442,10 +459,15 @@ def _simulate_radau(controller: Controller, plant: Plant, traj: Trajectory, samp
         qd, vd, ad = (x[0] for x in traj.evaluate([t]))
         return plant.deliver(_saturate(controller.compute(t, q, v, Reference(qd, vd, ad)), limit), v)
 
+    load = _sampled_load(plant, traj)
+
     def rhs(t, x):
         q, v = x[:nv], x[nv:]
         tau = torque(t, q, v)
         drive = tau - fr.torque(v) if fr is not None else tau
+        if load is not None:  # the sample's load (held over the sample, as in the fixed-step schemes)
+            k = min(int(np.searchsorted(traj.t, t, side="right")) - 1, traj.n - 1)
+            drive = drive - load.bias(max(k, 0), q, v)
         return np.concatenate([v, pin.aba(model, data, q, v, drive)])
 
     controller.reset()

@@ -16,13 +16,14 @@ project's cross-validated spline instead (:mod:`exo_pin.motion.smoothing`). The 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ExoPinError, TrajectoryFileError
-from ..leg.loads import BaseMotion, MovingBase, Wrench
+from ..leg.loads import BaseMotion
 from ..motion.gaitlab import read_gaitlab
 from ..motion.grf import OPENSIM_TO_LEG, read_ground_reaction
 from ..motion.insole import is_insole_csv, read_insole_csv
@@ -31,8 +32,9 @@ from ..motion.lowpass import OPENSIM_CUTOFF_HZ
 from ..motion.osim import hip_offset as osim_hip_offset
 from ..motion.pelvis import pelvis_from_table
 from ..motion.pelvis_markers import pelvis_from_c3d, pelvis_markers
+from .load import StanceLoad
 
-__all__ = ["TrialMoments", "trial_moments", "STANCE_THRESHOLD_N", "GENERIC_HIP_OFFSET_M", "generic_hip_offset"]
+__all__ = ["TrialMoments", "trial_moments", "trial_load", "STANCE_THRESHOLD_N", "GENERIC_HIP_OFFSET_M", "generic_hip_offset"]
 
 STANCE_THRESHOLD_N = 20.0
 """A sample is in stance where the vertical ground reaction exceeds this, N."""
@@ -108,10 +110,6 @@ class TrialMoments:
         return out
 
 
-def _at(t: Vector, ts: Vector, x: Vector) -> Vector:
-    return np.column_stack([np.interp(t, ts, x[:, j]) for j in range(x.shape[1])])
-
-
 def trial_moments(robot, ik: str | Path, grf: str | Path, hip: ArrayLike | str | Path | None = None, side: str = "right",
                   pelvis_moving: bool = True, lowpass_hz: float | None = OPENSIM_CUTOFF_HZ) -> TrialMoments:
     """The joint torques the exo's leg needs along a gait trial (module docstring).
@@ -150,6 +148,50 @@ def trial_moments(robot, ik: str | Path, grf: str | Path, hip: ArrayLike | str |
     ExoPinError
         A ``hip`` given with a C3D trial.
     """
+    traj, load, about = trial_load(robot, ik, grf, hip, side, lowpass_hz)
+    t = traj.t
+    at = load.sampled(robot, t)
+    F = at.wrench[0]
+    if not (F[:, 2] > STANCE_THRESHOLD_N).any():
+        raise TrajectoryFileError(f"--grf: {about['grf']} never loads the {side} foot (its vertical force never "
+                                  f"exceeds {STANCE_THRESHOLD_N:g} N over the motion)", option="--grf", file=str(grf))
+    tau = np.empty_like(traj.q)
+    for k in range(t.size):
+        now = at.base_motion(k)
+        if not pelvis_moving:
+            now = BaseMotion(now.rotation, now.position)
+        tau[k] = at.base.inverse_dynamics(now, traj.q[k], traj.qd[k], traj.qdd[k], at.wrenches(k), friction=robot.friction)
+    about["pelvis"] = "moving" if pelvis_moving else "still"
+    return TrialMoments(t, traj.q, traj.qd, traj.qdd, tau, F[:, 2] > STANCE_THRESHOLD_N, F, about)
+
+
+def trial_load(robot, ik: str | Path, grf: str | Path, hip: ArrayLike | str | Path | None = None, side: str = "right",
+               lowpass_hz: float | None = OPENSIM_CUTOFF_HZ) -> tuple:
+    """A trial's motion and its load on the leg (the pelvis's motion, the ground reaction): what
+    :func:`trial_moments` computes the moments of, and what a plant under stance carries
+    (:class:`exo_pin.stance.load.StanceLoad`).
+
+    Parameters
+    ----------
+    robot : Robot
+        The subject's leg.
+    ik, grf, hip, side, lowpass_hz
+        As :func:`trial_moments`.
+
+    Returns
+    -------
+    traj : RecordedTrajectory
+        The leg's motion at the IK file's samples.
+    load : StanceLoad
+        The pelvis (evaluable at any times in the trial) and the ground reaction at its own samples.
+    about : dict
+        What they came from.
+
+    Raises
+    ------
+    TrajectoryFileError, ExoPinError
+        As :func:`trial_moments` (but a foot never loaded, which is :func:`trial_moments`' to refuse).
+    """
     c3d = Path(ik).suffix.lower() == ".c3d"
     if c3d and hip is not None:
         raise ExoPinError("--hip/--model: a C3D trial's hip centre comes from its pelvis markers (Harrington et al. "
@@ -164,34 +206,30 @@ def trial_moments(robot, ik: str | Path, grf: str | Path, hip: ArrayLike | str |
         raise TrajectoryFileError(f"--grf: {reaction.source} covers {span[0]:g}-{span[1]:g} s; the motion "
                                   f"runs {t[0]:g}-{t[-1]:g} s", option="--grf", file=str(grf))
     if sole:
-        frame, world, (F, P, M) = "heel", False, (_at(t, reaction.t, x) for x in (reaction.force, reaction.point,
-                                                                                   reaction.moment))
+        load = (reaction.force, reaction.point, reaction.moment)
     else:
         T = OPENSIM_TO_LEG
-        frame, world, (F, P, M) = "foot", True, (_at(t, reaction.t, x) @ T.T for x in (reaction.force, reaction.point,
-                                                                                        reaction.torque))
-    if not (F[:, 2] > STANCE_THRESHOLD_N).any():
-        raise TrajectoryFileError(f"--grf: {reaction.source} never loads the {side} foot (its vertical force never "
-                                  f"exceeds {STANCE_THRESHOLD_N:g} N over the motion)", option="--grf", file=str(grf))
+        load = tuple(x @ T.T for x in (reaction.force, reaction.point, reaction.torque))
     if c3d:
-        pelvis = pelvis_from_c3d(ik, side, at=t, lowpass_hz=lowpass_hz)
         offset = pelvis_markers(ik, side).hip_offset
+        pelvis_at = partial(_c3d_pelvis, ik, side, lowpass_hz)
     else:
         if hip is None:
             offset = generic_hip_offset(robot.subject.height_m)
         else:
             offset = osim_hip_offset(hip, side) if isinstance(hip, (str, Path)) else np.asarray(hip, dtype=float)
-        pelvis = pelvis_from_table(storage_table(ik, option="--trajectory"), offset, at=t, lowpass_hz=lowpass_hz)
-    base = MovingBase(robot)
-    tau = np.empty_like(traj.q)
-    for k in range(t.size):
-        now = pelvis.at(k)
-        if not pelvis_moving:
-            now = BaseMotion(now.rotation, now.position)
-        tau[k] = base.inverse_dynamics(now, traj.q[k], traj.qd[k], traj.qdd[k], [Wrench(frame, F[k], P[k], M[k], world)],
-                                       friction=robot.friction)
+        pelvis_at = partial(_table_pelvis, storage_table(ik, option="--trajectory"), offset, lowpass_hz)
+    stance = StanceLoad(pelvis_at, reaction.t, *load, frame="heel" if sole else "foot", world=not sole)
     about = {"trajectory": str(ik), "grf": reaction.source, "side": side,
              "load_on": "heel (an insole: the sole frame)" if sole else f"foot (OpenSim's {reaction.body})",
-             "hip_offset_m": np.asarray(offset).tolist(), "pelvis": "moving" if pelvis_moving else "still",
-             "lowpass_hz": lowpass_hz, "reading": traj.source.describe() if traj.source is not None else ""}
-    return TrialMoments(t, traj.q, traj.qd, traj.qdd, tau, F[:, 2] > STANCE_THRESHOLD_N, np.asarray(F), about)
+             "hip_offset_m": np.asarray(offset).tolist(), "lowpass_hz": lowpass_hz,
+             "reading": traj.source.describe() if traj.source is not None else ""}
+    return traj, stance, about
+
+
+def _table_pelvis(table, offset, lowpass_hz, times):
+    return pelvis_from_table(table, offset, at=times, lowpass_hz=lowpass_hz)
+
+
+def _c3d_pelvis(path, side, lowpass_hz, times):
+    return pelvis_from_c3d(path, side, at=times, lowpass_hz=lowpass_hz)
