@@ -129,19 +129,25 @@ def test_a_c3d_trial_its_angles_pelvis_markers_and_platform(tmp_path, capsys):
 
 
 def test_track_carries_the_trials_load_which_the_controller_does_not_know(tmp_path, capsys):
-    """`track --grf`: the plant under the trial's ground reaction and pelvis motion; CTC, not knowing the load, tracks
-    worse than on the hanging leg; metrics.json says what the plant carried."""
+    """`track --grf`: the plant under the trial's ground reaction and pelvis motion; CTC not knowing the load tracks
+    worse than on the hanging leg, knowing it exactly as well, through the insole between; metrics.json says what the
+    plant carried and what the controller knew."""
     ik, grf = walk(tmp_path)
     runs = {}
-    for name, extra in (("hanging", []), ("stance", ["--grf", grf])):
+    for name, extra in (("hanging", []), ("stance", ["--grf", grf, "--grf-sensing", "none"]),
+                        ("insole", ["--grf", grf]), ("exact", ["--grf", grf, "--grf-sensing", "exact"])):
         code = main(["track", "--controller", "ctc", "--trajectory", str(ik), "--limits", "warn", "--output",
                      str(tmp_path / name), *map(str, extra)])
         assert code == 0, capsys.readouterr().err
         runs[name] = json.loads((tmp_path / name / "metrics.json").read_text())
     assert runs["hanging"].get("stance") is None
-    assert runs["stance"]["stance"]["sensing"].startswith("none")
-    assert max(runs["stance"]["max_abs_error_deg"]) > 5 * max(runs["hanging"]["max_abs_error_deg"])
-    assert not runs["stance"]["diverged"]
+    assert runs["stance"]["stance"]["sensing"] == "none" and runs["insole"]["stance"]["sensing"] == "insole"
+    assert runs["exact"]["stance"]["known_terms"] and not runs["stance"]["stance"]["known_terms"]
+    worst = {name: max(r["max_abs_error_deg"]) for name, r in runs.items()}
+    assert worst["stance"] > 5 * worst["hanging"]  # the load, unknown, is a disturbance
+    assert worst["exact"] < 0.02 * worst["stance"]  # known exactly (its q-dependence not in the implicit step's Jacobian)
+    assert worst["exact"] <= worst["insole"] < worst["stance"]  # the insole sees only the force normal to the sole
+    assert not any(r["diverged"] for r in runs.values())
     capsys.readouterr()
     code = main(["track", "--controller", "ctc", "--trajectory", "walking:slow:1", "--grf", str(grf), "--output",
                  str(tmp_path / "never")])

@@ -63,8 +63,9 @@ def _stance_load(args: argparse.Namespace, robot) -> tuple:
     from ..stance.moments import trial_load
 
     if args.grf is None:
-        if args.osim_model is not None:
-            raise ExoPinError("--model: the stance hip's centre for --grf, and no --grf is given", option="--model")
+        for option, value in (("--model", args.osim_model), ("--grf-sensing", args.grf_sensing)):
+            if value is not None:
+                raise ExoPinError(f"{option}: applies to a stance run, and no --grf is given", option=option)
         return None, None
     row = TRAJECTORY_FORMATS.find(args.trajectory)
     if row is None or not row.gaitlab:
@@ -72,7 +73,7 @@ def _stance_load(args: argparse.Namespace, robot) -> tuple:
                           f"got {args.trajectory}", option="--grf")
     _, load, about = trial_load(robot, args.trajectory, args.grf, args.osim_model, side=args.side, lowpass_hz=None)
     return load, {"grf": about["grf"], "load_on": about["load_on"], "hip_offset_m": about["hip_offset_m"],
-                  "sensing": "none (the controllers do not know the load)"}
+                  "sensing": args.grf_sensing or "insole"}
 
 
 def cmd_track(args: argparse.Namespace) -> int:
@@ -96,6 +97,11 @@ def cmd_track(args: argparse.Namespace) -> int:
     load, stance = _stance_load(args, robot)
     plant = Plant(robot, mass_scale=args.mass_scale, torque_limit=args.torque_limits or None,
                   noise_q=args.noise_q, noise_v=args.noise_v, seed=args.seed, load=load)
+    if load is not None:
+        from ..sim.sensing import load_aware
+
+        controller = load_aware(controller, plant, trajectory, args.control_rate, stance["sensing"], seed=args.seed)
+        stance["known_terms"] = controller.adds_load and stance["sensing"] != "none"
     demands = envelope_demands(args.envelope, robot, {f"--trajectory {args.trajectory}": trajectory}, plant.model)
     announce_source(read)  # after the last refusal (--envelope refuse): a refused run's stderr stays one line
     for line in limit_messages(limits_report) + envelope_messages(args.envelope, demands):
@@ -170,8 +176,13 @@ def register_track(sub) -> None:
     g = p.add_argument_group("stance (the leg on the ground; beyond the paper)")
     g.add_argument("--grf", metavar="LOADS.xml|GRF.mot|TRIAL.c3d|INSOLE.csv", default=None,
                    help="the trial's ground reaction (as `exo-pin moments --grf`): the plant carries it on the foot and "
-                        "rides the trial's pelvis motion (from --trajectory's pelvis columns or markers); the "
-                        "controllers do not know the load (sensing none)")
+                        "rides the trial's pelvis motion (from --trajectory's pelvis columns or markers)")
+    g.add_argument("--grf-sensing", choices=("none", "insole", "exact"), default=None,
+                   help="what the controllers know of it (with --grf; default insole: what an exoskeleton carries, "
+                        "an instrumented insole's normal force and centre of pressure at 100 Hz, 20 ms late, and a "
+                        "pelvis IMU; exact: the true load; none: a disturbance for the feedback). The model-based "
+                        "controllers and the hybrid add the sensed load's known terms; pd and pd_gravity do not "
+                        "(exo_pin.sim.sensing)")
     g.add_argument("--model", dest="osim_model", metavar="FILE.osim", default=None,
                    help="with --grf: the lab's scaled model, for the stance hip's centre in the pelvis (default "
                         "gait2392's generic hip scaled to the height)")

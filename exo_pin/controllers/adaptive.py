@@ -267,6 +267,7 @@ class Adaptive(Controller):
     """
 
     name = "adaptive"
+    adds_load = True
 
     def __init__(self, robot: Robot, lam: float | Vector = HYBRID_KP / HYBRID_KV, kd: float | Vector = HYBRID_KV,
                  gamma: float = 200.0, adapt_bandwidth: float = 20.0, dead_zone: float | Vector = 5e-3,

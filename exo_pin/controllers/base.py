@@ -92,6 +92,9 @@ class Controller(abc.ABC):
     takes_network: bool = False
     """Whether the class is built with a network (``net=``, an :class:`~exo_pin.networks.base.InverseDynamicsModel`):
     the studies and the command line resolve one for it, and only for it."""
+    adds_load: bool = False
+    """Whether the controller adds a sensed stance load's known terms in closed form (its model's; the model-based
+    controllers and the hybrid), where a stance run senses one (``--grf-sensing``)."""
     torque_pd: bool = False
     """Whether the feedback is a joint PD in torque units (Kp in N m/rad, Kv in N m s/rad, the paper's 3000 and 250 by
     default), whose sampled loop :func:`exo_pin.stability.continuous.check_control_rate` bounds."""

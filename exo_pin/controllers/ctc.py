@@ -50,6 +50,7 @@ class ComputedTorque(Controller):
     """
 
     name = "ctc"
+    adds_load = True
 
     def __init__(self, robot: Robot, kp: float | Vector = DEFAULT_KP, kv: float | Vector = DEFAULT_KV,
                  compensate_friction: bool = True) -> None:

@@ -87,6 +87,7 @@ class LQR(Controller):
     """
 
     name = "lqr"
+    adds_load = True
 
     def __init__(self, robot: Robot, Q=None, R=None, q0: Vector | None = None,
                  compensate_friction: bool = True, feedforward: str = "inertial", rate_hz: float | None = None,

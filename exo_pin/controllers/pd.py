@@ -195,6 +195,7 @@ class Hybrid(PD):
     """
 
     name = "hybrid"
+    adds_load = True
     takes_network = True
 
     def __init__(self, robot: Robot, kp: float | Vector = PAPER_KP, kv: float | Vector = PAPER_KV,

@@ -73,6 +73,7 @@ class SlidingMode(Controller):
     """
 
     name = "smc"
+    adds_load = True
 
     def __init__(self, robot: Robot, lam: float | Vector = 20.0, bandwidth: float | Vector = 200.0,
                  model_error: float = 0.5, eta0: float | Vector = 1.0, control_rate_hz: float = 1000.0,

@@ -1,0 +1,84 @@
+"""exo_pin.sim.sensing: what a controller knows of the stance load. CTC with the exact load holds a standing leg with
+the torque statics predict; the insole against its definition (rate, delay, normal force only, noise)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import exo_pin
+from exo_pin.controllers import make_controller
+from exo_pin.leg.loads import Wrench, loaded_inverse_dynamics
+from exo_pin.motion.trajectory import Trajectory
+from exo_pin.sampling import Sampling
+from exo_pin.sim.plant import Plant
+from exo_pin.sim.sensing import Insole, LoadSensor, PelvisImu, load_aware
+from exo_pin.sim.simulator import simulate
+from exo_pin.stance.load import StanceLoad
+from tests.stance.test_load import Q, pelvis
+
+N = 301
+T = np.linspace(0.0, 0.3, N)
+
+
+@pytest.fixture(scope="module")
+def leg():
+    return exo_pin.load_subject(exo_pin.Subject(height_m=1.75, mass_kg=70.0), "winter", geometry=False, friction=None)
+
+
+def standing(leg, on=None, q=Q, frame="foot", ahead=0.08):
+    """The body's weight ``ahead`` m before ``frame`` (from ``on`` s), the pelvis still at 0.9 m; and the statics
+    torque."""
+    data = leg.create_data()
+    pin.framesForwardKinematics(leg.model, data, q)
+    foot = data.oMf[leg.model.getFrameId(frame)].translation + np.array([ahead, 0.0, 0.9])
+    F = np.array([0.0, 0.0, 70.0 * 9.81])
+    force = np.tile(F, (N, 1)) if on is None else np.where((T >= on)[:, None], F, 0.0)
+    tau = loaded_inverse_dynamics(leg.model, data, q, np.zeros(7), np.zeros(7),
+                                  [Wrench("foot", F, foot - np.array([0.0, 0.0, 0.9]))])
+    return StanceLoad(pelvis(), T, force, np.tile(foot, (N, 1)), np.zeros((N, 3))), tau
+
+
+def test_ctc_with_the_exact_load_holds_the_standing_leg_with_the_statics_torque(leg):
+    load, tau = standing(leg)
+    plant = Plant(leg, friction=None, load=load)
+    ref = Trajectory(T, np.tile(Q, (N, 1)), np.zeros((N, 7)), np.zeros((N, 7)))
+    runs = {}
+    for mode in ("exact", "none"):
+        ctc = load_aware(make_controller("ctc", leg), plant, ref, 1000.0, mode)
+        runs[mode] = simulate(ctc, plant, ref, Sampling(1000.0))
+    exact, none = runs["exact"], runs["none"]
+    assert np.abs(exact.q - Q).max() < 1e-9
+    np.testing.assert_allclose(exact.tau[-1], tau, rtol=1e-6, atol=1e-6)
+    assert np.abs(none.q - Q).max() > 100 * np.abs(exact.q - Q).max() + 1e-4  # the load as a disturbance
+
+
+def test_the_insole_reads_the_normal_force_at_its_rate_a_delay_late_with_its_noise(leg):
+    flat = np.zeros(7)  # standing upright, the sole level: the true (vertical) load is all normal to it
+    load, _ = standing(leg, on=0.1, q=flat, frame="heel", ahead=0.1)  # on the sole, 10 cm before the heel
+    sampled = load.sampled(leg, T)
+    quiet = PelvisImu(gyro_noise_rad_s=0.0, accel_noise_m_s2=0.0)
+    sensor = LoadSensor(sampled, "insole", Insole(force_noise_n=0.0, cop_noise_m=0.0), quiet)
+    z = np.zeros(7)
+    unloaded = sensor.bias(0.0, flat, z)
+    seen = [not np.allclose(sensor.bias(t, flat, z), unloaded, atol=1e-6) for t in T]
+    first = T[seen.index(True)]
+    assert first == pytest.approx(0.1 + 0.02, abs=1e-9)  # the 100 Hz reading at 0.10 s, 20 ms late
+    exact = LoadSensor(sampled, "exact")
+    # past the delay, the insole's normal force at the sole's centre of pressure is the true load's known terms
+    # (the true one is vertical, so the sole's normal carries all of it with the foot flat)
+    fresh = LoadSensor(sampled, "insole", Insole(force_noise_n=0.0, cop_noise_m=0.0), quiet)
+    for t in T[T < 0.2]:
+        fresh.bias(t, flat, z)
+    np.testing.assert_allclose(fresh.bias(0.2, flat, z), exact.bias(0.2, flat, z), atol=1e-6)
+    assert abs(exact.bias(0.2, flat, z)[5]) > 15.0  # the ankle carries it
+    noisy = LoadSensor(sampled, "insole", Insole(force_noise_n=15.0, cop_noise_m=0.01), quiet, seed=1)
+    forces = []
+    for t in np.arange(0.0, 0.3, 0.001):
+        noisy.bias(t, flat, z)
+        assert len(noisy.readings) <= 3  # only the reading in use and those to come are kept
+        forces.append(noisy.readings[0][1][2])
+    loaded = np.array(forces)[np.arange(0.0, 0.3, 0.001) > 0.13]
+    assert np.std(np.unique(loaded)) == pytest.approx(15.0, rel=0.4)  # 17 readings of N(687, 15)
+    assert np.mean(np.unique(loaded)) == pytest.approx(70.0 * 9.81, abs=15.0)
