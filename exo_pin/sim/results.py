@@ -135,6 +135,9 @@ class SimResult:
     """The digital loop's setting (:meth:`exo_pin.sampling.DigitalLoop.summary`), else None."""
     actuators: dict | None = None
     """The plant's actuator set (:meth:`exo_pin.leg.actuators.ActuatorSet.summary`), else None."""
+    tau_command: Vector | None = None
+    """What the controller asked of the drives at each sample (n, nv), N m, where an actuator set delivers ``tau``;
+    else None (not written to ``timeseries.csv``: ``metrics.json`` keeps its summary)."""
 
     @property
     def error(self) -> Vector:
@@ -167,7 +170,15 @@ class SimResult:
             **({"actuators": self.actuators} if self.actuators is not None else {}),
             **({"digital": self.digital} if self.digital is not None else {}),
             **(self._velocity_metrics() if self.v_est is not None else {}),
+            **(self._saturation_metrics() if self.tau_command is not None else {}),
         }
+
+    def _saturation_metrics(self) -> dict:
+        """Per joint: the time the drive spent at its envelope (it delivered less than the command) and the largest
+        shortfall, N m."""
+        short = np.abs(self.tau_command - self.tau)
+        at_envelope = short > 1e-9 * np.maximum(1.0, np.abs(self.tau_command))
+        return {"saturated_s": (at_envelope.sum(axis=0) / self.control_rate_hz).tolist(), "unmet_torque_nm": _colmax(short)}
 
     def _velocity_metrics(self) -> dict:
         dv = self.v_est - self.v

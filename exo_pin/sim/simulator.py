@@ -190,6 +190,7 @@ class _Log:
         self.ff: Vector | None = None
         self.fb: Vector | None = None
         self.est: Vector | None = None
+        self.cmd: Vector | None = None  # the commands, where the drives deliver less
 
     def record(self, k: int, tau: Vector, split: tuple[Vector, Vector] | None, own: Vector | None = None) -> None:
         """The torque at sample k and, for controllers that have them, its (feedforward, feedback)
@@ -221,6 +222,7 @@ class _Log:
             v_est=None if self.v_est is None else self.v_est[sl],
             digital=sampling.digital_summary(),
             actuators=None if plant.actuators is None else plant.actuators.summary(),
+            tau_command=None if self.cmd is None else self.cmd[sl],
         )
 
 
@@ -315,6 +317,8 @@ def simulate(
     h, limit = s.h, s.limit
     noise_q, noise_v, rng = plant.noise_q, plant.noise_v, np.random.default_rng(plant.seed)
     log = _Log(n, nv)
+    if plant.actuators is not None:
+        log.cmd = np.zeros((n, nv))
     firmware = None if sampling.digital is None else Firmware(sampling.digital, control_rate_hz)
     if firmware is not None:
         log.v_est = np.zeros((n, nv))
@@ -353,6 +357,8 @@ def simulate(
             tau = _saturate(tau, limit)
         if firmware is not None:
             tau = firmware.hold(tau)
+        if log.cmd is not None:
+            log.cmd[k] = tau
         tau = plant.deliver(tau, v)
         log.record(k, tau, controller.last_split, record())
         if k == n - 1:

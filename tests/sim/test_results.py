@@ -144,3 +144,26 @@ def test_a_fifo_in_a_run_folder_is_refused_not_waited_on(tmp_path):
     os.mkfifo(run / "metrics.json")
     with pytest.raises(ValueError, match="is a FIFO"):
         SimResult.read(run)
+
+
+def test_a_run_into_the_drives_envelope_says_how_long_and_by_how_much():
+    """A command beyond the drive's peak on one joint: the time at the envelope and the largest shortfall."""
+    import exo_pin
+    from exo_pin.motion.trajectory import Trajectory
+    from exo_pin.sampling import Sampling
+    from exo_pin.sim.plant import Plant
+    from exo_pin.sim.simulator import simulate
+    from tests.stance.test_load import Constant
+
+    leg = exo_pin.load_subject(geometry=False, actuators="default")
+    t = np.linspace(0.0, 0.2, 201)
+    ref = Trajectory(t, np.zeros((201, 7)), np.zeros((201, 7)), np.zeros((201, 7)))
+    tau = np.zeros(7)
+    tau[3] = 500.0
+    run = simulate(Constant(tau), Plant(leg), ref, Sampling(1000.0), runaway_error_rad=100.0)
+    m = run.metrics()
+    peak = leg.actuators.peak_torque[3]
+    assert m["saturated_s"][3] == pytest.approx(run.t.size / 1000.0) and m["saturated_s"][0] == 0.0
+    assert m["unmet_torque_nm"][3] >= 500.0 - peak - 1e-9 and m["unmet_torque_nm"][0] == 0.0
+    assert "saturated_s" not in simulate(Constant(tau), Plant(exo_pin.load_subject(geometry=False)), ref,
+                                         Sampling(1000.0), runaway_error_rad=100.0).metrics()
