@@ -148,6 +148,13 @@ def test_track_carries_the_trials_load_which_the_controller_does_not_know(tmp_pa
     assert worst["exact"] < 0.02 * worst["stance"]  # known exactly (its q-dependence not in the implicit step's Jacobian)
     assert worst["exact"] <= worst["insole"] < worst["stance"]  # the insole sees only the force normal to the sole
     assert not any(r["diverged"] for r in runs.values())
+    assert runs["exact"]["human_share"] == 0.0
+    code = main(["track", "--controller", "ctc", "--trajectory", str(ik), "--limits", "warn", "--grf", str(grf),
+                 "--grf-sensing", "exact", "--human-share", "0.5", "--output", str(tmp_path / "half")])
+    assert code == 0
+    half = json.loads((tmp_path / "half" / "metrics.json").read_text())
+    assert half["human_share"] == 0.5  # a wearer the controller does not know of: CTC's feedback takes it
+    assert max(half["max_abs_error_deg"]) > worst["exact"]
     capsys.readouterr()
     code = main(["track", "--controller", "ctc", "--trajectory", "walking:slow:1", "--grf", str(grf), "--output",
                  str(tmp_path / "never")])

@@ -55,6 +55,13 @@ def _print_warnings(category, check) -> None:
         print(f"exo-pin: warning: {w.message}", file=sys.stderr)
 
 
+def _share(text: str) -> float:
+    x = non_negative(text)
+    if x > 1.0:
+        raise argparse.ArgumentTypeError(f"expected a share from 0 to 1, got {text}")
+    return x
+
+
 def _stance_load(args: argparse.Namespace, robot) -> tuple:
     """``--grf``: the trial's load on the plant (:func:`exo_pin.stance.moments.trial_load`) and what ``metrics.json``
     says of it; (None, None) without it."""
@@ -96,7 +103,7 @@ def cmd_track(args: argparse.Namespace) -> int:
     read, (trajectory, limits_report) = trajectory, apply_limits(trajectory, args.limits)
     load, stance = _stance_load(args, robot)
     plant = Plant(robot, mass_scale=args.mass_scale, torque_limit=args.torque_limits or None,
-                  noise_q=args.noise_q, noise_v=args.noise_v, seed=args.seed, load=load)
+                  noise_q=args.noise_q, noise_v=args.noise_v, seed=args.seed, load=load, human_share=args.human_share)
     if load is not None:
         from ..sim.sensing import load_aware
 
@@ -120,7 +127,7 @@ def cmd_track(args: argparse.Namespace) -> int:
     result = simulate(controller, plant, trajectory, sampling, progress=True)
     out = result.write(args.output, extra={"reference_limits": limits_report,  # what --limits did to the reference
                                            "reference_envelope": envelope_record(args.envelope, demands, robot),
-                                           "stance": stance})
+                                           "stance": stance, "human_share": args.human_share})
     metrics = result.metrics()
     print(json.dumps({k: metrics[k] for k in ("max_abs_error_deg", "rms_error_deg", "peak_abs_torque_nm",
                                                "reference_ideal_peak_nm", "mean_tick_us", "diverged")}, indent=1))
@@ -183,6 +190,9 @@ def register_track(sub) -> None:
                         "pelvis IMU; exact: the true load; none: a disturbance for the feedback). The model-based "
                         "controllers and the hybrid add the sensed load's known terms; pd and pd_gravity do not "
                         "(exo_pin.sim.sensing)")
+    g.add_argument("--human-share", type=_share, default=0.0, metavar="S",
+                   help="the wearer's share of the motion's own joint torques (0 to 1; default 0, a wearer who cannot "
+                        "help): a torque on the plant that no controller knows (exo_pin.sim.carried)")
     g.add_argument("--model", dest="osim_model", metavar="FILE.osim", default=None,
                    help="with --grf: the lab's scaled model, for the stance hip's centre in the pelvis (default "
                         "gait2392's generic hip scaled to the height)")

@@ -78,6 +78,10 @@ class Plant:
     load : StanceLoad, optional
         The stance leg's load (:class:`exo_pin.stance.load.StanceLoad`: a trial's pelvis motion and ground
         reaction), added to the plant's dynamics in every scheme; None (default): the hanging leg.
+    human_share : float, optional
+        The wearer's share of the motion's own joint torques (0 to 1; default 0, a wearer who cannot help): the
+        plant gets ``human_share`` times the reference's inverse dynamics (with the load, without friction) at each
+        sample, beside the drives' torque, and no controller knows it.
 
     Attributes
     ----------
@@ -100,6 +104,7 @@ class Plant:
     noise_v: float = 0.0
     seed: int = 0
     load: StanceLoad | None = None
+    human_share: float = 0.0
     model: pin.Model = field(init=False)
 
     def __post_init__(self) -> None:
@@ -112,6 +117,7 @@ class Plant:
             raise ExoPinError(f"seed: expected a whole number >= 0, got {self.seed!r}")
         if self.load is not None:
             of_type("load", self.load, StanceLoad)
+        self.human_share = real("human_share", self.human_share, 0.0, hi=1.0)
         if isinstance(self.friction, str):
             self.friction = self.robot.friction
         self.model = (self.robot.model if self.mass_scale == 1.0 and self.inertia_scale in (None, 1.0)

@@ -106,6 +106,8 @@ class SimResult:
         The digital loop's setting, as ``metrics.json`` records it.
     actuators : dict, optional
         The plant's actuator set, as ``metrics.json`` records it.
+    tau_command : ndarray, shape (n, nv), optional
+        The commands, where the drives deliver ``tau`` (``saturated_s``, ``unmet_torque_nm``).
     """
 
     controller: str

@@ -63,6 +63,7 @@ from ..sampling import SCHEMES, Sampling
 from ..util.arguments import is_whole, of_type
 from ..util.reading import shown
 from . import plant_kernels as pk
+from .carried import human_torques, ideal_torques, sampled_load
 from .firmware import Firmware
 from .plant import Plant, mismatched_model
 from .results import SimResult, check_run
@@ -104,10 +105,12 @@ class _Loop:
     friction: StribeckFriction | None = field(init=False)
     limit: Vector | None = field(init=False)
     load: object = field(init=False)  # the stance load at the run's samples (exo_pin.stance.load.SampledLoad), or None
+    human: Vector | None = field(init=False)  # the wearer's torque at each sample (Plant.human_share), or None
 
     def __post_init__(self) -> None:
         self.model, self.data = self.plant.model, self.plant.model.createData()
-        self.load = _sampled_load(self.plant, self.traj)
+        self.load = sampled_load(self.plant, self.traj)
+        self.human = human_torques(self.plant, self.traj, self.load)
         self.friction, self.limit = self.plant.friction, self.plant.torque_limit
         n = self.model.nv
         self.fric = self.friction.packed if self.friction is not None else np.zeros((4, 0))
@@ -157,6 +160,8 @@ def _implicit_step(s: _Loop, k: int, q: Vector, v: Vector, qm: Vector, vm: Vecto
         tau1 = _saturate(tau1, limit)
         kq, kv = kq.copy(), kv.copy()
         kq[sat], kv[sat] = 0.0, 0.0
+    if s.human is not None:  # the wearer's share, beside the drives
+        tau1 = tau1 + s.human[k + 1]
     # The friction's slope is taken at the measured velocity, where the controllers linearise
     # their friction compensation: the two steep slopes (Coulomb tanh, up to 2,000 N m s/rad)
     # cancel as the torques do. At the true velocity, sensor noise of the tanh's width left them
@@ -210,7 +215,7 @@ class _Log:
         """The :class:`SimResult` of the first ``m`` samples, with their ideal torques (and the
         whole reference's ideal peak, which a run that stopped early did not reach)."""
         sl = slice(0, m)
-        ideal = _ideal_torques(plant, traj.q, traj.qd, traj.qdd, _sampled_load(plant, traj))
+        ideal = ideal_torques(plant, traj.q, traj.qd, traj.qdd, sampled_load(plant, traj))
         return SimResult(
             controller=getattr(controller, "name", type(controller).__name__), scheme=sampling.scheme,
             control_rate_hz=sampling.rate_hz, t=traj.t[sl], q_ref=traj.q[sl], qd_ref=traj.qd[sl], qdd_ref=traj.qdd[sl],
@@ -364,7 +369,7 @@ def simulate(
         if k == n - 1:
             break
         q1, v1 = log.q[k + 1], log.v[k + 1]
-        step(s, k, q, v, qm, vm, ref, tau, q1, v1)
+        step(s, k, q, v, qm, vm, ref, tau if s.human is None else tau + s.human[k], q1, v1)
         advance(h, t, qm, vm, ref)
         q, v = q1, v1
     if bar is not None:
@@ -437,23 +442,6 @@ def _subject(plant: Plant) -> dict | None:
     return None if s is None else {"height_m": s.height_m, "mass_kg": s.mass_kg}
 
 
-def _sampled_load(plant: Plant, traj: Trajectory):
-    """The plant's stance load at the run's samples (None without one)."""
-    if plant.load is None:
-        return None
-    return plant.load.sampled(plant.robot, traj.t, None if plant.model is plant.robot.model else plant.model)
-
-
-def _ideal_torques(plant: Plant, q: Vector, qd: Vector, qdd: Vector, load=None) -> Vector:
-    """rnea(q_d, qd_d, qdd_d) + friction(qd_d) on the plant (and the stance load at the reference's state): the
-    open-loop, ideal labels."""
-    model, data = plant.model, plant.model.createData()
-    tau = np.array([pin.rnea(model, data, a, b, c) for a, b, c in zip(q, qd, qdd)]).reshape(q.shape)
-    if load is not None:
-        tau = tau + np.array([load.bias(k, a, b) for k, (a, b) in enumerate(zip(q, qd))]).reshape(q.shape)
-    return tau if plant.friction is None else tau + plant.friction.torque(qd)
-
-
 def _simulate_radau(controller: Controller, plant: Plant, traj: Trajectory, sampling: Sampling, runaway: float,
                     q0: Vector, v0: Vector) -> SimResult:
     from scipy.integrate import solve_ivp
@@ -465,15 +453,18 @@ def _simulate_radau(controller: Controller, plant: Plant, traj: Trajectory, samp
         qd, vd, ad = (x[0] for x in traj.evaluate([t]))
         return plant.deliver(_saturate(controller.compute(t, q, v, Reference(qd, vd, ad)), limit), v)
 
-    load = _sampled_load(plant, traj)
+    load = sampled_load(plant, traj)
+    human = human_torques(plant, traj, load)
 
     def rhs(t, x):
         q, v = x[:nv], x[nv:]
         tau = torque(t, q, v)
         drive = tau - fr.torque(v) if fr is not None else tau
+        k = max(min(int(np.searchsorted(traj.t, t, side="right")) - 1, traj.n - 1), 0)
         if load is not None:  # the sample's load (held over the sample, as in the fixed-step schemes)
-            k = min(int(np.searchsorted(traj.t, t, side="right")) - 1, traj.n - 1)
-            drive = drive - load.bias(max(k, 0), q, v)
+            drive = drive - load.bias(k, q, v)
+        if human is not None:
+            drive = drive + human[k]
         return np.concatenate([v, pin.aba(model, data, q, v, drive)])
 
     controller.reset()
