@@ -239,3 +239,27 @@ def test_initial_states_of_the_wrong_size_name_the_parameter(leg, motion, name, 
     with pytest.raises(ExoPinError, match=message.replace("(", r"\(").replace(")", r"\)")) as err:
         simulate(ComputedTorque(leg), Plant(leg), short(motion, 0.02), **{name: value})
     assert err.value.option == name
+
+
+@pytest.mark.parametrize("name", ["ctc", "lqr", "pd_gravity", "hybrid"])
+def test_a_recording_that_starts_mid_stride_has_no_start_up_transient(name):
+    """Issue 36, part 4: a 30 Hz walking clip cut mid-stride, in the digital setting with the default drives: the
+    plant starts on the reference's state (its position and velocity), so the first 50 ms ask no more than the
+    motion's own inverse dynamics does over the run. Planted: started at rest instead, CTC asks 110 N m of hip flexion
+    in the first 50 ms where the motion's peak is 49."""
+    from exo_pin.controllers import make_controller
+    from exo_pin.motion.files import derive
+    from exo_pin.motion.walking import leg_length_m, walking_motion
+    from exo_pin.sampling import DigitalLoop
+
+    robot = exo_pin.load_subject(geometry=False, actuators="default")
+    walk = walking_motion("slow", 2.0, leg_m=leg_length_m(robot.subject.height_m))
+    t = np.arange(0.37, 1.4, 1 / 30.0)  # mid-stride, at a motion-capture rate
+    q, qd, qdd, _ = derive(t - t[0], walk.evaluate(t)[0])  # as a recording is read: positions only
+    clip = Trajectory(t - t[0], q, qd, qdd)
+    s = Sampling(1000.0, DigitalLoop())
+    net = exo_pin.networks.resolve("paper") if name == "hybrid" else None
+    run = simulate(make_controller(name, robot, sampling=s, net=net), Plant(robot), clip, s)
+    assert not run.diverged
+    first = np.abs(run.tau[run.t < 0.05]).max(axis=0)
+    assert np.all(first <= np.abs(run.tau_ideal).max(axis=0) + 1.0)
