@@ -82,3 +82,26 @@ def test_the_insole_reads_the_normal_force_at_its_rate_a_delay_late_with_its_noi
     loaded = np.array(forces)[np.arange(0.0, 0.3, 0.001) > 0.13]
     assert np.std(np.unique(loaded)) == pytest.approx(15.0, rel=0.4)  # 17 readings of N(687, 15)
     assert np.mean(np.unique(loaded)) == pytest.approx(70.0 * 9.81, abs=15.0)
+
+
+def test_the_ground_reaction_dropping_at_toe_off_brings_no_spike(leg):
+    """The sole unloads at once (toe-off) while CTC holds the leg in the digital setting with the default drives,
+    knowing the load through the insole (20 ms late): the command never leaves the drives' envelope and, after the
+    drop, asks no more than it did while loaded."""
+    from exo_pin.sampling import DigitalLoop
+
+    robot = exo_pin.load_subject(exo_pin.Subject(height_m=1.75, mass_kg=70.0), "winter", geometry=False,
+                                 actuators="default")
+    load, _ = standing(robot, q=np.zeros(7), frame="heel", ahead=0.1)
+    force = load.force.copy()
+    force[T >= 0.15] = 0.0  # toe-off
+    load = type(load)(load.pelvis_at, T, 0.5 * force, load.point, load.moment)  # half the body's weight
+    plant = Plant(robot, load=load)
+    ref = Trajectory(T, np.zeros((N, 7)), np.zeros((N, 7)), np.zeros((N, 7)))
+    s = Sampling(1000.0, DigitalLoop())
+    run = simulate(load_aware(make_controller("ctc", robot, sampling=s), plant, ref, 1000.0, "insole"), plant, ref, s)
+    m = run.metrics()
+    assert not run.diverged and max(m["saturated_s"]) == 0.0
+    before, after = (np.abs(run.tau_command[k]).max(axis=0) for k in (run.t < 0.15, run.t >= 0.15))
+    assert np.all(after <= before + 1.0)
+    assert np.degrees(np.abs(run.q).max()) < 1.0
