@@ -1104,6 +1104,33 @@ def section_stance(r: Runner) -> tuple[str, str]:
     return text, summary
 
 
+STANCE_CONTROL = ("python benchmarks/stance_control.py ../shared/gait/opensim",
+                  "python benchmarks/stance_control.py ../shared/gait/opensim --digital",
+                  "python benchmarks/stance_control.py ../shared/gait/opensim --human-share 0.5")
+
+
+def section_stance_control(r: Runner) -> tuple[str, str]:
+    """Every controller with the leg on the ground (issue 36, in progress): the given walking trial."""
+    tables = []
+    for command in STANCE_CONTROL:
+        argv = shlex.split(command.replace("../shared", str(ROOT.parent / "shared")))
+        out = r.run([sys.executable, *argv[1:]], command, cwd=ROOT)
+        lines = [ln for ln in out.splitlines() if ln.startswith(("|", "Open"))]
+        tables.append(fence(command) + "\n" + lines[0] + "\n\n" + "\n".join(lines[1:]))
+    text = ("## Stance control\n\n"
+            "Beyond the paper (issue 36, in progress: the built-in stance walking, the held-out subjects and the compiled "
+            "tick are still to come). The plant carries OpenSim's walking trial's ground reaction and pelvis motion "
+            "(`exo-pin track --grf`); the controllers know it through `--grf-sensing`: `none` (a disturbance), "
+            "`insole` (an instrumented insole's normal force and centre of pressure, 100 Hz, 20 ms late, with noise, "
+            "and a pelvis IMU) or `exact`; the model-based controllers and the hybrid add the sensed load's known "
+            "terms, `pd` and `pd_gravity` do not. Each cell: the worst joint's maximum error, the largest peak torque "
+            "over the motion's own inverse dynamics with the load, and with the default drives the time at their "
+            "envelope and the largest unmet torque. The trial's ankle asks 130 N m of a 110 N m drive: in the digital "
+            "setting every controller saturates for about half a second and the errors are the saturation's.\n\n"
+            + "\n\n".join(tables) + "\n")
+    return text, ""
+
+
 def splice_section(md: str, text: str, before: str = "## ANOVA") -> str:
     """``md`` with its ``## `` section of ``text``'s title replaced by ``text`` (or inserted before ``before``)."""
     title = text.splitlines()[0]
@@ -1131,7 +1158,8 @@ def main() -> None:
     ap.add_argument("--work", type=Path, required=True, help="scratch folder for stores and outputs")
     ap.add_argument("--reuse", action="store_true", help="keep stores that exist (not for publishing)")
     ap.add_argument("--no-lm-adam", action="store_true", help="skip the 10-minute LM against Adam comparison")
-    ap.add_argument("--only", choices=("lagrangian", "recordings", "digital", "unseen", "bench", "stance"),
+    ap.add_argument("--only", choices=("lagrangian", "recordings", "digital", "unseen", "bench", "stance",
+                                       "stance-control"),
                     help="rebuild one section and splice it into the page (and its README line)")
     ap.add_argument("--extrapolation-seconds", type=int, default=480, help="training budget of each extrapolation model")
     args = ap.parse_args()
@@ -1140,9 +1168,10 @@ def main() -> None:
     t0 = time.perf_counter()
     commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True).stdout.strip()
-    if args.only in ("digital", "recordings", "unseen", "bench", "stance"):
+    if args.only in ("digital", "recordings", "unseen", "bench", "stance", "stance-control"):
         text, summary = {"digital": section_digital, "recordings": section_recordings, "unseen": section_unseen,
-                         "bench": section_bench, "stance": section_stance}[args.only](r)
+                         "bench": section_bench, "stance": section_stance,
+                         "stance-control": section_stance_control}[args.only](r)
         if summary:
             write_readme_marked(f"{args.only}-summary", summary)
         argv = " ".join(a if a != str(args.work) else "DIR" for a in sys.argv[1:])
@@ -1192,7 +1221,8 @@ def main() -> None:
     digital, digital_summary = section_digital(r)
     unseen, unseen_summary = section_unseen(r)
     stance, _ = section_stance(r)
-    parts += [lagrangian, recordings, digital, unseen, stance, section_anova(r), bench]
+    stance_control, _ = section_stance_control(r)
+    parts += [lagrangian, recordings, digital, unseen, stance, stance_control, section_anova(r), bench]
     head = ("# Results\n\nEvery number on this page was produced by the command shown above it, run by "
             f"`python docs/build_results.py` at commit `{commit}` on {machine()} "
             f"({(time.perf_counter() - t0) / 60:.0f} minutes in all). Absolute times on a shared machine are noisy; "
