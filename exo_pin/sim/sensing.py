@@ -31,7 +31,6 @@ from numpy.typing import NDArray
 
 from ..controllers.base import Controller, Reference
 from ..errors import ExoPinError
-from ..leg.loads import BaseMotion, Wrench
 
 __all__ = ["SENSING", "Insole", "PelvisImu", "LoadSensor", "LoadAware", "load_aware"]
 
@@ -147,7 +146,7 @@ class LoadSensor:
         p_local = sole.rotation.T @ (p - sole.translation)
         return np.array([0.0, 0.0, f_local[2]]), np.array([p_local[0], p_local[1], 0.0])
 
-    def _insole(self, t: float, k: int, q: Vector) -> Wrench | None:
+    def _insole(self, t: float, k: int, q: Vector) -> tuple[Vector, Vector] | None:
         """The latest insole reading older than the delay, as a wrench on the sole; None before the first."""
         ins = self.insole
         while t + 1e-12 >= self.next_reading:
@@ -162,10 +161,11 @@ class LoadSensor:
         if not usable:
             return None
         _, force, cop = usable[-1]
-        return Wrench("heel", force, cop, np.zeros(3), world=False)
+        return force, cop
 
-    def _pelvis(self, t: float, k: int) -> BaseMotion:
-        """The IMU's pelvis: in its own axes, the specific force as the acceleration against gravity."""
+    def _pelvis(self, t: float, k: int) -> tuple[Vector, Vector, Vector]:
+        """The IMU's pelvis as a free flyer (q, v, a) in its own axes: the specific force as the acceleration
+        against gravity, the pelvis at the origin (the joint torques do not depend on where it is)."""
         true = self.load.base_motion(k)
         R, imu = true.rotation, self.imu
         g = np.array(self.load.model.gravity.linear)
@@ -176,7 +176,8 @@ class LoadSensor:
             blend = 1.0 - math.exp(-2.0 * math.pi * imu.alpha_cutoff_hz * dt)
             self.alpha = self.alpha + blend * ((omega - self.omega) / dt - self.alpha)
         self.omega, self.last_t = omega, t
-        return BaseMotion(np.eye(3), np.zeros(3), np.zeros(3), omega, specific + g, self.alpha)
+        return (np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]), np.concatenate([np.zeros(3), omega]),
+                np.concatenate([specific + g, self.alpha]))  # the body twist's derivative, at zero linear velocity
 
     def bias(self, t: float, q: Vector, v: Vector) -> Vector:
         """The sensed load's known terms at time ``t`` and the measured state, N m (added to a controller's torque).
@@ -195,10 +196,10 @@ class LoadSensor:
         k = self.index(t)
         if self.mode == "exact":
             return self.load.bias(k, q, v)
-        wrench = self._insole(t, k, q)
-        zero = np.zeros(q.size)
-        moving = self.load.base.inverse_dynamics(self._pelvis(t, k), q, v, zero, [] if wrench is None else [wrench])
-        return moving - np.array(pin.nonLinearEffects(self.load.model, self.load.data, q, v))
+        reading = self._insole(t, k, q)
+        force, cop = reading if reading is not None else (np.zeros(3), np.zeros(3))
+        qb, vb, ab = self._pelvis(t, k)
+        return self.load.free_bias(qb, vb, ab, q, v, force, cop, np.zeros(3), False, "heel")
 
 
 class LoadAware(Controller):

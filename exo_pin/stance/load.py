@@ -145,6 +145,54 @@ class SampledLoad:
 
     def __post_init__(self) -> None:
         self.data = self.model.createData()
+        ff = [self.pelvis.at(k).free_flyer() for k in range(self.t.size)]  # once: the hot path reads these
+        self.qb, self.vb, self.ab = (np.array([x[i] for x in ff]) for i in range(3))
+        self.frames: dict = {}
+        self.loaded = 0
+        self.fext = [pin.Force.Zero() for _ in range(self.base.model.njoints)]
+
+    def _frame(self, name: str) -> tuple[int, pin.SE3]:
+        if name not in self.frames:
+            frame = self.base.model.frames[self.base.model.getFrameId(name)]
+            self.frames[name] = (frame.parentJoint, frame.placement)
+        return self.frames[name]
+
+    def free_bias(self, qb: Vector, vb: Vector, ab: Vector, q: Vector, v: Vector, force: Vector, point: Vector,
+                  moment: Vector, world: bool, frame: str | None = None) -> Vector:
+        """The bias for a pelvis given as its free-flyer (q, v, a) and one wrench on a frame (world or its own axes):
+        one forward kinematics, one free-flyer RNEA and one fixed-base ``b`` (the known terms' tick).
+
+        Parameters
+        ----------
+        qb, vb, ab : ndarray
+            The free flyer's position (7), twist (6) and spatial acceleration (6).
+        q, v : ndarray, shape (nv,)
+            The leg's state.
+        force, point, moment : ndarray, shape (3,)
+            The wrench.
+        world : bool
+            In the world's axes (the point a world position), or the frame's own.
+        frame : str, optional
+            The frame (default :attr:`frame`).
+
+        Returns
+        -------
+        ndarray, shape (nv,)
+        """
+        model, data = self.base.model, self.base.data
+        joint, jMf = self._frame(frame or self.frame)
+        qf = np.concatenate([qb, q])
+        if world:
+            pin.forwardKinematics(model, data, qf)
+            oMi = data.oMi[joint]
+            f, m, p = oMi.rotation.T @ force, oMi.rotation.T @ moment, oMi.actInv(point)
+        else:
+            f, m, p = jMf.rotation @ force, jMf.rotation @ moment, jMf.act(point)
+        self.fext[self.loaded] = pin.Force.Zero()  # one wrench at a time: the last one's joint cleared
+        self.fext[joint], self.loaded = pin.Force(f, np.cross(p, f) + m), joint
+        nv = q.size
+        tau = pin.rnea(model, data, qf, np.concatenate([vb, v]), np.concatenate([ab, np.zeros(nv)]), self.fext)[6:]
+        return tau - pin.nonLinearEffects(self.model, self.data, q, v)
 
     def base_motion(self, k: int) -> BaseMotion:
         """The pelvis at sample ``k``.
@@ -187,6 +235,5 @@ class SampledLoad:
         -------
         ndarray, shape (nv,)
         """
-        zero = np.zeros(self.model.nv)
-        moving = self.base.inverse_dynamics(self.base_motion(k), q, v, zero, self.wrenches(k))
-        return moving - np.array(pin.nonLinearEffects(self.model, self.data, q, v))
+        f, p, m = (x[k] for x in self.wrench)
+        return self.free_bias(self.qb[k], self.vb[k], self.ab[k], q, v, f, p, m, self.world)
