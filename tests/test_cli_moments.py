@@ -159,3 +159,16 @@ def test_track_carries_the_trials_load_which_the_controller_does_not_know(tmp_pa
     code = main(["track", "--controller", "ctc", "--trajectory", "walking:slow:1", "--grf", str(grf), "--output",
                  str(tmp_path / "never")])
     assert code == 2 and "--grf: needs the trial's own motion" in capsys.readouterr().err
+
+
+def test_the_envelope_check_of_a_stance_run_includes_the_load(tmp_path, capsys):
+    """`track --grf --envelope refuse` with the default drives: the trial's ankle under the body's weight asks more
+    than the drive, where the same motion hanging does not."""
+    ik, grf = walk(tmp_path)
+    common = ["track", "--controller", "ctc", "--trajectory", str(ik), "--limits", "warn", "--actuators", "default",
+              "--envelope", "refuse"]
+    assert main([*common, "--output", str(tmp_path / "hanging")]) == 0
+    capsys.readouterr()
+    assert main([*common, "--grf", str(grf), "--output", str(tmp_path / "stance")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--envelope:" in err[0] and "ankle_dorsiflexion" in err[0]

@@ -187,16 +187,17 @@ def add_envelope_option(p) -> None:
                         "ignored")
 
 
-def envelope_demands(mode: str, robot, references: dict, model=None) -> dict:
+def envelope_demands(mode: str, robot, references: dict, model=None, load=None) -> dict:
     """``--envelope``: each reference's :func:`~exo_pin.stance.envelope.reference_demand` on ``robot`` (``model``: the
-    plant's, where it differs), ``{label: DriveDemand}``; empty without an actuator set (nothing to check). ``refuse``:
+    plant's, where it differs; ``load``: the stance load), ``{label: DriveDemand}``; empty without an actuator set
+    (nothing to check). ``refuse``:
     an :class:`~exo_pin.errors.ExoPinError` naming the worst joint of the first reference beyond the drives."""
     from ..errors import ExoPinError
     from ..stance.envelope import reference_demand
 
     if robot.actuators is None:
         return {}
-    demands = {label: reference_demand(robot, traj, model=model) for label, traj in references.items()}
+    demands = {label: reference_demand(robot, traj, model=model, load=load) for label, traj in references.items()}
     for label, demand in demands.items():
         worst = demand.worst()
         if mode == "refuse" and worst is not None:

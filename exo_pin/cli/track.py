@@ -109,7 +109,8 @@ def cmd_track(args: argparse.Namespace) -> int:
 
         controller = load_aware(controller, plant, trajectory, args.control_rate, stance["sensing"], seed=args.seed)
         stance["known_terms"] = controller.adds_load and stance["sensing"] != "none"
-    demands = envelope_demands(args.envelope, robot, {f"--trajectory {args.trajectory}": trajectory}, plant.model)
+    demands = envelope_demands(args.envelope, robot, {f"--trajectory {args.trajectory}": trajectory}, plant.model,
+                               load=load)
     announce_source(read)  # after the last refusal (--envelope refuse): a refused run's stderr stays one line
     for line in limit_messages(limits_report) + envelope_messages(args.envelope, demands):
         print(line, file=sys.stderr)

@@ -1,26 +1,21 @@
 """A motion's demand on the joints' drives: its torques and speeds against each drive's envelope (beyond the paper).
 
-:func:`drive_demand` takes any motion's joint torques and speeds, ``(t, tau, qd)`` (a gait trial's
-:class:`~exo_pin.stance.moments.TrialMoments`, a reference's inverse dynamics, a run's torques), and an
-:class:`~exo_pin.leg.actuators.ActuatorSet`, and checks every joint's drive four ways (:data:`DEMAND_CHECKS`):
-``peak``, |tau| against the peak torque (the current limit); ``envelope``, |tau| against what the drive delivers in
-tau's direction at the sample's speed (:meth:`~exo_pin.leg.actuators.ActuatorSet.torque_limits`: the peak, less
-along the voltage line while motoring, zero beyond the no-load speed; what the plant saturates to,
-:meth:`exo_pin.sim.plant.Plant.deliver`); ``speed``, |qd| against the no-load speed; ``continuous``, the trial's
-RMS torque against the continuous rating. That rating is thermal and the motor heats with the square of its
-current, so the RMS torque is the thermal equivalent it is compared with (the trial repeated on and on); its time
-and first time are those of |tau| above the rating. For each: whether exceeded, for how long (s, % of the trial),
-by how much (the worst excess, and as % of the rating: the peak torque for ``peak`` and ``envelope``) and when
-first. ``envelope`` and ``speed`` are what a drive cannot deliver at all (:data:`UNDELIVERABLE`).
+:func:`drive_demand` checks any motion's ``(t, tau, qd)`` (a trial's :class:`~exo_pin.stance.moments.TrialMoments`,
+a reference's inverse dynamics, a run's torques) against an :class:`~exo_pin.leg.actuators.ActuatorSet`, four ways
+per joint (:data:`DEMAND_CHECKS`): ``peak``, |tau| against the peak torque (the current limit); ``envelope``, |tau|
+against what the drive delivers in tau's direction at the sample's speed (the peak, less along the voltage line
+while motoring, zero beyond the no-load speed: what :meth:`exo_pin.sim.plant.Plant.deliver` saturates to);
+``speed``, |qd| against the no-load speed; ``continuous``, the RMS torque against the continuous rating (thermal: the
+motor heats with the square of its current; its time is that of |tau| above the rating). Each: whether exceeded,
+how long (s, % of the trial), the worst excess (and as % of the rating) and when first. ``envelope`` and ``speed``
+are what a drive cannot deliver at all (:data:`UNDELIVERABLE`).
 
-:func:`reference_demand` is a reference's own inverse dynamics against the drives: what they must deliver for the
-plant to follow it exactly, ``rnea(q, qd, qdd) + friction(qd)`` on the plant's model (the reflected inertia is in
-its armature, the reducers' friction in the robot's friction: so the plant adds them), the run's
-``reference_ideal_peak_nm`` sample by sample. :meth:`~exo_pin.leg.actuators.ActuatorSet.known_terms` are not added:
-they are the part of that same torque a network trained on the paper's leg lacks. :func:`plot_drive_demand` draws
-the motion's (qd, tau) path over each drive's envelope.
+:func:`reference_demand` is a reference's own inverse dynamics against the drives, ``rnea(q, qd, qdd) +
+friction(qd)`` on the plant's model (the reflected inertia in its armature, the reducers' friction in the robot's;
+with a stance load, its bias at the reference's state), the run's ``reference_ideal_peak_nm`` sample by sample;
+:meth:`~exo_pin.leg.actuators.ActuatorSet.known_terms` are part of it already. :func:`plot_drive_demand` draws the
+motion's (qd, tau) path over each drive's envelope.
 """
-
 from __future__ import annotations
 
 import math
@@ -373,7 +368,8 @@ def _reducer(drives: ActuatorSet | None, robot: Robot, qd: Vector) -> Vector | f
     return (drives.with_joint_friction(None) if fr is None else drives.reducer_friction(fr.breakaway_velocity)).torque(qd)
 
 
-def reference_demand(robot: Robot, traj: Trajectory, actuators: ActuatorSet | None = None, model=None) -> DriveDemand:
+def reference_demand(robot: Robot, traj: Trajectory, actuators: ActuatorSet | None = None, model=None,
+                     load=None) -> DriveDemand:
     """A reference's own inverse dynamics on the plant against its drives (the module docstring).
 
     The torque is ``rnea(q, qd, qdd) + friction(qd)`` on ``model`` with ``robot``'s friction: what
@@ -392,6 +388,8 @@ def reference_demand(robot: Robot, traj: Trajectory, actuators: ActuatorSet | No
         The drives (default the robot's own).
     model : pin.Model, optional
         The plant's model, where it is not the robot's (:attr:`exo_pin.sim.plant.Plant.model` with ``mass_scale``).
+    load : StanceLoad, optional
+        The stance leg's load (:class:`exo_pin.stance.load.StanceLoad`), added at the reference's state.
 
     Returns
     -------
@@ -417,6 +415,9 @@ def reference_demand(robot: Robot, traj: Trajectory, actuators: ActuatorSet | No
                           option="traj")
     data = model.createData()
     tau = np.array([pin.rnea(model, data, q, v, a) for q, v, a in zip(traj.q, traj.qd, traj.qdd)]).reshape(traj.q.shape)
+    if load is not None:  # the ground reaction and the pelvis's motion at the reference's state
+        at = load.sampled(robot, traj.t, None if model is robot.model else model)
+        tau = tau + np.array([at.bias(k, q, v) for k, (q, v) in enumerate(zip(traj.q, traj.qd))])
     if robot.friction is not None:
         tau = tau + robot.friction.torque(traj.qd)
     if drives is not robot.actuators:
