@@ -107,7 +107,7 @@ class SimResult:
     actuators : dict, optional
         The plant's actuator set, as ``metrics.json`` records it.
     tau_command : ndarray, shape (n, nv), optional
-        The commands, where the drives deliver ``tau`` (``saturated_s``, ``unmet_torque_nm``).
+        The commands before the torque limits and the drives (``saturated_s``, ``unmet_torque_nm``).
     """
 
     controller: str
@@ -138,8 +138,8 @@ class SimResult:
     actuators: dict | None = None
     """The plant's actuator set (:meth:`exo_pin.leg.actuators.ActuatorSet.summary`), else None."""
     tau_command: Vector | None = None
-    """What the controller asked of the drives at each sample (n, nv), N m, where an actuator set delivers ``tau``;
-    else None (not written to ``timeseries.csv``: ``metrics.json`` keeps its summary)."""
+    """What the controller asked at each sample (n, nv), N m, before the torque limits and the drives; None for a run
+    read back (not written to ``timeseries.csv``: ``metrics.json`` keeps its summary)."""
 
     @property
     def error(self) -> Vector:
@@ -176,8 +176,8 @@ class SimResult:
         }
 
     def _saturation_metrics(self) -> dict:
-        """Per joint: the time the drive spent at its envelope (it delivered less than the command) and the largest
-        shortfall, N m."""
+        """Per joint: the time spent at a limit (the plant got less than the command: the drives' envelope or the
+        torque limits) and the largest shortfall, N m; zeros for ideal torque sources."""
         short = np.abs(self.tau_command - self.tau)
         at_envelope = short > 1e-9 * np.maximum(1.0, np.abs(self.tau_command))
         return {"saturated_s": (at_envelope.sum(axis=0) / self.control_rate_hz).tolist(), "unmet_torque_nm": _colmax(short)}

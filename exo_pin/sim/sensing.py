@@ -136,8 +136,7 @@ class LoadSensor:
         """The true ground reaction's normal force and centre of pressure in the sole (``heel``) frame at the
         measured joint angles and the true pelvis pose."""
         base = self.load.base
-        qb, _, _ = self.load.base_motion(k).free_flyer()
-        pin.framesForwardKinematics(base.model, base.data, np.concatenate([qb, q]))
+        pin.framesForwardKinematics(base.model, base.data, np.concatenate([self.load.qb[k], q]))
         sole = base.data.oMf[base.model.getFrameId("heel")]
         f, p, _ = (x[k] for x in self.load.wrench)
         if not self.load.world:

@@ -195,7 +195,7 @@ class _Log:
         self.ff: Vector | None = None
         self.fb: Vector | None = None
         self.est: Vector | None = None
-        self.cmd: Vector | None = None  # the commands, where the drives deliver less
+        self.cmd = np.zeros((n, nv))  # the commands, before the torque limits and the drives
 
     def record(self, k: int, tau: Vector, split: tuple[Vector, Vector] | None, own: Vector | None = None) -> None:
         """The torque at sample k and, for controllers that have them, its (feedforward, feedback)
@@ -211,11 +211,11 @@ class _Log:
             self.ff[k], self.fb[k] = split
 
     def result(self, controller: Controller, plant: Plant, sampling: Sampling, traj: Trajectory, m: int, diverged: bool,
-               message: str) -> SimResult:
+               message: str, load=None) -> SimResult:
         """The :class:`SimResult` of the first ``m`` samples, with their ideal torques (and the
         whole reference's ideal peak, which a run that stopped early did not reach)."""
         sl = slice(0, m)
-        ideal = ideal_torques(plant, traj.q, traj.qd, traj.qdd, sampled_load(plant, traj))
+        ideal = ideal_torques(plant, traj.q, traj.qd, traj.qdd, load)  # load: the run's own sampled_load
         return SimResult(
             controller=getattr(controller, "name", type(controller).__name__), scheme=sampling.scheme,
             control_rate_hz=sampling.rate_hz, t=traj.t[sl], q_ref=traj.q[sl], qd_ref=traj.qd[sl], qdd_ref=traj.qdd[sl],
@@ -227,7 +227,7 @@ class _Log:
             v_est=None if self.v_est is None else self.v_est[sl],
             digital=sampling.digital_summary(),
             actuators=None if plant.actuators is None else plant.actuators.summary(),
-            tau_command=None if self.cmd is None else self.cmd[sl],
+            tau_command=self.cmd[sl],
         )
 
 
@@ -322,8 +322,6 @@ def simulate(
     h, limit = s.h, s.limit
     noise_q, noise_v, rng = plant.noise_q, plant.noise_v, np.random.default_rng(plant.seed)
     log = _Log(n, nv)
-    if plant.actuators is not None:
-        log.cmd = np.zeros((n, nv))
     firmware = None if sampling.digital is None else Firmware(sampling.digital, control_rate_hz)
     if firmware is not None:
         log.v_est = np.zeros((n, nv))
@@ -358,12 +356,11 @@ def simulate(
         t0 = perf()
         tau = compute(t, qm, vm, ref)
         log.ticks[k] = (perf() - t0) * 1e6
+        if firmware is not None:  # a delay: it commutes with the limits' clip
+            tau = firmware.hold(tau)
+        log.cmd[k] = tau
         if limit is not None:
             tau = _saturate(tau, limit)
-        if firmware is not None:
-            tau = firmware.hold(tau)
-        if log.cmd is not None:
-            log.cmd[k] = tau
         tau = plant.deliver(tau, v)
         log.record(k, tau, controller.last_split, record())
         if k == n - 1:
@@ -374,7 +371,7 @@ def simulate(
         q, v = q1, v1
     if bar is not None:
         bar.close()
-    return log.result(controller, plant, sampling, traj, last, diverged, message)
+    return log.result(controller, plant, sampling, traj, last, diverged, message, s.load)
 
 
 MAX_SUBSTEPS = 10_000
@@ -449,9 +446,12 @@ def _simulate_radau(controller: Controller, plant: Plant, traj: Trajectory, samp
     model, data = plant.model, plant.model.createData()
     fr, limit, nv = plant.friction, plant.torque_limit, plant.model.nv
 
-    def torque(t, q, v):
+    def command(t, q, v):
         qd, vd, ad = (x[0] for x in traj.evaluate([t]))
-        return plant.deliver(_saturate(controller.compute(t, q, v, Reference(qd, vd, ad)), limit), v)
+        return controller.compute(t, q, v, Reference(qd, vd, ad))
+
+    def torque(t, q, v, cmd=None):
+        return plant.deliver(_saturate(command(t, q, v) if cmd is None else cmd, limit), v)
 
     load = sampled_load(plant, traj)
     human = human_torques(plant, traj, load)
@@ -475,7 +475,9 @@ def _simulate_radau(controller: Controller, plant: Plant, traj: Trajectory, samp
     log.q[:], log.v[:] = sol.y[:nv].T, sol.y[nv:].T
     for k in range(m):
         t0 = time.perf_counter()
-        log.tau[k] = torque(traj.t[k], log.q[k], log.v[k])
+        log.cmd[k] = command(traj.t[k], log.q[k], log.v[k])
+        log.tau[k] = torque(traj.t[k], log.q[k], log.v[k], log.cmd[k])
         log.ticks[k] = (time.perf_counter() - t0) * 1e6
     diverged = not sol.success or (m and np.abs(traj.q[:m] - log.q).max() > runaway)
-    return log.result(controller, plant, sampling, traj, m, diverged, sol.message if not sol.success else "completed")
+    return log.result(controller, plant, sampling, traj, m, diverged, sol.message if not sol.success else "completed",
+                      load)

@@ -147,7 +147,8 @@ def test_a_fifo_in_a_run_folder_is_refused_not_waited_on(tmp_path):
 
 
 def test_a_run_into_the_drives_envelope_says_how_long_and_by_how_much():
-    """A command beyond the drive's peak on one joint: the time at the envelope and the largest shortfall."""
+    """A command beyond the drive's peak (or the torque limit) on one joint: the time at the limit and the largest
+    shortfall; zeros where nothing limits the torque."""
     import exo_pin
     from exo_pin.motion.trajectory import Trajectory
     from exo_pin.sampling import Sampling
@@ -165,5 +166,9 @@ def test_a_run_into_the_drives_envelope_says_how_long_and_by_how_much():
     peak = leg.actuators.peak_torque[3]
     assert m["saturated_s"][3] == pytest.approx(run.t.size / 1000.0) and m["saturated_s"][0] == 0.0
     assert m["unmet_torque_nm"][3] >= 500.0 - peak - 1e-9 and m["unmet_torque_nm"][0] == 0.0
-    assert "saturated_s" not in simulate(Constant(tau), Plant(exo_pin.load_subject(geometry=False)), ref,
-                                         Sampling(1000.0), runaway_error_rad=100.0).metrics()
+    ideal = exo_pin.load_subject(geometry=False)  # the paper's ideal torque sources: never short (the contract's 7 zeros)
+    free = simulate(Constant(tau), Plant(ideal), ref, Sampling(1000.0), runaway_error_rad=100.0).metrics()
+    assert free["saturated_s"] == [0.0] * 7 and free["unmet_torque_nm"] == [0.0] * 7
+    capped = simulate(Constant(tau), Plant(ideal, torque_limit=200.0), ref, Sampling(1000.0, scheme="zoh"),
+                      runaway_error_rad=100.0).metrics()  # --torque-limits saturates too
+    assert capped["saturated_s"][3] == pytest.approx(run.t.size / 1000.0) and capped["unmet_torque_nm"][3] == 300.0
