@@ -55,6 +55,7 @@ from numpy.typing import ArrayLike
 
 from .._version import __version__
 from ..errors import ExoPinError
+from ..util.report import exact_number, exact_numbers
 from .subject import DEFAULT_SUBJECT, Subject
 from .template import render_urdf
 
@@ -248,16 +249,6 @@ def _compile_urdf(text: str) -> tuple[mujoco.MjModel, str]:
 
 
 # ---------------------------------------------------------------- the MJCF side
-def _num(x: float) -> str:
-    x = float(x)
-    if x == 0.0:
-        return "0"
-    s = repr(x)
-    return s[:-2] if s.endswith(".0") else s
-
-
-def _vec(values) -> str:
-    return " ".join(_num(v) for v in values)
 
 
 def _floats(el: ET.Element, key: str, default: Sequence[float]) -> np.ndarray:
@@ -270,7 +261,7 @@ def _set(el: ET.Element, key: str, values, default: Sequence[float]) -> None:
     if np.array_equal(values, np.asarray(default, dtype=float)):
         el.attrib.pop(key, None)
     else:
-        el.set(key, _vec(values))
+        el.set(key, exact_numbers(values))
 
 
 def _full_precision(mjcf: ET.Element, model: mujoco.MjModel) -> None:
@@ -282,16 +273,16 @@ def _full_precision(mjcf: ET.Element, model: mujoco.MjModel) -> None:
         inertial = body.find("inertial")
         if inertial is not None:
             inertial.attrib.pop("fullinertia", None)
-            inertial.set("pos", _vec(model.body_ipos[i]))
+            inertial.set("pos", exact_numbers(model.body_ipos[i]))
             _set(inertial, "quat", model.body_iquat[i], _IDENTITY)
-            inertial.set("mass", _num(model.body_mass[i]))
-            inertial.set("diaginertia", _vec(model.body_inertia[i]))
+            inertial.set("mass", exact_number(model.body_mass[i]))
+            inertial.set("diaginertia", exact_numbers(model.body_inertia[i]))
     for joint in mjcf.find("worldbody").iter("joint"):
         j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, joint.get("name"))
         _set(joint, "pos", model.jnt_pos[j], (0, 0, 0))
         _set(joint, "axis", model.jnt_axis[j], (0, 0, 1))
         if model.jnt_limited[j]:
-            joint.set("range", _vec(model.jnt_range[j]))
+            joint.set("range", exact_numbers(model.jnt_range[j]))
 
 
 def _joint_attributes(mjcf: ET.Element, armature: dict[str, float], effort: dict[str, float]) -> None:
@@ -300,9 +291,9 @@ def _joint_attributes(mjcf: ET.Element, armature: dict[str, float], effort: dict
         for key in ("damping", "frictionloss", "armature", "actuatorfrcrange", "actuatorfrclimited"):
             joint.attrib.pop(key, None)
         if armature.get(name, 0.0) > 0.0:
-            joint.set("armature", _num(armature[name]))
+            joint.set("armature", exact_number(armature[name]))
         if effort.get(name, 0.0) > 0.0:
-            joint.set("actuatorfrcrange", _vec((-effort[name], effort[name])))
+            joint.set("actuatorfrcrange", exact_numbers((-effort[name], effort[name])))
 
 
 def _tidy(joint: ET.Element) -> None:
@@ -393,7 +384,7 @@ def _finish(mjcf: ET.Element, names: list[str], effort: dict[str, float], motors
     for name in names:
         if effort.get(name, 0.0) > 0.0:
             ET.SubElement(actuator, "motor", name=motors.get(name, f"{name}_motor"), joint=name,
-                          ctrlrange=_vec((-effort[name], effort[name])))
+                          ctrlrange=exact_numbers((-effort[name], effort[name])))
     mjcf.insert(0, ET.Comment(_header(note, merged, sites)))
 
 

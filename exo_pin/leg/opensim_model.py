@@ -56,6 +56,7 @@ import pinocchio as pin
 
 from .._version import __version__
 from ..errors import ExoPinError
+from ..util.report import exact_number, exact_numbers
 from .subject import DEFAULT_SUBJECT, Subject
 
 __all__ = ["render_osim", "model_to_osim", "OPENSIM_TO_LEG", "PELVIS_JOINTS", "FREE_COORDINATES"]
@@ -135,7 +136,7 @@ def model_to_osim(model: pin.Model, pelvis: str = "welded", *, name: str = "exo_
     """
     _check_pelvis(pelvis)
     links = _links(model)
-    gravity = _vec(OPENSIM_TO_LEG.T @ np.asarray(model.gravity.linear, dtype=float))
+    gravity = exact_numbers(OPENSIM_TO_LEG.T @ np.asarray(model.gravity.linear, dtype=float))
     frames = [f.name for f in model.frames if f.type == pin.FrameType.BODY and f.name not in links]
     root = ET.Element("OpenSimDocument", Version=OSIM_VERSION)
     root.append(ET.Comment(_header(note, gravity, pelvis, frames)))
@@ -164,17 +165,6 @@ def _check_pelvis(pelvis: str) -> None:
 
 
 # ---------------------------------------------------------------- numbers
-def _num(x: float) -> str:
-    """The shortest text that reads back to the same double (``repr``), without a trailing ``.0``."""
-    x = float(x)
-    if x == 0.0:
-        return "0"
-    s = repr(x)
-    return s[:-2] if s.endswith(".0") else s
-
-
-def _vec(values) -> str:
-    return " ".join(_num(v) for v in np.asarray(values, dtype=float).ravel())
 
 
 def _euler_xyz(R: np.ndarray) -> np.ndarray:
@@ -214,17 +204,17 @@ def _axis(joint) -> tuple[float, float, float] | None:
 def _body(bodies: ET.Element, name: str, mass: float, com, inertia) -> ET.Element:
     I = np.asarray(inertia, dtype=float)
     body = ET.SubElement(bodies, "Body", name=name)
-    ET.SubElement(body, "mass").text = _num(mass)
-    ET.SubElement(body, "mass_center").text = _vec(com)
-    ET.SubElement(body, "inertia").text = _vec([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]])
+    ET.SubElement(body, "mass").text = exact_number(mass)
+    ET.SubElement(body, "mass_center").text = exact_numbers(com)
+    ET.SubElement(body, "inertia").text = exact_numbers([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]])
     return body
 
 
 def _offset(parent_path: str, name: str, placement: pin.SE3) -> ET.Element:
     frame = ET.Element("PhysicalOffsetFrame", name=name)
     ET.SubElement(frame, "socket_parent").text = parent_path
-    ET.SubElement(frame, "translation").text = _vec(placement.translation)
-    ET.SubElement(frame, "orientation").text = _vec(_euler_xyz(placement.rotation))
+    ET.SubElement(frame, "translation").text = exact_numbers(placement.translation)
+    ET.SubElement(frame, "orientation").text = exact_numbers(_euler_xyz(placement.rotation))
     return frame
 
 
@@ -239,9 +229,9 @@ def _offset_frames(body: ET.Element, model: pin.Model, j: int, link: str) -> Non
 
 def _coordinate(name: str, lo: float, hi: float, clamped: bool) -> ET.Element:
     coord = ET.Element("Coordinate", name=name)
-    ET.SubElement(coord, "default_value").text = _num(min(max(0.0, lo), hi))  # Pinocchio's neutral, 0, if in range
+    ET.SubElement(coord, "default_value").text = exact_number(min(max(0.0, lo), hi))  # Pinocchio's neutral, 0, if in range
     ET.SubElement(coord, "default_speed_value").text = "0"
-    ET.SubElement(coord, "range").text = _vec((lo, hi))
+    ET.SubElement(coord, "range").text = exact_numbers((lo, hi))
     ET.SubElement(coord, "clamped").text = "true" if clamped else "false"
     ET.SubElement(coord, "locked").text = "false"
     return coord
@@ -278,7 +268,7 @@ def _perpendicular(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def _transform_axis(parent: ET.Element, name: str, axis, coordinate: str | None) -> None:
     ta = ET.SubElement(parent, "TransformAxis", name=name)
     ET.SubElement(ta, "coordinates").text = coordinate or ""
-    ET.SubElement(ta, "axis").text = _vec(axis)
+    ET.SubElement(ta, "axis").text = exact_numbers(axis)
     if coordinate:
         ET.SubElement(ET.SubElement(ta, "LinearFunction", name="function"), "coefficients").text = "1 0"
     else:

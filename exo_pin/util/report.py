@@ -22,9 +22,11 @@ import math
 import numbers
 from collections.abc import Sequence
 
+import numpy as np
+
 from ..errors import ExoPinError
 
-__all__ = ["fmt", "markdown_table"]
+__all__ = ["fmt", "markdown_table", "exact_number", "exact_numbers"]
 
 
 def fmt(x: object, digits: int = 4) -> str:
@@ -111,3 +113,41 @@ def markdown_table(header: Sequence[object], rows: Sequence[Sequence[object]], d
             raise ExoPinError(f"rows[{i}]: has {len(row)} cells, the header {len(header)}")
         lines.append(_line(row, digits))
     return "\n".join(lines)
+
+
+def exact_number(x: float) -> str:
+    """The shortest text that reads back to the same double (``repr``), ``0`` for zero and without a trailing ``.0``:
+    the numbers of an exported model (MJCF, ``.osim``), exact by construction.
+
+    Parameters
+    ----------
+    x : float
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> exact_number(2.0), exact_number(-0.0), exact_number(0.1)
+    ('2', '0', '0.1')
+    """
+    x = float(x)
+    if x == 0.0:
+        return "0"
+    s = repr(x)
+    return s[:-2] if s.endswith(".0") else s
+
+
+def exact_numbers(values) -> str:
+    """:func:`exact_number` of each value (flattened), space-separated.
+
+    Parameters
+    ----------
+    values : array_like
+
+    Returns
+    -------
+    str
+    """
+    return " ".join(exact_number(v) for v in np.asarray(values, dtype=float).ravel())

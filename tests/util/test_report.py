@@ -108,3 +108,14 @@ def test_comparison_tables_use_the_builder():
     assert metric_table(runs, "rms_error_deg", ("mean_tick_us",)).splitlines()[2].endswith("| 12.35 |")
     rob = {"nominal": {c: r.metrics() for c, r in runs.items()}}
     assert robustness_table(rob).splitlines()[2] == "| nominal | 2.5 | diverged at 0.153 s |"  # never a number
+
+
+def test_exact_numbers_read_back_to_the_same_doubles():
+    import numpy as np
+
+    from exo_pin.util.report import exact_number, exact_numbers
+
+    rng = np.random.default_rng(0)
+    x = np.concatenate([rng.standard_normal(200) * 10.0 ** rng.integers(-12, 6, 200), [0.0, -0.0, 1.0, -3.0]])
+    assert [float(t) for t in exact_numbers(x).split()] == x.tolist()
+    assert (exact_number(1.0), exact_number(-0.0), exact_numbers([[1.5, 0.0], [2.0, -4.25]])) == ("1", "0", "1.5 0 2 -4.25")
