@@ -4,10 +4,10 @@ the wearer's share of the motion's torques (``Plant.human_share``), and the idea
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..motion.trajectory import Trajectory
+from ..stance.load import inverse_dynamics_along
 from .plant import Plant
 
 __all__ = ["sampled_load", "human_torques", "ideal_torques"]
@@ -52,11 +52,7 @@ def human_torques(plant: Plant, traj: Trajectory, load) -> Vector | None:
     """
     if not plant.human_share:
         return None
-    model, data = plant.model, plant.model.createData()
-    tau = np.array([pin.rnea(model, data, a, b, c) for a, b, c in zip(traj.q, traj.qd, traj.qdd)]).reshape(traj.q.shape)
-    if load is not None:
-        tau = tau + np.array([load.bias(k, a, b) for k, (a, b) in enumerate(zip(traj.q, traj.qd))])
-    return plant.human_share * tau
+    return plant.human_share * inverse_dynamics_along(plant.model, traj.q, traj.qd, traj.qdd, load)
 
 
 def ideal_torques(plant: Plant, q: Vector, qd: Vector, qdd: Vector, load=None) -> Vector:
@@ -76,8 +72,5 @@ def ideal_torques(plant: Plant, q: Vector, qd: Vector, qdd: Vector, load=None) -
     ndarray, shape (n, nv)
         N m.
     """
-    model, data = plant.model, plant.model.createData()
-    tau = np.array([pin.rnea(model, data, a, b, c) for a, b, c in zip(q, qd, qdd)]).reshape(q.shape)
-    if load is not None:
-        tau = tau + np.array([load.bias(k, a, b) for k, (a, b) in enumerate(zip(q, qd))]).reshape(q.shape)
+    tau = inverse_dynamics_along(plant.model, q, qd, qdd, load)
     return tau if plant.friction is None else tau + plant.friction.torque(qd)

@@ -31,6 +31,7 @@ from ..leg.model import Robot
 from ..motion.trajectory import Trajectory
 from ..util.arguments import of_type
 from ..util.writing import save_figure
+from .load import inverse_dynamics_along
 
 __all__ = ["DEMAND_CHECKS", "UNDELIVERABLE", "DemandCheck", "DriveDemand", "drive_demand", "reference_demand",
            "plot_drive_demand"]
@@ -401,8 +402,6 @@ def reference_demand(robot: Robot, traj: Trajectory, actuators: ActuatorSet | No
         A robot without drives and no ``actuators`` (the paper's ideal torque sources: no envelope to check), a
         reference whose joints are not the drives', or an argument of the wrong type.
     """
-    import pinocchio as pin
-
     of_type("robot", robot, Robot)
     of_type("traj", traj, Trajectory)
     drives = robot.actuators if actuators is None else of_type("actuators", actuators, ActuatorSet)
@@ -413,11 +412,8 @@ def reference_demand(robot: Robot, traj: Trajectory, actuators: ActuatorSet | No
     if traj.q.shape[1] != model.nv or len(drives.drives) != model.nv:
         raise ExoPinError(f"traj: {traj.q.shape[1]} joints, the model {model.nv}, the drives {len(drives.drives)}",
                           option="traj")
-    data = model.createData()
-    tau = np.array([pin.rnea(model, data, q, v, a) for q, v, a in zip(traj.q, traj.qd, traj.qdd)]).reshape(traj.q.shape)
-    if load is not None:  # the ground reaction and the pelvis's motion at the reference's state
-        at = load.sampled(robot, traj.t, None if model is robot.model else model)
-        tau = tau + np.array([at.bias(k, q, v) for k, (q, v) in enumerate(zip(traj.q, traj.qd))])
+    at = None if load is None else load.sampled(robot, traj.t, None if model is robot.model else model)
+    tau = inverse_dynamics_along(model, traj.q, traj.qd, traj.qdd, at)  # with the stance load at the reference's state
     if robot.friction is not None:
         tau = tau + robot.friction.torque(traj.qd)
     if drives is not robot.actuators:

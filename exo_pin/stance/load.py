@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import ExoPinError
 from ..leg.loads import BaseMotion, MovingBase, Wrench
 
-__all__ = ["StanceLoad", "SampledLoad"]
+__all__ = ["StanceLoad", "SampledLoad", "inverse_dynamics_along"]
 
 Vector = NDArray[np.float64]
 
@@ -237,3 +237,28 @@ class SampledLoad:
         """
         f, p, m = (x[k] for x in self.wrench)
         return self.free_bias(self.qb[k], self.vb[k], self.ab[k], q, v, f, p, m, self.world)
+
+
+def inverse_dynamics_along(model: pin.Model, q: Vector, qd: Vector, qdd: Vector, load: SampledLoad | None = None) -> Vector:
+    """A motion's own inverse dynamics, sample by sample: ``rnea(q, qd, qdd)`` on ``model`` plus, on the ground, the
+    load's bias at the motion's state (no friction): the ideal torques, the wearer's and the drives' demand share it.
+
+    Parameters
+    ----------
+    model : pin.Model
+        The leg.
+    q, qd, qdd : ndarray, shape (n, nv)
+        The motion at the load's samples.
+    load : SampledLoad, optional
+        The stance load at those samples.
+
+    Returns
+    -------
+    ndarray, shape (n, nv)
+        N m.
+    """
+    data = model.createData()
+    tau = np.array([pin.rnea(model, data, a, b, c) for a, b, c in zip(q, qd, qdd)]).reshape(np.shape(q))
+    if load is not None:
+        tau = tau + np.array([load.bias(k, a, b) for k, (a, b) in enumerate(zip(q, qd))]).reshape(tau.shape)
+    return tau

@@ -97,3 +97,18 @@ def test_times_outside_the_trial_are_refused(leg):
     z = np.zeros((11, 3))
     with pytest.raises(exo_pin.ExoPinError, match=r"outside the load's 0-1 s"):
         StanceLoad(pelvis(), t, z, z, z).sampled(leg, np.linspace(0.0, 2.0, 5))
+
+
+def test_the_motions_own_inverse_dynamics_is_rnea_plus_the_loads_bias(leg):
+    from exo_pin.stance.load import inverse_dynamics_along
+
+    rng = np.random.default_rng(5)
+    t = np.linspace(0.0, 1.0, 11)
+    q, qd, qdd = Q + 0.1 * rng.standard_normal((11, 7)), rng.standard_normal((11, 7)), rng.standard_normal((11, 7))
+    data = leg.create_data()
+    bare = np.array([pin.rnea(leg.model, data, a, b, c) for a, b, c in zip(q, qd, qdd)])
+    np.testing.assert_array_equal(inverse_dynamics_along(leg.model, q, qd, qdd), bare)  # the same operations
+    F = np.tile([0.0, 0.0, 600.0], (11, 1))
+    at = StanceLoad(pelvis(), t, F, np.tile([0.1, 0.0, 0.0], (11, 1)), np.zeros((11, 3))).sampled(leg, t)
+    want = bare + np.array([at.bias(k, q[k], qd[k]) for k in range(11)])
+    np.testing.assert_array_equal(inverse_dynamics_along(leg.model, q, qd, qdd, at), want)
