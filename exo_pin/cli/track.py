@@ -70,7 +70,8 @@ def _stance_load(args: argparse.Namespace, robot) -> tuple:
     from ..stance.moments import trial_load
 
     if args.grf is None:
-        for option, value in (("--model", args.osim_model), ("--grf-sensing", args.grf_sensing)):
+        for option, value in (("--model", args.osim_model), ("--grf-sensing", args.grf_sensing),
+                              ("--observer-hz", args.observer_hz)):
             if value is not None:
                 raise ExoPinError(f"{option}: applies to a stance run, and no --grf is given", option=option)
         return None, None
@@ -107,8 +108,10 @@ def cmd_track(args: argparse.Namespace) -> int:
     if load is not None:
         from ..sim.sensing import load_aware
 
-        controller = load_aware(controller, plant, trajectory, args.control_rate, stance["sensing"], seed=args.seed)
-        stance["known_terms"] = controller.adds_load and stance["sensing"] != "none"
+        controller = load_aware(controller, plant, trajectory, args.control_rate, stance["sensing"], seed=args.seed,
+                                observer_hz=args.observer_hz)
+        stance["known_terms"] = getattr(controller, "sensor", None) is not None
+        stance["observer_hz"] = controller.observer.cutoff_hz if getattr(controller, "observer", None) else 0.0
     demands = envelope_demands(args.envelope, robot, {f"--trajectory {args.trajectory}": trajectory}, plant.model,
                                load=load)
     announce_source(read)  # after the last refusal (--envelope refuse): a refused run's stderr stays one line
@@ -191,6 +194,10 @@ def register_track(sub) -> None:
                         "pelvis IMU; exact: the true load; none: a disturbance for the feedback). The model-based "
                         "controllers and the hybrid add the sensed load's known terms; pd and pd_gravity do not "
                         "(exo_pin.sim.sensing)")
+    g.add_argument("--observer-hz", type=float, default=None, metavar="HZ",
+                   help="with --grf: the residual observer's bandwidth (0: none; default 50 with --grf-sensing insole, 0 "
+                        "otherwise): the encoders and the issued torque estimate what the model and the sensed terms "
+                        "miss (the insole's unmeasured shear, its delay, the wearer)")
     g.add_argument("--human-share", type=_share, default=0.0, metavar="S",
                    help="the wearer's share of the motion's own joint torques (0 to 1; default 0, a wearer who cannot "
                         "help): a torque on the plant that no controller knows (exo_pin.sim.carried)")

@@ -107,6 +107,16 @@ class Controller(abc.ABC):
         """Forget internal state before a new run (integrators, adaptive estimates, ...)."""
         self.last_split = None
 
+    def carry_load(self, tau: Vector) -> None:  # noqa: B027 (optional hook)
+        """The stance load's known terms of this tick, given before :meth:`compute` by the wrapper that adds them
+        (:class:`exo_pin.sim.sensing.LoadAware`); default: not used (``smc`` sizes its switching gain with them).
+
+        Parameters
+        ----------
+        tau : ndarray, shape (nv,)
+            N m.
+        """
+
     def record(self) -> Vector | None:
         """The controller's own state the simulator records at this tick, beside the torque (default: nothing).
 

@@ -92,7 +92,7 @@ class SlidingMode(Controller):
         self.omega = np.minimum(omega, control_rate_hz / 5.0)
         self.model_error = float(model_error)
         self.friction: StribeckFriction | None = robot.friction if compensate_friction else None
-        self._zero = np.zeros(n)
+        self._load = np.zeros(n)  # minus the stance load's known terms (carry_load): zero on a hanging leg
         self._shape = (n,)
         # The kernels' one array (kernels.smc_command): rows Lambda, omega, eta_0, delta, a, the
         # friction at v, the held peak, the friction's parameters. The gains are read here, once.
@@ -103,7 +103,7 @@ class SlidingMode(Controller):
             x.flags.writeable = False  # views of the kernels' constants
         self._a, self._peak_row = self._K[4], self._K[6]
         self._f = self._K[5] if self.friction is not None else None
-        z, K = self._zero, self._K
+        z, K = self._load, self._K
         self._cmd = entry_point(kernels.smc_command, z, z, z, z, z, z, K)
         self._peak = entry_point(kernels.smc_peak, z, z, K)
         self._jac = entry_point(kernels.smc_jacobian, z, z, z, z, z, z, np.zeros((n, n)), K, np.zeros((2, n, n)))
@@ -123,9 +123,21 @@ class SlidingMode(Controller):
         super().reset()
         self._peak_row[:] = 0.0
 
+    def carry_load(self, tau: Vector) -> None:
+        """Under stance, the load's known terms of this tick join h in the demand (beyond the paper): the model error
+        scales M^-1 (h + d) as it scales M^-1 h, so eta covers it (:meth:`demand`).
+
+        Parameters
+        ----------
+        tau : ndarray, shape (nv,)
+            The known terms, N m.
+        """
+        np.negative(tau, out=self._load)
+
     def demand(self, ref: Reference) -> Vector:
-        """|qdd_d + M^-1 h(q_d, qd_d)|, rad/s^2: the rigid-body acceleration the reference asks for."""
-        return np.abs(ref.qdd - pin.aba(self.model, self.data, ref.q, ref.qd, self._zero))
+        """|qdd_d + M^-1 (h(q_d, qd_d) + d)|, rad/s^2: the rigid-body acceleration the reference asks for, with a
+        stance load's known terms d (:meth:`carry_load`; zero without)."""
+        return np.abs(ref.qdd - pin.aba(self.model, self.data, ref.q, ref.qd, self._load))
 
     def switching_gain(self, ref: Reference) -> Vector:
         """eta(t), rad/s^2: eta_0 + model_error times the peak demand so far (module docstring)."""
@@ -134,7 +146,7 @@ class SlidingMode(Controller):
     def advance(self, dt: float, t: float, q: Vector, v: Vector, ref: Reference) -> None:
         # the peak demand held, max(peak, |qdd_d + M^-1 h(q_d, qd_d)|): one ABA, one compiled call
         q, v, ref = kernels.tick_arrays(self._shape, q, v, ref)
-        if not self._peak(ref[2], pin.aba(self.model, self.data, ref[0], ref[1], self._zero), self._K):
+        if not self._peak(ref[2], pin.aba(self.model, self.data, ref[0], ref[1], self._load), self._K):
             raise ExoPinError("smc: the compiled tick refused its vectors")  # tick_arrays checked them
 
     def compute(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:
@@ -162,7 +174,7 @@ class SlidingMode(Controller):
         rq, rqd, rqdd = ref
         model, data = self.model, self.data
         try:
-            x = pin.aba(model, data, rq, rqd, self._zero)  # a new array, not data.ddq
+            x = pin.aba(model, data, rq, rqd, self._load)  # a new array, not data.ddq
         except ValueError:  # another length: refused with the shapes
             x = None
         if x is None or not self._cmd(q, v, rq, rqd, rqdd, x, self._K):
@@ -177,7 +189,7 @@ class SlidingMode(Controller):
         # -M g Lambda and -M (Lambda + g) + F'(v), g = omega inside the layer (the slope of eta sat(s / phi))
         q, v, ref = kernels.tick_arrays(self._shape, q, v, ref)
         out = np.empty((2, *self._shape, *self._shape))
-        x = pin.aba(self.model, self.data, ref[0], ref[1], self._zero)
+        x = pin.aba(self.model, self.data, ref[0], ref[1], self._load)
         M = pin.crba(self.model, self.data, q)  # the upper triangle
         if not self._jac(q, v, ref[0], ref[1], ref[2], x, M, self._K, out):
             raise ExoPinError("smc: the compiled tick refused its vectors")

@@ -12,6 +12,12 @@
   gyro's rate, differentiated and low-passed at :attr:`PelvisImu.alpha_cutoff_hz`.
 * ``none``: the load is a disturbance for the feedback.
 
+Beside the sensed terms, a **residual observer** (:class:`ResidualObserver`, ``--observer-hz``; on by default with
+``insole``) estimates from the joint encoders and the torque the controller issued what the leg's model and the
+sensed terms leave unexplained: the shear and free moment an insole does not measure, its delay, the wearer's
+muscles. It is the first-order disturbance observer of robot manipulators (Ohnishi et al. 1996, IEEE/ASME Trans
+Mechatronics 1(1):56-67; the momentum form in Haddadin et al. 2017, IEEE Trans Robotics 33(6):1292-1312).
+
 A controller that :attr:`~exo_pin.controllers.base.Controller.adds_load` (the model-based ones and the hybrid) gets
 the sensed load's known terms in closed form (:class:`LoadAware`): the bias the load adds to the fixed-base leg's
 dynamics (:mod:`exo_pin.stance.load`) at the measured state, with the sensed wrench on the sole (``heel`` frame, its
@@ -32,12 +38,16 @@ from numpy.typing import NDArray
 from ..controllers.base import Controller, Reference
 from ..errors import ExoPinError
 
-__all__ = ["SENSING", "Insole", "PelvisImu", "LoadSensor", "LoadAware", "load_aware"]
+__all__ = ["SENSING", "OBSERVER_HZ", "Insole", "PelvisImu", "LoadSensor", "ResidualObserver", "LoadAware", "load_aware"]
 
 SENSING = ("none", "insole", "exact")
 """``--grf-sensing``'s choices."""
+OBSERVER_HZ = 50.0
+"""The residual observer's default bandwidth with ``insole``, Hz (a 3 ms time constant: a tenth of the 30 ms over
+which the ground reaction rises at heel strike; 20 Hz left 0.23 deg, 50 Hz 0.14 deg on OpenSim's walking trial)."""
 
 Vector = NDArray[np.float64]
+_UPRIGHT = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])  # the IMU's pelvis at its own origin and axes
 
 
 @dataclass(frozen=True)
@@ -107,16 +117,16 @@ class LoadSensor:
             raise ExoPinError(f"--grf-sensing: a sensor is exact or insole, got {mode!r}", option="--grf-sensing")
         self.load, self.mode = load, mode
         self.insole, self.imu = insole or Insole(), imu or PelvisImu()
-        self.rng = np.random.default_rng(seed)
+        self.seed = seed
         self.reset()
 
     def reset(self) -> None:
         """Forget the readings (a new run)."""
         self.readings: list[tuple[float, Vector, Vector]] = []  # (time, normal force, centre of pressure)
         self.next_reading = float(self.load.t[0])
-        self.omega: Vector | None = None
-        self.alpha = np.zeros(3)
-        self.last_t: float | None = None
+        self.rng = np.random.default_rng(self.seed)
+        if self.mode == "insole":
+            self._imu_readings()
 
     def index(self, t: float) -> int:
         """The run's sample at time ``t``.
@@ -145,8 +155,8 @@ class LoadSensor:
         p_local = sole.rotation.T @ (p - sole.translation)
         return np.array([0.0, 0.0, f_local[2]]), np.array([p_local[0], p_local[1], 0.0])
 
-    def _insole(self, t: float, k: int, q: Vector) -> tuple[Vector, Vector] | None:
-        """The latest insole reading older than the delay, as a wrench on the sole; None before the first."""
+    def _insole(self, t: float, k: int, q: Vector) -> tuple[Vector, Vector]:
+        """The latest insole reading older than the delay, as a wrench on the sole."""
         ins = self.insole
         while t + 1e-12 >= self.next_reading:
             force, cop = self._sole(k, q)
@@ -157,26 +167,31 @@ class LoadSensor:
             self.next_reading += 1.0 / ins.rate_hz
         usable = [r for r in self.readings if r[0] <= t - ins.delay_s + 1e-12]
         self.readings = self.readings[max(0, len(usable) - 1):]  # keep the one in use and the ones to come
-        if not usable:
-            return None
-        _, force, cop = usable[-1]
+        # Before the first reading has come through, the one taken at the run's start: the insole ran before the
+        # controller's first tick (a recording starts mid-stride, the plant on its state, issue 36 part 4).
+        _, force, cop = usable[-1] if usable else self.readings[0]
         return force, cop
 
-    def _pelvis(self, t: float, k: int) -> tuple[Vector, Vector, Vector]:
-        """The IMU's pelvis as a free flyer (q, v, a) in its own axes: the specific force as the acceleration
-        against gravity, the pelvis at the origin (the joint torques do not depend on where it is)."""
-        true = self.load.base_motion(k)
-        R, imu = true.rotation, self.imu
-        g = np.array(self.load.model.gravity.linear)
-        omega = R.T @ true.angular_velocity + imu.gyro_noise_rad_s * self.rng.standard_normal(3)
-        specific = R.T @ (true.acceleration - g) + imu.accel_noise_m_s2 * self.rng.standard_normal(3)
-        if self.omega is not None and t > self.last_t:
-            dt = t - self.last_t
-            blend = 1.0 - math.exp(-2.0 * math.pi * imu.alpha_cutoff_hz * dt)
-            self.alpha = self.alpha + blend * ((omega - self.omega) / dt - self.alpha)
-        self.omega, self.last_t = omega, t
-        return (np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]), np.concatenate([np.zeros(3), omega]),
-                np.concatenate([specific + g, self.alpha]))  # the body twist's derivative, at zero linear velocity
+    def _imu_readings(self) -> None:
+        """The IMU's readings at every sample of the run, once (they depend on the pelvis alone): the pelvis as a
+        free flyer (v, a) in its own axes, the specific force as the acceleration against gravity, the pelvis at the
+        origin (the joint torques do not depend on where it is); the angular acceleration the gyro's differences
+        low-passed. ``compute`` then reads them: the same tick gives the same reading however often it is asked."""
+        load, imu = self.load, self.imu
+        n, g = load.t.size, np.array(load.model.gravity.linear)
+        self.imu_v, self.imu_a = np.zeros((n, 6)), np.zeros((n, 6))
+        alpha, omega0 = np.zeros(3), None
+        for k in range(n):
+            true = load.base_motion(k)
+            R = true.rotation
+            omega = R.T @ true.angular_velocity + imu.gyro_noise_rad_s * self.rng.standard_normal(3)
+            specific = R.T @ (true.acceleration - g) + imu.accel_noise_m_s2 * self.rng.standard_normal(3)
+            if omega0 is not None and load.t[k] > load.t[k - 1]:
+                dt = load.t[k] - load.t[k - 1]
+                blend = 1.0 - math.exp(-2.0 * math.pi * imu.alpha_cutoff_hz * dt)
+                alpha = alpha + blend * ((omega - omega0) / dt - alpha)
+            omega0 = omega
+            self.imu_v[k, 3:], self.imu_a[k] = omega, np.concatenate([specific + g, alpha])
 
     def bias(self, t: float, q: Vector, v: Vector) -> Vector:
         """The sensed load's known terms at time ``t`` and the measured state, N m (added to a controller's torque).
@@ -195,32 +210,96 @@ class LoadSensor:
         k = self.index(t)
         if self.mode == "exact":
             return self.load.bias(k, q, v)
-        reading = self._insole(t, k, q)
-        force, cop = reading if reading is not None else (np.zeros(3), np.zeros(3))
-        qb, vb, ab = self._pelvis(t, k)
-        return self.load.free_bias(qb, vb, ab, q, v, force, cop, np.zeros(3), False, "heel")
+        force, cop = self._insole(t, k, q)
+        return self.load.free_bias(_UPRIGHT, self.imu_v[k], self.imu_a[k], q, v, force, cop, np.zeros(3), False, "heel")
+
+
+class ResidualObserver:
+    """What the model and the sensed terms leave unexplained, from the encoders and the issued torque (module
+    docstring): at each tick, ``u = tau_issued - RNEA(q, v, (v - v_prev) / dt) - friction(v) - known`` over the
+    previous period, low-passed at :attr:`cutoff_hz` (first order). The command adds the estimate.
+
+    The issued torque is the controller's command clipped to its drives' envelope (:meth:`exo_pin.leg.actuators.
+    Actuators.saturate`, where the robot has drives): what the drives deliver, as a drive's current reports it;
+    the firmware's delay of a tick or two is not modelled by the observer and stays in its residual.
+
+    Parameters
+    ----------
+    robot : Robot
+        The controller's model of the leg (its inertias and friction).
+    cutoff_hz : float
+        The low-pass's bandwidth, Hz (> 0).
+
+    Raises
+    ------
+    ExoPinError
+        A bandwidth that is not positive and finite.
+    """
+
+    def __init__(self, robot, cutoff_hz: float = OBSERVER_HZ) -> None:
+        if not (math.isfinite(cutoff_hz) and cutoff_hz > 0.0):
+            raise ExoPinError(f"--observer-hz: expected a bandwidth > 0, got {cutoff_hz!r}", option="--observer-hz")
+        self.robot, self.cutoff_hz = robot, float(cutoff_hz)
+        self.data = robot.model.createData()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the estimate (a new run)."""
+        self.estimate = np.zeros(self.robot.nv)
+        self._last: tuple[Vector, Vector] | None = None
+
+    def update(self, dt: float, q: Vector, v: Vector, issued: Vector | None) -> None:
+        """One tick: the residual over the period that ends at the measurement (q, v), then ``issued`` (the torque
+        issued at this measurement less the sensed terms in it) kept for the next.
+
+        Parameters
+        ----------
+        dt : float
+            The control period, s.
+        q, v : ndarray, shape (nv,)
+            The measured state.
+        issued : ndarray or None
+            The torque issued at (q, v) less the sensed known terms, N m; None when none was issued (the estimate
+            is then held).
+        """
+        if self._last is not None and dt > 0.0:
+            v0, tau0 = self._last
+            u = tau0 - pin.rnea(self.robot.model, self.data, q, v, (v - v0) / dt)
+            if self.robot.friction is not None:
+                u = u - self.robot.friction.torque(v)
+            self.estimate = self.estimate + (1.0 - math.exp(-2.0 * math.pi * self.cutoff_hz * dt)) * (u - self.estimate)
+        self._last = None if issued is None else (np.array(v, dtype=float), issued)
 
 
 class LoadAware(Controller):
-    """A controller with the sensed load's known terms added to its torque (module docstring).
+    """A controller with the sensed load's known terms and the residual observer's estimate added to its torque
+    (module docstring).
 
     Parameters
     ----------
     inner : Controller
         The controller (one that :attr:`~exo_pin.controllers.base.Controller.adds_load`).
-    sensor : LoadSensor
-        What it knows of the load.
+    sensor : LoadSensor or None
+        What it senses of the load (None: nothing, the observer alone).
+    observer : ResidualObserver or None
+        The residual observer, or None.
     """
 
-    def __init__(self, inner: Controller, sensor: LoadSensor) -> None:
+    def __init__(self, inner: Controller, sensor: LoadSensor | None, observer: ResidualObserver | None = None) -> None:
         super().__init__()
-        self.inner, self.sensor = inner, sensor
+        self.inner, self.sensor, self.observer = inner, sensor, observer
         self.name, self.torque_pd, self.adds_load = inner.name, inner.torque_pd, True
+        drives = observer.robot.actuators if observer is not None else None
+        self._deliver = (lambda tau, v: tau) if drives is None else drives.saturate
+        self._issued: dict[float, Vector] = {}  # the last ticks' commands less the sensed terms: compute stays pure
 
     def reset(self) -> None:  # noqa: D102 (Controller's)
         super().reset()
         self.inner.reset()
-        self.sensor.reset()
+        for part in (self.sensor, self.observer):
+            if part is not None:
+                part.reset()
+        self._issued.clear()
 
     def record(self):  # noqa: D102
         return self.inner.record()
@@ -230,22 +309,32 @@ class LoadAware(Controller):
 
     def advance(self, dt: float, t: float, q: Vector, v: Vector, ref: Reference) -> None:  # noqa: D102
         self.inner.advance(dt, t, q, v, ref)
+        if self.observer is not None:
+            self.observer.update(dt, q, v, self._issued.get(t))
+            self._issued.clear()
 
     def compute(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:  # noqa: D102
+        known = self.sensor.bias(t, q, v) if self.sensor is not None else np.zeros(q.size)
+        if self.observer is not None:
+            known = known + self.observer.estimate
+        self.inner.carry_load(known)
         tau = self.inner.compute(t, q, v, ref)
-        known = self.sensor.bias(t, q, v)
         split = self.inner.last_split
         self.last_split = None if split is None else (split[0] + known, split[1])
-        return tau + known
+        out = tau + known
+        if self.observer is not None:  # what the drives deliver less the sensed terms, for the observer's residual
+            self._issued[t] = self._deliver(out, v) - (known - self.observer.estimate)
+        return out
 
     def feedback_jacobian(self, t: float, q: Vector, v: Vector, ref: Reference):  # noqa: D102
         return self.inner.feedback_jacobian(t, q, v, ref)
 
 
 def load_aware(controller: Controller, plant, trajectory, rate_hz: float, mode: str, seed: int = 0,
-               insole: Insole | None = None, imu: PelvisImu | None = None) -> Controller:
-    """``controller`` with the sensed load's known terms, where the plant carries a load, the controller
-    :attr:`~exo_pin.controllers.base.Controller.adds_load` and ``mode`` senses one; else ``controller`` itself.
+               insole: Insole | None = None, imu: PelvisImu | None = None,
+               observer_hz: float | None = None) -> Controller:
+    """``controller`` with the sensed load's known terms and the residual observer, where the plant carries a load
+    and the controller :attr:`~exo_pin.controllers.base.Controller.adds_load`; else ``controller`` itself.
 
     Parameters
     ----------
@@ -260,6 +349,9 @@ def load_aware(controller: Controller, plant, trajectory, rate_hz: float, mode: 
     seed : int, optional
     insole, imu : optional
         The sensors (default :class:`Insole`, :class:`PelvisImu`).
+    observer_hz : float or None, optional
+        The residual observer's bandwidth, Hz; 0 for none; default :data:`OBSERVER_HZ` with ``insole``, none with
+        ``exact`` (the true load leaves nothing to observe) and ``none`` (the load a disturbance for the feedback).
 
     Returns
     -------
@@ -268,12 +360,19 @@ def load_aware(controller: Controller, plant, trajectory, rate_hz: float, mode: 
     Raises
     ------
     ExoPinError
-        Another mode.
+        Another mode, a negative bandwidth.
     """
     if mode not in SENSING:
         raise ExoPinError(f"--grf-sensing: expected one of {', '.join(SENSING)}, got {mode!r}", option="--grf-sensing")
-    if mode == "none" or plant.load is None or not controller.adds_load:
+    hz = (OBSERVER_HZ if mode == "insole" else 0.0) if observer_hz is None else observer_hz
+    if not (math.isfinite(hz) and hz >= 0.0):
+        raise ExoPinError(f"--observer-hz: expected a bandwidth >= 0 (0: none), got {hz!r}", option="--observer-hz")
+    if plant.load is None or not controller.adds_load or (mode == "none" and hz == 0.0):
         return controller
-    times = trajectory.resample(rate_hz).t
-    load = plant.load.sampled(plant.robot, times, None if plant.model is plant.robot.model else plant.model)
-    return LoadAware(controller, LoadSensor(load, mode, insole, imu, seed))
+    sensor = None
+    if mode != "none":
+        times = trajectory.resample(rate_hz).t
+        load = plant.load.sampled(plant.robot, times, None if plant.model is plant.robot.model else plant.model)
+        sensor = LoadSensor(load, mode, insole, imu, seed)
+    observer = ResidualObserver(plant.robot, hz) if hz > 0.0 else None  # the nominal leg (the plant's may differ)
+    return LoadAware(controller, sensor, observer)

@@ -9,11 +9,12 @@ import pytest
 
 import exo_pin
 from exo_pin.controllers import make_controller
+from exo_pin.controllers.base import Reference
 from exo_pin.leg.loads import Wrench, loaded_inverse_dynamics
 from exo_pin.motion.trajectory import Trajectory
 from exo_pin.sampling import Sampling
 from exo_pin.sim.plant import Plant
-from exo_pin.sim.sensing import Insole, LoadSensor, PelvisImu, load_aware
+from exo_pin.sim.sensing import OBSERVER_HZ, Insole, LoadSensor, PelvisImu, ResidualObserver, load_aware
 from exo_pin.sim.simulator import simulate
 from exo_pin.stance.load import StanceLoad
 from tests.stance.test_load import Q, pelvis
@@ -105,3 +106,83 @@ def test_the_ground_reaction_dropping_at_toe_off_brings_no_spike(leg):
     before, after = (np.abs(run.tau_command[k]).max(axis=0) for k in (run.t < 0.15, run.t >= 0.15))
     assert np.all(after <= before + 1.0)
     assert np.degrees(np.abs(run.q).max()) < 1.0
+
+
+def test_the_residual_observer_is_a_first_order_estimate_of_what_the_model_leaves_unexplained(leg):
+    """One tick on model-consistent data: the residual is the disturbance, and the estimate moves by
+    1 - exp(-2 pi f dt) of it; a bandwidth that is not positive is refused."""
+    obs = ResidualObserver(leg, 50.0)
+    q, dt = Q, 1e-3
+    d = np.linspace(-3.0, 4.0, 7)
+    tau = np.full(7, 2.0)
+    v1 = dt * pin.aba(leg.model, leg.create_data(), q, np.zeros(7), tau - d)
+    obs.update(dt, q, np.zeros(7), tau)
+    assert np.all(obs.estimate == 0.0)  # the first tick has no period behind it
+    obs.update(dt, q, v1, None)
+    np.testing.assert_allclose(obs.estimate, (1.0 - np.exp(-2.0 * np.pi * 50.0 * dt)) * d, atol=1e-3)  # less v^2 terms
+    held = obs.estimate.copy()
+    obs.update(dt, q, v1, tau)  # nothing was issued at the last measurement: the estimate is held
+    np.testing.assert_array_equal(obs.estimate, held)
+    obs.reset()
+    assert np.all(obs.estimate == 0.0)
+    for bad in (0.0, -5.0, float("nan")):
+        with pytest.raises(exo_pin.ExoPinError, match="--observer-hz"):
+            ResidualObserver(leg, bad)
+
+
+def test_the_observer_alone_learns_the_standing_legs_statics_and_holds_it(leg):
+    """No sensor (``--grf-sensing none --observer-hz 50``): the encoders and the issued torque estimate the body's
+    weight on the foot; at rest the residual is exact, so the estimate reaches the statics' load torque and the leg
+    stands where the feedback alone sags."""
+    load, tau = standing(leg)
+    plant = Plant(leg, friction=None, load=load)
+    ref = Trajectory(T, np.tile(Q, (N, 1)), np.zeros((N, 7)), np.zeros((N, 7)))
+    alone = load_aware(make_controller("ctc", leg), plant, ref, 1000.0, "none", observer_hz=50.0)
+    assert alone.sensor is None and alone.observer.cutoff_hz == 50.0
+    run = simulate(alone, plant, ref, Sampling(1000.0))
+    sag = simulate(make_controller("ctc", leg), plant, ref, Sampling(1000.0))
+    known = load.sampled(leg, T).bias(N - 1, run.q[-1], run.v[-1])  # where the leg stands, nearly at rest
+    np.testing.assert_allclose(alone.observer.estimate, known, rtol=1e-3, atol=1e-2)
+    np.testing.assert_allclose(run.tau[-1], tau, rtol=2e-3, atol=1e-2)  # the statics, where the leg stands
+    late = T > 0.15
+    assert np.abs(run.q[late] - Q).max() < 0.01 * np.abs(sag.q[late] - Q).max()
+
+
+def test_which_wrapper_each_setting_gets_and_compute_stays_pure(leg):
+    """insole: the sensor and the 50 Hz observer; exact: the sensor alone; none: the bare controller. ``compute`` may
+    run twice at a tick (the implicit scheme) with the same answer; only ``advance`` moves the observer."""
+    load, _ = standing(leg)
+    plant = Plant(leg, friction=None, load=load)
+    ref = Trajectory(T, np.tile(Q, (N, 1)), np.zeros((N, 7)), np.zeros((N, 7)))
+    ctc = make_controller("ctc", leg)
+    insole = load_aware(ctc, plant, ref, 1000.0, "insole")
+    assert insole.observer.cutoff_hz == OBSERVER_HZ and insole.sensor.mode == "insole"
+    exact = load_aware(ctc, plant, ref, 1000.0, "exact")
+    assert exact.observer is None and exact.sensor.mode == "exact"
+    assert load_aware(ctc, plant, ref, 1000.0, "none") is ctc
+    assert load_aware(make_controller("pd", leg), plant, ref, 1000.0, "insole").name == "pd"  # adds no load
+    with pytest.raises(exo_pin.ExoPinError, match="--observer-hz"):
+        load_aware(ctc, plant, ref, 1000.0, "insole", observer_hz=-1.0)
+    insole.reset()
+    r = Reference(Q, np.zeros(7), np.zeros(7))
+    q, v = Q + 0.01, np.full(7, 0.1)
+    first = insole.compute(0.0, q, v, r)
+    np.testing.assert_array_equal(insole.compute(0.0, q, v, r), first)
+    insole.advance(1e-3, 0.0, q, v, r)
+    insole.compute(1e-3, q, v + 0.05, r)
+    insole.advance(1e-3, 1e-3, q, v + 0.05, r)
+    assert np.abs(insole.observer.estimate).max() > 0.0
+
+
+def test_smc_sizes_its_switching_gain_with_the_loads_known_terms(leg):
+    """``carry_load``: the demand is |qdd_d + M^-1 (h + d)|, as ABA with -d as the torque gives it."""
+    smc = make_controller("smc", leg)
+    r = Reference(Q, np.full(7, 0.3), np.zeros(7))
+    hanging = smc.demand(r)
+    d = np.linspace(10.0, -20.0, 7)
+    smc.carry_load(d)
+    want = np.abs(r.qdd - pin.aba(leg.model, leg.create_data(), r.q, r.qd, -d))
+    np.testing.assert_allclose(smc.demand(r), want, rtol=1e-12)
+    assert np.all(np.abs(smc.demand(r) - hanging) > 0.0)
+    smc.carry_load(np.zeros(7))
+    np.testing.assert_allclose(smc.demand(r), hanging, rtol=1e-12)
