@@ -21,7 +21,7 @@ ROBOTS = {"leg": lambda: exo_pin.load_subject(geometry=False),
           "panda": lambda: exo_pin.load_example_robot("panda", geometry=False)}
 CASES = ("rnea", "crba_nle", "ctc_tick", "mrctc_tick", "smc_tick", "adaptive_tick", "lqr_tick", "pd_tick",
          "pd_gravity_tick", "hybrid_tick", "hybrid_wide_tick", "hybrid_lagrangian_tick", "torch_eager", "torchscript",
-         "onnxruntime", "fast_numpy", "fast_numba")
+         "onnxruntime", "fast_numpy", "fast_numba", "ctc_stance_tick", "hybrid_stance_tick")
 
 
 @pytest.fixture(scope="module", params=sorted(ROBOTS))

@@ -38,7 +38,7 @@ from .trajectory import Trajectory, check_rate
 
 __all__ = ["SPEED_CLASSES", "EVALUATION_CLASSES", "WALKING_SOURCES",
            "NOMINAL_LEG_M", "HARMONICS", "TIMING_SHIFT", "GaitCurves", "gait_table",
-           "curves_at", "leg_length_m", "speed_fraction", "walking_motion", "normative_motion", "parse_speed"]
+           "curves_at", "leg_length_m", "speed_fraction", "walking_period", "walking_motion", "normative_motion", "parse_speed"]
 
 G = 9.81
 NOMINAL_LEG_M = 0.9
@@ -246,6 +246,37 @@ def parse_speed(text: str) -> str | float:
                           f"got {text!r}") from None
 
 
+def walking_period(speed: str | float = "slow", leg_m: float = NOMINAL_LEG_M) -> float:
+    """The stride period of :func:`walking_motion` at a class or a speed (m/s), for a leg of ``leg_m`` metres.
+
+    Parameters
+    ----------
+    speed : str or float, optional
+        As :func:`walking_motion`.
+    leg_m : float, optional
+        The subject's leg length, m, within 0.3-1.5 m.
+
+    Returns
+    -------
+    float
+        s: the dimensionless stride ``T sqrt(g / L)`` of the class (interpolated on speed) times ``sqrt(L / g)``.
+
+    Raises
+    ------
+    ExoPinError
+        As :func:`walking_motion`: an unknown class, a speed beyond :data:`EXTRAPOLATION`, a leg out of range.
+    """
+    if not (math.isfinite(leg_m) and 0.3 < leg_m < 1.5):
+        raise ExoPinError(f"walking: leg length {leg_m!r} m is outside 0.3-1.5 m")
+    if isinstance(speed, str) and speed in EVALUATION_CLASSES:
+        return _fit(speed).stride_star * math.sqrt(leg_m / G)
+    alpha = speed_fraction(speed, leg_m)
+    if not EXTRAPOLATION[0] <= alpha <= EXTRAPOLATION[1]:
+        raise ExoPinError(f"walking: {speed} m/s is outside the speeds the normative data support "
+                          f"({_speed_range_text(leg_m)})")
+    return curves_at(alpha).stride_star * math.sqrt(leg_m / G)
+
+
 def walking_motion(speed: str | float = "slow", duration_s: float = 5.0, rate_hz: float = 1000.0,
                    leg_m: float = NOMINAL_LEG_M) -> Trajectory:
     """The normative mean walking curves at a class or a speed (m/s), for a leg of ``leg_m`` metres.
@@ -299,7 +330,7 @@ def walking_motion(speed: str | float = "slow", duration_s: float = 5.0, rate_hz
             raise ExoPinError(f"walking: {speed} m/s is outside the speeds the normative data support "
                               f"({_speed_range_text(leg_m)})")
         curves = curves_at(alpha)
-    period = curves.stride_star * math.sqrt(leg_m / G)
+    period = walking_period(speed, leg_m)
     t = _times(duration_s, rate_hz)
     q, qd, qdd = _sample(curves.mean, period, t, np.zeros(len(JOINT_NAMES)))
     label = speed if isinstance(speed, str) else f"{speed:g}m_s"

@@ -37,8 +37,10 @@ from numpy.typing import NDArray
 
 from ..controllers.base import Controller, Reference
 from ..errors import ExoPinError
+from ..leg import stance_kernels as kernels
+from ..util.numba_cache import entry_point
 
-__all__ = ["SENSING", "OBSERVER_HZ", "Insole", "PelvisImu", "LoadSensor", "ResidualObserver", "LoadAware", "load_aware"]
+__all__ = ["SENSING", "TERMS", "OBSERVER_HZ", "Insole", "PelvisImu", "LoadSensor", "ResidualObserver", "LoadAware", "load_aware"]
 
 SENSING = ("none", "insole", "exact")
 """``--grf-sensing``'s choices."""
@@ -48,6 +50,9 @@ which the ground reaction rises at heel strike; 20 Hz left 0.23 deg, 50 Hz 0.14 
 
 Vector = NDArray[np.float64]
 _UPRIGHT = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])  # the IMU's pelvis at its own origin and axes
+_STILL = np.zeros(6)
+TERMS = ("wrench", "pelvis")
+"""The insole setting's known terms: the sensed wrench on the sole, the sensed pelvis motion."""
 
 
 @dataclass(frozen=True)
@@ -104,17 +109,26 @@ class LoadSensor:
     imu : PelvisImu, optional
     seed : int, optional
         The sensors' noise.
+    terms : collection of {"wrench", "pelvis"}, optional
+        With ``insole``, which known terms are added: the insole's wrench on the sole (J^T F), the IMU's pelvis
+        motion, or both (the default); what each buys is measured in docs/results.md.
 
     Raises
     ------
     ExoPinError
-        Another mode.
+        Another mode or term.
     """
 
     def __init__(self, load, mode: str, insole: Insole | None = None, imu: PelvisImu | None = None,
-                 seed: int = 0) -> None:
+                 seed: int = 0, terms=TERMS) -> None:
         if mode not in ("exact", "insole"):
             raise ExoPinError(f"--grf-sensing: a sensor is exact or insole, got {mode!r}", option="--grf-sensing")
+        if not set(terms) <= set(TERMS):
+            raise ExoPinError(f"terms: expected some of {', '.join(TERMS)}, got {sorted(terms)}")
+        self.terms = frozenset(terms)
+        step = np.diff(load.t)
+        uniform = step.size > 0 and np.ptp(step) <= 1e-9 * max(1.0, abs(float(load.t[-1])))
+        self._rate = 1.0 / float(step.mean()) if uniform else None
         self.load, self.mode = load, mode
         self.insole, self.imu = insole or Insole(), imu or PelvisImu()
         self.seed = seed
@@ -139,8 +153,12 @@ class LoadSensor:
         -------
         int
         """
-        k = int(np.searchsorted(self.load.t, t + 1e-9, side="right")) - 1
-        return min(max(k, 0), self.load.t.size - 1)
+        ts = self.load.t
+        if self._rate is not None:  # uniform samples (a run's): arithmetic, not a search
+            k = int(math.floor((t - ts[0]) * self._rate + 1e-6))
+        else:
+            k = int(np.searchsorted(ts, t + 1e-9, side="right")) - 1
+        return min(max(k, 0), ts.size - 1)
 
     def _sole(self, k: int, q: Vector) -> tuple[Vector, Vector]:
         """The true ground reaction's normal force and centre of pressure in the sole (``heel``) frame at the
@@ -211,6 +229,10 @@ class LoadSensor:
         if self.mode == "exact":
             return self.load.bias(k, q, v)
         force, cop = self._insole(t, k, q)
+        if "wrench" not in self.terms:
+            force = np.zeros(3)
+        if "pelvis" not in self.terms:  # the pelvis upright and still: the fixed base's own gravity
+            return self.load.free_bias(_UPRIGHT, _STILL, _STILL, q, v, force, cop, np.zeros(3), False, "heel")
         return self.load.free_bias(_UPRIGHT, self.imu_v[k], self.imu_a[k], q, v, force, cop, np.zeros(3), False, "heel")
 
 
@@ -218,6 +240,11 @@ class ResidualObserver:
     """What the model and the sensed terms leave unexplained, from the encoders and the issued torque (module
     docstring): at each tick, ``u = tau_issued - RNEA(q, v, (v - v_prev) / dt) - friction(v) - known`` over the
     previous period, low-passed at :attr:`cutoff_hz` (first order). The command adds the estimate.
+
+    Per joint the low-pass's gain is capped at ``M_jj / (2 |df/dv| dt)`` (``M_jj`` the joint's inertia at the neutral
+    posture, ``df/dv`` the friction model's slope at the measured speed): an estimate that follows the residual
+    faster than that closes a loop through the steep Stribeck curve near rest with a gain above 1/2 a tick (a 50 Hz
+    observer diverged on the ankle's inversion, 0.011 kg m^2 under a 217 N m s/rad slope, in the ``zoh`` scheme).
 
     The issued torque is the controller's command clipped to its drives' envelope (:meth:`exo_pin.leg.actuators.
     Actuators.saturate`, where the robot has drives): what the drives deliver, as a drive's current reports it;
@@ -241,12 +268,19 @@ class ResidualObserver:
             raise ExoPinError(f"--observer-hz: expected a bandwidth > 0, got {cutoff_hz!r}", option="--observer-hz")
         self.robot, self.cutoff_hz = robot, float(cutoff_hz)
         self.data = robot.model.createData()
+        self._inertia = np.diag(pin.crba(robot.model, self.data, pin.neutral(robot.model))).copy()
+        n = robot.nv
+        self._fric = robot.friction.packed if robot.friction is not None else np.zeros((4, 0))
+        self._v0, self._tau0, self._a = np.zeros(n), np.zeros(n), np.zeros(n)
+        z = np.zeros(n)
+        self._step = entry_point(kernels.observer_step, z, z, z, self._fric, z, 0.5, 1e-3, z)
+        self._quotient = entry_point(kernels.difference_quotient, z, z, 1e-3, z)
         self.reset()
 
     def reset(self) -> None:
         """Forget the estimate (a new run)."""
         self.estimate = np.zeros(self.robot.nv)
-        self._last: tuple[Vector, Vector] | None = None
+        self._held = False  # whether _v0, _tau0 hold the last tick's measurement and torque
 
     def update(self, dt: float, q: Vector, v: Vector, issued: Vector | None) -> None:
         """One tick: the residual over the period that ends at the measurement (q, v), then ``issued`` (the torque
@@ -262,13 +296,15 @@ class ResidualObserver:
             The torque issued at (q, v) less the sensed known terms, N m; None when none was issued (the estimate
             is then held).
         """
-        if self._last is not None and dt > 0.0:
-            v0, tau0 = self._last
-            u = tau0 - pin.rnea(self.robot.model, self.data, q, v, (v - v0) / dt)
-            if self.robot.friction is not None:
-                u = u - self.robot.friction.torque(v)
-            self.estimate = self.estimate + (1.0 - math.exp(-2.0 * math.pi * self.cutoff_hz * dt)) * (u - self.estimate)
-        self._last = None if issued is None else (np.array(v, dtype=float), issued)
+        v = np.ascontiguousarray(v, dtype=float)
+        if self._held and dt > 0.0:
+            self._quotient(v, self._v0, dt, self._a)
+            rnea = pin.rnea(self.robot.model, self.data, q, v, self._a)
+            gain = 1.0 - math.exp(-2.0 * math.pi * self.cutoff_hz * dt)
+            self._step(self._tau0, rnea, v, self._fric, self._inertia, gain, dt, self.estimate)
+        self._held = issued is not None
+        if self._held:
+            self._v0[:], self._tau0[:] = v, issued
 
 
 class LoadAware(Controller):
@@ -332,7 +368,7 @@ class LoadAware(Controller):
 
 def load_aware(controller: Controller, plant, trajectory, rate_hz: float, mode: str, seed: int = 0,
                insole: Insole | None = None, imu: PelvisImu | None = None,
-               observer_hz: float | None = None) -> Controller:
+               observer_hz: float | None = None, terms=TERMS) -> Controller:
     """``controller`` with the sensed load's known terms and the residual observer, where the plant carries a load
     and the controller :attr:`~exo_pin.controllers.base.Controller.adds_load`; else ``controller`` itself.
 
@@ -352,6 +388,8 @@ def load_aware(controller: Controller, plant, trajectory, rate_hz: float, mode: 
     observer_hz : float or None, optional
         The residual observer's bandwidth, Hz; 0 for none; default :data:`OBSERVER_HZ` with ``insole``, none with
         ``exact`` (the true load leaves nothing to observe) and ``none`` (the load a disturbance for the feedback).
+    terms : collection of str, optional
+        With ``insole``, the known terms added (:class:`LoadSensor`).
 
     Returns
     -------
@@ -373,6 +411,6 @@ def load_aware(controller: Controller, plant, trajectory, rate_hz: float, mode: 
     if mode != "none":
         times = trajectory.resample(rate_hz).t
         load = plant.load.sampled(plant.robot, times, None if plant.model is plant.robot.model else plant.model)
-        sensor = LoadSensor(load, mode, insole, imu, seed)
+        sensor = LoadSensor(load, mode, insole, imu, seed, terms)
     observer = ResidualObserver(plant.robot, hz) if hz > 0.0 else None  # the nominal leg (the plant's may differ)
     return LoadAware(controller, sensor, observer)

@@ -26,6 +26,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ExoPinError
 from ..leg.loads import BaseMotion, MovingBase, Wrench
+from ..leg.stance_kernels import joint_wrench
+from ..util.numba_cache import entry_point
 
 __all__ = ["StanceLoad", "SampledLoad", "inverse_dynamics_along"]
 
@@ -149,12 +151,20 @@ class SampledLoad:
         self.qb, self.vb, self.ab = (np.array([x[i] for x in ff]) for i in range(3))
         self.frames: dict = {}
         self.loaded = 0
-        self.fext = [pin.Force.Zero() for _ in range(self.base.model.njoints)]
+        self.fext = pin.StdVec_Force()  # Pinocchio's own vector: a Python list is converted at every call
+        for _ in range(self.base.model.njoints):
+            self.fext.append(pin.Force.Zero())
+        nv = self.model.nv
+        self._qf, self._vf, self._af = np.zeros(7 + nv), np.zeros(6 + nv), np.zeros(6 + nv)  # the free flyer's
+        self._w = np.zeros(6)
+        self._wrench = entry_point(joint_wrench, np.eye(3), *(np.zeros(3),) * 4, self._w)
 
     def _frame(self, name: str) -> tuple[int, pin.SE3]:
         if name not in self.frames:
             frame = self.base.model.frames[self.base.model.getFrameId(name)]
-            self.frames[name] = (frame.parentJoint, frame.placement)
+            jMf = frame.placement
+            self.frames[name] = (frame.parentJoint, jMf, np.ascontiguousarray(jMf.rotation),
+                                 np.ascontiguousarray(jMf.translation))
         return self.frames[name]
 
     def free_bias(self, qb: Vector, vb: Vector, ab: Vector, q: Vector, v: Vector, force: Vector, point: Vector,
@@ -180,18 +190,17 @@ class SampledLoad:
         ndarray, shape (nv,)
         """
         model, data = self.base.model, self.base.data
-        joint, jMf = self._frame(frame or self.frame)
-        qf = np.concatenate([qb, q])
-        if world:
+        joint, jMf, R, p0 = self._frame(frame or self.frame)
+        qf, vf, af = self._qf, self._vf, self._af
+        qf[:7], qf[7:], vf[:6], vf[6:], af[:6] = qb, q, vb, v, ab
+        if world:  # the wrench into the joint's frame: R^T (x - p) of its world pose
             pin.forwardKinematics(model, data, qf)
             oMi = data.oMi[joint]
-            f, m, p = oMi.rotation.T @ force, oMi.rotation.T @ moment, oMi.actInv(point)
-        else:
-            f, m, p = jMf.rotation @ force, jMf.rotation @ moment, jMf.act(point)
+            R, p0 = np.ascontiguousarray(oMi.rotation.T), -(oMi.rotation.T @ oMi.translation)
+        self._wrench(R, p0, force, point, moment, self._w)
         self.fext[self.loaded] = pin.Force.Zero()  # one wrench at a time: the last one's joint cleared
-        self.fext[joint], self.loaded = pin.Force(f, np.cross(p, f) + m), joint
-        nv = q.size
-        tau = pin.rnea(model, data, qf, np.concatenate([vb, v]), np.concatenate([ab, np.zeros(nv)]), self.fext)[6:]
+        self.fext[joint], self.loaded = pin.Force(self._w), joint
+        tau = pin.rnea(model, data, qf, vf, af, self.fext)[6:]
         return tau - pin.nonLinearEffects(self.model, self.data, q, v)
 
     def base_motion(self, k: int) -> BaseMotion:

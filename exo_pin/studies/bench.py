@@ -113,7 +113,8 @@ def tick_cases(robot, net=None, tmpdir: str | Path | None = None) -> dict[str, C
         By case name: ``rnea``, ``crba_nle``, every controller's tick (``ctc_tick``, ``mrctc_tick``,
         ``smc_tick``, ``adaptive_tick``, ``lqr_tick``, ``pd_tick``, ``pd_gravity_tick``), the three
         hybrids' (``hybrid_tick`` with the paper network, ``hybrid_wide_tick``,
-        ``hybrid_lagrangian_tick``), ``torch_eager``,
+        ``hybrid_lagrangian_tick``), the leg on the ground's (``ctc_stance_tick``, ``hybrid_stance_tick``:
+        :mod:`exo_pin.studies.stance_bench`), ``torch_eager``,
         ``torchscript``, ``onnxruntime``, ``fast_numpy``, ``fast_numba``.
     """
     import tempfile
@@ -145,6 +146,9 @@ def tick_cases(robot, net=None, tmpdir: str | Path | None = None) -> dict[str, C
         cases["hybrid_wide_tick"] = lambda: hybrid_wide.compute(0.0, q, v, ref)
         hybrid_lagrangian = Hybrid(robot, net=_network_for(robot, None, "lagrangian"))
         cases["hybrid_lagrangian_tick"] = lambda: hybrid_lagrangian.compute(0.0, q, v, ref)
+        from .stance_bench import stance_tick_cases  # the leg on the ground: the insole's terms and the observer
+
+        cases.update(stance_tick_cases(robot, {"ctc": _tick_controllers(robot)["ctc"], "hybrid": Hybrid(robot, net=net)}))
     xt = torch.from_numpy(x.astype(np.float32))[None]
 
     def eager():
@@ -429,6 +433,7 @@ def run_bench(quick: bool = False, progress: bool = True) -> dict:
         "hybrid_wide_tick_over_ctc_tick": t["hybrid_wide_tick"] / t["ctc_tick"],
         "hybrid_lagrangian_tick_over_ctc_tick": t["hybrid_lagrangian_tick"] / t["ctc_tick"],
         **{f"{k}_over_rnea": t[k] / t["rnea"] for k in t if k.endswith("_tick")},
+        **{f"{k}_extra_over_rnea": (t[k] - t[k.replace("_stance", "")]) / t["rnea"] for k in t if "_stance_tick" in k},
         "fast_numba_over_rnea": t["fast_numba"] / t["rnea"],
         "torch_eager_over_rnea": t["torch_eager"] / t["rnea"],
         "rnea_in_parallel_over_best_network": {B: b["rnea_in_parallel"][B] / best_net[B] for B in best_net},
