@@ -46,7 +46,8 @@ HEADER = """\
 # Normative stance of the right foot, 0-100 % of stance (heel strike to toe-off), derived by
 # benchmarks/build_stance_normative.py from OpenSim's example walking trial: opensim-models,
 # Pipelines/Gait10dof18musc, subject01_walk_grf.mot / subject01_walk_IK.mot / subject01.osim
-# (gait10dof18musc, subject01 walk, 72.6 kg; https://github.com/opensim-org/opensim-models, Apache-2.0).
+# (gait10dof18musc, subject01 walk, 72.6 kg; https://github.com/opensim-org/opensim-models;
+# the repository states no licence file at its root: cited as its README asks).
 # Right stance 0.6183-1.4083 s (vertical force > 20 N). Forces over body weight in the leg's world axes
 # (x forward, y medial for the right foot, z up); cop_along heel (0) to toe (1) and cop_across (medial +, less its
 # force-weighted mean) over the foot length; free_moment_z over body weight x foot length. exo_pin/data/gait/README.md.

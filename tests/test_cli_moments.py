@@ -172,3 +172,35 @@ def test_the_envelope_check_of_a_stance_run_includes_the_load(tmp_path, capsys):
     assert main([*common, "--grf", str(grf), "--output", str(tmp_path / "stance")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--envelope:" in err[0] and "ankle_dorsiflexion" in err[0]
+
+
+def test_track_stance_puts_the_built_in_walking_on_the_ground(tmp_path, capsys):
+    """`track --trajectory walking:CLASS --stance`: the normative stance on the plant; CTC with the insole and the
+    observer within its 0.3 deg, without them (none) several times worse; the ideal torques carry the body's weight at
+    the ankle; the wrong combinations are one line and status 2."""
+    runs = {}
+    for name, extra in (("hanging", []), ("insole", ["--stance"]), ("none", ["--stance", "--grf-sensing", "none"])):
+        code = main(["track", "--controller", "ctc", "--trajectory", "walking:slow:1.5", *extra, "--output",
+                     str(tmp_path / name)])
+        assert code == 0, capsys.readouterr().err
+        runs[name] = json.loads((tmp_path / name / "metrics.json").read_text())
+    assert runs["hanging"]["stance"] is None
+    assert "normative stance" in runs["insole"]["stance"]["grf"] and runs["insole"]["stance"]["observer_hz"] == 50.0
+    assert runs["none"]["stance"]["observer_hz"] == 0.0 and not runs["none"]["stance"]["known_terms"]
+    worst = {k: max(m["max_abs_error_deg"]) for k, m in runs.items()}
+    assert worst["insole"] < 0.3 and worst["none"] > 5 * worst["insole"]
+    assert runs["insole"]["reference_ideal_peak_nm"][5] > 5 * runs["hanging"]["reference_ideal_peak_nm"][5]
+    ik, grf = walk(tmp_path)
+    for argv, message in (
+            (["--trajectory", str(ik), "--stance"], "--stance: the normative stance is for the built-in walking"),
+            (["--trajectory", "walking:slow:1", "--stance", "--grf", str(grf)], "--stance: the built-in walking's"),
+            (["--trajectory", "walking:slow:1", "--observer-hz", "20"], "--observer-hz: applies to a stance run")):
+        capsys.readouterr()
+        code = main(["track", "--controller", "ctc", *argv, "--output", str(tmp_path / "bad")])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert code == 2 and len(err) == 1 and message in err[0], err
+    for argv, message in ((["--modes", "sequential", "--stance"], "--stance: puts the walking runs on the ground"),
+                          (["--grf-sensing", "exact"], "--grf-sensing: applies to the walking runs on the ground")):
+        code = main(["compare", *argv, "--no-robustness", "--output", str(tmp_path / "bad_compare")])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert code == 2 and len(err) == 1 and message in err[0], err

@@ -49,6 +49,11 @@ def cmd_compare(args: argparse.Namespace) -> int:
         raise ExoPinError(f"--speed: must be positive, got {args.speed:g}")
     check_comparison(7, controllers, modes, args.speed, args.control_rate, args.walking_seconds,
                      names={"speed": "--speed", "rate": "--control-rate", "walking": "--walking-seconds"})
+    if args.grf_sensing is not None and not args.stance:
+        raise ExoPinError("--grf-sensing: applies to the walking runs on the ground (--stance), and none is asked",
+                          option="--grf-sensing")
+    if args.stance and "walking" not in modes:
+        raise ExoPinError("--stance: puts the walking runs on the ground; --modes has no walking", option="--stance")
     if not args.trajectory and (option := gaitlab_given(args)):
         raise ExoPinError(f"{option}: applies to the gait-lab files of --trajectory, and none is given", option=option)
     extra = [Scenario(f"file:{Path(f).stem}" if ":" not in f else f, f"trajectory {f}",
@@ -66,7 +71,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     study = comparison_study(robot, args.output, controllers, modes, args.speed, sampling, coefficients=args.coefficients,
                              net=network, robustness=not args.no_robustness,
                              extra_scenarios=extra, walking_seconds=args.walking_seconds, plots=not args.no_plots,
-                             progress=not args.no_progress,
+                             progress=not args.no_progress, stance=(args.grf_sensing or "insole") if args.stance else None,
                              record={"reference_envelope": envelope_record(args.envelope, demands, robot, by="movements")})
     for mode, by_ctl in study.results.items():
         print(f"\nMaximum |error| (deg), {mode} movement:\n")
@@ -137,7 +142,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     subject = subject_from_args(args)
     run_demo(subject, args.coefficients, Path(args.output), robustness=not args.no_robustness,
              progress=not args.no_progress, net=network_from_args(args, CONTROLLER_NAMES),
-             digital=not args.no_digital)
+             digital=not args.no_digital, stance=not args.no_stance)
     return 0
 
 
@@ -164,6 +169,13 @@ def register_compare(sub) -> None:
                    help="integration scheme (default implicit, the paper's continuous loop; --digital implies zoh)")
     p.add_argument("--walking-seconds", type=positive, default=5.0, metavar="S",
                    help="length of the walking runs, in the comparison and its robustness tables (default 5)")
+    p.add_argument("--stance", action="store_true",
+                   help="the walking runs on the ground: the plant under the normative stance (as `track --stance`: "
+                        "exo_pin.stance.walking_load), the model-based controllers and the hybrid adding what "
+                        "--grf-sensing senses; the robustness tables stay on the hanging leg")
+    p.add_argument("--grf-sensing", choices=("none", "insole", "exact"), default=None,
+                   help="with --stance: what the controllers know of the load (default insole, with the residual "
+                        "observer; as `track --grf-sensing`)")
     p.add_argument("--trajectory", action="append", metavar="SPEC",
                    help="add a trajectory (a CSV, a gait-lab .mot/.sto/.c3d file, paper:MODE:SPEED or random:SEED[:S]) "
                         "to the robustness table; repeatable")
@@ -225,6 +237,8 @@ def register_demo(sub) -> None:
     p.add_argument("--no-robustness", action="store_true", help="skip the robustness table (about a minute)")
     p.add_argument("--no-digital", action="store_true",
                    help="skip the digital setting's walking comparison (the default actuators and firmware at 1 kHz)")
+    p.add_argument("--no-stance", action="store_true",
+                   help="skip the walking comparison on the ground (the normative stance load, sensed by the insole)")
     p.add_argument("--no-progress", action="store_true")
     add_network_option(p)
     declare_outputs(p, output=FOLDER)

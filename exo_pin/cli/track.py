@@ -62,18 +62,63 @@ def _share(text: str) -> float:
     return x
 
 
-def _stance_load(args: argparse.Namespace, robot) -> tuple:
+def walking_stance_load(spec: str, robot, subject, sensing: str | None, reference) -> tuple:
+    """``--stance``: the normative stance load of a ``walking:CLASS_OR_SPEED[:SECONDS]`` reference
+    (:func:`exo_pin.stance.walking_load.walking_stance`) and what ``metrics.json`` says of it.
+
+    Parameters
+    ----------
+    spec : str
+        The reference (a built-in walking one).
+    robot : Robot
+    subject : Subject
+        Its mass scales the load, its height the stride.
+    sensing : str or None
+        ``--grf-sensing`` (default insole).
+    reference : Trajectory
+        The reference as read (at the run's rate; before ``--limits``).
+
+    Returns
+    -------
+    tuple
+        ``(StanceLoad, dict)``.
+
+    Raises
+    ------
+    ExoPinError
+        Another reference.
+    """
+    from ..errors import ExoPinError
+    from ..motion.walking import leg_length_m, parse_speed
+    from ..stance.walking_load import walking_stance
+
+    parts = spec.split(":")
+    if parts[0] != "walking" or len(parts) not in (2, 3):
+        raise ExoPinError(f"--stance: the normative stance is for the built-in walking (walking:CLASS_OR_SPEED"
+                          f"[:SECONDS]), got {spec}; a trial's own load is --grf", option="--stance")
+    load = walking_stance(robot, reference, parse_speed(parts[1]), subject.mass_kg, leg_length_m(subject.height_m))
+    return load, {"grf": f"normative stance of {spec} (exo_pin.stance.walking_load)", "load_on": "foot",
+                  "hip_offset_m": None, "sensing": sensing or "insole"}
+
+
+def _stance_load(args: argparse.Namespace, robot, subject, reference) -> tuple:
     """``--grf``: the trial's load on the plant (:func:`exo_pin.stance.moments.trial_load`) and what ``metrics.json``
     says of it; (None, None) without it."""
     from ..errors import ExoPinError
     from ..motion.formats import TRAJECTORY_FORMATS
     from ..stance.moments import trial_load
 
+    if args.stance:
+        if args.grf is not None:
+            raise ExoPinError("--stance: the built-in walking's normative stance; a trial's own load is --grf, not both",
+                              option="--stance")
+        return walking_stance_load(args.trajectory, robot, subject, args.grf_sensing, reference)
     if args.grf is None:
         for option, value in (("--model", args.osim_model), ("--grf-sensing", args.grf_sensing),
                               ("--observer-hz", args.observer_hz)):
             if value is not None:
-                raise ExoPinError(f"{option}: applies to a stance run, and no --grf is given", option=option)
+                raise ExoPinError(f"{option}: applies to a stance run (--grf or --stance), and neither is given",
+                                  option=option)
         return None, None
     row = TRAJECTORY_FORMATS.find(args.trajectory)
     if row is None or not row.gaitlab:
@@ -102,7 +147,7 @@ def cmd_track(args: argparse.Namespace) -> int:
     check_run(trajectory.duration, args.control_rate, robot.model.nv, motion=f"--trajectory {args.trajectory}",
               rate="--control-rate", min_duration_s=MIN_MOVEMENT_S)
     read, (trajectory, limits_report) = trajectory, apply_limits(trajectory, args.limits)
-    load, stance = _stance_load(args, robot)
+    load, stance = _stance_load(args, robot, subject, read)
     plant = Plant(robot, mass_scale=args.mass_scale, torque_limit=args.torque_limits or None,
                   noise_q=args.noise_q, noise_v=args.noise_v, seed=args.seed, load=load, human_share=args.human_share)
     if load is not None:
@@ -188,6 +233,11 @@ def register_track(sub) -> None:
     g.add_argument("--grf", metavar="LOADS.xml|GRF.mot|TRIAL.c3d|INSOLE.csv", default=None,
                    help="the trial's ground reaction (as `exo-pin moments --grf`): the plant carries it on the foot and "
                         "rides the trial's pelvis motion (from --trajectory's pelvis columns or markers)")
+    g.add_argument("--stance", action="store_true",
+                   help="with a built-in walking:CLASS_OR_SPEED[:SECONDS] reference: the leg on the ground under a "
+                        "normative stance (the right foot's ground reaction and centre of pressure over stance from "
+                        "OpenSim's walking example, scaled by the mass and the stride; the pelvis by Newton from both "
+                        "feet; Schwartz 2008's pelvis angles: exo_pin.stance.walking_load)")
     g.add_argument("--grf-sensing", choices=("none", "insole", "exact"), default=None,
                    help="what the controllers know of it (with --grf; default insole: what an exoskeleton carries, "
                         "an instrumented insole's normal force and centre of pressure at 100 Hz, 20 ms late, and a "

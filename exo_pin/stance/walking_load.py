@@ -9,7 +9,7 @@ t = 0, stride period :func:`exo_pin.motion.walking.walking_period`) and a body m
   foot's force over body weight (vertical double hump, fore-aft braking then propulsion, medio-lateral), its centre
   of pressure along the sole (heel 0 to toe 1) and across it, and the vertical free moment, at 0-100 % of stance.
   Derived once (``benchmarks/build_stance_normative.py``) from OpenSim's example walk, opensim-models
-  gait10dof18musc subject01 (72.6 kg; Apache-2.0; the data folder's README).
+  gait10dof18musc subject01 (72.6 kg; cited as its README asks: the data folder's README).
 * **Stance fraction** (:func:`stance_fraction`): :data:`STANCE_FRACTION` of the cycle, 62 % at the slow class and
   59 % at the fast one, linear in the Froude-scaled speed between (and beyond) them: stance is about 60 % of the
   cycle at free speed, longer when slower, shorter when faster (Perry J., Burnfield J.M. (2010) *Gait Analysis:

@@ -64,7 +64,7 @@ __all__ = ["COMPARE_MODES", "WALKING_CLASSES", "WALKING_SECONDS", "movement_traj
 def run_comparison(robot: Robot, controllers=tuple(CONTROLLERS), modes=MODES,
                    speed_deg_s: float = DEFAULT_SPEED_DEG_S, sampling: Sampling | None = None, net=None,
                    progress: bool = True, walking_seconds: float = WALKING_SECONDS,
-                   workers: int | None = None) -> dict[str, dict[str, SimResult]]:
+                   workers: int | None = None, stance: str | None = None) -> dict[str, dict[str, SimResult]]:
     """Every controller on each movement for ``robot``'s subject (Tables 6-7, and walking).
 
     Same plant (``robot``, with its friction), rate and integrator for all; the controllers'
@@ -94,6 +94,10 @@ def run_comparison(robot: Robot, controllers=tuple(CONTROLLERS), modes=MODES,
     workers : int, optional
         Processes the runs spread over (:func:`exo_pin.studies.parallel.run_jobs`; default every core;
         the numbers do not depend on it).
+    stance : {"none", "insole", "exact"}, optional
+        The walking runs on the ground (``compare --stance``): the plant under the normative stance
+        (:func:`exo_pin.stance.walking_load.walking_stance`), the controllers knowing it through that
+        ``--grf-sensing`` (:func:`exo_pin.sim.sensing.load_aware`); default None, the hanging leg.
 
     Returns
     -------
@@ -108,15 +112,32 @@ def run_comparison(robot: Robot, controllers=tuple(CONTROLLERS), modes=MODES,
     bar = progress_bar(len(trajs) * len(controllers), "compare", progress)
     keys, jobs = [], []
     for mode, traj in trajs.items():
+        plant = _plant(robot, mode, traj, stance)
         for name in controllers:
             ctl = make_controller(name, robot, sampling=sampling, net=net)
+            if plant.load is not None:
+                from ..sim.sensing import load_aware
+
+                ctl = load_aware(ctl, plant, traj, sampling.rate_hz, stance)
             keys.append((mode, name))
-            jobs.append(partial(simulate, ctl, Plant(robot), traj, sampling))
+            jobs.append(partial(simulate, ctl, plant, traj, sampling))
     results = run_jobs(jobs, workers, on_result=lambda i: bar.update())
     bar.close()
     for (mode, name), res in zip(keys, results):
         out.setdefault(mode, {})[name] = res
     return out
+
+
+def _plant(robot: Robot, mode: str, traj, stance: str | None) -> Plant:
+    """The plant of one movement: on the ground under the normative stance for a walking run with ``stance``."""
+    if stance is None or not mode.startswith("walking_"):
+        return Plant(robot)
+    from ..motion.walking import leg_length_m
+    from ..stance.walking_load import walking_stance
+
+    subject = robot.subject
+    load = walking_stance(robot, traj, mode.removeprefix("walking_"), subject.mass_kg, leg_length_m(subject.height_m))
+    return Plant(robot, load=load)
 
 
 def check_comparison(nv: int, controllers: Sequence[str], modes: Sequence[str], speed_deg_s: float, control_rate_hz: float,
@@ -339,7 +360,7 @@ def comparison_study(robot: Robot, output: str | Path, controllers: Sequence[str
                      robustness: bool = True, extra_scenarios: Sequence[Scenario] = (),
                      walking_seconds: float | None = None, plots: bool = True, progress: bool = True,
                      before_robustness: Callable[[], object] | None = None,
-                     record: dict | None = None) -> ComparisonStudy:
+                     record: dict | None = None, stance: str | None = None) -> ComparisonStudy:
     """The comparison study: Tables 6-7 and the walking rows, robustness, stability, the report.
 
     Runs :func:`run_comparison`, then (``robustness``) :func:`~exo_pin.studies.robustness.run_robustness`
@@ -379,6 +400,9 @@ def comparison_study(robot: Robot, output: str | Path, controllers: Sequence[str
         Called once before the robustness runs (the demo announces its step).
     record : dict, optional
         More entries for ``results.json`` (:func:`write_report`).
+    stance : {"none", "insole", "exact"}, optional
+        The comparison's walking runs on the ground, sensed so (:func:`run_comparison`); the robustness tables stay
+        on the hanging leg.
 
     Returns
     -------
@@ -400,7 +424,7 @@ def comparison_study(robot: Robot, output: str | Path, controllers: Sequence[str
     seconds = WALKING_SECONDS if walking_seconds is None else walking_seconds
     check_comparison(robot.model.nv, controllers, modes, speed_deg_s, rate, seconds)
     results = run_comparison(robot, controllers, modes, speed_deg_s, sampling, net=net, progress=progress,
-                             walking_seconds=seconds)
+                             walking_seconds=seconds, stance=stance)
     rob = None
     if robustness:
         if before_robustness is not None:
@@ -419,6 +443,8 @@ def comparison_study(robot: Robot, output: str | Path, controllers: Sequence[str
                 "scheme": sampling.scheme, "coefficients": coefficients,
                 "network": None if net is None else net.network_name,
                 **({"walking_seconds": walking_seconds} if walking_seconds is not None and "walking" in modes else {}),
+                **({"stance": {"load": "normative stance (exo_pin.stance.walking_load) on the walking runs",
+                               "sensing": stance}} if stance is not None and "walking" in modes else {}),
                 **({"digital": sampling.digital_summary()} if digital is not None else {}),
                 **({"actuators": robot.actuators.summary()} if robot.actuators is not None else {})}
     report = write_report(results, output, rob, settings, stability, plots=plots, record=record)

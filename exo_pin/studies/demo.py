@@ -9,7 +9,10 @@
 3. the digital setting (beyond the paper): every controller on walking with the default actuators
    and the firmware loop at 1 kHz (:mod:`exo_pin.sampling`), its gains designed for it, into
    ``report_digital/``;
-4. meshcat replays of the hybrid on each movement as self-contained HTML pages.
+4. the leg on the ground (beyond the paper): every controller on walking under the normative stance load
+   (:mod:`exo_pin.stance.walking_load`), the controllers knowing it through the insole, the pelvis IMU and the
+   residual observer (:mod:`exo_pin.sim.sensing`), into ``report_stance/``;
+5. meshcat replays of the hybrid on each movement as self-contained HTML pages.
 
 The subject's model is rendered once, with its geometry, for all of them. It prints the tables
 and takes a few minutes on two cores.
@@ -43,7 +46,7 @@ def _say(msg: str) -> None:
 
 
 def run_demo(subject: Subject, coefficients: str, output: Path, robustness: bool = True,
-             progress: bool = True, net=None, digital: bool = True) -> dict:
+             progress: bool = True, net=None, digital: bool = True, stance: bool = True) -> dict:
     """Run the demo into ``output``; its summary is also written as ``summary.json``.
 
     Parameters
@@ -63,6 +66,8 @@ def run_demo(subject: Subject, coefficients: str, output: Path, robustness: bool
         (:func:`exo_pin.controllers.network_for`; default :data:`~exo_pin.networks.checkpoint.DEFAULT_NETWORK`).
     digital : bool
         Also run walking in the digital setting (step 7).
+    stance : bool
+        Also run walking on the ground (step 8).
 
     Returns
     -------
@@ -75,17 +80,18 @@ def run_demo(subject: Subject, coefficients: str, output: Path, robustness: bool
     t0 = time.perf_counter()
     net = network_for(CONTROLLERS, net)
     output.mkdir(parents=True, exist_ok=True)
-    _say(f"[1/8] building the model of {subject} ({coefficients} coefficients)")
+    _say(f"[1/9] building the model of {subject} ({coefficients} coefficients)")
     robot = load_subject(subject, coefficients)
     write_text(output / "subject.urdf", robot.urdf)
     _say(robot.anthropometry.table())
     summary = {"subject": {"height_m": subject.height_m, "mass_kg": subject.mass_kg}, "coefficients": coefficients,
                **_model_summary(robot), **_swing_summary(robot)}
-    _say("[4/8] the paper's Figure 4 (friction model)")
+    _say("[4/9] the paper's Figure 4 (friction model)")
     plot_figure4(output / "figure4_friction.png")
     study = _comparison(robot, coefficients, output, robustness, progress, net)
     digital_study = _digital_comparison(subject, coefficients, output, progress, net) if digital else None
-    _say("[8/8] meshcat replays of the hybrid (self-contained HTML)")
+    stance_study = _stance_comparison(robot, coefficients, output, progress, net) if stance else None
+    _say("[9/9] meshcat replays of the hybrid (self-contained HTML)")
     replays = _replays(robot, study.results, output)
     _print_tables(study)
     summary["comparison"] = {mode: {name: res.metrics() for name, res in by.items()} for mode, by in study.results.items()}
@@ -95,11 +101,16 @@ def run_demo(subject: Subject, coefficients: str, output: Path, robustness: bool
         summary["comparison_digital"] = {mode: {name: res.metrics() for name, res in by.items()}
                                          for mode, by in digital_study.results.items()}
         summary["report_digital"] = str(digital_study.report)
+    if stance_study is not None:
+        _print_tables(stance_study, " (on the ground: normative stance, insole, pelvis IMU and residual observer)")
+        summary["comparison_stance"] = {mode: {name: res.metrics() for name, res in by.items()}
+                                        for mode, by in stance_study.results.items()}
+        summary["report_stance"] = str(stance_study.report)
     summary["replays"] = replays
     summary["elapsed_s"] = time.perf_counter() - t0
     write_text(output / "summary.json", json.dumps(summary, indent=2))
     _say(f"\nwrote {output}/: subject.urdf, figure4_friction.png, report/report.md (+ figures), "
-         + ("report_digital/report.md, " if digital else "") +
+         + ("report_digital/report.md, " if digital else "") + ("report_stance/report.md, " if stance else "") +
          f"{', '.join(replays)}, summary.json in {summary['elapsed_s']:.0f} s")
     return summary
 
@@ -107,7 +118,7 @@ def run_demo(subject: Subject, coefficients: str, output: Path, robustness: bool
 def _model_summary(robot: Robot) -> dict:
     """Step 2: the segment masses, the armature, M's smallest eigenvalue (upright and at the hip
     gimbal singularity) and the gravity torques at a pose."""
-    _say("[2/8] mass matrix, gravity")
+    _say("[2/9] mass matrix, gravity")
     data = robot.create_data()
     q0 = robot.neutral()
     q_gimbal = q0.copy()
@@ -128,7 +139,7 @@ def _model_summary(robot: Robot) -> dict:
 def _swing_summary(robot: Robot) -> dict:
     """Step 3: inverse dynamics (eq 38) of a 2 s, 0.5 Hz swing of every joint with and without
     friction (eqs 41-43), and the forward dynamics (eq 40) round trip."""
-    _say("[3/8] inverse dynamics of a 2 s, 0.5 Hz swing of every joint, with and without friction")
+    _say("[3/9] inverse dynamics of a 2 s, 0.5 Hz swing of every joint, with and without friction")
     data = robot.create_data()
     t = np.linspace(0.0, 2.0, 201)
     w = np.pi
@@ -158,14 +169,14 @@ def _comparison(robot: Robot, coefficients: str, output: Path, robustness: bool,
     from .compare import COMPARE_MODES, comparison_study
 
     speed, rate = DEFAULT_SPEED_DEG_S, CONTROL_RATE_HZ
-    _say(f"[5/8] the controller comparison: {len(CONTROLLERS)} controllers x {len(MODES)} movements at "
+    _say(f"[5/9] the controller comparison: {len(CONTROLLERS)} controllers x {len(MODES)} movements at "
          f"{speed:g} deg/s and walking (slow, fast and cgm23_spont, the walking no network saw), implicit at "
          f"{rate / 1000:g} kHz "
          f"(the hybrid's network: {net.network_name})")
     return comparison_study(robot, output / "report", modes=COMPARE_MODES, speed_deg_s=speed, sampling=Sampling(rate),
                             coefficients=coefficients, net=net, robustness=robustness,
                             progress=progress, before_robustness=lambda: _say(
-                                "[6/8] robustness: plant mass +-20 %, sensor noise, torque limits, held-out subjects"))
+                                "[6/9] robustness: plant mass +-20 %, sensor noise, torque limits, held-out subjects"))
 
 
 def _digital_comparison(subject: Subject, coefficients: str, output: Path, progress: bool, net):
@@ -175,15 +186,28 @@ def _digital_comparison(subject: Subject, coefficients: str, output: Path, progr
 
     loop = DigitalLoop()
     robot = load_subject(subject, coefficients, geometry=False, actuators="default")
-    _say(f"[7/8] the digital setting: every controller on normative walking with the default actuators "
+    _say(f"[7/9] the digital setting: every controller on normative walking with the default actuators "
          f"({robot.actuators.name}), sampled at {CONTROL_RATE_HZ / 1000:g} kHz, {loop.delay_ticks} tick late, "
          f"{loop.encoder_bits}-bit encoders, velocity filtered at {loop.velocity_filter_hz:g} Hz")
     return comparison_study(robot, output / "report_digital", modes=("walking",), sampling=Sampling(CONTROL_RATE_HZ, loop),
                             coefficients=coefficients, net=net, robustness=False, progress=progress)
 
 
+def _stance_comparison(robot: Robot, coefficients: str, output: Path, progress: bool, net):
+    """Step 8: walking on the ground, every controller, the load sensed through the insole, into
+    ``output/report_stance``."""
+    from ..sampling import Sampling
+    from .compare import comparison_study
+
+    _say("[8/9] the leg on the ground: every controller on normative walking under the normative stance load "
+         "(OpenSim's walking example's ground reaction scaled to the subject, the pelvis by Newton), knowing it "
+         "through an insole (100 Hz, 20 ms late), a pelvis IMU and the residual observer (50 Hz)")
+    return comparison_study(robot, output / "report_stance", modes=("walking",), sampling=Sampling(CONTROL_RATE_HZ),
+                            coefficients=coefficients, net=net, robustness=False, progress=progress, stance="insole")
+
+
 def _replays(robot: Robot, results: dict, output: Path) -> list[str]:
-    """Step 7: a self-contained meshcat page of the hybrid on each movement; their file names."""
+    """Step 9: a self-contained meshcat page of the hybrid on each movement; their file names."""
     from .view import replay
 
     replays = []
