@@ -1104,30 +1104,27 @@ def section_stance(r: Runner) -> tuple[str, str]:
     return text, summary
 
 
-STANCE_CONTROL = ("python benchmarks/stance_control.py ../shared/gait/opensim",
-                  "python benchmarks/stance_control.py ../shared/gait/opensim --digital",
-                  "python benchmarks/stance_control.py ../shared/gait/opensim --human-share 0.5")
+STANCE_CONTROL = "python benchmarks/stance_control.py ../shared/gait/opensim"
 
 
 def section_stance_control(r: Runner) -> tuple[str, str]:
-    """Every controller with the leg on the ground (issue 36, in progress): the given walking trial."""
-    tables = []
-    for command in STANCE_CONTROL:
-        argv = shlex.split(command.replace("../shared", str(ROOT.parent / "shared")))
-        out = r.run([sys.executable, *argv[1:]], command, cwd=ROOT)
-        lines = [ln for ln in out.splitlines() if ln.startswith(("|", "Open"))]
-        tables.append(fence(command) + "\n" + lines[0] + "\n\n" + "\n".join(lines[1:]))
+    """Every controller with the leg on the ground (issue 36): the held-out subjects on the built-in stance walking and
+    OpenSim's walking trial, each sensing, continuous and digital, the wearer's share, the torques, the known terms."""
+    argv = shlex.split(STANCE_CONTROL.replace("../shared", str(ROOT.parent / "shared")))
+    out = r.run([sys.executable, *argv[1:]], STANCE_CONTROL, cwd=ROOT)
     text = ("## Stance control\n\n"
-            "Beyond the paper (issue 36, in progress: the built-in stance walking, the held-out subjects and the compiled "
-            "tick are still to come). The plant carries OpenSim's walking trial's ground reaction and pelvis motion "
-            "(`exo-pin track --grf`); the controllers know it through `--grf-sensing`: `none` (a disturbance), "
-            "`insole` (an instrumented insole's normal force and centre of pressure, 100 Hz, 20 ms late, with noise, "
-            "and a pelvis IMU) or `exact`; the model-based controllers and the hybrid add the sensed load's known "
-            "terms, `pd` and `pd_gravity` do not. Each cell: the worst joint's maximum error, the largest peak torque "
-            "over the motion's own inverse dynamics with the load, and with the default drives the time at their "
-            "envelope and the largest unmet torque. The trial's ankle asks 130 N m of a 110 N m drive: in the digital "
-            "setting every controller saturates for about half a second and the errors are the saturation's.\n\n"
-            + "\n\n".join(tables) + "\n")
+            "Beyond the paper (issue 36). The plant carries a stance load: on the built-in walking "
+            "(`exo-pin track --trajectory walking:CLASS --stance`) the normative stance of `exo_pin.stance.walking_load` "
+            "(the ground reaction and centre of pressure of OpenSim's walking example per % of stance, scaled by the "
+            "subject's weight and stride, the pelvis by Newton from both feet, Schwartz 2008's pelvis angles), on "
+            "OpenSim's walking trial its own ground reaction and pelvis motion (`--grf`). The controllers know it through "
+            "`--grf-sensing`: `none` (a disturbance for the feedback), `insole` (the default: an instrumented insole's "
+            "normal force and centre of pressure, 100 Hz, 20 ms late, with noise, a pelvis IMU, and the 50 Hz residual "
+            "observer on the encoders and the issued torque) or `exact` (the true load, no observer); the model-based "
+            "controllers and the hybrid add the known terms, `pd` and `pd_gravity` do not. `--human-share 0.5`: the "
+            "wearer's muscles supply half the motion's own torques, known to no controller. The trial runs on its own "
+            "subject (its ground reaction lies under that subject's foot); the held-out subjects walk the built-in "
+            "classes.\n\n" + fence(STANCE_CONTROL) + "\n\n" + out.strip() + "\n")
     return text, ""
 
 

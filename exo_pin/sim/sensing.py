@@ -29,6 +29,7 @@ trained on; the known terms are added beside them.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -247,8 +248,11 @@ class ResidualObserver:
     observer diverged on the ankle's inversion, 0.011 kg m^2 under a 217 N m s/rad slope, in the ``zoh`` scheme).
 
     The issued torque is the controller's command clipped to its drives' envelope (:meth:`exo_pin.leg.actuators.
-    Actuators.saturate`, where the robot has drives): what the drives deliver, as a drive's current reports it;
-    the firmware's delay of a tick or two is not modelled by the observer and stays in its residual.
+    Actuators.saturate`, where the robot has drives): what the drives deliver, as a drive's current reports it.
+    With the digital loop's delay (:class:`exo_pin.sampling.DigitalLoop`: a torque is applied ``delay_ticks`` ticks
+    after it is computed) the residual pairs each period with the torque applied over it, as the firmware knows its
+    own latency: paired with the one just issued instead, the residual held the torque's change of a tick, and the
+    estimate fed it back (a 100 Hz limit cycle of +-110 N m on the hip, measured).
 
     Parameters
     ----------
@@ -256,6 +260,8 @@ class ResidualObserver:
         The controller's model of the leg (its inertias and friction).
     cutoff_hz : float
         The low-pass's bandwidth, Hz (> 0).
+    delay_ticks : int, optional
+        Ticks from a torque's computation to its application (0: the continuous setting).
 
     Raises
     ------
@@ -263,10 +269,10 @@ class ResidualObserver:
         A bandwidth that is not positive and finite.
     """
 
-    def __init__(self, robot, cutoff_hz: float = OBSERVER_HZ) -> None:
+    def __init__(self, robot, cutoff_hz: float = OBSERVER_HZ, delay_ticks: int = 0) -> None:
         if not (math.isfinite(cutoff_hz) and cutoff_hz > 0.0):
             raise ExoPinError(f"--observer-hz: expected a bandwidth > 0, got {cutoff_hz!r}", option="--observer-hz")
-        self.robot, self.cutoff_hz = robot, float(cutoff_hz)
+        self.robot, self.cutoff_hz, self.delay_ticks = robot, float(cutoff_hz), int(delay_ticks)
         self.data = robot.model.createData()
         self._inertia = np.diag(pin.crba(robot.model, self.data, pin.neutral(robot.model))).copy()
         n = robot.nv
@@ -280,7 +286,8 @@ class ResidualObserver:
     def reset(self) -> None:
         """Forget the estimate (a new run)."""
         self.estimate = np.zeros(self.robot.nv)
-        self._held = False  # whether _v0, _tau0 hold the last tick's measurement and torque
+        self._held = False  # whether _v0, _tau0 hold the last tick's measurement and the torque applied since
+        self._queue: deque = deque()  # the torques issued and not yet applied (the digital loop's delay)
 
     def update(self, dt: float, q: Vector, v: Vector, issued: Vector | None) -> None:
         """One tick: the residual over the period that ends at the measurement (q, v), then ``issued`` (the torque
@@ -304,6 +311,11 @@ class ResidualObserver:
             self._step(self._tau0, rnea, v, self._fric, self._inertia, gain, dt, self.estimate)
         self._held = issued is not None
         if self._held:
+            if self.delay_ticks:  # the firmware's hold: the first torque was held for the delay before the run
+                if not self._queue:
+                    self._queue.extend(np.array(issued) for _ in range(self.delay_ticks))
+                self._queue.append(np.array(issued))
+                issued = self._queue.popleft()
             self._v0[:], self._tau0[:] = v, issued
 
 
@@ -368,7 +380,7 @@ class LoadAware(Controller):
 
 def load_aware(controller: Controller, plant, trajectory, rate_hz: float, mode: str, seed: int = 0,
                insole: Insole | None = None, imu: PelvisImu | None = None,
-               observer_hz: float | None = None, terms=TERMS) -> Controller:
+               observer_hz: float | None = None, terms=TERMS, delay_ticks: int = 0) -> Controller:
     """``controller`` with the sensed load's known terms and the residual observer, where the plant carries a load
     and the controller :attr:`~exo_pin.controllers.base.Controller.adds_load`; else ``controller`` itself.
 
@@ -390,6 +402,8 @@ def load_aware(controller: Controller, plant, trajectory, rate_hz: float, mode: 
         ``exact`` (the true load leaves nothing to observe) and ``none`` (the load a disturbance for the feedback).
     terms : collection of str, optional
         With ``insole``, the known terms added (:class:`LoadSensor`).
+    delay_ticks : int, optional
+        The digital loop's delay (:attr:`exo_pin.sampling.DigitalLoop.delay_ticks`; 0 without it), for the observer.
 
     Returns
     -------
@@ -412,5 +426,5 @@ def load_aware(controller: Controller, plant, trajectory, rate_hz: float, mode: 
         times = trajectory.resample(rate_hz).t
         load = plant.load.sampled(plant.robot, times, None if plant.model is plant.robot.model else plant.model)
         sensor = LoadSensor(load, mode, insole, imu, seed, terms)
-    observer = ResidualObserver(plant.robot, hz) if hz > 0.0 else None  # the nominal leg (the plant's may differ)
+    observer = ResidualObserver(plant.robot, hz, delay_ticks) if hz > 0.0 else None  # the nominal leg (the plant's may differ)
     return LoadAware(controller, sensor, observer)

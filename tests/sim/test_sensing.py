@@ -186,3 +186,23 @@ def test_smc_sizes_its_switching_gain_with_the_loads_known_terms(leg):
     assert np.all(np.abs(smc.demand(r) - hanging) > 0.0)
     smc.carry_load(np.zeros(7))
     np.testing.assert_allclose(smc.demand(r), hanging, rtol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["ctc", "mrctc", "smc", "adaptive", "lqr", "hybrid"])
+def test_every_load_aware_controller_holds_the_standing_leg_through_the_insole(leg, name):
+    """The static stance (issue 36): the leg standing under the body's weight, each controller that adds the load
+    knowing it through the insole (normal force only, 20 ms late, noisy) and the observer: the posture held within a
+    fraction of a degree and, once settled, the torque the statics predict."""
+    from exo_pin.controllers import network_for
+
+    load, tau = standing(leg)
+    plant = Plant(leg, friction=None, load=load)
+    ref = Trajectory(T, np.tile(Q, (N, 1)), np.zeros((N, 7)), np.zeros((N, 7)))
+    ctl = make_controller(name, leg, net=network_for((name,), None))
+    run = simulate(load_aware(ctl, plant, ref, 1000.0, "insole"), plant, ref, Sampling(1000.0))
+    assert not run.diverged
+    # smc: its boundary layer lets the insole's centre-of-pressure noise through on the foot's light joints (1.2 deg
+    # here; 1.9-2.5 deg on walking, docs/guide.md), the one controller that misses its stance target
+    assert np.degrees(np.abs(run.q - Q)).max() < (2.0 if name == "smc" else 0.5)
+    late = T > 0.2
+    np.testing.assert_allclose(run.tau[late].mean(axis=0), tau, rtol=0.02, atol=0.5)
