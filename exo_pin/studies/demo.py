@@ -193,9 +193,10 @@ def _digital_comparison(subject: Subject, coefficients: str, output: Path, progr
                             coefficients=coefficients, net=net, robustness=False, progress=progress)
 
 
-def _stance_comparison(robot: Robot, coefficients: str, output: Path, progress: bool, net):
+def _stance_comparison(robot: Robot, coefficients: str, output: Path, progress: bool, net,
+                       walking_seconds: float | None = None):
     """Step 8: walking on the ground, every controller, the load sensed through the insole, into
-    ``output/report_stance``."""
+    ``output/report_stance`` (``walking_seconds``: the runs' length, default the comparison's)."""
     from ..sampling import Sampling
     from .compare import comparison_study
 
@@ -203,7 +204,8 @@ def _stance_comparison(robot: Robot, coefficients: str, output: Path, progress: 
          "(OpenSim's walking example's ground reaction scaled to the subject, the pelvis by Newton), knowing it "
          "through an insole (100 Hz, 20 ms late), a pelvis IMU and the residual observer (50 Hz)")
     return comparison_study(robot, output / "report_stance", modes=("walking",), sampling=Sampling(CONTROL_RATE_HZ),
-                            coefficients=coefficients, net=net, robustness=False, progress=progress, stance="insole")
+                            coefficients=coefficients, net=net, robustness=False, progress=progress, stance="insole",
+                            walking_seconds=walking_seconds)
 
 
 def _replays(robot: Robot, results: dict, output: Path) -> list[str]:
