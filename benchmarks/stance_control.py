@@ -154,6 +154,32 @@ def terms_table(ms: list) -> str:
     return head + "\n" + "\n".join(rows)
 
 
+def tick_table() -> str:
+    """The known terms' tick beside the controller's own and one RNEA, timed side by side in this process (the leg,
+    :mod:`exo_pin.studies.stance_bench`; ``bench.json`` holds the same cases)."""
+    import pinocchio as pin
+
+    from exo_pin.controllers import make_controller, network_for
+    from exo_pin.controllers.base import Reference
+    from exo_pin.leg.model import load_subject
+    from exo_pin.studies.bench import time_us
+    from exo_pin.studies.stance_bench import stance_tick_cases
+
+    leg = load_subject(geometry=False)
+    net = network_for(("hybrid",), None)
+    q, v = leg.neutral() + 0.01, np.full(leg.nv, 0.05)
+    ref, data = Reference(leg.neutral(), np.zeros(leg.nv), np.zeros(leg.nv)), leg.create_data()
+    alone = {name: make_controller(name, leg, net=net) for name in ("ctc", "hybrid")}
+    cases = {"rnea": lambda: pin.rnea(leg.model, data, q, v, v),
+             **{f"{n}_tick": (lambda c=c: c.compute(0.0, q, v, ref)) for n, c in alone.items()},
+             **stance_tick_cases(leg, {n: make_controller(n, leg, net=net) for n in ("ctc", "hybrid")})}
+    t = {name: time_us(fn) for name, fn in cases.items()}
+    rows = [f"| {n} | {t[f'{n}_tick']:.2f} | {t[f'{n}_stance_tick']:.2f} | "
+            f"{(t[f'{n}_stance_tick'] - t[f'{n}_tick']) / t['rnea']:.1f} |" for n in ("ctc", "hybrid")]
+    return (f"One RNEA: {t['rnea']:.2f} us.\n\n| controller | tick alone (us) | with the insole's terms and the observer (us) "
+            "| extra, in RNEAs |\n|---|---|---|---|\n" + "\n".join(rows))
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("folder", nargs="?", default=str(Path(__file__).resolve().parents[2] / "shared/gait/opensim"))
@@ -176,7 +202,9 @@ def main(argv=None) -> int:
     for i in range(len(ms)):
         print(torque_table(ms, cells, i) + "\n", flush=True)
     print("### What each known term buys the hybrid (continuous): worst maximum error, largest peak ratio\n")
-    print(terms_table(ms), flush=True)
+    print(terms_table(ms) + "\n", flush=True)
+    print("### The stance tick (compute and advance, the leg under a steady stance load)\n")
+    print(tick_table(), flush=True)
     return 0
 
 

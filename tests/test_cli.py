@@ -6,7 +6,6 @@ import json
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 
 import exo_pin
@@ -83,7 +82,8 @@ def test_demo_writes_its_outputs(tmp_path):
     assert summary["forward_inverse_roundtrip_max_error"] < 1e-8
     assert (tmp_path / "demo" / "figure4_friction.png").stat().st_size > 20_000
     assert exo_pin.load_urdf(tmp_path / "demo" / "subject.urdf", geometry=False).is_exo_leg
-    assert "[9/9]" in res.stdout and "[8/9]" not in res.stdout and "comparison_stance" not in summary and "paper (Table 6)" in res.stdout and "paper (Table 7)" in res.stdout
+    assert "[9/9]" in res.stdout and "[8/9]" not in res.stdout and "comparison_stance" not in summary  # --no-stance
+    assert "paper (Table 6)" in res.stdout and "paper (Table 7)" in res.stdout
     comp = summary["comparison"]
     assert set(comp) == {"sequential", "simultaneous", "walking_slow", "walking_fast", "walking_cgm23_spont"}
     assert len(comp["sequential"]) == 8
