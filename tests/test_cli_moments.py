@@ -194,7 +194,8 @@ def test_track_stance_puts_the_built_in_walking_on_the_ground(tmp_path, capsys):
     for argv, message in (
             (["--trajectory", str(ik), "--stance"], "--stance: the normative stance is for the built-in walking"),
             (["--trajectory", "walking:slow:1", "--stance", "--grf", str(grf)], "--stance: the built-in walking's"),
-            (["--trajectory", "walking:slow:1", "--observer-hz", "20"], "--observer-hz: applies to a stance run")):
+            (["--trajectory", "walking:slow:1", "--observer-hz", "20"], "--observer-hz: applies to a stance run"),
+            (["--trajectory", "walking:slow:1", "--stance", "--scheme", "radau"], "--scheme radau: integrates without")):
         capsys.readouterr()
         code = main(["track", "--controller", "ctc", *argv, "--output", str(tmp_path / "bad")])
         err = capsys.readouterr().err.strip().splitlines()

@@ -380,7 +380,8 @@ class LoadAware(Controller):
 
 def load_aware(controller: Controller, plant, trajectory, rate_hz: float, mode: str, seed: int = 0,
                insole: Insole | None = None, imu: PelvisImu | None = None,
-               observer_hz: float | None = None, terms=TERMS, delay_ticks: int = 0) -> Controller:
+               observer_hz: float | None = None, terms=TERMS, delay_ticks: int = 0,
+               scheme: str | None = None) -> Controller:
     """``controller`` with the sensed load's known terms and the residual observer, where the plant carries a load
     and the controller :attr:`~exo_pin.controllers.base.Controller.adds_load`; else ``controller`` itself.
 
@@ -404,6 +405,9 @@ def load_aware(controller: Controller, plant, trajectory, rate_hz: float, mode: 
         With ``insole``, the known terms added (:class:`LoadSensor`).
     delay_ticks : int, optional
         The digital loop's delay (:attr:`exo_pin.sampling.DigitalLoop.delay_ticks`; 0 without it), for the observer.
+    scheme : str, optional
+        The run's integration scheme: ``radau`` integrates without ticks, where the insole's readings and the
+        observer's updates have no meaning, and is refused with them.
 
     Returns
     -------
@@ -412,7 +416,7 @@ def load_aware(controller: Controller, plant, trajectory, rate_hz: float, mode: 
     Raises
     ------
     ExoPinError
-        Another mode, a negative bandwidth.
+        Another mode, a negative bandwidth, the insole or the observer under ``radau``.
     """
     if mode not in SENSING:
         raise ExoPinError(f"--grf-sensing: expected one of {', '.join(SENSING)}, got {mode!r}", option="--grf-sensing")
@@ -421,6 +425,10 @@ def load_aware(controller: Controller, plant, trajectory, rate_hz: float, mode: 
         raise ExoPinError(f"--observer-hz: expected a bandwidth >= 0 (0: none), got {hz!r}", option="--observer-hz")
     if plant.load is None or not controller.adds_load or (mode == "none" and hz == 0.0):
         return controller
+    if scheme == "radau" and (mode == "insole" or hz > 0.0):
+        raise ExoPinError("--scheme radau: integrates without control ticks, where the insole's readings and the "
+                          "residual observer's updates have no meaning; use a fixed-step scheme, or --grf-sensing exact "
+                          "or none without --observer-hz", option="--scheme")
     sensor = None
     if mode != "none":
         times = trajectory.resample(rate_hz).t

@@ -119,7 +119,8 @@ def run_comparison(robot: Robot, controllers=tuple(CONTROLLERS), modes=MODES,
                 from ..sim.sensing import load_aware
 
                 ctl = load_aware(ctl, plant, traj, sampling.rate_hz, stance,
-                                 delay_ticks=sampling.digital.delay_ticks if sampling.digital is not None else 0)
+                                 delay_ticks=sampling.digital.delay_ticks if sampling.digital is not None else 0,
+                                 scheme=sampling.scheme)
             keys.append((mode, name))
             jobs.append(partial(simulate, ctl, plant, traj, sampling))
     results = run_jobs(jobs, workers, on_result=lambda i: bar.update())
