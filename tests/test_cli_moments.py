@@ -201,7 +201,9 @@ def test_track_stance_puts_the_built_in_walking_on_the_ground(tmp_path, capsys):
         err = capsys.readouterr().err.strip().splitlines()
         assert code == 2 and len(err) == 1 and message in err[0], err
     for argv, message in ((["--modes", "sequential", "--stance"], "--stance: puts the walking runs on the ground"),
-                          (["--grf-sensing", "exact"], "--grf-sensing: applies to the walking runs on the ground")):
+                          (["--grf-sensing", "exact"], "--grf-sensing: applies to the walking runs on the ground"),
+                          (["--modes", "walking", "--stance", "--actuators", "default", "--envelope", "refuse",
+                            "--walking-seconds", "1.5"], "--envelope: the walking_slow movement asks more")):
         code = main(["compare", *argv, "--no-robustness", "--output", str(tmp_path / "bad_compare")])
         err = capsys.readouterr().err.strip().splitlines()
         assert code == 2 and len(err) == 1 and message in err[0], err

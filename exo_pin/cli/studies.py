@@ -89,12 +89,18 @@ def _compare_demands(args: argparse.Namespace, robot, modes, extra) -> dict:
 
     if robot.actuators is None:  # nothing to check: the movements are not even built
         return {}
-    refs = {f"the {name} movement": traj for mode in modes
+    from ..studies.compare import movement_plant
+
+    refs = {name: traj for mode in modes
             for name, traj in movement_trajectories(mode, robot.subject, args.speed, args.control_rate,
                                                     args.walking_seconds).items()}
+    demands = {}
+    for name, traj in refs.items():  # --stance: the walking runs' demand under their load
+        load = movement_plant(robot, name, traj, "insole" if args.stance else None).load
+        demands.update(envelope_demands(args.envelope, robot, {f"the {name} movement": traj}, load=load))
     if not args.no_robustness:  # the robustness table runs them
-        refs.update({f"--trajectory {s.name}": s.trajectory for s in extra})
-    return envelope_demands(args.envelope, robot, refs)
+        demands.update(envelope_demands(args.envelope, robot, {f"--trajectory {s.name}": s.trajectory for s in extra}))
+    return demands
 
 
 def cmd_anova(args: argparse.Namespace) -> int:

@@ -112,7 +112,7 @@ def run_comparison(robot: Robot, controllers=tuple(CONTROLLERS), modes=MODES,
     bar = progress_bar(len(trajs) * len(controllers), "compare", progress)
     keys, jobs = [], []
     for mode, traj in trajs.items():
-        plant = _plant(robot, mode, traj, stance)
+        plant = movement_plant(robot, mode, traj, stance)
         for name in controllers:
             ctl = make_controller(name, robot, sampling=sampling, net=net)
             if plant.load is not None:
@@ -130,8 +130,25 @@ def run_comparison(robot: Robot, controllers=tuple(CONTROLLERS), modes=MODES,
     return out
 
 
-def _plant(robot: Robot, mode: str, traj, stance: str | None) -> Plant:
-    """The plant of one movement: on the ground under the normative stance for a walking run with ``stance``."""
+def movement_plant(robot: Robot, mode: str, traj, stance: str | None) -> Plant:
+    """The plant of one movement of the comparison: on the ground under the normative stance
+    (:func:`exo_pin.stance.walking_load.walking_stance`) for a walking run with ``stance``, else the hanging leg.
+
+    Parameters
+    ----------
+    robot : Robot
+        The subject's model.
+    mode : str
+        The movement's name (``walking_slow``, ...; :func:`movement_trajectories`).
+    traj : Trajectory
+        Its reference.
+    stance : str or None
+        The sensing of ``compare --stance``, or None.
+
+    Returns
+    -------
+    Plant
+    """
     if stance is None or not mode.startswith("walking_"):
         return Plant(robot)
     from ..motion.walking import leg_length_m
