@@ -76,7 +76,7 @@ def run(motion: tuple, controller: str, sensing: str, digital: bool, share: floa
     plant = Plant(robot, load=load, human_share=share)
     ctl = make_controller(controller, robot, sampling=sampling, net=network_for((controller,), None))
     ctl = load_aware(ctl, plant, traj, 1000.0, sensing, observer_hz=observer_hz, terms=terms,
-                     delay_ticks=sampling.digital.delay_ticks if digital else 0)
+                     delay_ticks=sampling.delay_ticks)
     res = simulate(ctl, plant, traj, sampling)
     m = res.metrics()
     ideal, tau = res.tau_ideal, res.tau

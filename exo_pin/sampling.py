@@ -276,6 +276,11 @@ class Sampling:
         return "digital" if self.digital is not None else self.scheme
 
     @property
+    def delay_ticks(self) -> int:
+        """Ticks from a torque's computation to its application: the digital loop's, 0 for the continuous loop."""
+        return 0 if self.digital is None else self.digital.delay_ticks
+
+    @property
     def period_s(self) -> float:
         """The control period 1 / rate, s."""
         return 1.0 / self.rate_hz

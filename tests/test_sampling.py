@@ -84,3 +84,11 @@ def test_sampling_is_checked_once_and_a_digital_loop_takes_only_zoh():
     assert Sampling.of(None) == Sampling() and Sampling.of(digital) is digital
     with pytest.raises(ExoPinError, match=r"^sampling: expected a Sampling \(exo_pin.sampling\), got float 1000.0"):
         Sampling.of(1000.0)
+
+
+def test_the_delay_a_torque_waits_is_the_digital_loops_or_none():
+    from exo_pin.sampling import DigitalLoop, Sampling
+
+    assert Sampling(1000.0).delay_ticks == 0
+    assert Sampling(1000.0, DigitalLoop()).delay_ticks == DigitalLoop().delay_ticks
+    assert Sampling(1000.0, DigitalLoop(delay_ticks=2)).delay_ticks == 2

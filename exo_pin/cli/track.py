@@ -154,7 +154,7 @@ def cmd_track(args: argparse.Namespace) -> int:
         from ..sim.sensing import load_aware
 
         controller = load_aware(controller, plant, trajectory, args.control_rate, stance["sensing"], seed=args.seed,
-                                delay_ticks=sampling.digital.delay_ticks if sampling.digital is not None else 0,
+                                delay_ticks=sampling.delay_ticks,
                                 observer_hz=args.observer_hz, scheme=sampling.scheme)
         stance["known_terms"] = getattr(controller, "sensor", None) is not None
         stance["observer_hz"] = controller.observer.cutoff_hz if getattr(controller, "observer", None) else 0.0

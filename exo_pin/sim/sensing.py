@@ -52,6 +52,7 @@ which the ground reaction rises at heel strike; 20 Hz left 0.23 deg, 50 Hz 0.14 
 Vector = NDArray[np.float64]
 _UPRIGHT = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])  # the IMU's pelvis at its own origin and axes
 _STILL = np.zeros(6)
+_ZERO3 = np.zeros(3)  # read only: no force, no free moment
 TERMS = ("wrench", "pelvis")
 """The insole setting's known terms: the sensed wrench on the sole, the sensed pelvis motion."""
 
@@ -231,10 +232,10 @@ class LoadSensor:
             return self.load.bias(k, q, v)
         force, cop = self._insole(t, k, q)
         if "wrench" not in self.terms:
-            force = np.zeros(3)
-        if "pelvis" not in self.terms:  # the pelvis upright and still: the fixed base's own gravity
-            return self.load.free_bias(_UPRIGHT, _STILL, _STILL, q, v, force, cop, np.zeros(3), False, "heel")
-        return self.load.free_bias(_UPRIGHT, self.imu_v[k], self.imu_a[k], q, v, force, cop, np.zeros(3), False, "heel")
+            force = _ZERO3
+        # without the pelvis term, the pelvis upright and still: the fixed base's own gravity
+        vb, ab = (self.imu_v[k], self.imu_a[k]) if "pelvis" in self.terms else (_STILL, _STILL)
+        return self.load.free_bias(_UPRIGHT, vb, ab, q, v, force, cop, _ZERO3, False, "heel")
 
 
 class ResidualObserver:
@@ -362,16 +363,15 @@ class LoadAware(Controller):
             self._issued.clear()
 
     def compute(self, t: float, q: Vector, v: Vector, ref: Reference) -> Vector:  # noqa: D102
-        known = self.sensor.bias(t, q, v) if self.sensor is not None else np.zeros(q.size)
-        if self.observer is not None:
-            known = known + self.observer.estimate
+        sensed = self.sensor.bias(t, q, v) if self.sensor is not None else np.zeros(q.size)
+        known = sensed if self.observer is None else sensed + self.observer.estimate
         self.inner.carry_load(known)
         tau = self.inner.compute(t, q, v, ref)
         split = self.inner.last_split
         self.last_split = None if split is None else (split[0] + known, split[1])
         out = tau + known
         if self.observer is not None:  # what the drives deliver less the sensed terms, for the observer's residual
-            self._issued[t] = self._deliver(out, v) - (known - self.observer.estimate)
+            self._issued[t] = self._deliver(out, v) - sensed
         return out
 
     def feedback_jacobian(self, t: float, q: Vector, v: Vector, ref: Reference):  # noqa: D102

@@ -159,12 +159,12 @@ class SampledLoad:
         self._w = np.zeros(6)
         self._wrench = entry_point(joint_wrench, np.eye(3), *(np.zeros(3),) * 4, self._w)
 
-    def _frame(self, name: str) -> tuple[int, pin.SE3]:
+    def _frame(self, name: str) -> tuple[int, Vector, Vector]:
+        """The frame's parent joint and its placement there (rotation, translation: the wrench kernel's)."""
         if name not in self.frames:
             frame = self.base.model.frames[self.base.model.getFrameId(name)]
-            jMf = frame.placement
-            self.frames[name] = (frame.parentJoint, jMf, np.ascontiguousarray(jMf.rotation),
-                                 np.ascontiguousarray(jMf.translation))
+            self.frames[name] = (frame.parentJoint, np.ascontiguousarray(frame.placement.rotation),
+                                 np.ascontiguousarray(frame.placement.translation))
         return self.frames[name]
 
     def free_bias(self, qb: Vector, vb: Vector, ab: Vector, q: Vector, v: Vector, force: Vector, point: Vector,
@@ -190,7 +190,7 @@ class SampledLoad:
         ndarray, shape (nv,)
         """
         model, data = self.base.model, self.base.data
-        joint, jMf, R, p0 = self._frame(frame or self.frame)
+        joint, R, p0 = self._frame(frame or self.frame)
         qf, vf, af = self._qf, self._vf, self._af
         qf[:7], qf[7:], vf[:6], vf[6:], af[:6] = qb, q, vb, v, ab
         if world:  # the wrench into the joint's frame: R^T (x - p) of its world pose

@@ -118,8 +118,7 @@ def run_comparison(robot: Robot, controllers=tuple(CONTROLLERS), modes=MODES,
             if plant.load is not None:
                 from ..sim.sensing import load_aware
 
-                ctl = load_aware(ctl, plant, traj, sampling.rate_hz, stance,
-                                 delay_ticks=sampling.digital.delay_ticks if sampling.digital is not None else 0,
+                ctl = load_aware(ctl, plant, traj, sampling.rate_hz, stance, delay_ticks=sampling.delay_ticks,
                                  scheme=sampling.scheme)
             keys.append((mode, name))
             jobs.append(partial(simulate, ctl, plant, traj, sampling))
